@@ -1,0 +1,5 @@
+import sys
+
+from learch.cli import main
+
+sys.exit(main())

@@ -1,0 +1,422 @@
+"""Scenario files: YAML worlds with an ASCII map (DESIGN §1; format in docs/scenarios.md).
+
+:func:`load_scenario` accepts a bundled scenario's name (``complex``) or a path to a YAML file.
+Every mistake in a file raises :class:`ScenarioError` with one line that names the file, the
+field and what is wrong.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import importlib.resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from learch.errors import UserError
+from learch.world import COMMANDS, DELTAS, LETTERS, Position
+
+EDGES = ("top", "bottom", "left", "right")
+MAP_FREE = "."
+MAP_OBSTACLE = "#"
+
+
+class ScenarioError(UserError):
+    """A scenario file that cannot be used; the message is one line naming file and field."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ScriptMotion:
+    """A fixed string of move letters (``U L S R D``), replayed from tick 0."""
+
+    moves: str
+    loop: bool = False
+    kind: str = "script"
+
+
+@dataclasses.dataclass(frozen=True)
+class AheadMotion:
+    """One cell in ``direction`` every ``period`` ticks (at ticks where ``(tick + phase) %
+    period == 0``); waits while the next cell holds an obstacle or another agent, and also the
+    robot when ``yields``; with ``respawn`` an agent that would leave the map re-enters on the
+    far side."""
+
+    direction: str
+    period: int = 1
+    phase: int = 0
+    yields: bool = False
+    respawn: bool = False
+    kind: str = "ahead"
+
+
+@dataclasses.dataclass(frozen=True)
+class AgentSpec:
+    name: str
+    start: Position
+    motion: ScriptMotion | AheadMotion
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Scenario:
+    """A scenario: static map, robot starts, ordered waypoints, agents, commands, horizon."""
+
+    name: str
+    description: str
+    obstacles: np.ndarray = dataclasses.field(repr=False)
+    """Static obstacles, bool, shape (H, W), indexed [y, x] with y = 0 the bottom row."""
+    starts: tuple[Position, ...]
+    """Allowed robot starts; the first is the default."""
+    waypoints: tuple[Position, ...]
+    agents: tuple[AgentSpec, ...]
+    commands: tuple[str, ...]
+    """The robot's commands, in the order of :data:`learch.world.COMMANDS`."""
+    open_edges: frozenset[str]
+    """Map edges that perception sees as clear space rather than as obstacles."""
+    horizon: int
+    source: str = dataclasses.field(default="<memory>", repr=False)
+    """Where the scenario was loaded from (a path, or ``<memory>``)."""
+    content_hash: str = dataclasses.field(default="", repr=False)
+    """sha256 of the file's bytes: demonstrations record it to detect an edited scenario."""
+
+    @property
+    def width(self) -> int:
+        return int(self.obstacles.shape[1])
+
+    @property
+    def height(self) -> int:
+        return int(self.obstacles.shape[0])
+
+    def in_bounds(self, position: Position) -> bool:
+        x, y = position
+        return 0 <= x < self.width and 0 <= y < self.height
+
+    def is_free(self, position: Position) -> bool:
+        """On the map and not a static obstacle."""
+        return self.in_bounds(position) and not self.obstacles[position[1], position[0]]
+
+    def far_side(self, position: Position, direction: str) -> Position:
+        """Where an agent leaving the map at ``position`` going ``direction`` re-enters."""
+        x, y = position
+        if direction == "up":
+            return (x, 0)
+        if direction == "down":
+            return (x, self.height - 1)
+        if direction == "right":
+            return (0, y)
+        if direction == "left":
+            return (self.width - 1, y)
+        return position
+
+    def ascii_rows(self) -> list[str]:
+        """The static map as rows of ``.`` and ``#``, top row first."""
+        return [
+            "".join(MAP_OBSTACLE if self.obstacles[y, x] else MAP_FREE for x in range(self.width))
+            for y in range(self.height - 1, -1, -1)
+        ]
+
+
+# --------------------------------------------------------------------------------------------
+# Loading
+
+_TOP_KEYS = {
+    "name", "description", "map", "robot", "starts", "waypoints", "agents", "commands",
+    "open_edges", "horizon",
+}
+_AGENT_KEYS = {"name", "start", "motion"}
+_SCRIPT_KEYS = {"type", "moves", "loop"}
+_AHEAD_KEYS = {"type", "direction", "period", "phase", "yields", "respawn"}
+
+
+def bundled_dir() -> Path:
+    """The folder of bundled scenario files (works for editable and regular installs)."""
+    return Path(str(importlib.resources.files("static_scenarios")))
+
+
+def bundled_names() -> list[str]:
+    return sorted(p.stem for p in bundled_dir().glob("*.yaml"))
+
+
+def resolve(name_or_path: str | Path) -> Path:
+    """The file for a bundled scenario name or a path; :class:`ScenarioError` if neither."""
+    text = str(name_or_path)
+    candidate = bundled_dir() / f"{text}.yaml"
+    if "/" not in text and not text.endswith((".yaml", ".yml")) and candidate.is_file():
+        return candidate
+    path = Path(text)
+    if path.is_file():
+        return path
+    raise ScenarioError(
+        f"{text}: no such scenario file or bundled scenario "
+        f"(bundled: {', '.join(bundled_names())})"
+    )
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load and validate a scenario by bundled name or path."""
+    path = resolve(name_or_path)
+    try:
+        data = path.read_bytes()
+    except OSError as error:
+        raise ScenarioError(f"{path}: cannot read file: {error.strerror}") from None
+    return parse_scenario(data, source=str(path), default_name=path.stem)
+
+
+def parse_scenario(data: bytes | str, source: str = "<memory>",
+                   default_name: str = "scenario") -> Scenario:
+    """Validate the YAML text of a scenario file; ``source`` names it in error messages."""
+    raw = data.encode() if isinstance(data, str) else data
+    content_hash = hashlib.sha256(raw).hexdigest()
+    try:
+        doc = yaml.safe_load(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{source}: not a UTF-8 text file") from None
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        problem = getattr(error, "problem", None) or "invalid YAML"
+        raise ScenarioError(f"{source}: not valid YAML{where}: {problem}") from None
+    return _Parser(source).scenario(doc, content_hash, default_name)
+
+
+class _Parser:
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, field: str, message: str) -> ScenarioError:
+        return ScenarioError(f"{self.source}: {field}: {message}")
+
+    def unknown_keys(self, mapping: dict, allowed: set[str], field: str) -> None:
+        unknown = sorted(set(map(str, mapping)) - allowed)
+        if unknown:
+            prefix = f"{field}." if field else ""
+            raise self.fail(
+                f"{prefix}{unknown[0]}",
+                f"unknown key (allowed: {', '.join(sorted(allowed))})",
+            )
+
+    def integer(self, value: Any, field: str, minimum: int | None = None) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.fail(field, f"expected an integer, got {value!r}")
+        if minimum is not None and value < minimum:
+            raise self.fail(field, f"must be at least {minimum}, got {value}")
+        return value
+
+    def boolean(self, value: Any, field: str) -> bool:
+        if not isinstance(value, bool):
+            raise self.fail(field, f"expected true or false, got {value!r}")
+        return value
+
+    def position(self, value: Any, field: str) -> Position:
+        if (
+            not isinstance(value, (list, tuple))
+            or len(value) != 2
+            or any(isinstance(v, bool) or not isinstance(v, int) for v in value)
+        ):
+            raise self.fail(field, f"expected a cell [x, y] of two integers, got {value!r}")
+        return (int(value[0]), int(value[1]))
+
+    def free_cell(self, value: Any, field: str, obstacles: np.ndarray) -> Position:
+        x, y = self.position(value, field)
+        height, width = obstacles.shape
+        if not (0 <= x < width and 0 <= y < height):
+            raise self.fail(
+                field, f"cell [{x}, {y}] is off the map (x in 0..{width - 1}, y in 0..{height - 1})"
+            )
+        if obstacles[y, x]:
+            raise self.fail(field, f"cell [{x}, {y}] is a static obstacle")
+        return (x, y)
+
+    def direction(self, value: Any, field: str) -> str:
+        if value not in DELTAS or value == "stop":
+            raise self.fail(field, f"expected one of up, left, right, down, got {value!r}")
+        return value
+
+    def obstacles(self, value: Any) -> np.ndarray:
+        if not isinstance(value, str) or not value.strip():
+            raise self.fail("map", "empty map: expected rows of '.' (free) and '#' (obstacle)")
+        rows = [row.strip() for row in value.strip("\n").splitlines()]
+        if any(not row for row in rows):
+            raise self.fail("map", "empty row in the map")
+        widths = {len(row) for row in rows}
+        if len(widths) != 1:
+            for number, row in enumerate(rows, start=1):
+                if len(row) != len(rows[0]):
+                    raise self.fail(
+                        "map",
+                        f"ragged map: row {number} has {len(row)} cells, row 1 has {len(rows[0])}",
+                    )
+        for number, row in enumerate(rows, start=1):
+            for column, char in enumerate(row):
+                if char not in (MAP_FREE, MAP_OBSTACLE):
+                    raise self.fail(
+                        "map",
+                        f"row {number}, column {column + 1}: unknown map character {char!r} "
+                        f"(use '{MAP_FREE}' free, '{MAP_OBSTACLE}' obstacle)",
+                    )
+        grid = np.array([[char == MAP_OBSTACLE for char in row] for row in rows], dtype=bool)
+        return np.ascontiguousarray(grid[::-1])  # top row first in the file, y = 0 at the bottom
+
+    def motion(self, value: Any, field: str) -> ScriptMotion | AheadMotion:
+        if not isinstance(value, dict):
+            raise self.fail(field, "expected a mapping with a 'type' (script or ahead)")
+        kind = value.get("type")
+        if kind == "script":
+            self.unknown_keys(value, _SCRIPT_KEYS, field)
+            moves = value.get("moves", "")
+            if not isinstance(moves, str):
+                raise self.fail(f"{field}.moves", f"expected a string of move letters, got {moves!r}")
+            moves = moves.replace(" ", "").upper()
+            for i, letter in enumerate(moves):
+                if letter not in LETTERS:
+                    raise self.fail(
+                        f"{field}.moves",
+                        f"bad move letter {letter!r} at position {i + 1} (use U, L, S, R, D)",
+                    )
+            loop = self.boolean(value.get("loop", False), f"{field}.loop")
+            return ScriptMotion(moves=moves, loop=loop)
+        if kind == "ahead":
+            self.unknown_keys(value, _AHEAD_KEYS, field)
+            if "direction" not in value:
+                raise self.fail(f"{field}.direction", "missing (up, left, right or down)")
+            return AheadMotion(
+                direction=self.direction(value["direction"], f"{field}.direction"),
+                period=self.integer(value.get("period", 1), f"{field}.period", minimum=1),
+                phase=self.integer(value.get("phase", 0), f"{field}.phase", minimum=0),
+                yields=self.boolean(value.get("yields", False), f"{field}.yields"),
+                respawn=self.boolean(value.get("respawn", False), f"{field}.respawn"),
+            )
+        raise self.fail(f"{field}.type", f"expected 'script' or 'ahead', got {kind!r}")
+
+    def scenario(self, doc: Any, content_hash: str, default_name: str) -> Scenario:
+        if not isinstance(doc, dict):
+            raise ScenarioError(f"{self.source}: expected a YAML mapping at the top level")
+        self.unknown_keys(doc, _TOP_KEYS, "")
+        for required in ("map", "waypoints"):
+            if required not in doc:
+                raise self.fail(required, "missing")
+        if "robot" in doc and "starts" in doc:
+            raise self.fail("starts", "give either 'robot' (one start) or 'starts', not both")
+        if "robot" not in doc and "starts" not in doc:
+            raise self.fail("robot", "missing (the robot's start cell [x, y])")
+        name = doc.get("name", default_name)
+        if not isinstance(name, str) or not name:
+            raise self.fail("name", f"expected a non-empty string, got {name!r}")
+        description = doc.get("description", "")
+        if not isinstance(description, str):
+            raise self.fail("description", f"expected a string, got {description!r}")
+        obstacles = self.obstacles(doc["map"])
+
+        if "robot" in doc:
+            starts = (self.free_cell(doc["robot"], "robot", obstacles),)
+        else:
+            raw_starts = doc["starts"]
+            if not isinstance(raw_starts, list) or not raw_starts:
+                raise self.fail("starts", "expected a non-empty list of cells [x, y]")
+            starts = tuple(
+                self.free_cell(cell, f"starts[{i}]", obstacles) for i, cell in enumerate(raw_starts)
+            )
+            if len(set(starts)) != len(starts):
+                raise self.fail("starts", "the same cell is listed twice")
+
+        raw_waypoints = doc["waypoints"]
+        if not isinstance(raw_waypoints, list) or not raw_waypoints:
+            raise self.fail("waypoints", "expected a non-empty list of cells [x, y]")
+        waypoints = tuple(
+            self.free_cell(cell, f"waypoints[{i}]", obstacles)
+            for i, cell in enumerate(raw_waypoints)
+        )
+        for i, start in enumerate(starts):
+            if start == waypoints[0]:
+                field = "robot" if "robot" in doc else f"starts[{i}]"
+                raise self.fail(field, f"cell [{start[0]}, {start[1]}] is the first waypoint")
+
+        commands_raw = doc.get("commands", list(COMMANDS))
+        if not isinstance(commands_raw, list) or not commands_raw:
+            raise self.fail("commands", "expected a non-empty list of commands")
+        for i, command in enumerate(commands_raw):
+            if command not in COMMANDS:
+                raise self.fail(
+                    f"commands[{i}]", f"unknown command {command!r} (use {', '.join(COMMANDS)})"
+                )
+        if "stop" not in commands_raw:
+            raise self.fail("commands", "must include 'stop'")
+        commands = tuple(c for c in COMMANDS if c in commands_raw)
+
+        edges_raw = doc.get("open_edges", [])
+        if not isinstance(edges_raw, list):
+            raise self.fail("open_edges", "expected a list of edges (top, bottom, left, right)")
+        for i, edge in enumerate(edges_raw):
+            if edge not in EDGES:
+                raise self.fail(f"open_edges[{i}]", f"unknown edge {edge!r} (use {', '.join(EDGES)})")
+        horizon = self.integer(doc.get("horizon", 200), "horizon", minimum=1)
+
+        agents_raw = doc.get("agents", []) or []
+        if not isinstance(agents_raw, list):
+            raise self.fail("agents", "expected a list of agents")
+        agents = []
+        taken: dict[Position, str] = {}
+        for i, entry in enumerate(agents_raw):
+            field = f"agents[{i}]"
+            if not isinstance(entry, dict):
+                raise self.fail(field, "expected a mapping with 'start' and 'motion'")
+            self.unknown_keys(entry, _AGENT_KEYS, field)
+            agent_name = entry.get("name", f"agent{i + 1}")
+            if not isinstance(agent_name, str) or not agent_name:
+                raise self.fail(f"{field}.name", f"expected a non-empty string, got {agent_name!r}")
+            if "start" not in entry:
+                raise self.fail(f"{field}.start", "missing")
+            if "motion" not in entry:
+                raise self.fail(f"{field}.motion", "missing")
+            start = self.free_cell(entry["start"], f"{field}.start", obstacles)
+            if start in taken:
+                raise self.fail(
+                    f"{field}.start",
+                    f"cell [{start[0]}, {start[1]}] already holds agent {taken[start]!r}",
+                )
+            if start == starts[0]:
+                raise self.fail(f"{field}.start", f"cell [{start[0]}, {start[1]}] is the robot's start")
+            taken[start] = agent_name
+            agents.append(AgentSpec(agent_name, start, self.motion(entry["motion"], f"{field}.motion")))
+
+        scenario = Scenario(
+            name=name,
+            description=description.strip(),
+            obstacles=obstacles,
+            starts=starts,
+            waypoints=waypoints,
+            agents=tuple(agents),
+            commands=commands,
+            open_edges=frozenset(edges_raw),
+            horizon=horizon,
+            source=self.source,
+            content_hash=content_hash,
+        )
+        self.check_scripts(scenario)
+        return scenario
+
+    def check_scripts(self, scenario: Scenario) -> None:
+        """Scripted agents must stay on free cells for the whole horizon."""
+        for i, spec in enumerate(scenario.agents):
+            if spec.motion.kind != "script":
+                continue
+            x, y = spec.start
+            moves = spec.motion.moves
+            for tick in range(scenario.horizon):
+                if not moves or (tick >= len(moves) and not spec.motion.loop):
+                    break
+                letter = moves[tick % len(moves)]
+                dx, dy = DELTAS[LETTERS[letter]]
+                x, y = x + dx, y + dy
+                if not scenario.in_bounds((x, y)):
+                    raise self.fail(
+                        f"agents[{i}].motion.moves",
+                        f"move {letter!r} at tick {tick} takes agent {spec.name!r} off the map to [{x}, {y}]",
+                    )
+                if scenario.obstacles[y, x]:
+                    raise self.fail(
+                        f"agents[{i}].motion.moves",
+                        f"move {letter!r} at tick {tick} takes agent {spec.name!r} into the obstacle at [{x}, {y}]",
+                    )

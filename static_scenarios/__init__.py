@@ -1,0 +1,1 @@
+"""Bundled scenario files (YAML); see docs/scenarios.md."""

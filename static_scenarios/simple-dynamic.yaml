@@ -1,0 +1,26 @@
+name: simple-dynamic
+description: "3x8 corridor (paper Fig. 2a): agents move up at different speeds; reach the top middle cell."
+map: |
+  ...
+  ...
+  ...
+  ...
+  ...
+  ...
+  ...
+  ...
+starts: [[1, 0], [0, 0], [2, 0], [0, 1], [2, 1]]
+waypoints: [[1, 7]]
+commands: [up, left, stop, right]
+open_edges: [top, bottom]
+horizon: 30
+agents:
+  - name: slow
+    start: [1, 2]
+    motion: {type: ahead, direction: up, period: 3, respawn: true}
+  - name: fast
+    start: [0, 4]
+    motion: {type: ahead, direction: up, period: 1, respawn: true}
+  - name: medium
+    start: [2, 5]
+    motion: {type: ahead, direction: up, period: 2, phase: 1, respawn: true}
