@@ -1,0 +1,313 @@
+"""Evaluation of a policy by rollouts (DESIGN §5; paper section 3.5, Figs. 8, 10, 11).
+
+A *policy* is anything with ``act(world) -> str``: a :class:`learch.learner.Learch` model, the
+behaviour-cloning baseline, the scripted demonstrator. Everything here is deterministic: the
+world is, and so are the policies we evaluate, so an episode is fixed by its scenario, start
+and policy.
+
+Per episode (:class:`Episode`):
+
+* ``success``: the last waypoint was reached within ``max_ticks`` (default: the scenario's
+  horizon); ``ticks``: ticks taken (the tick of success, or ``max_ticks``).
+* ``collisions``: as counted by :func:`learch.world.step` (entering an agent's cell or swapping
+  cells with it).
+* ``stuck`` (the "freezing robot" of paper Fig. 10): at some point the robot made no progress
+  for ``stuck_ticks`` consecutive ticks. *Progress* at a tick is reaching a new waypoint, or
+  coming closer to the active waypoint than ever before in this episode. Distance is geodesic
+  (breadth-first over the static map, 4-neighbour), so a detour around a wall is progress as
+  soon as it gets closer along the way; waiting for an agent to pass is not progress.
+* ``direction_changes`` (smoothness, paper Fig. 8): the number of times a move differs from the
+  previous *move*. Stops are skipped: they neither count as a change nor reset the direction,
+  so ``up, stop, up`` has 0 changes and ``up, stop, right`` has 1; a reversal (``up, down``)
+  is one change. ``stops`` counts the stop commands separately (before success).
+* ``waypoints_reached``: how many of the scenario's ordered waypoints were reached.
+
+:func:`evaluate` runs episodes over starts and aggregates them into a :class:`Summary` of
+per-episode means and rates. :func:`first_command_agreement` measures how often a policy's
+command equals a demonstration's on the demonstration's own worlds (DESIGN §5; the paper's
+"mismatches", e.g. 1 of 142).
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import math
+from typing import Iterable, Protocol, Sequence
+
+import numpy as np
+
+from learch.scenario import Scenario
+from learch.world import Position, World, initial_world, rollout, step, valid_commands
+
+DEFAULT_STUCK_TICKS = 10
+"""Ticks without progress after which an episode counts as stuck."""
+
+
+class Policy(Protocol):
+    def act(self, world: World) -> str: ...
+
+
+class PolicyError(RuntimeError):
+    """A policy returned a command it may not take: a bug in the policy, not a user mistake."""
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Episode:
+    """One rollout of a policy from one start; :meth:`worlds` replays it exactly."""
+
+    scenario: Scenario = dataclasses.field(repr=False)
+    start: Position
+    commands: tuple[str, ...]
+    """The policy's commands, one per tick, from tick 0."""
+    success: bool
+    ticks: int
+    collisions: int
+    stuck: bool
+    longest_stall: int
+    """The longest run of consecutive ticks without progress."""
+    direction_changes: int
+    stops: int
+    waypoints_reached: int
+
+    def worlds(self) -> list[World]:
+        """Every world of the episode, ``len(commands) + 1`` of them."""
+        return rollout(initial_world(self.scenario, self.start), self.commands)
+
+    def to_dict(self) -> dict:
+        return {
+            "scenario": self.scenario.name,
+            "start": list(self.start),
+            "commands": list(self.commands),
+            "success": self.success,
+            "ticks": self.ticks,
+            "collisions": self.collisions,
+            "stuck": self.stuck,
+            "longest_stall": self.longest_stall,
+            "direction_changes": self.direction_changes,
+            "stops": self.stops,
+            "waypoints_reached": self.waypoints_reached,
+        }
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Summary:
+    """Episodes of one policy on one scenario, with per-episode means and rates."""
+
+    scenario: Scenario = dataclasses.field(repr=False)
+    episodes: tuple[Episode, ...]
+
+    def _mean(self, field: str) -> float:
+        if not self.episodes:
+            return math.nan
+        return float(np.mean([float(getattr(e, field)) for e in self.episodes]))
+
+    @property
+    def n_episodes(self) -> int:
+        return len(self.episodes)
+
+    @property
+    def success_rate(self) -> float:
+        return self._mean("success")
+
+    @property
+    def stuck_rate(self) -> float:
+        return self._mean("stuck")
+
+    @property
+    def collisions(self) -> float:
+        return self._mean("collisions")
+
+    @property
+    def direction_changes(self) -> float:
+        return self._mean("direction_changes")
+
+    @property
+    def stops(self) -> float:
+        return self._mean("stops")
+
+    @property
+    def ticks(self) -> float:
+        return self._mean("ticks")
+
+    @property
+    def waypoints(self) -> float:
+        """Mean number of waypoints reached."""
+        return self._mean("waypoints_reached")
+
+    def to_dict(self) -> dict:
+        """The aggregate figures, JSON-ready (the episodes themselves are left out)."""
+        return {
+            "scenario": self.scenario.name,
+            "episodes": self.n_episodes,
+            "success_rate": self.success_rate,
+            "collisions": self.collisions,
+            "direction_changes": self.direction_changes,
+            "stuck_rate": self.stuck_rate,
+            "ticks": self.ticks,
+            "waypoints": self.waypoints,
+            "stops": self.stops,
+        }
+
+
+@dataclasses.dataclass(frozen=True)
+class Agreement:
+    """First-command agreement of a policy with demonstrations on their own worlds."""
+
+    agreed: int
+    total: int
+
+    @property
+    def mismatches(self) -> int:
+        return self.total - self.agreed
+
+    @property
+    def rate(self) -> float:
+        return self.agreed / self.total if self.total else math.nan
+
+
+# --------------------------------------------------------------------------------------------
+
+
+def geodesic_distances(scenario: Scenario, target: Position) -> np.ndarray:
+    """Steps from every cell to ``target`` over free cells, shape (H, W), ``inf`` if unreachable."""
+    distances = np.full((scenario.height, scenario.width), np.inf)
+    distances[target[1], target[0]] = 0.0
+    queue = collections.deque([target])
+    while queue:
+        x, y = queue.popleft()
+        here = distances[y, x]
+        for dx, dy in ((0, 1), (-1, 0), (1, 0), (0, -1)):
+            nx, ny = x + dx, y + dy
+            if scenario.is_free((nx, ny)) and distances[ny, nx] == np.inf:
+                distances[ny, nx] = here + 1.0
+                queue.append((nx, ny))
+    return distances
+
+
+def count_direction_changes(commands: Iterable[str]) -> int:
+    """Changes between consecutive moves, stops skipped (see the module docstring)."""
+    changes = 0
+    previous = None
+    for command in commands:
+        if command == "stop":
+            continue
+        if previous is not None and command != previous:
+            changes += 1
+        previous = command
+    return changes
+
+
+def policy_name(policy: object) -> str:
+    return getattr(policy, "name", None) or type(policy).__name__
+
+
+def rollout_policy(policy: Policy, scenario: Scenario, start: Position | None = None,
+                   max_ticks: int | None = None,
+                   stuck_ticks: int = DEFAULT_STUCK_TICKS) -> Episode:
+    """Let ``policy`` drive from ``start`` until success or ``max_ticks`` (default: horizon).
+
+    Raises :class:`PolicyError` when the policy returns a command that is not valid.
+    """
+    if stuck_ticks < 1:
+        raise ValueError(f"stuck_ticks must be at least 1, got {stuck_ticks}")
+    limit = scenario.horizon if max_ticks is None else int(max_ticks)
+    world = initial_world(scenario, start)
+    first = world.robot
+    distances = [geodesic_distances(scenario, w) for w in scenario.waypoints]
+
+    def distance(w: World) -> float:
+        if w.done:
+            return 0.0
+        return float(distances[w.waypoint_index][w.robot[1], w.robot[0]])
+
+    commands: list[str] = []
+    best = distance(world)
+    stall = longest = 0
+    stops = 0
+    while not world.done and world.tick < limit:
+        command = policy.act(world)
+        valid = valid_commands(world)
+        if command not in valid:
+            raise PolicyError(
+                f"policy {policy_name(policy)} returned {command!r} at tick {world.tick} "
+                f"(robot at {world.robot}; valid: {', '.join(valid)})"
+            )
+        after = step(world, command)
+        commands.append(command)
+        stops += command == "stop"
+        if after.waypoint_index > world.waypoint_index:
+            best = distance(after)
+            stall = 0
+        elif distance(after) < best:
+            best = distance(after)
+            stall = 0
+        else:
+            stall += 1
+            longest = max(longest, stall)
+        world = after
+    return Episode(
+        scenario=scenario,
+        start=first,
+        commands=tuple(commands),
+        success=world.done,
+        ticks=world.tick,
+        collisions=world.collisions,
+        stuck=longest >= stuck_ticks,
+        longest_stall=longest,
+        direction_changes=count_direction_changes(commands),
+        stops=stops,
+        waypoints_reached=world.waypoint_index,
+    )
+
+
+def episode_starts(scenario: Scenario, starts: Sequence[Position] | None = None,
+                   episodes: int | None = None, seed: int = 0) -> list[Position]:
+    """The start of each episode: ``starts`` (default: the scenario's) cycled from ``seed``.
+
+    ``episodes`` defaults to one per start. Episode ``i`` starts at
+    ``starts[(seed + i) % len(starts)]``: the seed only rotates the cycle, since worlds and the
+    policies evaluated here are deterministic.
+    """
+    pool = [tuple(s) for s in (scenario.starts if starts is None else starts)]
+    if not pool:
+        raise ValueError("no starts to evaluate from")
+    count = len(pool) if episodes is None else int(episodes)
+    if count < 1:
+        raise ValueError(f"episodes must be at least 1, got {count}")
+    return [pool[(seed + i) % len(pool)] for i in range(count)]
+
+
+def evaluate(policy: Policy, scenario: Scenario, starts: Sequence[Position] | None = None,
+             episodes: int | None = None, seed: int = 0, max_ticks: int | None = None,
+             stuck_ticks: int = DEFAULT_STUCK_TICKS) -> Summary:
+    """Roll ``policy`` out from each start of :func:`episode_starts` and aggregate."""
+    runs = tuple(
+        rollout_policy(policy, scenario, start, max_ticks=max_ticks, stuck_ticks=stuck_ticks)
+        for start in episode_starts(scenario, starts, episodes, seed)
+    )
+    return Summary(scenario=scenario, episodes=runs)
+
+
+def first_command_agreement(policy: Policy, demonstrations: Iterable) -> Agreement:
+    """How often ``policy.act`` equals the demonstrated command on the demonstrated worlds.
+
+    Only the demonstrated stretch counts (``instances_from`` onwards, see
+    :class:`learch.demos.Demonstration`); worlds after the last waypoint are skipped.
+    """
+    agreed = total = 0
+    for demo in demonstrations:
+        worlds = demo.worlds()
+        for t in range(demo.instances_from, len(demo.commands)):
+            if worlds[t].done:
+                break
+            total += 1
+            agreed += policy.act(worlds[t]) == demo.commands[t]
+    return Agreement(agreed=agreed, total=total)
+
+
+__all__ = [
+    "Agreement", "DEFAULT_STUCK_TICKS", "Episode", "PolicyError", "Summary",
+    "count_direction_changes", "episode_starts", "evaluate", "first_command_agreement",
+    "geodesic_distances", "policy_name", "rollout_policy",
+]

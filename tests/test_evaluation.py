@@ -1,0 +1,279 @@
+"""Evaluation metrics on hand-made worlds and policies whose answers are known (DESIGN §5)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from learch.demos import Demonstration
+from learch.evaluation import (
+    Episode,
+    PolicyError,
+    count_direction_changes,
+    episode_starts,
+    evaluate,
+    first_command_agreement,
+    geodesic_distances,
+    rollout_policy,
+)
+from learch.scenario import parse_scenario
+from learch.world import valid_commands
+
+OPEN_ROOM = """
+name: room
+map: |
+  ......
+  ......
+  ......
+  ......
+  ......
+  ......
+starts: [[0, 0], [5, 0]]
+waypoints: [[5, 5]]
+horizon: 30
+"""
+
+# An agent walks down column 2 and back up again, forever; the robot's path along row 1 meets it.
+CROSSING = """
+name: crossing
+map: |
+  .....
+  .....
+  .....
+robot: [0, 1]
+waypoints: [[4, 1]]
+horizon: 20
+agents:
+  - name: walker
+    start: [2, 2]
+    motion: {type: script, moves: "DSUS", loop: true}
+"""
+
+WALL = """
+name: wall
+map: |
+  .....
+  .###.
+  .....
+robot: [2, 0]
+waypoints: [[2, 2]]
+horizon: 40
+"""
+
+
+class Script:
+    """A policy replaying a command list, then stopping."""
+
+    def __init__(self, commands):
+        self.commands = list(commands)
+
+    def act(self, world):
+        if world.tick < len(self.commands):
+            return self.commands[world.tick]
+        return "stop"
+
+
+class AlwaysStop:
+    def act(self, world):
+        return "stop"
+
+
+class Greedy:
+    """Up while possible, then right: reaches [5, 5] from any start of the open room."""
+
+    def act(self, world):
+        valid = valid_commands(world)
+        target = world.active_waypoint
+        if target[1] > world.robot[1] and "up" in valid:
+            return "up"
+        if target[0] > world.robot[0]:
+            return "right"
+        return "left"
+
+
+@pytest.fixture
+def room():
+    return parse_scenario(OPEN_ROOM)
+
+
+def test_always_stop_is_stuck_and_fails(room):
+    episode = rollout_policy(AlwaysStop(), room, stuck_ticks=10)
+    assert not episode.success
+    assert episode.stuck
+    assert episode.ticks == room.horizon
+    assert episode.longest_stall == room.horizon
+    assert episode.stops == room.horizon
+    assert episode.direction_changes == 0
+    assert episode.waypoints_reached == 0
+
+
+def test_straight_path_succeeds_without_turns_beyond_the_corner(room):
+    episode = rollout_policy(Greedy(), room)
+    assert episode.success
+    assert episode.ticks == 10
+    assert episode.commands == ("up",) * 5 + ("right",) * 5
+    assert episode.direction_changes == 1
+    assert not episode.stuck
+    assert episode.collisions == 0
+    assert episode.waypoints_reached == 1
+
+
+def test_zig_zag_direction_changes_counted_by_hand(room):
+    # up right up right ... : 9 changes over 10 moves; the stop in the middle changes nothing.
+    commands = ["up", "right", "up", "right", "stop", "up", "right", "up", "right", "up", "right"]
+    episode = rollout_policy(Script(commands), room)
+    assert episode.success
+    assert episode.commands == tuple(commands)
+    assert episode.direction_changes == 9
+    assert episode.stops == 1
+
+
+@pytest.mark.parametrize(
+    ("commands", "changes"),
+    [
+        ([], 0),
+        (["stop", "stop"], 0),
+        (["up", "up", "up"], 0),
+        (["up", "stop", "up"], 0),
+        (["up", "stop", "right"], 1),
+        (["up", "down", "up"], 2),
+        (["left", "left", "up", "stop", "stop", "up", "right"], 2),
+    ],
+)
+def test_count_direction_changes(commands, changes):
+    assert count_direction_changes(commands) == changes
+
+
+def test_stall_shorter_than_k_is_not_stuck(room):
+    # Five stops, then the straight path: a stall of 5 ticks.
+    commands = ["stop"] * 5 + ["up"] * 5 + ["right"] * 5
+    assert rollout_policy(Script(commands), room, stuck_ticks=6).stuck is False
+    episode = rollout_policy(Script(commands), room, stuck_ticks=5)
+    assert episode.stuck and episode.success and episode.longest_stall == 5
+
+
+def test_moving_away_and_back_is_no_progress(room):
+    # From [0, 0]: up, down, up, down ... never closer than after the first up.
+    episode = rollout_policy(Script(["up", "down"] * 15), room, stuck_ticks=10)
+    assert not episode.success
+    assert episode.stuck
+    assert episode.longest_stall == 29
+    assert episode.direction_changes == 29
+
+
+def test_detour_around_a_wall_is_progress():
+    wall = parse_scenario(WALL)
+    assert geodesic_distances(wall, (2, 2))[0, 2] == 6  # around the wall, not 2
+    # Left, left, up, up, right, right: Manhattan distance grows first, geodesic falls.
+    episode = rollout_policy(Script(["left", "left", "up", "up", "right", "right"]), wall,
+                             stuck_ticks=1)
+    assert episode.success
+    assert not episode.stuck
+    assert episode.longest_stall == 0
+
+
+def test_collisions_counted_through_the_rollout():
+    crossing = parse_scenario(CROSSING)
+    # The walker is at [2, 1] at ticks 1-2 and at [2, 2] at ticks 3-4, and so on.
+    straight = rollout_policy(Script(["right"] * 4), crossing)
+    assert straight.success
+    assert straight.collisions == 1  # robot enters [2, 1] at tick 2 while the walker is there
+    waiting = rollout_policy(Script(["right", "stop", "stop", "right", "right", "right"]), crossing)
+    assert waiting.success
+    assert waiting.collisions == 0
+    # Standing in the walker's way: it steps onto the robot every four ticks.
+    blocked = rollout_policy(Script(["right", "right"] + ["stop"] * 18), crossing)
+    assert blocked.collisions > 1
+    assert blocked.collisions == blocked.worlds()[-1].collisions
+
+
+def test_episode_replays_exactly(room):
+    episode = rollout_policy(Greedy(), room, start=(5, 0))
+    worlds = episode.worlds()
+    assert len(worlds) == len(episode.commands) + 1
+    assert worlds[0].robot == (5, 0)
+    assert worlds[-1].done
+    assert worlds[-1].tick == episode.ticks
+
+
+def test_max_ticks_cuts_the_episode(room):
+    episode = rollout_policy(Greedy(), room, max_ticks=4)
+    assert episode.ticks == 4 and not episode.success and len(episode.commands) == 4
+
+
+def test_invalid_command_is_a_policy_error(room):
+    with pytest.raises(PolicyError, match=r"returned 'left' at tick 0 .*valid: up, stop, right"):
+        rollout_policy(Script(["left"]), room)
+    with pytest.raises(PolicyError, match="'jump'"):
+        rollout_policy(Script(["jump"]), room)
+
+
+def test_evaluate_aggregates_means_and_rates(room):
+    summary = evaluate(Greedy(), room)
+    assert summary.n_episodes == 2
+    assert [e.start for e in summary.episodes] == [(0, 0), (5, 0)]
+    # From [0, 0]: 10 ticks, 1 turn. From [5, 0]: 5 ups, 0 turns.
+    assert summary.success_rate == 1.0
+    assert summary.ticks == pytest.approx((10 + 5) / 2)
+    assert summary.direction_changes == pytest.approx(0.5)
+    assert summary.stuck_rate == 0.0
+    assert summary.waypoints == 1.0
+    stop = evaluate(AlwaysStop(), room, episodes=3)
+    assert stop.success_rate == 0.0 and stop.stuck_rate == 1.0 and stop.n_episodes == 3
+    data = summary.to_dict()
+    for key in ("scenario", "episodes", "success_rate", "collisions", "direction_changes",
+                "stuck_rate", "ticks", "waypoints"):
+        assert key in data
+
+
+def test_mixed_summary_rates(room):
+    class StopOnTheRight:
+        def act(self, world):
+            return "stop" if world.robot[0] == 5 and world.robot[1] == 0 else Greedy().act(world)
+
+    summary = evaluate(StopOnTheRight(), room)
+    assert summary.success_rate == 0.5
+    assert summary.stuck_rate == 0.5
+    assert summary.ticks == pytest.approx((10 + room.horizon) / 2)
+
+
+def test_episode_starts_cycle_and_explicit(room):
+    assert episode_starts(room, episodes=5) == [(0, 0), (5, 0), (0, 0), (5, 0), (0, 0)]
+    assert episode_starts(room, episodes=2, seed=1) == [(5, 0), (0, 0)]
+    assert episode_starts(room, starts=[(3, 3)], episodes=2) == [(3, 3), (3, 3)]
+    summary = evaluate(Greedy(), room, starts=[(2, 4)])
+    assert summary.episodes[0].start == (2, 4)
+    assert summary.ticks == 4
+    with pytest.raises(ValueError):
+        episode_starts(room, episodes=0)
+
+
+def test_first_command_agreement(room):
+    demo = Demonstration(scenario=room, start=(0, 0), commands=("up",) * 5 + ("right",) * 5)
+    agreement = first_command_agreement(Greedy(), [demo])
+    assert (agreement.agreed, agreement.total) == (10, 10)
+    assert agreement.rate == 1.0
+    other = Demonstration(scenario=room, start=(0, 0), commands=("right",) * 5 + ("up",) * 5)
+    agreement = first_command_agreement(Greedy(), [demo, other])
+    # On `other` Greedy says up everywhere: wrong on the first five worlds, right on the rest.
+    assert agreement.total == 20
+    assert agreement.agreed == 15
+    assert agreement.mismatches == 5
+    assert math.isnan(first_command_agreement(Greedy(), []).rate)
+
+
+def test_first_command_agreement_counts_only_the_demonstrated_stretch(room):
+    correction = Demonstration(scenario=room, start=(0, 0),
+                               commands=("right",) * 5 + ("up",) * 5, instances_from=5)
+    agreement = first_command_agreement(Greedy(), [correction])
+    assert (agreement.agreed, agreement.total) == (5, 5)
+
+
+def test_episode_to_dict_is_json_ready(room):
+    import json
+
+    episode = rollout_policy(Greedy(), room)
+    assert isinstance(episode, Episode)
+    data = json.loads(json.dumps(episode.to_dict()))
+    assert data["success"] is True and data["commands"][0] == "up"
