@@ -235,7 +235,11 @@ class _Parser:
         return value
 
     def obstacles(self, value: Any) -> np.ndarray:
-        if not isinstance(value, str) or not value.strip():
+        if value is not None and not isinstance(value, str):
+            raise self.fail(
+                "map", f"expected a block of text rows ('map: |'), got {type(value).__name__}"
+            )
+        if not value or not value.strip():
             raise self.fail("map", "empty map: expected rows of '.' (free) and '#' (obstacle)")
         rows = [row.strip() for row in value.strip("\n").splitlines()]
         if any(not row for row in rows):
@@ -328,6 +332,12 @@ class _Parser:
             self.free_cell(cell, f"waypoints[{i}]", obstacles)
             for i, cell in enumerate(raw_waypoints)
         )
+        for i in range(1, len(waypoints)):
+            if waypoints[i] == waypoints[i - 1]:
+                raise self.fail(
+                    f"waypoints[{i}]",
+                    f"cell [{waypoints[i][0]}, {waypoints[i][1]}] repeats the waypoint before it",
+                )
         for i, start in enumerate(starts):
             if start == waypoints[0]:
                 field = "robot" if "robot" in doc else f"starts[{i}]"
@@ -376,8 +386,10 @@ class _Parser:
                     f"{field}.start",
                     f"cell [{start[0]}, {start[1]}] already holds agent {taken[start]!r}",
                 )
-            if start == starts[0]:
-                raise self.fail(f"{field}.start", f"cell [{start[0]}, {start[1]}] is the robot's start")
+            if start in starts:
+                raise self.fail(
+                    f"{field}.start", f"cell [{start[0]}, {start[1]}] is a start of the robot"
+                )
             taken[start] = agent_name
             agents.append(AgentSpec(agent_name, start, self.motion(entry["motion"], f"{field}.motion")))
 
@@ -398,10 +410,13 @@ class _Parser:
         return scenario
 
     def check_scripts(self, scenario: Scenario) -> None:
-        """Scripted agents must stay on free cells for the whole horizon."""
+        """Scripted agents must stay on free cells for the whole horizon, never two on one cell
+        and never two swapping cells (the paper's agents avoid each other)."""
+        tracks: dict[int, list[Position]] = {}
         for i, spec in enumerate(scenario.agents):
             if spec.motion.kind != "script":
                 continue
+            tracks[i] = track = [spec.start]
             x, y = spec.start
             moves = spec.motion.moves
             for tick in range(scenario.horizon):
@@ -420,3 +435,30 @@ class _Parser:
                         f"agents[{i}].motion.moves",
                         f"move {letter!r} at tick {tick} takes agent {spec.name!r} into the obstacle at [{x}, {y}]",
                     )
+                track.append((x, y))
+        self.check_meetings(scenario, tracks)
+
+    def check_meetings(self, scenario: Scenario, tracks: dict[int, list[Position]]) -> None:
+        """No two scripted agents on one cell, or swapping cells, at any tick of the horizon."""
+        indices = sorted(tracks)
+
+        def at(i: int, tick: int) -> Position:
+            track = tracks[i]
+            return track[min(tick, len(track) - 1)]  # a finished script stays put
+
+        for tick in range(scenario.horizon + 1):
+            for a_pos, i in enumerate(indices):
+                for j in indices[a_pos + 1:]:
+                    pi, pj = at(i, tick), at(j, tick)
+                    names = f"agents {scenario.agents[i].name!r} and {scenario.agents[j].name!r}"
+                    if pi == pj:
+                        raise self.fail(
+                            f"agents[{j}].motion.moves",
+                            f"{names} both stand on [{pi[0]}, {pi[1]}] at tick {tick}",
+                        )
+                    if tick > 0 and pi == at(j, tick - 1) and pj == at(i, tick - 1):
+                        raise self.fail(
+                            f"agents[{j}].motion.moves",
+                            f"{names} swap cells [{pj[0]}, {pj[1]}] and [{pi[0]}, {pi[1]}] "
+                            f"during tick {tick - 1}",
+                        )

@@ -22,6 +22,8 @@ from __future__ import annotations
 import dataclasses
 from typing import TYPE_CHECKING
 
+from learch.errors import UserError
+
 if TYPE_CHECKING:  # pragma: no cover
     from learch.scenario import Scenario
 
@@ -151,11 +153,33 @@ class InvalidCommand(ValueError):
     """A command the robot may not take in this world."""
 
 
+class InvalidStart(UserError):
+    """A robot start that is off the map, in a static obstacle or on an agent's start."""
+
+
 def initial_world(scenario: "Scenario", start: Position | None = None) -> World:
-    """The world at tick 0 with the robot at ``start`` (default: the scenario's first start)."""
-    robot = scenario.starts[0] if start is None else tuple(start)
-    if robot not in scenario.starts and not scenario.is_free(robot):
-        raise ValueError(f"start {robot} is not a free cell of scenario {scenario.name!r}")
+    """The world at tick 0 with the robot at ``start`` (default: the scenario's first start).
+
+    ``start`` may be any free cell that no agent starts on, not only one of ``scenario.starts``;
+    otherwise :class:`InvalidStart` (a :class:`~learch.errors.UserError`) is raised.
+    """
+    if start is None:
+        robot = scenario.starts[0]
+    else:
+        robot = tuple(int(v) for v in start)
+        if len(robot) != 2:
+            raise InvalidStart(f"{scenario.source}: start: expected a cell [x, y], got {start!r}")
+        where = f"{scenario.source}: start: cell [{robot[0]}, {robot[1]}]"
+        if not scenario.in_bounds(robot):
+            raise InvalidStart(
+                f"{where} is off the map (x in 0..{scenario.width - 1}, "
+                f"y in 0..{scenario.height - 1})"
+            )
+        if not scenario.is_free(robot):
+            raise InvalidStart(f"{where} is a static obstacle")
+        for spec in scenario.agents:
+            if spec.start == robot:
+                raise InvalidStart(f"{where} holds agent {spec.name!r} at tick 0")
     positions = tuple(spec.start for spec in scenario.agents)
     waypoint_index = _advance_waypoints(scenario, robot, 0)
     agents = _with_next_moves(scenario, 0, positions, robot)
