@@ -1,0 +1,287 @@
+"""Drawing a :class:`learch.world.World` as an RGB image (DESIGN §1 and §6).
+
+A pure function of the world: the same world always gives the same pixels, and nothing here
+knows of viser, so it is unit-tested by reading pixel colours at known cells. What is drawn:
+
+* a header band: the title, the scenario, the tick (``tick t/horizon``), the active waypoint,
+  the collision count, and ``COLLISION`` / ``DONE`` / ``TIME UP`` flags;
+* the grid: free cells, static obstacles, grid lines;
+* waypoints numbered in order: reached ones grey, the active one gold, later ones green;
+* moving agents as triangles pointing to their next move, squares when they stay;
+* the robot as a cyan disc, with a red ring on a tick where it collided;
+* the 5x5 perception window (DESIGN §2) outlined in blue;
+* an arrow from the robot toward the active waypoint when that lies outside the window;
+* optionally the robot's trail (its earlier cells) as small dots.
+
+Pixel geometry lives in :class:`Layout`: cell ``(x, y)`` (``y`` counted from the bottom) is the
+square ``layout.cell_box((x, y))``; row ``y = 0`` is drawn at the bottom of the image.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from typing import Iterable, Sequence
+
+import numpy as np
+from PIL import Image, ImageDraw, ImageFont
+
+from learch.world import DELTAS, Position, World
+
+BACKGROUND = (255, 255, 255)
+FREE = (246, 246, 242)
+GRID_LINE = (214, 214, 208)
+OBSTACLE = (58, 60, 72)
+WAYPOINT_FUTURE = (150, 210, 150)
+WAYPOINT_ACTIVE = (255, 190, 0)
+WAYPOINT_REACHED = (205, 205, 205)
+AGENT = (232, 96, 44)
+ROBOT = (0, 200, 225)
+"""Cyan."""
+WINDOW = (40, 100, 255)
+ARROW = (200, 0, 190)
+COLLISION = (225, 0, 0)
+TRAIL = (120, 170, 190)
+HEADER = (36, 38, 48)
+HEADER_TEXT = (240, 240, 240)
+FLAG_DONE = (90, 220, 110)
+
+WINDOW_RADIUS = 2
+"""The perception window is (2r + 1) x (2r + 1) = 5x5 cells centred on the robot."""
+MIN_WIDTH = 300
+"""Narrow worlds (the 3x8 corridor) are centred on a canvas this wide, to fit the header."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Layout:
+    """Where each cell of a ``width`` x ``height`` world lands in the image."""
+
+    width: int
+    height: int
+    cell: int
+    header: int
+    left: int
+    """Pixel column of the map's left edge (the map is centred on narrow worlds)."""
+    image_width: int
+
+    @property
+    def image_height(self) -> int:
+        return self.header + self.height * self.cell
+
+    def cell_box(self, position: Position) -> tuple[int, int, int, int]:
+        """``(x0, y0, x1, y1)`` pixel box of a cell, ``x1``/``y1`` exclusive."""
+        x, y = position
+        x0 = self.left + x * self.cell
+        y0 = self.header + (self.height - 1 - y) * self.cell
+        return (x0, y0, x0 + self.cell, y0 + self.cell)
+
+    def centre(self, position: Position) -> tuple[float, float]:
+        x0, y0, x1, y1 = self.cell_box(position)
+        return ((x0 + x1 - 1) / 2, (y0 + y1 - 1) / 2)
+
+
+def default_cell(width: int, height: int) -> int:
+    """A cell size that makes the map about 560 pixels on its long side (12 to 40)."""
+    return max(12, min(40, 560 // max(width, height)))
+
+
+def layout_for(width: int, height: int, cell: int | None = None) -> Layout:
+    cell = default_cell(width, height) if cell is None else int(cell)
+    header = 2 * _line_height(cell) + 8
+    image_width = max(width * cell, MIN_WIDTH)
+    return Layout(
+        width=width,
+        height=height,
+        cell=cell,
+        header=header,
+        left=(image_width - width * cell) // 2,
+        image_width=image_width,
+    )
+
+
+def _line_height(cell: int) -> int:
+    return 18 if cell >= 16 else 16
+
+
+@functools.lru_cache(maxsize=8)
+def _font(size: int) -> ImageFont.FreeTypeFont | ImageFont.ImageFont:
+    return ImageFont.load_default(size=size)
+
+
+def render_world(
+    world: World,
+    *,
+    cell: int | None = None,
+    title: str = "",
+    window: bool = True,
+    trail: Iterable[Position] = (),
+    note: str = "",
+) -> np.ndarray:
+    """The world as an ``(H, W, 3)`` uint8 RGB array.
+
+    ``title`` starts the header (e.g. the policy's name); ``note`` is appended to its second
+    line (e.g. ``paused``); ``trail`` lists earlier robot cells to mark with dots.
+    """
+    scenario = world.scenario
+    layout = layout_for(scenario.width, scenario.height, cell)
+    image = Image.new("RGB", (layout.image_width, layout.image_height), BACKGROUND)
+    draw = ImageDraw.Draw(image)
+    _draw_header(draw, world, layout, title, note)
+    _draw_grid(draw, world, layout)
+    _draw_waypoints(draw, world, layout)
+    _draw_trail(draw, layout, trail)
+    for agent in world.agents:
+        _draw_agent(draw, layout, agent.position, agent.next_move)
+    _draw_robot(draw, world, layout)
+    if window:
+        _draw_window(draw, world, layout)
+    _draw_goal_arrow(draw, world, layout)
+    return np.asarray(image, dtype=np.uint8).copy()
+
+
+def side_by_side(images: Sequence[np.ndarray], gap: int = 10) -> np.ndarray:
+    """Images next to each other, top-aligned, on a white background."""
+    height = max(image.shape[0] for image in images)
+    width = sum(image.shape[1] for image in images) + gap * (len(images) - 1)
+    canvas = np.full((height, width, 3), 255, dtype=np.uint8)
+    x = 0
+    for image in images:
+        canvas[: image.shape[0], x : x + image.shape[1]] = image
+        x += image.shape[1] + gap
+    return canvas
+
+
+def blank(text: str, width: int = MIN_WIDTH, height: int = 200) -> np.ndarray:
+    """A placeholder image with one line of text (e.g. ``no model yet``)."""
+    image = Image.new("RGB", (width, height), FREE)
+    draw = ImageDraw.Draw(image)
+    draw.text((12, height // 2 - 8), text, fill=OBSTACLE, font=_font(14))
+    return np.asarray(image, dtype=np.uint8).copy()
+
+
+# --------------------------------------------------------------------------------------------
+
+
+def _draw_header(draw: ImageDraw.ImageDraw, world: World, layout: Layout, title: str,
+                 note: str) -> None:
+    scenario = world.scenario
+    draw.rectangle((0, 0, layout.image_width - 1, layout.header - 1), fill=HEADER)
+    line = _line_height(layout.cell)
+    font = _font(13)
+    first = f"{title}  ·  {scenario.name}" if title else scenario.name
+    draw.text((8, 4), first, fill=HEADER_TEXT, font=font)
+    n = len(scenario.waypoints)
+    waypoint = f"waypoint {min(world.waypoint_index + 1, n)}/{n}"
+    second = f"tick {world.tick}/{scenario.horizon}   {waypoint}   collisions {world.collisions}"
+    if note:
+        second += f"   {note}"
+    draw.text((8, 4 + line), second, fill=HEADER_TEXT, font=font)
+    flag, colour = "", HEADER_TEXT
+    if world.collided:
+        flag, colour = "COLLISION", COLLISION
+    elif world.done:
+        flag, colour = "DONE", FLAG_DONE
+    elif world.timed_out:
+        flag, colour = "TIME UP", COLLISION
+    if flag:
+        width = draw.textlength(flag, font=font)
+        draw.text((layout.image_width - 8 - width, 4), flag, fill=colour, font=font)
+
+
+def _draw_grid(draw: ImageDraw.ImageDraw, world: World, layout: Layout) -> None:
+    obstacles = world.scenario.obstacles
+    for y in range(layout.height):
+        for x in range(layout.width):
+            x0, y0, x1, y1 = layout.cell_box((x, y))
+            fill = OBSTACLE if obstacles[y, x] else FREE
+            draw.rectangle((x0, y0, x1 - 1, y1 - 1), fill=fill, outline=GRID_LINE)
+
+
+def _draw_waypoints(draw: ImageDraw.ImageDraw, world: World, layout: Layout) -> None:
+    font = _font(max(9, int(layout.cell * 0.5)))
+    for i, position in enumerate(world.scenario.waypoints):
+        if i < world.waypoint_index:
+            fill = WAYPOINT_REACHED
+        elif i == world.waypoint_index:
+            fill = WAYPOINT_ACTIVE
+        else:
+            fill = WAYPOINT_FUTURE
+        x0, y0, x1, y1 = layout.cell_box(position)
+        draw.rectangle((x0 + 1, y0 + 1, x1 - 2, y1 - 2), fill=fill)
+        cx, cy = layout.centre(position)
+        draw.text((cx, cy), str(i + 1), fill=OBSTACLE, font=font, anchor="mm")
+
+
+def _draw_trail(draw: ImageDraw.ImageDraw, layout: Layout, trail: Iterable[Position]) -> None:
+    r = max(1.5, layout.cell * 0.1)
+    for position in trail:
+        cx, cy = layout.centre(position)
+        draw.ellipse((cx - r, cy - r, cx + r, cy + r), fill=TRAIL)
+
+
+def _draw_agent(draw: ImageDraw.ImageDraw, layout: Layout, position: Position,
+                next_move: str) -> None:
+    cx, cy = layout.centre(position)
+    half = layout.cell * 0.38
+    if next_move == "stop":
+        draw.rectangle((cx - half, cy - half, cx + half, cy + half), fill=AGENT)
+        return
+    dx, dy = DELTAS[next_move]
+    ux, uy = dx, -dy  # image rows grow downwards
+    px, py = -uy, ux  # perpendicular
+    tip = (cx + ux * half * 1.1, cy + uy * half * 1.1)
+    base = (cx - ux * half * 0.9, cy - uy * half * 0.9)
+    left = (base[0] + px * half, base[1] + py * half)
+    right = (base[0] - px * half, base[1] - py * half)
+    draw.polygon((tip, left, right), fill=AGENT)
+
+
+def _draw_robot(draw: ImageDraw.ImageDraw, world: World, layout: Layout) -> None:
+    cx, cy = layout.centre(world.robot)
+    r = layout.cell * 0.36
+    draw.ellipse((cx - r, cy - r, cx + r, cy + r), fill=ROBOT, outline=OBSTACLE)
+    if world.collided:
+        x0, y0, x1, y1 = layout.cell_box(world.robot)
+        width = max(2, layout.cell // 10)
+        draw.rectangle((x0, y0, x1 - 1, y1 - 1), outline=COLLISION, width=width)
+
+
+def _draw_window(draw: ImageDraw.ImageDraw, world: World, layout: Layout) -> None:
+    x, y = world.robot
+    lo_x, hi_x = max(0, x - WINDOW_RADIUS), min(layout.width - 1, x + WINDOW_RADIUS)
+    lo_y, hi_y = max(0, y - WINDOW_RADIUS), min(layout.height - 1, y + WINDOW_RADIUS)
+    left, top, _, _ = layout.cell_box((lo_x, hi_y))
+    _, _, right, bottom = layout.cell_box((hi_x, lo_y))
+    draw.rectangle((left, top, right - 1, bottom - 1), outline=WINDOW, width=2)
+
+
+def outside_window(world: World) -> bool:
+    """Whether the active waypoint lies outside the 5x5 perception window."""
+    target = world.active_waypoint
+    if target is None:
+        return False
+    dx, dy = target[0] - world.robot[0], target[1] - world.robot[1]
+    return max(abs(dx), abs(dy)) > WINDOW_RADIUS
+
+
+def _draw_goal_arrow(draw: ImageDraw.ImageDraw, world: World, layout: Layout) -> None:
+    if not outside_window(world):
+        return
+    target = world.active_waypoint
+    dx, dy = target[0] - world.robot[0], -(target[1] - world.robot[1])
+    length = math.hypot(dx, dy)
+    ux, uy = dx / length, dy / length
+    cx, cy = layout.centre(world.robot)
+    start = (cx + ux * layout.cell * 0.5, cy + uy * layout.cell * 0.5)
+    end = (cx + ux * layout.cell * 2.4, cy + uy * layout.cell * 2.4)
+    width = max(2, layout.cell // 8)
+    draw.line((start, end), fill=ARROW, width=width)
+    head = layout.cell * 0.45
+    px, py = -uy, ux
+    back = (end[0] - ux * head, end[1] - uy * head)
+    draw.polygon(
+        (end, (back[0] + px * head * 0.6, back[1] + py * head * 0.6),
+         (back[0] - px * head * 0.6, back[1] - py * head * 0.6)),
+        fill=ARROW,
+    )
