@@ -512,7 +512,7 @@ def test_respawn_waits_when_the_far_side_is_taken(scenario_from):
     s = _column(
         scenario_from,
         "  - {start: [1, 5], motion: {type: ahead, direction: up, respawn: true}}\n"
-        "          - {start: [1, 0], motion: {type: script, moves: SSU}}",
+        "          - {start: [1, 0], motion: {type: script, moves: SSR}}",
     )
     worlds = rollout(initial_world(s), ["stop"] * 5)
     # The blocker leaves (1, 0) during tick 2, but moves after the respawning agent (agents move
