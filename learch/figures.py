@@ -1,0 +1,253 @@
+"""Matplotlib figures of the reproduction (paper Figs. 1-5, 7, 8, 10, 11).
+
+matplotlib is the optional extra ``plots``; it is imported only when a figure is drawn, with
+the non-interactive Agg backend. Worlds are drawn from :class:`learch.world.World` alone, in
+the paper's colours: white free cells, black obstacles, the robot cyan, moving agents as
+triangles pointing to their next move (squares when they stay), waypoints yellow and numbered.
+Every function writes one PNG atomically and returns its path.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import tempfile
+from pathlib import Path
+from typing import Sequence
+
+from learch.errors import UserError
+from learch.world import DELTAS, World
+
+AGENT_COLOURS = ("#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2",
+                 "#7f7f7f", "#bcbd22", "#1f77b4", "#17becf")
+ROBOT_COLOUR = "#00d0e0"
+WAYPOINT_COLOUR = "#ffe680"
+ARROWS = {"up": "\u2191", "left": "\u2190", "right": "\u2192", "down": "\u2193", "stop": "S"}
+DPI = 110
+
+
+class PlotsUnavailable(UserError):
+    """matplotlib is not installed."""
+
+
+def _pyplot():
+    try:
+        import matplotlib
+    except ModuleNotFoundError:
+        raise PlotsUnavailable(
+            "matplotlib is not installed: install the 'plots' extra "
+            "(pip install 'learch-nav[plots]')"
+        ) from None
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: Path) -> Path:
+    """Write ``fig`` as PNG to ``path`` atomically (temporary file, then rename)."""
+    path = Path(path)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=DPI, bbox_inches="tight")
+    _pyplot().close(fig)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(buffer.getvalue())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+# --------------------------------------------------------------------------------------------
+# Curves
+
+
+def plot_curves(runs: dict[str, list[dict]], field: str, path: Path, *, title: str,
+                ylabel: str, extra: dict[str, str] | None = None) -> Path:
+    """One line per run of ``field`` against the iteration; ``extra`` adds more fields
+    (field -> label suffix) drawn dashed for every run."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    fields = {field: ""} | (extra or {})
+    for i, (label, rows) in enumerate(runs.items()):
+        colour = AGENT_COLOURS[i % len(AGENT_COLOURS)]
+        for j, (name, suffix) in enumerate(fields.items()):
+            xs = [r["iteration"] for r in rows if r.get(name) is not None]
+            ys = [r[name] for r in rows if r.get(name) is not None]
+            ax.plot(xs, ys, color=colour if len(runs) > 1 else AGENT_COLOURS[j],
+                    linestyle="-" if j == 0 or len(runs) == 1 else "--", marker=".",
+                    label=f"{label}{suffix}" if len(runs) > 1 or not suffix else suffix.strip(" ,()"))
+    ax.set_xlabel("training iteration")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+# --------------------------------------------------------------------------------------------
+# Worlds
+
+
+def draw_world(ax, world: World, *, path: Sequence[tuple[int, int]] = (),
+               title: str | None = None, window: bool = False) -> None:
+    """Draw ``world`` on ``ax``: map, waypoints, agents with their next move, the robot.
+
+    ``path`` (robot cells) is drawn as a line; ``window`` outlines the 5x5 perception window.
+    """
+    from matplotlib.patches import Polygon, Rectangle
+
+    scenario = world.scenario
+    width, height = scenario.width, scenario.height
+    for y in range(height):
+        for x in range(width):
+            colour = "black" if scenario.obstacles[y, x] else "white"
+            ax.add_patch(Rectangle((x, y), 1, 1, facecolor=colour, edgecolor="#cccccc",
+                                   linewidth=0.5))
+    for i, (x, y) in enumerate(scenario.waypoints):
+        active = i == world.waypoint_index
+        ax.add_patch(Rectangle((x, y), 1, 1, facecolor=WAYPOINT_COLOUR,
+                               edgecolor="#d08000" if active else "#cccccc",
+                               linewidth=2 if active else 0.5))
+        if len(scenario.waypoints) > 1:
+            ax.text(x + 0.5, y + 0.5, str(i + 1), ha="center", va="center", fontsize=7)
+    if len(path) > 1:
+        ax.plot([p[0] + 0.5 for p in path], [p[1] + 0.5 for p in path], color=ROBOT_COLOUR,
+                linewidth=2, alpha=0.8, zorder=3)
+    for agent in world.agents:
+        x, y = agent.position
+        colour = AGENT_COLOURS[agent.index % len(AGENT_COLOURS)]
+        if agent.next_move == "stop":
+            ax.add_patch(Rectangle((x + 0.2, y + 0.2), 0.6, 0.6, facecolor=colour, zorder=4))
+        else:
+            dx, dy = DELTAS[agent.next_move]
+            cx, cy = x + 0.5, y + 0.5
+            tip = (cx + 0.4 * dx, cy + 0.4 * dy)
+            left = (cx - 0.35 * dx - 0.35 * dy, cy - 0.35 * dy + 0.35 * dx)
+            right = (cx - 0.35 * dx + 0.35 * dy, cy - 0.35 * dy - 0.35 * dx)
+            ax.add_patch(Polygon([tip, left, right], closed=True, facecolor=colour, zorder=4))
+    rx, ry = world.robot
+    ax.add_patch(Rectangle((rx + 0.08, ry + 0.08), 0.84, 0.84, facecolor=ROBOT_COLOUR,
+                           edgecolor="red" if world.collided else "#006070",
+                           linewidth=2.5 if world.collided else 1, zorder=5))
+    if window:
+        ax.add_patch(Rectangle((rx - 2, ry - 2), 5, 5, fill=False, edgecolor="#0050a0",
+                               linestyle="--", linewidth=1, zorder=6))
+    ax.set_xlim(0, width)
+    ax.set_ylim(0, height)
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    if title:
+        ax.set_title(title, fontsize=8)
+
+
+def plot_strip(worlds: Sequence[World], path: Path, *, title: str,
+               max_frames: int = 12) -> Path:
+    """The frames ``t = 0, 1, ...`` of a rollout side by side (paper Figs. 4 and 5)."""
+    plt = _pyplot()
+    frames = list(worlds[:max_frames])
+    scenario = frames[0].scenario
+    cell = 0.32
+    fig, axes = plt.subplots(1, len(frames), squeeze=False,
+                             figsize=(max(4.0, len(frames) * (scenario.width * cell + 0.15)),
+                                      scenario.height * cell + 0.9))
+    for t, (ax, world) in enumerate(zip(axes[0], frames)):
+        note = f"t = {world.tick}"
+        if world.last_command:
+            note += f"\n{world.last_command}"
+        if world.collided:
+            note += " (hit)"
+        draw_world(ax, world, title=note)
+    fig.suptitle(title, fontsize=9)
+    return _save(fig, path)
+
+
+def plot_policies(scenario_world: World, panels: Sequence[tuple[str, dict]], path: Path,
+                  *, reference: dict, title: str) -> Path:
+    """Commands per cell, one panel each (paper Fig. 2b-e): arrows, ``S`` for stop.
+
+    A command that differs from ``reference`` (the demonstrator's) is drawn in red.
+    """
+    from matplotlib.patches import Rectangle
+
+    plt = _pyplot()
+    scenario = scenario_world.scenario
+    fig, axes = plt.subplots(1, len(panels), squeeze=False,
+                             figsize=(1.55 * len(panels), 0.42 * scenario.height + 0.9))
+    for ax, (label, commands) in zip(axes[0], panels):
+        for y in range(scenario.height):
+            for x in range(scenario.width):
+                colour = "black" if scenario.obstacles[y, x] else "white"
+                if (x, y) in scenario.waypoints:
+                    colour = WAYPOINT_COLOUR
+                ax.add_patch(Rectangle((x, y), 1, 1, facecolor=colour, edgecolor="#bbbbbb",
+                                       linewidth=0.5))
+        for (x, y), command in commands.items():
+            wrong = reference.get((x, y)) not in (None, command)
+            ax.text(x + 0.5, y + 0.5, ARROWS.get(command, "?"), ha="center", va="center",
+                    fontsize=12, fontweight="bold" if wrong else "normal",
+                    color="#d00000" if wrong else "black")
+        ax.set_xlim(0, scenario.width)
+        ax.set_ylim(0, scenario.height)
+        ax.set_aspect("equal")
+        ax.set_xticks([i + 0.5 for i in range(scenario.width)],
+                      [str(i) for i in range(scenario.width)], fontsize=6)
+        ax.set_yticks([i + 0.5 for i in range(scenario.height)],
+                      [str(i) for i in range(scenario.height)], fontsize=6)
+        ax.tick_params(length=0)
+        ax.set_title(label, fontsize=7)
+    fig.suptitle(title, fontsize=9)
+    return _save(fig, path)
+
+
+def plot_behaviour(rows: Sequence[dict], metrics: Sequence[tuple[str, str]],
+                   episodes: Sequence[tuple[str, list[World]]], path: Path, *,
+                   title: str) -> Path:
+    """Bar charts of ``metrics`` (field, label) per policy and test set, then rollouts.
+
+    ``episodes`` are (label, worlds) pairs drawn as the start world with the robot's path.
+    """
+    plt = _pyplot()
+    tests = list(dict.fromkeys(r["test"] for r in rows))
+    policies = list(dict.fromkeys(r["policy"] for r in rows))
+    n_panels = len(metrics) + len(episodes)
+    widths = [3.2] * len(metrics) + [
+        1.9 * worlds[0].scenario.width / max(worlds[0].scenario.height, 1) + 0.2
+        for _, worlds in episodes
+    ]
+    fig, axes = plt.subplots(1, n_panels, squeeze=False, figsize=(sum(widths) + 0.4, 3.6),
+                             gridspec_kw={"width_ratios": widths})
+    bar = 0.8 / max(len(policies), 1)
+    for ax, (field, label) in zip(axes[0], metrics):
+        for j, policy in enumerate(policies):
+            values = [
+                next((r[field] for r in rows if r["policy"] == policy and r["test"] == test), 0)
+                for test in tests
+            ]
+            ax.bar([i + j * bar for i in range(len(tests))], values, width=bar,
+                   label=policy, color=AGENT_COLOURS[j % len(AGENT_COLOURS)])
+        ax.set_xticks([i + 0.4 - bar / 2 for i in range(len(tests))],
+                      [t.replace("complex-heldout-", "complex\nheld-out ").replace(
+                          " (held-out starts)", "\nheld-out starts") for t in tests],
+                      fontsize=6)
+        ax.set_title(label, fontsize=8)
+        ax.tick_params(axis="y", labelsize=7)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0][0].legend(fontsize=6)
+    for ax, (label, worlds) in zip(axes[0][len(metrics):], episodes):
+        last = worlds[-1]
+        outcome = "reached" if last.done else ("stuck" if _frozen(worlds) else "timed out")
+        draw_world(ax, worlds[0], path=[w.robot for w in worlds],
+                   title=f"{label}\n{outcome}, {last.collisions} collisions, {last.tick} ticks")
+    fig.suptitle(title, fontsize=9)
+    return _save(fig, path)
+
+
+def _frozen(worlds: Sequence[World], k: int = 5) -> bool:
+    return len(worlds) > k and len({w.robot for w in worlds[-k - 1:]}) == 1
