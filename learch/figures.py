@@ -54,6 +54,7 @@ def _save(fig, path: Path) -> Path:
     try:
         with os.fdopen(fd, "wb") as handle:
             handle.write(buffer.getvalue())
+        os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -66,27 +67,29 @@ def _save(fig, path: Path) -> Path:
 # Curves
 
 
-def plot_curves(runs: dict[str, list[dict]], field: str, path: Path, *, title: str,
-                ylabel: str, extra: dict[str, str] | None = None) -> Path:
-    """One line per run of ``field`` against the iteration; ``extra`` adds more fields
-    (field -> label suffix) drawn dashed for every run."""
+Series = tuple[str, Sequence[dict], str]
+"""A line: its label, the per-iteration rows (``IterationRecord`` fields) and the field drawn."""
+
+
+def plot_curves(panels: Sequence[tuple[str, Sequence[Series]]], path: Path, *, title: str,
+                ylabel: str, colours: Sequence[str] | None = None) -> Path:
+    """Per-iteration curves, one panel per ``(panel title, series)``; y from 0."""
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    fields = {field: ""} | (extra or {})
-    for i, (label, rows) in enumerate(runs.items()):
-        colour = AGENT_COLOURS[i % len(AGENT_COLOURS)]
-        for j, (name, suffix) in enumerate(fields.items()):
-            xs = [r["iteration"] for r in rows if r.get(name) is not None]
-            ys = [r[name] for r in rows if r.get(name) is not None]
-            ax.plot(xs, ys, color=colour if len(runs) > 1 else AGENT_COLOURS[j],
-                    linestyle="-" if j == 0 or len(runs) == 1 else "--", marker=".",
-                    label=f"{label}{suffix}" if len(runs) > 1 or not suffix else suffix.strip(" ,()"))
-    ax.set_xlabel("training iteration")
-    ax.set_ylabel(ylabel)
-    ax.set_title(title)
-    ax.set_ylim(bottom=0)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    fig, axes = plt.subplots(1, len(panels), squeeze=False, sharey=True,
+                             figsize=(0.6 + 5.2 * len(panels), 3.8))
+    for ax, (panel_title, series) in zip(axes[0], panels):
+        for i, (label, rows, field) in enumerate(series):
+            points = [(r["iteration"], r[field]) for r in rows if r.get(field) is not None]
+            colour = (colours or AGENT_COLOURS)[i % len(colours or AGENT_COLOURS)]
+            ax.plot([p[0] for p in points], [p[1] for p in points], color=colour,
+                    marker=".", label=label)
+        ax.set_xlabel("training iteration")
+        ax.set_title(panel_title, fontsize=9)
+        ax.set_ylim(bottom=0)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    axes[0][0].set_ylabel(ylabel)
+    fig.suptitle(title, fontsize=10)
     return _save(fig, path)
 
 
@@ -147,22 +150,34 @@ def draw_world(ax, world: World, *, path: Sequence[tuple[int, int]] = (),
         ax.set_title(title, fontsize=8)
 
 
-def plot_strip(worlds: Sequence[World], path: Path, *, title: str,
-               max_frames: int = 12) -> Path:
-    """The frames ``t = 0, 1, ...`` of a rollout side by side (paper Figs. 4 and 5)."""
+def plot_strip(worlds: Sequence[World], path: Path, *, title: str, per_row: int = 10,
+               max_frames: int = 30) -> Path:
+    """The frames ``t = 0, 1, ...`` of a rollout, ``per_row`` to a row (paper Figs. 4-5).
+
+    A rollout longer than ``max_frames`` shows its first ``max_frames - 1`` frames and its last.
+    """
     plt = _pyplot()
-    frames = list(worlds[:max_frames])
+    frames = list(worlds)
+    if len(frames) > max_frames:
+        frames = frames[:max_frames - 1] + frames[-1:]
     scenario = frames[0].scenario
-    cell = 0.32
-    fig, axes = plt.subplots(1, len(frames), squeeze=False,
-                             figsize=(max(4.0, len(frames) * (scenario.width * cell + 0.15)),
-                                      scenario.height * cell + 0.9))
-    for t, (ax, world) in enumerate(zip(axes[0], frames)):
+    rows = -(-len(frames) // per_row)
+    columns = -(-len(frames) // rows)
+    cell = 0.3
+    fig, axes = plt.subplots(rows, columns, squeeze=False,
+                             figsize=(columns * (scenario.width * cell + 0.25),
+                                      rows * (scenario.height * cell + 0.75) + 0.4))
+    for ax in axes.flat:
+        ax.axis("off")
+    for ax, world in zip(axes.flat, frames):
+        ax.axis("on")
         note = f"t = {world.tick}"
         if world.last_command:
-            note += f"\n{world.last_command}"
+            note += f": {world.last_command}"
         if world.collided:
-            note += " (hit)"
+            note += " HIT"
+        if world.done:
+            note += " (goal)"
         draw_world(ax, world, title=note)
     fig.suptitle(title, fontsize=9)
     return _save(fig, path)
@@ -217,8 +232,8 @@ def plot_behaviour(rows: Sequence[dict], metrics: Sequence[tuple[str, str]],
     tests = list(dict.fromkeys(r["test"] for r in rows))
     policies = list(dict.fromkeys(r["policy"] for r in rows))
     n_panels = len(metrics) + len(episodes)
-    widths = [3.2] * len(metrics) + [
-        1.9 * worlds[0].scenario.width / max(worlds[0].scenario.height, 1) + 0.2
+    widths = [4.2] * len(metrics) + [
+        max(2.3, 2.4 * worlds[0].scenario.width / max(worlds[0].scenario.height, 1))
         for _, worlds in episodes
     ]
     fig, axes = plt.subplots(1, n_panels, squeeze=False, figsize=(sum(widths) + 0.4, 3.6),
@@ -233,10 +248,10 @@ def plot_behaviour(rows: Sequence[dict], metrics: Sequence[tuple[str, str]],
             ax.bar([i + j * bar for i in range(len(tests))], values, width=bar,
                    label=policy, color=AGENT_COLOURS[j % len(AGENT_COLOURS)])
         ax.set_xticks([i + 0.4 - bar / 2 for i in range(len(tests))],
-                      [t.replace("complex-heldout-", "complex\nheld-out ").replace(
-                          " (held-out starts)", "\nheld-out starts") for t in tests],
-                      fontsize=6)
+                      [_short(t) for t in tests], fontsize=7)
         ax.set_title(label, fontsize=8)
+        top = max([r[field] for r in rows] + [0.0])
+        ax.set_ylim(0, top * 1.1 if top > 0 else 1.0)
         ax.tick_params(axis="y", labelsize=7)
         ax.grid(axis="y", alpha=0.3)
     axes[0][0].legend(fontsize=6)
@@ -244,9 +259,18 @@ def plot_behaviour(rows: Sequence[dict], metrics: Sequence[tuple[str, str]],
         last = worlds[-1]
         outcome = "reached" if last.done else ("stuck" if _frozen(worlds) else "timed out")
         draw_world(ax, worlds[0], path=[w.robot for w in worlds],
-                   title=f"{label}\n{outcome}, {last.collisions} collisions, {last.tick} ticks")
+                   title=f"{label}: {outcome}\n{last.collisions} collisions, {last.tick} ticks")
     fig.suptitle(title, fontsize=9)
     return _save(fig, path)
+
+
+def _short(test: str) -> str:
+    """A test set's name on two short lines, for axis labels."""
+    if test.startswith("complex-heldout-"):
+        return "complex\n" + test.removeprefix("complex-heldout-")
+    if "held-out starts" in test:
+        return "complex\nstarts"
+    return test.replace("-", "-\n", 1) if len(test) > 8 else test
 
 
 def _frozen(worlds: Sequence[World], k: int = 5) -> bool:

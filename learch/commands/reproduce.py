@@ -110,6 +110,7 @@ def _atomic_write(path: Path, data: bytes) -> None:
     try:
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
+        os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -164,9 +165,12 @@ def write_outputs(results, out: Path, wall_seconds: float | None = None) -> None
     out = Path(out)
     # Fig. 1
     _write_csv(out / "fig1_refinement_need.csv", _curve_rows(results.fig1.runs))
-    fg.plot_curves(results.fig1.runs, "classifier_error", out / "fig1_refinement_need.png",
-                   title="Fig. 1: original LEARCH on simple-dynamic (N = 1)",
-                   ylabel="error", extra={"error_with_loss": " (error with loss)"})
+    rows = results.fig1.runs["original LEARCH"]
+    fg.plot_curves([("simple-dynamic, rays+control, N = 1, refinement never",
+                     [("classifier training error", rows, "classifier_error"),
+                      ("error of the learned policy with loss", rows, "error_with_loss")])],
+                   out / "fig1_refinement_need.png", ylabel="training error",
+                   title="Fig. 1: original LEARCH, classifier error vs policy error with loss")
     # Fig. 2
     simple = results.simple
     rows = [
@@ -188,9 +192,17 @@ def write_outputs(results, out: Path, wall_seconds: float | None = None) -> None
                            "(red: differs from the demonstrator)")
     # Fig. 3
     _write_csv(out / "fig3_error_with_loss.csv", _curve_rows(results.fig3.runs))
-    fg.plot_curves(results.fig3.runs, "error_with_loss", out / "fig3_error_with_loss.png",
-                   title="Fig. 3: error with loss on simple-static, original vs refined",
-                   ylabel="training error with loss")
+    from learch.experiments import NOISE_LEVELS
+
+    by = {(s.setting, s.noise): s for s in simple.settings}
+    fg.plot_curves(
+        [(f"{'consistent' if noise == 0 else 'noisy'} demonstrator (noise {noise:g})",
+          [("original LEARCH (setting 2)", by[(2, noise)].history, "error_with_loss"),
+           ("with data set refinement (setting 3)", by[(3, noise)].history, "error_with_loss")])
+         for noise in NOISE_LEVELS],
+        out / "fig3_error_with_loss.png", ylabel="training error with loss",
+        colours=("#d62728", "black"),
+        title="Fig. 3: error of the learned policy with loss on simple-static")
     # Figs. 4-5
     for g in results.gateways:
         name = f"fig{g.figure}_{g.scenario.name.replace('-', '_')}"
@@ -211,8 +223,10 @@ def write_outputs(results, out: Path, wall_seconds: float | None = None) -> None
         (results.fig10, "fig10_steps", "Fig. 10: training error per step number N on complex"),
     ):
         _write_csv(out / f"{name}.csv", _curve_rows(curves.runs))
-        fg.plot_curves(curves.runs, "error_without_loss", out / f"{name}.png", title=title,
-                       ylabel="training error (first command, without loss)")
+        fg.plot_curves([("complex, first command vs demonstration",
+                         [(label, rows, "error_without_loss")
+                          for label, rows in curves.runs.items()])],
+                       out / f"{name}.png", title=title, ylabel="training error without loss")
     # Figs. 8 and 11
     behaviour = results.behaviour
     _write_csv(out / "fig8_smoothness.csv",
