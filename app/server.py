@@ -1,0 +1,173 @@
+"""Starting the app: the viser server, the shared state, the trainer, one view per tab.
+
+:class:`App` is what ``learch-nav serve`` runs and what the browser tests start in-process
+(``port=0``, a temporary data folder, small training settings). On a data folder without
+demonstrations of the opening scenario it first saves a few expert demonstrations (the
+scripted demonstrator takes well under a second each), so the trainer has N=1 and N=5 models
+to show in Compare within a minute.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import threading
+import time
+import traceback
+from pathlib import Path
+
+import viser
+
+from app.gui import ClientView
+from app.session import DEFAULT_SCENARIO, AppState, Session
+from app.trainer import TrainSettings, Trainer
+from learch.errors import UserError
+from learch.scenario import bundled_names
+
+LOCALHOST = "127.0.0.1"
+TICK_SECONDS = 0.04
+"""The replay ticker's period; replays are paced by each episode's speed on top of it."""
+
+
+def default_data_dir() -> Path:
+    import platformdirs
+
+    return Path(platformdirs.user_data_dir("learch-nav"))
+
+
+@dataclasses.dataclass(frozen=True)
+class AppSettings:
+    data_dir: Path
+    host: str = LOCALHOST
+    port: int = 8080
+    scenario: str = DEFAULT_SCENARIO
+    train: TrainSettings = TrainSettings()
+    expert_demos: int = 4
+    """Expert demonstrations saved on a data folder that has none of ``scenario``."""
+    expert_style: str = "smooth"
+
+
+class App:
+    """The running app: call :meth:`start`, then :meth:`stop`."""
+
+    def __init__(self, settings: AppSettings, log=print):
+        self.settings = settings
+        self.log = log
+        self.trainer = Trainer(Path(settings.data_dir) / "models", settings.train, log=log)
+        self.state = AppState(settings.data_dir, trainer=self.trainer)
+        self.views: dict[int, ClientView] = {}
+        self._views_lock = threading.Lock()
+        self._stop = threading.Event()
+        self.server: viser.ViserServer | None = None
+        self._ticker: threading.Thread | None = None
+
+    # ------------------------------------------------------------------ life cycle
+
+    def start(self) -> "App":
+        scenario = self.settings.scenario
+        if scenario not in bundled_names():
+            raise UserError(f"--scenario: unknown scenario {scenario!r} "
+                            f"(bundled: {', '.join(bundled_names())})")
+        for name in sorted({e.scenario for e in self.state.entries()}):
+            self.trainer.load_saved(name, {e.name: e.demo for e in self.state.entries(name)})
+        seeded = self.seed_demonstrations()
+        if seeded:
+            self.log(f"learch-nav: saved {seeded} expert demonstrations of {scenario!r} "
+                     f"in {self.state.demos_dir}")
+        self.trainer.start()
+        self.server = viser.ViserServer(host=self.settings.host, port=self.settings.port,
+                                        verbose=False)
+        self.server.on_client_connect(self._connect)
+        self.server.on_client_disconnect(self._disconnect)
+        self._ticker = threading.Thread(target=self._tick_loop, name="learch-ticker",
+                                        daemon=True)
+        self._ticker.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        self.trainer.stop()
+        if self.server is not None:
+            self.server.stop()
+        if self._ticker is not None:
+            self._ticker.join(2)
+
+    @property
+    def port(self) -> int:
+        return self.server.get_port()
+
+    @property
+    def url(self) -> str:
+        host = "localhost" if self.settings.host in (LOCALHOST, "localhost") else \
+            self.settings.host
+        return f"http://{host}:{self.port}"
+
+    def seed_demonstrations(self) -> int:
+        """Expert demonstrations of the opening scenario if the data folder has none of it."""
+        name = self.settings.scenario
+        if self.state.entries(name) or self.settings.expert_demos <= 0:
+            return 0
+        from learch.demonstrator import Demonstrator
+
+        scenario = self.state.scenario(name)
+        demonstrator = Demonstrator(style=self.settings.expert_style)
+        starts = list(scenario.starts)
+        count = 0
+        for i in range(self.settings.expert_demos):
+            start = starts[i % len(starts)]
+            try:
+                demo = demonstrator.demonstrate(scenario, start=start, seed=i)
+            except UserError as error:
+                self.log(f"learch-nav: no expert demonstration from {start}: {error}")
+                continue
+            self.state.save(demo)
+            count += 1
+        return count
+
+    # ------------------------------------------------------------------ clients
+
+    def _connect(self, client: viser.ClientHandle) -> None:
+        session = Session(self.state, scenario=self.settings.scenario, seed=client.client_id)
+        view = ClientView(client, session)
+        with self._views_lock:
+            self.views[client.client_id] = view
+
+    def _disconnect(self, client: viser.ClientHandle) -> None:
+        with self._views_lock:
+            self.views.pop(client.client_id, None)
+
+    def sessions(self) -> list[Session]:
+        with self._views_lock:
+            return [view.session for view in self.views.values()]
+
+    def _tick_loop(self) -> None:
+        while not self._stop.wait(TICK_SECONDS):
+            with self._views_lock:
+                views = list(self.views.values())
+            now = time.monotonic()
+            for view in views:
+                try:
+                    view.tick(now)
+                except Exception:  # one broken tab must not stop the others' replays
+                    if not self._stop.is_set():
+                        traceback.print_exc()
+
+
+def serve(host: str = LOCALHOST, port: int = 8080, data: str | Path | None = None,
+          scenario: str | None = None) -> int:
+    """Run the app until interrupted (``learch-nav serve``)."""
+    data_dir = Path(data).expanduser() if data else default_data_dir()
+    data_dir.mkdir(parents=True, exist_ok=True)
+    if host not in (LOCALHOST, "localhost"):
+        print(f"learch-nav: warning: binding {host}: anyone who can reach this machine on "
+              f"port {port} can use the app and write to {data_dir}", file=sys.stderr)
+    settings = AppSettings(data_dir=data_dir, host=host, port=port,
+                           scenario=scenario or DEFAULT_SCENARIO)
+    print(f"learch-nav: data folder {data_dir}")
+    app = App(settings).start()
+    print(f"learch-nav: open {app.url}  (Ctrl+C to stop)", flush=True)
+    try:
+        while True:
+            time.sleep(1)
+    finally:
+        app.stop()

@@ -1,0 +1,489 @@
+"""Sessions, shared data and the trainer, without a browser (app/session.py, app/trainer.py)."""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from app.session import (
+    AppState,
+    CompareEpisode,
+    CorrectEpisode,
+    CorrectPhase,
+    DemonstrateEpisode,
+    DemoPhase,
+    Play,
+    PolicyKey,
+    PolicyKind,
+    RefusedCommand,
+    Session,
+    StartMode,
+    UploadError,
+    figures,
+    learch_key,
+)
+from app.trainer import Trainer, TrainSettings
+from learch import demos as demos_io
+from learch.demonstrator import Demonstrator
+from learch.world import initial_world, valid_commands
+
+SCENARIO = "simple-dynamic"  # 3x8, no 'down', horizon 30
+
+
+class FakeRecord:
+    def __init__(self, i, n_instances):
+        self.classifier_error = 0.5 / (i + 1)
+        self.error_with_loss = 0.6 / (i + 1)
+        self.error_without_loss = 0.4 / (i + 1)
+        self.refined = False
+        self.updated = True
+        self.n_instances = n_instances
+        self.seconds = 0.001
+
+
+class FakeLearner:
+    """Remembers the demonstrated command of every world it was shown (later ones win)."""
+
+    def __init__(self, n_steps=1):
+        self.n_steps = n_steps
+        self.table: dict = {}
+        self.iterations = 0
+        self.instances = 0
+
+    def partial_fit(self, demos, n_iter=1, callback=None):
+        for demo in demos:
+            worlds = demo.worlds()
+            for t in range(demo.instances_from, len(demo.commands)):
+                self.table[worlds[t].key()] = demo.commands[t]
+                self.instances += 1
+        for _ in range(n_iter):
+            if callback is not None:
+                callback(FakeRecord(self.iterations, self.instances))
+            self.iterations += 1
+        return self
+
+    def act(self, world):
+        command = self.table.get(world.key())
+        return command if command in valid_commands(world) else valid_commands(world)[0]
+
+    def save(self, path):
+        Path(path).write_text(json.dumps({"n": self.n_steps, "iterations": self.iterations}))
+
+    @classmethod
+    def load(cls, path):
+        data = json.loads(Path(path).read_text())
+        model = cls(data["n"])
+        model.iterations = data["iterations"]
+        return model
+
+
+class FakeBaseline:
+    def fit(self, demos):
+        self.n = len(list(demos))
+        return self
+
+    def act(self, world):
+        return valid_commands(world)[0]
+
+    def save(self, path):
+        Path(path).write_text("{}")
+
+    @classmethod
+    def load(cls, path):
+        return cls()
+
+
+def fake_trainer(models_dir, steps=(1, 5), batch=2):
+    return Trainer(
+        models_dir,
+        TrainSettings(steps=steps, initial_iter=4, iter_per_demo=2, batch=batch),
+        make_learner=lambda n, settings: FakeLearner(n),
+        load_learner=FakeLearner.load,
+        make_baseline=FakeBaseline,
+        log=lambda message: None,
+    )
+
+
+def wait_until(predicate, timeout=20.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(0.02)
+    raise AssertionError("timed out waiting for the trainer")
+
+
+@pytest.fixture
+def state(tmp_path):
+    return AppState(tmp_path / "data")
+
+
+@pytest.fixture
+def trained(tmp_path):
+    """An AppState with a running fake trainer and two expert demonstrations."""
+    trainer = fake_trainer(tmp_path / "data" / "models")
+    state = AppState(tmp_path / "data", trainer=trainer)
+    scenario = state.scenario(SCENARIO)
+    for seed in range(2):
+        state.save(Demonstrator().demonstrate(scenario, seed=seed))
+    trainer.start()
+    wait_until(trainer.idle)
+    yield state
+    trainer.stop()
+
+
+def expert_commands(state, start=None):
+    scenario = state.scenario(SCENARIO)
+    return Demonstrator().demonstrate(scenario, start=start or scenario.starts[0]).commands
+
+
+# ------------------------------------------------------------------------------ Demonstrate
+
+
+def test_command_advances_one_tick(state):
+    episode = DemonstrateEpisode(state, SCENARIO)
+    world = episode.command("up")
+    assert world.tick == 1 and episode.commands == ["up"]
+    assert world.robot == (episode.start[0], episode.start[1] + 1)
+
+
+def test_invalid_command_is_refused_and_changes_nothing(state):
+    episode = DemonstrateEpisode(state, SCENARIO)  # default start (1, 0)
+    episode.command("left")  # now at the left border
+    before = (list(episode.worlds), list(episode.commands))
+    with pytest.raises(RefusedCommand, match="off the map"):
+        episode.command("left")
+    with pytest.raises(RefusedCommand, match="not a command of scenario"):
+        episode.command("down")  # the 3x8 world has no 'down'
+    assert (episode.worlds, episode.commands) == before
+
+
+def test_undo_goes_one_tick_back(state):
+    episode = DemonstrateEpisode(state, SCENARIO)
+    episode.command("up")
+    episode.command("right")
+    assert episode.undo().tick == 1
+    assert episode.commands == ["up"]
+    episode.undo()
+    with pytest.raises(RefusedCommand, match="nothing to undo"):
+        episode.undo()
+
+
+def test_finish_saves_a_human_demonstration(state):
+    episode = DemonstrateEpisode(state, SCENARIO)
+    for command in ("up", "up", "right"):
+        episode.command(command)
+    entry = episode.finish()
+    path = state.demos_dir / entry.name
+    loaded = demos_io.load_demonstration(path)
+    assert loaded.commands == ("up", "up", "right")
+    assert loaded.source == "human" and loaded.start == (1, 0)
+    assert episode.commands == [] and episode.world.tick == 0  # a new episode begins
+    assert state.counts() == {(SCENARIO, "human"): 1}
+
+
+def test_finish_with_nothing_is_refused(state):
+    with pytest.raises(RefusedCommand):
+        DemonstrateEpisode(state, SCENARIO).finish()
+    assert not list(state.demos_dir.iterdir())
+
+
+def test_discard_saves_nothing(state):
+    episode = DemonstrateEpisode(state, SCENARIO)
+    episode.command("up")
+    episode.discard()
+    assert episode.commands == [] and not list(state.demos_dir.iterdir())
+
+
+def test_episode_ends_at_last_waypoint_then_asks(state):
+    episode = DemonstrateEpisode(state, SCENARIO)
+    for command in expert_commands(state):
+        episode.command(command)
+    assert episode.world.done and episode.phase is DemoPhase.ENDED
+    with pytest.raises(RefusedCommand, match="Finish"):
+        episode.command("stop")
+    episode.undo()
+    assert episode.phase is DemoPhase.RECORDING
+    episode.command(expert_commands(state)[-1])
+    episode.finish()
+    assert len(state.entries(SCENARIO)) == 1
+
+
+def test_episode_ends_at_horizon(state):
+    episode = DemonstrateEpisode(state, SCENARIO)
+    horizon = episode.scenario.horizon
+    for _ in range(horizon):
+        episode.command("stop")
+    assert episode.world.timed_out and episode.phase is DemoPhase.ENDED
+
+
+def test_random_start_is_a_valid_start(state):
+    episode = DemonstrateEpisode(state, SCENARIO, seed=3)
+    episode.set_start_mode(StartMode.RANDOM)
+    starts = {episode.start}
+    for _ in range(10):
+        episode.restart()
+        starts.add(episode.start)
+    assert starts <= set(episode.scenario.starts) and len(starts) > 1
+
+
+def test_scenario_switch_restarts(state):
+    episode = DemonstrateEpisode(state, SCENARIO)
+    episode.command("up")
+    episode.set_scenario("complex")
+    assert episode.scenario.name == "complex" and episode.commands == []
+
+
+# ------------------------------------------------------------------------------ shared data
+
+
+def test_counts_delete_and_read(state):
+    scenario = state.scenario(SCENARIO)
+    expert = state.save(Demonstrator().demonstrate(scenario, seed=0))
+    episode = DemonstrateEpisode(state, SCENARIO)
+    episode.command("up")
+    human = episode.finish()
+    assert state.counts() == {(SCENARIO, "expert"): 1, (SCENARIO, "human"): 1}
+    assert state.read(expert.name) == (state.demos_dir / expert.name).read_bytes()
+    version = state.version
+    state.delete(human.name)
+    assert state.version > version
+    assert not (state.demos_dir / human.name).exists()
+    assert state.counts() == {(SCENARIO, "expert"): 1}
+
+
+def test_saved_data_survives_a_restart(state):
+    state.save(Demonstrator().demonstrate(state.scenario(SCENARIO), seed=1))
+    again = AppState(state.data_dir)
+    assert [e.name for e in again.entries()] == [e.name for e in state.entries()]
+
+
+def test_upload_round_trip(state, tmp_path):
+    entry = state.save(Demonstrator().demonstrate(state.scenario(SCENARIO), seed=2))
+    data = state.read(entry.name)
+    other = AppState(tmp_path / "other")
+    uploaded = other.upload(entry.name, data)
+    assert uploaded.demo.commands == entry.demo.commands
+    assert other.counts() == {(SCENARIO, "expert"): 1}
+
+
+@pytest.mark.parametrize("content", [b"\x00\x01 not yaml {{{", b"", b"commands: [up]\n"])
+def test_bad_upload_is_refused_and_changes_nothing(state, content):
+    version = state.version
+    with pytest.raises(UploadError, match="mine.yaml"):
+        state.upload("mine.yaml", content)
+    assert state.version == version
+    assert not list(state.demos_dir.iterdir())
+    assert not list((state.data_dir / ".uploads").iterdir())
+
+
+def test_truncated_upload_is_refused(state):
+    entry = state.save(Demonstrator().demonstrate(state.scenario(SCENARIO), seed=2))
+    data = state.read(entry.name)
+    with pytest.raises(UploadError):
+        state.upload("cut.yaml", data[: len(data) // 2])
+    assert len(state.entries()) == 1
+
+
+def test_two_sessions_saving_at_once_lose_nothing(state):
+    sessions = [Session(state, SCENARIO, seed=i) for i in range(2)]
+    errors = []
+
+    def work(session):
+        try:
+            for _ in range(5):
+                session.demonstrate.command("up")
+                session.demonstrate.finish()
+        except Exception as error:  # pragma: no cover - the assertion reports it
+            errors.append(error)
+
+    threads = [threading.Thread(target=work, args=(s,)) for s in sessions]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert errors == []
+    assert len(state.entries()) == 10
+    assert len(list(state.demos_dir.iterdir())) == 10
+
+
+# ------------------------------------------------------------------------------ figures
+
+
+def test_figures_of_an_expert_episode(state):
+    scenario = state.scenario(SCENARIO)
+    demo = Demonstrator().demonstrate(scenario, seed=0)
+    worlds = demo.worlds()
+    fig = figures(worlds, demo.commands)
+    assert fig.done and fig.waypoints == fig.n_waypoints == len(scenario.waypoints)
+    assert fig.tick == len(demo.commands)
+    stuck = figures(*_stops(scenario, 12))
+    assert stuck.stuck and stuck.longest_stall == 12 and not stuck.done
+
+
+def _stops(scenario, k):
+    from learch.world import rollout
+
+    commands = ["stop"] * k
+    return rollout(initial_world(scenario), commands), commands
+
+
+def test_policy_key_labels_round_trip():
+    for key in (learch_key(1), learch_key(5), PolicyKey(PolicyKind.BASELINE),
+                PolicyKey(PolicyKind.DEMONSTRATOR)):
+        assert PolicyKey.parse(key.label) == key
+
+
+# ------------------------------------------------------------------------------ Compare
+
+
+def test_compare_steps_both_sides_from_the_same_start(state):
+    demonstrator = PolicyKey(PolicyKind.DEMONSTRATOR)
+    compare = CompareEpisode(state, SCENARIO, left=demonstrator, right=demonstrator)
+    assert compare.sides[0].worlds[0] == compare.sides[1].worlds[0]
+    compare.step()
+    assert [len(s.commands) for s in compare.sides] == [1, 1]
+    compare.reset()
+    assert [len(s.commands) for s in compare.sides] == [0, 0]
+
+
+def test_compare_play_is_paced_and_stops_at_the_end(state):
+    demonstrator = PolicyKey(PolicyKind.DEMONSTRATOR)
+    compare = CompareEpisode(state, SCENARIO, left=demonstrator, right=demonstrator)
+    compare.speed = 10.0
+    compare.toggle_play()
+    assert compare.play is Play.PLAYING
+    assert compare.advance(100.0)
+    assert not compare.advance(100.05)  # a tick is due every 0.1 s only
+    assert compare.advance(100.1)
+    assert len(compare.sides[0].commands) == 2
+    now = 100.1
+    while compare.play is Play.PLAYING:
+        now += 0.1
+        compare.advance(now)
+    assert compare.over and all(s.worlds[-1].done for s in compare.sides)
+    assert compare.summary().startswith("**End of episode**")
+
+
+def test_compare_side_without_a_model(state):
+    compare = CompareEpisode(state, SCENARIO)  # no trainer: no LEARCH model
+    assert all(side.policy is None for side in compare.sides)
+    compare.step()
+    assert "no model trained yet" in compare.summary()
+
+
+def test_compare_uses_trained_models(trained):
+    compare = CompareEpisode(trained, SCENARIO)
+    assert all(isinstance(side.policy, FakeLearner) for side in compare.sides)
+    assert {side.policy.n_steps for side in compare.sides} == {1, 5}
+    compare.set_policy(0, PolicyKey(PolicyKind.BASELINE))
+    assert isinstance(compare.sides[0].policy, FakeBaseline)
+
+
+# ------------------------------------------------------------------------------ Correct
+
+
+def test_correction_is_saved_and_retrained(trained):
+    correct = CorrectEpisode(trained, SCENARIO, key=learch_key(1))
+    correct.step()
+    correct.step()
+    correct.take_over()
+    assert correct.phase is CorrectPhase.TAKEN_OVER and correct.takeover == 2
+    before = correct.before
+    human = next(c for c in valid_commands(correct.world) if c != before)
+    correct.command(human)
+    entry = correct.hand_back()
+    demo = demos_io.load_demonstration(trained.demos_dir / entry.name)
+    assert demo.source == "correction" and demo.instances_from == 2
+    assert demo.commands[2] == human and len(demo.commands) == 3
+    assert correct.phase is CorrectPhase.RETRAINING
+    wait_until(lambda: correct.poll())
+    assert correct.phase is CorrectPhase.RETRAINED
+    assert correct.retrained.before == before and correct.retrained.after == human
+    assert "changed" in correct.message
+    assert correct.world.tick == 2  # back at the take-over tick; the new model drives on
+    correct.step()
+    assert correct.commands[2] == human
+
+
+def test_short_correction_is_extended_to_n(trained):
+    correct = CorrectEpisode(trained, SCENARIO, key=learch_key(5))
+    correct.take_over()
+    correct.command("up")
+    entry = correct.hand_back()
+    demo = demos_io.load_demonstration(trained.demos_dir / entry.name)
+    assert demo.instances_from == 0 and len(demo.commands) == 5
+    assert demo.commands[0] == "up"
+    assert "shorter than N=5" in correct.message
+
+
+def test_correct_refuses_commands_before_take_over(trained):
+    correct = CorrectEpisode(trained, SCENARIO)
+    with pytest.raises(RefusedCommand, match="Take over"):
+        correct.command("up")
+    correct.take_over()
+    with pytest.raises(RefusedCommand, match="at least one command"):
+        correct.hand_back()
+    with pytest.raises(RefusedCommand, match="hand back"):
+        correct.step()
+
+
+def test_keys_drive_correct_only_while_taken_over(trained):
+    session = Session(trained, SCENARIO)
+    assert session.key_command("up") == "Demonstrate"
+    session.correct.take_over()
+    assert session.key_command("up") == "Correct"
+    assert session.key_undo() == "Correct"
+    assert session.demonstrate.commands == ["up"] and session.correct.commands == []
+
+
+# ------------------------------------------------------------------------------ Trainer
+
+
+def test_trainer_trains_saves_and_resumes(trained, tmp_path):
+    trainer = trained.trainer
+    status = {s.n: s for s in trainer.status(SCENARIO)}
+    assert set(status) == {1, 5}
+    assert all(s.iterations >= 4 and s.demonstrations == 2 for s in status.values())
+    model_file = trained.models_dir / SCENARIO / "learch-n5.json"
+    assert model_file.is_file()
+    seen = json.loads(model_file.with_suffix(".state.json").read_text())["seen"]
+    assert sorted(seen) == sorted(e.name for e in trained.entries())
+    # a new demonstration joins and training continues
+    before = status[5].iterations
+    episode = DemonstrateEpisode(trained, SCENARIO)
+    episode.command("up")
+    episode.finish()
+    wait_until(trainer.idle)
+    after = {s.n: s for s in trainer.status(SCENARIO)}
+    assert after[5].iterations > before and after[5].demonstrations == 3
+    # the next start loads the models with their history and what they have seen
+    again = fake_trainer(trained.models_dir)
+    again.load_saved(SCENARIO, {e.name: e.demo for e in trained.entries()})
+    resumed = {s.n: s for s in again.status(SCENARIO)}
+    assert resumed[5].iterations == after[5].iterations
+    assert resumed[5].pending == 0 and again.idle() is False  # the baseline is refitted
+    assert again.snapshot(SCENARIO, 5) is not None
+
+
+def test_trainer_steps_can_change(trained):
+    trainer = trained.trainer
+    trainer.set_steps([2])
+    wait_until(trainer.idle)
+    assert trainer.snapshot(SCENARIO, 2) is not None
+    assert [s.n for s in trainer.status(SCENARIO)] == [2]
+    with pytest.raises(ValueError):
+        trainer.set_steps([0, 6])
+
+
+def test_snapshot_is_a_copy(trained):
+    trainer = trained.trainer
+    first = trainer.snapshot(SCENARIO, 1)
+    trainer.train_more(SCENARIO, 2)
+    wait_until(trainer.idle)
+    second = trainer.snapshot(SCENARIO, 1)
+    assert second is not first and first.iterations < second.iterations
