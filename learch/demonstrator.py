@@ -431,6 +431,12 @@ class Demonstrator:
     def __repr__(self) -> str:
         return f"Demonstrator(style={self.style!r}, noise={self.noise})"
 
+    def with_noise(self, noise: float) -> "Demonstrator":
+        """The same style at another noise level, sharing this one's per-scenario tables."""
+        other = Demonstrator(self.style, noise)
+        other._tables = self._tables
+        return other
+
     @property
     def source(self) -> str:
         """The demonstrations' source, ``expert:<style>``."""
