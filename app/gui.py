@@ -23,6 +23,8 @@ import viser.uplot
 from app import render
 from app.session import (
     AppError,
+    CompareEpisode,
+    CorrectEpisode,
     CorrectPhase,
     DemoPhase,
     Play,
@@ -75,9 +77,8 @@ class ClientView:
         with self.gui_tabs.add_tab("Demonstrate", viser.Icon.HAND_FINGER):
             self.gui_demo_image = gui.add_image(self._demo_image(), format="png")
             self.gui_demo_status = gui.add_markdown("")
-            self.gui_demo_commands = tuple(
-                gui.add_button(_label(c), icon=_ICONS[c]) for c in COMMANDS
-            )
+            self.gui_demo_commands = gui.add_button_group("Command",
+                                                          [_label(c) for c in COMMANDS])
             self.gui_demo_undo = gui.add_button("Undo", icon=viser.Icon.ARROW_BACK_UP)
             self.gui_demo_finish = gui.add_button("Finish", color="green",
                                                   icon=viser.Icon.DEVICE_FLOPPY)
@@ -112,18 +113,16 @@ class ClientView:
         compare = self.session.compare
         with self.gui_tabs.add_tab("Compare", viser.Icon.LAYOUT_COLUMNS):
             self.gui_cmp_image = gui.add_image(self._compare_image(), format="png")
-            self.gui_cmp_play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY)
-            self.gui_cmp_step = gui.add_button("Step", icon=viser.Icon.PLAYER_TRACK_NEXT)
-            self.gui_cmp_reset = gui.add_button("Reset", icon=viser.Icon.REFRESH)
+            self.gui_cmp_replay = gui.add_button_group("Replay", REPLAY_PAUSED)
             self.gui_cmp_speed = gui.add_slider("Speed (ticks/s)", min=1, max=30, step=1,
                                                 initial_value=int(compare.speed))
             self.gui_cmp_left = gui.add_dropdown("Left", policy_labels,
                                                  initial_value=compare.keys[0].label)
             self.gui_cmp_right = gui.add_dropdown("Right", policy_labels,
                                                   initial_value=compare.keys[1].label)
-            self.gui_cmp_scenario = gui.add_dropdown("Scenario ", names,
+            self.gui_cmp_scenario = gui.add_dropdown("Scenario", names,
                                                      initial_value=compare.scenario.name)
-            self.gui_cmp_start = gui.add_dropdown("Start ", [m.value for m in StartMode],
+            self.gui_cmp_start = gui.add_dropdown("Start", [m.value for m in StartMode],
                                                   initial_value=compare.start_mode.value)
             self.gui_cmp_summary = gui.add_markdown("")
 
@@ -132,23 +131,18 @@ class ClientView:
         with self.gui_tabs.add_tab("Correct", viser.Icon.PENCIL):
             self.gui_cor_image = gui.add_image(self._correct_image(), format="png")
             self.gui_cor_status = gui.add_markdown("")
-            self.gui_cor_play = gui.add_button("Play model", icon=viser.Icon.PLAYER_PLAY)
-            self.gui_cor_step = gui.add_button("Step model", icon=viser.Icon.PLAYER_TRACK_NEXT)
+            self.gui_cor_drive = gui.add_button_group("Drive", DRIVE_PAUSED)
             self.gui_cor_take = gui.add_button("Take over", color="orange",
                                                icon=viser.Icon.HAND_STOP)
-            self.gui_cor_commands = tuple(
-                gui.add_button(_label(c), icon=_ICONS[c]) for c in COMMANDS
-            )
-            self.gui_cor_undo = gui.add_button("Undo ", icon=viser.Icon.ARROW_BACK_UP)
-            self.gui_cor_hand = gui.add_button("Hand back", color="green",
-                                               icon=viser.Icon.SEND)
-            self.gui_cor_reset = gui.add_button("Reset episode", icon=viser.Icon.REFRESH)
+            self.gui_cor_commands = gui.add_button_group("Command ",
+                                                         [_label(c) for c in COMMANDS])
+            self.gui_cor_yours = gui.add_button_group("Yours", ("Undo correction", "Hand back"))
             self.gui_cor_model = gui.add_dropdown(
                 "Model", [k.label for k in self.state.policy_keys() if k.kind is PolicyKind.LEARCH],
                 initial_value=correct.key.label)
-            self.gui_cor_scenario = gui.add_dropdown("Scenario  ", names,
+            self.gui_cor_scenario = gui.add_dropdown("Scenario", names,
                                                      initial_value=correct.scenario.name)
-            self.gui_cor_start = gui.add_dropdown("Start  ", [m.value for m in StartMode],
+            self.gui_cor_start = gui.add_dropdown("Start", [m.value for m in StartMode],
                                                   initial_value=correct.start_mode.value)
             gui.add_markdown(
                 "The model drives; pause it at any tick with **Take over**, drive with the "
@@ -171,17 +165,15 @@ class ClientView:
     def _wire(self) -> None:
         demo, compare, correct = (self.session.demonstrate, self.session.compare,
                                   self.session.correct)
-        for command, button in zip(COMMANDS, self.gui_demo_commands):
-            @button.on_click
-            def _(_, command=command) -> None:
-                self.attempt(demo.command, command)
-                self.draw_demonstrate()
+        @self.gui_demo_commands.on_click
+        def _(event: viser.GuiEvent) -> None:
+            self.attempt(demo.command, event.target.value.lower())
+            self.draw_demonstrate()
 
-        for command, button in zip(COMMANDS, self.gui_cor_commands):
-            @button.on_click
-            def _(_, command=command) -> None:
-                self.attempt(correct.command, command)
-                self.draw_correct()
+        @self.gui_cor_commands.on_click
+        def _(event: viser.GuiEvent) -> None:
+            self.attempt(correct.command, event.target.value.lower())
+            self.draw_correct()
 
         for command, key in zip(COMMANDS, self.gui_keys):
             @key.on_trigger
@@ -263,19 +255,9 @@ class ClientView:
         def _(_) -> None:
             self.draw_train()
 
-        @self.gui_cmp_play.on_click
-        def _(_) -> None:
-            compare.toggle_play()
-            self.draw_compare()
-
-        @self.gui_cmp_step.on_click
-        def _(_) -> None:
-            compare.step()
-            self.draw_compare()
-
-        @self.gui_cmp_reset.on_click
-        def _(_) -> None:
-            compare.reset()
+        @self.gui_cmp_replay.on_click
+        def _(event: viser.GuiEvent) -> None:
+            self.attempt(_REPLAY_ACTIONS[event.target.value], compare)
             self.draw_compare()
 
         @self.gui_cmp_speed.on_update
@@ -303,14 +285,9 @@ class ClientView:
             self.attempt(compare.set_start_mode, StartMode(self.gui_cmp_start.value))
             self.draw_compare()
 
-        @self.gui_cor_play.on_click
-        def _(_) -> None:
-            self.attempt(correct.toggle_play)
-            self.draw_correct()
-
-        @self.gui_cor_step.on_click
-        def _(_) -> None:
-            self.attempt(correct.step)
+        @self.gui_cor_drive.on_click
+        def _(event: viser.GuiEvent) -> None:
+            self.attempt(_DRIVE_ACTIONS[event.target.value], correct)
             self.draw_correct()
 
         @self.gui_cor_take.on_click
@@ -318,21 +295,11 @@ class ClientView:
             self.attempt(correct.take_over)
             self.draw_correct()
 
-        @self.gui_cor_undo.on_click
-        def _(_) -> None:
-            self.attempt(correct.undo)
-            self.draw_correct()
-
-        @self.gui_cor_hand.on_click
-        def _(_) -> None:
-            self.attempt(correct.hand_back)
+        @self.gui_cor_yours.on_click
+        def _(event: viser.GuiEvent) -> None:
+            self.attempt(_YOURS_ACTIONS[event.target.value], correct)
             self.draw_correct()
             self.draw_saved()
-
-        @self.gui_cor_reset.on_click
-        def _(_) -> None:
-            self.attempt(correct.reset)
-            self.draw_correct()
 
         @self.gui_cor_model.on_update
         def _(_) -> None:
@@ -384,7 +351,7 @@ class ClientView:
             scales={"x": viser.uplot.Scale(time=False, auto=True),
                     "y": viser.uplot.Scale(range=(0.0, 1.0))},
             legend=viser.uplot.Legend(show=True),
-            aspect=2.5,
+            aspect=4.0,
             visible=n in self.state.trainer.steps(),
         )
 
@@ -434,8 +401,9 @@ class ClientView:
         with self._draw_lock, self.client.atomic():
             self.gui_demo_image.image = self._demo_image()
             world = demo.world
-            for command, button in zip(COMMANDS, self.gui_demo_commands):
-                button.visible = command in demo.scenario.commands
+            labels = tuple(_label(c) for c in demo.scenario.commands)
+            if tuple(self.gui_demo_commands.options) != labels:
+                self.gui_demo_commands.options = labels
             if demo.phase is DemoPhase.ENDED:
                 outcome = "reached the last waypoint" if world.done else "reached the horizon"
                 text = (f"**Episode over: the robot {outcome}.** Press **Finish** to save it "
@@ -484,21 +452,22 @@ class ClientView:
         compare = self.session.compare
         with self._draw_lock, self.client.atomic():
             self.gui_cmp_image.image = self._compare_image()
-            self.gui_cmp_play.label = "Pause" if compare.play is Play.PLAYING else "Play"
+            options = REPLAY_PLAYING if compare.play is Play.PLAYING else REPLAY_PAUSED
+            if tuple(self.gui_cmp_replay.options) != options:
+                self.gui_cmp_replay.options = options
             self.gui_cmp_summary.content = compare.summary()
 
     def draw_correct(self) -> None:
         correct = self.session.correct
         with self._draw_lock, self.client.atomic():
             self.gui_cor_image.image = self._correct_image()
-            self.gui_cor_play.label = "Pause model" if correct.play is Play.PLAYING \
-                else "Play model"
+            options = DRIVE_PLAYING if correct.play is Play.PLAYING else DRIVE_PAUSED
+            if tuple(self.gui_cor_drive.options) != options:
+                self.gui_cor_drive.options = options
             taken = correct.phase is CorrectPhase.TAKEN_OVER
-            for command, button in zip(COMMANDS, self.gui_cor_commands):
-                button.visible = command in correct.scenario.commands
-                button.disabled = not taken
-            self.gui_cor_undo.disabled = not taken
-            self.gui_cor_hand.disabled = not taken
+            labels = tuple(_label(c) for c in correct.scenario.commands)
+            if tuple(self.gui_cor_commands.options) != labels:
+                self.gui_cor_commands.options = labels
             self.gui_cor_take.disabled = taken or correct.phase is CorrectPhase.RETRAINING
             lines = [f"**{correct.phase.value.capitalize()}** at tick {correct.world.tick}."]
             if correct.message:
@@ -578,10 +547,24 @@ def _train_status(scenario: str, statuses: list[SlotStatus], paused: bool) -> st
     return "\n".join([head, "", *rows])
 
 
-_ICONS = {
-    "up": viser.Icon.ARROW_UP,
-    "left": viser.Icon.ARROW_LEFT,
-    "stop": viser.Icon.PLAYER_STOP,
-    "right": viser.Icon.ARROW_RIGHT,
-    "down": viser.Icon.ARROW_DOWN,
+REPLAY_PAUSED = ("Play", "Step", "Reset")
+REPLAY_PLAYING = ("Pause", "Step", "Reset")
+DRIVE_PAUSED = ("Play model", "Step model", "Reset episode")
+DRIVE_PLAYING = ("Pause model", "Step model", "Reset episode")
+_REPLAY_ACTIONS = {
+    "Play": CompareEpisode.toggle_play,
+    "Pause": CompareEpisode.toggle_play,
+    "Step": CompareEpisode.step,
+    "Reset": CompareEpisode.reset,
+}
+"""Button-group options (labels shown on the page) to episode methods."""
+_DRIVE_ACTIONS = {
+    "Play model": CorrectEpisode.toggle_play,
+    "Pause model": CorrectEpisode.toggle_play,
+    "Step model": CorrectEpisode.step,
+    "Reset episode": CorrectEpisode.reset,
+}
+_YOURS_ACTIONS = {
+    "Undo correction": CorrectEpisode.undo,
+    "Hand back": CorrectEpisode.hand_back,
 }
