@@ -220,7 +220,8 @@ class ClientView:
         def _(event: viser.GuiEvent) -> None:
             data = self.attempt(self.state.read, self.gui_saved_pick.value)
             if data is not None:
-                self.client.send_file_download(self.gui_saved_pick.value, data)
+                self.client.send_file_download(self.gui_saved_pick.value, data,
+                                               save_immediately=True)
 
         @self.gui_saved_delete.on_click
         def _(_) -> None:

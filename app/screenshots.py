@@ -1,0 +1,163 @@
+"""Screenshots of the four tabs for the docs, taken in headless Chromium (and browser helpers).
+
+``python -m app.screenshots --out docs/screenshots`` starts the app on a temporary data folder,
+lets it seed and train, drives each tab as a person would, and saves ``demonstrate.png``,
+``train.png``, ``compare.png`` and ``correct.png``. It needs Debian's ``/usr/bin/chromium``
+and the ``playwright`` package (never ``playwright install``). The helpers here are shared with
+``tests/test_app_browser.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+from typing import Callable
+
+CHROMIUM = "/usr/bin/chromium"
+LAUNCH_ARGS = [
+    "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+]
+VIEWPORT = {"width": 1400, "height": 1000}
+
+
+def browser_missing() -> str | None:
+    """Why the browser tests cannot run here, or ``None`` if they can."""
+    try:
+        import playwright.sync_api  # noqa: F401
+    except ImportError:
+        return "the playwright package is not installed"
+    if not Path(CHROMIUM).exists():
+        return f"no Chromium at {CHROMIUM} (apt-get install chromium)"
+    return None
+
+
+def launch(playwright):
+    return playwright.chromium.launch(executable_path=CHROMIUM, headless=True, args=LAUNCH_ARGS)
+
+
+def wait_for(predicate: Callable[[], object], timeout: float = 30.0, what: str = "condition"):
+    """Poll ``predicate`` on the Python side until it is truthy; return its value."""
+    deadline = time.monotonic() + timeout
+    while True:
+        value = predicate()
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"timed out after {timeout:.0f} s waiting for {what}")
+        time.sleep(0.05)
+
+
+def open_page(context, app, timeout: float = 30.0):
+    """A new page on the app, once its client has connected: ``(page, view)``."""
+    before = set(app.views)
+    page = context.new_page()
+    page.goto(app.url)
+    (client_id,) = wait_for(lambda: tuple(set(app.views) - before)[:1], timeout,
+                            "the page to connect")  # a tuple: client ids start at 0
+    view = app.views[client_id]
+    page.get_by_role("tab", name="Demonstrate").wait_for()
+    return page, view
+
+
+def select(page, label: str, option: str) -> None:
+    """Choose ``option`` in the visible dropdown labelled ``label``."""
+    page.get_by_label(label, exact=True).click()
+    page.get_by_role("option", name=option, exact=True).click()
+
+
+def button(page, name: str):
+    return page.get_by_role("button", name=name, exact=True)
+
+
+def shoot(page, path: Path, width: int | None = None) -> Path:
+    """A PNG of the page (clipped to the control panel when ``width`` is given)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if width is None:
+        page.screenshot(path=str(path))
+    else:
+        size = page.viewport_size
+        page.screenshot(path=str(path), clip={"x": 0, "y": 0, "width": width,
+                                              "height": size["height"]})
+    return path
+
+
+def take(out: Path, timeout: float = 180.0) -> list[Path]:
+    from playwright.sync_api import sync_playwright
+
+    from app.gui import PANEL_WIDTH
+    from app.server import App, AppSettings
+    from app.session import CorrectPhase
+
+    data = Path(tempfile.mkdtemp(prefix="learch-nav-shots-"))
+    app = App(AppSettings(data_dir=data, port=0), log=lambda message: None).start()
+    trainer = app.trainer
+    scenario = app.settings.scenario
+    shots = []
+    try:
+        wait_for(lambda: trainer.snapshot(scenario, 1) and trainer.snapshot(scenario, 5)
+                 and trainer.baseline(scenario), timeout, "the first models")
+        with sync_playwright() as playwright:
+            browser = launch(playwright)
+            context = browser.new_context(viewport=VIEWPORT)
+            page, view = open_page(context, app)
+            width = PANEL_WIDTH + 20
+            page.wait_for_timeout(500)
+            for key in "iiilll":
+                page.keyboard.press(key)
+            wait_for(lambda: view.session.demonstrate.world.tick == 6, 10, "six ticks")
+            page.wait_for_timeout(600)
+            shots.append(shoot(page, out / "demonstrate.png", width))
+
+            page.get_by_role("tab", name="Train").click()
+            wait_for(trainer.idle, timeout, "training to settle")
+            page.wait_for_timeout(1200)
+            shots.append(shoot(page, out / "train.png", width))
+
+            page.get_by_role("tab", name="Compare").click()
+            view.session.compare.speed = 30
+            button(page, "Play").click()
+            wait_for(lambda: view.session.compare.over or
+                     view.session.compare.sides[0].worlds[-1].tick >= 60, 60, "the replay")
+            button(page, "Pause").click() if not view.session.compare.over else None
+            page.wait_for_timeout(800)
+            shots.append(shoot(page, out / "compare.png", width))
+
+            page.get_by_role("tab", name="Correct").click()
+            correct = view.session.correct
+            for _ in range(4):
+                button(page, "Step model").click()
+            wait_for(lambda: len(correct.commands) == 4, 10, "four model ticks")
+            button(page, "Take over").click()
+            wait_for(lambda: correct.phase is CorrectPhase.TAKEN_OVER, 10, "take-over")
+            from learch.world import valid_commands
+
+            other = next(c for c in valid_commands(correct.world) if c != correct.before)
+            button(page, other.capitalize()).click()
+            wait_for(lambda: len(correct.commands) == 5, 10, "the correction")
+            button(page, "Hand back").click()
+            wait_for(lambda: correct.phase is CorrectPhase.RETRAINED, timeout, "retraining")
+            page.wait_for_timeout(800)
+            shots.append(shoot(page, out / "correct.png", width))
+            browser.close()
+    finally:
+        app.stop()
+    return shots
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="docs/screenshots", type=Path)
+    args = parser.parse_args(argv)
+    missing = browser_missing()
+    if missing:
+        parser.exit(2, f"app.screenshots: {missing}\n")
+    for path in take(args.out):
+        print(path)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
