@@ -25,8 +25,6 @@ import enum
 import functools
 import random
 import re
-import shutil
-import tempfile
 import threading
 import time
 from pathlib import Path
@@ -188,20 +186,26 @@ class AppState:
 
     @_locked
     def _rescan(self) -> None:
-        demos, warnings = demos_io.load_folder(self.demos_dir)
-        paths = sorted(p for p in self.demos_dir.iterdir() if p.is_file())
+        """Load every demonstration file; files that do not load are listed in ``warnings``."""
         entries: dict[str, DemoEntry] = {}
-        # load_folder gives demonstrations, not their files: load each file for its name.
-        for path in paths:
+        warnings = []
+        lookup = self._lookup()
+        for path in demos_io.demonstration_files(self.demos_dir):
             try:
-                demo = demos_io.load_demonstration(path)
-            except UserError:
-                continue
-            entries[path.name] = DemoEntry(path.name, demo)
-        del demos
+                entries[path.name] = DemoEntry(path.name, demos_io.load_demonstration(
+                    path, scenarios=lookup))
+            except UserError as error:
+                warnings.append(str(error))
         self._entries = entries
-        self.warnings = list(warnings)
+        self.warnings = warnings
         self.version += 1
+
+    def _lookup(self) -> dict[str, Scenario]:
+        """Every bundled scenario, loaded once, so that all worlds of one scenario share one
+        object (world equality compares scenarios by identity)."""
+        for name in bundled_names():
+            self.scenario(name)
+        return dict(self._scenarios)
 
     @_locked
     def entries(self, scenario: str | None = None) -> list[DemoEntry]:
@@ -259,26 +263,14 @@ class AppState:
         if len(content) > MAX_UPLOAD_BYTES:
             raise UploadError(f"{safe}: file too large ({len(content)} bytes, at most "
                               f"{MAX_UPLOAD_BYTES})")
-        staging = self.data_dir / ".uploads"
-        staging.mkdir(exist_ok=True)
-        folder = Path(tempfile.mkdtemp(dir=staging))
-        try:
-            path = folder / safe
-            path.write_bytes(content)
-            try:
-                demo = demos_io.load_demonstration(path)
-            except UserError as error:
-                raise UploadError(str(error).replace(f"{folder}/", "")) from None
-            except Exception as error:  # the loader must not crash on any bytes; name it anyway
-                raise UploadError(f"{safe}: not a demonstration file ({type(error).__name__})") \
-                    from None
-        finally:
-            shutil.rmtree(folder, ignore_errors=True)
+        if Path(safe).suffix not in demos_io.SUFFIXES:
+            raise UploadError(f"{safe}: not a demonstration file (expected "
+                              f"{', '.join(demos_io.SUFFIXES)})")
         with self._lock:
-            # The scenario object of an upload is the loader's; use the shared one if it matches.
-            known = self._scenarios.get(demo.scenario.name)
-            if known is not None and known.content_hash == demo.scenario.content_hash:
-                demo = dataclasses.replace(demo, scenario=known)
+            try:
+                demo = demos_io.loads(content, name=safe, scenarios=self._lookup())
+            except UserError as error:
+                raise UploadError(str(error)) from None
             return self.save(demo)
 
     # policies
@@ -536,7 +528,7 @@ class Paced:
         self._last = 0.0
 
     def due(self, now: float) -> bool:
-        if self.play is not Play.PLAYING or now - self._last < 1.0 / max(self.speed, 0.1):
+        if self.play is not Play.PLAYING or now - self._last < 1.0 / max(self.speed, 0.1) - 1e-6:
             return False
         self._last = now
         return True
