@@ -62,6 +62,7 @@ class ClientView:
         self._draw_lock = threading.Lock()
         self._train_version = -1
         self._data_version = -1
+        self._announced = False
         gui = client.gui
         gui.configure_theme(control_width="large", show_share_button=False)
         gui.main_panel.dock_left()
@@ -169,6 +170,7 @@ class ClientView:
         def _(event: viser.GuiEvent) -> None:
             self.attempt(demo.command, event.target.value.lower())
             self.draw_demonstrate()
+            self.announce_end()
 
         @self.gui_cor_commands.on_click
         def _(event: viser.GuiEvent) -> None:
@@ -181,6 +183,7 @@ class ClientView:
                 self.attempt(self.session.key_command, command)
                 self.draw_demonstrate()
                 self.draw_correct()
+                self.announce_end()
 
         @self.gui_key_undo.on_trigger
         def _(_) -> None:
@@ -332,6 +335,17 @@ class ClientView:
                 raise
             self.notify("Refused", str(error), color="red")
         return None
+
+    def announce_end(self) -> None:
+        """Once per episode, when it has ended by itself: ask to save or discard."""
+        demo = self.session.demonstrate
+        if demo.phase is DemoPhase.ENDED and not self._announced:
+            self._announced = True
+            outcome = "reached the last waypoint" if demo.world.done else "reached the horizon"
+            self.notify("Episode over", f"The robot {outcome}. Finish saves it, Discard drops it.",
+                        color="green" if demo.world.done else "yellow")
+        elif demo.phase is not DemoPhase.ENDED:
+            self._announced = False
 
     def notify(self, title: str, body: str, color: str = "blue") -> None:
         self.client.add_notification(title, body, color=color, auto_close_seconds=6)

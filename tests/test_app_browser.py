@@ -198,7 +198,7 @@ def test_correct_tab(app, context):
     assert demo.instances_from == 2 and demo.commands[2] == other and len(demo.commands) >= 5
     wait_for(lambda: correct.phase is CorrectPhase.RETRAINED, MODELS_TIMEOUT, "retraining")
     assert correct.retrained.after is not None
-    page.get_by_text("model after").first.wait_for(timeout=10_000)
+    page.get_by_text("Retrained:").first.wait_for(timeout=10_000)
     check_png(shoot(page, ARTIFACTS / "correct.png"))
 
 
