@@ -1,0 +1,260 @@
+"""Behaviour cloning: the supervised baseline LEARCH is compared with (issue 3, item 7).
+
+It sees exactly what LEARCH sees for one step: for each valid command ``c`` of a world, the
+step features ``phi(world, c, step(world, c))`` (DESIGN §2) of the model's feature set. A
+scikit-learn logistic regression learns to score such (world, command) pairs, label 1 for the
+demonstrated command and 0 for every other valid command; the policy takes the highest score
+among the valid commands, ties broken by :data:`learch.world.COMMANDS` order. Worlds with one
+valid command teach nothing and are skipped. It has no look-ahead: it is the N = 1 supervised
+counterpart of a LEARCH policy, with no search and no cost function.
+
+Persistence (no pickle): a linear model *is* its numbers. The file is JSON holding the
+standardisation (mean, scale), the coefficients and the intercept; scores are always computed
+by this module with numpy from those arrays, so a loaded model acts exactly as the saved one
+(JSON round-trips float64 exactly).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Iterable
+
+import numpy as np
+
+from learch.errors import UserError
+from learch.world import World, step, valid_commands
+
+FORMAT = "learch-nav/behaviour-cloning"
+VERSION = 1
+
+
+class BaselineError(UserError):
+    """A baseline model file that cannot be used; one line naming the file and the field."""
+
+
+def _resolve_feature_set(feature_set: str | None, scenario) -> str:
+    if feature_set is not None:
+        return feature_set
+    from learch.features import default_feature_set
+
+    return default_feature_set(scenario)
+
+
+class BehaviourCloning:
+    """Behaviour cloning over the step features; a policy with ``act(world) -> str``.
+
+    Parameters (stored, not validated, as scikit-learn does): ``feature_set`` (a name of
+    :data:`learch.features.FEATURE_SETS`; ``None`` = the default of the demonstrations'
+    scenario), ``C`` (inverse L2 regularisation), ``random_state``.
+    Fitted attributes: ``feature_set_``, ``mean_``, ``scale_``, ``coef_``, ``intercept_``,
+    ``n_examples_`` (states used), ``training_agreement_`` (first-command agreement on them).
+    """
+
+    name = "behaviour-cloning"
+
+    def __init__(self, feature_set: str | None = None, C: float = 1.0, random_state: int = 0):
+        self.feature_set = feature_set
+        self.C = C
+        self.random_state = random_state
+        self._featurizers: dict[int, tuple] = {}
+
+    def _features(self, world: World, command: str, feature_set: str) -> np.ndarray:
+        """phi(world, command, step(world, command)) as float64 (DESIGN §2)."""
+        from learch.features import Featurizer
+
+        scenario = world.scenario
+        cached = self._featurizers.get(id(scenario))
+        if cached is None or cached[0] is not scenario or cached[1].feature_set != feature_set:
+            cached = (scenario, Featurizer(scenario, feature_set))
+            self._featurizers[id(scenario)] = cached
+        return np.asarray(cached[1].phi(world, command, step(world, command)), dtype=float)
+
+    # ---------------------------------------------------------------------------------------
+
+    def fit(self, demos: Iterable) -> "BehaviourCloning":
+        """Learn from demonstrations (their demonstrated stretch); returns ``self``."""
+        from sklearn.linear_model import LogisticRegression
+
+        demos = list(demos)
+        if not demos:
+            raise ValueError("no demonstrations to learn from")
+        feature_set = _resolve_feature_set(self.feature_set, demos[0].scenario)
+        from learch.features import feature_groups
+
+        feature_groups(feature_set)  # a ValueError naming the choices
+        rows: list[np.ndarray] = []
+        labels: list[int] = []
+        groups: list[int] = []
+        states = 0
+        for demo in demos:
+            worlds = demo.worlds()
+            for t in range(demo.instances_from, len(demo.commands)):
+                world = worlds[t]
+                if world.done:
+                    break
+                valid = valid_commands(world)
+                if len(valid) < 2:
+                    continue
+                for command in valid:
+                    rows.append(self._features(world, command, feature_set))
+                    labels.append(int(command == demo.commands[t]))
+                    groups.append(states)
+                states += 1
+        if not states:
+            raise ValueError("the demonstrations hold no world with a choice of commands")
+        X = np.vstack(rows)
+        y = np.asarray(labels)
+        mean = X.mean(axis=0)
+        scale = X.std(axis=0)
+        scale[scale == 0] = 1.0
+        classifier = LogisticRegression(C=self.C, max_iter=5000, random_state=self.random_state)
+        classifier.fit((X - mean) / scale, y)
+        self.feature_set_ = feature_set
+        self.mean_ = mean
+        self.scale_ = scale
+        self.coef_ = np.asarray(classifier.coef_[0], dtype=float)
+        self.intercept_ = float(classifier.intercept_[0])
+        self.n_examples_ = states
+        scores = self._score_rows(X)
+        groups_arr = np.asarray(groups)
+        agreed = 0
+        for g in range(states):
+            members = np.flatnonzero(groups_arr == g)
+            agreed += int(y[members[int(np.argmax(scores[members]))]] == 1)
+        self.training_agreement_ = agreed / states
+        return self
+
+    def _check_fitted(self) -> None:
+        if not hasattr(self, "coef_"):
+            raise RuntimeError("BehaviourCloning is not fitted: call fit(demos) or load(path)")
+
+    def _score_rows(self, X: np.ndarray) -> np.ndarray:
+        return ((X - self.mean_) / self.scale_) @ self.coef_ + self.intercept_
+
+    def scores(self, world: World) -> dict[str, float]:
+        """The score of every valid command of ``world`` (higher is preferred)."""
+        self._check_fitted()
+        valid = valid_commands(world)
+        X = np.vstack([self._features(world, c, self.feature_set_) for c in valid])
+        if X.shape[1] != len(self.coef_):
+            raise BaselineError(
+                f"behaviour-cloning model: feature set {self.feature_set_!r} gives {X.shape[1]} "
+                f"features on scenario {world.scenario.name!r}, the model has {len(self.coef_)}"
+            )
+        return dict(zip(valid, (float(s) for s in self._score_rows(X))))
+
+    def act(self, world: World) -> str:
+        """The best-scoring valid command; ties go to the first in ``COMMANDS`` order."""
+        scores = self.scores(world)
+        valid = list(scores)  # valid_commands order is COMMANDS order
+        values = np.array([scores[c] for c in valid])
+        return valid[int(np.argmax(values))]
+
+    # ---------------------------------------------------------------------------------------
+
+    def to_dict(self) -> dict:
+        self._check_fitted()
+        return {
+            "format": FORMAT,
+            "version": VERSION,
+            "feature_set": self.feature_set_,
+            "C": float(self.C),
+            "random_state": self.random_state,
+            "n_examples": self.n_examples_,
+            "training_agreement": self.training_agreement_,
+            "mean": self.mean_.tolist(),
+            "scale": self.scale_.tolist(),
+            "coef": self.coef_.tolist(),
+            "intercept": self.intercept_,
+        }
+
+    def save(self, path: str | Path) -> Path:
+        """Write the model as JSON, atomically; returns the path."""
+        path = Path(path)
+        text = json.dumps(self.to_dict(), indent=1)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as handle:
+                handle.write(text)
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> "BehaviourCloning":
+        """Read a file written by :meth:`save`; :class:`BaselineError` if it is not one."""
+        path = Path(path)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except FileNotFoundError:
+            raise BaselineError(f"{path}: no such file") from None
+        except UnicodeDecodeError:
+            raise BaselineError(f"{path}: not a UTF-8 JSON file") from None
+        except OSError as error:
+            raise BaselineError(f"{path}: cannot read file: {error.strerror}") from None
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as error:
+            raise BaselineError(f"{path}: not valid JSON at line {error.lineno}: {error.msg}") from None
+        return cls.from_dict(data, source=str(path))
+
+    @classmethod
+    def from_dict(cls, data: object, source: str = "<memory>") -> "BehaviourCloning":
+        def fail(field: str, message: str) -> BaselineError:
+            return BaselineError(f"{source}: {field}: {message}")
+
+        if not isinstance(data, dict):
+            raise BaselineError(f"{source}: expected a JSON object at the top level")
+        if data.get("format") != FORMAT:
+            raise fail("format", f"expected {FORMAT!r}, got {data.get('format')!r} "
+                       "(not a behaviour-cloning model file)")
+        if data.get("version") != VERSION:
+            raise fail("version", f"unsupported version {data.get('version')!r} (expected {VERSION})")
+        feature_set = data.get("feature_set")
+        from learch.features import FEATURE_SETS
+
+        if feature_set not in FEATURE_SETS:
+            raise fail("feature_set", f"unknown feature set {feature_set!r}")
+
+        def vector(field: str) -> np.ndarray:
+            value = data.get(field)
+            if (
+                not isinstance(value, list)
+                or not value
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+            ):
+                raise fail(field, "expected a non-empty list of numbers")
+            array = np.asarray(value, dtype=float)
+            if not np.all(np.isfinite(array)):
+                raise fail(field, "expected finite numbers")
+            return array
+
+        mean, scale, coef = vector("mean"), vector("scale"), vector("coef")
+        if not (len(mean) == len(scale) == len(coef)):
+            raise fail("coef", f"lengths differ: mean {len(mean)}, scale {len(scale)}, coef {len(coef)}")
+        if np.any(scale <= 0):
+            raise fail("scale", "expected positive numbers")
+        intercept = data.get("intercept")
+        if isinstance(intercept, bool) or not isinstance(intercept, (int, float)) or not math.isfinite(intercept):
+            raise fail("intercept", f"expected a finite number, got {intercept!r}")
+        C = data.get("C", 1.0)
+        random_state = data.get("random_state", 0)
+        model = cls(feature_set=feature_set, C=C, random_state=random_state)
+        model.feature_set_ = feature_set
+        model.mean_, model.scale_, model.coef_ = mean, scale, coef
+        model.intercept_ = float(intercept)
+        model.n_examples_ = int(data.get("n_examples", 0))
+        model.training_agreement_ = float(data.get("training_agreement", math.nan))
+        return model
+
+
+def is_baseline_file(data: object) -> bool:
+    """Whether parsed JSON claims to be a behaviour-cloning model."""
+    return isinstance(data, dict) and data.get("format") == FORMAT
