@@ -1,0 +1,626 @@
+"""The multi-step LEARCH learner (DESIGN §3; paper Algorithm 1, sections 3.1, 3.3 and 3.5).
+
+Shaped like scikit-learn's AdaBoost: :class:`Learch` stores its parameters in ``__init__``
+(validated in :meth:`Learch.fit`), ``fit`` clears earlier results and returns ``self``, fitted
+attributes end in ``_``, and :meth:`Learch.staged_models` lets a caller watch the model grow.
+
+One iteration of Algorithm 1:
+
+1. For every instance (a recorded world and the demonstrated commands ``t .. t+N-1``) find the
+   loss-augmented argmin ``a* = argmin_a C(F(a)) - l(a, demo)`` (lines 5-6). Its sequence
+   features are a **+1** example (raise the cost there), the demonstration's a **-1** example.
+2. Refinement (line 9): drop the pairs whose two examples have identical features (``a*`` is
+   the demonstration: same features, opposite labels). ``refine="never"``, ``"always"``, or
+   ``"auto"``: on, and staying on, from the iteration after the classifier's training error
+   exceeded ``refine_threshold`` (paper 3.1: 0.4) or AdaBoost refused the data set.
+3. ``h_t`` (line 10) is ``sklearn.ensemble.AdaBoostClassifier`` over depth-1 decision trees;
+   scikit-learn's binary decision function is ``sum_k w_k (+-2) / sum_k w_k``, so
+   ``h_t = decision_function / 2``, in [-1, 1]. When no stump beats chance scikit-learn raises
+   ``ValueError: ... worse than random``: the round is recorded with ``updated=False`` and
+   ``auto`` refinement switches on. A refined data set with no pairs is no update either.
+4. ``S_{t+1} = S_t + eta_t h_t`` (line 11). Step sizes: ``eta_t = step_size`` with
+   ``step_schedule="constant"`` (default), ``eta_t = step_size / sqrt(t)`` with ``"sqrt"``;
+   ``t`` counts iterations from 1 over ``fit`` and every later ``partial_fit``.
+
+Instances (DESIGN §3): a demonstration of ``L`` commands, from ``instances_from`` on, gives
+one instance per tick ``t`` whose world is not yet done. When it reached its last waypoint it
+is padded with ``N - 1`` ``stop`` steps, so its last commands make instances too; otherwise
+only the ``L - N + 1`` full instances count.
+
+Errors (the paper's three, on the **first** command; :class:`IterationRecord`): the
+classifier's training error on its data set; ``error_with_loss`` (``a*`` vs demonstration)
+and ``error_without_loss`` (plain argmin vs demonstration; an instance whose set of argmin
+first commands is not exactly the demonstrated command is one mismatch, so with ``S = 0``
+every instance with two or more valid commands mismatches). Both are measured on the model
+*after* the iteration's update, so ``history_[i]`` describes model ``i + 1`` of
+:meth:`staged_models` and the last record the final model.
+
+Acting is receding horizon: :meth:`Learch.act` returns the first command of
+``argmin_a C(F(a))`` without loss; ties go to the lexicographically first sequence in
+:data:`learch.world.COMMANDS` order, so a model without rounds takes the first valid command
+of ``up, left, stop, right, down``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from pathlib import Path
+from typing import Callable, Iterable, Iterator, Sequence
+
+import numpy as np
+from sklearn.ensemble import AdaBoostClassifier
+from sklearn.tree import DecisionTreeClassifier
+
+from learch.features import FEATURE_SETS, Featurizer, default_feature_set
+from learch.model_io import ModelError, read_model, write_model
+from learch.search import (
+    LOSSES,
+    CandidateGraph,
+    LogCostmap,
+    Round,
+    add_round,
+    build_graph,
+    exhaustive_search,
+    first_argmin,
+    graph_log_costs,
+    search_graph,
+    sequence_losses,
+)
+from learch.world import COMMANDS, World
+
+REFINE_MODES = ("never", "always", "auto")
+STEP_SCHEDULES = ("constant", "sqrt")
+SEARCHES = ("fast", "exhaustive")
+_WORSE_THAN_RANDOM = "worse than random"
+_COMMAND_INDEX = {c: i for i, c in enumerate(COMMANDS)}
+
+__all__ = ["IterationRecord", "Learch", "ModelError", "Plan", "REFINE_MODES", "STEP_SCHEDULES"]
+
+
+@dataclasses.dataclass(frozen=True)
+class IterationRecord:
+    """What one iteration of Algorithm 1 did, and the errors of the model after it."""
+
+    iteration: int
+    """1-based, counted over ``fit`` and every later ``partial_fit``."""
+    classifier_error: float
+    """AdaBoost's training error on its data set; NaN when there was no update."""
+    error_with_loss: float
+    """Fraction of instances whose loss-augmented argmin's first command is not the demonstrated one."""
+    error_without_loss: float
+    """Fraction of instances whose plain argmin set of first commands is not exactly the demonstrated one."""
+    mismatches_with_loss: int
+    mismatches_without_loss: int
+    refined: bool
+    """Refinement (line 9) was applied to this iteration's data set."""
+    updated: bool
+    """A round was added to the log-costmap."""
+    n_instances: int
+    n_pairs: int
+    """Example pairs given to AdaBoost (after refinement)."""
+    eta: float
+    seconds: float
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclasses.dataclass(frozen=True)
+class Plan:
+    """The cheapest valid sequence from one world, and every candidate's cost (for the UI)."""
+
+    commands: tuple[str, ...]
+    cost: float
+    """``C = exp(S)`` of the best sequence."""
+    log_cost: float
+    candidates: tuple[tuple[tuple[str, ...], float], ...]
+    """Every valid sequence with its cost, in lexicographic order."""
+
+    @property
+    def first_command_costs(self) -> dict[str, float]:
+        """The best cost of the sequences starting with each valid first command."""
+        best: dict[str, float] = {}
+        for sequence, cost in self.candidates:
+            if sequence[0] not in best or cost < best[sequence[0]]:
+                best[sequence[0]] = cost
+        return best
+
+
+# --------------------------------------------------------------------------------------------
+# Instances and their caches
+
+
+def demonstration_instances(demo, n_steps: int) -> list[tuple[World, tuple[str, ...]]]:
+    """``(world at t, demonstrated commands t .. t+N-1)`` for every instance of ``demo``."""
+    worlds = demo.worlds()
+    commands = tuple(demo.commands)
+    length = len(commands)
+    if worlds[-1].done:
+        padded = commands + ("stop",) * (n_steps - 1)
+        ticks = range(demo.instances_from, length)
+    else:
+        padded = commands
+        ticks = range(demo.instances_from, length - n_steps + 1)
+    return [(worlds[t], padded[t:t + n_steps]) for t in ticks if not worlds[t].done]
+
+
+class _TrainingSet:
+    """Every instance's candidate DAG, concatenated; edge scores cached and updated per round."""
+
+    def __init__(self, n_steps: int, step_dim: int):
+        self.n_steps = n_steps
+        self.step_dim = step_dim
+        self.features = [np.zeros((0, step_dim), dtype=np.int8) for _ in range(n_steps)]
+        self.scores = [np.zeros(0) for _ in range(n_steps)]
+        self.paths = np.zeros((0, n_steps), dtype=np.int32)
+        self.first = np.zeros(0, dtype=np.int8)
+        self.losses = np.zeros(0)
+        self.starts = np.zeros(0, dtype=np.int64)
+        self.segment = np.zeros(0, dtype=np.int32)
+        self.demo_row = np.zeros(0, dtype=np.int64)
+        self.demo_first = np.zeros(0, dtype=np.int8)
+
+    @property
+    def n_instances(self) -> int:
+        return len(self.starts)
+
+    def add(self, graphs: Sequence[CandidateGraph], demos: Sequence[Sequence[str]], loss: str,
+            rounds: Sequence[Round]) -> None:
+        """Append instances; their edge scores get every existing round, in order."""
+        if not graphs:
+            return
+        n = self.n_steps
+        new_features = [[g.features[k] for g in graphs] for k in range(n)]
+        dtype = np.result_type(self.features[0].dtype, *[f.dtype for f in new_features[0]])
+        edge_offset = [len(self.features[k]) for k in range(n)]
+        path_offset = len(self.paths)
+        paths, firsts, losses, starts, demo_rows, demo_firsts = [], [], [], [], [], []
+        for g, demo in zip(graphs, demos):
+            commands = g.path_commands()
+            target = np.array([_COMMAND_INDEX[c] for c in demo], dtype=np.int8)
+            row = int(np.flatnonzero(np.all(commands == target, axis=1))[0])
+            losses.append(sequence_losses(commands, g.path_positions(), row, loss))
+            starts.append(path_offset)
+            demo_rows.append(path_offset + row)
+            demo_firsts.append(target[0])
+            shifted = g.paths.astype(np.int64) + np.asarray(edge_offset)[None, :]
+            paths.append(shifted.astype(np.int32))
+            firsts.append(commands[:, 0])
+            path_offset += len(g.paths)
+            for k in range(n):
+                edge_offset[k] += len(g.features[k])
+        for k in range(n):
+            added = np.concatenate(new_features[k]).astype(dtype)
+            scores = np.zeros(len(added))
+            for round_ in rounds:
+                add_round(scores, added, k, round_)
+            self.features[k] = np.concatenate([self.features[k].astype(dtype), added])
+            self.scores[k] = np.concatenate([self.scores[k], scores])
+        counts_before = len(self.starts)
+        self.paths = np.concatenate([self.paths] + paths)
+        self.first = np.concatenate([self.first] + firsts)
+        self.losses = np.concatenate([self.losses] + losses)
+        self.starts = np.concatenate([self.starts, np.asarray(starts, dtype=np.int64)])
+        self.demo_row = np.concatenate([self.demo_row, np.asarray(demo_rows, dtype=np.int64)])
+        self.demo_first = np.concatenate([self.demo_first, np.asarray(demo_firsts, dtype=np.int8)])
+        counts = np.diff(np.append(self.starts, len(self.paths)))
+        self.segment = np.repeat(np.arange(len(self.starts), dtype=np.int32), counts)
+        del counts_before
+
+    def add_round(self, round_: Round) -> None:
+        for k in range(self.n_steps):
+            add_round(self.scores[k], self.features[k], k, round_)
+
+    def log_costs(self) -> np.ndarray:
+        total = self.scores[0][self.paths[:, 0]]
+        for k in range(1, self.n_steps):
+            total = total + self.scores[k][self.paths[:, k]]
+        return total
+
+    def evaluate(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(a* rows, mismatch with loss, mismatch without loss)`` under the cached scores."""
+        costs = np.exp(self.log_costs())
+        augmented = costs - self.losses
+        a_star = _segment_first_argmin(augmented, self.starts, self.segment)
+        with_loss = self.first[a_star] != self.demo_first
+        minimum = np.minimum.reduceat(costs, self.starts)
+        wrong = (costs == minimum[self.segment]) & (self.first != self.demo_first[self.segment])
+        without_loss = np.add.reduceat(wrong.astype(np.int64), self.starts) > 0
+        return a_star, with_loss, without_loss
+
+    def sequence_features(self, rows: np.ndarray) -> np.ndarray:
+        return np.concatenate([self.features[k][self.paths[rows, k]] for k in range(self.n_steps)],
+                              axis=1)
+
+
+def _segment_first_argmin(values: np.ndarray, starts: np.ndarray, segment: np.ndarray) -> np.ndarray:
+    """The first index of each segment's minimum (segments begin at ``starts``)."""
+    minimum = np.minimum.reduceat(values, starts)
+    hits = np.flatnonzero(values == minimum[segment])
+    return hits[np.searchsorted(hits, starts)]
+
+
+def rounds_from_adaboost(ada: AdaBoostClassifier, eta: float) -> Round:
+    """A fitted binary AdaBoost over stumps as a plain :class:`Round` (``h = decision / 2``)."""
+    classes = ada.classes_
+    total = float(np.sum(ada.estimator_weights_))
+    features, thresholds, lefts, rights, weights = [], [], [], [], []
+    for estimator, weight in zip(ada.estimators_, ada.estimator_weights_):
+        tree = estimator.tree_
+        outputs = [float(classes[int(np.argmax(tree.value[node][0]))]) for node in range(tree.node_count)]
+        if tree.node_count == 1 or tree.feature[0] < 0:  # no split: a constant stump
+            features.append(0)
+            thresholds.append(0.0)
+            lefts.append(outputs[0])
+            rights.append(outputs[0])
+        else:
+            features.append(int(tree.feature[0]))
+            thresholds.append(float(tree.threshold[0]))
+            lefts.append(outputs[int(tree.children_left[0])])
+            rights.append(outputs[int(tree.children_right[0])])
+        weights.append(float(weight) / total)
+    return Round(
+        eta=float(eta),
+        feature=np.asarray(features, dtype=np.int64),
+        threshold=np.asarray(thresholds, dtype=np.float64),
+        left=np.asarray(lefts, dtype=np.float64),
+        right=np.asarray(rights, dtype=np.float64),
+        weight=np.asarray(weights, dtype=np.float64),
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# The learner
+
+
+class Learch:
+    """Multi-step LEARCH (paper Algorithm 1) with AdaBoost stumps and data-set refinement.
+
+    Parameters (stored as given; :meth:`fit` validates them):
+
+    ``n_steps`` N (1..5 in the paper); ``feature_set`` a name of
+    :data:`learch.features.FEATURE_SETS` (``None``: the default of the first demonstration's
+    scenario); ``n_iter`` iterations per ``fit``; ``step_size`` and ``step_schedule``
+    (``constant`` or ``sqrt``); ``n_stumps`` AdaBoost estimators per round; ``refine``
+    (``never``, ``always``, ``auto``) with ``refine_threshold``; ``loss`` (``manhattan``,
+    ``zero_one``); ``random_state`` (each round's AdaBoost gets a seed derived from it and the
+    iteration number); ``search`` (``fast`` or ``exhaustive``, the reference, for acting).
+
+    Fitted attributes: ``feature_set_``, ``step_dim_``, ``rounds_`` (list of :class:`Round`),
+    ``history_`` (list of :class:`IterationRecord`), ``refine_active_``, ``n_instances_``.
+    """
+
+    def __init__(self, n_steps: int = 1, feature_set: str | None = None, n_iter: int = 30,
+                 step_size: float = 1.0, n_stumps: int = 10, refine: str = "auto",
+                 loss: str = "manhattan", random_state: int | None = 0,
+                 refine_threshold: float = 0.4, step_schedule: str = "constant",
+                 search: str = "fast"):
+        self.n_steps = n_steps
+        self.feature_set = feature_set
+        self.n_iter = n_iter
+        self.step_size = step_size
+        self.n_stumps = n_stumps
+        self.refine = refine
+        self.loss = loss
+        self.random_state = random_state
+        self.refine_threshold = refine_threshold
+        self.step_schedule = step_schedule
+        self.search = search
+        self._featurizers: dict = {}
+        self._training: _TrainingSet | None = None
+        self._current = None
+
+    # ---------------------------------------------------------------------------------------
+    # Parameters
+
+    _PARAMS = ("n_steps", "feature_set", "n_iter", "step_size", "n_stumps", "refine", "loss",
+               "random_state", "refine_threshold", "step_schedule", "search")
+
+    def get_params(self, deep: bool = True) -> dict:
+        return {name: getattr(self, name) for name in self._PARAMS}
+
+    def set_params(self, **params) -> "Learch":
+        for name, value in params.items():
+            if name not in self._PARAMS:
+                raise ValueError(f"unknown parameter {name!r} of Learch")
+            setattr(self, name, value)
+        return self
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
+        return f"Learch({args})"
+
+    def _validate(self) -> None:
+        def integer(name, minimum):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+                raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+
+        integer("n_steps", 1)
+        integer("n_iter", 0)
+        integer("n_stumps", 1)
+        if self.feature_set is not None and self.feature_set not in FEATURE_SETS:
+            raise ValueError(f"feature_set must be one of {', '.join(FEATURE_SETS)} or None, "
+                             f"got {self.feature_set!r}")
+        if isinstance(self.step_size, bool) or not isinstance(self.step_size, (int, float)) \
+                or not math.isfinite(self.step_size) or self.step_size <= 0:
+            raise ValueError(f"step_size must be a positive number, got {self.step_size!r}")
+        for name, choices in (("refine", REFINE_MODES), ("loss", LOSSES),
+                              ("step_schedule", STEP_SCHEDULES), ("search", SEARCHES)):
+            if getattr(self, name) not in choices:
+                raise ValueError(f"{name} must be one of {', '.join(choices)}, got {getattr(self, name)!r}")
+        threshold = self.refine_threshold
+        if isinstance(threshold, bool) or not isinstance(threshold, (int, float)) \
+                or not 0.0 <= threshold <= 1.0:
+            raise ValueError(f"refine_threshold must be a number in [0, 1], got {threshold!r}")
+        if self.random_state is not None and (isinstance(self.random_state, bool)
+                                              or not isinstance(self.random_state, (int, np.integer))):
+            raise ValueError(f"random_state must be an integer or None, got {self.random_state!r}")
+
+    # ---------------------------------------------------------------------------------------
+    # Fitted state
+
+    @property
+    def is_fitted(self) -> bool:
+        return hasattr(self, "rounds_")
+
+    @property
+    def model_(self) -> LogCostmap:
+        """The log-costmap ``S`` as plain data."""
+        if not self.is_fitted:
+            raise AttributeError("model_: the model is not fitted (call fit first)")
+        return LogCostmap(self.n_steps, self.step_dim_, tuple(self.rounds_))
+
+    def _featurizer(self, scenario) -> Featurizer:
+        name = self.feature_set_ if self.is_fitted else (
+            self.feature_set if self.feature_set is not None else default_feature_set(scenario))
+        key = (scenario, name)
+        featurizer = self._featurizers.get(key)
+        if featurizer is None:
+            featurizer = Featurizer(scenario, name)
+            if self.is_fitted and featurizer.dim != self.step_dim_:
+                raise ModelError(
+                    f"model with feature set {name!r} has {self.step_dim_} features per step, "
+                    f"scenario {scenario.name!r} gives {featurizer.dim} (its commands differ: "
+                    f"{', '.join(scenario.commands)})")
+            self._featurizers[key] = featurizer
+        return featurizer
+
+    def _reset(self) -> None:
+        for name in ("feature_set_", "step_dim_", "rounds_", "history_", "refine_active_",
+                     "n_instances_"):
+            self.__dict__.pop(name, None)
+        self._training = None
+        self._current = None
+        self._featurizers = {}
+
+    def _initialise(self, demos: Sequence) -> None:
+        first = demos[0].scenario
+        self.feature_set_ = self.feature_set if self.feature_set is not None else default_feature_set(first)
+        self.step_dim_ = Featurizer(first, self.feature_set_).dim
+        self.rounds_ = []
+        self.history_ = []
+        self.refine_active_ = self.refine == "always"
+        self.n_instances_ = 0
+
+    # ---------------------------------------------------------------------------------------
+    # Training
+
+    def fit(self, demos: Iterable, callback: Callable[[IterationRecord], None] | None = None) -> "Learch":
+        """Train from scratch on ``demos`` for ``n_iter`` iterations; returns ``self``."""
+        self._validate()
+        demos = self._check_demos(demos)
+        self._reset()
+        self._initialise(demos)
+        self._add_instances(demos)
+        self._run(self.n_iter, callback)
+        return self
+
+    def partial_fit(self, new_demos: Iterable, n_iter: int | None = None,
+                    callback: Callable[[IterationRecord], None] | None = None) -> "Learch":
+        """Add the instances of ``new_demos`` and continue from the current log-costmap for
+        ``n_iter`` iterations (default ``self.n_iter``); on an unfitted model, like ``fit``."""
+        self._validate()
+        demos = self._check_demos(new_demos, allow_empty=self.is_fitted)
+        if n_iter is None:
+            n_iter = self.n_iter
+        if isinstance(n_iter, bool) or not isinstance(n_iter, (int, np.integer)) or n_iter < 0:
+            raise ValueError(f"n_iter must be an integer >= 0, got {n_iter!r}")
+        if not self.is_fitted:
+            self._initialise(demos)
+        self._add_instances(demos)
+        self._run(n_iter, callback)
+        return self
+
+    @staticmethod
+    def _check_demos(demos: Iterable, allow_empty: bool = False) -> list:
+        demos = list(demos)
+        if not demos and not allow_empty:
+            raise ValueError("no demonstrations given")
+        for i, demo in enumerate(demos):
+            if not hasattr(demo, "worlds") or not hasattr(demo, "commands"):
+                raise ValueError(f"demos[{i}] is not a Demonstration: {type(demo).__name__}")
+        return demos
+
+    def _add_instances(self, demos: Sequence) -> None:
+        if self._training is None:
+            self._training = _TrainingSet(self.n_steps, self.step_dim_)
+        graphs, sequences = [], []
+        layer_caches: dict = {}
+        for demo in demos:
+            featurizer = self._featurizer(demo.scenario)
+            cache = layer_caches.setdefault(id(featurizer), {})
+            for world, commands in demonstration_instances(demo, self.n_steps):
+                graphs.append(build_graph(world, self.n_steps, featurizer, layer_cache=cache))
+                sequences.append(commands)
+        self._training.add(graphs, sequences, self.loss, self.rounds_)
+        self.n_instances_ = self._training.n_instances
+        self._current = None
+
+    def _eta(self, iteration: int) -> float:
+        if self.step_schedule == "sqrt":
+            return float(self.step_size) / math.sqrt(iteration)
+        return float(self.step_size)
+
+    def _seed(self, iteration: int) -> int | None:
+        if self.random_state is None:
+            return None
+        return int(np.random.SeedSequence([int(self.random_state), iteration]).generate_state(1)[0])
+
+    def _run(self, n_iter: int, callback) -> None:
+        data = self._training
+        if data.n_instances == 0:
+            if n_iter > 0:
+                raise ValueError(
+                    f"no training instances: every demonstration is shorter than n_steps={self.n_steps} "
+                    "and does not reach its last waypoint")
+            return
+        if self._current is None:
+            self._current = data.evaluate()
+        for _ in range(n_iter):
+            began = time.perf_counter()
+            iteration = len(self.history_) + 1
+            eta = self._eta(iteration)
+            a_star, _, _ = self._current
+            positive = data.sequence_features(a_star)
+            negative = data.sequence_features(data.demo_row)
+            refined = self.refine == "always" or (self.refine == "auto" and self.refine_active_)
+            if refined:
+                keep = ~np.all(positive == negative, axis=1)
+                positive, negative = positive[keep], negative[keep]
+            n_pairs = len(positive)
+            classifier_error = math.nan
+            updated = refused = False
+            if n_pairs > 0:
+                X = np.concatenate([positive, negative]).astype(np.float32)
+                y = np.concatenate([np.ones(n_pairs, dtype=np.int64), -np.ones(n_pairs, dtype=np.int64)])
+                ada = AdaBoostClassifier(estimator=DecisionTreeClassifier(max_depth=1),
+                                         n_estimators=int(self.n_stumps),
+                                         random_state=self._seed(iteration))
+                try:
+                    ada.fit(X, y)
+                except ValueError as error:
+                    if _WORSE_THAN_RANDOM not in str(error):
+                        raise
+                    refused = True
+                else:
+                    classifier_error = float(np.mean(ada.predict(X) != y))
+                    round_ = rounds_from_adaboost(ada, eta)
+                    self.rounds_.append(round_)
+                    data.add_round(round_)
+                    updated = True
+            if updated:
+                self._current = data.evaluate()
+            _, with_loss, without_loss = self._current
+            n = data.n_instances
+            record = IterationRecord(
+                iteration=iteration,
+                classifier_error=classifier_error,
+                error_with_loss=float(with_loss.sum()) / n,
+                error_without_loss=float(without_loss.sum()) / n,
+                mismatches_with_loss=int(with_loss.sum()),
+                mismatches_without_loss=int(without_loss.sum()),
+                refined=bool(refined),
+                updated=updated,
+                n_instances=n,
+                n_pairs=int(n_pairs),
+                eta=eta,
+                seconds=time.perf_counter() - began,
+            )
+            self.history_.append(record)
+            if self.refine == "auto" and (refused or (updated and classifier_error > self.refine_threshold)):
+                self.refine_active_ = True
+            if callback is not None:
+                callback(record)
+
+    # ---------------------------------------------------------------------------------------
+    # Acting
+
+    def _costmap(self, scenario) -> tuple[LogCostmap, Featurizer]:
+        featurizer = self._featurizer(scenario)
+        if self.is_fitted:
+            return self.model_, featurizer
+        return LogCostmap(self.n_steps, featurizer.dim), featurizer
+
+    def act(self, world: World) -> str:
+        """The receding-horizon command: first command of ``argmin_a C(F(a))``, no loss."""
+        model, featurizer = self._costmap(world.scenario)
+        if self.search == "exhaustive":
+            return act_exhaustive(self, world)
+        graph = build_graph(world, model.n_steps, featurizer)
+        costs = np.exp(graph_log_costs(graph, model))
+        row = first_argmin(costs)
+        return COMMANDS[int(graph.commands[0][graph.paths[row, 0]])]
+
+    def plan(self, world: World) -> Plan:
+        """The best sequence, its cost, and every valid candidate with its cost."""
+        model, featurizer = self._costmap(world.scenario)
+        if self.search == "exhaustive":
+            result = exhaustive_search(world, model, featurizer)
+        else:
+            result = search_graph(build_graph(world, model.n_steps, featurizer), model)
+        costs = result.costs
+        best = first_argmin(costs)
+        names = np.asarray(COMMANDS)[result.commands]
+        return Plan(
+            commands=tuple(names[best]),
+            cost=float(costs[best]),
+            log_cost=float(result.log_costs[best]),
+            candidates=tuple((tuple(row), float(c)) for row, c in zip(names.tolist(), costs.tolist())),
+        )
+
+    def staged_models(self) -> Iterator["Learch"]:
+        """The model after each iteration of ``history_`` (like ``staged_predict``)."""
+        rounds = 0
+        for i, record in enumerate(self.history_):
+            rounds += bool(record.updated)
+            yield self._snapshot(rounds, i + 1)
+
+    def _snapshot(self, n_rounds: int, n_records: int) -> "Learch":
+        copy = Learch(**self.get_params())
+        copy.feature_set_ = self.feature_set_
+        copy.step_dim_ = self.step_dim_
+        copy.rounds_ = list(self.rounds_[:n_rounds])
+        copy.history_ = list(self.history_[:n_records])
+        copy.refine_active_ = self._refine_active_after(copy.history_)
+        copy.n_instances_ = self.n_instances_
+        copy._featurizers = self._featurizers
+        return copy
+
+    def _refine_active_after(self, records: Sequence[IterationRecord]) -> bool:
+        """Whether refinement is on after ``records`` (``auto``: a refusal or a high error)."""
+        if self.refine != "auto":
+            return self.refine == "always"
+        return any((r.n_pairs > 0 and not r.updated) or
+                   (r.updated and r.classifier_error > self.refine_threshold) for r in records)
+
+    # ---------------------------------------------------------------------------------------
+    # Persistence
+
+    def save(self, path: str | Path) -> Path:
+        """Write the model as JSON, atomically (see :mod:`learch.model_io`)."""
+        if not self.is_fitted:
+            raise ModelError(f"{path}: cannot save an unfitted model (call fit first)")
+        return write_model(path, self)
+
+    @classmethod
+    def load(cls, path: str | Path) -> "Learch":
+        """Load a model saved by :meth:`save`; it acts exactly as the saved one."""
+        data = read_model(path)
+        model = cls(**data["params"])
+        model.feature_set_ = data["feature_set"]
+        model.step_dim_ = data["step_dim"]
+        model.rounds_ = list(data["rounds"])
+        model.history_ = [IterationRecord(**record) for record in data["history"]]
+        model.refine_active_ = data["refine_active"]
+        model.n_instances_ = data["n_instances"]
+        return model
+
+
+def act_exhaustive(model: Learch, world: World) -> str:
+    """``model.act(world)`` by the exhaustive reference search (for benchmarks and tests)."""
+    costmap, featurizer = model._costmap(world.scenario)
+    result = exhaustive_search(world, costmap, featurizer)
+    return result.sequence(first_argmin(result.costs))[0]

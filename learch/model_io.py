@@ -1,0 +1,242 @@
+"""Model files: a trained :class:`learch.learner.Learch` as JSON (DESIGN §3, last bullet).
+
+A model is data: its parameters, feature-set name, step count, loss, and every round's stump
+table (feature index, threshold, outputs left and right, weight / sum of weights, and the
+round's step size). Floats are written with ``repr`` precision, so a loaded model's costs are
+bit-for-bit those of the saved one. The iteration history is kept too, without its wall-clock
+``seconds`` (so equal training gives equal files; a loaded record has ``seconds = NaN``).
+Writes are atomic (temporary file in the same folder, then ``os.replace``). Nothing here uses
+pickle.
+
+Every problem with a file raises :class:`ModelError` with one line naming the file and field.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from learch.errors import UserError
+from learch.search import Round
+
+FORMAT = "learch-nav/learch-model"
+VERSION = 1
+
+_HISTORY_FIELDS = {
+    "iteration": int, "classifier_error": float, "error_with_loss": float,
+    "error_without_loss": float, "mismatches_with_loss": int, "mismatches_without_loss": int,
+    "refined": bool, "updated": bool, "n_instances": int, "n_pairs": int, "eta": float,
+}
+_STUMP_FIELDS = ("feature", "threshold", "left", "right", "weight")
+
+
+class ModelError(UserError):
+    """A model file that cannot be used (or a model that does not fit a scenario); one line."""
+
+
+def _finite_or_none(value: float):
+    return None if value is None or (isinstance(value, float) and math.isnan(value)) else value
+
+
+def model_payload(model) -> dict:
+    """The JSON document of a fitted :class:`learch.learner.Learch`."""
+    params = model.get_params()
+    return {
+        "format": FORMAT,
+        "version": VERSION,
+        "n_steps": int(model.n_steps),
+        "feature_set": model.feature_set_,
+        "step_dim": int(model.step_dim_),
+        "loss": model.loss,
+        "params": {k: (int(v) if isinstance(v, np.integer) else v) for k, v in params.items()},
+        "refine_active": bool(model.refine_active_),
+        "n_instances": int(model.n_instances_),
+        "rounds": [
+            {
+                "eta": float(r.eta),
+                "feature": [int(v) for v in r.feature],
+                "threshold": [float(v) for v in r.threshold],
+                "left": [float(v) for v in r.left],
+                "right": [float(v) for v in r.right],
+                "weight": [float(v) for v in r.weight],
+            }
+            for r in model.rounds_
+        ],
+        "history": [
+            {name: _finite_or_none(getattr(record, name)) for name in _HISTORY_FIELDS}
+            for record in model.history_
+        ],
+    }
+
+
+def write_model(path: str | Path, model) -> Path:
+    """Write ``model`` to ``path`` atomically; returns the path."""
+    path = Path(path)
+    text = json.dumps(model_payload(model), indent=1, allow_nan=False) + "\n"
+    folder = path.parent if str(path.parent) else Path(".")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        handle, temp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+        try:
+            with os.fdopen(handle, "w", encoding="utf-8") as out:
+                out.write(text)
+            os.replace(temp, path)
+        except BaseException:
+            if os.path.exists(temp):
+                os.unlink(temp)
+            raise
+    except OSError as error:
+        raise ModelError(f"{path}: cannot write model file: {error.strerror or error}") from None
+    return path
+
+
+class _Reader:
+    def __init__(self, path: Path):
+        self.path = path
+
+    def fail(self, field: str, message: str) -> ModelError:
+        return ModelError(f"{self.path}: {field}: {message}")
+
+    def get(self, mapping: dict, key: str, field: str | None = None) -> Any:
+        field = field or key
+        if key not in mapping:
+            raise self.fail(field, "missing")
+        return mapping[key]
+
+    def integer(self, value: Any, field: str, minimum: int | None = None) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.fail(field, f"expected an integer, got {value!r}")
+        if minimum is not None and value < minimum:
+            raise self.fail(field, f"must be at least {minimum}, got {value}")
+        return value
+
+    def number(self, value: Any, field: str, allow_none: bool = False) -> float:
+        if value is None and allow_none:
+            return math.nan
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise self.fail(field, f"expected a finite number, got {value!r}")
+        return float(value)
+
+    def numbers(self, value: Any, field: str, count: int | None) -> np.ndarray:
+        if not isinstance(value, list):
+            raise self.fail(field, f"expected a list of numbers, got {type(value).__name__}")
+        if count is not None and len(value) != count:
+            raise self.fail(field, f"expected {count} numbers, got {len(value)}")
+        return np.asarray([self.number(v, f"{field}[{i}]") for i, v in enumerate(value)],
+                          dtype=np.float64)
+
+    def read(self) -> dict:
+        path = self.path
+        try:
+            raw = path.read_bytes()
+        except FileNotFoundError:
+            raise ModelError(f"{path}: no such model file") from None
+        except OSError as error:
+            raise ModelError(f"{path}: cannot read model file: {error.strerror or error}") from None
+        try:
+            doc = json.loads(raw.decode("utf-8"))
+        except UnicodeDecodeError:
+            raise ModelError(f"{path}: not a learch-nav model file (not UTF-8 text)") from None
+        except json.JSONDecodeError as error:
+            raise ModelError(
+                f"{path}: corrupt or truncated model file (invalid JSON at line {error.lineno}, "
+                f"column {error.colno}: {error.msg})") from None
+        if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+            found = doc.get("format") if isinstance(doc, dict) else type(doc).__name__
+            raise self.fail("format", f"not a learch-nav model file (expected {FORMAT!r}, found {found!r})")
+        version = doc.get("version")
+        if version != VERSION:
+            raise self.fail("version", f"unsupported model version {version!r} (this learch-nav reads {VERSION})")
+        return self.validate(doc)
+
+    def validate(self, doc: dict) -> dict:
+        from learch.features import FEATURE_SETS
+        from learch.search import LOSSES
+
+        n_steps = self.integer(self.get(doc, "n_steps"), "n_steps", minimum=1)
+        feature_set = self.get(doc, "feature_set")
+        if feature_set not in FEATURE_SETS:
+            raise self.fail("feature_set", f"unknown feature set {feature_set!r}")
+        step_dim = self.integer(self.get(doc, "step_dim"), "step_dim", minimum=1)
+        loss = self.get(doc, "loss")
+        if loss not in LOSSES:
+            raise self.fail("loss", f"unknown loss {loss!r}")
+        params = self.get(doc, "params")
+        if not isinstance(params, dict):
+            raise self.fail("params", "expected a mapping")
+        from learch.learner import Learch
+
+        allowed = set(Learch._PARAMS)
+        for key in params:
+            if key not in allowed:
+                raise self.fail(f"params.{key}", "unknown parameter")
+        if params.get("n_steps", n_steps) != n_steps:
+            raise self.fail("params.n_steps", f"{params.get('n_steps')!r} disagrees with n_steps={n_steps}")
+        if params.get("loss", loss) != loss:
+            raise self.fail("params.loss", f"{params.get('loss')!r} disagrees with loss={loss!r}")
+        refine_active = self.get(doc, "refine_active")
+        if not isinstance(refine_active, bool):
+            raise self.fail("refine_active", f"expected true or false, got {refine_active!r}")
+        n_instances = self.integer(self.get(doc, "n_instances"), "n_instances", minimum=0)
+        rounds_raw = self.get(doc, "rounds")
+        if not isinstance(rounds_raw, list):
+            raise self.fail("rounds", "expected a list")
+        rounds = [self.round(r, f"rounds[{i}]", n_steps * step_dim) for i, r in enumerate(rounds_raw)]
+        history_raw = self.get(doc, "history")
+        if not isinstance(history_raw, list):
+            raise self.fail("history", "expected a list")
+        history = [self.record(r, f"history[{i}]") for i, r in enumerate(history_raw)]
+        if sum(r["updated"] for r in history) != len(rounds):
+            raise self.fail("history", f"{sum(r['updated'] for r in history)} updated iterations "
+                                       f"but {len(rounds)} rounds")
+        return {"n_steps": n_steps, "feature_set": feature_set, "step_dim": step_dim,
+                "loss": loss, "params": params, "refine_active": refine_active,
+                "n_instances": n_instances, "rounds": rounds, "history": history}
+
+    def round(self, raw: Any, field: str, n_features: int) -> Round:
+        if not isinstance(raw, dict):
+            raise self.fail(field, "expected a mapping")
+        eta = self.number(self.get(raw, "eta", f"{field}.eta"), f"{field}.eta")
+        feature_raw = self.get(raw, "feature", f"{field}.feature")
+        if not isinstance(feature_raw, list) or not feature_raw:
+            raise self.fail(f"{field}.feature", "expected a non-empty list of feature indices")
+        features = [self.integer(v, f"{field}.feature[{i}]", minimum=0) for i, v in enumerate(feature_raw)]
+        for i, v in enumerate(features):
+            if v >= n_features:
+                raise self.fail(f"{field}.feature[{i}]", f"index {v} out of range (n_steps * step_dim = {n_features})")
+        count = len(features)
+        arrays = {name: self.numbers(self.get(raw, name, f"{field}.{name}"), f"{field}.{name}", count)
+                  for name in _STUMP_FIELDS[1:]}
+        for name in ("left", "right"):
+            bad = np.flatnonzero(np.abs(arrays[name]) != 1.0)
+            if len(bad):
+                raise self.fail(f"{field}.{name}[{bad[0]}]", f"stump outputs are -1 or +1, got {arrays[name][bad[0]]!r}")
+        return Round(eta=eta, feature=np.asarray(features, dtype=np.int64), **arrays)
+
+    def record(self, raw: Any, field: str) -> dict:
+        if not isinstance(raw, dict):
+            raise self.fail(field, "expected a mapping")
+        record: dict[str, Any] = {}
+        for name, kind in _HISTORY_FIELDS.items():
+            value = self.get(raw, name, f"{field}.{name}")
+            if kind is bool:
+                if not isinstance(value, bool):
+                    raise self.fail(f"{field}.{name}", f"expected true or false, got {value!r}")
+            elif kind is int:
+                value = self.integer(value, f"{field}.{name}", minimum=0)
+            else:
+                value = self.number(value, f"{field}.{name}", allow_none=name == "classifier_error")
+            record[name] = value
+        record["seconds"] = math.nan
+        return record
+
+
+def read_model(path: str | Path) -> dict:
+    """The validated contents of a model file; :class:`ModelError` for any problem."""
+    return _Reader(Path(path)).read()

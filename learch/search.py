@@ -1,0 +1,503 @@
+"""Search over N-step command sequences under a log-costmap (DESIGN §3; paper eq. 1, Alg. 1).
+
+Candidates at a world are every command sequence of length ``N`` that is valid step by step
+(after the last waypoint only ``stop`` is valid, so sequences pad with ``stop``). A sequence's
+feature is the concatenation of phi for steps 1..N (length ``N * d``); its log-cost is
+``S(F) = sum_t eta_t h_t(F)`` and its cost ``C = exp(S)``.
+
+* Plain choice: ``argmin_a C(F(a))``. Loss-augmented choice: ``argmin_a C(F(a)) - l(a, demo)``.
+* Ties go to the first sequence in lexicographic order over :data:`learch.world.COMMANDS`
+  indices (``up < left < stop < right < down`` at every step).
+* Loss ``manhattan`` (paper eq. 1): ``sum_n |p_n(a) - p_n(demo)|_1 / (2 * sum_{n=1..N} n)``,
+  ``p_n`` the robot's cell after ``n`` steps. Loss ``zero_one``: 1 when the command sequences
+  differ, 0 otherwise (for ``N = 1``: the first commands differ).
+
+Two searches give the same answer, bit for bit:
+
+* :func:`exhaustive_search`, the reference (the paper's way): simulate every sequence with
+  :func:`learch.world.step` and featurise it with the reference :meth:`Featurizer.phi`.
+* :func:`fast_search`: the model is a sum of decision stumps, each testing one dimension of one
+  step, so ``S`` is a sum of per-step terms. :func:`build_graph` builds once per world the
+  layered DAG of distinct step states (merged by ``World.key()``; when
+  :func:`learch.world.agents_depend_on_robot` is false the agents are fixed per tick, nodes are
+  (robot cell, waypoint index) per depth and all transitions and features are vectorised).
+  Edge scores come from the stumps, sequence scores from summing edge scores along the path
+  table.
+
+Both evaluate the model with the same arithmetic: per step, the stumps of that step folded in
+model order (:meth:`LogCostmap.step_log_costs`), then the step terms added in step order.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from typing import Sequence
+
+import numpy as np
+
+from learch.features import AgentLayer, Featurizer
+from learch.world import COMMANDS, DELTAS, World, agents_depend_on_robot, step, valid_commands
+
+LOSSES = ("manhattan", "zero_one")
+_COMMAND_INDEX = {c: i for i, c in enumerate(COMMANDS)}
+_STOP = _COMMAND_INDEX["stop"]
+
+
+# --------------------------------------------------------------------------------------------
+# The model: plain stump tables
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Round:
+    """One boosting round ``eta_t * h_t`` as plain data: ``h_t(F) = sum_k weight_k *
+    (left_k if F[feature_k] <= threshold_k else right_k)``, outputs ``left, right`` in
+    {-1, +1}, weights summing to 1, so ``h_t`` lies in [-1, 1]."""
+
+    eta: float
+    feature: np.ndarray
+    """int64 (K,): index into the sequence feature, ``n * d + j`` for dimension ``j`` of step ``n``."""
+    threshold: np.ndarray
+    """float64 (K,)."""
+    left: np.ndarray
+    """float64 (K,): the stump's output (+1 raise, -1 lower the cost) when ``F <= threshold``."""
+    right: np.ndarray
+    weight: np.ndarray
+    """float64 (K,): the stump's AdaBoost weight divided by the sum of weights."""
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Round):
+            return NotImplemented
+        return self.eta == other.eta and all(
+            np.array_equal(getattr(self, f), getattr(other, f))
+            for f in ("feature", "threshold", "left", "right", "weight")
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+    @property
+    def value_left(self) -> np.ndarray:
+        """The stumps' contributions to ``S`` when ``F <= threshold``: ``left * (weight * eta)``."""
+        return self.left * (self.weight * self.eta)
+
+    @property
+    def value_right(self) -> np.ndarray:
+        return self.right * (self.weight * self.eta)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class LogCostmap:
+    """``S = sum_t eta_t h_t`` over sequence features of ``n_steps * step_dim`` numbers."""
+
+    n_steps: int
+    step_dim: int
+    rounds: tuple[Round, ...] = ()
+
+    def prefix(self, count: int) -> "LogCostmap":
+        """The model after its first ``count`` rounds."""
+        return LogCostmap(self.n_steps, self.step_dim, self.rounds[:count])
+
+    @functools.cached_property
+    def _stumps(self):
+        """All stumps of all rounds in order: (step, dim, threshold, value_left, value_right)."""
+        if not self.rounds:
+            empty = np.zeros(0)
+            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), empty, empty, empty
+        feature = np.concatenate([r.feature for r in self.rounds]).astype(np.int64)
+        return (
+            feature // self.step_dim,
+            feature % self.step_dim,
+            np.concatenate([r.threshold for r in self.rounds]),
+            np.concatenate([r.value_left for r in self.rounds]),
+            np.concatenate([r.value_right for r in self.rounds]),
+        )
+
+    def step_log_costs(self, X: np.ndarray, step_index: int) -> np.ndarray:
+        """The step-``step_index`` term of ``S`` for rows ``X`` of step features (M, d).
+
+        The stumps of that step are added in model order, starting from 0 (a cumulative sum,
+        strictly sequential): exactly what adding one round at a time to a cache computes.
+        """
+        steps, dims, thresholds, lefts, rights = self._stumps
+        mine = np.flatnonzero(steps == step_index)
+        if len(mine) == 0:
+            return np.zeros(len(X))
+        values = np.where(X[:, dims[mine]] <= thresholds[mine], lefts[mine], rights[mine])
+        return np.cumsum(values, axis=1)[:, -1]
+
+    def log_cost(self, F: np.ndarray) -> np.ndarray:
+        """``S(F)`` for rows of sequence features (M, n_steps * step_dim)."""
+        F = np.asarray(F)
+        d = self.step_dim
+        total = self.step_log_costs(F[:, 0:d], 0)
+        for n in range(1, self.n_steps):
+            total = total + self.step_log_costs(F[:, n * d:(n + 1) * d], n)
+        return total
+
+
+def add_round(scores: np.ndarray, X: np.ndarray, step_index: int, round_: Round) -> None:
+    """Add one round's stumps of step ``step_index`` to cached step scores, in place (training)."""
+    d = X.shape[1]
+    steps = round_.feature // d
+    dims = round_.feature % d
+    lefts, rights = round_.value_left, round_.value_right
+    for k in np.flatnonzero(steps == step_index):
+        scores += np.where(X[:, dims[k]] <= round_.threshold[k], lefts[k], rights[k])
+
+
+# --------------------------------------------------------------------------------------------
+# Losses
+
+
+def sequence_losses(commands: np.ndarray, positions: np.ndarray, demo: int, loss: str) -> np.ndarray:
+    """``l(a, demo)`` for every candidate (paper eq. 1 for ``manhattan``).
+
+    ``commands`` (P, N) COMMANDS indices, ``positions`` (P, N, 2) robot cells after each step,
+    ``demo`` the row of the demonstrated sequence.
+    """
+    if loss == "manhattan":
+        n_steps = positions.shape[1]
+        distance = np.abs(positions.astype(np.int64) - positions[demo].astype(np.int64)).sum(axis=(1, 2))
+        return distance / float(n_steps * (n_steps + 1))  # 2 * sum_{n=1..N} n
+    if loss == "zero_one":
+        return np.any(commands != commands[demo], axis=1).astype(np.float64)
+    raise ValueError(f"unknown loss {loss!r} (choose from {', '.join(LOSSES)})")
+
+
+def first_argmin(values: np.ndarray) -> int:
+    """Index of the first minimum (the lexicographic tie-break)."""
+    return int(np.flatnonzero(values == values.min())[0])
+
+
+# --------------------------------------------------------------------------------------------
+# Results
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class SearchResult:
+    """Every candidate of one world with its cost; rows in lexicographic order."""
+
+    commands: np.ndarray
+    """int8 (P, N): COMMANDS indices of each candidate sequence."""
+    positions: np.ndarray
+    """(P, N, 2): the robot's cell after each step."""
+    log_costs: np.ndarray
+    """float64 (P,): S."""
+    losses: np.ndarray | None
+    """float64 (P,): l(a, demo) for a loss-augmented search, else None."""
+
+    @property
+    def costs(self) -> np.ndarray:
+        return np.exp(self.log_costs)
+
+    @property
+    def objective(self) -> np.ndarray:
+        """``C - l`` (loss-augmented) or ``C``."""
+        return self.costs if self.losses is None else self.costs - self.losses
+
+    @property
+    def best(self) -> int:
+        return first_argmin(self.objective)
+
+    def sequence(self, row: int) -> tuple[str, ...]:
+        return tuple(COMMANDS[i] for i in self.commands[row])
+
+    @property
+    def best_sequence(self) -> tuple[str, ...]:
+        return self.sequence(self.best)
+
+    def argmin_first_commands(self) -> set[str]:
+        """First commands of every minimiser of the plain cost ``C`` (ties included)."""
+        costs = self.costs
+        return {COMMANDS[i] for i in np.unique(self.commands[costs == costs.min(), 0])}
+
+
+def _demo_row(commands: np.ndarray, demo: Sequence[str]) -> int:
+    target = np.array([_COMMAND_INDEX[c] for c in demo], dtype=commands.dtype)
+    rows = np.flatnonzero(np.all(commands == target, axis=1))
+    if len(rows) == 0:
+        raise ValueError(f"demonstrated sequence {tuple(demo)} is not a valid candidate")
+    return int(rows[0])
+
+
+# --------------------------------------------------------------------------------------------
+# Exhaustive reference
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Candidates:
+    """Every valid sequence from one world, simulated and featurised (the reference)."""
+
+    commands: np.ndarray
+    """int8 (P, N)."""
+    positions: np.ndarray
+    """int64 (P, N, 2)."""
+    features: np.ndarray
+    """float32 (P, N * d): the sequence features."""
+
+
+def enumerate_candidates(world: World, n_steps: int, featurizer: Featurizer) -> Candidates:
+    """Simulate and featurise every valid N-step sequence from ``world`` (lexicographic)."""
+    commands: list[list[int]] = []
+    positions: list[list[tuple[int, int]]] = []
+    features: list[np.ndarray] = []
+
+    def grow(current: World, prefix: list[int], cells: list, feats: list) -> None:
+        if len(prefix) == n_steps:
+            commands.append(list(prefix))
+            positions.append(list(cells))
+            features.append(np.concatenate(feats))
+            return
+        for command in valid_commands(current):  # COMMANDS order
+            after = step(current, command)
+            grow(after, prefix + [_COMMAND_INDEX[command]], cells + [after.robot],
+                 feats + [featurizer.phi(current, command, after)])
+
+    grow(world, [], [], [])
+    return Candidates(
+        commands=np.asarray(commands, dtype=np.int8).reshape(-1, n_steps),
+        positions=np.asarray(positions, dtype=np.int64).reshape(-1, n_steps, 2),
+        features=np.asarray(features, dtype=np.float32).reshape(-1, n_steps * featurizer.dim),
+    )
+
+
+def exhaustive_search(world: World, model: LogCostmap, featurizer: Featurizer,
+                      demo: Sequence[str] | None = None, loss: str = "manhattan") -> SearchResult:
+    """The reference search: every sequence simulated with ``step`` and scored on its full
+    feature vector; ``demo`` (N commands) makes it loss-augmented."""
+    candidates = enumerate_candidates(world, model.n_steps, featurizer)
+    losses = None
+    if demo is not None:
+        row = _demo_row(candidates.commands, demo)
+        losses = sequence_losses(candidates.commands, candidates.positions, row, loss)
+    return SearchResult(
+        commands=candidates.commands,
+        positions=candidates.positions,
+        log_costs=model.log_cost(candidates.features),
+        losses=losses,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Fast exact search
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class CandidateGraph:
+    """All valid N-step sequences from one world as a layered DAG of distinct step states.
+
+    Edges of depth ``n`` (step ``n + 1``) are stored per depth; ``paths[p, n]`` indexes the
+    depth-``n`` edge arrays; rows of ``paths`` are in lexicographic order.
+    """
+
+    features: tuple[np.ndarray, ...]
+    """Per depth: (E_n, d) step features of the edges (dtype of the featurizer)."""
+    commands: tuple[np.ndarray, ...]
+    """Per depth: int8 (E_n,) COMMANDS index of the edge's command."""
+    positions: tuple[np.ndarray, ...]
+    """Per depth: int16 (E_n, 2) the robot's cell after the edge."""
+    paths: np.ndarray
+    """int32 (P, N)."""
+
+    @property
+    def n_steps(self) -> int:
+        return self.paths.shape[1]
+
+    def path_commands(self) -> np.ndarray:
+        return np.stack([self.commands[n][self.paths[:, n]] for n in range(self.n_steps)], axis=1)
+
+    def path_positions(self) -> np.ndarray:
+        return np.stack([self.positions[n][self.paths[:, n]] for n in range(self.n_steps)], axis=1)
+
+    def path_features(self, rows: np.ndarray) -> np.ndarray:
+        """Sequence features (len(rows), N * d) of the given paths."""
+        return np.concatenate([self.features[n][self.paths[rows, n]] for n in range(self.n_steps)],
+                              axis=1)
+
+
+def _expand_paths(paths: np.ndarray | None, end_node: np.ndarray, out_start: np.ndarray,
+                  out_count: np.ndarray) -> np.ndarray:
+    """Extend every path by each out-edge of its end node, keeping lexicographic order."""
+    counts = out_count[end_node]
+    total = int(counts.sum())
+    parent = np.repeat(np.arange(len(end_node)), counts)
+    first = np.repeat(out_start[end_node], counts)
+    offset = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
+    edge = (first + offset).astype(np.int32)
+    if paths is None:
+        return edge[:, None]
+    return np.concatenate([paths[parent], edge[:, None]], axis=1)
+
+
+def build_graph(world: World, n_steps: int, featurizer: Featurizer,
+                layer_cache: dict | None = None) -> CandidateGraph:
+    """The candidate DAG of ``world`` for ``n_steps`` with per-edge features.
+
+    ``layer_cache`` (tick -> :class:`AgentLayer`) may be shared between worlds of one scenario
+    whose agents do not depend on the robot (their agents are fixed per tick).
+    """
+    if n_steps < 1:
+        raise ValueError(f"n_steps must be at least 1, got {n_steps}")
+    if agents_depend_on_robot(world.scenario):
+        return _build_graph_worlds(world, n_steps, featurizer)
+    return _build_graph_fixed_agents(world, n_steps, featurizer, layer_cache)
+
+
+def _fixed_layers(world: World, n_steps: int, featurizer: Featurizer,
+                  layer_cache: dict | None) -> list[AgentLayer]:
+    """Agent layers of ticks ``t+1 .. t+N`` (agents do not depend on the robot)."""
+    layers = []
+    current = world
+    for k in range(1, n_steps + 1):
+        tick = world.tick + k
+        cached = None if layer_cache is None else layer_cache.get(tick)
+        if cached is None:
+            # 'stop' is always valid; the agents move the same whatever the robot does.
+            while current.tick < tick:
+                current = step(current, "stop")
+            cached = featurizer.layer(current.agents)
+            if layer_cache is not None:
+                layer_cache[tick] = cached
+        layers.append(cached)
+    return layers
+
+
+def _build_graph_fixed_agents(world: World, n_steps: int, featurizer: Featurizer,
+                              layer_cache: dict | None) -> CandidateGraph:
+    scenario = world.scenario
+    height, width = scenario.height, scenario.width
+    n_waypoints = len(scenario.waypoints)
+    waypoints = np.asarray(scenario.waypoints, dtype=np.int64).reshape(-1, 2)
+    free = np.zeros((height + 2, width + 2), dtype=bool)
+    free[1:-1, 1:-1] = ~scenario.obstacles
+    cmd_ids = np.array([_COMMAND_INDEX[c] for c in scenario.commands], dtype=np.int8)
+    local_ids = np.arange(len(scenario.commands))
+    deltas = np.array([DELTAS[c] for c in scenario.commands], dtype=np.int64)
+    is_stop = cmd_ids == _STOP
+    layers = _fixed_layers(world, n_steps, featurizer, layer_cache)
+
+    node_pos = np.array([world.robot], dtype=np.int64)
+    node_wp = np.array([world.waypoint_index], dtype=np.int64)
+    features, commands, positions = [], [], []
+    paths = None
+    end_node = np.zeros(1, dtype=np.int64)
+    for depth in range(n_steps):
+        target = node_pos[:, None, :] + deltas[None, :, :]  # (V, k, 2)
+        done = node_wp >= n_waypoints
+        valid = np.where(done[:, None], is_stop[None, :],
+                         free[target[..., 1] + 1, target[..., 0] + 1])
+        src, cmd = np.nonzero(valid)  # node-major, command-minor: lexicographic
+        after = target[src, cmd]
+        wp_before = node_wp[src]
+        active = wp_before < n_waypoints
+        goal = waypoints[np.minimum(wp_before, n_waypoints - 1)]
+        reached = active & np.all(after == goal, axis=1)
+        wp_after = wp_before + reached
+        feats = featurizer.edge_features(
+            layers, np.full(len(src), depth, dtype=np.intp), node_pos[src], after,
+            local_ids[cmd], wp_before, wp_after)
+        features.append(feats)
+        commands.append(cmd_ids[cmd])
+        positions.append(after.astype(np.int16))
+        out_count = np.bincount(src, minlength=len(node_pos))
+        out_start = np.cumsum(out_count) - out_count
+        paths = _expand_paths(paths, end_node, out_start, out_count)
+        # Merge the edges' end states into the next depth's nodes.
+        keys = (wp_after * height + after[:, 1]) * width + after[:, 0]
+        unique_keys, edge_node = np.unique(keys, return_inverse=True)
+        first = np.zeros(len(unique_keys), dtype=np.int64)
+        first[edge_node] = np.arange(len(keys))  # any representative: equal keys, equal state
+        node_pos = after[first]
+        node_wp = wp_after[first]
+        end_node = edge_node.reshape(-1)[paths[:, -1]]
+    return CandidateGraph(tuple(features), tuple(commands), tuple(positions),
+                          np.ascontiguousarray(paths, dtype=np.int32))
+
+
+def _build_graph_worlds(world: World, n_steps: int, featurizer: Featurizer) -> CandidateGraph:
+    """The DAG with nodes merged by ``World.key()`` (agents that react to the robot)."""
+    scenario = world.scenario
+    local = {c: i for i, c in enumerate(scenario.commands)}
+    nodes = [world]
+    features, commands, positions = [], [], []
+    paths = None
+    end_node = np.zeros(1, dtype=np.int64)
+    for depth in range(n_steps):
+        src, cmds, afters = [], [], []
+        for v, node in enumerate(nodes):
+            for command in valid_commands(node):
+                src.append(v)
+                cmds.append(command)
+                afters.append(step(node, command))
+        layer_of: dict[tuple, int] = {}
+        layers: list[AgentLayer] = []
+        layer_index = np.empty(len(afters), dtype=np.intp)
+        for e, after in enumerate(afters):
+            key = tuple((a.position, a.next_move) for a in after.agents)
+            if key not in layer_of:
+                layer_of[key] = len(layers)
+                layers.append(featurizer.layer(after.agents))
+            layer_index[e] = layer_of[key]
+        src_arr = np.asarray(src, dtype=np.int64)
+        before_pos = np.array([nodes[v].robot for v in src], dtype=np.int64).reshape(-1, 2)
+        after_pos = np.array([w.robot for w in afters], dtype=np.int64).reshape(-1, 2)
+        features.append(featurizer.edge_features(
+            layers, layer_index, before_pos, after_pos,
+            np.array([local[c] for c in cmds], dtype=np.intp),
+            np.array([nodes[v].waypoint_index for v in src], dtype=np.int64),
+            np.array([w.waypoint_index for w in afters], dtype=np.int64)))
+        commands.append(np.array([_COMMAND_INDEX[c] for c in cmds], dtype=np.int8))
+        positions.append(after_pos.astype(np.int16))
+        out_count = np.bincount(src_arr, minlength=len(nodes))
+        out_start = np.cumsum(out_count) - out_count
+        paths = _expand_paths(paths, end_node, out_start, out_count)
+        node_of: dict[tuple, int] = {}
+        next_nodes: list[World] = []
+        edge_node = np.empty(len(afters), dtype=np.int64)
+        for e, after in enumerate(afters):
+            key = after.key()
+            if key not in node_of:
+                node_of[key] = len(next_nodes)
+                next_nodes.append(after)
+            edge_node[e] = node_of[key]
+        nodes = next_nodes
+        end_node = edge_node[paths[:, -1]]
+    return CandidateGraph(tuple(features), tuple(commands), tuple(positions),
+                          np.ascontiguousarray(paths, dtype=np.int32))
+
+
+def graph_log_costs(graph: CandidateGraph, model: LogCostmap) -> np.ndarray:
+    """``S`` of every path: edge terms per depth, summed along the paths in step order."""
+    if model.n_steps != graph.n_steps:
+        raise ValueError(f"model has n_steps={model.n_steps}, graph {graph.n_steps}")
+    edge = [model.step_log_costs(graph.features[n], n) for n in range(graph.n_steps)]
+    total = edge[0][graph.paths[:, 0]]
+    for n in range(1, graph.n_steps):
+        total = total + edge[n][graph.paths[:, n]]
+    return total
+
+
+def search_graph(graph: CandidateGraph, model: LogCostmap, demo: Sequence[str] | None = None,
+                 loss: str = "manhattan") -> SearchResult:
+    """Score every path of ``graph``; ``demo`` makes it loss-augmented."""
+    commands = graph.path_commands()
+    positions = graph.path_positions()
+    losses = None
+    if demo is not None:
+        losses = sequence_losses(commands, positions, _demo_row(commands, demo), loss)
+    return SearchResult(commands=commands, positions=positions,
+                        log_costs=graph_log_costs(graph, model), losses=losses)
+
+
+def fast_search(world: World, model: LogCostmap, featurizer: Featurizer,
+                demo: Sequence[str] | None = None, loss: str = "manhattan") -> SearchResult:
+    """The fast exact search: same candidates, same costs as :func:`exhaustive_search`."""
+    return search_graph(build_graph(world, model.n_steps, featurizer), model, demo, loss)
+
+
+def best_first_command(world: World, model: LogCostmap, featurizer: Featurizer) -> str:
+    """The receding-horizon command: first command of ``argmin_a C(F(a))`` (fast path)."""
+    graph = build_graph(world, model.n_steps, featurizer)
+    costs = np.exp(graph_log_costs(graph, model))
+    row = first_argmin(costs)
+    return COMMANDS[int(graph.commands[0][graph.paths[row, 0]])]
