@@ -12,10 +12,13 @@ Per episode (:class:`Episode`):
 * ``collisions``: as counted by :func:`learch.world.step` (entering an agent's cell or swapping
   cells with it).
 * ``stuck`` (the "freezing robot" of paper Fig. 10): at some point the robot made no progress
-  for ``stuck_ticks`` consecutive ticks. *Progress* at a tick is reaching a new waypoint, or
-  coming closer to the active waypoint than ever before in this episode. Distance is geodesic
-  (breadth-first over the static map, 4-neighbour), so a detour around a wall is progress as
-  soon as it gets closer along the way; waiting for an agent to pass is not progress.
+  for ``stuck_ticks`` consecutive ticks (:func:`longest_stall`). *Progress* at a tick is
+  reaching a new waypoint, or entering a cell not yet visited since the active waypoint became
+  active. That covers every tick that brings the robot closer to the waypoint than ever before
+  (such a cell cannot have been visited), and also a detour through fresh cells: the smooth
+  demonstrator's tour of ``complex`` has stretches of 14 ticks that bring it no closer (by
+  geodesic distance) yet are plainly not frozen. Waiting, and pacing or oscillating over cells
+  already visited, are no progress.
 * ``direction_changes`` (smoothness, paper Fig. 8): the number of times a move differs from the
   previous *move*. Stops are skipped: they neither count as a change nor reset the direction,
   so ``up, stop, up`` has 0 changes and ``up, stop, right`` has 1; a reversal (``up, down``)
@@ -198,6 +201,29 @@ def count_direction_changes(commands: Iterable[str]) -> int:
     return changes
 
 
+def longest_stall(worlds: Sequence[World]) -> int:
+    """The longest run of consecutive ticks without progress in the episode ``worlds``.
+
+    Progress (module docstring): a new waypoint, or a cell not visited since the active
+    waypoint became active.
+    """
+    if not worlds:
+        return 0
+    visited = {worlds[0].robot}
+    stall = longest = 0
+    for before, after in zip(worlds, worlds[1:]):
+        if after.waypoint_index > before.waypoint_index:
+            visited = {after.robot}
+            stall = 0
+        elif after.robot not in visited:
+            visited.add(after.robot)
+            stall = 0
+        else:
+            stall += 1
+            longest = max(longest, stall)
+    return longest
+
+
 def policy_name(policy: object) -> str:
     return getattr(policy, "name", None) or type(policy).__name__
 
@@ -213,18 +239,7 @@ def rollout_policy(policy: Policy, scenario: Scenario, start: Position | None = 
         raise ValueError(f"stuck_ticks must be at least 1, got {stuck_ticks}")
     limit = scenario.horizon if max_ticks is None else int(max_ticks)
     world = initial_world(scenario, start)
-    first = world.robot
-    distances = [geodesic_distances(scenario, w) for w in scenario.waypoints]
-
-    def distance(w: World) -> float:
-        if w.done:
-            return 0.0
-        return float(distances[w.waypoint_index][w.robot[1], w.robot[0]])
-
-    commands: list[str] = []
-    best = distance(world)
-    stall = longest = 0
-    stops = 0
+    worlds = [world]
     while not world.done and world.tick < limit:
         command = policy.act(world)
         valid = valid_commands(world)
@@ -233,22 +248,13 @@ def rollout_policy(policy: Policy, scenario: Scenario, start: Position | None = 
                 f"policy {policy_name(policy)} returned {command!r} at tick {world.tick} "
                 f"(robot at {world.robot}; valid: {', '.join(valid)})"
             )
-        after = step(world, command)
-        commands.append(command)
-        stops += command == "stop"
-        if after.waypoint_index > world.waypoint_index:
-            best = distance(after)
-            stall = 0
-        elif distance(after) < best:
-            best = distance(after)
-            stall = 0
-        else:
-            stall += 1
-            longest = max(longest, stall)
-        world = after
+        world = step(world, command)
+        worlds.append(world)
+    commands = [w.last_command for w in worlds[1:]]
+    longest = longest_stall(worlds)
     return Episode(
         scenario=scenario,
-        start=first,
+        start=worlds[0].robot,
         commands=tuple(commands),
         success=world.done,
         ticks=world.tick,
@@ -256,7 +262,7 @@ def rollout_policy(policy: Policy, scenario: Scenario, start: Position | None = 
         stuck=longest >= stuck_ticks,
         longest_stall=longest,
         direction_changes=count_direction_changes(commands),
-        stops=stops,
+        stops=commands.count("stop"),
         waypoints_reached=world.waypoint_index,
     )
 
@@ -309,5 +315,5 @@ def first_command_agreement(policy: Policy, demonstrations: Iterable) -> Agreeme
 __all__ = [
     "Agreement", "DEFAULT_STUCK_TICKS", "Episode", "PolicyError", "Summary",
     "count_direction_changes", "episode_starts", "evaluate", "first_command_agreement",
-    "geodesic_distances", "policy_name", "rollout_policy",
+    "geodesic_distances", "longest_stall", "policy_name", "rollout_policy",
 ]

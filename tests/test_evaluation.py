@@ -15,6 +15,7 @@ from learch.evaluation import (
     evaluate,
     first_command_agreement,
     geodesic_distances,
+    longest_stall,
     rollout_policy,
 )
 from learch.scenario import parse_scenario
@@ -171,6 +172,29 @@ def test_detour_around_a_wall_is_progress():
     assert episode.success
     assert not episode.stuck
     assert episode.longest_stall == 0
+
+
+def test_a_detour_through_fresh_cells_is_not_stuck(room):
+    # From [5, 0] the long way round: ten ticks that bring the robot no closer than at the start.
+    commands = ["left"] * 5 + ["up"] * 5 + ["right"] * 5
+    episode = rollout_policy(Script(commands), room, start=(5, 0), stuck_ticks=3)
+    assert episode.success
+    assert not episode.stuck
+    assert episode.longest_stall == 0
+
+
+def test_pacing_over_visited_cells_is_a_stall(room):
+    # Out three cells and back, twice: the second pass and the way back visit no new cell.
+    commands = ["right"] * 3 + ["left"] * 3 + ["right"] * 3 + ["left"] * 3
+    episode = rollout_policy(Script(commands), room, max_ticks=12)
+    assert episode.longest_stall == 9
+    assert longest_stall(episode.worlds()) == 9
+    # A new waypoint forgets the cells visited on the way to the previous one.
+    two = parse_scenario(OPEN_ROOM.replace("waypoints: [[5, 5]]", "waypoints: [[2, 0], [5, 5]]"))
+    back = rollout_policy(Script(["right", "right", "left"]), two, max_ticks=3)
+    assert back.waypoints_reached == 1
+    assert back.longest_stall == 0
+    assert rollout_policy(Script(["right", "right", "left"]), room, max_ticks=3).longest_stall == 1
 
 
 def test_collisions_counted_through_the_rollout():
