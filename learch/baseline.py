@@ -36,12 +36,6 @@ class BaselineError(UserError):
     """A baseline model file that cannot be used; one line naming the file and the field."""
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
 def _resolve_feature_set(feature_set: str | None, scenario) -> str:
     if feature_set is not None:
         return feature_set
@@ -187,7 +181,7 @@ class BehaviourCloning:
         try:
             with os.fdopen(fd, "w", encoding="utf-8") as handle:
                 handle.write(text)
-            os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
+            os.chmod(tmp, 0o644)  # mkstemp makes 0600; a model file is meant to be shared
             os.replace(tmp, path)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
