@@ -1,0 +1,181 @@
+"""``learch-nav eval``: roll policies out on scenarios and report the metrics of DESIGN §5.
+
+Policies: LEARCH model files and behaviour-cloning files (``--model``, told apart by their
+content), and the scripted demonstrator as a reference row (``--policy demonstrator`` or
+``demonstrator:<style>``). One result per policy and scenario: per-episode means of success,
+collisions, direction changes, stuck and ticks (see :mod:`learch.evaluation`); with ``--demos``
+also the first-command agreement with those demonstrations of the same scenario.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from learch.errors import UserError
+from learch.evaluation import DEFAULT_STUCK_TICKS, evaluate, first_command_agreement
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "eval",
+        help="evaluate trained models (and the demonstrator) on scenarios",
+        description="Roll each policy out on each scenario and report success, collisions, "
+        "direction changes, stuck rate and ticks (per-episode means).",
+    )
+    parser.add_argument("--model", nargs="+", default=[], type=Path, metavar="FILE",
+                        help="LEARCH or behaviour-cloning model files")
+    parser.add_argument("--policy", action="append", default=[], metavar="NAME",
+                        help="a built-in policy: demonstrator or demonstrator:<style> (repeatable)")
+    parser.add_argument("--scenario", nargs="+", required=True, metavar="X",
+                        help="bundled scenario names or scenario files")
+    parser.add_argument("--episodes", type=int, default=None, metavar="K",
+                        help="episodes per scenario (default: one per start)")
+    parser.add_argument("--starts", nargs="+", default=None, metavar="X,Y",
+                        help="explicit start cells (held-out starts), cycled over the episodes")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="rotates which start comes first (default 0)")
+    parser.add_argument("--max-ticks", type=int, default=None, metavar="T",
+                        help="episode length limit (default: the scenario's horizon)")
+    parser.add_argument("--stuck-ticks", type=int, default=DEFAULT_STUCK_TICKS, metavar="K",
+                        help=f"ticks without progress that count as stuck (default {DEFAULT_STUCK_TICKS})")
+    parser.add_argument("--demos", type=Path, default=None, metavar="DIR",
+                        help="also report first-command agreement with these demonstrations")
+    parser.add_argument("--json", action="store_true", help="print a JSON object instead of a table")
+    parser.set_defaults(func=run)
+
+
+# --------------------------------------------------------------------------------------------
+
+
+def parse_start(text: str) -> tuple[int, int]:
+    parts = text.replace("[", "").replace("]", "").split(",")
+    try:
+        x, y = (int(p) for p in parts)
+    except ValueError:
+        raise UserError(f"--starts: expected a cell X,Y of two integers, got {text!r}") from None
+    return (x, y)
+
+
+def load_model(path: Path):
+    """A LEARCH or behaviour-cloning model from ``path`` (told apart by the file's content)."""
+    from learch.baseline import BehaviourCloning, is_baseline_file
+
+    if not path.is_file():
+        raise UserError(f"{path}: --model: no such file")
+    data = None
+    if path.suffix.lower() == ".json":
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError):
+            data = None  # let the learner's loader name the problem
+    if is_baseline_file(data):
+        return BehaviourCloning.load(path)
+    from learch.learner import Learch
+
+    return Learch.load(path)
+
+
+def make_policy(name: str):
+    from learch.demonstrator import STYLES, Demonstrator
+
+    kind, _, style = name.partition(":")
+    if kind != "demonstrator":
+        raise UserError(f"--policy: unknown policy {name!r} (use demonstrator or demonstrator:<style>)")
+    if style and style not in STYLES:
+        raise UserError(f"--policy: unknown demonstrator style {style!r} (styles: {', '.join(STYLES)})")
+    return Demonstrator(style) if style else Demonstrator()
+
+
+def describe(policy, label: str) -> dict:
+    from learch.baseline import BehaviourCloning
+
+    if isinstance(policy, BehaviourCloning):
+        return {"model": label, "kind": "behaviour-cloning", "n_steps": 1,
+                "feature_set": policy.feature_set_}
+    if type(policy).__name__ == "Demonstrator":
+        return {"model": label, "kind": "demonstrator", "n_steps": None, "feature_set": None}
+    return {"model": label, "kind": "learch", "n_steps": int(policy.n_steps),
+            "feature_set": getattr(policy, "feature_set_", None) or policy.feature_set}
+
+
+def _finite(value):
+    """NaN and infinities become ``null`` in the JSON output."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def run(args: argparse.Namespace) -> int:
+    from learch.scenario import load_scenario
+
+    if not args.model and not args.policy:
+        raise UserError("give at least one --model FILE or --policy demonstrator")
+    if args.episodes is not None and args.episodes < 1:
+        raise UserError(f"--episodes: must be at least 1, got {args.episodes}")
+    if args.max_ticks is not None and args.max_ticks < 1:
+        raise UserError(f"--max-ticks: must be at least 1, got {args.max_ticks}")
+    if args.stuck_ticks < 1:
+        raise UserError(f"--stuck-ticks: must be at least 1, got {args.stuck_ticks}")
+    starts = None if args.starts is None else [parse_start(s) for s in args.starts]
+    scenarios = [load_scenario(name) for name in args.scenario]
+    for scenario in scenarios:
+        for start in starts or ():
+            if not scenario.is_free(start):
+                raise UserError(f"--starts: cell {list(start)} is not a free cell of scenario "
+                                f"{scenario.name!r}")
+    policies = [(str(path), load_model(path)) for path in args.model]
+    policies += [(name, make_policy(name)) for name in args.policy]
+    demos = []
+    if args.demos is not None:
+        from learch.commands.train import load_demos
+
+        demos = load_demos(args.demos)
+
+    results = []
+    for label, policy in policies:
+        for scenario in scenarios:
+            summary = evaluate(policy, scenario, starts=starts, episodes=args.episodes,
+                               seed=args.seed, max_ticks=args.max_ticks,
+                               stuck_ticks=args.stuck_ticks)
+            entry = describe(policy, label)
+            entry.update(summary.to_dict())
+            if args.demos is not None:
+                own = [d for d in demos if d.scenario.content_hash == scenario.content_hash]
+                agreement = first_command_agreement(policy, own)
+                entry["agreement"] = _finite(agreement.rate)
+                entry["agreement_states"] = agreement.total
+            results.append({k: _finite(v) for k, v in entry.items()})
+
+    if args.json:
+        json.dump({"results": results, "stuck_ticks": args.stuck_ticks, "seed": args.seed},
+                  sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    else:
+        print_table(results, with_agreement=args.demos is not None)
+    return 0
+
+
+def print_table(results: list[dict], with_agreement: bool = False) -> None:
+    columns = [("model", "model"), ("N", "n_steps"), ("scenario", "scenario"),
+               ("episodes", "episodes"), ("success", "success_rate"),
+               ("collisions", "collisions"), ("turns", "direction_changes"),
+               ("stuck", "stuck_rate"), ("ticks", "ticks"), ("waypoints", "waypoints")]
+    if with_agreement:
+        columns.append(("agreement", "agreement"))
+
+    def cell(value) -> str:
+        if value is None:
+            return "-"
+        if isinstance(value, float):
+            return f"{value:.2f}"
+        return str(value)
+
+    rows = [[cell(r.get(key)) for _, key in columns] for r in results]
+    widths = [max(len(title), *(len(row[i]) for row in rows)) for i, (title, _) in enumerate(columns)]
+    print("  ".join(title.ljust(w) for (title, _), w in zip(columns, widths)))
+    for row in rows:
+        print("  ".join(value.ljust(w) for value, w in zip(row, widths)))

@@ -1,0 +1,124 @@
+"""``learch-nav train``: LEARCH models for several horizons N from a folder of demonstrations.
+
+One model per N (DESIGN §3, paper Algorithm 1), each written as ``learch-N<N>.json`` in the
+output folder; with ``--baseline`` also the behaviour-cloning baseline as ``baseline.json``.
+Skipped demonstration files are reported as warnings on stderr; a progress bar per N shows
+the iterations (on a terminal); the final three errors of the paper are printed per N.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from learch.errors import UserError
+
+MAX_STEPS = 5
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "train",
+        help="train LEARCH models (one per horizon N) from demonstrations",
+        description="Train one LEARCH model per horizon N from a folder of demonstration files "
+        "and write them as learch-N<N>.json.",
+    )
+    parser.add_argument("--demos", required=True, type=Path, metavar="DIR",
+                        help="folder of demonstration files")
+    parser.add_argument("--steps", type=int, nargs="+", default=[1, 5], metavar="N",
+                        help=f"horizons to train, each 1..{MAX_STEPS} (default: 1 5)")
+    parser.add_argument("--feature-set", default=None, metavar="F",
+                        help="feature set name (default: the scenario's default)")
+    parser.add_argument("--n-iter", type=int, default=None, metavar="T",
+                        help="LEARCH iterations (default: the learner's)")
+    parser.add_argument("--refine", choices=("auto", "never", "always"), default="auto",
+                        help="data-set refinement (paper Algorithm 1, line 9; default auto)")
+    parser.add_argument("--seed", type=int, default=0, help="random state (default 0)")
+    parser.add_argument("--out", required=True, type=Path, metavar="DIR",
+                        help="folder for the model files (created if missing)")
+    parser.add_argument("--baseline", action="store_true",
+                        help="also train the behaviour-cloning baseline (baseline.json)")
+    parser.set_defaults(func=run)
+
+
+def check_feature_set(name: str | None, option: str = "--feature-set") -> None:
+    if name is None:
+        return
+    from learch.features import FEATURE_SETS
+
+    if name not in FEATURE_SETS:
+        raise UserError(f"{option}: unknown feature set {name!r} "
+                        f"(known: {', '.join(sorted(FEATURE_SETS))})")
+
+
+def load_demos(folder: Path) -> list:
+    """The folder's demonstrations; warnings for skipped files go to stderr."""
+    from learch.demos import load_folder
+
+    if not folder.is_dir():
+        raise UserError(f"{folder}: --demos: no such folder")
+    demos, warnings = load_folder(folder)
+    for warning in warnings:
+        print(f"learch-nav: warning: {warning}", file=sys.stderr)
+    if not demos:
+        raise UserError(f"{folder}: --demos: no usable demonstration files in the folder")
+    return demos
+
+
+def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from learch.learner import Learch
+
+    steps = list(dict.fromkeys(args.steps))
+    for n in steps:
+        if not 1 <= n <= MAX_STEPS:
+            raise UserError(f"--steps: {n} is outside 1..{MAX_STEPS}")
+    if args.n_iter is not None and args.n_iter < 1:
+        raise UserError(f"--n-iter: must be at least 1, got {args.n_iter}")
+    check_feature_set(args.feature_set)
+    if args.out.exists() and not args.out.is_dir():
+        raise UserError(f"{args.out}: --out: exists and is not a folder")
+    demos = load_demos(args.demos)
+    print(f"{len(demos)} demonstrations from {args.demos}")
+    args.out.mkdir(parents=True, exist_ok=True)
+
+    written: list[Path] = []
+    for n in steps:
+        params = dict(n_steps=n, feature_set=args.feature_set, refine=args.refine,
+                      random_state=args.seed)
+        if args.n_iter is not None:
+            params["n_iter"] = args.n_iter
+        model = Learch(**params)
+        with tqdm(total=model.n_iter, desc=f"N={n}", unit="iter", file=sys.stderr,
+                  disable=None, leave=False) as bar:
+            model.fit(demos, callback=lambda record: bar.update(1))
+        last = model.history_[-1] if model.history_ else None
+        if last is None:
+            print(f"N={n}: no iterations recorded")
+        else:
+            print(
+                f"N={n}: classifier error {last.classifier_error:.3f}, "
+                f"error with loss {last.error_with_loss:.3f}, "
+                f"error without loss {last.error_without_loss:.3f} "
+                f"({len(model.history_)} iterations, {last.n_instances} instances)"
+            )
+        path = args.out / f"learch-N{n}.json"
+        model.save(path)
+        written.append(path)
+
+    if args.baseline:
+        from learch.baseline import BehaviourCloning
+
+        baseline = BehaviourCloning(feature_set=args.feature_set, random_state=args.seed)
+        baseline.fit(demos)
+        print(f"baseline: agreement with the demonstrations {baseline.training_agreement_:.3f} "
+              f"on {baseline.n_examples_} worlds")
+        path = args.out / "baseline.json"
+        baseline.save(path)
+        written.append(path)
+
+    for path in written:
+        print(f"wrote {path}")
+    return 0
