@@ -40,7 +40,7 @@ from typing import Sequence
 
 import numpy as np
 
-from learch.world import COMMANDS, DELTAS, Agent, World
+from learch.world import DELTAS, Agent, World
 
 GROUPS = ("rays", "window", "control", "goal", "goal-geodesic", "done")
 
@@ -223,8 +223,8 @@ class Featurizer:
                 parts.append(1.0 if before.done else 0.0)
         return np.asarray(parts, dtype=np.float32)
 
-    def _object_at(self, world: World, cell) -> tuple[int, float]:
-        """(type, speed) of what ``cell`` holds as the rays see it."""
+    def _object_at(self, world: World, cell, speed: bool = True) -> tuple[int, float]:
+        """(type, speed) of what ``cell`` holds as perception sees it (speed only if asked)."""
         s = self.scenario
         x, y = cell
         if not s.in_bounds(cell):
@@ -233,7 +233,7 @@ class Featurizer:
             return -1, 0.0
         agent = world.agent_at(cell)
         if agent is not None:
-            return 1, self._agent_speed(agent)
+            return 1, self._agent_speed(agent) if speed else 0.0
         return 0, 0.0
 
     def _rays_reference(self, world: World) -> list[float]:
@@ -254,7 +254,7 @@ class Featurizer:
         rx, ry = world.robot
         for ox, oy in _WINDOW_OFFSETS:
             cell = (rx + ox, ry + oy)
-            kind, _ = self._object_at(world, cell)
+            kind, _ = self._object_at(world, cell, speed=False)
             agent = world.agent_at(cell) if kind == 1 else None
             types.append(float(kind))
             mx, my = DELTAS[agent.next_move] if agent is not None else (0, 0)
@@ -285,13 +285,15 @@ class Featurizer:
         dx = np.zeros_like(types)
         dy = np.zeros_like(types)
         speed = np.zeros(types.shape, dtype=np.float32)
+        with_speed = "rays" in self.groups
         for agent in agents:
             x, y = agent.position[0] + _PAD, agent.position[1] + _PAD
             types[y, x] = 1
             mx, my = DELTAS[agent.next_move]
             dx[y, x] = mx
             dy[y, x] = my
-            speed[y, x] = self._agent_speed(agent)
+            if with_speed:
+                speed[y, x] = self._agent_speed(agent)
         rays = self._ray_table(types, speed) if "rays" in self.groups else None
         return AgentLayer(types=types, dx=dx, dy=dy, speed=speed, rays=rays)
 
@@ -389,12 +391,7 @@ class Featurizer:
         return np.stack([sign, reached], axis=1)
 
 
-def command_indices(scenario) -> dict[str, int]:
-    """Index of each scenario command within ``scenario.commands``."""
-    return {c: i for i, c in enumerate(scenario.commands)}
-
-
 __all__ = [
     "FEATURE_SETS", "GROUPS", "RAY_RANGE", "WINDOW_RADIUS", "AgentLayer", "Featurizer",
-    "COMMANDS", "default_feature_set", "feature_groups", "feature_names", "phi", "step_dim",
+    "default_feature_set", "feature_groups", "feature_names", "phi", "step_dim",
 ]
