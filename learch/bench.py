@@ -1,0 +1,269 @@
+"""The benchmark behind ``learch-nav bench`` (issue 3, item 9; DESIGN §3, last paragraph).
+
+On the bundled ``complex`` scenario with expert demonstrations (the smooth demonstrator with
+noise 0.1, seeds 0, 1, ...), in one run:
+
+* ``act()`` latency for N = 1..5, the fast search (:meth:`learch.learner.Learch.act`) and the
+  exhaustive reference (:func:`learch.learner.act_exhaustive`, which simulates and featurises
+  every valid sequence): the median over many calls on the demonstrator's own worlds, fewer
+  calls for the exhaustive search at high N (it is slow). The models are trained for
+  ``ACT_MODEL_ITERATIONS`` iterations on the 500-instance set first, so they carry a realistic
+  number of stumps. Every exhaustive call is also checked to give the fast search's command.
+* One training iteration at N = 1 and N = 5 on 500 and 2,000 instances: the caches (every
+  instance's candidate graph and features) are built first and timed separately
+  (``cache_build_s``); the figure is the median of the next few iterations' ``seconds``.
+* Peak memory: ``resource.getrusage(RUSAGE_SELF).ru_maxrss`` of the whole process.
+
+Targets (a 2-core machine): ``act()`` at N=5 at most 5 ms median and at least 50x faster than
+exhaustive; one N=5 iteration on 2,000 instances at most 2 s; an N=5 iteration at most 3x the
+cost of an N=1 iteration (2,000 instances).
+
+``quick=True`` is a smoke run for tests: the training sets hold a tenth of the instances (the
+keys stay ``"500"`` and ``"2000"``, ``train_instances`` gives the real counts), few calls and
+iterations; its figures are not judged against the targets.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import resource
+import statistics
+import sys
+import time
+from typing import Callable
+
+from learch.demos import Demonstration
+
+SCENARIO = "complex"
+NOISE = 0.1
+STEPS = (1, 2, 3, 4, 5)
+TRAIN_STEPS = (1, 5)
+SIZES = (500, 2000)
+ACT_MODEL_ITERATIONS = 30
+
+FULL = {
+    "size_divisor": 1,
+    "act_model_iterations": ACT_MODEL_ITERATIONS,
+    "fast_calls": 300,
+    "exhaustive_calls": {1: 100, 2: 60, 3: 30, 4: 10, 5: 5},
+    "timed_iterations": 5,
+    "noise": NOISE,
+}
+QUICK = {
+    "size_divisor": 10,
+    "act_model_iterations": 3,
+    "fast_calls": 20,
+    "exhaustive_calls": {1: 5, 2: 3, 3: 2, 4: 1, 5: 1},
+    "timed_iterations": 1,
+    "noise": 0.0,
+}
+
+TARGETS = (
+    ("act_ms_fast_5", "act() at N=5, fast search (median ms)", "<=", 5.0),
+    ("act_speedup_5", "act() at N=5, exhaustive / fast", ">=", 50.0),
+    ("train_iteration_s_5_2000", "one N=5 iteration, 2,000 instances (s)", "<=", 2.0),
+    ("train_ratio_5_1_2000", "N=5 iteration / N=1 iteration, 2,000 instances", "<=", 3.0),
+)
+
+
+def _quiet(message: str) -> None:
+    pass
+
+
+def _peak_rss_mb() -> float:
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    # Linux reports kilobytes, macOS bytes.
+    return peak / (1024 * 1024) if sys.platform == "darwin" else peak / 1024
+
+
+def instance_count(demos, n_steps: int) -> int:
+    from learch.learner import demonstration_instances
+
+    return sum(len(demonstration_instances(d, n_steps)) for d in demos)
+
+
+def training_set(pool: list[Demonstration], n_steps: int, target: int) -> list[Demonstration]:
+    """Whole demonstrations from ``pool`` in order, the last one cut, for ``target`` instances.
+
+    A cut demonstration stops before its last waypoint, so it gives ``L - N + 1`` instances.
+    """
+    from learch.learner import demonstration_instances
+
+    chosen: list[Demonstration] = []
+    total = 0
+    for demo in pool:
+        count = len(demonstration_instances(demo, n_steps))
+        if total + count <= target:
+            chosen.append(demo)
+            total += count
+        else:
+            missing = target - total
+            if missing > 0:
+                chosen.append(Demonstration(
+                    scenario=demo.scenario, start=demo.start,
+                    commands=demo.commands[:missing + n_steps - 1], source=demo.source,
+                    seed=demo.seed, created=demo.created))
+                total += missing
+            break
+        if total == target:
+            break
+    if total < target:
+        raise ValueError(f"the demonstration pool holds only {total} instances, {target} wanted")
+    return chosen
+
+
+def _demonstration_pool(scenario, target: int, noise: float) -> list[Demonstration]:
+    """Expert demonstrations, seeds 0, 1, ..., until they hold ``target`` instances at N=5."""
+    from learch.demonstrator import Demonstrator
+
+    expert = Demonstrator("smooth", noise=noise)
+    pool: list[Demonstration] = []
+    seed = 0
+    while instance_count(pool, max(STEPS)) < target + len(scenario.starts) * 10:
+        pool.append(expert.demonstrate(scenario, seed=seed, created="1970-01-01T00:00:00+00:00"))
+        seed += 1
+    return pool
+
+
+def _median_ms(function: Callable, worlds: list, calls: int) -> tuple[float, list]:
+    """The median latency of ``function`` over ``calls`` worlds (cycled), and its answers."""
+    times, answers = [], []
+    for i in range(calls):
+        world = worlds[i % len(worlds)]
+        began = time.perf_counter()
+        answers.append(function(world))
+        times.append(time.perf_counter() - began)
+    return 1000.0 * statistics.median(times), answers
+
+
+def _fit_timed(demos, n_steps: int, n_iter: int, seed: int):
+    """A model whose caches are built (timed), then ``n_iter`` iterations; ``(model, build_s)``."""
+    from learch.learner import Learch
+
+    model = Learch(n_steps=n_steps, random_state=seed)
+    began = time.perf_counter()
+    model.partial_fit(demos, n_iter=0)
+    build = time.perf_counter() - began
+    model.partial_fit([], n_iter=n_iter)
+    return model, build
+
+
+def run_benchmark(quick: bool = False, seed: int = 0,
+                  progress: Callable[[str], None] = _quiet) -> dict:
+    """Run every measurement once; returns the JSON-ready result (see the module docstring)."""
+    from learch.learner import act_exhaustive
+    from learch.scenario import load_scenario
+
+    settings = QUICK if quick else FULL
+    began = time.perf_counter()
+    scenario = load_scenario(SCENARIO)
+    sizes = {str(size): size // settings["size_divisor"] for size in SIZES}
+    progress(f"demonstrations of {SCENARIO} (noise {settings['noise']})")
+    pool = _demonstration_pool(scenario, max(sizes.values()), settings["noise"])
+    worlds = [w for d in pool for w in d.worlds()[:-1]]
+
+    act_fast: dict[str, float] = {}
+    act_exh: dict[str, float] = {}
+    calls = {"fast": {}, "exhaustive": {}}
+    agree = True
+    train: dict[str, dict[str, float]] = {str(n): {} for n in TRAIN_STEPS}
+    build: dict[str, dict[str, float]] = {str(n): {} for n in TRAIN_STEPS}
+    counts: dict[str, dict[str, int]] = {str(n): {} for n in TRAIN_STEPS}
+    small_label = str(SIZES[0])
+    for n in STEPS:
+        demos = training_set(pool, n, sizes[small_label])
+        progress(f"N={n}: training on {sizes[small_label]} instances")
+        model, build_s = _fit_timed(demos, n, settings["act_model_iterations"], seed)
+        if n in TRAIN_STEPS:
+            timed = [r.seconds for r in model.history_[:settings["timed_iterations"]]]
+            train[str(n)][small_label] = statistics.median(timed)
+            build[str(n)][small_label] = build_s
+            counts[str(n)][small_label] = model.n_instances_
+        progress(f"N={n}: act() latency")
+        n_fast, n_exh = settings["fast_calls"], settings["exhaustive_calls"][n]
+        act_fast[str(n)], fast_answers = _median_ms(model.act, worlds, n_fast)
+        act_exh[str(n)], exh_answers = _median_ms(lambda w: act_exhaustive(model, w), worlds, n_exh)
+        calls["fast"][str(n)] = n_fast
+        calls["exhaustive"][str(n)] = n_exh
+        agree &= fast_answers[:n_exh] == exh_answers[:n_fast]
+    for label, size in sizes.items():
+        if label == small_label:
+            continue
+        for n in TRAIN_STEPS:
+            progress(f"N={n}: training iterations on {size} instances")
+            demos = training_set(pool, n, size)
+            model, build_s = _fit_timed(demos, n, settings["timed_iterations"], seed)
+            train[str(n)][label] = statistics.median(r.seconds for r in model.history_)
+            build[str(n)][label] = build_s
+            counts[str(n)][label] = model.n_instances_
+
+    big = str(SIZES[-1])
+    result = {
+        "scenario": SCENARIO,
+        "quick": quick,
+        "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
+                    "platform": platform.platform()},
+        "demonstrations": {"count": len(pool), "noise": settings["noise"],
+                           "worlds_for_act": len(worlds)},
+        "act_ms": {"fast": act_fast, "exhaustive": act_exh},
+        "act_calls": calls,
+        "act_speedup": {n: act_exh[n] / act_fast[n] for n in act_fast},
+        "act_searches_agree": bool(agree),
+        "train_iteration_s": train,
+        "cache_build_s": build,
+        "train_instances": counts,
+        "train_ratio_5_1": {label: train["5"][label] / train["1"][label] for label in sizes},
+        "peak_rss_mb": _peak_rss_mb(),
+        "seconds": time.perf_counter() - began,
+    }
+    measured = {
+        "act_ms_fast_5": act_fast["5"],
+        "act_speedup_5": result["act_speedup"]["5"],
+        "train_iteration_s_5_2000": train["5"][big],
+        "train_ratio_5_1_2000": result["train_ratio_5_1"][big],
+    }
+    result["targets"] = [
+        {
+            "name": name,
+            "what": what,
+            "target": f"{op} {bound:g}",
+            "measured": measured[name],
+            "met": None if quick else bool(measured[name] <= bound if op == "<=" else measured[name] >= bound),
+        }
+        for name, what, op, bound in TARGETS
+    ]
+    return result
+
+
+def format_table(result: dict) -> str:
+    """The result as readable text: latencies, training, memory, targets."""
+    lines = [f"learch-nav bench on {result['scenario']}"
+             + (" (quick smoke run: figures not judged)" if result["quick"] else "")
+             + f", {result['machine']['cpus']} CPUs, {result['seconds']:.0f} s"]
+    lines.append("")
+    lines.append("act() latency, median ms (calls)")
+    lines.append(f"{'N':>3}  {'fast':>14}  {'exhaustive':>16}  {'speedup':>8}")
+    fast, exh = result["act_ms"]["fast"], result["act_ms"]["exhaustive"]
+    calls = result["act_calls"]
+    for n in fast:
+        lines.append(f"{n:>3}  {fast[n]:>8.2f} ({calls['fast'][n]:>3})  "
+                     f"{exh[n]:>10.2f} ({calls['exhaustive'][n]:>3})  "
+                     f"{result['act_speedup'][n]:>7.0f}x")
+    lines.append(f"fast and exhaustive searches agree on every checked world: "
+                 f"{'yes' if result['act_searches_agree'] else 'NO'}")
+    lines.append("")
+    lines.append("one training iteration, median s (cache build s, instances)")
+    for n, by_size in result["train_iteration_s"].items():
+        parts = [f"{label}: {seconds:.3f} ({result['cache_build_s'][n][label]:.2f}, "
+                 f"{result['train_instances'][n][label]})" for label, seconds in by_size.items()]
+        lines.append(f"  N={n}  " + "   ".join(parts))
+    lines.append("")
+    lines.append(f"peak RSS {result['peak_rss_mb']:.0f} MB")
+    lines.append("")
+    lines.append("targets")
+    for target in result["targets"]:
+        met = {True: "met", False: "MISSED", None: "not judged"}[target["met"]]
+        lines.append(f"  {target['what']:<50} {target['target']:>6}  "
+                     f"measured {target['measured']:.3g}  {met}")
+    return "\n".join(lines)
