@@ -405,6 +405,18 @@ class Learch:
         self.refine_active_ = self.refine == "always"
         self.n_instances_ = 0
 
+    @classmethod
+    def from_costmap(cls, costmap: LogCostmap, feature_set: str, **params) -> "Learch":
+        """A fitted model acting by a given log-costmap (e.g. a hand-made cost for tests)."""
+        model = cls(n_steps=costmap.n_steps, feature_set=feature_set, **params)
+        model.feature_set_ = feature_set
+        model.step_dim_ = costmap.step_dim
+        model.rounds_ = list(costmap.rounds)
+        model.history_ = []
+        model.refine_active_ = model.refine == "always"
+        model.n_instances_ = 0
+        return model
+
     # ---------------------------------------------------------------------------------------
     # Training
 

@@ -1,0 +1,316 @@
+"""The LEARCH learner (DESIGN §3, paper Algorithm 1): boosting rounds, refinement, learning checks."""
+
+from __future__ import annotations
+
+import math
+import textwrap
+
+import numpy as np
+import pytest
+from sklearn.ensemble import AdaBoostClassifier
+from sklearn.tree import DecisionTreeClassifier
+
+from learch.demonstrator import Demonstrator
+from learch.demos import Demonstration
+from learch.features import feature_names
+from learch.learner import (
+    IterationRecord,
+    Learch,
+    ModelError,
+    Plan,
+    act_exhaustive,
+    demonstration_instances,
+    rounds_from_adaboost,
+)
+from learch.scenario import load_scenario, parse_scenario
+from learch.search import LogCostmap, Round
+from learch.world import initial_world, step, valid_commands
+
+FEATURES = "window+control+goal"
+
+
+@pytest.fixture(scope="module")
+def complex_demos():
+    scenario = load_scenario("complex")
+    return [Demonstrator().demonstrate(scenario, seed=seed) for seed in range(3)]
+
+
+ROOM = """
+    name: recovery-room
+    map: |
+      ........
+      ..#.....
+      ..#..#..
+      .....#..
+      ........
+      ...#....
+    starts: [[0, 0], [7, 0], [0, 5], [4, 2], [6, 5], [1, 3]]
+    waypoints: [[6, 4], [1, 1]]
+    horizon: 40
+"""
+
+
+@pytest.fixture(scope="module")
+def room():
+    return parse_scenario(textwrap.dedent(ROOM), source="room.yaml")
+
+
+def teacher_costmap(scenario) -> LogCostmap:
+    """A known one-step cost: approach the waypoint, preferring right, then up (unique argmins)."""
+    names = feature_names(FEATURES, scenario)
+    picked = [("goal.approach", 0.5, 4.0), ("control.right", 0.0, 2.0), ("control.up", 0.0, 1.0)]
+    weights = np.array([w for _, _, w in picked])
+    round_ = Round(
+        eta=1.0,
+        feature=np.array([names.index(n) for n, _, _ in picked]),
+        threshold=np.array([t for _, t, _ in picked]),
+        left=np.ones(3), right=-np.ones(3),
+        weight=weights / weights.sum(),
+    )
+    return LogCostmap(1, len(names), (round_,))
+
+
+def roll(policy, scenario, start) -> Demonstration:
+    world, commands = initial_world(scenario, start), []
+    while not world.over:
+        command = policy.act(world)
+        commands.append(command)
+        world = step(world, command)
+    return Demonstration(scenario, start, tuple(commands), source="expert:teacher")
+
+
+# --------------------------------------------------------------------------------------------
+# h_t: scikit-learn's AdaBoost as plain stumps
+
+
+def test_adaboost_decision_function_halved_is_the_round_in_minus_one_one():
+    rng = np.random.default_rng(0)
+    X = rng.integers(-1, 2, size=(300, 12)).astype(np.float32)
+    y = np.where(X[:, 0] + 0.5 * X[:, 3] + rng.normal(0, 0.7, 300) > 0, 1, -1)
+    ada = AdaBoostClassifier(estimator=DecisionTreeClassifier(max_depth=1), n_estimators=10,
+                             random_state=0).fit(X, y)
+    decision = ada.decision_function(X)
+    round_ = rounds_from_adaboost(ada, eta=1.0)
+    h = LogCostmap(1, 12, (round_,)).log_cost(X)
+    assert np.allclose(h, decision / 2, atol=1e-12)
+    assert h.min() >= -1.0 and h.max() <= 1.0
+    assert np.abs(decision).max() > 1.0  # scikit-learn's own scale is [-2, 2]: hence the half
+    assert math.isclose(round_.weight.sum(), 1.0)
+    scaled = LogCostmap(1, 12, (rounds_from_adaboost(ada, eta=0.5),)).log_cost(X)
+    assert np.allclose(scaled, h * 0.5)
+
+
+# --------------------------------------------------------------------------------------------
+# Instances
+
+
+def test_instances_pad_finished_demonstrations(room):
+    demo = roll(Learch.from_costmap(teacher_costmap(room), FEATURES), room, room.starts[0])
+    assert demo.worlds()[-1].done
+    for n in (1, 3):
+        instances = demonstration_instances(demo, n)
+        assert len(instances) == len(demo)
+        assert instances[-1][1] == (demo.commands[-1],) + ("stop",) * (n - 1)
+    unfinished = Demonstration(room, room.starts[0], demo.commands[:5])
+    assert len(demonstration_instances(unfinished, 3)) == 5 - 3 + 1
+    correction = Demonstration(room, room.starts[0], demo.commands, instances_from=4)
+    assert len(demonstration_instances(correction, 1)) == len(demo) - 4
+
+
+# --------------------------------------------------------------------------------------------
+# Learning checks
+
+
+def test_errors_fall_over_iterations(complex_demos):
+    model = Learch(n_steps=1, feature_set=FEATURES, n_iter=8).fit(complex_demos)
+    history = model.history_
+    assert [r.iteration for r in history] == list(range(1, 9))
+    assert all(r.updated for r in history)
+    untrained = Learch(n_steps=1, feature_set=FEATURES, n_iter=0).fit(complex_demos)
+    assert not untrained.history_
+    assert history[-1].error_without_loss < history[0].error_without_loss
+    assert history[-1].error_without_loss < 0.5
+
+
+def test_goal_features_lower_the_training_error_on_complex(complex_demos):
+    errors = {}
+    for feature_set in ("window+control", "window+control+goal"):
+        model = Learch(n_steps=1, feature_set=feature_set, n_iter=8).fit(complex_demos)
+        errors[feature_set] = model.history_[-1].error_without_loss
+    assert errors["window+control+goal"] < errors["window+control"]
+
+
+def test_the_learner_recovers_a_known_cost(room):
+    teacher = Learch.from_costmap(teacher_costmap(room), FEATURES)
+    demos = [roll(teacher, room, start) for start in room.starts]
+    assert all(d.worlds()[-1].done for d in demos)
+    model = Learch(n_steps=1, feature_set=FEATURES, n_iter=30).fit(demos)
+    assert min(r.mismatches_without_loss for r in model.history_) == 0
+    worlds = [(w, c) for d in demos for w, c in zip(d.worlds(), d.commands)]
+    agree = sum(model.act(w) == c for w, c in worlds)
+    assert agree >= 0.95 * len(worlds)
+
+
+def test_a_fully_ambiguous_data_set_is_no_update_and_switches_refinement_on(scenario_from):
+    scenario = scenario_from(
+        """
+        map: |
+          ...
+        robot: [0, 0]
+        waypoints: [[2, 0]]
+        commands: [stop]
+        """
+    )
+    demo = Demonstration(scenario, (0, 0), ("stop",) * 6)
+    seen = []
+    model = Learch(n_steps=2, n_iter=3, refine="auto").fit([demo], callback=seen.append)
+    first, second, third = model.history_
+    assert seen == model.history_
+    assert not first.refined and not first.updated and first.n_pairs == 5
+    assert math.isnan(first.classifier_error)
+    assert model.refine_active_
+    assert second.refined and second.n_pairs == 0 and not second.updated
+    assert not model.rounds_
+    assert model.act(initial_world(scenario)) == "stop"
+    never = Learch(n_steps=1, n_iter=2, refine="never").fit([demo])
+    assert not any(r.refined or r.updated for r in never.history_)
+    del third
+
+
+def test_auto_refinement_switches_on_after_a_high_classifier_error(complex_demos):
+    model = Learch(n_steps=1, feature_set=FEATURES, n_iter=8, refine="auto",
+                   refine_threshold=0.2).fit(complex_demos)
+    history = model.history_
+    high = next(i for i, r in enumerate(history) if r.classifier_error > 0.2)
+    assert not any(r.refined for r in history[:high + 1])
+    assert all(r.refined for r in history[high + 1:])
+    always = Learch(n_steps=1, feature_set=FEATURES, n_iter=2, refine="always").fit(complex_demos)
+    assert all(r.refined for r in always.history_)
+    assert all(r.n_pairs < r.n_instances for r in always.history_[1:])
+
+
+# --------------------------------------------------------------------------------------------
+# partial_fit, staged models, determinism
+
+
+def test_partial_fit_continues_from_the_current_log_costmap(complex_demos):
+    model = Learch(n_steps=2, feature_set=FEATURES, n_iter=3).fit(complex_demos[:2])
+    rounds = list(model.rounds_)
+    instances = model.n_instances_
+    seen = []
+    model.partial_fit(complex_demos[2:], n_iter=2, callback=seen.append)
+    assert [r.iteration for r in model.history_] == [1, 2, 3, 4, 5]
+    assert seen == model.history_[3:]
+    assert model.rounds_[:3] == rounds
+    assert model.n_instances_ > instances == model.history_[2].n_instances
+    assert model.history_[-1].n_instances == model.n_instances_
+
+
+def test_fit_and_partial_fit_in_steps_agree(complex_demos):
+    whole = Learch(n_steps=1, feature_set=FEATURES, n_iter=4).fit(complex_demos)
+    stepwise = Learch(n_steps=1, feature_set=FEATURES, n_iter=1).fit(complex_demos)
+    for _ in range(3):
+        stepwise.partial_fit([], n_iter=1)
+    assert stepwise.rounds_ == whole.rounds_
+    assert [r.error_without_loss for r in stepwise.history_] == [r.error_without_loss for r in whole.history_]
+
+
+def test_fit_clears_earlier_results(complex_demos):
+    model = Learch(n_steps=1, feature_set=FEATURES, n_iter=2).fit(complex_demos)
+    model.fit(complex_demos[:1])
+    assert len(model.history_) == 2 and len(model.rounds_) == 2
+    assert model.n_instances_ == model.history_[0].n_instances
+
+
+def test_staged_models_are_prefixes(complex_demos):
+    model = Learch(n_steps=1, feature_set=FEATURES, n_iter=3).fit(complex_demos)
+    staged = list(model.staged_models())
+    assert len(staged) == 3
+    assert [len(m.rounds_) for m in staged] == [1, 2, 3]
+    world = complex_demos[0].worlds()[5]
+    assert staged[-1].plan(world) == model.plan(world)
+    assert staged[0].rounds_ == model.rounds_[:1]
+
+
+def test_same_seed_same_model(complex_demos, tmp_path):
+    a = Learch(n_steps=2, feature_set=FEATURES, n_iter=3, random_state=7).fit(complex_demos)
+    b = Learch(n_steps=2, feature_set=FEATURES, n_iter=3, random_state=7).fit(complex_demos)
+    assert a.save(tmp_path / "a.json").read_bytes() == b.save(tmp_path / "b.json").read_bytes()
+
+
+# --------------------------------------------------------------------------------------------
+# Acting
+
+
+def test_a_model_without_rounds_takes_the_first_valid_command(room):
+    model = Learch.from_costmap(LogCostmap(3, len(feature_names(FEATURES, room))), FEATURES)
+    world = initial_world(room, (7, 0))  # up, left, stop valid
+    assert valid_commands(world)[0] == "up"
+    assert model.act(world) == "up"
+    unfitted = Learch(n_steps=2)
+    assert unfitted.act(world) == "up"
+    assert unfitted.plan(world).commands == ("up", "up")
+
+
+def test_plan_lists_every_candidate_and_act_takes_its_first_command(complex_demos):
+    model = Learch(n_steps=3, feature_set=FEATURES, n_iter=3).fit(complex_demos)
+    for world in complex_demos[1].worlds()[:30:6]:
+        plan = model.plan(world)
+        assert isinstance(plan, Plan)
+        costs = [c for _, c in plan.candidates]
+        assert plan.cost == min(costs)
+        assert math.isclose(plan.cost, math.exp(plan.log_cost))
+        first_best = next(seq for seq, c in plan.candidates if c == plan.cost)
+        assert plan.commands == first_best
+        assert model.act(world) == plan.commands[0]
+        assert set(plan.first_command_costs) == set(valid_commands(world))
+        assert act_exhaustive(model, world) == plan.commands[0]
+        exhaustive = Learch(**{**model.get_params(), "search": "exhaustive"})
+        exhaustive.__dict__.update({k: v for k, v in model.__dict__.items() if k.endswith("_")})
+        assert exhaustive.plan(world) == plan
+
+
+def test_a_model_refuses_a_scenario_with_other_commands(complex_demos):
+    model = Learch(n_steps=1, feature_set=FEATURES, n_iter=1).fit(complex_demos)
+    corridor = load_scenario("simple-static")
+    with pytest.raises(ModelError, match="scenario 'simple-static'"):
+        model.act(initial_world(corridor))
+
+
+# --------------------------------------------------------------------------------------------
+# Parameters
+
+
+@pytest.mark.parametrize("params, message", [
+    ({"n_steps": 0}, "n_steps must be an integer >= 1"),
+    ({"n_iter": -1}, "n_iter must be"),
+    ({"n_stumps": 0}, "n_stumps must be"),
+    ({"refine": "sometimes"}, "refine must be one of never, always, auto"),
+    ({"loss": "l2"}, "loss must be one of manhattan, zero_one"),
+    ({"feature_set": "eyes"}, "feature_set must be one of"),
+    ({"step_size": 0}, "step_size must be a positive number"),
+    ({"step_schedule": "cosine"}, "step_schedule must be one of"),
+    ({"refine_threshold": 2}, "refine_threshold must be a number in"),
+])
+def test_fit_validates_parameters(room, params, message):
+    model = Learch(**params)  # __init__ only stores
+    assert model.get_params()[next(iter(params))] == next(iter(params.values()))
+    demo = Demonstration(room, room.starts[0], ("up", "up"))
+    with pytest.raises(ValueError, match=message):
+        model.fit([demo])
+
+
+def test_fit_needs_instances(room):
+    with pytest.raises(ValueError, match="no demonstrations"):
+        Learch().fit([])
+    short = Demonstration(room, room.starts[0], ("up",))
+    with pytest.raises(ValueError, match="no training instances"):
+        Learch(n_steps=3, feature_set=FEATURES).fit([short])
+
+
+def test_iteration_records_are_frozen(complex_demos):
+    record = Learch(n_steps=1, feature_set=FEATURES, n_iter=1).fit(complex_demos).history_[0]
+    assert isinstance(record, IterationRecord)
+    with pytest.raises(Exception):
+        record.updated = False  # type: ignore[misc]
+    assert record.seconds >= 0 and record.n_pairs == record.n_instances

@@ -1,0 +1,114 @@
+"""Model files (DESIGN §3): JSON round trip bit for bit, one-line errors for bad files."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from learch.demonstrator import Demonstrator
+from learch.errors import UserError
+from learch.learner import Learch, ModelError
+from learch.model_io import FORMAT, VERSION
+from learch.scenario import load_scenario
+from learch.search import fast_search
+
+
+@pytest.fixture(scope="module")
+def trained():
+    scenario = load_scenario("complex")
+    demos = [Demonstrator().demonstrate(scenario, seed=seed) for seed in range(2)]
+    model = Learch(n_steps=3, feature_set="window+control+goal", n_iter=4, step_size=0.7,
+                   step_schedule="sqrt", random_state=3).fit(demos)
+    return model, demos
+
+
+@pytest.fixture
+def saved(trained, tmp_path):
+    model, _ = trained
+    return model.save(tmp_path / "model.json")
+
+
+def test_round_trip_acts_exactly_as_the_saved_model(trained, saved):
+    model, demos = trained
+    loaded = Learch.load(saved)
+    assert loaded.get_params() == model.get_params()
+    assert loaded.feature_set_ == model.feature_set_ and loaded.n_steps == 3
+    assert loaded.rounds_ == model.rounds_
+    for world in demos[1].worlds()[::7]:
+        assert loaded.plan(world) == model.plan(world)
+        assert loaded.act(world) == model.act(world)
+        a = fast_search(world, model.model_, model._featurizer(world.scenario))
+        b = fast_search(world, loaded.model_, loaded._featurizer(world.scenario))
+        assert np.array_equal(a.log_costs, b.log_costs)
+    for mine, theirs in zip(model.history_, loaded.history_):
+        assert {k: v for k, v in mine.to_dict().items() if k not in ("seconds", "classifier_error")} == \
+            {k: v for k, v in theirs.to_dict().items() if k not in ("seconds", "classifier_error")}
+        assert mine.classifier_error == theirs.classifier_error or (
+            math.isnan(mine.classifier_error) and math.isnan(theirs.classifier_error))
+        assert math.isnan(theirs.seconds)
+    assert loaded.save(saved.with_name("again.json")).read_bytes() == saved.read_bytes()
+
+
+def test_the_file_is_plain_json_with_format_and_version(saved):
+    doc = json.loads(saved.read_text())
+    assert doc["format"] == FORMAT and doc["version"] == VERSION
+    assert doc["n_steps"] == 3 and doc["feature_set"] == "window+control+goal"
+    assert doc["loss"] == "manhattan"
+    assert set(doc["rounds"][0]) == {"eta", "feature", "threshold", "left", "right", "weight"}
+    assert [p.name for p in saved.parent.iterdir()] == ["model.json"]  # no temporary left behind
+
+
+def test_a_loaded_model_can_continue_training(trained, saved):
+    model, demos = trained
+    loaded = Learch.load(saved)
+    loaded.partial_fit(demos[:1], n_iter=1)
+    assert len(loaded.history_) == len(model.history_) + 1
+    assert loaded.rounds_[:len(model.rounds_)] == model.rounds_
+
+
+def test_saving_an_unfitted_model_is_refused(tmp_path):
+    with pytest.raises(ModelError, match="unfitted"):
+        Learch().save(tmp_path / "m.json")
+
+
+def edit(saved, change):
+    doc = json.loads(saved.read_text())
+    change(doc)
+    saved.write_text(json.dumps(doc))
+    return saved
+
+
+@pytest.mark.parametrize("damage, message", [
+    (lambda p: p.write_bytes(p.read_bytes()[: len(p.read_bytes()) // 2]), r"corrupt or truncated model file"),
+    (lambda p: p.write_bytes(b"\x00\xff\xfe garbage"), r"not a learch-nav model file \(not UTF-8"),
+    (lambda p: p.write_text("[1, 2, 3]"), r"format: not a learch-nav model file"),
+    (lambda p: p.write_text('{"format": "learch-nav/behaviour-cloning", "version": 1}'),
+     r"format: .*found 'learch-nav/behaviour-cloning'"),
+    (lambda p: edit(p, lambda d: d.update(version=99)), r"version: unsupported model version 99"),
+    (lambda p: edit(p, lambda d: d.pop("rounds")), r"rounds: missing"),
+    (lambda p: edit(p, lambda d: d["rounds"][0].pop("threshold")), r"rounds\[0\]\.threshold: missing"),
+    (lambda p: edit(p, lambda d: d["rounds"][1]["weight"].pop()), r"rounds\[1\]\.weight: expected \d+ numbers"),
+    (lambda p: edit(p, lambda d: d["rounds"][0]["feature"].__setitem__(0, 10 ** 6)),
+     r"rounds\[0\]\.feature\[0\]: index 1000000 out of range"),
+    (lambda p: edit(p, lambda d: d["rounds"][0]["left"].__setitem__(0, 0.5)), r"rounds\[0\]\.left\[0\]"),
+    (lambda p: edit(p, lambda d: d["rounds"][0].update(eta="fast")), r"rounds\[0\]\.eta: expected a finite number"),
+    (lambda p: edit(p, lambda d: d.update(feature_set="eyes")), r"feature_set: unknown feature set 'eyes'"),
+    (lambda p: edit(p, lambda d: d["params"].update(colour="red")), r"params\.colour: unknown parameter"),
+    (lambda p: edit(p, lambda d: d["history"][0].pop("updated")), r"history\[0\]\.updated: missing"),
+    (lambda p: edit(p, lambda d: d["history"].pop()), r"history: \d+ updated iterations but \d+ rounds"),
+])
+def test_bad_files_raise_one_line_model_errors(saved, damage, message):
+    damage(saved)
+    with pytest.raises(ModelError, match=message) as caught:
+        Learch.load(saved)
+    text = str(caught.value)
+    assert "\n" not in text and text.startswith(str(saved))
+    assert isinstance(caught.value, UserError)
+
+
+def test_a_missing_file_is_a_model_error(tmp_path):
+    with pytest.raises(ModelError, match=r"no such model file"):
+        Learch.load(tmp_path / "nothing.json")
