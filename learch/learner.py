@@ -61,12 +61,13 @@ from learch.search import (
     LogCostmap,
     Round,
     add_round,
+    best_first_command,
     build_graph,
     exhaustive_search,
     first_argmin,
-    graph_log_costs,
+    path_table,
+    prefix_sums,
     search_graph,
-    sequence_losses,
 )
 from learch.world import COMMANDS, World
 
@@ -147,18 +148,24 @@ def demonstration_instances(demo, n_steps: int) -> list[tuple[World, tuple[str, 
 
 
 class _TrainingSet:
-    """Every instance's candidate DAG, concatenated; edge scores cached and updated per round."""
+    """Every instance's candidate DAG and prefix tree, concatenated; edge scores cached per
+    depth and updated one round at a time (DESIGN §3, last paragraph)."""
 
-    def __init__(self, n_steps: int, step_dim: int):
+    def __init__(self, n_steps: int, step_dim: int, loss: str):
         self.n_steps = n_steps
-        self.step_dim = step_dim
+        self.loss = loss
         self.features = [np.zeros((0, step_dim), dtype=np.int8) for _ in range(n_steps)]
         self.scores = [np.zeros(0) for _ in range(n_steps)]
-        self.paths = np.zeros((0, n_steps), dtype=np.int32)
+        self.parents = [np.zeros(0, dtype=np.int32) for _ in range(n_steps)]
+        self.edges = [np.zeros(0, dtype=np.int32) for _ in range(n_steps)]
         self.first = np.zeros(0, dtype=np.int8)
-        self.losses = np.zeros(0)
+        """Per candidate: COMMANDS index of its first command."""
+        self.loss_numerator = np.zeros(0, dtype=np.int16)
+        """Per candidate: summed Manhattan distance to the demonstration (or 0/1 for zero_one)."""
         self.starts = np.zeros(0, dtype=np.int64)
+        """Per instance: index of its first candidate."""
         self.segment = np.zeros(0, dtype=np.int32)
+        """Per candidate: its instance."""
         self.demo_row = np.zeros(0, dtype=np.int64)
         self.demo_first = np.zeros(0, dtype=np.int8)
 
@@ -166,73 +173,99 @@ class _TrainingSet:
     def n_instances(self) -> int:
         return len(self.starts)
 
-    def add(self, graphs: Sequence[CandidateGraph], demos: Sequence[Sequence[str]], loss: str,
+    @property
+    def n_candidates(self) -> int:
+        return len(self.first)
+
+    def _instance_arrays(self, graph: CandidateGraph, demo: Sequence[str]):
+        """(first commands, loss numerators, demo row) of one instance's candidates."""
+        target = [_COMMAND_INDEX[c] for c in demo]
+        current = 0
+        first = dist = differ = None
+        for n in range(self.n_steps):
+            parent, edge = graph.parents[n], graph.edges[n]
+            commands = graph.commands[n][edge]
+            positions = graph.positions[n][edge].astype(np.int64)
+            hits = np.flatnonzero((parent == current) & (commands == target[n])) if n else \
+                np.flatnonzero(commands == target[0])
+            if len(hits) != 1:
+                raise ValueError(f"demonstrated sequence {tuple(demo)} is not a valid candidate")
+            current = int(hits[0])
+            step_distance = np.abs(positions - positions[current]).sum(axis=1)
+            if n == 0:
+                first, dist, differ = commands, step_distance, commands != target[0]
+            else:
+                first = first[parent]
+                dist = dist[parent] + step_distance
+                differ = differ[parent] | (commands != target[n])
+        numerator = dist if self.loss == "manhattan" else differ
+        return first.astype(np.int8), numerator.astype(np.int16), current
+
+    def add(self, graphs: Sequence[CandidateGraph], demos: Sequence[Sequence[str]],
             rounds: Sequence[Round]) -> None:
         """Append instances; their edge scores get every existing round, in order."""
         if not graphs:
             return
         n = self.n_steps
-        new_features = [[g.features[k] for g in graphs] for k in range(n)]
-        dtype = np.result_type(self.features[0].dtype, *[f.dtype for f in new_features[0]])
         edge_offset = [len(self.features[k]) for k in range(n)]
-        path_offset = len(self.paths)
-        paths, firsts, losses, starts, demo_rows, demo_firsts = [], [], [], [], [], []
-        for g, demo in zip(graphs, demos):
-            commands = g.path_commands()
-            target = np.array([_COMMAND_INDEX[c] for c in demo], dtype=np.int8)
-            row = int(np.flatnonzero(np.all(commands == target, axis=1))[0])
-            losses.append(sequence_losses(commands, g.path_positions(), row, loss))
-            starts.append(path_offset)
-            demo_rows.append(path_offset + row)
-            demo_firsts.append(target[0])
-            shifted = g.paths.astype(np.int64) + np.asarray(edge_offset)[None, :]
-            paths.append(shifted.astype(np.int32))
-            firsts.append(commands[:, 0])
-            path_offset += len(g.paths)
+        level_offset = [len(self.parents[k]) for k in range(n)]
+        new_parents = [[] for _ in range(n)]
+        new_edges = [[] for _ in range(n)]
+        firsts, numerators, starts, demo_rows, demo_firsts = [], [], [], [], []
+        for graph, demo in zip(graphs, demos):
+            first, numerator, row = self._instance_arrays(graph, demo)
+            starts.append(level_offset[-1])
+            demo_rows.append(level_offset[-1] + row)
+            demo_firsts.append(_COMMAND_INDEX[demo[0]])
+            firsts.append(first)
+            numerators.append(numerator)
             for k in range(n):
-                edge_offset[k] += len(g.features[k])
+                new_edges[k].append(graph.edges[k] + np.int32(edge_offset[k]))
+                new_parents[k].append(graph.parents[k] + np.int32(level_offset[k - 1] if k else 0))
+            for k in range(n):
+                edge_offset[k] += len(graph.features[k])
+                level_offset[k] += len(graph.edges[k])
         for k in range(n):
-            added = np.concatenate(new_features[k]).astype(dtype)
+            added = np.concatenate([g.features[k] for g in graphs])
+            dtype = np.result_type(self.features[k].dtype, added.dtype)
             scores = np.zeros(len(added))
             for round_ in rounds:
                 add_round(scores, added, k, round_)
-            self.features[k] = np.concatenate([self.features[k].astype(dtype), added])
+            self.features[k] = np.concatenate([self.features[k].astype(dtype, copy=False), added.astype(dtype)])
             self.scores[k] = np.concatenate([self.scores[k], scores])
-        counts_before = len(self.starts)
-        self.paths = np.concatenate([self.paths] + paths)
+            self.parents[k] = np.concatenate([self.parents[k]] + new_parents[k])
+            self.edges[k] = np.concatenate([self.edges[k]] + new_edges[k])
         self.first = np.concatenate([self.first] + firsts)
-        self.losses = np.concatenate([self.losses] + losses)
+        self.loss_numerator = np.concatenate([self.loss_numerator] + numerators)
         self.starts = np.concatenate([self.starts, np.asarray(starts, dtype=np.int64)])
         self.demo_row = np.concatenate([self.demo_row, np.asarray(demo_rows, dtype=np.int64)])
         self.demo_first = np.concatenate([self.demo_first, np.asarray(demo_firsts, dtype=np.int8)])
-        counts = np.diff(np.append(self.starts, len(self.paths)))
-        self.segment = np.repeat(np.arange(len(self.starts), dtype=np.int32), counts)
-        del counts_before
+        counts = np.diff(np.append(self.starts, self.n_candidates))
+        self.segment = np.repeat(np.arange(self.n_instances, dtype=np.int32), counts)
 
     def add_round(self, round_: Round) -> None:
         for k in range(self.n_steps):
             add_round(self.scores[k], self.features[k], k, round_)
 
-    def log_costs(self) -> np.ndarray:
-        total = self.scores[0][self.paths[:, 0]]
-        for k in range(1, self.n_steps):
-            total = total + self.scores[k][self.paths[:, k]]
-        return total
+    def losses(self) -> np.ndarray:
+        """``l(a, demo)`` of every candidate (as :func:`learch.search.sequence_losses`)."""
+        if self.loss == "manhattan":
+            return self.loss_numerator / float(self.n_steps * (self.n_steps + 1))
+        return self.loss_numerator.astype(np.float64)
 
     def evaluate(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(a* rows, mismatch with loss, mismatch without loss)`` under the cached scores."""
-        costs = np.exp(self.log_costs())
-        augmented = costs - self.losses
-        a_star = _segment_first_argmin(augmented, self.starts, self.segment)
+        costs = np.exp(prefix_sums(self.parents, self.edges, self.scores))
+        a_star = _segment_first_argmin(costs - self.losses(), self.starts, self.segment)
         with_loss = self.first[a_star] != self.demo_first
         minimum = np.minimum.reduceat(costs, self.starts)
         wrong = (costs == minimum[self.segment]) & (self.first != self.demo_first[self.segment])
-        without_loss = np.add.reduceat(wrong.astype(np.int64), self.starts) > 0
+        without_loss = np.add.reduceat(wrong, self.starts, dtype=np.int64) > 0
         return a_star, with_loss, without_loss
 
     def sequence_features(self, rows: np.ndarray) -> np.ndarray:
-        return np.concatenate([self.features[k][self.paths[rows, k]] for k in range(self.n_steps)],
-                              axis=1)
+        table = path_table(self.parents, self.edges, rows)
+        return np.concatenate([self.features[k][table[:, k]] for k in range(self.n_steps)], axis=1)
 
 
 def _segment_first_argmin(values: np.ndarray, starts: np.ndarray, segment: np.ndarray) -> np.ndarray:
@@ -371,7 +404,22 @@ class Learch:
         """The log-costmap ``S`` as plain data."""
         if not self.is_fitted:
             raise AttributeError("model_: the model is not fitted (call fit first)")
-        return LogCostmap(self.n_steps, self.step_dim_, tuple(self.rounds_))
+        key = (id(self.rounds_), len(self.rounds_), self.n_steps, self.step_dim_)
+        cached = self.__dict__.get("_costmap_cache")
+        if cached is None or cached[0] != key:
+            cached = (key, LogCostmap(self.n_steps, self.step_dim_, tuple(self.rounds_)))
+            self._costmap_cache = cached
+        return cached[1]
+
+    _LAYER_CACHE_LIMIT = 100_000
+
+    def _layer_cache(self, featurizer: Featurizer) -> dict:
+        """Memo of future agent layers per featurizer (pure: keyed by the agents' state)."""
+        caches = self.__dict__.setdefault("_layer_caches", {})
+        cache = caches.setdefault(featurizer, {})
+        if len(cache) > self._LAYER_CACHE_LIMIT:
+            cache.clear()
+        return cache
 
     def _featurizer(self, scenario) -> Featurizer:
         name = self.feature_set_ if self.is_fitted else (
@@ -395,6 +443,7 @@ class Learch:
         self._training = None
         self._current = None
         self._featurizers = {}
+        self._layer_caches = {}
 
     def _initialise(self, demos: Sequence) -> None:
         first = demos[0].scenario
@@ -458,16 +507,15 @@ class Learch:
 
     def _add_instances(self, demos: Sequence) -> None:
         if self._training is None:
-            self._training = _TrainingSet(self.n_steps, self.step_dim_)
+            self._training = _TrainingSet(self.n_steps, self.step_dim_, self.loss)
         graphs, sequences = [], []
-        layer_caches: dict = {}
         for demo in demos:
             featurizer = self._featurizer(demo.scenario)
-            cache = layer_caches.setdefault(id(featurizer), {})
+            cache = self._layer_cache(featurizer)
             for world, commands in demonstration_instances(demo, self.n_steps):
                 graphs.append(build_graph(world, self.n_steps, featurizer, layer_cache=cache))
                 sequences.append(commands)
-        self._training.add(graphs, sequences, self.loss, self.rounds_)
+        self._training.add(graphs, sequences, self.rounds_)
         self.n_instances_ = self._training.n_instances
         self._current = None
 
@@ -558,13 +606,10 @@ class Learch:
 
     def act(self, world: World) -> str:
         """The receding-horizon command: first command of ``argmin_a C(F(a))``, no loss."""
-        model, featurizer = self._costmap(world.scenario)
         if self.search == "exhaustive":
             return act_exhaustive(self, world)
-        graph = build_graph(world, model.n_steps, featurizer)
-        costs = np.exp(graph_log_costs(graph, model))
-        row = first_argmin(costs)
-        return COMMANDS[int(graph.commands[0][graph.paths[row, 0]])]
+        model, featurizer = self._costmap(world.scenario)
+        return best_first_command(world, model, featurizer, self._layer_cache(featurizer))
 
     def plan(self, world: World) -> Plan:
         """The best sequence, its cost, and every valid candidate with its cost."""
@@ -572,7 +617,8 @@ class Learch:
         if self.search == "exhaustive":
             result = exhaustive_search(world, model, featurizer)
         else:
-            result = search_graph(build_graph(world, model.n_steps, featurizer), model)
+            graph = build_graph(world, model.n_steps, featurizer, self._layer_cache(featurizer))
+            result = search_graph(graph, model)
         costs = result.costs
         best = first_argmin(costs)
         names = np.asarray(COMMANDS)[result.commands]

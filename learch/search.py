@@ -98,19 +98,21 @@ class LogCostmap:
         return LogCostmap(self.n_steps, self.step_dim, self.rounds[:count])
 
     @functools.cached_property
-    def _stumps(self):
-        """All stumps of all rounds in order: (step, dim, threshold, value_left, value_right)."""
+    def _stumps_by_step(self) -> dict:
+        """step -> (dims, thresholds, value_left, value_right) of its stumps, in model order."""
         if not self.rounds:
-            empty = np.zeros(0)
-            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), empty, empty, empty
+            return {}
         feature = np.concatenate([r.feature for r in self.rounds]).astype(np.int64)
-        return (
-            feature // self.step_dim,
-            feature % self.step_dim,
-            np.concatenate([r.threshold for r in self.rounds]),
-            np.concatenate([r.value_left for r in self.rounds]),
-            np.concatenate([r.value_right for r in self.rounds]),
-        )
+        steps = feature // self.step_dim
+        dims = feature % self.step_dim
+        thresholds = np.concatenate([r.threshold for r in self.rounds])
+        lefts = np.concatenate([r.value_left for r in self.rounds])
+        rights = np.concatenate([r.value_right for r in self.rounds])
+        table = {}
+        for n in np.unique(steps):
+            mine = np.flatnonzero(steps == n)
+            table[int(n)] = (dims[mine], thresholds[mine], lefts[mine], rights[mine])
+        return table
 
     def step_log_costs(self, X: np.ndarray, step_index: int) -> np.ndarray:
         """The step-``step_index`` term of ``S`` for rows ``X`` of step features (M, d).
@@ -118,11 +120,11 @@ class LogCostmap:
         The stumps of that step are added in model order, starting from 0 (a cumulative sum,
         strictly sequential): exactly what adding one round at a time to a cache computes.
         """
-        steps, dims, thresholds, lefts, rights = self._stumps
-        mine = np.flatnonzero(steps == step_index)
-        if len(mine) == 0:
+        entry = self._stumps_by_step.get(step_index)
+        if entry is None:
             return np.zeros(len(X))
-        values = np.where(X[:, dims[mine]] <= thresholds[mine], lefts[mine], rights[mine])
+        dims, thresholds, lefts, rights = entry
+        values = np.where(X[:, dims] <= thresholds, lefts, rights)
         return np.cumsum(values, axis=1)[:, -1]
 
     def log_cost(self, F: np.ndarray) -> np.ndarray:
@@ -284,10 +286,13 @@ def exhaustive_search(world: World, model: LogCostmap, featurizer: Featurizer,
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class CandidateGraph:
-    """All valid N-step sequences from one world as a layered DAG of distinct step states.
+    """All valid N-step sequences from one world: a layered DAG of distinct step states and
+    the prefix tree of the sequences over it.
 
-    Edges of depth ``n`` (step ``n + 1``) are stored per depth; ``paths[p, n]`` indexes the
-    depth-``n`` edge arrays; rows of ``paths`` are in lexicographic order.
+    Edges of depth ``n`` (step ``n + 1``) are stored per depth. Level ``n`` of the prefix tree
+    holds every valid sequence prefix of length ``n + 1``, in lexicographic order:
+    ``parents[n][p]`` is its prefix at level ``n - 1`` and ``edges[n][p]`` its last edge. The
+    last level is the candidate sequences.
     """
 
     features: tuple[np.ndarray, ...]
@@ -296,12 +301,23 @@ class CandidateGraph:
     """Per depth: int8 (E_n,) COMMANDS index of the edge's command."""
     positions: tuple[np.ndarray, ...]
     """Per depth: int16 (E_n, 2) the robot's cell after the edge."""
-    paths: np.ndarray
-    """int32 (P, N)."""
+    parents: tuple[np.ndarray, ...]
+    """Per level: int32 (P_n,) index of the prefix one level up (zeros at level 0)."""
+    edges: tuple[np.ndarray, ...]
+    """Per level: int32 (P_n,) index of the prefix's last edge in the depth-``n`` arrays."""
 
     @property
     def n_steps(self) -> int:
-        return self.paths.shape[1]
+        return len(self.edges)
+
+    @property
+    def n_candidates(self) -> int:
+        return len(self.edges[-1])
+
+    @functools.cached_property
+    def paths(self) -> np.ndarray:
+        """int32 (P, N): ``paths[p, n]`` is the depth-``n`` edge of candidate ``p``."""
+        return path_table(self.parents, self.edges, np.arange(self.n_candidates))
 
     def path_commands(self) -> np.ndarray:
         return np.stack([self.commands[n][self.paths[:, n]] for n in range(self.n_steps)], axis=1)
@@ -310,31 +326,50 @@ class CandidateGraph:
         return np.stack([self.positions[n][self.paths[:, n]] for n in range(self.n_steps)], axis=1)
 
     def path_features(self, rows: np.ndarray) -> np.ndarray:
-        """Sequence features (len(rows), N * d) of the given paths."""
-        return np.concatenate([self.features[n][self.paths[rows, n]] for n in range(self.n_steps)],
-                              axis=1)
+        """Sequence features (len(rows), N * d) of the given candidates."""
+        paths = self.paths[rows]
+        return np.concatenate([self.features[n][paths[:, n]] for n in range(self.n_steps)], axis=1)
 
 
-def _expand_paths(paths: np.ndarray | None, end_node: np.ndarray, out_start: np.ndarray,
-                  out_count: np.ndarray) -> np.ndarray:
-    """Extend every path by each out-edge of its end node, keeping lexicographic order."""
-    counts = out_count[end_node]
+def path_table(parents: Sequence[np.ndarray], edges: Sequence[np.ndarray], rows: np.ndarray) -> np.ndarray:
+    """The edges, depth by depth, of the last-level prefixes ``rows`` (walking up the tree)."""
+    n_steps = len(edges)
+    table = np.empty((len(rows), n_steps), dtype=np.int32)
+    index = np.asarray(rows)
+    for n in range(n_steps - 1, -1, -1):
+        table[:, n] = edges[n][index]
+        index = parents[n][index]
+    return table
+
+
+def prefix_sums(parents: Sequence[np.ndarray], edges: Sequence[np.ndarray],
+                edge_values: Sequence[np.ndarray]) -> np.ndarray:
+    """Sum of per-edge values along every candidate, added in step order (level by level)."""
+    total = edge_values[0][edges[0]]
+    for n in range(1, len(edges)):
+        total = total[parents[n]] + edge_values[n][edges[n]]
+    return total
+
+
+def _extend(prefix_end: np.ndarray, out_start: np.ndarray, out_count: np.ndarray):
+    """Extend every prefix by each out-edge of its end node, keeping lexicographic order.
+
+    Returns ``(parent, edge)`` of the new level.
+    """
+    counts = out_count[prefix_end]
     total = int(counts.sum())
-    parent = np.repeat(np.arange(len(end_node)), counts)
-    first = np.repeat(out_start[end_node], counts)
+    parent = np.repeat(np.arange(len(prefix_end), dtype=np.int32), counts)
     offset = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
-    edge = (first + offset).astype(np.int32)
-    if paths is None:
-        return edge[:, None]
-    return np.concatenate([paths[parent], edge[:, None]], axis=1)
+    edge = (np.repeat(out_start[prefix_end], counts) + offset).astype(np.int32)
+    return parent, edge
 
 
 def build_graph(world: World, n_steps: int, featurizer: Featurizer,
                 layer_cache: dict | None = None) -> CandidateGraph:
     """The candidate DAG of ``world`` for ``n_steps`` with per-edge features.
 
-    ``layer_cache`` (tick -> :class:`AgentLayer`) may be shared between worlds of one scenario
-    whose agents do not depend on the robot (their agents are fixed per tick).
+    ``layer_cache`` (any dict, owned by the caller) memoises the agents' future layers for
+    scenarios whose agents do not depend on the robot, keyed by the agents' state.
     """
     if n_steps < 1:
         raise ValueError(f"n_steps must be at least 1, got {n_steps}")
@@ -343,22 +378,26 @@ def build_graph(world: World, n_steps: int, featurizer: Featurizer,
     return _build_graph_fixed_agents(world, n_steps, featurizer, layer_cache)
 
 
+def _agents_state(world: World) -> tuple:
+    return (world.tick, tuple((a.position, a.next_move) for a in world.agents))
+
+
 def _fixed_layers(world: World, n_steps: int, featurizer: Featurizer,
                   layer_cache: dict | None) -> list[AgentLayer]:
-    """Agent layers of ticks ``t+1 .. t+N`` (agents do not depend on the robot)."""
+    """Agent layers of ticks ``t+1 .. t+N`` (agents do not depend on the robot, so stepping
+    ``stop``, always valid, gives the agents of every sequence)."""
     layers = []
     current = world
-    for k in range(1, n_steps + 1):
-        tick = world.tick + k
-        cached = None if layer_cache is None else layer_cache.get(tick)
-        if cached is None:
-            # 'stop' is always valid; the agents move the same whatever the robot does.
-            while current.tick < tick:
-                current = step(current, "stop")
-            cached = featurizer.layer(current.agents)
+    key = _agents_state(world)
+    for _ in range(n_steps):
+        entry = None if layer_cache is None else layer_cache.get(key)
+        if entry is None:
+            after = step(current, "stop")
+            entry = (after, featurizer.layer(after.agents), _agents_state(after))
             if layer_cache is not None:
-                layer_cache[tick] = cached
-        layers.append(cached)
+                layer_cache[key] = entry
+        current, layer, key = entry
+        layers.append(layer)
     return layers
 
 
@@ -371,16 +410,15 @@ def _build_graph_fixed_agents(world: World, n_steps: int, featurizer: Featurizer
     free = np.zeros((height + 2, width + 2), dtype=bool)
     free[1:-1, 1:-1] = ~scenario.obstacles
     cmd_ids = np.array([_COMMAND_INDEX[c] for c in scenario.commands], dtype=np.int8)
-    local_ids = np.arange(len(scenario.commands))
     deltas = np.array([DELTAS[c] for c in scenario.commands], dtype=np.int64)
     is_stop = cmd_ids == _STOP
     layers = _fixed_layers(world, n_steps, featurizer, layer_cache)
 
     node_pos = np.array([world.robot], dtype=np.int64)
     node_wp = np.array([world.waypoint_index], dtype=np.int64)
-    features, commands, positions = [], [], []
-    paths = None
-    end_node = np.zeros(1, dtype=np.int64)
+    prefix_end = np.zeros(1, dtype=np.int64)
+    parts = []  # per depth: (before, after, local command, wp before, wp after)
+    parents, edges = [], []
     for depth in range(n_steps):
         target = node_pos[:, None, :] + deltas[None, :, :]  # (V, k, 2)
         done = node_wp >= n_waypoints
@@ -389,29 +427,34 @@ def _build_graph_fixed_agents(world: World, n_steps: int, featurizer: Featurizer
         src, cmd = np.nonzero(valid)  # node-major, command-minor: lexicographic
         after = target[src, cmd]
         wp_before = node_wp[src]
-        active = wp_before < n_waypoints
         goal = waypoints[np.minimum(wp_before, n_waypoints - 1)]
-        reached = active & np.all(after == goal, axis=1)
-        wp_after = wp_before + reached
-        feats = featurizer.edge_features(
-            layers, np.full(len(src), depth, dtype=np.intp), node_pos[src], after,
-            local_ids[cmd], wp_before, wp_after)
-        features.append(feats)
-        commands.append(cmd_ids[cmd])
-        positions.append(after.astype(np.int16))
+        wp_after = wp_before + ((wp_before < n_waypoints) & (after == goal).all(axis=1))
+        parts.append((node_pos[src], after, cmd, wp_before, wp_after))
         out_count = np.bincount(src, minlength=len(node_pos))
-        out_start = np.cumsum(out_count) - out_count
-        paths = _expand_paths(paths, end_node, out_start, out_count)
-        # Merge the edges' end states into the next depth's nodes.
-        keys = (wp_after * height + after[:, 1]) * width + after[:, 0]
-        unique_keys, edge_node = np.unique(keys, return_inverse=True)
-        first = np.zeros(len(unique_keys), dtype=np.int64)
-        first[edge_node] = np.arange(len(keys))  # any representative: equal keys, equal state
-        node_pos = after[first]
-        node_wp = wp_after[first]
-        end_node = edge_node.reshape(-1)[paths[:, -1]]
-    return CandidateGraph(tuple(features), tuple(commands), tuple(positions),
-                          np.ascontiguousarray(paths, dtype=np.int32))
+        parent, edge = _extend(prefix_end, np.cumsum(out_count) - out_count, out_count)
+        parents.append(parent)
+        edges.append(edge)
+        if depth + 1 < n_steps:  # merge the edges' end states into the next depth's nodes
+            keys = (wp_after * height + after[:, 1]) * width + after[:, 0]
+            unique_keys, edge_node = np.unique(keys, return_inverse=True)
+            first = np.zeros(len(unique_keys), dtype=np.int64)
+            first[edge_node] = np.arange(len(keys))  # any representative: equal keys, equal state
+            node_pos = after[first]
+            node_wp = wp_after[first]
+            prefix_end = edge_node.reshape(-1)[edge]
+    sizes = [len(p[0]) for p in parts]
+    joined = [np.concatenate([p[i] for p in parts]) for i in range(5)]
+    depth_of = np.repeat(np.arange(n_steps, dtype=np.intp), sizes)
+    feats = featurizer.edge_features(layers, depth_of, *joined)
+    bounds = np.cumsum([0] + sizes)
+    split = lambda a: tuple(a[bounds[n]:bounds[n + 1]] for n in range(n_steps))  # noqa: E731
+    return CandidateGraph(
+        features=split(feats),
+        commands=split(cmd_ids[joined[2]]),
+        positions=split(joined[1].astype(np.int16)),
+        parents=tuple(parents),
+        edges=tuple(edges),
+    )
 
 
 def _build_graph_worlds(world: World, n_steps: int, featurizer: Featurizer) -> CandidateGraph:
@@ -420,8 +463,8 @@ def _build_graph_worlds(world: World, n_steps: int, featurizer: Featurizer) -> C
     local = {c: i for i, c in enumerate(scenario.commands)}
     nodes = [world]
     features, commands, positions = [], [], []
-    paths = None
-    end_node = np.zeros(1, dtype=np.int64)
+    parents, edges = [], []
+    prefix_end = np.zeros(1, dtype=np.int64)
     for depth in range(n_steps):
         src, cmds, afters = [], [], []
         for v, node in enumerate(nodes):
@@ -439,18 +482,19 @@ def _build_graph_worlds(world: World, n_steps: int, featurizer: Featurizer) -> C
                 layers.append(featurizer.layer(after.agents))
             layer_index[e] = layer_of[key]
         src_arr = np.asarray(src, dtype=np.int64)
-        before_pos = np.array([nodes[v].robot for v in src], dtype=np.int64).reshape(-1, 2)
         after_pos = np.array([w.robot for w in afters], dtype=np.int64).reshape(-1, 2)
         features.append(featurizer.edge_features(
-            layers, layer_index, before_pos, after_pos,
+            layers, layer_index,
+            np.array([nodes[v].robot for v in src], dtype=np.int64).reshape(-1, 2), after_pos,
             np.array([local[c] for c in cmds], dtype=np.intp),
             np.array([nodes[v].waypoint_index for v in src], dtype=np.int64),
             np.array([w.waypoint_index for w in afters], dtype=np.int64)))
         commands.append(np.array([_COMMAND_INDEX[c] for c in cmds], dtype=np.int8))
         positions.append(after_pos.astype(np.int16))
         out_count = np.bincount(src_arr, minlength=len(nodes))
-        out_start = np.cumsum(out_count) - out_count
-        paths = _expand_paths(paths, end_node, out_start, out_count)
+        parent, edge = _extend(prefix_end, np.cumsum(out_count) - out_count, out_count)
+        parents.append(parent)
+        edges.append(edge)
         node_of: dict[tuple, int] = {}
         next_nodes: list[World] = []
         edge_node = np.empty(len(afters), dtype=np.int64)
@@ -461,20 +505,17 @@ def _build_graph_worlds(world: World, n_steps: int, featurizer: Featurizer) -> C
                 next_nodes.append(after)
             edge_node[e] = node_of[key]
         nodes = next_nodes
-        end_node = edge_node[paths[:, -1]]
+        prefix_end = edge_node[edge]
     return CandidateGraph(tuple(features), tuple(commands), tuple(positions),
-                          np.ascontiguousarray(paths, dtype=np.int32))
+                          tuple(parents), tuple(edges))
 
 
 def graph_log_costs(graph: CandidateGraph, model: LogCostmap) -> np.ndarray:
-    """``S`` of every path: edge terms per depth, summed along the paths in step order."""
+    """``S`` of every candidate: edge terms per depth, summed along the prefix tree in step order."""
     if model.n_steps != graph.n_steps:
         raise ValueError(f"model has n_steps={model.n_steps}, graph {graph.n_steps}")
     edge = [model.step_log_costs(graph.features[n], n) for n in range(graph.n_steps)]
-    total = edge[0][graph.paths[:, 0]]
-    for n in range(1, graph.n_steps):
-        total = total + edge[n][graph.paths[:, n]]
-    return total
+    return prefix_sums(graph.parents, graph.edges, edge)
 
 
 def search_graph(graph: CandidateGraph, model: LogCostmap, demo: Sequence[str] | None = None,
@@ -495,9 +536,13 @@ def fast_search(world: World, model: LogCostmap, featurizer: Featurizer,
     return search_graph(build_graph(world, model.n_steps, featurizer), model, demo, loss)
 
 
-def best_first_command(world: World, model: LogCostmap, featurizer: Featurizer) -> str:
+def best_first_command(world: World, model: LogCostmap, featurizer: Featurizer,
+                       layer_cache: dict | None = None) -> str:
     """The receding-horizon command: first command of ``argmin_a C(F(a))`` (fast path)."""
-    graph = build_graph(world, model.n_steps, featurizer)
+    graph = build_graph(world, model.n_steps, featurizer, layer_cache)
     costs = np.exp(graph_log_costs(graph, model))
     row = first_argmin(costs)
-    return COMMANDS[int(graph.commands[0][graph.paths[row, 0]])]
+    index = row
+    for n in range(graph.n_steps - 1, 0, -1):
+        index = graph.parents[n][index]
+    return COMMANDS[int(graph.commands[0][graph.edges[0][index]])]
