@@ -18,6 +18,7 @@ nothing is tuned on a test scenario.
 from __future__ import annotations
 
 import dataclasses
+import math
 import random
 import time
 from typing import Any, Callable, Sequence
@@ -36,25 +37,31 @@ class Sizes:
 
     name: str
     simple_repeats: int
-    """Demonstrations per start on the 3x8 worlds (each with its own noise seed)."""
+    """Demonstrations per start on ``simple-static`` (each with its own noise seed)."""
+    dynamic_repeats: int
+    """Demonstrations per start on ``simple-dynamic`` (Fig. 1)."""
     simple_iter: int
     gateway_iter: int
     gateway_repeats: int
     complex_extra_starts: int
     """Free cells of ``complex`` added to its listed starts as training starts."""
     complex_iter: int
+    validation_starts: int
+    """Training starts left out when choosing the goal feature (:func:`select_features`)."""
     steps: tuple[int, ...]
     heldout_starts: int
     """Free cells of ``complex`` held out as test starts."""
 
 
 QUICK = Sizes(
-    name="quick", simple_repeats=1, simple_iter=8, gateway_iter=8, gateway_repeats=1,
-    complex_extra_starts=0, complex_iter=6, steps=(1, 5), heldout_starts=2,
+    name="quick", simple_repeats=1, dynamic_repeats=2, simple_iter=8, gateway_iter=8, gateway_repeats=1,
+    complex_extra_starts=0, complex_iter=6, validation_starts=2, steps=(1, 5),
+    heldout_starts=2,
 )
 FULL = Sizes(
-    name="full", simple_repeats=2, simple_iter=30, gateway_iter=30, gateway_repeats=2,
-    complex_extra_starts=7, complex_iter=30, steps=(1, 2, 3, 4, 5), heldout_starts=8,
+    name="full", simple_repeats=1, dynamic_repeats=6, simple_iter=30, gateway_iter=30, gateway_repeats=2,
+    complex_extra_starts=15, complex_iter=30, validation_starts=3, steps=(1, 2, 3, 4, 5),
+    heldout_starts=8,
 )
 
 HUMAN_NOISE = 0.15
@@ -70,7 +77,9 @@ SIMPLE_SETTINGS = (
     (3, "rays+control", "auto"),
 )
 FEATURE_SETS_FIG7 = ("window", "window+control", "window+control+goal")
-COMPLEX_FEATURES = "window+control+goal"
+GOAL_CANDIDATES = ("window+control+goal", "window+control+goal-geodesic")
+"""The goal feature's distance, Manhattan (the paper's) or geodesic (BFS over the static map,
+DESIGN §2): chosen for the multi-step models by :func:`select_features`."""
 GATEWAYS = (
     # (figure, scenario, demonstrator style): paper Figs. 4 and 5.
     (4, "gateway-yield", "smooth"),
@@ -120,6 +129,8 @@ class SettingResult:
     history: list[dict]
     mismatches: int
     """Mismatches without loss at the last iteration (paper: 1 of 142 vs 10 of 142)."""
+    unavoidable: int
+    """Mismatches no policy of the world can avoid (:func:`unavoidable_mismatches`)."""
     n_instances: int
     policy: dict[Position, str]
     """The learned command at tick 0 with the robot in each start cell (Fig. 2c-e)."""
@@ -186,6 +197,7 @@ class Results:
     simple: SimpleResult
     fig3: Curves
     gateways: list[GatewayResult]
+    selection: "Selection"
     fig7: Curves
     fig10: Curves
     behaviour: BehaviourResult
@@ -240,6 +252,26 @@ def _instances(learner) -> int:
     return int(history[-1].n_instances) if history else 0
 
 
+def unavoidable_mismatches(demos) -> int:
+    """Demonstrated commands that contradict another demonstration in the same world state.
+
+    Worlds that agree on everything but the tick (robot, active waypoint, agents and their
+    next moves) look the same to every feature set, so a policy gives them one command: in
+    each such group at least the instances outside the most frequent command mismatch. A
+    lower bound on the mismatches without loss of any learned policy (N = 1).
+    """
+    groups: dict[tuple, dict[str, int]] = {}
+    for demo in demos:
+        worlds = demo.worlds()
+        for t in range(demo.instances_from, len(demo.commands)):
+            if worlds[t].done:
+                break
+            key = worlds[t].key()[1:]
+            counts = groups.setdefault(key, {})
+            counts[demo.commands[t]] = counts.get(demo.commands[t], 0) + 1
+    return sum(sum(c.values()) - max(c.values()) for c in groups.values())
+
+
 def free_cells(scenario: Scenario, exclude: Sequence[Position] = ()) -> list[Position]:
     """Free cells that are not waypoints, agent starts or in ``exclude``, in row-major order."""
     taken = set(map(tuple, exclude)) | set(scenario.waypoints)
@@ -277,7 +309,7 @@ def fig1_refinement_need(sizes: Sizes, progress: Progress = _quiet) -> Curves:
     began = time.perf_counter()
     scenario = load_scenario("simple-dynamic")
     demos = _demonstrate(scenario, scenario.starts, noise=HUMAN_NOISE,
-                         repeats=2 * sizes.simple_repeats)
+                         repeats=sizes.dynamic_repeats)
     learner = _fit(demos, n_steps=1, feature_set="rays+control", n_iter=sizes.simple_iter,
                    refine="never", loss="zero_one", label="Fig. 1", progress=progress)
     return Curves(
@@ -315,6 +347,7 @@ def figs2_3_settings(sizes: Sizes, progress: Progress = _quiet) -> tuple[SimpleR
                 setting=setting, feature_set=feature_set, refine=refine, noise=noise,
                 history=history,
                 mismatches=int(last.mismatches_without_loss),
+                unavoidable=unavoidable_mismatches(demos),
                 n_instances=int(last.n_instances),
                 policy={s: learner.act(initial_world(scenario, s)) for s in starts},
                 success_rate=sum(e.success for e in episodes) / len(episodes),
@@ -369,8 +402,29 @@ def _feature_set_name(feature_set) -> str:
     return feature_set if isinstance(feature_set, str) else getattr(feature_set, "name")
 
 
+@dataclasses.dataclass(frozen=True)
+class Selection:
+    """The goal feature of the multi-step models, chosen on training demonstrations only.
+
+    Each candidate of :data:`GOAL_CANDIDATES` is trained at N = 1 on the demonstrations from
+    ``fit_starts`` and rolled out from ``validation_starts`` (training starts left out of this
+    fit); the one reaching most waypoints wins (ties: more successes, then lower training
+    error). No test start or test scenario takes part.
+    """
+
+    chosen: str
+    rows: list[dict]
+    fit_starts: list[Position]
+    validation_starts: list[Position]
+    seconds: float
+
+
 def complex_training(sizes: Sizes, progress: Progress = _quiet):
-    """Demonstrations of ``complex`` from the training starts; returns (demos, train, test)."""
+    """Demonstrations of ``complex`` from the training starts.
+
+    Returns ``(scenario, demos, train_starts, test_starts)``; ``demos[i]`` starts at
+    ``train_starts[i]``.
+    """
     scenario = load_scenario("complex")
     train, test = split_complex_starts(scenario, sizes.complex_extra_starts, sizes.heldout_starts)
     progress(f"demonstrating complex from {len(train)} starts")
@@ -378,17 +432,45 @@ def complex_training(sizes: Sizes, progress: Progress = _quiet):
     return scenario, demos, train, test
 
 
-def figs7_10_training(sizes: Sizes, demos, progress: Progress = _quiet):
-    """Fig. 7 (feature sets at N = 1) and Fig. 10 (N = 1..5 with goal features) on ``complex``.
+def select_features(sizes: Sizes, scenario: Scenario, demos, train_starts: Sequence[Position],
+                    progress: Progress = _quiet) -> Selection:
+    """Choose the goal feature on training data (see :class:`Selection`)."""
+    began = time.perf_counter()
+    k = sizes.validation_starts
+    fit_demos, fit_starts = list(demos[:-k]), list(train_starts[:-k])
+    validation = list(train_starts[-k:])
+    rows = []
+    for feature_set in GOAL_CANDIDATES:
+        learner = _fit(fit_demos, n_steps=1, feature_set=feature_set, n_iter=sizes.complex_iter,
+                       refine="auto", loss="manhattan", label=f"selection {feature_set}",
+                       progress=progress)
+        episodes = [rollout_policy(learner, scenario, start) for start in validation]
+        rows.append({
+            "feature_set": feature_set,
+            "validation_episodes": len(episodes),
+            "waypoints_reached": sum(e.waypoints_reached for e in episodes),
+            "waypoints_total": len(episodes) * len(scenario.waypoints),
+            "successes": sum(e.success for e in episodes),
+            "training_error": float(learner.history_[-1].error_without_loss),
+        })
+    best = max(rows, key=lambda r: (r["waypoints_reached"], r["successes"],
+                                    -r["training_error"]))
+    return Selection(chosen=best["feature_set"], rows=rows, fit_starts=fit_starts,
+                     validation_starts=validation, seconds=time.perf_counter() - began)
 
-    Returns ``(fig7, fig10, models)``, ``models`` mapping N to the trained learner. The
-    ``window+control+goal`` run of Fig. 7 is Fig. 10's N = 1 run.
+
+def figs7_10_training(sizes: Sizes, demos, feature_set: str, progress: Progress = _quiet):
+    """Fig. 10 (N in ``sizes.steps`` with ``feature_set``) and Fig. 7 (feature sets at N = 1).
+
+    Returns ``(fig7, fig10, models)``, ``models`` mapping N to the trained learner. Fig. 7
+    holds the paper's three feature sets and ``feature_set`` if it is not one of them; a run
+    Fig. 10 already made at N = 1 is reused.
     """
     began = time.perf_counter()
     models = {}
     runs10, counts10 = {}, {}
     for n in sizes.steps:
-        learner = _fit(demos, n_steps=n, feature_set=COMPLEX_FEATURES, n_iter=sizes.complex_iter,
+        learner = _fit(demos, n_steps=n, feature_set=feature_set, n_iter=sizes.complex_iter,
                        refine="auto", loss="manhattan", label=f"Fig. 10 N={n}",
                        progress=progress)
         models[n] = learner
@@ -396,16 +478,17 @@ def figs7_10_training(sizes: Sizes, demos, progress: Progress = _quiet):
         counts10[f"N={n}"] = _instances(learner)
     mid = time.perf_counter()
     runs7, counts7 = {}, {}
-    for feature_set in FEATURE_SETS_FIG7:
-        if feature_set == COMPLEX_FEATURES and 1 in models:
-            runs7[feature_set] = runs10["N=1"]
-            counts7[feature_set] = counts10["N=1"]
+    for name in FEATURE_SETS_FIG7 + ((feature_set,) if feature_set not in FEATURE_SETS_FIG7
+                                     else ()):
+        if name == feature_set and 1 in models:
+            runs7[name] = runs10["N=1"]
+            counts7[name] = counts10["N=1"]
             continue
-        learner = _fit(demos, n_steps=1, feature_set=feature_set, n_iter=sizes.complex_iter,
-                       refine="auto", loss="manhattan", label=f"Fig. 7 {feature_set}",
+        learner = _fit(demos, n_steps=1, feature_set=name, n_iter=sizes.complex_iter,
+                       refine="auto", loss="manhattan", label=f"Fig. 7 {name}",
                        progress=progress)
-        runs7[feature_set] = history_rows(learner.history_)
-        counts7[feature_set] = _instances(learner)
+        runs7[name] = history_rows(learner.history_)
+        counts7[name] = _instances(learner)
     end = time.perf_counter()
     fig7 = Curves(figure="fig7", runs=runs7, n_instances=counts7, seconds=end - mid)
     fig10 = Curves(figure="fig10", runs=runs10, n_instances=counts10, seconds=mid - began)
@@ -413,8 +496,8 @@ def figs7_10_training(sizes: Sizes, demos, progress: Progress = _quiet):
 
 
 def test_behaviour(models: dict, demos, test_starts: Sequence[Position],
-                   train_starts: Sequence[Position], progress: Progress = _quiet,
-                   ) -> BehaviourResult:
+                   train_starts: Sequence[Position], feature_set: str,
+                   progress: Progress = _quiet) -> BehaviourResult:
     """Figs. 8 and 11: every policy on every test set, against the demonstrator's own figures."""
     from learch.baseline import BehaviourCloning
     from learch.demonstrator import Demonstrator
@@ -422,7 +505,7 @@ def test_behaviour(models: dict, demos, test_starts: Sequence[Position],
     began = time.perf_counter()
     policies: dict[str, Any] = {f"LEARCH N={n}": m for n, m in sorted(models.items())}
     progress("fitting the behaviour-cloning baseline")
-    policies["behaviour cloning"] = BehaviourCloning(COMPLEX_FEATURES).fit(demos)
+    policies["behaviour cloning"] = BehaviourCloning(feature_set).fit(demos)
     policies["demonstrator"] = Demonstrator(style="smooth", noise=0.0)
     tests: list[tuple[str, Scenario, list[Position]]] = [
         (HELDOUT, load_scenario("complex"), list(test_starts))
@@ -473,10 +556,11 @@ def run_all(sizes: Sizes, progress: Progress = _quiet) -> Results:
     progress("Figs. 4-5")
     gateways = figs4_5_gateways(sizes, progress)
     scenario, demos, train, test = complex_training(sizes, progress)
-    fig7, fig10, models = figs7_10_training(sizes, demos, progress)
-    behaviour = test_behaviour(models, demos, test, train, progress)
+    selection = select_features(sizes, scenario, demos, train, progress)
+    fig7, fig10, models = figs7_10_training(sizes, demos, selection.chosen, progress)
+    behaviour = test_behaviour(models, demos, test, train, selection.chosen, progress)
     return Results(sizes=sizes, fig1=fig1, simple=simple, fig3=fig3, gateways=gateways,
-                   fig7=fig7, fig10=fig10, behaviour=behaviour,
+                   selection=selection, fig7=fig7, fig10=fig10, behaviour=behaviour,
                    seconds=time.perf_counter() - began)
 
 
@@ -525,7 +609,8 @@ def claims(results: Results) -> list[Claim]:
     # Fig. 1: the classifier's error climbs towards chance while the error with loss falls.
     rows = results.fig1.runs["original LEARCH"]
     first_loss, last_loss = float(rows[0]["error_with_loss"]), _final(rows, "error_with_loss")
-    peak = max(float(r["classifier_error"]) for r in rows)
+    peak = max((float(r["classifier_error"]) for r in rows
+                if not math.isnan(float(r["classifier_error"]))), default=math.nan)
     out.append(Claim(
         "why-refinement", "Fig. 1",
         "as the learned policy approaches the demonstrations its error with loss falls while "
@@ -543,7 +628,7 @@ def claims(results: Results) -> list[Claim]:
         kind = "consistent" if noise == 0 else f"noisy ({noise:g})"
         parts.append(
             f"{kind} demonstrator: {s3.mismatches} of {s3.n_instances} with refinement vs "
-            f"{s2.mismatches} of {s2.n_instances} without"
+            f"{s2.mismatches} of {s2.n_instances} without ({s2.unavoidable} unavoidable)"
         )
     human = checks[NOISE_LEVELS.index(HUMAN_NOISE)]
     verdict = REPRODUCED if human and checks[0] else (PARTLY if any(checks) else NOT_REPRODUCED)

@@ -293,30 +293,49 @@ def results_markdown(results, claims, wall_seconds: float | None = None) -> str:
         f"- Figs. 4-5: {sizes.gateway_iter} iterations, N = 1, Manhattan loss, refinement "
         "`auto`; the test start is the scenario's first start, never demonstrated.",
         f"- Figs. 7, 8, 10, 11: `complex`, {sizes.complex_iter} iterations, refinement `auto`, "
-        f"Manhattan loss, N in {list(sizes.steps)}, features `{ex.COMPLEX_FEATURES}` (Fig. 7 "
-        f"compares {', '.join(f'`{f}`' for f in ex.FEATURE_SETS_FIG7)} at N = 1). Training: "
-        f"one consistent demonstration from each of {len(b.train_starts)} starts "
+        f"Manhattan loss, N in {list(sizes.steps)}, features `{results.selection.chosen}` "
+        f"(chosen on training data, below; Fig. 7 compares "
+        f"{', '.join(f'`{f}`' for f in results.fig7.runs)} at N = 1). Training: one "
+        f"consistent demonstration from each of {len(b.train_starts)} starts "
         f"{_cells(b.train_starts)}. Tests, none of them demonstrated: the held-out starts "
         f"{_cells(b.test_starts)} of `complex`, and every listed start of "
         + ", ".join(f"`{t}`" for t in ex.TEST_SCENARIOS) + ".",
-        "- Hyper-parameters: the learner's defaults (step size, stumps per round); the "
-        "iteration counts were fixed in advance from the training curves only. Nothing was "
-        "tuned on a test scenario.",
+        "- Hyper-parameters: the learner's defaults (step size, stumps per round, refinement "
+        "threshold 0.4); the iteration counts were fixed in advance. The goal feature's "
+        "distance (the paper's Manhattan, or geodesic around walls) was chosen on training "
+        f"data only: each candidate trained at N = 1 on the demonstrations from "
+        f"{_cells(results.selection.fit_starts)} and rolled out from the training starts "
+        f"{_cells(results.selection.validation_starts)} left out of that fit; most waypoints "
+        f"reached wins. Nothing was tuned on a test start or test scenario.",
+        "",
+        _md_table(results.selection.rows, [
+            ("feature_set", "candidate"), ("waypoints_reached", "validation waypoints reached"),
+            ("waypoints_total", "of"), ("successes", "validation successes"),
+            ("training_error", "training error without loss")]),
         "",
     ]
     parts += ["## Fig. 1: why refinement is needed", "",
+              f"Original LEARCH on `simple-dynamic` ({results.fig1.n_instances['original LEARCH']}"
+              f" instances; noisy demonstrator, noise {ex.HUMAN_NOISE:g}).", "",
               "![Fig. 1](fig1_refinement_need.png)", ""]
     parts += ["## Figs. 2 and 3: settings 1-3 on simple-static", "",
+              "Setting 1: `rays`, original LEARCH; setting 2: `rays+control`, original "
+              "LEARCH; setting 3: `rays+control` with data set refinement (`auto`). "
+              "*Unavoidable*: demonstrated commands that contradict another demonstration in "
+              "the same world state, a floor for any policy. Rollout success and stuck: the "
+              "learned policy driven from every start.", "",
               "![Fig. 2](fig2_policies.png)", "",
               _md_table([
                   {"setting": s.setting, "features": s.feature_set, "refine": s.refine,
                    "noise": f"{s.noise:g}",
                    "mismatches": f"{s.mismatches} of {s.n_instances}",
+                   "unavoidable": s.unavoidable,
                    "err": _final(s.history, "error_with_loss"),
                    "success": s.success_rate, "stuck": s.stuck_rate}
                   for s in results.simple.settings
               ], [("setting", "setting"), ("features", "features"), ("refine", "refinement"),
                   ("noise", "noise"), ("mismatches", "mismatches without loss"),
+                  ("unavoidable", "unavoidable"),
                   ("err", "final error with loss"), ("success", "rollout success"),
                   ("stuck", "stuck")]),
               "", "![Fig. 3](fig3_error_with_loss.png)", ""]
