@@ -168,6 +168,8 @@ class _TrainingSet:
         """Per candidate: its instance."""
         self.demo_row = np.zeros(0, dtype=np.int64)
         self.demo_first = np.zeros(0, dtype=np.int8)
+        self._losses: np.ndarray | None = None
+        self._wrong_first: np.ndarray | None = None
 
     @property
     def n_instances(self) -> int:
@@ -256,11 +258,16 @@ class _TrainingSet:
     def evaluate(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(a* rows, mismatch with loss, mismatch without loss)`` under the cached scores."""
         costs = np.exp(prefix_sums(self.parents, self.edges, self.scores))
-        a_star = _segment_first_argmin(costs - self.losses(), self.starts, self.segment)
+        if self._losses is None or len(self._losses) != self.n_candidates:
+            self._losses = self.losses()
+            self._wrong_first = self.first != self.demo_first[self.segment]
+        a_star = _segment_first_argmin(costs - self._losses, self.starts, self.segment)
         with_loss = self.first[a_star] != self.demo_first
-        minimum = np.minimum.reduceat(costs, self.starts)
-        wrong = (costs == minimum[self.segment]) & (self.first != self.demo_first[self.segment])
-        without_loss = np.add.reduceat(wrong, self.starts, dtype=np.int64) > 0
+        # Some minimiser starts with another command iff the best such candidate is no worse
+        # than the best candidate starting with the demonstrated command.
+        best_wrong = np.minimum.reduceat(np.where(self._wrong_first, costs, np.inf), self.starts)
+        best_right = np.minimum.reduceat(np.where(self._wrong_first, np.inf, costs), self.starts)
+        without_loss = best_wrong <= best_right
         return a_star, with_loss, without_loss
 
     def sequence_features(self, rows: np.ndarray) -> np.ndarray:
@@ -621,12 +628,12 @@ class Learch:
             result = search_graph(graph, model)
         costs = result.costs
         best = first_argmin(costs)
-        names = np.asarray(COMMANDS)[result.commands]
+        sequences = [tuple(COMMANDS[i] for i in row) for row in result.commands.tolist()]
         return Plan(
-            commands=tuple(names[best]),
+            commands=sequences[best],
             cost=float(costs[best]),
             log_cost=float(result.log_costs[best]),
-            candidates=tuple((tuple(row), float(c)) for row, c in zip(names.tolist(), costs.tolist())),
+            candidates=tuple(zip(sequences, costs.tolist())),
         )
 
     def staged_models(self) -> Iterator["Learch"]:

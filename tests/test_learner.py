@@ -257,6 +257,8 @@ def test_plan_lists_every_candidate_and_act_takes_its_first_command(complex_demo
     for world in complex_demos[1].worlds()[:30:6]:
         plan = model.plan(world)
         assert isinstance(plan, Plan)
+        assert all(type(c) is str for c in plan.commands)
+        assert all(type(c) is str for seq, _ in plan.candidates for c in seq)
         costs = [c for _, c in plan.candidates]
         assert plan.cost == min(costs)
         assert math.isclose(plan.cost, math.exp(plan.log_cost))
