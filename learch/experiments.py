@@ -519,7 +519,13 @@ def test_behaviour(models: dict, demos, test_starts: Sequence[Position],
         for test_name, scenario, starts in tests:
             progress(f"testing {label} on {test_name}")
             episodes = [rollout_policy(policy, scenario, start) for start in starts]
-            rows.append(_summary_row(label, test_name, episodes))
+            row = _summary_row(label, test_name, episodes)
+            if hasattr(policy, "plan"):
+                row["late_finish"] = sum(
+                    _prefers_late_finish(policy, e.worlds()[-1]) for e in episodes
+                    if _failed_near_goal(e)
+                )
+            rows.append(row)
             paths[(test_name, label)] = episodes[0].worlds()
     return BehaviourResult(rows=rows, paths=paths, train_starts=list(train_starts),
                            test_starts=list(test_starts), seconds=time.perf_counter() - began)
@@ -542,8 +548,37 @@ def _summary_row(policy: str, test: str, episodes: Sequence[Any]) -> dict:
         "collisions": mean("collisions"),
         "stuck_rate": mean("stuck"),
         "direction_changes": mean("direction_changes"),
+        "moves": sum(len(e.commands) - e.stops for e in episodes) / n,
         "ticks": mean("ticks"),
+        "failed_near_goal": sum(_failed_near_goal(e) for e in episodes),
     }
+
+
+def _prefers_late_finish(model, world: World) -> bool:
+    """The model's best plan reaches the last waypoint later than another candidate could."""
+    from learch.world import rollout
+
+    def reach(sequence) -> int | None:
+        for k, w in enumerate(rollout(world, sequence)):
+            if w.done:
+                return k
+        return None
+
+    plan = model.plan(world)
+    times = [reach(seq) for seq, _ in plan.candidates]
+    earliest = min((t for t in times if t is not None), default=None)
+    best = reach(plan.commands)
+    return earliest is not None and (best is None or best > earliest)
+
+
+def _failed_near_goal(episode, radius: int = 2) -> bool:
+    """Failed with only the last waypoint left and the robot within ``radius`` of it."""
+    scenario = episode.scenario
+    if episode.success or episode.waypoints_reached != len(scenario.waypoints) - 1:
+        return False
+    x, y = episode.worlds()[-1].robot
+    gx, gy = scenario.waypoints[-1]
+    return abs(x - gx) + abs(y - gy) <= radius
 
 
 def run_all(sizes: Sizes, progress: Progress = _quiet) -> Results:
@@ -584,6 +619,8 @@ class Claim:
     verdict: str
     evidence: str
     """One sentence with the numbers."""
+    analysis: str = ""
+    """Why it does not (fully) reproduce, from the numbers of the run; empty when it does."""
 
 
 def _final(rows: list[dict], field: str) -> float:
@@ -635,10 +672,24 @@ def claims(results: Results) -> list[Claim]:
     if not any(checks) and all(by[(3, n)].mismatches == by[(2, n)].mismatches
                                for n in NOISE_LEVELS):
         parts.append("refinement left nothing to fix")
+    avoidable = {n: by[(2, n)].mismatches - by[(2, n)].unavoidable for n in NOISE_LEVELS}
+    analysis = ""
+    if verdict != REPRODUCED:
+        analysis = (
+            "Without refinement the original LEARCH is already within "
+            + " and ".join(f"{avoidable[n]} mismatches (noise {n:g})" for n in NOISE_LEVELS)
+            + " of the floor set by demonstrations that contradict each other in the same "
+            "world state (the smooth style depends on the previous move, which no feature "
+            "shows, and noise adds more); refinement only drops pairs whose loss-augmented "
+            "choice already is the demonstration, so it has little or nothing left to fix, "
+            "and the last iteration's count moves by a few instances either way from one "
+            "iteration to the next (see the CSV). The paper's 10 to 1 implies a first "
+            "learner far above that floor."
+        )
     out.append(Claim(
         "refinement", "Figs. 2-3",
         "data set refinement cuts the mismatches without loss (1 of 142 vs 10 of 142)",
-        verdict, "; ".join(parts) + ".",
+        verdict, "; ".join(parts) + ".", analysis,
     ))
     # Fig. 2c: perception only learns stops that leave the agent stuck.
     s1, s2, s3 = (by[(k, HUMAN_NOISE)] for k in (1, 2, 3))
@@ -658,6 +709,14 @@ def claims(results: Results) -> list[Claim]:
         agree = sum(a == b for a, b in zip(g.commands, g.demo_commands))
         behaviour = ("bypasses the yielding agents" if g.figure == 4
                      else "cuts in behind a mid-line agent and follows it")
+        stops, demo_stops = g.commands.count("stop"), g.demo_commands.count("stop")
+        analysis = ""
+        if not g.passed:
+            analysis = "The learned policy does not get through the gate cleanly."
+        elif agree < 0.8 * len(g.demo_commands):
+            analysis = (f"It gets through safely, but in its own way: {stops} stops against "
+                        f"the demonstrator's {demo_stops}, so the demonstrated style is only "
+                        "partly captured from five training starts.")
         out.append(Claim(
             g.scenario.name, f"Fig. {g.figure}",
             f"the learned policy {behaviour} and passes the gate without collision",
@@ -667,6 +726,7 @@ def claims(results: Results) -> list[Claim]:
             f"{len(g.commands)} ticks with {g.collisions} collisions (demonstrator: "
             f"{len(g.demo_commands)} ticks, {g.demo_collisions} collisions) and agrees with the "
             f"{g.style} demonstrator's commands on {agree} of {len(g.demo_commands)} ticks.",
+            analysis,
         ))
     # Fig. 7: goal features cut the training error.
     finals = {k: _final(v, "error_without_loss") for k, v in results.fig7.runs.items()}
@@ -684,30 +744,75 @@ def claims(results: Results) -> list[Claim]:
     spread = max(finals.values()) - min(finals.values())
     n1 = finals["N=1"]
     others = [v for k, v in finals.items() if k != "N=1"]
+    verdict = _grade(spread <= SIMILAR_RANGE, bool(others) and n1 >= max(others))
+    analysis = ""
+    if verdict != REPRODUCED:
+        analysis = (
+            ("The errors are similar, but N = 1 is not the highest: " if spread <= SIMILAR_RANGE
+             else "The errors differ by more than the tolerance: ")
+            + "the error counts the first command only, and a longer horizon adds the "
+            "features of later steps to the choice of that command without making it easier "
+            "to fit; with a consistent scripted demonstrator N = 1 fits its first commands at "
+            "least as well as the longer horizons."
+        )
     out.append(Claim(
         "steps-similar", "Fig. 10",
         "the final training errors are similar for every N, N = 1 a little higher",
-        _grade(spread <= SIMILAR_RANGE, bool(others) and n1 >= max(others)),
+        verdict,
         "final training errors " + ", ".join(f"{k} {v:.3f}" for k, v in finals.items())
-        + f" (range {spread:.3f}; 'similar' means within {SIMILAR_RANGE}).",
+        + f" (range {spread:.3f}; 'similar' means within {SIMILAR_RANGE}).", analysis,
     ))
     # Figs. 8 and 11: N = 5 turns less, gets trapped less, collides less than N = 1.
     rows = results.behaviour.rows
     n_lo, n_hi = f"LEARCH N={min(results.sizes.steps)}", f"LEARCH N={max(results.sizes.steps)}"
     for key, figure, field, what, focus in (
-        ("turns-less", "Fig. 8", "direction_changes", "changes direction less", "smooth-turn"),
+        ("turns-less", "Fig. 8", "turns_per_move", "changes direction less", "smooth-turn"),
         ("trapped-less", "Fig. 11", "stuck_rate", "gets trapped less", "trap"),
         ("collides-less", "Figs. 8, 11", "collisions", "collides less", None),
     ):
-        lo, hi = _pooled(rows, n_lo, field), _pooled(rows, n_hi, field)
-        demo = _pooled(rows, "demonstrator", field)
+        def value(policy: str, tests: Sequence[str] | None = None) -> float:
+            if field == "turns_per_move":  # a frozen robot is not a smooth one
+                moves = _pooled(rows, policy, "moves", tests)
+                return _pooled(rows, policy, "direction_changes", tests) / max(moves, 1e-9)
+            return _pooled(rows, policy, field, tests)
+
+        lo, hi, demo = value(n_lo), value(n_hi), value("demonstrator")
         checks = [hi < lo]
-        sentence = (f"over all test episodes {field.replace('_', ' ')} per episode is "
-                    f"{hi:.3f} at {n_hi[7:]} vs {lo:.3f} at {n_lo[7:]} (demonstrator {demo:.3f})")
+        unit = {"turns_per_move": "direction changes per move",
+                "stuck_rate": "the share of stuck episodes",
+                "collisions": "collisions per episode"}[field]
+        sentence = (f"over all test episodes {unit} is {hi:.3f} at {n_hi[7:]} vs {lo:.3f} at "
+                    f"{n_lo[7:]} (demonstrator {demo:.3f})")
         if focus:
-            flo, fhi = _pooled(rows, n_lo, field, [focus]), _pooled(rows, n_hi, field, [focus])
+            flo, fhi = value(n_lo, [focus]), value(n_hi, [focus])
             checks.append(fhi < flo)
             sentence += f"; on {focus} {fhi:.3f} vs {flo:.3f}"
-        out.append(Claim(key, figure, f"N = 5 {what} than N = 1", _grade(*checks),
-                         sentence + "."))
+        success = (f"; success rate {_pooled(rows, n_hi, 'success_rate'):.2f} at {n_hi[7:]} vs "
+                   f"{_pooled(rows, n_lo, 'success_rate'):.2f} at {n_lo[7:]}")
+        verdict = _grade(*checks)
+        analysis = ""
+        if verdict != REPRODUCED:
+            failed = sum(r["episodes"] * (1 - r["success_rate"]) for r in rows
+                         if r["policy"] == n_hi)
+            near = sum(r["failed_near_goal"] for r in rows if r["policy"] == n_hi)
+            total = sum(r["episodes"] for r in rows if r["policy"] == n_hi)
+            analysis = (f"{n_hi[7:]} fails {failed:.0f} of {total} test episodes, {near} of them "
+                        "within two cells of the last waypoint, moving back and forth beside "
+                        "it (on smooth-turn and trap the last waypoint is the only one).")
+            late = sum(r.get("late_finish", 0) for r in rows if r["policy"] == n_hi)
+            if late:
+                analysis += (
+                    f" In {late} of these its final plan reaches the waypoint later than "
+                    "another candidate could: a step after the "
+                    "last waypoint is a stop, with the stop command's control features and "
+                    "the surrounding window, and stops are what the demonstrations avoid, so "
+                    "a 5-step plan that finishes at once pays for four such steps and one "
+                    "that wanders and finishes at its last step pays for none (DESIGN §3's "
+                    "done padding; the done step's features would need to be independent of "
+                    "its surroundings and command)."
+                )
+            if key == "collides-less" and hi < lo:
+                analysis = ""
+        out.append(Claim(key, figure, f"N = 5 {what} than N = 1", verdict,
+                         sentence + success + ".", analysis))
     return out

@@ -230,7 +230,7 @@ def write_outputs(results, out: Path, wall_seconds: float | None = None) -> None
     # Figs. 8 and 11
     behaviour = results.behaviour
     _write_csv(out / "fig8_smoothness.csv",
-               [{k: r[k] for k in ("policy", "test", "episodes", "direction_changes",
+               [{k: r[k] for k in ("policy", "test", "episodes", "direction_changes", "moves",
                                    "success_rate", "ticks")} for r in behaviour.rows])
     _write_csv(out / "fig11_trap.csv",
                [{k: r[k] for k in ("policy", "test", "episodes", "stuck_rate", "collisions",
@@ -282,7 +282,8 @@ def results_markdown(results, claims, wall_seconds: float | None = None) -> str:
     ]
     for claim in claims:
         parts.append(f"- **{claim.figure}, `{claim.key}`: {claim.verdict}.** "
-                     f"Paper: {claim.paper}. Here: {claim.evidence}")
+                     f"Paper: {claim.paper}. Here: {claim.evidence}"
+                     + (f" *Analysis:* {claim.analysis}" if claim.analysis else ""))
     parts += [
         "",
         "## Set-up",
@@ -352,12 +353,16 @@ def results_markdown(results, claims, wall_seconds: float | None = None) -> str:
               _final_table(results.fig10), ""]
     parts += ["## Figs. 8 and 11: test behaviour", "",
               "Per-episode means on each test set (one episode per start; the agents are "
-              "scripted, so every episode is deterministic).", "",
+              "scripted, so every episode is deterministic). *Stuck*: no progress towards the "
+              "active waypoint for 10 ticks at some point; *direction changes*: moves that "
+              "differ from the previous move (stops skipped); *moves*: commands other than "
+              "stop. A robot that stands still makes no direction changes, so the smoothness "
+              "claim compares direction changes per move.", "",
               _md_table(b.rows, [("policy", "policy"), ("test", "test"),
                                  ("episodes", "episodes"), ("success_rate", "success"),
                                  ("collisions", "collisions"), ("stuck_rate", "stuck"),
                                  ("direction_changes", "direction changes"),
-                                 ("ticks", "ticks")]),
+                                 ("moves", "moves"), ("ticks", "ticks")]),
               "", "![Fig. 8](fig8_smoothness.png)", "", "![Fig. 11](fig11_trap.png)", ""]
     parts += ["## Files", "",
               "Each figure's numbers are in the CSV of the same name; `test_behaviour.csv` "
