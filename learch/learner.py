@@ -168,7 +168,6 @@ class _TrainingSet:
         """Per candidate: its instance."""
         self.demo_row = np.zeros(0, dtype=np.int64)
         self.demo_first = np.zeros(0, dtype=np.int8)
-        self._losses: np.ndarray | None = None
         self._wrong_first: np.ndarray | None = None
 
     @property
@@ -205,7 +204,10 @@ class _TrainingSet:
 
     def add(self, graphs: Sequence[CandidateGraph], demos: Sequence[Sequence[str]],
             rounds: Sequence[Round]) -> None:
-        """Append instances; their edge scores get every existing round, in order."""
+        """Append instances; their edge scores get every existing round, in order.
+
+        Consumes ``graphs``: their index arrays are shifted in place.
+        """
         if not graphs:
             return
         n = self.n_steps
@@ -221,9 +223,13 @@ class _TrainingSet:
             demo_firsts.append(_COMMAND_INDEX[demo[0]])
             firsts.append(first)
             numerators.append(numerator)
-            for k in range(n):
-                new_edges[k].append(graph.edges[k] + np.int32(edge_offset[k]))
-                new_parents[k].append(graph.parents[k] + np.int32(level_offset[k - 1] if k else 0))
+            for k in range(n):  # shifted in place: the graphs are this call's own temporaries
+                edges_k, parents_k = graph.edges[k], graph.parents[k]
+                edges_k += np.int32(edge_offset[k])
+                if k:
+                    parents_k += np.int32(level_offset[k - 1])
+                new_edges[k].append(edges_k)
+                new_parents[k].append(parents_k)
             for k in range(n):
                 edge_offset[k] += len(graph.features[k])
                 level_offset[k] += len(graph.edges[k])
@@ -257,16 +263,22 @@ class _TrainingSet:
 
     def evaluate(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(a* rows, mismatch with loss, mismatch without loss)`` under the cached scores."""
-        costs = np.exp(prefix_sums(self.parents, self.edges, self.scores))
-        if self._losses is None or len(self._losses) != self.n_candidates:
-            self._losses = self.losses()
+        costs = prefix_sums(self.parents, self.edges, self.scores)
+        np.exp(costs, out=costs)
+        if self._wrong_first is None or len(self._wrong_first) != self.n_candidates:
             self._wrong_first = self.first != self.demo_first[self.segment]
-        a_star = _segment_first_argmin(costs - self._losses, self.starts, self.segment)
+        buffer = self.losses()  # a fresh float64 array, reused below to keep the peak low
+        np.subtract(costs, buffer, out=buffer)
+        a_star = _segment_first_argmin(buffer, self.starts, self.segment)
         with_loss = self.first[a_star] != self.demo_first
         # Some minimiser starts with another command iff the best such candidate is no worse
         # than the best candidate starting with the demonstrated command.
-        best_wrong = np.minimum.reduceat(np.where(self._wrong_first, costs, np.inf), self.starts)
-        best_right = np.minimum.reduceat(np.where(self._wrong_first, np.inf, costs), self.starts)
+        np.copyto(buffer, np.inf)
+        np.copyto(buffer, costs, where=self._wrong_first)
+        best_wrong = np.minimum.reduceat(buffer, self.starts)
+        np.copyto(buffer, costs)
+        buffer[self._wrong_first] = np.inf
+        best_right = np.minimum.reduceat(buffer, self.starts)
         without_loss = best_wrong <= best_right
         return a_star, with_loss, without_loss
 
@@ -278,7 +290,7 @@ class _TrainingSet:
 def _segment_first_argmin(values: np.ndarray, starts: np.ndarray, segment: np.ndarray) -> np.ndarray:
     """The first index of each segment's minimum (segments begin at ``starts``)."""
     minimum = np.minimum.reduceat(values, starts)
-    hits = np.flatnonzero(values == minimum[segment])
+    hits = np.flatnonzero(np.equal(values, minimum[segment]))
     return hits[np.searchsorted(hits, starts)]
 
 
