@@ -23,9 +23,23 @@ concatenation of groups, in the order the feature set names them:
     (+1 approaching, -1 leaving, 0 neither, 0 when already done) and a reached-a-waypoint bit.
 ``goal-geodesic`` (2 numbers)
     The same with the BFS distance over static obstacles instead of Manhattan distance.
+``turn`` (2 numbers; an extension beyond the paper, which has no feature for it)
+    Whether the command changes the robot's motion, in -1/+1 form, against the previous
+    command (``world_before.last_command``; at the start, with no previous command, the robot
+    counts as standing): ``turn.change`` is +1 when both commands move and differ (a change of
+    moving direction; ``up`` after ``up`` is -1, a stop in between is not a turn) and
+    ``turn.startstop`` +1 when exactly one of the two is ``stop`` (starting or stopping). It is a
+    *path* feature: within a sequence it depends on the previous step's command, not only on
+    the step's state, so the fast search scores it per candidate path
+    (:attr:`Featurizer.path_dims`, :meth:`Featurizer.turn_codes`).
 ``done`` (1 number, in every feature set)
     1 when ``world_before`` is already done: a padding step after the last waypoint
     (DESIGN §3, "The episode can end inside the horizon").
+
+**Done steps carry a constant vector.** Once ``world_before`` is done, phi is 0 everywhere
+except ``done = 1``, whatever the agents do: every finished step looks alike, so the learner
+can give "already finished" one cost per depth and learn that finishing earlier is cheaper
+(without it, a multi-step policy next to the last waypoint kept postponing the finish).
 
 :class:`Featurizer` computes phi both ways: :meth:`Featurizer.phi` reads one pair of worlds (the
 reference, used by the exhaustive search) and :meth:`Featurizer.edge_features` computes many
@@ -40,9 +54,11 @@ from typing import Sequence
 
 import numpy as np
 
-from learch.world import DELTAS, Agent, World
+from learch.world import COMMANDS, DELTAS, Agent, World
 
-GROUPS = ("rays", "window", "control", "goal", "goal-geodesic", "done")
+GROUPS = ("rays", "window", "control", "goal", "goal-geodesic", "turn", "done")
+PATH_GROUPS = ("turn",)
+"""Groups that depend on the previous step's command (scored per path by the fast search)."""
 
 FEATURE_SETS: dict[str, tuple[str, ...]] = {
     "rays": ("rays", "done"),
@@ -52,9 +68,13 @@ FEATURE_SETS: dict[str, tuple[str, ...]] = {
     "window+control": ("window", "control", "done"),
     "window+control+goal": ("window", "control", "goal", "done"),
     "window+control+goal-geodesic": ("window", "control", "goal-geodesic", "done"),
+    "rays+control+turn": ("rays", "control", "turn", "done"),
+    "window+control+goal+turn": ("window", "control", "goal", "turn", "done"),
+    "window+control+goal-geodesic+turn": ("window", "control", "goal-geodesic", "turn", "done"),
 }
 """Named feature sets: name -> groups. ``rays`` and ``rays+control`` are the paper's Fig. 2c-e
-settings; ``window``, ``window+control`` and ``window+control+goal`` are Fig. 7's three."""
+settings; ``window``, ``window+control`` and ``window+control+goal`` are Fig. 7's three. The
+``+turn`` sets add the (non-paper) ``turn`` group."""
 
 RAY_RANGE = 10
 """Rays look this many cells far; the distance when nothing is in range (paper 3.1)."""
@@ -69,14 +89,46 @@ _WINDOW_OFFSETS = tuple(
     for dx in range(-WINDOW_RADIUS, WINDOW_RADIUS + 1)
 )
 _UNREACHABLE = np.iinfo(np.int32).max
+_STOP = COMMANDS.index("stop")
+NO_COMMAND = len(COMMANDS)
+"""The index standing for "no previous command" (``World.last_command is None``)."""
+
+
+def _turn_table() -> np.ndarray:
+    """``table[previous, command]``: the ``turn`` group, previous in ``0..NO_COMMAND``."""
+    table = np.empty((NO_COMMAND + 1, len(COMMANDS), 2), dtype=np.int8)
+    for p in range(NO_COMMAND + 1):
+        previous_stops = p in (_STOP, NO_COMMAND)  # no previous command: standing at the start
+        for c in range(len(COMMANDS)):
+            stops = c == _STOP
+            change = not previous_stops and not stops and p != c
+            table[p, c] = (1 if change else -1, 1 if previous_stops != stops else -1)
+    return table
+
+
+TURN_TABLE = _turn_table()
+TURN_VECTORS = np.array([[-1, -1], [1, -1], [-1, 1], [0, 0]], dtype=np.int8)
+"""The distinct values of the ``turn`` group: code -> vector (code 3: a done step)."""
+_TURN_CODE = {tuple(v): i for i, v in enumerate(TURN_VECTORS.tolist())}
+_TURN_CODE_TABLE = np.array([[_TURN_CODE[tuple(TURN_TABLE[p, c].tolist())]
+                              for c in range(len(COMMANDS))] for p in range(NO_COMMAND + 1)],
+                            dtype=np.int8)
+TURN_DONE = 3
+
+
+PAPER_FEATURE_SET = "window+control+goal"
+"""The paper's full set for the complex world (Fig. 7), Manhattan goal sign."""
 
 
 def default_feature_set(scenario) -> str:
-    """``rays+control`` for the 3-wide worlds without ``down`` (paper 3.2), else
-    ``window+control+goal`` (paper 3.5)."""
+    """``rays+control`` for the 3-wide worlds without ``down`` (paper 3.2), else the window
+    world's set with the *geodesic* goal sign (paper 3.5; the paper's human was told the way to
+    the next waypoint, which around walls is the geodesic one; the Manhattan sign of
+    :data:`PAPER_FEATURE_SET` misleads around walls: trained on 10 expert demonstrations of
+    ``complex`` it got stuck after 2 of 6 waypoints at N=1 and N=5)."""
     if scenario.width == 3 and "down" not in scenario.commands:
         return "rays+control"
-    return "window+control+goal"
+    return "window+control+goal-geodesic"
 
 
 def feature_groups(feature_set: str) -> tuple[str, ...]:
@@ -102,6 +154,8 @@ def _group_names(group: str, scenario) -> list[str]:
         return ["goal.approach", "goal.reached"]
     if group == "goal-geodesic":
         return ["goal-geodesic.approach", "goal-geodesic.reached"]
+    if group == "turn":
+        return ["turn.change", "turn.startstop"]
     if group == "done":
         return ["done"]
     raise ValueError(f"unknown feature group {group!r}")
@@ -159,6 +213,10 @@ class Featurizer:
         """All features are integers: caches may be int8 (else float32: ray speeds 1/period)."""
         self.dtype = np.int8 if self.integral else np.float32
         self.command_index = {c: i for i, c in enumerate(scenario.commands)}
+        self.done_dim = self.names.index("done")
+        self.path_dims = tuple(i for i, name in enumerate(self.names)
+                               if name.split(".", 1)[0] in PATH_GROUPS)
+        """Dimensions of path groups (``turn``): the fast search scores them per path."""
         self._static = self._static_grid()
         self._geodesic = (
             [self._bfs(w) for w in scenario.waypoints] if "goal-geodesic" in self.groups else None
@@ -209,6 +267,10 @@ class Featurizer:
 
     def phi(self, before: World, command: str, after: World) -> np.ndarray:
         """phi for one step (the reference implementation, written for reading)."""
+        if before.done:  # a finished episode: one constant vector
+            out = np.zeros(self.dim, dtype=np.float32)
+            out[self.done_dim] = 1.0
+            return out
         parts: list[float] = []
         for group in self.groups:
             if group == "rays":
@@ -219,8 +281,11 @@ class Featurizer:
                 parts += [1.0 if c == command else -1.0 for c in self.scenario.commands]
             elif group in ("goal", "goal-geodesic"):
                 parts += self._goal_reference(before, after, geodesic=group == "goal-geodesic")
+            elif group == "turn":
+                previous = NO_COMMAND if before.last_command is None else COMMANDS.index(before.last_command)
+                parts += [float(v) for v in TURN_TABLE[previous, COMMANDS.index(command)]]
             elif group == "done":
-                parts.append(1.0 if before.done else 0.0)
+                parts.append(0.0)
         return np.asarray(parts, dtype=np.float32)
 
     def _object_at(self, world: World, cell, speed: bool = True) -> tuple[int, float]:
@@ -321,12 +386,16 @@ class Featurizer:
     def edge_features(self, layers: Sequence[AgentLayer], layer_index: np.ndarray,
                       robot_before: np.ndarray, robot_after: np.ndarray,
                       command_index: np.ndarray, waypoint_before: np.ndarray,
-                      waypoint_after: np.ndarray) -> np.ndarray:
+                      waypoint_after: np.ndarray,
+                      previous_command: np.ndarray | None = None) -> np.ndarray:
         """phi for ``E`` steps at once, shape (E, d), dtype :attr:`dtype`.
 
         ``layer_index[e]`` picks the agents of step ``e``'s world after from ``layers``;
         positions are (E, 2) arrays of (x, y); ``command_index`` indexes ``scenario.commands``;
         waypoint indices are ``World.waypoint_index`` before and after the step.
+        ``previous_command`` (E,) holds :data:`learch.world.COMMANDS` indices of the previous
+        commands (:data:`NO_COMMAND` for none) for the path groups; without it their
+        dimensions are 0 (the fast search fills them per path, :meth:`turn_codes`).
         """
         n = len(layer_index)
         out = np.empty((n, self.dim), dtype=self.dtype)
@@ -365,10 +434,36 @@ class Featurizer:
                     robot_before, robot_after, waypoint_before, waypoint_after,
                     geodesic=group == "goal-geodesic")
                 col += 2
+            elif group == "turn":
+                if previous_command is None:
+                    out[:, col:col + 2] = 0
+                else:
+                    commands = self._global_commands[command_index]
+                    out[:, col:col + 2] = TURN_TABLE[np.asarray(previous_command, dtype=np.intp), commands]
+                col += 2
             elif group == "done":
-                out[:, col] = waypoint_before >= len(s.waypoints)
+                out[:, col] = 0
                 col += 1
+        done = np.asarray(waypoint_before) >= len(s.waypoints)
+        if done.any():  # a finished episode: one constant vector
+            out[done] = 0
+            out[done, self.done_dim] = 1
         return out
+
+    @property
+    def _global_commands(self) -> np.ndarray:
+        return np.array([COMMANDS.index(c) for c in self.scenario.commands], dtype=np.intp)
+
+    def turn_codes(self, previous_command: np.ndarray, command: np.ndarray,
+                   done: np.ndarray) -> np.ndarray:
+        """int8 codes into :data:`TURN_VECTORS` of the ``turn`` group of many steps.
+
+        ``previous_command`` and ``command`` are :data:`learch.world.COMMANDS` indices
+        (previous :data:`NO_COMMAND` for none), ``done`` whether the world before is done.
+        """
+        codes = _TURN_CODE_TABLE[np.asarray(previous_command, dtype=np.intp),
+                                 np.asarray(command, dtype=np.intp)]
+        return np.where(done, np.int8(TURN_DONE), codes).astype(np.int8)
 
     def _goal_vectorised(self, robot_before, robot_after, waypoint_before, waypoint_after,
                          geodesic: bool) -> np.ndarray:
@@ -392,6 +487,7 @@ class Featurizer:
 
 
 __all__ = [
-    "FEATURE_SETS", "GROUPS", "RAY_RANGE", "WINDOW_RADIUS", "AgentLayer", "Featurizer",
+    "FEATURE_SETS", "GROUPS", "NO_COMMAND", "PAPER_FEATURE_SET", "PATH_GROUPS", "TURN_DONE",
+    "TURN_TABLE", "TURN_VECTORS", "RAY_RANGE", "WINDOW_RADIUS", "AgentLayer", "Featurizer",
     "default_feature_set", "feature_groups", "feature_names", "phi", "step_dim",
 ]

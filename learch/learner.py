@@ -53,7 +53,7 @@ import numpy as np
 from sklearn.ensemble import AdaBoostClassifier
 from sklearn.tree import DecisionTreeClassifier
 
-from learch.features import FEATURE_SETS, Featurizer, default_feature_set
+from learch.features import FEATURE_SETS, TURN_VECTORS, Featurizer, default_feature_set
 from learch.model_io import ModelError, read_model, write_model
 from learch.search import (
     LOSSES,
@@ -65,9 +65,9 @@ from learch.search import (
     build_graph,
     exhaustive_search,
     first_argmin,
-    path_table,
     prefix_sums,
     search_graph,
+    sequence_features,
 )
 from learch.world import COMMANDS, World
 
@@ -151,9 +151,18 @@ class _TrainingSet:
     """Every instance's candidate DAG and prefix tree, concatenated; edge scores cached per
     depth and updated one round at a time (DESIGN §3, last paragraph)."""
 
-    def __init__(self, n_steps: int, step_dim: int, loss: str):
+    def __init__(self, n_steps: int, step_dim: int, loss: str, path_dims: tuple = ()):
         self.n_steps = n_steps
         self.loss = loss
+        self.path_dims = tuple(path_dims)
+        """Dimensions scored per prefix (``turn``): edge scores leave their stumps out."""
+        self._off_path = tuple(j for j in range(step_dim) if j not in self.path_dims)
+        self.turn = [np.zeros(0, dtype=np.int8) for _ in range(n_steps)] if path_dims else None
+        """Per level: ``turn`` code of every prefix (see :class:`CandidateGraph`)."""
+        self._turn_X = np.zeros((len(TURN_VECTORS), step_dim), dtype=np.float32)
+        self._turn_X[:, list(self.path_dims)] = TURN_VECTORS[:, :len(self.path_dims)]
+        self.turn_values = [np.zeros(len(TURN_VECTORS)) for _ in range(n_steps)]
+        """Per step: the path part of the step term for each ``turn`` code, cached like ``scores``."""
         self.features = [np.zeros((0, step_dim), dtype=np.int8) for _ in range(n_steps)]
         self.scores = [np.zeros(0) for _ in range(n_steps)]
         self.parents = [np.zeros(0, dtype=np.int32) for _ in range(n_steps)]
@@ -238,11 +247,13 @@ class _TrainingSet:
             dtype = np.result_type(self.features[k].dtype, added.dtype)
             scores = np.zeros(len(added))
             for round_ in rounds:
-                add_round(scores, added, k, round_)
+                add_round(scores, added, k, round_, self.path_dims)
             self.features[k] = np.concatenate([self.features[k].astype(dtype, copy=False), added.astype(dtype)])
             self.scores[k] = np.concatenate([self.scores[k], scores])
             self.parents[k] = np.concatenate([self.parents[k]] + new_parents[k])
             self.edges[k] = np.concatenate([self.edges[k]] + new_edges[k])
+            if self.turn is not None:
+                self.turn[k] = np.concatenate([self.turn[k]] + [g.turn[k] for g in graphs])
         self.first = np.concatenate([self.first] + firsts)
         self.loss_numerator = np.concatenate([self.loss_numerator] + numerators)
         self.starts = np.concatenate([self.starts, np.asarray(starts, dtype=np.int64)])
@@ -253,7 +264,9 @@ class _TrainingSet:
 
     def add_round(self, round_: Round) -> None:
         for k in range(self.n_steps):
-            add_round(self.scores[k], self.features[k], k, round_)
+            add_round(self.scores[k], self.features[k], k, round_, self.path_dims)
+            if self.turn is not None:
+                add_round(self.turn_values[k], self._turn_X, k, round_, self._off_path)
 
     def losses(self) -> np.ndarray:
         """``l(a, demo)`` of every candidate (as :func:`learch.search.sequence_losses`)."""
@@ -263,7 +276,9 @@ class _TrainingSet:
 
     def evaluate(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(a* rows, mismatch with loss, mismatch without loss)`` under the cached scores."""
-        costs = prefix_sums(self.parents, self.edges, self.scores)
+        levels = None if self.turn is None else [
+            self.turn_values[k][self.turn[k]] for k in range(self.n_steps)]
+        costs = prefix_sums(self.parents, self.edges, self.scores, levels)
         np.exp(costs, out=costs)
         if self._wrong_first is None or len(self._wrong_first) != self.n_candidates:
             self._wrong_first = self.first != self.demo_first[self.segment]
@@ -283,8 +298,8 @@ class _TrainingSet:
         return a_star, with_loss, without_loss
 
     def sequence_features(self, rows: np.ndarray) -> np.ndarray:
-        table = path_table(self.parents, self.edges, rows)
-        return np.concatenate([self.features[k][table[:, k]] for k in range(self.n_steps)], axis=1)
+        return sequence_features(self.parents, self.edges, self.features, rows, self.turn,
+                                 self.path_dims)
 
 
 def _segment_first_argmin(values: np.ndarray, starts: np.ndarray, segment: np.ndarray) -> np.ndarray:
@@ -525,8 +540,11 @@ class Learch:
         return demos
 
     def _add_instances(self, demos: Sequence) -> None:
+        if not demos:
+            return
         if self._training is None:
-            self._training = _TrainingSet(self.n_steps, self.step_dim_, self.loss)
+            path_dims = self._featurizer(demos[0].scenario).path_dims
+            self._training = _TrainingSet(self.n_steps, self.step_dim_, self.loss, path_dims)
         graphs, sequences = [], []
         for demo in demos:
             featurizer = self._featurizer(demo.scenario)
@@ -550,7 +568,7 @@ class Learch:
 
     def _run(self, n_iter: int, callback) -> None:
         data = self._training
-        if data.n_instances == 0:
+        if data is None or data.n_instances == 0:
             if n_iter > 0:
                 raise ValueError(
                     f"no training instances: every demonstration is shorter than n_steps={self.n_steps} "

@@ -114,36 +114,74 @@ class LogCostmap:
             table[int(n)] = (dims[mine], thresholds[mine], lefts[mine], rights[mine])
         return table
 
-    def step_log_costs(self, X: np.ndarray, step_index: int) -> np.ndarray:
+    def _split(self, path_dims: tuple) -> dict:
+        """step -> ((stumps off ``path_dims``), (stumps on them)), each as the
+        ``_stumps_by_step`` entries, in model order."""
+        cache = self.__dict__.setdefault("_split_cache", {})
+        table = cache.get(path_dims)
+        if table is None:
+            table = {}
+            on_path = np.asarray(path_dims, dtype=np.int64)
+            for n, (dims, thresholds, lefts, rights) in self._stumps_by_step.items():
+                mask = np.isin(dims, on_path)
+                table[n] = tuple((dims[m], thresholds[m], lefts[m], rights[m]) for m in (~mask, mask))
+            cache[path_dims] = table
+        return table
+
+    @staticmethod
+    def _fold(X: np.ndarray, entry) -> np.ndarray:
+        dims, thresholds, lefts, rights = entry
+        if len(dims) == 0:
+            return np.zeros(len(X))
+        values = np.where(X[:, dims] <= thresholds, lefts, rights)
+        return np.cumsum(values, axis=1)[:, -1]
+
+    def step_log_costs(self, X: np.ndarray, step_index: int, path_dims: tuple = ()) -> np.ndarray:
         """The step-``step_index`` term of ``S`` for rows ``X`` of step features (M, d).
 
         The stumps of that step are added in model order, starting from 0 (a cumulative sum,
         strictly sequential): exactly what adding one round at a time to a cache computes.
+        With ``path_dims`` (the featurizer's path dimensions, e.g. ``turn``) the stumps off
+        and on those dimensions are folded separately and the two parts added, in that order
+        (:meth:`step_log_cost_parts`): the fast search scores the second part per path.
         """
-        entry = self._stumps_by_step.get(step_index)
-        if entry is None:
-            return np.zeros(len(X))
-        dims, thresholds, lefts, rights = entry
-        values = np.where(X[:, dims] <= thresholds, lefts, rights)
-        return np.cumsum(values, axis=1)[:, -1]
+        if not path_dims:
+            entry = self._stumps_by_step.get(step_index)
+            if entry is None:
+                return np.zeros(len(X))
+            return self._fold(X, entry)
+        off, on = self.step_log_cost_parts(X, step_index, path_dims)
+        return off + on
 
-    def log_cost(self, F: np.ndarray) -> np.ndarray:
+    def step_log_cost_parts(self, X: np.ndarray, step_index: int,
+                            path_dims: tuple) -> tuple[np.ndarray, np.ndarray]:
+        """(stumps off ``path_dims``, stumps on them) of the step-``step_index`` term."""
+        entry = self._split(tuple(path_dims)).get(step_index)
+        if entry is None:
+            return np.zeros(len(X)), np.zeros(len(X))
+        return self._fold(X, entry[0]), self._fold(X, entry[1])
+
+    def log_cost(self, F: np.ndarray, path_dims: tuple = ()) -> np.ndarray:
         """``S(F)`` for rows of sequence features (M, n_steps * step_dim)."""
         F = np.asarray(F)
         d = self.step_dim
-        total = self.step_log_costs(F[:, 0:d], 0)
+        total = self.step_log_costs(F[:, 0:d], 0, path_dims)
         for n in range(1, self.n_steps):
-            total = total + self.step_log_costs(F[:, n * d:(n + 1) * d], n)
+            total = total + self.step_log_costs(F[:, n * d:(n + 1) * d], n, path_dims)
         return total
 
 
-def add_round(scores: np.ndarray, X: np.ndarray, step_index: int, round_: Round) -> None:
-    """Add one round's stumps of step ``step_index`` to cached step scores, in place (training)."""
+def add_round(scores: np.ndarray, X: np.ndarray, step_index: int, round_: Round,
+              skip_dims: tuple = ()) -> None:
+    """Add one round's stumps of step ``step_index`` to cached step scores, in place (training);
+    stumps on ``skip_dims`` (path dimensions, scored per path) are left out."""
     d = X.shape[1]
     steps = round_.feature // d
     dims = round_.feature % d
     lefts, rights = round_.value_left, round_.value_right
     for k in np.flatnonzero(steps == step_index):
+        if int(dims[k]) in skip_dims:
+            continue
         scores += np.where(X[:, dims[k]] <= round_.threshold[k], lefts[k], rights[k])
 
 
@@ -275,7 +313,7 @@ def exhaustive_search(world: World, model: LogCostmap, featurizer: Featurizer,
     return SearchResult(
         commands=candidates.commands,
         positions=candidates.positions,
-        log_costs=model.log_cost(candidates.features),
+        log_costs=model.log_cost(candidates.features, featurizer.path_dims),
         losses=losses,
     )
 
@@ -305,6 +343,12 @@ class CandidateGraph:
     """Per level: int32 (P_n,) index of the prefix one level up (zeros at level 0)."""
     edges: tuple[np.ndarray, ...]
     """Per level: int32 (P_n,) index of the prefix's last edge in the depth-``n`` arrays."""
+    turn: tuple[np.ndarray, ...] | None = None
+    """Per level: int8 (P_n,) code into :data:`learch.features.TURN_VECTORS` of the prefix's
+    last step (the ``turn`` group, a path feature); ``None`` without path features. The
+    edges' ``features`` hold 0 in those dimensions."""
+    path_dims: tuple[int, ...] = ()
+    """The featurizer's path dimensions (where ``turn`` lives in a step feature)."""
 
     @property
     def n_steps(self) -> int:
@@ -327,8 +371,46 @@ class CandidateGraph:
 
     def path_features(self, rows: np.ndarray) -> np.ndarray:
         """Sequence features (len(rows), N * d) of the given candidates."""
-        paths = self.paths[rows]
-        return np.concatenate([self.features[n][paths[:, n]] for n in range(self.n_steps)], axis=1)
+        return sequence_features(self.parents, self.edges, self.features, rows,
+                                 self.turn, self.path_dims)
+
+
+def prefix_table(parents: Sequence[np.ndarray], rows: np.ndarray) -> np.ndarray:
+    """The prefixes, level by level, of the last-level prefixes ``rows`` (P, N)."""
+    n_steps = len(parents)
+    table = np.empty((len(rows), n_steps), dtype=np.int64)
+    index = np.asarray(rows, dtype=np.int64)
+    for n in range(n_steps - 1, -1, -1):
+        table[:, n] = index
+        index = parents[n][index]
+    return table
+
+
+def sequence_features(parents, edges, features, rows: np.ndarray, turn=None,
+                      path_dims: tuple = ()) -> np.ndarray:
+    """Sequence features (len(rows), N * d) of last-level prefixes ``rows``; the path
+    dimensions are filled from the per-level ``turn`` codes."""
+    from learch.features import TURN_VECTORS
+
+    prefixes = prefix_table(parents, rows)
+    blocks = []
+    for n in range(len(edges)):
+        block = features[n][edges[n][prefixes[:, n]]]
+        if turn is not None and path_dims:
+            block = block.copy()
+            block[:, list(path_dims)] = TURN_VECTORS[turn[n][prefixes[:, n]]].astype(block.dtype)
+        blocks.append(block)
+    return np.concatenate(blocks, axis=1)
+
+
+def turn_level_values(model: "LogCostmap", step_dim: int, path_dims: tuple,
+                      step_index: int) -> np.ndarray:
+    """The path part of step ``step_index``'s term for each :data:`TURN_VECTORS` code."""
+    from learch.features import TURN_VECTORS
+
+    X = np.zeros((len(TURN_VECTORS), step_dim), dtype=np.float32)
+    X[:, list(path_dims)] = TURN_VECTORS
+    return model.step_log_cost_parts(X, step_index, path_dims)[1]
 
 
 def path_table(parents: Sequence[np.ndarray], edges: Sequence[np.ndarray], rows: np.ndarray) -> np.ndarray:
@@ -343,11 +425,21 @@ def path_table(parents: Sequence[np.ndarray], edges: Sequence[np.ndarray], rows:
 
 
 def prefix_sums(parents: Sequence[np.ndarray], edges: Sequence[np.ndarray],
-                edge_values: Sequence[np.ndarray]) -> np.ndarray:
-    """Sum of per-edge values along every candidate, added in step order (level by level)."""
-    total = edge_values[0][edges[0]]
+                edge_values: Sequence[np.ndarray],
+                level_values: Sequence[np.ndarray] | None = None) -> np.ndarray:
+    """Sum of per-edge values along every candidate, added in step order (level by level).
+
+    ``level_values`` (per level, (P_n,)) are per-prefix terms (path features): step ``n``'s
+    term is then ``edge value + level value``, as :meth:`LogCostmap.step_log_costs` adds them.
+    """
+    if level_values is None:
+        total = edge_values[0][edges[0]]
+        for n in range(1, len(edges)):
+            total = total[parents[n]] + edge_values[n][edges[n]]
+        return total
+    total = edge_values[0][edges[0]] + level_values[0]
     for n in range(1, len(edges)):
-        total = total[parents[n]] + edge_values[n][edges[n]]
+        total = total[parents[n]] + (edge_values[n][edges[n]] + level_values[n])
     return total
 
 
@@ -374,8 +466,32 @@ def build_graph(world: World, n_steps: int, featurizer: Featurizer,
     if n_steps < 1:
         raise ValueError(f"n_steps must be at least 1, got {n_steps}")
     if agents_depend_on_robot(world.scenario):
-        return _build_graph_worlds(world, n_steps, featurizer)
-    return _build_graph_fixed_agents(world, n_steps, featurizer, layer_cache)
+        graph = _build_graph_worlds(world, n_steps, featurizer)
+    else:
+        graph = _build_graph_fixed_agents(world, n_steps, featurizer, layer_cache)
+    if featurizer.path_dims:
+        graph = dataclasses.replace(graph, turn=_turn_codes(world, graph, featurizer),
+                                    path_dims=featurizer.path_dims)
+    return graph
+
+
+def _turn_codes(world: World, graph: CandidateGraph, featurizer: Featurizer) -> tuple:
+    """Per level, the ``turn`` code of every prefix's last step (its previous command is the
+    parent prefix's, or ``world.last_command`` at level 0)."""
+    from learch.features import NO_COMMAND
+
+    codes = []
+    previous = np.full(len(graph.edges[0]),
+                       NO_COMMAND if world.last_command is None else _COMMAND_INDEX[world.last_command])
+    command = None
+    for n in range(graph.n_steps):
+        if n:
+            previous = command[graph.parents[n]]
+        edge = graph.edges[n]
+        command = graph.commands[n][edge].astype(np.intp)
+        done = graph.features[n][edge, featurizer.done_dim] == 1
+        codes.append(featurizer.turn_codes(previous, command, done))
+    return tuple(codes)
 
 
 def _agents_state(world: World) -> tuple:
@@ -514,8 +630,14 @@ def graph_log_costs(graph: CandidateGraph, model: LogCostmap) -> np.ndarray:
     """``S`` of every candidate: edge terms per depth, summed along the prefix tree in step order."""
     if model.n_steps != graph.n_steps:
         raise ValueError(f"model has n_steps={model.n_steps}, graph {graph.n_steps}")
-    edge = [model.step_log_costs(graph.features[n], n) for n in range(graph.n_steps)]
-    return prefix_sums(graph.parents, graph.edges, edge)
+    if graph.turn is None:
+        edge = [model.step_log_costs(graph.features[n], n) for n in range(graph.n_steps)]
+        return prefix_sums(graph.parents, graph.edges, edge)
+    dims = graph.path_dims
+    edge = [model.step_log_cost_parts(graph.features[n], n, dims)[0] for n in range(graph.n_steps)]
+    level = [turn_level_values(model, model.step_dim, dims, n)[graph.turn[n]]
+             for n in range(graph.n_steps)]
+    return prefix_sums(graph.parents, graph.edges, edge, level)
 
 
 def search_graph(graph: CandidateGraph, model: LogCostmap, demo: Sequence[str] | None = None,

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from learch.features import (
     FEATURE_SETS,
+    NO_COMMAND,
     Featurizer,
     default_feature_set,
     feature_names,
@@ -14,7 +17,7 @@ from learch.features import (
     step_dim,
 )
 from learch.scenario import load_scenario
-from learch.world import Agent, World, initial_world, step, valid_commands
+from learch.world import COMMANDS, Agent, World, initial_world, step, valid_commands
 
 
 def block(features: np.ndarray, names: list[str], prefix: str) -> list[float]:
@@ -67,7 +70,7 @@ def test_feature_sets_cover_the_papers_settings():
 
 def test_default_feature_set_follows_the_world():
     assert default_feature_set(load_scenario("simple-dynamic")) == "rays+control"
-    assert default_feature_set(load_scenario("complex")) == "window+control+goal"
+    assert default_feature_set(load_scenario("complex")) == "window+control+goal-geodesic"
 
 
 def test_dimensions_and_names_agree():
@@ -269,7 +272,45 @@ def test_vectorised_features_equal_the_reference(scenario_name):
                 layers, np.arange(len(rows)),
                 np.array([r[0] for r in rows]), np.array([r[1] for r in rows]),
                 np.array([r[2] for r in rows]), np.array([r[3] for r in rows]),
-                np.array([r[4] for r in rows]))
+                np.array([r[4] for r in rows]),
+                previous_command=np.full(len(rows), NO_COMMAND if world.last_command is None
+                                         else COMMANDS.index(world.last_command)))
             assert got.dtype == featurizer.dtype
             assert np.array_equal(got.astype(np.float32), np.array(expected)), feature_set
             world = step(world, commands[rng.integers(len(commands))])
+
+
+def test_turn_group_marks_changes_of_direction_and_starts_and_stops():
+    scenario = load_scenario("complex")
+    featurizer = Featurizer(scenario, "window+control+goal-geodesic+turn")
+    names = featurizer.names
+    world = initial_world(scenario)
+    commands = valid_commands(world)
+    first, second = commands[0], next(c for c in commands if c not in ("stop", commands[0]))
+
+    def turn(before, command):
+        out = featurizer.phi(before, command, step(before, command))
+        return value(out, names, "turn.change"), value(out, names, "turn.startstop")
+
+    assert turn(world, "stop") == (-1.0, -1.0)  # standing at the start, staying
+    assert turn(world, first) == (-1.0, 1.0)  # starting to move
+    moving = step(world, first)
+    if first in valid_commands(moving):
+        assert turn(moving, first) == (-1.0, -1.0)  # keeping the direction
+    if second in valid_commands(moving):
+        assert turn(moving, second) == (1.0, -1.0)  # a change of moving direction
+    assert turn(moving, "stop") == (-1.0, 1.0)  # stopping
+
+
+@pytest.mark.parametrize("feature_set", sorted(FEATURE_SETS))
+def test_done_steps_carry_one_constant_vector(feature_set):
+    scenario = load_scenario("complex")
+    featurizer = Featurizer(scenario, feature_set)
+    world = initial_world(scenario)
+    done = dataclasses.replace(world, waypoint_index=len(scenario.waypoints), last_command="left")
+    later = step(step(done, "stop"), "stop")  # the agents have moved on
+    expected = np.zeros(featurizer.dim, dtype=np.float32)
+    expected[featurizer.names.index("done")] = 1.0
+    for before in (done, later):
+        assert np.array_equal(featurizer.phi(before, "stop", step(before, "stop")), expected)
+    assert not np.array_equal(featurizer.phi(world, "stop", step(world, "stop")), expected)

@@ -23,7 +23,7 @@ from learch.learner import (
     rounds_from_adaboost,
 )
 from learch.scenario import load_scenario, parse_scenario
-from learch.search import LogCostmap, Round
+from learch.search import LogCostmap, Round, exhaustive_search
 from learch.world import initial_world, step, valid_commands
 
 FEATURES = "window+control+goal"
@@ -252,8 +252,9 @@ def test_a_model_without_rounds_takes_the_first_valid_command(room):
     assert unfitted.plan(world).commands == ("up", "up")
 
 
-def test_plan_lists_every_candidate_and_act_takes_its_first_command(complex_demos):
-    model = Learch(n_steps=3, feature_set=FEATURES, n_iter=3).fit(complex_demos)
+@pytest.mark.parametrize("feature_set", [FEATURES, "window+control+goal-geodesic+turn"])
+def test_plan_lists_every_candidate_and_act_takes_its_first_command(complex_demos, feature_set):
+    model = Learch(n_steps=3, feature_set=feature_set, n_iter=3).fit(complex_demos)
     for world in complex_demos[1].worlds()[:30:6]:
         plan = model.plan(world)
         assert isinstance(plan, Plan)
@@ -316,3 +317,16 @@ def test_iteration_records_are_frozen(complex_demos):
     with pytest.raises(Exception):
         record.updated = False  # type: ignore[misc]
     assert record.seconds >= 0 and record.n_pairs == record.n_instances
+
+
+@pytest.mark.parametrize("feature_set", ["window+control+goal-geodesic", "window+control+goal-geodesic+turn"])
+def test_cached_training_errors_equal_the_exhaustive_search(complex_demos, feature_set):
+    """The training set's cached scores (per edge, plus per-path ``turn`` terms) give the
+    errors the reference search gives for the final model."""
+    model = Learch(n_steps=3, feature_set=feature_set, n_iter=4).fit(complex_demos[:1])
+    costmap, featurizer = model._costmap(complex_demos[0].scenario)
+    mismatches = 0
+    for world, demo in demonstration_instances(complex_demos[0], 3):
+        result = exhaustive_search(world, costmap, featurizer)
+        mismatches += result.argmin_first_commands() != {demo[0]}
+    assert mismatches == model.history_[-1].mismatches_without_loss

@@ -207,10 +207,13 @@ def test_fast_search_equals_exhaustive_search(world, n_steps, feature_set, data)
     assert fast.best == reference.best
 
 
-@pytest.mark.parametrize("name", ["complex", "gateway-yield", "simple-dynamic"])
-def test_fast_equals_exhaustive_on_bundled_worlds_at_five_steps(name):
+@pytest.mark.parametrize("name,feature_set", [
+    ("complex", "window+control+goal"), ("gateway-yield", "window+control+goal"),
+    ("simple-dynamic", "rays+control"), ("complex", "window+control+goal-geodesic+turn"),
+    ("gateway-yield", "window+control+goal-geodesic+turn"), ("simple-dynamic", "rays+control+turn")])
+def test_fast_equals_exhaustive_on_bundled_worlds_at_five_steps(name, feature_set):
     scenario = load_scenario(name)
-    featurizer = Featurizer(scenario, "window+control+goal" if name != "simple-dynamic" else "rays+control")
+    featurizer = Featurizer(scenario, feature_set)
     rng = np.random.default_rng(0)
     world = initial_world(scenario)
     for _ in range(5):
@@ -227,3 +230,23 @@ def test_fast_equals_exhaustive_on_bundled_worlds_at_five_steps(name):
     assert np.array_equal(fast.commands, reference.commands)
     assert np.array_equal(fast.log_costs, reference.log_costs)
     assert fast.best == reference.best
+
+
+def test_turn_stumps_are_scored_per_path():
+    """A cost on ``turn.change`` alone: the cheapest sequences keep one direction."""
+    scenario = load_scenario("complex")
+    featurizer = Featurizer(scenario, "window+control+goal-geodesic+turn")
+    n_steps, d = 3, featurizer.dim
+    change = featurizer.names.index("turn.change")
+    startstop = featurizer.names.index("turn.startstop")
+    features = [n * d + change for n in range(n_steps)] + [n * d + startstop for n in range(n_steps)]
+    model = LogCostmap(n_steps, d, (Round(
+        eta=1.0, feature=np.array(features), threshold=np.zeros(len(features)),
+        left=-np.ones(len(features)), right=np.ones(len(features)),
+        weight=np.full(len(features), 1 / len(features))),))
+    world = step(initial_world(scenario), "up")
+    result = fast_search(world, model, featurizer)
+    reference = exhaustive_search(world, model, featurizer)
+    assert np.array_equal(result.log_costs, reference.log_costs)
+    cheapest = {result.sequence(row) for row in np.flatnonzero(result.log_costs == result.log_costs.min())}
+    assert cheapest == {("up", "up", "up")}
