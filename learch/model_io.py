@@ -26,7 +26,9 @@ from learch.errors import UserError
 from learch.search import Round
 
 FORMAT = "learch-nav/learch-model"
-VERSION = 1
+VERSION = 2
+"""2: finished steps carry one constant feature vector (``learch.features``); a version-1
+model scored them by their perception, so it would act differently: it is refused."""
 
 _HISTORY_FIELDS = {
     "iteration": int, "classifier_error": float, "error_with_loss": float,
@@ -151,6 +153,9 @@ class _Reader:
             found = doc.get("format") if isinstance(doc, dict) else type(doc).__name__
             raise self.fail("format", f"not a learch-nav model file (expected {FORMAT!r}, found {found!r})")
         version = doc.get("version")
+        if version == 1:
+            raise self.fail("version", "model version 1 predates the constant features of finished "
+                                       f"steps (this learch-nav reads {VERSION}): retrain it")
         if version != VERSION:
             raise self.fail("version", f"unsupported model version {version!r} (this learch-nav reads {VERSION})")
         return self.validate(doc)

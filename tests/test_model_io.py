@@ -88,6 +88,7 @@ def edit(saved, change):
     (lambda p: p.write_text('{"format": "learch-nav/behaviour-cloning", "version": 1}'),
      r"format: .*found 'learch-nav/behaviour-cloning'"),
     (lambda p: edit(p, lambda d: d.update(version=99)), r"version: unsupported model version 99"),
+    (lambda p: edit(p, lambda d: d.update(version=1)), r"version: model version 1 predates .* retrain it"),
     (lambda p: edit(p, lambda d: d.pop("rounds")), r"rounds: missing"),
     (lambda p: edit(p, lambda d: d["rounds"][0].pop("threshold")), r"rounds\[0\]\.threshold: missing"),
     (lambda p: edit(p, lambda d: d["rounds"][1]["weight"].pop()), r"rounds\[1\]\.weight: expected \d+ numbers"),
