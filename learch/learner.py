@@ -18,9 +18,17 @@ One iteration of Algorithm 1:
    ``h_t = decision_function / 2``, in [-1, 1]. When no stump beats chance scikit-learn raises
    ``ValueError: ... worse than random``: the round is recorded with ``updated=False`` and
    ``auto`` refinement switches on. A refined data set with no pairs is no update either.
-4. ``S_{t+1} = S_t + eta_t h_t`` (line 11). Step sizes: ``eta_t = step_size`` with
-   ``step_schedule="constant"`` (default), ``eta_t = step_size / sqrt(t)`` with ``"sqrt"``;
-   ``t`` counts iterations from 1 over ``fit`` and every later ``partial_fit``.
+4. ``S_{t+1} = S_t + eta_t h_t`` (line 11). Step sizes: ``eta_t = step_size / sqrt(t)`` with
+   ``step_schedule="sqrt"`` (default), ``eta_t = step_size`` with ``"constant"``; ``t`` counts
+   iterations from 1 over ``fit`` and every later ``partial_fit``.
+
+How the defaults were chosen (training data only, never the evaluation starts): 10 expert
+demonstrations of ``complex`` (``Demonstrator("smooth", noise=0.1)``, seeds 1..10, from its
+listed starts), 30 iterations, policies rolled out from 6 other free cells of ``complex``
+(not its listed starts, not the reproduction's held-out test starts). Default feature set
+(geodesic goal): ``sqrt`` succeeded from all 6 at N=1 and N=5 as ``constant`` did, with fewer
+direction changes (21.3 vs 24.7 at N=1, 17.0 vs 18.7 at N=5). Adding ``turn`` cut N=5's to
+14.8 but made N=1 fail from every cell (stuck), so the default feature set has no ``turn``.
 
 Instances (DESIGN §3): a demonstration of ``L`` commands, from ``instances_from`` on, gives
 one instance per tick ``t`` whose world is not yet done. When it reached its last waypoint it
@@ -348,8 +356,9 @@ class Learch:
     Parameters (stored as given; :meth:`fit` validates them):
 
     ``n_steps`` N (1..5 in the paper); ``feature_set`` a name of
-    :data:`learch.features.FEATURE_SETS` (``None``: the default of the first demonstration's
-    scenario); ``n_iter`` iterations per ``fit``; ``step_size`` and ``step_schedule``
+    :data:`learch.features.FEATURE_SETS` (``None``: :func:`learch.features.default_feature_set`
+    of the first demonstration's scenario; the paper's own set is
+    :data:`learch.features.PAPER_FEATURE_SET`); ``n_iter`` iterations per ``fit``; ``step_size`` and ``step_schedule``
     (``constant`` or ``sqrt``); ``n_stumps`` AdaBoost estimators per round; ``refine``
     (``never``, ``always``, ``auto``) with ``refine_threshold``; ``loss`` (``manhattan``,
     ``zero_one``); ``random_state`` (each round's AdaBoost gets a seed derived from it and the
@@ -362,7 +371,7 @@ class Learch:
     def __init__(self, n_steps: int = 1, feature_set: str | None = None, n_iter: int = 30,
                  step_size: float = 1.0, n_stumps: int = 10, refine: str = "auto",
                  loss: str = "manhattan", random_state: int | None = 0,
-                 refine_threshold: float = 0.4, step_schedule: str = "constant",
+                 refine_threshold: float = 0.4, step_schedule: str = "sqrt",
                  search: str = "fast"):
         self.n_steps = n_steps
         self.feature_set = feature_set
