@@ -551,7 +551,8 @@ def _summary_row(policy: str, test: str, episodes: Sequence[Any]) -> dict:
         "moves": sum(len(e.commands) - e.stops for e in episodes) / n,
         "ticks": mean("ticks"),
         "failed_near_goal": sum(_failed_near_goal(e) for e in episodes),
-    }
+    } | {"turns_per_move": sum(e.direction_changes for e in episodes)
+         / max(sum(len(e.commands) - e.stops for e in episodes), 1)}
 
 
 def _prefers_late_finish(model, world: World) -> bool:
@@ -709,14 +710,19 @@ def claims(results: Results) -> list[Claim]:
         agree = sum(a == b for a, b in zip(g.commands, g.demo_commands))
         behaviour = ("bypasses the yielding agents" if g.figure == 4
                      else "cuts in behind a mid-line agent and follows it")
-        stops, demo_stops = g.commands.count("stop"), g.demo_commands.count("stop")
+        def waits(commands: Sequence[str]) -> int:
+            return next((i for i, c in enumerate(commands) if c != "stop"), len(commands))
+
         analysis = ""
         if not g.passed:
             analysis = "The learned policy does not get through the gate cleanly."
         elif agree < 0.8 * len(g.demo_commands):
-            analysis = (f"It gets through safely, but in its own way: {stops} stops against "
-                        f"the demonstrator's {demo_stops}, so the demonstrated style is only "
-                        "partly captured from five training starts.")
+            analysis = (f"It gets through safely but in its own way: the demonstrator waits "
+                        f"{waits(g.demo_commands)} ticks and then goes through in one run "
+                        f"({g.demo_commands.count('stop')} stops in all), the policy waits "
+                        f"{waits(g.commands)} ticks and stops {g.commands.count('stop')} "
+                        "times on the way, following the agent ahead; five training starts "
+                        "teach the outcome but only part of the demonstrated timing.")
         out.append(Claim(
             g.scenario.name, f"Fig. {g.figure}",
             f"the learned policy {behaviour} and passes the gate without collision",
@@ -747,13 +753,19 @@ def claims(results: Results) -> list[Claim]:
     verdict = _grade(spread <= SIMILAR_RANGE, bool(others) and n1 >= max(others))
     analysis = ""
     if verdict != REPRODUCED:
+        tails = {k: [float(r["error_without_loss"]) for r in v[-10:]]
+                 for k, v in results.fig10.runs.items()}
+        highest = max(finals, key=finals.get)
         analysis = (
-            ("The errors are similar, but N = 1 is not the highest: " if spread <= SIMILAR_RANGE
-             else "The errors differ by more than the tolerance: ")
-            + "the error counts the first command only, and a longer horizon adds the "
-            "features of later steps to the choice of that command without making it easier "
-            "to fit; with a consistent scripted demonstrator N = 1 fits its first commands at "
-            "least as well as the longer horizons."
+            ("The errors are similar, but " if spread <= SIMILAR_RANGE
+             else "The errors differ by more than the tolerance and ")
+            + f"{highest}, not N=1, ends highest. The final value is one draw from a curve "
+            "that moves by a few hundredths per iteration; over the last 10 iterations the "
+            "means and ranges are "
+            + ", ".join(f"{k} {sum(t) / len(t):.3f} ({min(t):.3f}-{max(t):.3f})"
+                        for k, t in tails.items())
+            + ". The error counts the first command only, and a longer horizon does not make "
+            "that command easier to fit for a consistent scripted demonstrator."
         )
     out.append(Claim(
         "steps-similar", "Fig. 10",
@@ -792,8 +804,8 @@ def claims(results: Results) -> list[Claim]:
         verdict = _grade(*checks)
         analysis = ""
         if verdict != REPRODUCED:
-            failed = sum(r["episodes"] * (1 - r["success_rate"]) for r in rows
-                         if r["policy"] == n_hi)
+            failed = round(sum(r["episodes"] * (1 - r["success_rate"]) for r in rows
+                               if r["policy"] == n_hi))
             near = sum(r["failed_near_goal"] for r in rows if r["policy"] == n_hi)
             total = sum(r["episodes"] for r in rows if r["policy"] == n_hi)
             analysis = (f"{n_hi[7:]} fails {failed:.0f} of {total} test episodes, {near} of them "
@@ -803,7 +815,7 @@ def claims(results: Results) -> list[Claim]:
             if late:
                 analysis += (
                     f" In {late} of these its final plan reaches the waypoint later than "
-                    "another candidate could: a step after the "
+                    "another candidate could. A likely cause: a step after the "
                     "last waypoint is a stop, with the stop command's control features and "
                     "the surrounding window, and stops are what the demonstrations avoid, so "
                     "a 5-step plan that finishes at once pays for four such steps and one "
@@ -811,8 +823,18 @@ def claims(results: Results) -> list[Claim]:
                     "done padding; the done step's features would need to be independent of "
                     "its surroundings and command)."
                 )
-            if key == "collides-less" and hi < lo:
-                analysis = ""
+            if failed == 0:
+                analysis = f"{n_hi[7:]} succeeds in every test episode."
+                if focus and not fhi < flo:
+                    clo = _pooled(rows, n_lo, "collisions", [focus])
+                    chi = _pooled(rows, n_hi, "collisions", [focus])
+                    analysis += (
+                        f" On {focus} {n_lo[7:]} does as well ({flo:.3f} vs {fhi:.3f}): "
+                        f"with {clo:.1f} and {chi:.1f} collisions per episode, both "
+                        + ("drive into the standing agent and on past it (the paper's N = 5 "
+                           "behaviour of Fig. 11) instead of freezing in front of it."
+                           if key == "trapped-less" else "behave alike.")
+                    )
         out.append(Claim(key, figure, f"N = 5 {what} than N = 1", verdict,
                          sentence + success + ".", analysis))
     return out

@@ -254,7 +254,8 @@ def plot_behaviour(rows: Sequence[dict], metrics: Sequence[tuple[str, str]],
         ax.set_ylim(0, top * 1.1 if top > 0 else 1.0)
         ax.tick_params(axis="y", labelsize=7)
         ax.grid(axis="y", alpha=0.3)
-    axes[0][0].legend(fontsize=6)
+    axes[0][0].legend(fontsize=6, loc="upper left", bbox_to_anchor=(0.0, -0.16), ncol=3,
+                      frameon=False)
     for ax, (label, worlds) in zip(axes[0][len(metrics):], episodes):
         last = worlds[-1]
         outcome = "reached" if last.done else ("stuck" if _frozen(worlds) else "timed out")

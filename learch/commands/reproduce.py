@@ -231,6 +231,7 @@ def write_outputs(results, out: Path, wall_seconds: float | None = None) -> None
     behaviour = results.behaviour
     _write_csv(out / "fig8_smoothness.csv",
                [{k: r[k] for k in ("policy", "test", "episodes", "direction_changes", "moves",
+                                   "turns_per_move",
                                    "success_rate", "ticks")} for r in behaviour.rows])
     _write_csv(out / "fig11_trap.csv",
                [{k: r[k] for k in ("policy", "test", "episodes", "stuck_rate", "collisions",
@@ -238,7 +239,7 @@ def write_outputs(results, out: Path, wall_seconds: float | None = None) -> None
     _write_csv(out / "test_behaviour.csv", behaviour.rows)
     lo, hi = min(results.sizes.steps), max(results.sizes.steps)
     for name, focus, metrics, title in (
-        ("fig8_smoothness", "smooth-turn", [("direction_changes", "direction changes / episode")],
+        ("fig8_smoothness", "smooth-turn", [("turns_per_move", "direction changes per move")],
          f"Fig. 8: smoothness on the test sets; rollouts on smooth-turn, N = {lo} vs N = {hi}"),
         ("fig11_trap", "trap", [("stuck_rate", "stuck episodes (rate)"),
                                 ("collisions", "collisions / episode")],
