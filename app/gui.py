@@ -152,7 +152,9 @@ class ClientView:
                 "the page then shows the retrained model's command at the take-over tick. "
                 "A correction shorter than the model's N is extended by the model's own next "
                 "commands to N commands (the model needs N demonstrated commands to learn from "
-                "one tick).")
+                "one tick). A correction weighs as many demonstrations of its stretch, and the "
+                "model retrains until it takes your command there (or gives up after a few "
+                "batches and says so).")
 
         self.gui_keys = tuple(
             gui.add_command(f"{_label(c)} ({HOTKEYS[c]})", hotkey=HOTKEYS[c]) for c in COMMANDS

@@ -38,7 +38,7 @@ from learch.scenario import Scenario, bundled_names, load_scenario
 from learch.world import COMMANDS, Position, World, initial_world, step, valid_commands
 
 if TYPE_CHECKING:  # pragma: no cover
-    from app.trainer import Trainer
+    from app.trainer import Goal, Trainer
 
 DEFAULT_SCENARIO = "complex"
 MAX_UPLOAD_BYTES = 2_000_000
@@ -165,6 +165,8 @@ class AppState:
         self._lock = threading.RLock()
         self._scenarios: dict[str, Scenario] = {}
         self._entries: dict[str, DemoEntry] = {}
+        self.ticket = 0
+        """The trainer's ticket of the last demonstration saved."""
         self.warnings: list[str] = []
         """Files in the demonstrations folder that could not be loaded (one line each)."""
         self.version = 0
@@ -224,14 +226,17 @@ class AppState:
         return dict(sorted(counter.items()))
 
     @_locked
-    def save(self, demo: Demonstration) -> DemoEntry:
-        """Save a demonstration (atomically, by :mod:`learch.demos`); it joins training."""
+    def save(self, demo: Demonstration, goal: "Goal | None" = None) -> DemoEntry:
+        """Save a demonstration (atomically, by :mod:`learch.demos`); it joins training.
+
+        ``goal``: for a correction, what the corrected model should do (see the trainer).
+        """
         path = demos_io.save_demonstration(demo, self.demos_dir)
         entry = DemoEntry(Path(path).name, demo)
         self._entries[entry.name] = entry
         self.version += 1
         if self.trainer is not None:
-            self.trainer.add(entry.scenario, [(entry.name, demo)])
+            self.ticket = self.trainer.add(entry.scenario, [(entry.name, demo)], goal=goal)
         return entry
 
     @_locked
@@ -813,11 +818,13 @@ class CorrectEpisode(Paced):
             created=now_iso(),
             instances_from=self.takeover,
         )
-        entry = self.state.save(demo)
         human = self.commands[self.takeover]
+        from app.trainer import Goal
+
+        with self.state._lock:
+            entry = self.state.save(demo, goal=Goal(n, self.worlds[self.takeover], human))
+            self.ticket = self.state.ticket if self.state.trainer is not None else None
         self.retrained = Retrained(tick=self.takeover, human=human, before=self.before)
-        self.ticket = self.state.trainer.ticket(self.scenario.name) \
-            if self.state.trainer is not None else None
         self.phase = CorrectPhase.RETRAINING
         note = ""
         if extended:

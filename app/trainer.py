@@ -26,7 +26,6 @@ import os
 import tempfile
 import threading
 import time
-import traceback
 from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
@@ -39,12 +38,18 @@ DEFAULT_STEPS = (1, 5)
 class TrainSettings:
     steps: tuple[int, ...] = DEFAULT_STEPS
     """The N trained for every scenario that has demonstrations."""
-    initial_iter: int = 20
+    initial_iter: int = 60
     """Iterations of a new model's first training."""
-    iter_per_demo: int = 5
+    iter_per_demo: int = 10
     """Iterations added to the budget by each new demonstration (a correction, too)."""
-    batch: int = 5
+    batch: int = 10
     """Iterations between two saves and snapshots."""
+    correction_weight: int = 25
+    """A ``correction`` joins as this many copies of its demonstrated stretch: the person
+    pointed at one mistake, and one instance among hundreds barely moves AdaBoost's stumps."""
+    correction_iter: int = 60
+    """After a correction made on a model, that model trains in batches until it takes the
+    corrected command at the take-over tick, or this many iterations have passed."""
     learner_options: dict = dataclasses.field(default_factory=dict)
     """Extra keyword arguments of :class:`learch.learner.Learch` (e.g. ``n_stumps``)."""
 
@@ -78,6 +83,15 @@ def _write_json(path: Path, data) -> None:
         raise
 
 
+@dataclasses.dataclass(frozen=True)
+class Goal:
+    """What a correction asks of model ``n``: ``command`` in ``world`` (the take-over tick)."""
+
+    n: int
+    world: object
+    command: str
+
+
 @dataclasses.dataclass
 class Slot:
     """One model being trained: scenario and N."""
@@ -98,6 +112,11 @@ class Slot:
     """Every demonstration with a ticket up to this one has joined and been trained on."""
     busy: bool = False
     error: str = ""
+    goal: tuple[Goal, int, int] | None = None
+    """A correction's goal, its ticket and the iterations it may still take."""
+    reload_instances: bool = False
+    """A model loaded from disk has no training instances: the demonstrations it has seen
+    are given to it again (without extra iterations) with the next batch."""
 
     @property
     def iterations(self) -> int:
@@ -119,6 +138,13 @@ class SlotStatus:
     pending: int
     history: tuple[dict, ...]
     error: str
+
+
+def _acts(model, world) -> str | None:
+    try:
+        return model.act(world)
+    except Exception:  # a model that cannot act there cannot meet the goal
+        return None
 
 
 def _default_make_learner(n: int, settings: TrainSettings):
@@ -206,8 +232,18 @@ class Trainer:
             self._bump()
             self._wake.notify_all()
 
-    def add(self, scenario: str, demos: Sequence[tuple[str, Demonstration]]) -> int:
-        """Enqueue new demonstrations of ``scenario``; returns the ticket of the last one."""
+    def weight(self, demo: Demonstration) -> int:
+        """How many copies of ``demo`` join training (see ``TrainSettings.correction_weight``)."""
+        return max(1, self.settings.correction_weight) if demo.source == "correction" else 1
+
+    def add(self, scenario: str, demos: Sequence[tuple[str, Demonstration]],
+            goal: Goal | None = None) -> int:
+        """Enqueue new demonstrations of ``scenario``; returns the ticket of the last one.
+
+        With a ``goal`` (a correction), model ``goal.n`` is reported done with that ticket only
+        once it takes ``goal.command`` in ``goal.world``, or after ``correction_iter``
+        iterations.
+        """
         with self._wake:
             known = self._demos.setdefault(scenario, {})
             ticket = self._tickets.get(scenario, 0)
@@ -223,6 +259,8 @@ class Trainer:
                         if slot.seen or slot.iterations:
                             slot.budget += self.settings.iter_per_demo
             self._tickets[scenario] = ticket
+            if goal is not None:
+                self._slot(scenario, goal.n).goal = (goal, ticket, self.settings.correction_iter)
             self._baseline_stale.add(scenario)
             self._bump()
             self._wake.notify_all()
@@ -361,6 +399,7 @@ class Trainer:
             return False
         slot.model = model
         slot.published = model
+        slot.reload_instances = True
         slot.seen = [str(name) for name in state.get("seen", [])]
         slot.history = [dict(h) for h in state.get("history", [])]
         return True
@@ -404,11 +443,12 @@ class Trainer:
                 continue
             try:
                 model = self._train(slot, model, new, iterations)
-                published = copy.deepcopy(model)
                 error = ""
-            except Exception as exc:  # a learner bug: show it, keep the page alive
-                traceback.print_exc()
-                published, error = None, f"training failed: {type(exc).__name__}: {exc}"
+            except Exception as exc:  # e.g. no instance yet (demonstrations shorter than N)
+                self._log(f"learch-nav: training N={slot.n} on {slot.scenario!r} failed: "
+                          f"{type(exc).__name__}: {exc}")
+                model, error = None, f"training failed: {type(exc).__name__}: {exc}"
+            published = None if model is None else self._publish(slot, model)
             with self._lock:
                 slot.busy = False
                 slot.error = error
@@ -417,19 +457,33 @@ class Trainer:
                     slot.published = published
                     slot.seen.extend(name for name, _, _ in new)
                     slot.budget = max(0, slot.budget - iterations)
-                    if new:
-                        slot.done_ticket = max(slot.done_ticket, max(t for _, _, t in new))
+                    done = max((t for _, _, t in new), default=slot.done_ticket)
+                    if slot.goal is not None:
+                        goal, ticket, left = slot.goal
+                        left -= iterations
+                        if left <= 0 or _acts(published, goal.world) == goal.command:
+                            slot.goal = None
+                            done = max(done, ticket)
+                        else:
+                            slot.goal = (goal, ticket, left)
+                            slot.budget = max(slot.budget, self.settings.batch)
+                            done = min(done, ticket - 1)
+                    slot.done_ticket = max(slot.done_ticket, done)
                 else:
-                    slot.pending[:0] = new
-                    slot.budget = 0
-                state = {"seen": list(slot.seen), "history": list(slot.history)}
+                    slot.budget = 0  # the demonstrations that failed are dropped, not retried
                 self._bump()
             if published is not None:
-                self._save(slot, published, state)
+                self._save_state(slot)
 
     def _train(self, slot: Slot, model, new: list, iterations: int):
         """One batch of iterations; runs on the trainer thread only, no lock held."""
-        demos = [demo for _, demo, _ in new]
+        demos = [demo for _, demo, _ in new for _ in range(self.weight(demo))]
+        if slot.reload_instances and model is not None:
+            with self._lock:
+                known = self._demos.get(slot.scenario, {})
+                seen = [known[name] for name in slot.seen if name in known]
+            model.partial_fit([d for d in seen for _ in range(self.weight(d))], n_iter=0)
+            slot.reload_instances = False
 
         def callback(record) -> None:
             with self._lock:
@@ -443,13 +497,26 @@ class Trainer:
             model.partial_fit(demos, n_iter=iterations, callback=callback)
         return model
 
-    def _save(self, slot: Slot, model, state: dict) -> None:
+    def _publish(self, slot: Slot, model):
+        """Save the model (atomically) and return a snapshot to act with: the saved file loaded
+        back, which acts exactly as the model and shares nothing with it."""
         path = self._path(slot.scenario, slot.n)
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             model.save(path)
-            _write_json(path.with_suffix(".state.json"), state)
+            return self._load_learner(path)
         except Exception as error:
+            self._log(f"learch-nav: could not save {path}: {error}")
+            return copy.deepcopy(model)
+
+    def _save_state(self, slot: Slot) -> None:
+        """The ``.state.json`` beside a model: the demonstrations it has seen, its history."""
+        path = self._path(slot.scenario, slot.n).with_suffix(".state.json")
+        with self._lock:
+            state = {"seen": list(slot.seen), "history": list(slot.history)}
+        try:
+            _write_json(path, state)
+        except OSError as error:
             self._log(f"learch-nav: could not save {path}: {error}")
 
     def _fit_baseline(self, scenario: str) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import threading
 import time
@@ -71,14 +72,39 @@ class FakeLearner:
         return command if command in valid_commands(world) else valid_commands(world)[0]
 
     def save(self, path):
-        Path(path).write_text(json.dumps({"n": self.n_steps, "iterations": self.iterations}))
+        table = [[key, command] for key, command in self.table.items()]
+        Path(path).write_text(json.dumps({"n": self.n_steps, "iterations": self.iterations,
+                                          "table": table}))
 
     @classmethod
     def load(cls, path):
         data = json.loads(Path(path).read_text())
         model = cls(data["n"])
         model.iterations = data["iterations"]
+        model.table = {_tuples(key): command for key, command in data["table"]}
         return model
+
+
+def _tuples(value):
+    return tuple(_tuples(v) for v in value) if isinstance(value, list) else value
+
+
+class SlowLearner(FakeLearner):
+    """Learns a world's command only after 6 more iterations (several batches of 2)."""
+
+    def __init__(self, n_steps=1):
+        super().__init__(n_steps)
+        self.waiting: list = []
+
+    def partial_fit(self, demos, n_iter=1, callback=None):
+        learnt = FakeLearner(self.n_steps).partial_fit(demos, n_iter=0).table
+        self.waiting.append((self.iterations + 6, learnt))
+        super().partial_fit([], n_iter=n_iter, callback=callback)
+        for due, table in self.waiting:
+            if due <= self.iterations:
+                self.table.update(table)
+        self.waiting = [(due, t) for due, t in self.waiting if due > self.iterations]
+        return self
 
 
 class FakeBaseline:
@@ -97,11 +123,12 @@ class FakeBaseline:
         return cls()
 
 
-def fake_trainer(models_dir, steps=(1, 5), batch=2):
+def fake_trainer(models_dir, steps=(1, 5), batch=2, learner=FakeLearner, correction_iter=20):
     return Trainer(
         models_dir,
-        TrainSettings(steps=steps, initial_iter=4, iter_per_demo=2, batch=batch),
-        make_learner=lambda n, settings: FakeLearner(n),
+        TrainSettings(steps=steps, initial_iter=4, iter_per_demo=2, batch=batch,
+                      correction_iter=correction_iter),
+        make_learner=lambda n, settings: learner(n),
         load_learner=FakeLearner.load,
         make_baseline=FakeBaseline,
         log=lambda message: None,
@@ -122,10 +149,10 @@ def state(tmp_path):
     return AppState(tmp_path / "data")
 
 
-@pytest.fixture
-def trained(tmp_path):
+@pytest.fixture(params=[FakeLearner, SlowLearner], ids=["fast", "slow"])
+def trained(tmp_path, request):
     """An AppState with a running fake trainer and two expert demonstrations."""
-    trainer = fake_trainer(tmp_path / "data" / "models")
+    trainer = fake_trainer(tmp_path / "data" / "models", learner=request.param)
     state = AppState(tmp_path / "data", trainer=trainer)
     scenario = state.scenario(SCENARIO)
     for seed in range(2):
@@ -408,6 +435,30 @@ def test_correction_is_saved_and_retrained(trained):
     assert correct.world.tick == 2  # back at the take-over tick; the new model drives on
     correct.step()
     assert correct.commands[2] == human
+
+
+def test_unmet_correction_goal_ends_after_correction_iter(tmp_path):
+    trainer = fake_trainer(tmp_path / "data" / "models", steps=(1,), correction_iter=6)
+    state = AppState(tmp_path / "data", trainer=trainer)
+    state.save(Demonstrator().demonstrate(state.scenario(SCENARIO), seed=0))
+    trainer.start()
+    try:
+        wait_until(trainer.idle)
+        correct = CorrectEpisode(state, SCENARIO, key=learch_key(1))
+        before = trainer.status(SCENARIO)[0].iterations
+        correct.take_over()
+        correct.command("stop")
+        trainer.set_paused(True)  # a batch may still be running: wait until none is
+        wait_until(lambda: not any(s.busy for s in trainer.status(SCENARIO)))
+        correct.hand_back()
+        slot = trainer._slots[(SCENARIO, 1)]
+        goal, ticket, _ = slot.goal
+        slot.goal = (dataclasses.replace(goal, command="never"), ticket, 6)  # unreachable
+        trainer.set_paused(False)
+        wait_until(lambda: correct.poll())
+        assert trainer.status(SCENARIO)[0].iterations - before >= 6
+    finally:
+        trainer.stop()
 
 
 def test_short_correction_is_extended_to_n(trained):
