@@ -662,6 +662,10 @@ class CorrectEpisode(Paced):
     take-over tick to make even one instance, so at hand-back the model's own next commands are
     appended until the demonstrated stretch has N commands (the page says so). This is what
     would happen anyway after hand-back: the model drives on from where the person left it.
+
+    The trainer weighs a correction as ``TrainSettings.correction_weight`` copies and trains
+    the corrected model until it takes the person's command at the take-over tick (or
+    ``correction_iter`` iterations pass); :meth:`poll` then shows the old and new command.
     """
 
     def __init__(self, state: AppState, scenario: str, seed: int = 0,
