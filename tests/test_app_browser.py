@@ -25,7 +25,7 @@ pytestmark = pytest.mark.browser
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "test-artifacts"
 SCENARIO = "complex"
-TRAIN = TrainSettings(steps=(1, 5), initial_iter=4, iter_per_demo=2, batch=2)
+TRAIN = TrainSettings(steps=(1, 5), initial_iter=4, iter_per_demo=2, batch=2, correction_iter=10)
 MODELS_TIMEOUT = 90.0
 
 
