@@ -737,13 +737,26 @@ def claims(results: Results) -> list[Claim]:
     # Fig. 7: goal features cut the training error.
     finals = {k: _final(v, "error_without_loss") for k, v in results.fig7.runs.items()}
     goal, control, perception = (finals[k] for k in FEATURE_SETS_FIG7[::-1])
+    verdict = _grade(goal < control, goal < perception, control <= perception)
+    analysis = ""
+    if verdict != REPRODUCED:
+        tails = {k: [float(r["error_without_loss"]) for r in results.fig7.runs[k][-10:]]
+                 for k in FEATURE_SETS_FIG7}
+        analysis = (
+            ("Goal features do give the lowest error; the order of the other two differs. "
+             if goal < min(control, perception) else "")
+            + "Over the last 10 iterations the means are "
+            + ", ".join(f"{k} {sum(t) / len(t):.3f}" for k, t in tails.items())
+            + ": without goal features neither set can tell which way the next waypoint "
+            "lies, and both stay near the error of a policy that ignores it."
+        )
     out.append(Claim(
         "goal-features", "Fig. 7",
         "goal features cut the training error (perception only highest, then perception + "
         "control, then with goal lowest)",
-        _grade(goal < control, goal < perception, control <= perception),
+        verdict,
         f"final training error without loss on complex at N = 1: {perception:.3f} perception "
-        f"only, {control:.3f} with control, {goal:.3f} with control and goal.",
+        f"only, {control:.3f} with control, {goal:.3f} with control and goal.", analysis,
     ))
     # Fig. 10: similar final errors across N, N = 1 a bit higher.
     finals = {k: _final(v, "error_without_loss") for k, v in results.fig10.runs.items()}
@@ -828,13 +841,22 @@ def claims(results: Results) -> list[Claim]:
                 if focus and not fhi < flo:
                     clo = _pooled(rows, n_lo, "collisions", [focus])
                     chi = _pooled(rows, n_hi, "collisions", [focus])
-                    analysis += (
-                        f" On {focus} {n_lo[7:]} does as well ({flo:.3f} vs {fhi:.3f}): "
-                        f"with {clo:.1f} and {chi:.1f} collisions per episode, both "
-                        + ("drive into the standing agent and on past it (the paper's N = 5 "
-                           "behaviour of Fig. 11) instead of freezing in front of it."
-                           if key == "trapped-less" else "behave alike.")
-                    )
+                    if key == "trapped-less":
+                        analysis += (
+                            f" On {focus} {n_lo[7:]} is not trapped either ({flo:.3f} vs "
+                            f"{fhi:.3f}): with {clo:.1f} and {chi:.1f} collisions per "
+                            "episode, both drive into the standing agent and on past it (the "
+                            "paper's N = 5 behaviour of Fig. 11) instead of freezing in front "
+                            "of it, so there is no freezing for N = 5 to avoid."
+                        )
+                    else:
+                        analysis += (
+                            f" {n_lo[7:]} is already about as smooth ({lo:.3f} against "
+                            f"{hi:.3f} direction changes per move overall, {flo:.3f} against "
+                            f"{fhi:.3f} on {focus}; the demonstrator {demo:.3f}): the N = 1 "
+                            "policy shows little of the up-right-up-right jitter of paper 3.4 "
+                            "here, so a longer horizon has little to remove."
+                        )
         out.append(Claim(key, figure, f"N = 5 {what} than N = 1", verdict,
                          sentence + success + ".", analysis))
     return out
