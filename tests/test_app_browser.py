@@ -68,8 +68,10 @@ def models_ready(app):
 
 
 def saved(app, source=None):
-    return [demos_io.load_demonstration(p) for p in sorted(app.state.demos_dir.iterdir())
-            if source is None or demos_io.load_demonstration(p).source == source]
+    """The demonstration files in the data folder (not the temporary files of a write)."""
+    demos = [demos_io.load_demonstration(p)
+             for p in demos_io.demonstration_files(app.state.demos_dir)]
+    return [d for d in demos if source is None or d.source == source]
 
 
 def check_png(path: Path) -> None:
