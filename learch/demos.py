@@ -31,14 +31,11 @@ refuses an edited scenario (hash mismatch), replays every command through
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import datetime as _dt
 import hashlib
 import json
-import os
 import re
-import tempfile
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -46,6 +43,7 @@ from typing import Any
 import yaml
 
 from learch.errors import UserError
+from learch.fileio import write_atomic
 from learch.scenario import Scenario, ScenarioError, bundled_dir, bundled_names, load_scenario
 from learch.world import (
     COMMAND_LETTER,
@@ -435,21 +433,6 @@ def demonstration_filename(demo: Demonstration, data: bytes, fmt: str = "yaml") 
     return f"{_slug(demo.scenario.name)}-{_slug(demo.source)}-{stamp}-{digest}.{fmt}"
 
 
-def _write_atomically(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` so that it is either complete or absent."""
-    fd, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(temporary, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(temporary)
-        raise
-
-
 def save_demonstration(demo: Demonstration, folder: str | Path, fmt: str = "yaml") -> Path:
     """Write ``demo`` atomically as a new file in ``folder`` (created if needed); its path.
 
@@ -472,7 +455,7 @@ def save_demonstration(demo: Demonstration, folder: str | Path, fmt: str = "yaml
         path = folder / name.replace(f".{fmt}", f"-{number}.{fmt}")
         number += 1
     try:
-        _write_atomically(path, data)
+        write_atomic(path, data)
     except OSError as error:
         raise _fail(str(path), None, f"cannot write file: {error.strerror}") from None
     return path

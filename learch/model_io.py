@@ -15,14 +15,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from learch.errors import UserError
+from learch.fileio import write_atomic
 from learch.search import Round
 
 FORMAT = "learch-nav/learch-model"
@@ -81,18 +80,8 @@ def write_model(path: str | Path, model) -> Path:
     """Write ``model`` to ``path`` atomically; returns the path."""
     path = Path(path)
     text = json.dumps(model_payload(model), indent=1, allow_nan=False) + "\n"
-    folder = path.parent if str(path.parent) else Path(".")
     try:
-        folder.mkdir(parents=True, exist_ok=True)
-        handle, temp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
-        try:
-            with os.fdopen(handle, "w", encoding="utf-8") as out:
-                out.write(text)
-            os.replace(temp, path)
-        except BaseException:
-            if os.path.exists(temp):
-                os.unlink(temp)
-            raise
+        write_atomic(path, text)
     except OSError as error:
         raise ModelError(f"{path}: cannot write model file: {error.strerror or error}") from None
     return path

@@ -9,6 +9,8 @@ import textwrap
 from pathlib import Path
 
 import pytest
+
+import learch.fileio as fileio
 import yaml
 
 from learch import demos as demos_module
@@ -203,7 +205,7 @@ def test_interrupted_write_leaves_no_file(tmp_path, small_demo, monkeypatch):
     def broken_replace(src, dst):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(demos_module.os, "replace", broken_replace)
+    monkeypatch.setattr(fileio.os, "replace", broken_replace)
     with pytest.raises(DemonstrationError, match="cannot write file: No space left on device"):
         save_demonstration(small_demo, tmp_path)
     assert sorted(os.listdir(tmp_path)) == before

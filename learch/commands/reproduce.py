@@ -11,12 +11,12 @@ import csv
 import io
 import os
 import platform
-import tempfile
 import time
 from pathlib import Path
 from typing import Sequence
 
 from learch.errors import UserError
+from learch.fileio import write_atomic
 
 FIGURES = (
     "fig1_refinement_need",
@@ -105,19 +105,6 @@ class _progress:
 # Writing
 
 
-def _atomic_write(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def _write_csv(path: Path, rows: Sequence[dict]) -> None:
     fields = list(dict.fromkeys(k for row in rows for k in row))
     buffer = io.StringIO()
@@ -125,7 +112,7 @@ def _write_csv(path: Path, rows: Sequence[dict]) -> None:
     writer.writeheader()
     for row in rows:
         writer.writerow({k: _cell(v) for k, v in row.items()})
-    _atomic_write(path, buffer.getvalue().encode())
+    write_atomic(path, buffer.getvalue().encode())
 
 
 def _cell(value):
@@ -247,7 +234,7 @@ def write_outputs(results, out: Path, wall_seconds: float | None = None) -> None
     ):
         episodes = [(f"N = {n}", behaviour.paths[(focus, f"LEARCH N={n}")]) for n in (lo, hi)]
         fg.plot_behaviour(behaviour.rows, metrics, episodes, out / f"{name}.png", title=title)
-    _atomic_write(out / "RESULTS.md",
+    write_atomic(out / "RESULTS.md",
                   results_markdown(results, ex.claims(results), wall_seconds).encode())
 
 
