@@ -43,6 +43,7 @@ from typing import Any
 import yaml
 
 from learch.errors import UserError
+from learch.fields import FieldReader
 from learch.fileio import write_atomic
 from learch.scenario import Scenario, ScenarioError, bundled_dir, bundled_names, load_scenario
 from learch.world import (
@@ -237,35 +238,10 @@ def _lookup(scenarios: ScenarioLookup) -> dict[str, Scenario]:
     return {scenario.name: scenario for scenario in scenarios}
 
 
-class _Check:
+class _Check(FieldReader):
     """Field checks for one file."""
 
-    def __init__(self, where: str):
-        self.where = where
-
-    def fail(self, field: str | None, message: str) -> DemonstrationError:
-        return _fail(self.where, field, message)
-
-    def integer(self, value: Any, field: str, minimum: int | None = None) -> int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(field, f"expected an integer, got {value!r}")
-        if minimum is not None and value < minimum:
-            raise self.fail(field, f"must be at least {minimum}, got {value}")
-        return value
-
-    def string(self, value: Any, field: str) -> str:
-        if not isinstance(value, str) or not value:
-            raise self.fail(field, f"expected a non-empty string, got {value!r}")
-        return value
-
-    def cell(self, value: Any, field: str) -> Position:
-        if (
-            not isinstance(value, (list, tuple))
-            or len(value) != 2
-            or any(isinstance(v, bool) or not isinstance(v, int) for v in value)
-        ):
-            raise self.fail(field, f"expected a cell [x, y] of two integers, got {value!r}")
-        return (int(value[0]), int(value[1]))
+    error = DemonstrationError
 
 
 def demonstration_from_dict(doc: Any, name: str = "<upload>", scenarios: ScenarioLookup = None,

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from learch.errors import UserError
+from learch.fields import FieldReader
 from learch.fileio import write_atomic
 from learch.search import Round
 
@@ -87,32 +88,18 @@ def write_model(path: str | Path, model) -> Path:
     return path
 
 
-class _Reader:
-    def __init__(self, path: Path):
-        self.path = path
+class _Reader(FieldReader):
+    error = ModelError
 
-    def fail(self, field: str, message: str) -> ModelError:
-        return ModelError(f"{self.path}: {field}: {message}")
+    def __init__(self, path: Path):
+        super().__init__(str(path))
+        self.path = path
 
     def get(self, mapping: dict, key: str, field: str | None = None) -> Any:
         field = field or key
         if key not in mapping:
             raise self.fail(field, "missing")
         return mapping[key]
-
-    def integer(self, value: Any, field: str, minimum: int | None = None) -> int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(field, f"expected an integer, got {value!r}")
-        if minimum is not None and value < minimum:
-            raise self.fail(field, f"must be at least {minimum}, got {value}")
-        return value
-
-    def number(self, value: Any, field: str, allow_none: bool = False) -> float:
-        if value is None and allow_none:
-            return math.nan
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise self.fail(field, f"expected a finite number, got {value!r}")
-        return float(value)
 
     def numbers(self, value: Any, field: str, count: int | None) -> np.ndarray:
         if not isinstance(value, list):

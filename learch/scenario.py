@@ -17,6 +17,7 @@ import numpy as np
 import yaml
 
 from learch.errors import UserError
+from learch.fields import FieldReader
 from learch.world import COMMANDS, DELTAS, LETTERS, Position
 
 EDGES = ("top", "bottom", "left", "right")
@@ -181,12 +182,12 @@ def parse_scenario(data: bytes | str, source: str = "<memory>",
     return _Parser(source).scenario(doc, content_hash, default_name)
 
 
-class _Parser:
-    def __init__(self, source: str):
-        self.source = source
+class _Parser(FieldReader):
+    error = ScenarioError
 
-    def fail(self, field: str, message: str) -> ScenarioError:
-        return ScenarioError(f"{self.source}: {field}: {message}")
+    def __init__(self, source: str):
+        super().__init__(source)
+        self.source = source
 
     def unknown_keys(self, mapping: dict, allowed: set[str], field: str) -> None:
         unknown = sorted(set(map(str, mapping)) - allowed)
@@ -197,29 +198,8 @@ class _Parser:
                 f"unknown key (allowed: {', '.join(sorted(allowed))})",
             )
 
-    def integer(self, value: Any, field: str, minimum: int | None = None) -> int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(field, f"expected an integer, got {value!r}")
-        if minimum is not None and value < minimum:
-            raise self.fail(field, f"must be at least {minimum}, got {value}")
-        return value
-
-    def boolean(self, value: Any, field: str) -> bool:
-        if not isinstance(value, bool):
-            raise self.fail(field, f"expected true or false, got {value!r}")
-        return value
-
-    def position(self, value: Any, field: str) -> Position:
-        if (
-            not isinstance(value, (list, tuple))
-            or len(value) != 2
-            or any(isinstance(v, bool) or not isinstance(v, int) for v in value)
-        ):
-            raise self.fail(field, f"expected a cell [x, y] of two integers, got {value!r}")
-        return (int(value[0]), int(value[1]))
-
     def free_cell(self, value: Any, field: str, obstacles: np.ndarray) -> Position:
-        x, y = self.position(value, field)
+        x, y = self.cell(value, field)
         height, width = obstacles.shape
         if not (0 <= x < width and 0 <= y < height):
             raise self.fail(
