@@ -138,6 +138,15 @@ class Summary:
         """Mean number of waypoints reached."""
         return self._mean("waypoints_reached")
 
+    def __repr__(self) -> str:
+        """The aggregate figures on one line (the episodes are in ``.episodes``)."""
+        return (
+            f"Summary({self.scenario.name}: {self.n_episodes} episodes, "
+            f"success {self.success_rate:.2f}, collisions {self.collisions:.2f}, "
+            f"direction changes {self.direction_changes:.1f}, stuck {self.stuck_rate:.2f}, "
+            f"ticks {self.ticks:.1f}, waypoints {self.waypoints:.1f})"
+        )
+
     def to_dict(self) -> dict:
         """The aggregate figures, JSON-ready (the episodes themselves are left out)."""
         return {

@@ -301,3 +301,16 @@ def test_episode_to_dict_is_json_ready(room):
     assert isinstance(episode, Episode)
     data = json.loads(json.dumps(episode.to_dict()))
     assert data["success"] is True and data["commands"][0] == "up"
+
+
+def test_summary_prints_its_figures_on_one_line():
+    from learch.scenario import load_scenario
+    from learch.evaluation import evaluate
+
+    class Stop:
+        def act(self, world):
+            return "stop"
+
+    text = repr(evaluate(Stop(), load_scenario("simple-static"), episodes=2))
+    assert "\n" not in text and "commands" not in text
+    assert text.startswith("Summary(simple-static: 2 episodes, success 0.00,")
