@@ -13,7 +13,9 @@ over, Demonstrate otherwise.
 
 from __future__ import annotations
 
+import queue
 import threading
+import traceback
 from typing import Callable
 
 import numpy as np
@@ -63,6 +65,10 @@ class ClientView:
         self._train_version = -1
         self._data_version = -1
         self._announced = False
+        self._inbox: queue.SimpleQueue = queue.SimpleQueue()
+        self._worker = threading.Thread(target=self._work, daemon=True,
+                                        name=f"learch-input-{client.client_id}")
+        self._worker.start()
         gui = client.gui
         gui.configure_theme(control_width="large", show_share_button=False)
         gui.main_panel.dock_left()
@@ -169,18 +175,22 @@ class ClientView:
         demo, compare, correct = (self.session.demonstrate, self.session.compare,
                                   self.session.correct)
         @self.gui_demo_commands.on_click
+        @self.ordered
         def _(event: viser.GuiEvent) -> None:
             self.attempt(demo.command, event.target.value.lower())
             self.draw_demonstrate()
             self.announce_end()
 
         @self.gui_cor_commands.on_click
+
+        @self.ordered
         def _(event: viser.GuiEvent) -> None:
             self.attempt(correct.command, event.target.value.lower())
             self.draw_correct()
 
         for command, key in zip(COMMANDS, self.gui_keys):
             @key.on_trigger
+            @self.ordered
             def _(_, command=command) -> None:
                 self.attempt(self.session.key_command, command)
                 self.draw_demonstrate()
@@ -188,17 +198,23 @@ class ClientView:
                 self.announce_end()
 
         @self.gui_key_undo.on_trigger
+
+        @self.ordered
         def _(_) -> None:
             self.attempt(self.session.key_undo)
             self.draw_demonstrate()
             self.draw_correct()
 
         @self.gui_demo_undo.on_click
+
+        @self.ordered
         def _(_) -> None:
             self.attempt(demo.undo)
             self.draw_demonstrate()
 
         @self.gui_demo_finish.on_click
+
+        @self.ordered
         def _(_) -> None:
             entry = self.attempt(demo.finish)
             if entry is not None:
@@ -207,21 +223,29 @@ class ClientView:
             self.draw_saved()
 
         @self.gui_demo_discard.on_click
+
+        @self.ordered
         def _(_) -> None:
             self.attempt(demo.discard)
             self.draw_demonstrate()
 
         @self.gui_demo_scenario.on_update
+
+        @self.ordered
         def _(_) -> None:
             self.attempt(demo.set_scenario, self.gui_demo_scenario.value)
             self.draw_demonstrate()
 
         @self.gui_demo_start.on_update
+
+        @self.ordered
         def _(_) -> None:
             self.attempt(demo.set_start_mode, StartMode(self.gui_demo_start.value))
             self.draw_demonstrate()
 
         @self.gui_saved_download.on_click
+
+        @self.ordered
         def _(event: viser.GuiEvent) -> None:
             data = self.attempt(self.state.read, self.gui_saved_pick.value)
             if data is not None:
@@ -229,11 +253,15 @@ class ClientView:
                                                save_immediately=True)
 
         @self.gui_saved_delete.on_click
+
+        @self.ordered
         def _(_) -> None:
             self.attempt(self.state.delete, self.gui_saved_pick.value)
             self.draw_saved()
 
         @self.gui_saved_upload.on_upload
+
+        @self.ordered
         def _(_) -> None:
             upload = self.gui_saved_upload.value
             entry = self.attempt(self.state.upload, upload.name, upload.content)
@@ -243,86 +271,145 @@ class ClientView:
 
         for n, checkbox in zip(range(1, 6), self.gui_train_steps):
             @checkbox.on_update
+            @self.ordered
             def _(_) -> None:
                 self.attempt(self.state.trainer.set_steps, self._checked_steps())
                 self.draw_train()
 
         @self.gui_train_pause.on_update
+
+        @self.ordered
         def _(_) -> None:
             self.state.trainer.set_paused(self.gui_train_pause.value)
             self.draw_train()
 
         @self.gui_train_more.on_click
+
+        @self.ordered
         def _(_) -> None:
             self.state.trainer.train_more(self.gui_train_scenario.value)
             self.draw_train()
 
         @self.gui_train_scenario.on_update
+
+        @self.ordered
         def _(_) -> None:
             self.draw_train()
 
         @self.gui_cmp_replay.on_click
+
+        @self.ordered
         def _(event: viser.GuiEvent) -> None:
             self.attempt(_REPLAY_ACTIONS[event.target.value], compare)
             self.draw_compare()
 
         @self.gui_cmp_speed.on_update
+
+        @self.ordered
         def _(_) -> None:
             compare.speed = float(self.gui_cmp_speed.value)
             correct.speed = float(self.gui_cmp_speed.value)
 
         @self.gui_cmp_left.on_update
+
+        @self.ordered
         def _(_) -> None:
             self.attempt(compare.set_policy, 0, PolicyKey.parse(self.gui_cmp_left.value))
             self.draw_compare()
 
         @self.gui_cmp_right.on_update
+
+        @self.ordered
         def _(_) -> None:
             self.attempt(compare.set_policy, 1, PolicyKey.parse(self.gui_cmp_right.value))
             self.draw_compare()
 
         @self.gui_cmp_scenario.on_update
+
+        @self.ordered
         def _(_) -> None:
             self.attempt(compare.set_scenario, self.gui_cmp_scenario.value)
             self.draw_compare()
 
         @self.gui_cmp_start.on_update
+
+        @self.ordered
         def _(_) -> None:
             self.attempt(compare.set_start_mode, StartMode(self.gui_cmp_start.value))
             self.draw_compare()
 
         @self.gui_cor_drive.on_click
+
+        @self.ordered
         def _(event: viser.GuiEvent) -> None:
             self.attempt(_DRIVE_ACTIONS[event.target.value], correct)
             self.draw_correct()
 
         @self.gui_cor_take.on_click
+
+        @self.ordered
         def _(_) -> None:
             self.attempt(correct.take_over)
             self.draw_correct()
 
         @self.gui_cor_yours.on_click
+
+        @self.ordered
         def _(event: viser.GuiEvent) -> None:
             self.attempt(_YOURS_ACTIONS[event.target.value], correct)
             self.draw_correct()
             self.draw_saved()
 
         @self.gui_cor_model.on_update
+
+        @self.ordered
         def _(_) -> None:
             self.attempt(correct.set_model, PolicyKey.parse(self.gui_cor_model.value))
             self.draw_correct()
 
         @self.gui_cor_scenario.on_update
+
+        @self.ordered
         def _(_) -> None:
             self.attempt(correct.set_scenario, self.gui_cor_scenario.value)
             self.draw_correct()
 
         @self.gui_cor_start.on_update
+
+        @self.ordered
         def _(_) -> None:
             self.attempt(correct.set_start_mode, StartMode(self.gui_cor_start.value))
             self.draw_correct()
 
     # ------------------------------------------------------------------ helpers
+
+    def ordered(self, handler: Callable) -> Callable:
+        """Run ``handler`` on this tab's input thread, in the order the events arrived.
+
+        viser runs plain callbacks in a thread pool, so two quick presses (a click, then a
+        key) could run in either order and record the commands swapped. A coroutine callback
+        runs on viser's event loop in message order: it only queues the event.
+        """
+
+        async def enqueue(event) -> None:
+            self._inbox.put((handler, event))
+
+        return enqueue
+
+    def _work(self) -> None:
+        while True:
+            item = self._inbox.get()
+            if item is None:
+                return
+            handler, event = item
+            try:
+                handler(event)
+            except Exception:  # one failed action must not stop this tab's later ones
+                traceback.print_exc()
+
+    def close(self) -> None:
+        """The tab has gone: stop its input thread once the queued events have run."""
+        self._inbox.put(None)
 
     def attempt(self, action: Callable, *args):
         """Run a Session action; a refused one becomes a notification (nothing changed)."""

@@ -91,6 +91,10 @@ class App:
             self.server.stop()
         if self._ticker is not None:
             self._ticker.join(2)
+        with self._views_lock:
+            views, self.views = list(self.views.values()), {}
+        for view in views:
+            view.close()
 
     @property
     def port(self) -> int:
@@ -134,7 +138,9 @@ class App:
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._views_lock:
-            self.views.pop(client.client_id, None)
+            view = self.views.pop(client.client_id, None)
+        if view is not None:
+            view.close()
 
     def sessions(self) -> list[Session]:
         with self._views_lock:

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from app.gui import HOTKEYS
 from app.screenshots import browser_missing, button, launch, open_page, select, shoot, wait_for
 from app.server import App, AppSettings
 from app.session import CorrectPhase, Play, PolicyKind
@@ -106,6 +107,26 @@ def test_demonstrate_by_clicks_and_keys(app, context):
     page.keyboard.press("i")
     wait_for(lambda: demo.world.tick == 1, 10, "the I key")
     check_png(shoot(page, ARTIFACTS / "demonstrate.png"))
+
+
+def test_quick_keys_keep_their_order(app, context):
+    """Keys pressed quickly are recorded in the order pressed (viser runs plain callbacks in a
+    thread pool, which gives no order; the page queues input events per tab).
+
+    Buttons are not pressed quickly here: viser's page throttles button messages (50 ms) and
+    keeps only the last one of a burst, so machine-speed clicks can be lost on the page side.
+    """
+    page, view = open_page(context, app)
+    demo = view.session.demonstrate
+    expert = Demonstrator("smooth").demonstrate(demo.scenario, start=demo.start, seed=0)
+    commands = list(expert.commands[:40])
+    for command in commands:
+        key = HOTKEYS[command]
+        page.keyboard.press("Space" if key == "space" else key.lower())
+    wait_for(lambda: len(demo.commands) >= len(commands), 20, "every command")
+    assert demo.commands == commands
+    button(page, "Discard").click()
+    wait_for(lambda: demo.world.tick == 0, 10, "the discard")
 
 
 def test_download_upload_delete(app, context, tmp_path):
