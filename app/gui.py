@@ -34,6 +34,8 @@ from app.session import (
     PolicyKind,
     Session,
     StartMode,
+    UploadError,
+    markdown_table,
 )
 from app.trainer import SlotStatus
 from learch.world import COMMANDS
@@ -42,7 +44,8 @@ TABS = ("Demonstrate", "Train", "Compare", "Correct")
 HOTKEYS = {"up": "I", "left": "J", "stop": "space", "right": "L", "down": "K"}
 KEYS_HELP = ("Keys: **I** up, **J** left, **K** down, **L** right, **Space** stop, **U** undo "
              "(they drive Correct while you have taken over, Demonstrate otherwise).")
-PANEL_WIDTH = 1180
+PANEL_WIDTH = 940
+"""Pixels; at 1280 wide, viser's notifications (about 300 px, right of the panel) still fit."""
 CURVES = (
     ("classifier training error", "#1f77b4"),
     ("error with loss", "#d62728"),
@@ -416,7 +419,8 @@ class ClientView:
         try:
             return action(*args)
         except AppError as error:
-            self.notify("Refused", str(error), color="red")
+            title = "Upload refused" if isinstance(error, UploadError) else "Refused"
+            self.notify(title, str(error), color="red")
         except Exception as error:  # a user mistake caught by the library, e.g. a bad start
             from learch.errors import UserError
 
@@ -523,8 +527,8 @@ class ClientView:
             self._data_version = self.state.version
             counts = self.state.counts()
             entries = self.state.entries()
-            lines = ["| scenario | source | count |", "|---|---|---|"]
-            lines += [f"| {s} | {k} | {c} |" for (s, k), c in counts.items()]
+            lines = [markdown_table(["scenario", "source", "count"],
+                                    [(s, k, c) for (s, k), c in counts.items()])]
             if not counts:
                 lines = ["No saved demonstrations yet."]
             if self.state.warnings:
@@ -579,9 +583,9 @@ class ClientView:
             if correct.retrained is not None:
                 r = correct.retrained
                 after = r.after if r.after is not None else "(retraining...)"
-                lines += ["", "| at tick | you | model before | model after |",
-                          "|---|---|---|---|", f"| {r.tick} | {r.human} | {r.before} | {after} |"]
-            self.gui_cor_status.content = "\n\n".join(lines[:2]) + "\n".join(lines[2:])
+                lines.append(markdown_table(["at tick", "you", "model before", "model after"],
+                                            [(r.tick, r.human, r.before, after)]))
+            self.gui_cor_status.content = "\n\n".join(lines)
 
     # ------------------------------------------------------------------ ticker
 
@@ -638,17 +642,15 @@ def _curves(status: SlotStatus) -> tuple[np.ndarray, ...]:
 
 def _train_status(scenario: str, statuses: list[SlotStatus], paused: bool) -> str:
     head = f"**Models of {scenario}**" + (" — training paused" if paused else "")
-    rows = ["| N | iterations | instances | s / iteration | demos | waiting | state |",
-            "|---|---|---|---|---|---|---|"]
+    rows = []
     for s in statuses:
         per = f"{s.seconds_per_iteration:.2f}" if s.seconds_per_iteration is not None else "-"
         state = s.error or ("training" if s.busy else ("queued" if s.budget or s.pending
                                                        else "idle"))
-        last = s.history[-1] if s.history else {}
-        rows.append(f"| {s.n} | {s.iterations} | {s.instances} | {per} | {s.demonstrations} | "
-                    f"{s.pending} | {state} |")
-        del last
-    return "\n".join([head, "", *rows])
+        rows.append((s.n, s.iterations, s.instances, per, s.demonstrations, s.pending, state))
+    table = markdown_table(["N", "iterations", "instances", "s / iteration", "demos",
+                            "waiting", "state"], rows)
+    return "\n".join([head, "", table])
 
 
 REPLAY_PAUSED = ("Play", "Step", "Reset")

@@ -3,7 +3,8 @@
 A pure function of the world: the same world always gives the same pixels, and nothing here
 knows of viser, so it is unit-tested by reading pixel colours at known cells. What is drawn:
 
-* a header band: the title, the scenario, the tick (``tick t/horizon``), the active waypoint,
+* a header band: the title, the scenario, the tick (``tick t/horizon``), the waypoints
+  reached and the active one (``reached 4/6 waypoints, next 5``),
   the collision count, and ``COLLISION`` / ``DONE`` / ``TIME UP`` flags;
 * the grid: free cells, static obstacles, grid lines;
 * waypoints numbered in order: reached ones grey, the active one gold, later ones green;
@@ -28,6 +29,8 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from learch.world import DELTAS, Position, World
+
+from app.session import waypoints_text
 
 BACKGROUND = (255, 255, 255)
 FREE = (246, 246, 242)
@@ -171,8 +174,7 @@ def _draw_header(draw: ImageDraw.ImageDraw, world: World, layout: Layout, title:
     font = _font(13)
     first = f"{title}  ·  {scenario.name}" if title else scenario.name
     draw.text((8, 4), first, fill=HEADER_TEXT, font=font)
-    n = len(scenario.waypoints)
-    waypoint = f"waypoint {min(world.waypoint_index + 1, n)}/{n}"
+    waypoint = waypoints_text(world.waypoint_index, len(scenario.waypoints))
     second = f"tick {world.tick}/{scenario.horizon}   {waypoint}   collisions {world.collisions}"
     if note:
         second += f"   {note}"

@@ -28,7 +28,7 @@ import re
 import threading
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable, Sequence
+from typing import TYPE_CHECKING, Callable, Iterable, Sequence
 
 from learch import demos as demos_io
 from learch.demos import Demonstration, now_iso
@@ -252,7 +252,11 @@ class AppState:
     @_locked
     def read(self, name: str) -> bytes:
         """The bytes of a saved demonstration file, for download."""
-        return (self.demos_dir / self._entry(name).name).read_bytes()
+        path = self.demos_dir / self._entry(name).name
+        try:
+            return path.read_bytes()
+        except OSError as error:
+            raise AppError(f"{path}: cannot be read ({error.strerror or error})") from None
 
     def _entry(self, name: str) -> DemoEntry:
         if name not in self._entries:
@@ -298,6 +302,26 @@ class AppState:
         if key.kind is PolicyKind.BASELINE:
             return self.trainer.baseline(scenario)
         return self.trainer.snapshot(scenario, key.n)
+
+
+# --------------------------------------------------------------------------------------------
+# Text shown on the page
+
+
+def markdown_table(header: Sequence[object], rows: Iterable[Sequence[object]]) -> str:
+    """A Markdown table with every column left-aligned, its headers included (without
+    alignment markers the page centres headers over left-aligned values)."""
+    lines = ["| " + " | ".join(str(h) for h in header) + " |", "|" + ":---|" * len(header)]
+    lines += ["| " + " | ".join(str(v) for v in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def waypoints_text(reached: int, total: int) -> str:
+    """``reached 4/6 waypoints, next 5``: how many are reached, and which one is active (the
+    world header and the figures use the same words, so they cannot seem to disagree)."""
+    if reached >= total:
+        return f"reached {total}/{total} waypoints"
+    return f"reached {reached}/{total} waypoints, next {reached + 1}"
 
 
 # --------------------------------------------------------------------------------------------
@@ -620,22 +644,38 @@ class CompareEpisode(Paced):
     @_locked
     def summary(self) -> str:
         """Markdown: the figures of both sides (an end-of-episode summary once both are over)."""
-        head = "| | " + " | ".join(s.key.label for s in self.sides) + " |"
-        rows = [head, "|---|" + "---|" * len(self.sides)]
         figs = [s.figures() for s in self.sides]
         table = [
             ("outcome", [f.outcome for f in figs]),
             ("tick", [str(f.tick) for f in figs]),
-            ("waypoints", [f"{f.waypoints}/{f.n_waypoints}" for f in figs]),
+            ("waypoints reached", [f"{f.waypoints}/{f.n_waypoints}" for f in figs]),
             ("collisions", [str(f.collisions) for f in figs]),
             ("direction changes", [str(f.direction_changes) for f in figs]),
             ("stuck", ["yes" if f.stuck else "no" for f in figs]),
         ]
-        rows += [f"| {name} | " + " | ".join(values) + " |" for name, values in table]
+        rows = markdown_table(["", *(s.key.label for s in self.sides)],
+                              [[name, *values] for name, values in table])
         title = "**End of episode**" if self.over else "**Live figures**"
         notes = [s.error or f"{s.key.label}: no model trained yet" for s in self.sides
                  if s.error or s.policy is None]
-        return "\n".join([title, "", *rows, *(["", *notes] if notes else [])])
+        if self.over:
+            notes = [_verdict(s.key.label, f) for s, f in zip(self.sides, figs)
+                     if not (s.error or s.policy is None)] + notes
+        return "\n".join([title, "", rows, *(["", *notes] if notes else [])])
+
+
+def _verdict(label: str, f: Figures) -> str:
+    """One line of the end-of-episode summary."""
+    if f.done:
+        text = f"reached the last waypoint at tick {f.tick}"
+    elif f.timed_out:
+        text = f"ran out of time at tick {f.tick} after reaching {f.waypoints}/{f.n_waypoints}"
+    else:
+        text = f"stopped at tick {f.tick} after reaching {f.waypoints}/{f.n_waypoints}"
+    extra = [f"{f.collisions} collision(s)", f"{f.direction_changes} direction change(s)"]
+    if f.stuck:
+        extra.append(f"stuck ({f.longest_stall} ticks without progress)")
+    return f"- **{label}** {text}; " + ", ".join(extra) + "."
 
 
 # --------------------------------------------------------------------------------------------
@@ -856,11 +896,15 @@ class CorrectEpisode(Paced):
         world = self.worlds[self.takeover]
         after = policy.act(world)
         self.retrained = dataclasses.replace(self.retrained, after=after)
-        changed = "changed" if after != self.retrained.before else "did not change"
-        self.message = (f"Retrained: at tick {self.takeover} the model chose "
-                        f"{self.retrained.before} before, {after} now (you chose "
-                        f"{self.retrained.human}); its command {changed}. Play to watch it "
-                        f"drive on from there.")
+        if after != self.retrained.before:
+            outcome = "its command changed"
+        else:
+            outcome = ("its command did not change within the retraining budget; Take over "
+                       "again to repeat the correction")
+        self.message = (f"At tick {self.takeover} the model chose {self.retrained.before} "
+                        f"before retraining and chooses {after} now (you chose "
+                        f"{self.retrained.human}): {outcome}. Play to watch it drive on "
+                        f"from there.")
         # Back to the take-over tick: the retrained model drives from the same world.
         del self.worlds[self.takeover + 1:]
         del self.commands[self.takeover:]

@@ -221,8 +221,31 @@ def test_correct_tab(app, context):
     assert demo.instances_from == 2 and demo.commands[2] == other and len(demo.commands) >= 5
     wait_for(lambda: correct.phase is CorrectPhase.RETRAINED, MODELS_TIMEOUT, "retraining")
     assert correct.retrained.after is not None
-    page.get_by_text("Retrained:").first.wait_for(timeout=10_000)
+    page.get_by_text("before retraining").first.wait_for(timeout=10_000)
     check_png(shoot(page, ARTIFACTS / "correct.png"))
+
+
+def test_readable_at_1280x800(app, browser):
+    """Regressions: notifications were cut off at the right edge (the panel was too wide),
+    and table headers were centred over left-aligned values."""
+    context = browser.new_context(viewport={"width": 1280, "height": 800})
+    try:
+        page, view = open_page(context, app)
+        button(page, "Left").click()  # the start (1, 1) is next to the left wall
+        note = page.locator(".mantine-Notifications-notification").filter(
+            has_text="Left is refused")
+        note.wait_for(timeout=10_000)
+        box = note.bounding_box()
+        assert box["x"] >= 0 and box["x"] + box["width"] <= 1280
+        page.get_by_role("tab", name="Train").click()
+        table = page.locator("table").filter(has_text="s / iteration")
+        table.wait_for(timeout=10_000)
+        aligns = table.evaluate("""t => [...t.querySelectorAll('tr')].map(
+            r => [...r.children].map(c => getComputedStyle(c).textAlign))""")
+        assert len(aligns) >= 2 and all(row == aligns[0] for row in aligns)
+        check_png(shoot(page, ARTIFACTS / "train-1280.png"))
+    finally:
+        context.close()
 
 
 def test_two_tabs_have_their_own_episodes(app, context):

@@ -24,8 +24,11 @@ from app.session import (
     Session,
     StartMode,
     UploadError,
+    AppError,
     figures,
     learch_key,
+    markdown_table,
+    waypoints_text,
 )
 from app.trainer import Trainer, TrainSettings
 from learch import demos as demos_io
@@ -394,6 +397,56 @@ def test_compare_play_is_paced_and_stops_at_the_end(state):
         compare.advance(now)
     assert compare.over and all(s.worlds[-1].done for s in compare.sides)
     assert compare.summary().startswith("**End of episode**")
+
+
+def _table_rows(markdown: str) -> list[list[str]]:
+    return [[cell.strip() for cell in line.strip().strip("|").split("|")]
+            for line in markdown.splitlines() if line.startswith("|")]
+
+
+def test_markdown_tables_align_headers_with_values():
+    """Regression: tables without alignment markers put centred headers over left-aligned
+    values (the Correct tab's "at tick / you / model before / model after")."""
+    rows = _table_rows(markdown_table(["at tick", "you", "model before"], [(3, "up", "right")]))
+    assert rows[1] == [":---"] * 3
+    assert [len(r) for r in rows] == [3, 3, 3] and rows[2] == ["3", "up", "right"]
+
+
+def test_summary_table_is_aligned_and_ends_with_a_verdict(state):
+    demonstrator = PolicyKey(PolicyKind.DEMONSTRATOR)
+    compare = CompareEpisode(state, SCENARIO, left=demonstrator, right=demonstrator)
+    rows = _table_rows(compare.summary())
+    assert rows[1] == [":---"] * 3 and all(len(r) == 3 for r in rows)
+    assert "reached the last waypoint" not in compare.summary()
+    while not compare.over:
+        compare.step()
+    ticks = compare.sides[0].worlds[-1].tick
+    assert compare.summary().count(f"reached the last waypoint at tick {ticks}") == 2
+
+
+def test_header_and_figures_use_the_same_waypoint_words(state):
+    """Regression: the world header said "waypoint 5/6" (the active one) while the figures
+    said "waypoints 4/6" (the reached ones)."""
+    scenario = state.scenario("complex")
+    n = len(scenario.waypoints)
+    demo = Demonstrator().demonstrate(scenario)
+    worlds = demo.worlds()
+    first = next(i for i, w in enumerate(worlds) if w.waypoint_index == 1)
+    fig = figures(worlds[: first + 1], demo.commands[:first])
+    assert waypoints_text(fig.waypoints, fig.n_waypoints) == f"reached 1/{n} waypoints, next 2"
+    compare = CompareEpisode(state, "complex")
+    compare.sides[0].worlds = worlds[: first + 1]
+    compare.sides[0].commands = list(demo.commands[:first])
+    row = next(r for r in _table_rows(compare.summary()) if r[0] == "waypoints reached")
+    assert row[1] == f"1/{n}"
+    assert waypoints_text(n, n) == f"reached {n}/{n} waypoints"
+
+
+def test_download_of_a_vanished_file_is_refused(state):
+    entry = state.save(Demonstrator().demonstrate(state.scenario(SCENARIO)))
+    (state.demos_dir / entry.name).unlink()
+    with pytest.raises(AppError, match="cannot be read"):
+        state.read(entry.name)
 
 
 def test_compare_side_without_a_model(state):
