@@ -30,7 +30,6 @@ from PIL import Image, ImageDraw, ImageFont
 
 from learch.world import DELTAS, Position, World
 
-from app.session import waypoints_text
 
 BACKGROUND = (255, 255, 255)
 FREE = (246, 246, 242)
@@ -54,6 +53,14 @@ WINDOW_RADIUS = 2
 """The perception window is (2r + 1) x (2r + 1) = 5x5 cells centred on the robot."""
 MIN_WIDTH = 300
 """Narrow worlds (the 3x8 corridor) are centred on a canvas this wide, to fit the header."""
+
+
+def waypoints_text(reached: int, total: int) -> str:
+    """``reached 4/6 waypoints, next 5``: how many are reached, and which one is active (the
+    world header and the figures use the same words, so they cannot seem to disagree)."""
+    if reached >= total:
+        return f"reached {total}/{total} waypoints"
+    return f"reached {reached}/{total} waypoints, next {reached + 1}"
 
 
 @dataclasses.dataclass(frozen=True)

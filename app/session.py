@@ -28,12 +28,12 @@ import re
 import threading
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable, Iterable, Sequence
+from typing import TYPE_CHECKING, Iterable, Sequence
 
 from learch import demos as demos_io
 from learch.demos import Demonstration, now_iso
 from learch.errors import UserError
-from learch.evaluation import count_direction_changes, geodesic_distances, DEFAULT_STUCK_TICKS
+from learch.evaluation import DEFAULT_STUCK_TICKS, count_direction_changes, longest_stall
 from learch.scenario import Scenario, bundled_names, load_scenario
 from learch.world import COMMANDS, Position, World, initial_world, step, valid_commands
 
@@ -316,14 +316,6 @@ def markdown_table(header: Sequence[object], rows: Iterable[Sequence[object]]) -
     return "\n".join(lines)
 
 
-def waypoints_text(reached: int, total: int) -> str:
-    """``reached 4/6 waypoints, next 5``: how many are reached, and which one is active (the
-    world header and the figures use the same words, so they cannot seem to disagree)."""
-    if reached >= total:
-        return f"reached {total}/{total} waypoints"
-    return f"reached {reached}/{total} waypoints, next {reached + 1}"
-
-
 # --------------------------------------------------------------------------------------------
 # Live figures of an episode
 
@@ -351,30 +343,11 @@ class Figures:
         return "running"
 
 
-@functools.lru_cache(maxsize=64)
-def _distances(scenario: Scenario, index: int):
-    return geodesic_distances(scenario, scenario.waypoints[index])
-
-
 def figures(worlds: Sequence[World], commands: Sequence[str],
             stuck_ticks: int = DEFAULT_STUCK_TICKS) -> Figures:
     """Figures of an episode so far, with ``stuck`` as in :func:`learch.evaluation.rollout_policy`."""
     scenario = worlds[0].scenario
-
-    def distance(w: World) -> float:
-        if w.done:
-            return 0.0
-        return float(_distances(scenario, w.waypoint_index)[w.robot[1], w.robot[0]])
-
-    best = distance(worlds[0])
-    stall = longest = 0
-    for before, after in zip(worlds, worlds[1:]):
-        if after.waypoint_index > before.waypoint_index or distance(after) < best:
-            best = distance(after)
-            stall = 0
-        else:
-            stall += 1
-            longest = max(longest, stall)
+    longest = longest_stall(worlds)
     last = worlds[-1]
     return Figures(
         tick=last.tick,

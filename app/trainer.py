@@ -22,13 +22,11 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
-import os
-import tempfile
 import threading
-import time
 from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
+from learch.fileio import write_atomic
 from learch.demos import Demonstration
 
 DEFAULT_STEPS = (1, 5)
@@ -72,15 +70,7 @@ def _plain(value):
 
 
 def _write_json(path: Path, data) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            json.dump(data, handle)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_atomic(path, json.dumps(data))
 
 
 @dataclasses.dataclass(frozen=True)

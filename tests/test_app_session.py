@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from app.render import waypoints_text
 from app.session import (
     AppState,
     CompareEpisode,
@@ -28,7 +29,6 @@ from app.session import (
     figures,
     learch_key,
     markdown_table,
-    waypoints_text,
 )
 from app.trainer import Trainer, TrainSettings
 from learch import demos as demos_io
@@ -591,3 +591,24 @@ def test_snapshot_is_a_copy(trained):
     wait_until(trainer.idle)
     second = trainer.snapshot(SCENARIO, 1)
     assert second is not first and first.iterations < second.iterations
+
+
+def test_live_figures_match_the_evaluation_of_the_same_episode():
+    """The Compare tab's figures and `learch-nav eval` use one definition of each metric."""
+    from learch.evaluation import rollout_policy
+    from learch.scenario import load_scenario
+
+    from app.session import figures
+
+    class Zigzag:
+        def act(self, world):
+            valid = valid_commands(world)
+            return valid[world.tick % len(valid)]
+
+    episode = rollout_policy(Zigzag(), load_scenario("trap"), max_ticks=30)
+    worlds = episode.worlds()
+    live = figures(worlds, episode.commands)
+    assert (live.tick, live.collisions, live.direction_changes, live.longest_stall, live.stuck) == (
+        episode.ticks, episode.collisions, episode.direction_changes, episode.longest_stall,
+        episode.stuck,
+    )
