@@ -216,7 +216,7 @@ def _parse(raw: bytes, where: str) -> Any:
         last_line = text.count("\n") + (0 if ends_cleanly else 1)
         at = f" at line {line}" if line is not None else ""
         if not ends_cleanly and line is not None and line >= last_line:
-            raise _fail(where, None, f"file is truncated (not valid YAML{at})") from None
+            raise _fail(where, None, f"file is truncated or not valid YAML{at}") from None
         problem = getattr(error, "problem", None) or "invalid syntax"
         raise _fail(where, None, f"not valid YAML or JSON{at}: {problem}") from None
 
