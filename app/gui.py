@@ -38,6 +38,7 @@ from app.session import (
     markdown_table,
 )
 from app.trainer import SlotStatus
+from learch.errors import UserError
 from learch.world import COMMANDS
 
 TABS = ("Demonstrate", "Train", "Compare", "Correct")
@@ -421,11 +422,7 @@ class ClientView:
         except AppError as error:
             title = "Upload refused" if isinstance(error, UploadError) else "Refused"
             self.notify(title, str(error), color="red")
-        except Exception as error:  # a user mistake caught by the library, e.g. a bad start
-            from learch.errors import UserError
-
-            if not isinstance(error, UserError):
-                raise
+        except UserError as error:  # a user mistake caught by the library, e.g. a bad start
             self.notify("Refused", str(error), color="red")
         return None
 
