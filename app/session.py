@@ -518,11 +518,23 @@ class Side:
 
 
 class Paced:
-    """Play/pause and a speed in ticks per second, paced on the server (``advance(now)``)."""
+    """A replayed episode: play/pause and a speed in ticks per second, paced on the server
+    (``advance(now)``), on a scenario and start the user picks. Subclasses hold ``state``,
+    ``scenario``, ``start_mode`` and ``_lock``, and define ``reset(new_start=False)``."""
 
     play: Play
     speed: float
     _last: float
+
+    @_locked
+    def set_scenario(self, name: str) -> None:
+        self.scenario = self.state.scenario(name)
+        self.reset(new_start=True)
+
+    @_locked
+    def set_start_mode(self, mode: StartMode) -> None:
+        self.start_mode = mode
+        self.reset(new_start=True)
 
     def _pace_init(self) -> None:
         self.play = Play.PAUSED
@@ -561,16 +573,6 @@ class CompareEpisode(Paced):
             Side(key, self.state.policy(self.scenario.name, key), [world]) for key in self.keys
         ]
         self.play = Play.PAUSED
-
-    @_locked
-    def set_scenario(self, name: str) -> None:
-        self.scenario = self.state.scenario(name)
-        self.reset(new_start=True)
-
-    @_locked
-    def set_start_mode(self, mode: StartMode) -> None:
-        self.start_mode = mode
-        self.reset(new_start=True)
 
     @_locked
     def set_policy(self, index: int, key: PolicyKey) -> None:
@@ -710,16 +712,6 @@ class CorrectEpisode(Paced):
         self.retrained = None
         self.ticket = None
         self.message = "" if self.policy is not None else f"{self.key.label}: no model yet"
-
-    @_locked
-    def set_scenario(self, name: str) -> None:
-        self.scenario = self.state.scenario(name)
-        self.reset(new_start=True)
-
-    @_locked
-    def set_start_mode(self, mode: StartMode) -> None:
-        self.start_mode = mode
-        self.reset(new_start=True)
 
     @_locked
     def set_model(self, key: PolicyKey) -> None:
