@@ -22,7 +22,7 @@ import numpy as np
 import viser
 import viser.uplot
 
-from app import render
+from learch.render import image as render
 from app.session import (
     AppError,
     CompareEpisode,
@@ -38,8 +38,8 @@ from app.session import (
     markdown_table,
 )
 from app.trainer import SlotStatus
-from learch.errors import UserError
-from learch.world import COMMANDS
+from learch.core.errors import UserError
+from learch.core.world import COMMANDS
 
 TABS = ("Demonstrate", "Train", "Compare", "Correct")
 HOTKEYS = {"up": "I", "left": "J", "stop": "space", "right": "L", "down": "K"}

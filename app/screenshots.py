@@ -132,7 +132,7 @@ def take(out: Path, timeout: float = 180.0) -> list[Path]:
             wait_for(lambda: len(correct.commands) == 4, 10, "four model ticks")
             button(page, "Take over").click()
             wait_for(lambda: correct.phase is CorrectPhase.TAKEN_OVER, 10, "take-over")
-            from learch.world import valid_commands
+            from learch.core.world import valid_commands
 
             other = next(c for c in valid_commands(correct.world) if c != correct.before)
             button(page, other.capitalize()).click()

@@ -21,8 +21,8 @@ import viser
 from app.gui import ClientView
 from app.session import DEFAULT_SCENARIO, AppState, Session
 from app.trainer import TrainSettings, Trainer
-from learch.errors import UserError
-from learch.scenario import bundled_names
+from learch.core.errors import UserError
+from learch.core.scenario import bundled_names
 
 LOCALHOST = "127.0.0.1"
 TICK_SECONDS = 0.04
@@ -111,7 +111,7 @@ class App:
         name = self.settings.scenario
         if self.state.entries(name) or self.settings.expert_demos <= 0:
             return 0
-        from learch.demonstrator import Demonstrator
+        from learch.expert.demonstrator import Demonstrator
 
         scenario = self.state.scenario(name)
         demonstrator = Demonstrator(style=self.settings.expert_style)

@@ -8,12 +8,12 @@
   own lock: viser runs callbacks in a thread pool, and a replay ticker also steps them.
 
 User mistakes (an invalid command, a bad upload) raise :class:`AppError` subclasses (a
-:class:`learch.errors.UserError`) whose one-line message the page shows as a notification;
+:class:`learch.core.errors.UserError`) whose one-line message the page shows as a notification;
 a refused action changes nothing.
 
 Data folder layout (everything the app writes lives under it)::
 
-    <data>/demonstrations/   one file per demonstration (learch.demos)
+    <data>/demonstrations/   one file per demonstration (learch.demos.files)
     <data>/models/<scenario>/  learch-n<N>.json + its .state.json, baseline.json
 """
 
@@ -30,12 +30,12 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Iterable, Sequence
 
-from learch import demos as demos_io
-from learch.demos import Demonstration, now_iso
-from learch.errors import UserError
-from learch.evaluation import DEFAULT_STUCK_TICKS, count_direction_changes, longest_stall
-from learch.scenario import Scenario, bundled_names, load_scenario
-from learch.world import COMMANDS, Position, World, initial_world, step, valid_commands
+from learch.demos import files as demos_io
+from learch.demos.files import Demonstration, now_iso
+from learch.core.errors import UserError
+from learch.evaluation.episodes import DEFAULT_STUCK_TICKS, count_direction_changes, longest_stall
+from learch.core.scenario import Scenario, bundled_names, load_scenario
+from learch.core.world import COMMANDS, Position, World, initial_world, step, valid_commands
 
 if TYPE_CHECKING:  # pragma: no cover
     from app.trainer import Goal, Trainer
@@ -227,7 +227,7 @@ class AppState:
 
     @_locked
     def save(self, demo: Demonstration, goal: "Goal | None" = None) -> DemoEntry:
-        """Save a demonstration (atomically, by :mod:`learch.demos`); it joins training.
+        """Save a demonstration (atomically, by :mod:`learch.demos.files`); it joins training.
 
         ``goal``: for a correction, what the corrected model should do (see the trainer).
         """
@@ -294,7 +294,7 @@ class AppState:
         """A policy to drive with (a snapshot: training goes on meanwhile), or ``None`` if
         that model has not been trained yet."""
         if key.kind is PolicyKind.DEMONSTRATOR:
-            from learch.demonstrator import Demonstrator
+            from learch.expert.demonstrator import Demonstrator
 
             return Demonstrator()
         if self.trainer is None:
@@ -322,7 +322,7 @@ def markdown_table(header: Sequence[object], rows: Iterable[Sequence[object]]) -
 
 @dataclasses.dataclass(frozen=True)
 class Figures:
-    """Per-side figures shown live (DESIGN §5's definitions, from learch.evaluation)."""
+    """Per-side figures shown live (DESIGN §5's definitions, from learch.evaluation.episodes)."""
 
     tick: int
     waypoints: int
@@ -345,7 +345,7 @@ class Figures:
 
 def figures(worlds: Sequence[World], commands: Sequence[str],
             stuck_ticks: int = DEFAULT_STUCK_TICKS) -> Figures:
-    """Figures of an episode so far, with ``stuck`` as in :func:`learch.evaluation.rollout_policy`."""
+    """Figures of an episode so far, with ``stuck`` as in :func:`learch.evaluation.episodes.rollout_policy`."""
     scenario = worlds[0].scenario
     longest = longest_stall(worlds)
     last = worlds[-1]

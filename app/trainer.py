@@ -26,8 +26,8 @@ import threading
 from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
-from learch.fileio import write_atomic
-from learch.demos import Demonstration
+from learch.core.fileio import write_atomic
+from learch.demos.files import Demonstration
 
 DEFAULT_STEPS = (1, 5)
 
@@ -49,7 +49,7 @@ class TrainSettings:
     """After a correction made on a model, that model trains in batches until it takes the
     corrected command at the take-over tick, or this many iterations have passed."""
     learner_options: dict = dataclasses.field(default_factory=dict)
-    """Extra keyword arguments of :class:`learch.learner.Learch` (e.g. ``n_stumps``)."""
+    """Extra keyword arguments of :class:`learch.learn.learner.Learch` (e.g. ``n_stumps``)."""
 
 
 HISTORY_FIELDS = ("classifier_error", "error_with_loss", "error_without_loss", "refined",
@@ -138,20 +138,20 @@ def _acts(model, world) -> str | None:
 
 
 def _default_make_learner(n: int, settings: TrainSettings):
-    from learch.learner import Learch
+    from learch.learn.learner import Learch
 
     options = dict(settings.learner_options)
     return Learch(n_steps=n, n_iter=settings.batch, **options)
 
 
 def _default_load_learner(path: Path):
-    from learch.learner import Learch
+    from learch.learn.learner import Learch
 
     return Learch.load(path)
 
 
 def _default_make_baseline():
-    from learch.baseline import BehaviourCloning
+    from learch.learn.baseline import BehaviourCloning
 
     return BehaviourCloning()
 

@@ -1,6 +1,6 @@
 """Run the learch-nav benchmark: ``python benchmarks/run_bench.py [--json] [--quick]``.
 
-The code lives in :mod:`learch.bench` so that ``learch-nav bench`` works from a plain install;
+The code lives in :mod:`learch.repro.bench` so that ``learch-nav bench`` works from a plain install;
 this script is the same as that command.
 """
 

@@ -8,7 +8,7 @@ import sys
 
 from learch import __version__
 from learch.commands import MODULES
-from learch.errors import UserError
+from learch.core.errors import UserError
 
 
 class _Parser(argparse.ArgumentParser):

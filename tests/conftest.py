@@ -6,7 +6,7 @@ import textwrap
 
 import pytest
 
-from learch.scenario import Scenario, parse_scenario
+from learch.core.scenario import Scenario, parse_scenario
 
 
 def make_scenario(text: str, source: str = "test.yaml") -> Scenario:

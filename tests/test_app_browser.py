@@ -18,9 +18,9 @@ from app.screenshots import browser_missing, button, launch, open_page, select, 
 from app.server import App, AppSettings
 from app.session import CorrectPhase, Play, PolicyKind
 from app.trainer import TrainSettings
-from learch import demos as demos_io
-from learch.demonstrator import Demonstrator
-from learch.world import valid_commands
+from learch.demos import files as demos_io
+from learch.expert.demonstrator import Demonstrator
+from learch.core.world import valid_commands
 
 pytestmark = pytest.mark.browser
 

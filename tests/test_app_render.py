@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from app import render
-from learch.scenario import parse_scenario
-from learch.world import initial_world, step
+from learch.render import image as render
+from learch.core.scenario import parse_scenario
+from learch.core.world import initial_world, step
 
 SCENARIO = """
 name: render-test

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from app.render import waypoints_text
+from learch.render.image import waypoints_text
 from app.session import (
     AppState,
     CompareEpisode,
@@ -31,9 +31,9 @@ from app.session import (
     markdown_table,
 )
 from app.trainer import Trainer, TrainSettings
-from learch import demos as demos_io
-from learch.demonstrator import Demonstrator
-from learch.world import initial_world, valid_commands
+from learch.demos import files as demos_io
+from learch.expert.demonstrator import Demonstrator
+from learch.core.world import initial_world, valid_commands
 
 SCENARIO = "simple-dynamic"  # 3x8, no 'down', horizon 30
 
@@ -356,7 +356,7 @@ def test_figures_of_an_expert_episode(state):
 
 
 def _stops(scenario, k):
-    from learch.world import rollout
+    from learch.core.world import rollout
 
     commands = ["stop"] * k
     return rollout(initial_world(scenario), commands), commands
@@ -595,8 +595,8 @@ def test_snapshot_is_a_copy(trained):
 
 def test_live_figures_match_the_evaluation_of_the_same_episode():
     """The Compare tab's figures and `learch-nav eval` use one definition of each metric."""
-    from learch.evaluation import rollout_policy
-    from learch.scenario import load_scenario
+    from learch.evaluation.episodes import rollout_policy
+    from learch.core.scenario import load_scenario
 
     from app.session import figures
 

@@ -7,12 +7,12 @@ import json
 import numpy as np
 import pytest
 
-from learch.baseline import BaselineError, BehaviourCloning
-from learch.demos import Demonstration
-from learch.errors import UserError
-from learch.evaluation import evaluate, first_command_agreement, rollout_policy
-from learch.scenario import parse_scenario
-from learch.world import COMMANDS, valid_commands
+from learch.learn.baseline import BaselineError, BehaviourCloning
+from learch.demos.files import Demonstration
+from learch.core.errors import UserError
+from learch.evaluation.episodes import evaluate, first_command_agreement, rollout_policy
+from learch.core.scenario import parse_scenario
+from learch.core.world import COMMANDS, valid_commands
 
 ROOM = """
 name: room

@@ -7,10 +7,10 @@ import math
 
 import pytest
 
-from learch.bench import instance_count, training_set
+from learch.repro.bench import instance_count, training_set
 from learch.cli import main
-from learch.demonstrator import Demonstrator
-from learch.scenario import load_scenario
+from learch.expert.demonstrator import Demonstrator
+from learch.core.scenario import load_scenario
 
 
 @pytest.fixture(scope="module")
@@ -65,7 +65,7 @@ def test_training_set_has_exactly_the_instances_asked_for(n_steps):
 
 
 def test_table_reports_every_target(capsys):
-    from learch.bench import format_table
+    from learch.repro.bench import format_table
 
     result = {
         "scenario": "complex", "quick": False, "seconds": 1.0, "machine": {"cpus": 2},

@@ -8,9 +8,9 @@ import sys
 import pytest
 
 from learch.cli import main
-from learch.render_ascii import AGENT_GLYPHS, world_to_ascii
-from learch.scenario import bundled_names, load_scenario
-from learch.world import initial_world, rollout
+from learch.render.ascii import AGENT_GLYPHS, world_to_ascii
+from learch.core.scenario import bundled_names, load_scenario
+from learch.core.world import initial_world, rollout
 
 BAD_FILES = {
     "unknown key": "map: |\n  ..\nrobot: [0, 0]\nwaypoints: [[1, 0]]\nspeed: 3\n",

@@ -7,7 +7,7 @@ import re
 import pytest
 
 from learch.cli import main
-from learch.demos import load_demonstration, load_folder
+from learch.demos.files import load_demonstration, load_folder
 
 
 def run(argv, capsys):

@@ -7,9 +7,9 @@ import json
 import pytest
 
 from learch.cli import main
-from learch.demonstrator import Demonstrator
-from learch.demos import save_demonstration
-from learch.scenario import load_scenario
+from learch.expert.demonstrator import Demonstrator
+from learch.demos.files import save_demonstration
+from learch.core.scenario import load_scenario
 
 SCENARIO = "smooth-turn"
 RESULT_KEYS = {"model", "n_steps", "scenario", "episodes", "success_rate", "collisions",

@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import pytest
 
-from learch.demonstrator import (
+from learch.expert.demonstrator import (
     STYLES,
     Demonstrator,
     DemonstratorError,
     _search_worlds,
     _NONE,
 )
-from learch.scenario import bundled_names, load_scenario
-from learch.world import initial_world, rollout, step, valid_commands
+from learch.core.scenario import bundled_names, load_scenario
+from learch.core.world import initial_world, rollout, step, valid_commands
 
 SCENARIOS = {name: load_scenario(name) for name in bundled_names()}
 _DEMONSTRATORS: dict[str, Demonstrator] = {}

@@ -10,12 +10,12 @@ from pathlib import Path
 
 import pytest
 
-import learch.fileio as fileio
+import learch.core.fileio as fileio
 import yaml
 
-from learch import demos as demos_module
-from learch.demonstrator import Demonstrator
-from learch.demos import (
+from learch.demos import files as demos_module
+from learch.expert.demonstrator import Demonstrator
+from learch.demos.files import (
     Demonstration,
     DemonstrationError,
     demonstration_from_dict,
@@ -26,8 +26,8 @@ from learch.demos import (
     loads,
     save_demonstration,
 )
-from learch.errors import UserError
-from learch.scenario import load_scenario
+from learch.core.errors import UserError
+from learch.core.scenario import load_scenario
 
 CREATED = "2024-05-06T07:08:09+00:00"
 

@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from learch.demos import Demonstration
-from learch.evaluation import (
+from learch.demos.files import Demonstration
+from learch.evaluation.episodes import (
     Episode,
     PolicyError,
     count_direction_changes,
@@ -18,8 +18,8 @@ from learch.evaluation import (
     longest_stall,
     rollout_policy,
 )
-from learch.scenario import parse_scenario
-from learch.world import valid_commands
+from learch.core.scenario import parse_scenario
+from learch.core.world import valid_commands
 
 OPEN_ROOM = """
 name: room
@@ -304,8 +304,8 @@ def test_episode_to_dict_is_json_ready(room):
 
 
 def test_summary_prints_its_figures_on_one_line():
-    from learch.scenario import load_scenario
-    from learch.evaluation import evaluate
+    from learch.core.scenario import load_scenario
+    from learch.evaluation.episodes import evaluate
 
     class Stop:
         def act(self, world):

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from learch.features import (
+from learch.learn.features import (
     FEATURE_SETS,
     NO_COMMAND,
     Featurizer,
@@ -16,8 +16,8 @@ from learch.features import (
     phi,
     step_dim,
 )
-from learch.scenario import load_scenario
-from learch.world import COMMANDS, Agent, World, initial_world, step, valid_commands
+from learch.core.scenario import load_scenario
+from learch.core.world import COMMANDS, Agent, World, initial_world, step, valid_commands
 
 
 def block(features: np.ndarray, names: list[str], prefix: str) -> list[float]:

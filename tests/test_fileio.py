@@ -5,7 +5,7 @@ import stat
 
 import pytest
 
-import learch.fileio as fileio
+import learch.core.fileio as fileio
 
 
 def test_write_atomic_writes_text_and_bytes(tmp_path):

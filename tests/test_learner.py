@@ -10,10 +10,10 @@ import pytest
 from sklearn.ensemble import AdaBoostClassifier
 from sklearn.tree import DecisionTreeClassifier
 
-from learch.demonstrator import Demonstrator
-from learch.demos import Demonstration
-from learch.features import feature_names
-from learch.learner import (
+from learch.expert.demonstrator import Demonstrator
+from learch.demos.files import Demonstration
+from learch.learn.features import feature_names
+from learch.learn.learner import (
     IterationRecord,
     Learch,
     ModelError,
@@ -22,9 +22,9 @@ from learch.learner import (
     demonstration_instances,
     rounds_from_adaboost,
 )
-from learch.scenario import load_scenario, parse_scenario
-from learch.search import LogCostmap, Round, exhaustive_search
-from learch.world import initial_world, step, valid_commands
+from learch.core.scenario import load_scenario, parse_scenario
+from learch.learn.search import LogCostmap, Round, exhaustive_search
+from learch.core.world import initial_world, step, valid_commands
 
 FEATURES = "window+control+goal"
 

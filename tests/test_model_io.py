@@ -8,12 +8,12 @@ import math
 import numpy as np
 import pytest
 
-from learch.demonstrator import Demonstrator
-from learch.errors import UserError
-from learch.learner import Learch, ModelError
-from learch.model_io import FORMAT, VERSION
-from learch.scenario import load_scenario
-from learch.search import fast_search
+from learch.expert.demonstrator import Demonstrator
+from learch.core.errors import UserError
+from learch.learn.learner import Learch, ModelError
+from learch.learn.model_file import FORMAT, VERSION
+from learch.core.scenario import load_scenario
+from learch.learn.search import fast_search
 
 
 @pytest.fixture(scope="module")

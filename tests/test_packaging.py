@@ -35,7 +35,7 @@ def test_plain_install_finds_bundled_scenarios(tmp_path):
     assert install.returncode == 0, install.stderr[-2000:]
     assert (target / "static_scenarios" / "complex.yaml").is_file()
     code = (
-        "import learch.scenario as s, sys\n"
+        "import learch.core.scenario as s, sys\n"
         "names = s.bundled_names()\n"
         "assert str(s.bundled_dir()).startswith(sys.argv[1]), s.bundled_dir()\n"
         "print(' '.join(names))\n"

@@ -10,9 +10,9 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
-from learch import experiments
+from learch.repro import experiments as experiments
 from learch.commands.reproduce import FIGURES
-from learch.scenario import load_scenario
+from learch.core.scenario import load_scenario
 
 CLAIM_KEYS = (
     "why-refinement", "refinement", "perception-only-stuck", "gateway-yield", "gateway-cut-in",

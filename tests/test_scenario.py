@@ -7,15 +7,15 @@ import textwrap
 import numpy as np
 import pytest
 
-from learch.errors import UserError
-from learch.scenario import (
+from learch.core.errors import UserError
+from learch.core.scenario import (
     ScenarioError,
     bundled_dir,
     bundled_names,
     load_scenario,
     parse_scenario,
 )
-from learch.world import initial_world
+from learch.core.world import initial_world
 
 GOOD = """\
 name: good

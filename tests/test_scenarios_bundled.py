@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from learch.scenario import Scenario, bundled_dir, load_scenario
-from learch.world import (
+from learch.core.scenario import Scenario, bundled_dir, load_scenario
+from learch.core.world import (
     agents_depend_on_robot,
     initial_world,
     moved,

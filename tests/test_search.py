@@ -7,9 +7,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from learch.features import FEATURE_SETS, Featurizer
-from learch.scenario import AgentSpec, AheadMotion, Scenario, ScriptMotion, load_scenario
-from learch.search import (
+from learch.learn.features import FEATURE_SETS, Featurizer
+from learch.core.scenario import AgentSpec, AheadMotion, Scenario, ScriptMotion, load_scenario
+from learch.learn.search import (
     LogCostmap,
     Round,
     build_graph,
@@ -17,7 +17,7 @@ from learch.search import (
     fast_search,
     sequence_losses,
 )
-from learch.world import COMMANDS, DELTAS, World, agents_depend_on_robot, initial_world, step, valid_commands
+from learch.core.world import COMMANDS, DELTAS, World, agents_depend_on_robot, initial_world, step, valid_commands
 
 INDEX = {c: i for i, c in enumerate(COMMANDS)}
 

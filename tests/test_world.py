@@ -7,9 +7,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from learch.errors import UserError
-from learch.scenario import AgentSpec, AheadMotion, Scenario, ScriptMotion
-from learch.world import (
+from learch.core.errors import UserError
+from learch.core.scenario import AgentSpec, AheadMotion, Scenario, ScriptMotion
+from learch.core.world import (
     COMMANDS,
     LETTERS,
     InvalidCommand,

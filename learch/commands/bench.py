@@ -1,4 +1,4 @@
-"""``learch-nav bench``: act() latency, training-iteration cost and memory (see :mod:`learch.bench`)."""
+"""``learch-nav bench``: act() latency, training-iteration cost and memory (see :mod:`learch.repro.bench`)."""
 
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from learch.bench import format_table, run_benchmark
+    from learch.repro.bench import format_table, run_benchmark
 
     def progress(message: str) -> None:
         print(f"bench: {message}", file=sys.stderr, flush=True)

@@ -1,6 +1,6 @@
 """``learch-nav demo``: write scripted demonstrations of a scenario (DESIGN §4).
 
-``--expert`` runs :class:`learch.demonstrator.Demonstrator`; demonstration ``i`` of ``--count``
+``--expert`` runs :class:`learch.expert.demonstrator.Demonstrator`; demonstration ``i`` of ``--count``
 uses seed ``--seed + i`` (which picks its start among the scenario's starts and drives the
 noise). Human demonstrations are made in the app (``learch-nav serve``).
 """
@@ -11,10 +11,10 @@ import argparse
 import math
 from pathlib import Path
 
-from learch.demonstrator import STYLES, Demonstrator
-from learch.demos import save_demonstration
-from learch.errors import UserError
-from learch.scenario import load_scenario
+from learch.expert.demonstrator import STYLES, Demonstrator
+from learch.demos.files import save_demonstration
+from learch.core.errors import UserError
+from learch.core.scenario import load_scenario
 
 
 class DemoError(UserError):

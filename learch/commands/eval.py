@@ -3,7 +3,7 @@
 Policies: LEARCH model files and behaviour-cloning files (``--model``, told apart by their
 content), and the scripted demonstrator as a reference row (``--policy demonstrator`` or
 ``demonstrator:<style>``). One result per policy and scenario: per-episode means of success,
-collisions, direction changes, stuck and ticks (see :mod:`learch.evaluation`); with ``--demos``
+collisions, direction changes, stuck and ticks (see :mod:`learch.evaluation.episodes`); with ``--demos``
 also the first-command agreement with those demonstrations of the same scenario.
 """
 
@@ -15,8 +15,8 @@ import math
 import sys
 from pathlib import Path
 
-from learch.errors import UserError
-from learch.evaluation import DEFAULT_STUCK_TICKS, evaluate, first_command_agreement
+from learch.core.errors import UserError
+from learch.evaluation.episodes import DEFAULT_STUCK_TICKS, evaluate, first_command_agreement
 
 
 def register(subparsers) -> None:
@@ -62,7 +62,7 @@ def parse_start(text: str) -> tuple[int, int]:
 
 def load_model(path: Path):
     """A LEARCH or behaviour-cloning model from ``path`` (told apart by the file's content)."""
-    from learch.baseline import BehaviourCloning, is_baseline_file
+    from learch.learn.baseline import BehaviourCloning, is_baseline_file
 
     if not path.is_file():
         raise UserError(f"{path}: --model: no such file")
@@ -74,13 +74,13 @@ def load_model(path: Path):
             data = None  # let the learner's loader name the problem
     if is_baseline_file(data):
         return BehaviourCloning.load(path)
-    from learch.learner import Learch
+    from learch.learn.learner import Learch
 
     return Learch.load(path)
 
 
 def make_policy(name: str):
-    from learch.demonstrator import STYLES, Demonstrator
+    from learch.expert.demonstrator import STYLES, Demonstrator
 
     kind, _, style = name.partition(":")
     if kind != "demonstrator":
@@ -91,7 +91,7 @@ def make_policy(name: str):
 
 
 def describe(policy, label: str) -> dict:
-    from learch.baseline import BehaviourCloning
+    from learch.learn.baseline import BehaviourCloning
 
     if isinstance(policy, BehaviourCloning):
         return {"model": label, "kind": "behaviour-cloning", "n_steps": 1,
@@ -110,7 +110,7 @@ def _finite(value):
 
 
 def run(args: argparse.Namespace) -> int:
-    from learch.scenario import load_scenario
+    from learch.core.scenario import load_scenario
 
     if not args.model and not args.policy:
         raise UserError("give at least one --model FILE or --policy demonstrator")

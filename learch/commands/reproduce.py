@@ -1,6 +1,6 @@
 """``learch-nav reproduce [--quick] --out DIR``: the paper's experiments, figures and verdicts.
 
-Runs :func:`learch.experiments.run_all` and writes into DIR a CSV and a PNG per figure and
+Runs :func:`learch.repro.experiments.run_all` and writes into DIR a CSV and a PNG per figure and
 ``RESULTS.md`` (tables, images by relative link, one verdict per paper claim). Every file is
 written atomically.
 """
@@ -15,8 +15,8 @@ import time
 from pathlib import Path
 from typing import Sequence
 
-from learch.errors import UserError
-from learch.fileio import write_atomic
+from learch.core.errors import UserError
+from learch.core.fileio import write_atomic
 
 FIGURES = (
     "fig1_refinement_need",
@@ -52,7 +52,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from learch import experiments
+    from learch.repro import experiments
 
     out = _output_folder(args.out)
     sizes = experiments.QUICK if args.quick else experiments.FULL
@@ -145,9 +145,9 @@ def _frame_rows(worlds, policy: str) -> list[dict]:
 
 def write_outputs(results, out: Path, wall_seconds: float | None = None) -> None:
     """Every CSV and PNG of :data:`FIGURES` and ``RESULTS.md`` into ``out``."""
-    from learch import experiments as ex
-    from learch import figures as fg
-    from learch.world import initial_world
+    from learch.repro import experiments as ex
+    from learch.repro import figures as fg
+    from learch.core.world import initial_world
 
     out = Path(out)
     # Fig. 1
@@ -179,7 +179,7 @@ def write_outputs(results, out: Path, wall_seconds: float | None = None) -> None
                            "(red: differs from the demonstrator)")
     # Fig. 3
     _write_csv(out / "fig3_error_with_loss.csv", _curve_rows(results.fig3.runs))
-    from learch.experiments import NOISE_LEVELS
+    from learch.repro.experiments import NOISE_LEVELS
 
     by = {(s.setting, s.noise): s for s in simple.settings}
     fg.plot_curves(
@@ -194,7 +194,7 @@ def write_outputs(results, out: Path, wall_seconds: float | None = None) -> None
     for g in results.gateways:
         name = f"fig{g.figure}_{g.scenario.name.replace('-', '_')}"
         demo_worlds = initial_world(g.scenario, g.start)
-        from learch.world import rollout
+        from learch.core.world import rollout
 
         _write_csv(out / f"{name}.csv",
                    _frame_rows(g.worlds, "learned")
@@ -252,7 +252,7 @@ def _md_table(rows: Sequence[dict], columns: Sequence[tuple[str, str]]) -> str:
 
 def results_markdown(results, claims, wall_seconds: float | None = None) -> str:
     """The text of ``RESULTS.md``."""
-    from learch import experiments as ex
+    from learch.repro import experiments as ex
 
     sizes = results.sizes
     b = results.behaviour

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from learch.scenario import bundled_names, load_scenario
+from learch.core.scenario import bundled_names, load_scenario
 
 
 def register(subparsers) -> None:

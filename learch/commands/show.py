@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import argparse
 
-from learch.errors import UserError
-from learch.render_ascii import LEGEND, world_to_ascii
-from learch.scenario import load_scenario
-from learch.world import initial_world, rollout
+from learch.core.errors import UserError
+from learch.render.ascii import LEGEND, world_to_ascii
+from learch.core.scenario import load_scenario
+from learch.core.world import initial_world, rollout
 
 
 class ShowError(UserError):

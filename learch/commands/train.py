@@ -12,7 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from learch.errors import UserError
+from learch.core.errors import UserError
 
 MAX_STEPS = 5
 
@@ -45,7 +45,7 @@ def register(subparsers) -> None:
 def check_feature_set(name: str | None, option: str = "--feature-set") -> None:
     if name is None:
         return
-    from learch.features import FEATURE_SETS
+    from learch.learn.features import FEATURE_SETS
 
     if name not in FEATURE_SETS:
         raise UserError(f"{option}: unknown feature set {name!r} "
@@ -54,7 +54,7 @@ def check_feature_set(name: str | None, option: str = "--feature-set") -> None:
 
 def load_demos(folder: Path) -> list:
     """The folder's demonstrations; warnings for skipped files go to stderr."""
-    from learch.demos import load_folder
+    from learch.demos.files import load_folder
 
     if not folder.is_dir():
         raise UserError(f"{folder}: --demos: no such folder")
@@ -69,7 +69,7 @@ def load_demos(folder: Path) -> list:
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from learch.learner import Learch
+    from learch.learn.learner import Learch
 
     steps = list(dict.fromkeys(args.steps))
     for n in steps:
@@ -109,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
         written.append(path)
 
     if args.baseline:
-        from learch.baseline import BehaviourCloning
+        from learch.learn.baseline import BehaviourCloning
 
         baseline = BehaviourCloning(feature_set=args.feature_set, random_state=args.seed)
         baseline.fit(demos)

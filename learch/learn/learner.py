@@ -45,7 +45,7 @@ every instance with two or more valid commands mismatches). Both are measured on
 
 Acting is receding horizon: :meth:`Learch.act` returns the first command of
 ``argmin_a C(F(a))`` without loss; ties go to the lexicographically first sequence in
-:data:`learch.world.COMMANDS` order, so a model without rounds takes the first valid command
+:data:`learch.core.world.COMMANDS` order, so a model without rounds takes the first valid command
 of ``up, left, stop, right, down``.
 """
 
@@ -61,9 +61,9 @@ import numpy as np
 from sklearn.ensemble import AdaBoostClassifier
 from sklearn.tree import DecisionTreeClassifier
 
-from learch.features import FEATURE_SETS, TURN_VECTORS, Featurizer, default_feature_set
-from learch.model_io import ModelError, read_model, write_model
-from learch.search import (
+from learch.learn.features import FEATURE_SETS, TURN_VECTORS, Featurizer, default_feature_set
+from learch.learn.model_file import ModelError, read_model, write_model
+from learch.learn.search import (
     LOSSES,
     CandidateGraph,
     LogCostmap,
@@ -77,7 +77,7 @@ from learch.search import (
     search_graph,
     sequence_features,
 )
-from learch.world import COMMANDS, World
+from learch.core.world import COMMANDS, World
 
 REFINE_MODES = ("never", "always", "auto")
 STEP_SCHEDULES = ("constant", "sqrt")
@@ -277,7 +277,7 @@ class _TrainingSet:
                 add_round(self.turn_values[k], self._turn_X, k, round_, self._off_path)
 
     def losses(self) -> np.ndarray:
-        """``l(a, demo)`` of every candidate (as :func:`learch.search.sequence_losses`)."""
+        """``l(a, demo)`` of every candidate (as :func:`learch.learn.search.sequence_losses`)."""
         if self.loss == "manhattan":
             return self.loss_numerator / float(self.n_steps * (self.n_steps + 1))
         return self.loss_numerator.astype(np.float64)
@@ -356,9 +356,9 @@ class Learch:
     Parameters (stored as given; :meth:`fit` validates them):
 
     ``n_steps`` N (1..5 in the paper); ``feature_set`` a name of
-    :data:`learch.features.FEATURE_SETS` (``None``: :func:`learch.features.default_feature_set`
+    :data:`learch.learn.features.FEATURE_SETS` (``None``: :func:`learch.learn.features.default_feature_set`
     of the first demonstration's scenario; the paper's own set is
-    :data:`learch.features.PAPER_FEATURE_SET`); ``n_iter`` iterations per ``fit``; ``step_size`` and ``step_schedule``
+    :data:`learch.learn.features.PAPER_FEATURE_SET`); ``n_iter`` iterations per ``fit``; ``step_size`` and ``step_schedule``
     (``constant`` or ``sqrt``); ``n_stumps`` AdaBoost estimators per round; ``refine``
     (``never``, ``always``, ``auto``) with ``refine_threshold``; ``loss`` (``manhattan``,
     ``zero_one``); ``random_state`` (each round's AdaBoost gets a seed derived from it and the
@@ -704,7 +704,7 @@ class Learch:
     # Persistence
 
     def save(self, path: str | Path) -> Path:
-        """Write the model as JSON, atomically (see :mod:`learch.model_io`)."""
+        """Write the model as JSON, atomically (see :mod:`learch.learn.model_file`)."""
         if not self.is_fitted:
             raise ModelError(f"{path}: cannot save an unfitted model (call fit first)")
         return write_model(path, self)

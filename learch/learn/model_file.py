@@ -1,4 +1,4 @@
-"""Model files: a trained :class:`learch.learner.Learch` as JSON (DESIGN §3, last bullet).
+"""Model files: a trained :class:`learch.learn.learner.Learch` as JSON (DESIGN §3, last bullet).
 
 A model is data: its parameters, feature-set name, step count, loss, and every round's stump
 table (feature index, threshold, outputs left and right, weight / sum of weights, and the
@@ -20,14 +20,14 @@ from typing import Any
 
 import numpy as np
 
-from learch.errors import UserError
-from learch.fields import FieldReader
-from learch.fileio import write_atomic
-from learch.search import Round
+from learch.core.errors import UserError
+from learch.core.fields import FieldReader
+from learch.core.fileio import write_atomic
+from learch.learn.search import Round
 
 FORMAT = "learch-nav/learch-model"
 VERSION = 2
-"""2: finished steps carry one constant feature vector (``learch.features``); a version-1
+"""2: finished steps carry one constant feature vector (``learch.learn.features``); a version-1
 model scored them by their perception, so it would act differently: it is refused."""
 
 _HISTORY_FIELDS = {
@@ -47,7 +47,7 @@ def _finite_or_none(value: float):
 
 
 def model_payload(model) -> dict:
-    """The JSON document of a fitted :class:`learch.learner.Learch`."""
+    """The JSON document of a fitted :class:`learch.learn.learner.Learch`."""
     params = model.get_params()
     return {
         "format": FORMAT,
@@ -137,8 +137,8 @@ class _Reader(FieldReader):
         return self.validate(doc)
 
     def validate(self, doc: dict) -> dict:
-        from learch.features import FEATURE_SETS
-        from learch.search import LOSSES
+        from learch.learn.features import FEATURE_SETS
+        from learch.learn.search import LOSSES
 
         n_steps = self.integer(self.get(doc, "n_steps"), "n_steps", minimum=1)
         feature_set = self.get(doc, "feature_set")
@@ -151,7 +151,7 @@ class _Reader(FieldReader):
         params = self.get(doc, "params")
         if not isinstance(params, dict):
             raise self.fail("params", "expected a mapping")
-        from learch.learner import Learch
+        from learch.learn.learner import Learch
 
         allowed = set(Learch._PARAMS)
         for key in params:

@@ -1,7 +1,7 @@
 """Matplotlib figures of the reproduction (paper Figs. 1-5, 7, 8, 10, 11).
 
 matplotlib is the optional extra ``plots``; it is imported only when a figure is drawn, with
-the non-interactive Agg backend. Worlds are drawn from :class:`learch.world.World` alone, in
+the non-interactive Agg backend. Worlds are drawn from :class:`learch.core.world.World` alone, in
 the paper's colours: white free cells, black obstacles, the robot cyan, moving agents as
 triangles pointing to their next move (squares when they stay), waypoints yellow and numbered.
 Every function writes one PNG atomically and returns its path.
@@ -13,9 +13,9 @@ import io
 from pathlib import Path
 from typing import Sequence
 
-from learch.fileio import write_atomic
-from learch.errors import UserError
-from learch.world import DELTAS, World
+from learch.core.fileio import write_atomic
+from learch.core.errors import UserError
+from learch.core.world import DELTAS, World
 
 AGENT_COLOURS = ("#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2",
                  "#7f7f7f", "#bcbd22", "#1f77b4", "#17becf")

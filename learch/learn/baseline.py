@@ -4,7 +4,7 @@ It sees exactly what LEARCH sees for one step: for each valid command ``c`` of a
 step features ``phi(world, c, step(world, c))`` (DESIGN §2) of the model's feature set. A
 scikit-learn logistic regression learns to score such (world, command) pairs, label 1 for the
 demonstrated command and 0 for every other valid command; the policy takes the highest score
-among the valid commands, ties broken by :data:`learch.world.COMMANDS` order. Worlds with one
+among the valid commands, ties broken by :data:`learch.core.world.COMMANDS` order. Worlds with one
 valid command teach nothing and are skipped. It has no look-ahead: it is the N = 1 supervised
 counterpart of a LEARCH policy, with no search and no cost function.
 
@@ -23,9 +23,9 @@ from typing import Iterable
 
 import numpy as np
 
-from learch.fileio import write_atomic
-from learch.errors import UserError
-from learch.world import World, step, valid_commands
+from learch.core.fileio import write_atomic
+from learch.core.errors import UserError
+from learch.core.world import World, step, valid_commands
 
 FORMAT = "learch-nav/behaviour-cloning"
 VERSION = 1
@@ -38,7 +38,7 @@ class BaselineError(UserError):
 def _resolve_feature_set(feature_set: str | None, scenario) -> str:
     if feature_set is not None:
         return feature_set
-    from learch.features import default_feature_set
+    from learch.learn.features import default_feature_set
 
     return default_feature_set(scenario)
 
@@ -47,7 +47,7 @@ class BehaviourCloning:
     """Behaviour cloning over the step features; a policy with ``act(world) -> str``.
 
     Parameters (stored, not validated, as scikit-learn does): ``feature_set`` (a name of
-    :data:`learch.features.FEATURE_SETS`; ``None`` = the default of the demonstrations'
+    :data:`learch.learn.features.FEATURE_SETS`; ``None`` = the default of the demonstrations'
     scenario), ``C`` (inverse L2 regularisation), ``random_state``.
     Fitted attributes: ``feature_set_``, ``mean_``, ``scale_``, ``coef_``, ``intercept_``,
     ``n_examples_`` (states used), ``training_agreement_`` (first-command agreement on them).
@@ -63,7 +63,7 @@ class BehaviourCloning:
 
     def _features(self, world: World, command: str, feature_set: str) -> np.ndarray:
         """phi(world, command, step(world, command)) as float64 (DESIGN §2)."""
-        from learch.features import Featurizer
+        from learch.learn.features import Featurizer
 
         scenario = world.scenario
         cached = self._featurizers.get(id(scenario))
@@ -82,7 +82,7 @@ class BehaviourCloning:
         if not demos:
             raise ValueError("no demonstrations to learn from")
         feature_set = _resolve_feature_set(self.feature_set, demos[0].scenario)
-        from learch.features import feature_groups
+        from learch.learn.features import feature_groups
 
         feature_groups(feature_set)  # a ValueError naming the choices
         rows: list[np.ndarray] = []
@@ -208,7 +208,7 @@ class BehaviourCloning:
         if data.get("version") != VERSION:
             raise fail("version", f"unsupported version {data.get('version')!r} (expected {VERSION})")
         feature_set = data.get("feature_set")
-        from learch.features import FEATURE_SETS
+        from learch.learn.features import FEATURE_SETS
 
         if feature_set not in FEATURE_SETS:
             raise fail("feature_set", f"unknown feature set {feature_set!r}")

@@ -2,19 +2,19 @@
 
 It stands in for the person of the paper's experiments (paper 3.4 and 4.1: "complete the
 navigation with the same policy and not rapidly change the moving direction as a controlling
-style"). It knows the agents' motion exactly (:func:`learch.world.step` is its world model) and
+style"). It knows the agents' motion exactly (:func:`learch.core.world.step` is its world model) and
 plans the whole rest of the episode from the current world.
 
 Objective, lexicographic: first the number of collisions (a collision-free plan is always taken
 when one exists), among plans that reach every waypoint in order within the horizon; then the
 style cost below. Equal plans are broken by the fixed command order
-:data:`learch.world.COMMANDS`, tick by tick (the plan whose first differing command comes first
+:data:`learch.core.world.COMMANDS`, tick by tick (the plan whose first differing command comes first
 in that order wins), so planning is deterministic. The plan, and the episode, end at the tick
 the last waypoint is reached.
 
 Search, exact in both cases:
 
-* When :func:`learch.world.agents_depend_on_robot` is ``False`` the agents' cells at every tick
+* When :func:`learch.core.world.agents_depend_on_robot` is ``False`` the agents' cells at every tick
   are fixed by the scenario, and the state is ``(tick, robot cell, waypoint index, last moving
   direction)``. A backward dynamic programme over all such states (numpy, once per scenario and
   style) gives the exact cost-to-go; any plan is then read off it in ``O(ticks)``, which makes
@@ -55,10 +55,10 @@ import heapq
 
 import numpy as np
 
-from learch.demos import Demonstration, now_iso
-from learch.errors import UserError
-from learch.scenario import Scenario
-from learch.world import (
+from learch.demos.files import Demonstration, now_iso
+from learch.core.errors import UserError
+from learch.core.scenario import Scenario
+from learch.core.world import (
     COMMANDS,
     DELTAS,
     DIRECTION_OF,
@@ -608,7 +608,7 @@ def _read_plan(tables: _Tables, world: World, last: int) -> Plan | None:
 
 
 def _search_worlds(tables: _Tables, world: World, last: int) -> Plan | None:
-    """A* over (world key, last direction), expanding with :func:`learch.world.step`."""
+    """A* over (world key, last direction), expanding with :func:`learch.core.world.step`."""
     scenario, costs = tables.scenario, tables.costs
     n, horizon = len(scenario.waypoints), scenario.horizon
     value, ticks = tables.value, tables.ticks

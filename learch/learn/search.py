@@ -6,7 +6,7 @@ feature is the concatenation of phi for steps 1..N (length ``N * d``); its log-c
 ``S(F) = sum_t eta_t h_t(F)`` and its cost ``C = exp(S)``.
 
 * Plain choice: ``argmin_a C(F(a))``. Loss-augmented choice: ``argmin_a C(F(a)) - l(a, demo)``.
-* Ties go to the first sequence in lexicographic order over :data:`learch.world.COMMANDS`
+* Ties go to the first sequence in lexicographic order over :data:`learch.core.world.COMMANDS`
   indices (``up < left < stop < right < down`` at every step).
 * Loss ``manhattan`` (paper eq. 1): ``sum_n |p_n(a) - p_n(demo)|_1 / (2 * sum_{n=1..N} n)``,
   ``p_n`` the robot's cell after ``n`` steps. Loss ``zero_one``: 1 when the command sequences
@@ -15,11 +15,11 @@ feature is the concatenation of phi for steps 1..N (length ``N * d``); its log-c
 Two searches give the same answer, bit for bit:
 
 * :func:`exhaustive_search`, the reference (the paper's way): simulate every sequence with
-  :func:`learch.world.step` and featurise it with the reference :meth:`Featurizer.phi`.
+  :func:`learch.core.world.step` and featurise it with the reference :meth:`Featurizer.phi`.
 * :func:`fast_search`: the model is a sum of decision stumps, each testing one dimension of one
   step, so ``S`` is a sum of per-step terms. :func:`build_graph` builds once per world the
   layered DAG of distinct step states (merged by ``World.key()``; when
-  :func:`learch.world.agents_depend_on_robot` is false the agents are fixed per tick, nodes are
+  :func:`learch.core.world.agents_depend_on_robot` is false the agents are fixed per tick, nodes are
   (robot cell, waypoint index) per depth and all transitions and features are vectorised).
   Edge scores come from the stumps, sequence scores from summing edge scores along the path
   table.
@@ -36,8 +36,8 @@ from typing import Sequence
 
 import numpy as np
 
-from learch.features import AgentLayer, Featurizer
-from learch.world import COMMANDS, DELTAS, World, agents_depend_on_robot, step, valid_commands
+from learch.learn.features import AgentLayer, Featurizer
+from learch.core.world import COMMANDS, DELTAS, World, agents_depend_on_robot, step, valid_commands
 
 LOSSES = ("manhattan", "zero_one")
 _COMMAND_INDEX = {c: i for i, c in enumerate(COMMANDS)}
@@ -344,7 +344,7 @@ class CandidateGraph:
     edges: tuple[np.ndarray, ...]
     """Per level: int32 (P_n,) index of the prefix's last edge in the depth-``n`` arrays."""
     turn: tuple[np.ndarray, ...] | None = None
-    """Per level: int8 (P_n,) code into :data:`learch.features.TURN_VECTORS` of the prefix's
+    """Per level: int8 (P_n,) code into :data:`learch.learn.features.TURN_VECTORS` of the prefix's
     last step (the ``turn`` group, a path feature); ``None`` without path features. The
     edges' ``features`` hold 0 in those dimensions."""
     path_dims: tuple[int, ...] = ()
@@ -390,7 +390,7 @@ def sequence_features(parents, edges, features, rows: np.ndarray, turn=None,
                       path_dims: tuple = ()) -> np.ndarray:
     """Sequence features (len(rows), N * d) of last-level prefixes ``rows``; the path
     dimensions are filled from the per-level ``turn`` codes."""
-    from learch.features import TURN_VECTORS
+    from learch.learn.features import TURN_VECTORS
 
     prefixes = prefix_table(parents, rows)
     blocks = []
@@ -406,7 +406,7 @@ def sequence_features(parents, edges, features, rows: np.ndarray, turn=None,
 def turn_level_values(model: "LogCostmap", step_dim: int, path_dims: tuple,
                       step_index: int) -> np.ndarray:
     """The path part of step ``step_index``'s term for each :data:`TURN_VECTORS` code."""
-    from learch.features import TURN_VECTORS
+    from learch.learn.features import TURN_VECTORS
 
     X = np.zeros((len(TURN_VECTORS), step_dim), dtype=np.float32)
     X[:, list(path_dims)] = TURN_VECTORS
@@ -478,7 +478,7 @@ def build_graph(world: World, n_steps: int, featurizer: Featurizer,
 def _turn_codes(world: World, graph: CandidateGraph, featurizer: Featurizer) -> tuple:
     """Per level, the ``turn`` code of every prefix's last step (its previous command is the
     parent prefix's, or ``world.last_command`` at level 0)."""
-    from learch.features import NO_COMMAND
+    from learch.learn.features import NO_COMMAND
 
     codes = []
     previous = np.full(len(graph.edges[0]),

@@ -25,7 +25,7 @@ this order::
 
 Loading resolves the scenario (a given mapping, the recorded path, or the bundled name),
 refuses an edited scenario (hash mismatch), replays every command through
-:func:`learch.world.step` and compares the final state. Every problem raises
+:func:`learch.core.world.step` and compares the final state. Every problem raises
 :class:`DemonstrationError` with one line naming the file and the field.
 """
 
@@ -42,11 +42,11 @@ from typing import Any
 
 import yaml
 
-from learch.errors import UserError
-from learch.fields import FieldReader
-from learch.fileio import write_atomic
-from learch.scenario import Scenario, ScenarioError, bundled_dir, bundled_names, load_scenario
-from learch.world import (
+from learch.core.errors import UserError
+from learch.core.fields import FieldReader
+from learch.core.fileio import write_atomic
+from learch.core.scenario import Scenario, ScenarioError, bundled_dir, bundled_names, load_scenario
+from learch.core.world import (
     COMMAND_LETTER,
     COMMANDS,
     LETTERS,

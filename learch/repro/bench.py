@@ -3,8 +3,8 @@
 On the bundled ``complex`` scenario with expert demonstrations (the smooth demonstrator with
 noise 0.1, seeds 0, 1, ...), in one run:
 
-* ``act()`` latency for N = 1..5, the fast search (:meth:`learch.learner.Learch.act`) and the
-  exhaustive reference (:func:`learch.learner.act_exhaustive`, which simulates and featurises
+* ``act()`` latency for N = 1..5, the fast search (:meth:`learch.learn.learner.Learch.act`) and the
+  exhaustive reference (:func:`learch.learn.learner.act_exhaustive`, which simulates and featurises
   every valid sequence): the median over many calls on the demonstrator's own worlds, fewer
   calls for the exhaustive search at high N (it is slow). The models are trained for
   ``ACT_MODEL_ITERATIONS`` iterations on the 500-instance set first, so they carry a realistic
@@ -33,7 +33,7 @@ import sys
 import time
 from typing import Callable
 
-from learch.demos import Demonstration
+from learch.demos.files import Demonstration
 
 SCENARIO = "complex"
 NOISE = 0.1
@@ -78,7 +78,7 @@ def _peak_rss_mb() -> float:
 
 
 def instance_count(demos, n_steps: int) -> int:
-    from learch.learner import demonstration_instances
+    from learch.learn.learner import demonstration_instances
 
     return sum(len(demonstration_instances(d, n_steps)) for d in demos)
 
@@ -88,7 +88,7 @@ def training_set(pool: list[Demonstration], n_steps: int, target: int) -> list[D
 
     A cut demonstration stops before its last waypoint, so it gives ``L - N + 1`` instances.
     """
-    from learch.learner import demonstration_instances
+    from learch.learn.learner import demonstration_instances
 
     chosen: list[Demonstration] = []
     total = 0
@@ -115,7 +115,7 @@ def training_set(pool: list[Demonstration], n_steps: int, target: int) -> list[D
 
 def _demonstration_pool(scenario, target: int, noise: float) -> list[Demonstration]:
     """Expert demonstrations, seeds 0, 1, ..., until they hold ``target`` instances at N=5."""
-    from learch.demonstrator import Demonstrator
+    from learch.expert.demonstrator import Demonstrator
 
     expert = Demonstrator("smooth", noise=noise)
     pool: list[Demonstration] = []
@@ -139,7 +139,7 @@ def _median_ms(function: Callable, worlds: list, calls: int) -> tuple[float, lis
 
 def _fit_timed(demos, n_steps: int, n_iter: int, seed: int):
     """A model whose caches are built (timed), then ``n_iter`` iterations; ``(model, build_s)``."""
-    from learch.learner import Learch
+    from learch.learn.learner import Learch
 
     model = Learch(n_steps=n_steps, random_state=seed)
     began = time.perf_counter()
@@ -152,8 +152,8 @@ def _fit_timed(demos, n_steps: int, n_iter: int, seed: int):
 def run_benchmark(quick: bool = False, seed: int = 0,
                   progress: Callable[[str], None] = _quiet) -> dict:
     """Run every measurement once; returns the JSON-ready result (see the module docstring)."""
-    from learch.learner import act_exhaustive
-    from learch.scenario import load_scenario
+    from learch.learn.learner import act_exhaustive
+    from learch.core.scenario import load_scenario
 
     settings = QUICK if quick else FULL
     began = time.perf_counter()

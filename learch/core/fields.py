@@ -10,8 +10,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from learch.errors import UserError
-from learch.world import Position
+from learch.core.errors import UserError
+from learch.core.world import Position
 
 
 class FieldReader:

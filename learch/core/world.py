@@ -22,10 +22,10 @@ from __future__ import annotations
 import dataclasses
 from typing import TYPE_CHECKING
 
-from learch.errors import UserError
+from learch.core.errors import UserError
 
 if TYPE_CHECKING:  # pragma: no cover
-    from learch.scenario import Scenario
+    from learch.core.scenario import Scenario
 
 Position = tuple[int, int]
 
@@ -161,7 +161,7 @@ def initial_world(scenario: "Scenario", start: Position | None = None) -> World:
     """The world at tick 0 with the robot at ``start`` (default: the scenario's first start).
 
     ``start`` may be any free cell that no agent starts on, not only one of ``scenario.starts``;
-    otherwise :class:`InvalidStart` (a :class:`~learch.errors.UserError`) is raised.
+    otherwise :class:`InvalidStart` (a :class:`~learch.core.errors.UserError`) is raised.
     """
     if start is None:
         robot = scenario.starts[0]

@@ -1,4 +1,4 @@
-"""Drawing a :class:`learch.world.World` as an RGB image (DESIGN §1 and §6).
+"""Drawing a :class:`learch.core.world.World` as an RGB image (DESIGN §1 and §6).
 
 A pure function of the world: the same world always gives the same pixels, and nothing here
 knows of viser, so it is unit-tested by reading pixel colours at known cells. What is drawn:
@@ -28,7 +28,7 @@ from typing import Iterable, Sequence
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from learch.world import DELTAS, Position, World
+from learch.core.world import DELTAS, Position, World
 
 
 BACKGROUND = (255, 255, 255)

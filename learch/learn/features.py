@@ -54,7 +54,7 @@ from typing import Sequence
 
 import numpy as np
 
-from learch.world import COMMANDS, DELTAS, Agent, World
+from learch.core.world import COMMANDS, DELTAS, Agent, World
 
 GROUPS = ("rays", "window", "control", "goal", "goal-geodesic", "turn", "done")
 PATH_GROUPS = ("turn",)
@@ -393,7 +393,7 @@ class Featurizer:
         ``layer_index[e]`` picks the agents of step ``e``'s world after from ``layers``;
         positions are (E, 2) arrays of (x, y); ``command_index`` indexes ``scenario.commands``;
         waypoint indices are ``World.waypoint_index`` before and after the step.
-        ``previous_command`` (E,) holds :data:`learch.world.COMMANDS` indices of the previous
+        ``previous_command`` (E,) holds :data:`learch.core.world.COMMANDS` indices of the previous
         commands (:data:`NO_COMMAND` for none) for the path groups; without it their
         dimensions are 0 (the fast search fills them per path, :meth:`turn_codes`).
         """
@@ -458,7 +458,7 @@ class Featurizer:
                    done: np.ndarray) -> np.ndarray:
         """int8 codes into :data:`TURN_VECTORS` of the ``turn`` group of many steps.
 
-        ``previous_command`` and ``command`` are :data:`learch.world.COMMANDS` indices
+        ``previous_command`` and ``command`` are :data:`learch.core.world.COMMANDS` indices
         (previous :data:`NO_COMMAND` for none), ``done`` whether the world before is done.
         """
         codes = _TURN_CODE_TABLE[np.asarray(previous_command, dtype=np.intp),

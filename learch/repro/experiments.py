@@ -23,9 +23,9 @@ import random
 import time
 from typing import Any, Callable, Sequence
 
-from learch.evaluation import rollout_policy
-from learch.scenario import Scenario, load_scenario
-from learch.world import Position, World, initial_world
+from learch.evaluation.episodes import rollout_policy
+from learch.core.scenario import Scenario, load_scenario
+from learch.core.world import Position, World, initial_world
 
 # --------------------------------------------------------------------------------------------
 # Sizes and fixed choices
@@ -219,7 +219,7 @@ def _quiet(_: str) -> None:
 def _demonstrate(scenario: Scenario, starts: Sequence[Position], *, style: str = "smooth",
                  noise: float = 0.0, repeats: int = 1, seed: int = SEED) -> list:
     """Demonstrations from each start, ``repeats`` times each, every one with its own seed."""
-    from learch.demonstrator import Demonstrator
+    from learch.expert.demonstrator import Demonstrator
 
     demonstrator = Demonstrator(style=style, noise=noise)
     demos = []
@@ -233,7 +233,7 @@ def _demonstrate(scenario: Scenario, starts: Sequence[Position], *, style: str =
 
 def _fit(demos, *, n_steps: int, feature_set: str, n_iter: int, refine: str, loss: str,
          label: str, progress: Progress):
-    from learch.learner import Learch
+    from learch.learn.learner import Learch
 
     learner = Learch(
         n_steps=n_steps, feature_set=feature_set, n_iter=n_iter, refine=refine, loss=loss,
@@ -321,7 +321,7 @@ def fig1_refinement_need(sizes: Sizes, progress: Progress = _quiet) -> Curves:
 
 def figs2_3_settings(sizes: Sizes, progress: Progress = _quiet) -> tuple[SimpleResult, Curves]:
     """Figs. 2 and 3: settings 1-3 on ``simple-static`` at each noise level (paper 3.3)."""
-    from learch.demonstrator import Demonstrator
+    from learch.expert.demonstrator import Demonstrator
 
     began = time.perf_counter()
     scenario = load_scenario("simple-static")
@@ -369,8 +369,8 @@ def figs4_5_gateways(sizes: Sizes, progress: Progress = _quiet) -> list[GatewayR
     The test start is the scenario's default (first) start; the others are training starts.
     One-step greedy learner with the scenario's default feature set (paper 3.3).
     """
-    from learch.demonstrator import Demonstrator
-    from learch.features import default_feature_set
+    from learch.expert.demonstrator import Demonstrator
+    from learch.learn.features import default_feature_set
 
     results = []
     for figure, name, style in GATEWAYS:
@@ -499,8 +499,8 @@ def test_behaviour(models: dict, demos, test_starts: Sequence[Position],
                    train_starts: Sequence[Position], feature_set: str,
                    progress: Progress = _quiet) -> BehaviourResult:
     """Figs. 8 and 11: every policy on every test set, against the demonstrator's own figures."""
-    from learch.baseline import BehaviourCloning
-    from learch.demonstrator import Demonstrator
+    from learch.learn.baseline import BehaviourCloning
+    from learch.expert.demonstrator import Demonstrator
 
     began = time.perf_counter()
     policies: dict[str, Any] = {f"LEARCH N={n}": m for n, m in sorted(models.items())}
@@ -557,7 +557,7 @@ def _summary_row(policy: str, test: str, episodes: Sequence[Any]) -> dict:
 
 def _prefers_late_finish(model, world: World) -> bool:
     """The model's best plan reaches the last waypoint later than another candidate could."""
-    from learch.world import rollout
+    from learch.core.world import rollout
 
     def reach(sequence) -> int | None:
         for k, w in enumerate(rollout(world, sequence)):

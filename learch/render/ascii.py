@@ -1,12 +1,12 @@
 """An ASCII picture of a world, for the terminal (``learch-nav show``) and for logs.
 
-Pure: a function of the :class:`~learch.world.World` snapshot only. The map is drawn top row
+Pure: a function of the :class:`~learch.core.world.World` snapshot only. The map is drawn top row
 first (``y`` counts from the bottom, DESIGN §1); see :data:`LEGEND` for the characters.
 """
 
 from __future__ import annotations
 
-from learch.world import World
+from learch.core.world import World
 
 AGENT_GLYPHS: dict[str, str] = {"up": "^", "left": "<", "right": ">", "down": "v", "stop": "o"}
 """An agent is drawn pointing to its displayed next move (paper Fig. 2a: triangle or square)."""

@@ -16,9 +16,9 @@ from typing import Any
 import numpy as np
 import yaml
 
-from learch.errors import UserError
-from learch.fields import FieldReader
-from learch.world import COMMANDS, DELTAS, LETTERS, Position
+from learch.core.errors import UserError
+from learch.core.fields import FieldReader
+from learch.core.world import COMMANDS, DELTAS, LETTERS, Position
 
 EDGES = ("top", "bottom", "left", "right")
 MAP_FREE = "."
@@ -73,7 +73,7 @@ class Scenario:
     waypoints: tuple[Position, ...]
     agents: tuple[AgentSpec, ...]
     commands: tuple[str, ...]
-    """The robot's commands, in the order of :data:`learch.world.COMMANDS`."""
+    """The robot's commands, in the order of :data:`learch.core.world.COMMANDS`."""
     open_edges: frozenset[str]
     """Map edges that perception sees as clear space rather than as obstacles."""
     horizon: int

@@ -1,6 +1,6 @@
 """Evaluation of a policy by rollouts (DESIGN §5; paper section 3.5, Figs. 8, 10, 11).
 
-A *policy* is anything with ``act(world) -> str``: a :class:`learch.learner.Learch` model, the
+A *policy* is anything with ``act(world) -> str``: a :class:`learch.learn.learner.Learch` model, the
 behaviour-cloning baseline, the scripted demonstrator. Everything here is deterministic: the
 world is, and so are the policies we evaluate, so an episode is fixed by its scenario, start
 and policy.
@@ -9,7 +9,7 @@ Per episode (:class:`Episode`):
 
 * ``success``: the last waypoint was reached within ``max_ticks`` (default: the scenario's
   horizon); ``ticks``: ticks taken (the tick of success, or ``max_ticks``).
-* ``collisions``: as counted by :func:`learch.world.step` (entering an agent's cell or swapping
+* ``collisions``: as counted by :func:`learch.core.world.step` (entering an agent's cell or swapping
   cells with it).
 * ``stuck`` (the "freezing robot" of paper Fig. 10): at some point the robot made no progress
   for ``stuck_ticks`` consecutive ticks (:func:`longest_stall`). *Progress* at a tick is
@@ -40,8 +40,8 @@ from typing import Iterable, Protocol, Sequence
 
 import numpy as np
 
-from learch.scenario import Scenario
-from learch.world import Position, World, initial_world, rollout, step, valid_commands
+from learch.core.scenario import Scenario
+from learch.core.world import Position, World, initial_world, rollout, step, valid_commands
 
 DEFAULT_STUCK_TICKS = 10
 """Ticks without progress after which an episode counts as stuck."""
@@ -308,7 +308,7 @@ def first_command_agreement(policy: Policy, demonstrations: Iterable) -> Agreeme
     """How often ``policy.act`` equals the demonstrated command on the demonstrated worlds.
 
     Only the demonstrated stretch counts (``instances_from`` onwards, see
-    :class:`learch.demos.Demonstration`); worlds after the last waypoint are skipped.
+    :class:`learch.demos.files.Demonstration`); worlds after the last waypoint are skipped.
     """
     agreed = total = 0
     for demo in demonstrations:

@@ -1,0 +1,14 @@
+"""The learner: features, the search over command sequences, the model as data, LEARCH, a baseline.
+
+DESIGN §2-3, paper Algorithm 1. May import :mod:`learch.core` and :mod:`learch.demos` (and numpy,
+scikit-learn); never the demonstrator, the evaluation or the reproduction.
+"""
+
+from learch.learn.baseline import BehaviourCloning
+from learch.learn.features import FEATURE_SETS, default_feature_set
+from learch.learn.learner import IterationRecord, Learch, ModelError, Plan
+
+__all__ = [
+    "FEATURE_SETS", "BehaviourCloning", "IterationRecord", "Learch", "ModelError", "Plan",
+    "default_feature_set",
+]
