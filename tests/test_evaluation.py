@@ -6,6 +6,8 @@ import math
 
 import pytest
 
+from learch.core import grid
+
 from learch.demos.files import Demonstration
 from learch.evaluation.episodes import (
     Episode,
@@ -14,7 +16,6 @@ from learch.evaluation.episodes import (
     episode_starts,
     evaluate,
     first_command_agreement,
-    geodesic_distances,
     longest_stall,
     rollout_policy,
 )
@@ -165,7 +166,7 @@ def test_moving_away_and_back_is_no_progress(room):
 
 def test_detour_around_a_wall_is_progress():
     wall = parse_scenario(WALL)
-    assert geodesic_distances(wall, (2, 2))[0, 2] == 6  # around the wall, not 2
+    assert grid.geodesic_distances(wall, (2, 2))[0, 2] == 6  # around the wall, not 2
     # Left, left, up, up, right, right: Manhattan distance grows first, geodesic falls.
     episode = rollout_policy(Script(["left", "left", "up", "up", "right", "right"]), wall,
                              stuck_ticks=1)

@@ -33,7 +33,6 @@ command equals a demonstration's on the demonstration's own worlds (DESIGN §5; 
 
 from __future__ import annotations
 
-import collections
 import dataclasses
 import math
 from typing import Iterable, Protocol, Sequence
@@ -181,22 +180,6 @@ class Agreement:
 # --------------------------------------------------------------------------------------------
 
 
-def geodesic_distances(scenario: Scenario, target: Position) -> np.ndarray:
-    """Steps from every cell to ``target`` over free cells, shape (H, W), ``inf`` if unreachable."""
-    distances = np.full((scenario.height, scenario.width), np.inf)
-    distances[target[1], target[0]] = 0.0
-    queue = collections.deque([target])
-    while queue:
-        x, y = queue.popleft()
-        here = distances[y, x]
-        for dx, dy in ((0, 1), (-1, 0), (1, 0), (0, -1)):
-            nx, ny = x + dx, y + dy
-            if scenario.is_free((nx, ny)) and distances[ny, nx] == np.inf:
-                distances[ny, nx] = here + 1.0
-                queue.append((nx, ny))
-    return distances
-
-
 def count_direction_changes(commands: Iterable[str]) -> int:
     """Changes between consecutive moves, stops skipped (see the module docstring)."""
     changes = 0
@@ -324,5 +307,5 @@ def first_command_agreement(policy: Policy, demonstrations: Iterable) -> Agreeme
 __all__ = [
     "Agreement", "DEFAULT_STUCK_TICKS", "Episode", "PolicyError", "Summary",
     "count_direction_changes", "episode_starts", "evaluate", "first_command_agreement",
-    "geodesic_distances", "longest_stall", "policy_name", "rollout_policy",
+    "longest_stall", "policy_name", "rollout_policy",
 ]

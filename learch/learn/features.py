@@ -49,11 +49,11 @@ steps at once from numpy agent layers (the fast search). Tests check they agree.
 from __future__ import annotations
 
 import dataclasses
-from collections import deque
 from typing import Sequence
 
 import numpy as np
 
+from learch.core.grid import geodesic_distances
 from learch.core.world import COMMANDS, DELTAS, Agent, World
 
 GROUPS = ("rays", "window", "control", "goal", "goal-geodesic", "turn", "done")
@@ -88,7 +88,6 @@ _WINDOW_OFFSETS = tuple(
     for dy in range(WINDOW_RADIUS, -WINDOW_RADIUS - 1, -1)
     for dx in range(-WINDOW_RADIUS, WINDOW_RADIUS + 1)
 )
-_UNREACHABLE = np.iinfo(np.int32).max
 _STOP = COMMANDS.index("stop")
 NO_COMMAND = len(COMMANDS)
 """The index standing for "no previous command" (``World.last_command is None``)."""
@@ -218,9 +217,9 @@ class Featurizer:
                                if name.split(".", 1)[0] in PATH_GROUPS)
         """Dimensions of path groups (``turn``): the fast search scores them per path."""
         self._static = self._static_grid()
-        self._geodesic = (
-            [self._bfs(w) for w in scenario.waypoints] if "goal-geodesic" in self.groups else None
-        )
+        self._geodesic = None
+        if "goal-geodesic" in self.groups:
+            self._geodesic = [geodesic_distances(scenario, w) for w in scenario.waypoints]
 
     # ---------------------------------------------------------------------------------------
     # Static parts
@@ -240,21 +239,6 @@ class Featurizer:
         grid = np.where(closed, -1, 0).astype(np.int8)
         grid[_PAD:_PAD + height, _PAD:_PAD + width] = np.where(s.obstacles, -1, 0)
         return grid
-
-    def _bfs(self, goal) -> np.ndarray:
-        """BFS distance (4-neighbour, over static obstacles) from every cell to ``goal``."""
-        s = self.scenario
-        dist = np.full((s.height, s.width), _UNREACHABLE, dtype=np.int64)
-        dist[goal[1], goal[0]] = 0
-        queue = deque([goal])
-        while queue:
-            x, y = queue.popleft()
-            for dx, dy in ((0, 1), (-1, 0), (1, 0), (0, -1)):
-                nx, ny = x + dx, y + dy
-                if s.is_free((nx, ny)) and dist[ny, nx] == _UNREACHABLE:
-                    dist[ny, nx] = dist[y, x] + 1
-                    queue.append((nx, ny))
-        return dist
 
     def _agent_speed(self, agent: Agent) -> float:
         motion = self.scenario.agents[agent.index].motion
