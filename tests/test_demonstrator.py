@@ -4,13 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from learch.expert.demonstrator import (
-    STYLES,
-    Demonstrator,
-    DemonstratorError,
-    _search_worlds,
-    _NONE,
-)
+from learch.expert.astar import search_worlds
+from learch.expert.costs import INF, NO_DIRECTION, STYLE_COSTS
+from learch.expert.demonstrator import STYLES, Demonstrator, DemonstratorError
+from learch.expert.tables import relaxed_cost_to_go, tick_bounds
 from learch.core.scenario import bundled_names, load_scenario
 from learch.core.world import initial_world, rollout, step, valid_commands
 
@@ -162,7 +159,7 @@ def test_space_time_table_agrees_with_search_over_worlds(name, style):
     for start in scenario.starts:
         world = initial_world(scenario, start)
         table_plan = demonstrator(style).plan(world)
-        search_plan = _search_worlds(tables, world, _NONE)
+        search_plan = search_worlds(tables, world, NO_DIRECTION)
         assert (table_plan.commands, table_plan.collisions, table_plan.cost) == (
             search_plan.commands, search_plan.collisions, search_plan.cost)
 
@@ -251,3 +248,34 @@ def test_act_without_a_plan_still_gives_a_valid_command():
     expert = demonstrator("smooth")
     assert expert.plan(world) is None
     assert expert.act(world) in valid_commands(world)
+
+
+@pytest.mark.parametrize("name", sorted(SCENARIOS))
+def test_tick_bounds_are_the_relaxed_cost_to_go_of_direct(name):
+    """The breadth-first tick bound equals the Dijkstra of the ``direct`` style on every cell,
+    also on scenarios without ``down`` (moves are one-way there)."""
+    scenario = SCENARIOS[name]
+    free = {(x, y) for y in range(scenario.height) for x in range(scenario.width)
+            if scenario.is_free((x, y))}
+    relaxed = relaxed_cost_to_go(scenario, STYLE_COSTS["direct"], free)
+    expected = [[[cell[NO_DIRECTION] for cell in row] for row in level] for level in relaxed]
+    assert tick_bounds(scenario) == expected
+
+
+def test_tick_bounds_follow_the_scenario_commands(scenario_from):
+    scenario = scenario_from(
+        """
+        name: no-down
+        map: |
+          ...
+          .#.
+          ...
+        robot: [0, 2]
+        waypoints: [[2, 0], [0, 0]]
+        commands: [up, left, stop, right]
+        """
+    )
+    ticks = tick_bounds(scenario)
+    assert ticks[0][2][0] >= INF  # from the top row the bottom row cannot be reached
+    assert ticks[0][0][0] == 2 + 2  # right, right to [2, 0], then left, left to [0, 0]
+    assert ticks[1][0][2] == 2 and ticks[2][1][1] == 0

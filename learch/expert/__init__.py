@@ -1,7 +1,9 @@
 """The scripted demonstrator: a space-time planner with the paper's styles (DESIGN §4).
 
 Stands in for the human in tests, experiments and the app's default data. May import
-:mod:`learch.core` and :mod:`learch.demos`; never the learner.
+:mod:`learch.core` and :mod:`learch.demos`; never the learner. Modules: ``costs`` (styles, the
+cost of one tick), ``tables`` (the space-time dynamic programme and its bounds), ``astar`` (the
+search over worlds when agents yield), ``demonstrator`` (:class:`Demonstrator`).
 """
 
 from learch.expert.demonstrator import STYLES, Demonstrator, DemonstratorError
