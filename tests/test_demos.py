@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import re
@@ -74,7 +75,7 @@ def test_file_holds_the_documented_fields(tmp_path, complex_demo):
 def test_json_round_trip_and_bytes(tmp_path, small_demo):
     path = save_demonstration(small_demo, tmp_path, fmt="json")
     assert path.suffix == ".json"
-    json.loads(path.read_text())  # really JSON
+    assert json.loads(path.read_text()) == demonstration_to_dict(small_demo)  # really JSON
     assert load_demonstration(path) == small_demo
     assert loads(dumps(small_demo)) == small_demo
     assert demonstration_from_dict(demonstration_to_dict(small_demo)) == small_demo
@@ -218,7 +219,15 @@ def test_save_into_a_file_is_an_error(tmp_path, small_demo):
         save_demonstration(small_demo, target)
 
 
-def test_demonstrations_record_replayable_worlds(small_demo):
+def test_demonstrations_record_replayable_worlds(tmp_path, small_demo):
     worlds = small_demo.worlds()
     assert len(worlds) == len(small_demo) + 1 and worlds[-1].done
-    assert isinstance(Path(small_demo.scenario.source), Path)
+    assert worlds[-1].robot == small_demo.scenario.waypoints[-1]
+    # The scenario is the bundled file, which loads back as the same scenario.
+    source = Path(small_demo.scenario.source)
+    assert source.is_file() and source.name == "simple-dynamic.yaml"
+    assert load_scenario(source).content_hash == small_demo.scenario.content_hash
+    path = save_demonstration(small_demo, tmp_path)
+    assert re.fullmatch(r"simple-dynamic-expert-direct-20240506T070809Z-[0-9a-f]{8}\.yaml", path.name)
+    assert path.name.split("-")[-1] == hashlib.sha256(path.read_bytes()).hexdigest()[:8] + ".yaml"
+    assert [w.key() for w in load_demonstration(path).worlds()] == [w.key() for w in worlds]

@@ -1,7 +1,8 @@
 """Demonstrations: the record (scenario, start, commands, source) and its YAML/JSON files.
 
-DESIGN §4. May import :mod:`learch.core` only. Files are written atomically and checked by
-replaying them on load.
+DESIGN §4. May import :mod:`learch.core` only. Modules: ``record`` (:class:`Demonstration`),
+``files`` (bytes, files and folders, written atomically), ``checks`` (every check on load,
+replay included).
 """
 
 from learch.demos.files import (

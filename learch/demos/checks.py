@@ -1,0 +1,244 @@
+"""Reading a demonstration file's mapping back: every check, in file order (DESIGN §4).
+
+Resolves the scenario (a given mapping, the recorded path, or the bundled name), refuses an
+edited scenario (hash mismatch), replays every command through :func:`learch.core.world.step`
+and compares the final state. Every problem raises :class:`DemonstrationError` with one line
+naming the file and the field. The format itself is described in :mod:`learch.demos.files`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as _dt
+import re
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+from learch.core.errors import UserError
+from learch.core.fields import FieldReader
+from learch.core.scenario import Scenario, ScenarioError, bundled_names, load_scenario
+from learch.core.world import LETTERS, Position, initial_world, step, valid_commands
+from learch.demos.record import Demonstration
+
+FORMAT = "learch-nav-demonstration"
+VERSION = 1
+FIELDS = (
+    "format", "version", "scenario", "scenario_path", "scenario_hash", "start", "seed", "source",
+    "created", "instances_from", "commands", "ticks", "final",
+)
+"""Every field of a demonstration file, in the order they are written."""
+
+ScenarioLookup = Mapping[str, Scenario] | Iterable[Scenario] | None
+"""Scenarios a caller gives for resolving files: by name, or a collection named by their own."""
+
+
+class DemonstrationError(UserError):
+    """A demonstration file that cannot be used; one line naming the file and the field."""
+
+
+def fail(where: str, field: str | None, message: str) -> DemonstrationError:
+    """The one-line error ``<where>: <field>: <message>`` (no field: ``<where>: <message>``)."""
+    return DemonstrationError(f"{where}: {field}: {message}" if field else f"{where}: {message}")
+
+
+def _lookup(scenarios: ScenarioLookup) -> dict[str, Scenario]:
+    if scenarios is None:
+        return {}
+    if isinstance(scenarios, Mapping):
+        return dict(scenarios)
+    return {scenario.name: scenario for scenario in scenarios}
+
+
+class _Check(FieldReader):
+    """Field checks for one file."""
+
+    error = DemonstrationError
+
+
+@dataclasses.dataclass(frozen=True)
+class _Record:
+    """A demonstration file's fields, each checked on its own (not yet against the scenario)."""
+
+    scenario_name: str
+    scenario_path: str | None
+    scenario_hash: str
+    start: Position
+    seed: int | None
+    source: str
+    created: str
+    commands: tuple[str, ...]
+    instances_from: int
+    final: tuple[Position, int, int]
+    """Robot, waypoint index and collisions the file says the replay ends with."""
+
+
+def demonstration_from_dict(doc: Any, name: str = "<upload>", scenarios: ScenarioLookup = None,
+                            _cache: dict | None = None,
+                            _ends_cleanly: bool = True) -> Demonstration:
+    """The :class:`Demonstration` of a file's mapping, after every check of :func:`loads`."""
+    check = _Check(name)
+    _check_layout(check, doc, _ends_cleanly)
+    record = _read_record(check, doc)
+    scenario = _resolve_scenario(
+        check, record.scenario_name, record.scenario_path, _lookup(scenarios), _cache
+    )
+    _check_hash(check, scenario, record)
+    _replay(check, scenario, record)
+    return Demonstration(
+        scenario=scenario,
+        start=record.start,
+        commands=record.commands,
+        source=record.source,
+        seed=record.seed,
+        created=record.created,
+        instances_from=record.instances_from,
+    )
+
+
+def _check_layout(check: _Check, doc: Any, ends_cleanly: bool) -> None:
+    """A mapping with exactly :data:`FIELDS`, of this format and version."""
+    if not isinstance(doc, dict):
+        if doc is None:
+            raise check.fail(None, "empty file (expected a demonstration mapping)")
+        raise check.fail(None, "not a demonstration (expected a YAML/JSON mapping at the top)")
+    unknown = sorted(set(map(str, doc)) - set(FIELDS))
+    if unknown:
+        raise check.fail(unknown[0], f"unknown field (fields: {', '.join(FIELDS)})")
+    missing = [field for field in FIELDS if field not in doc]
+    if missing:
+        first = FIELDS.index(missing[0])
+        if missing == list(FIELDS[first:]) and (len(missing) > 1 or not ends_cleanly):
+            raise check.fail(None, f"file is truncated: it ends before field '{missing[0]}'")
+        raise check.fail(missing[0], "missing")
+    if doc["format"] != FORMAT:
+        raise check.fail("format", f"expected {FORMAT!r}, got {doc['format']!r}")
+    version = check.integer(doc["version"], "version")
+    if version != VERSION:
+        raise check.fail("version", f"unsupported version {version} (this learch-nav reads {VERSION})")
+
+
+def _read_record(check: _Check, doc: dict) -> _Record:
+    """Every field after ``version``, in file order, each checked for its type and form."""
+    scenario_name = check.string(doc["scenario"], "scenario")
+    recorded_path = doc["scenario_path"]
+    if recorded_path is not None:
+        recorded_path = check.string(recorded_path, "scenario_path")
+    recorded_hash = check.string(doc["scenario_hash"], "scenario_hash")
+    start = check.cell(doc["start"], "start")
+    seed = doc["seed"]
+    if seed is not None:
+        seed = check.integer(seed, "seed")
+    source = check.string(doc["source"], "source")
+    if source not in ("human", "correction") and not re.fullmatch(r"expert:[\w.-]+", source):
+        raise check.fail("source", f"expected human, expert:<style> or correction, got {source!r}")
+    created = check.string(doc["created"], "created")
+    try:
+        _dt.datetime.fromisoformat(created)
+    except ValueError:
+        raise check.fail("created", f"not an ISO 8601 time: {created!r}") from None
+    commands = _read_commands(check, doc["commands"])
+    ticks = check.integer(doc["ticks"], "ticks", minimum=0)
+    if ticks != len(commands):
+        raise check.fail("ticks", f"{ticks} recorded but commands has {len(commands)} letters")
+    instances_from = check.integer(doc["instances_from"], "instances_from", minimum=0)
+    if instances_from > ticks:
+        raise check.fail("instances_from", f"{instances_from} is beyond the {ticks} commands")
+    return _Record(
+        scenario_name=scenario_name, scenario_path=recorded_path, scenario_hash=recorded_hash,
+        start=start, seed=seed, source=source, created=created, commands=commands,
+        instances_from=instances_from, final=_read_final(check, doc["final"]),
+    )
+
+
+def _read_commands(check: _Check, letters: Any) -> tuple[str, ...]:
+    """The ``commands`` field: one letter per tick (an empty field is no commands)."""
+    if letters is None:
+        letters = ""
+    if not isinstance(letters, str):
+        raise check.fail("commands", f"expected a string of command letters, got {letters!r}")
+    commands = []
+    for tick, letter in enumerate(letters):
+        if letter not in LETTERS:
+            raise check.fail(
+                "commands", f"bad command letter {letter!r} at tick {tick} (use U, L, S, R, D)"
+            )
+        commands.append(LETTERS[letter])
+    return tuple(commands)
+
+
+def _read_final(check: _Check, final: Any) -> tuple[Position, int, int]:
+    """The ``final`` replay check: robot cell, waypoint index, collisions."""
+    if not isinstance(final, dict) or set(final) != {"robot", "waypoint_index", "collisions"}:
+        raise check.fail("final", "expected {robot: [x, y], waypoint_index: k, collisions: c}")
+    return (
+        check.cell(final["robot"], "final.robot"),
+        check.integer(final["waypoint_index"], "final.waypoint_index", minimum=0),
+        check.integer(final["collisions"], "final.collisions", minimum=0),
+    )
+
+
+def _check_hash(check: _Check, scenario: Scenario, record: _Record) -> None:
+    """The scenario is the one the demonstration was recorded on."""
+    if scenario.content_hash != record.scenario_hash:
+        raise check.fail(
+            "scenario_hash",
+            f"scenario {record.scenario_name!r} ({scenario.source}) has changed since this "
+            f"demonstration was recorded (sha256 {record.scenario_hash[:12]} recorded, "
+            f"{scenario.content_hash[:12]} now)",
+        )
+
+
+def _replay(check: _Check, scenario: Scenario, record: _Record) -> None:
+    """Every command is valid where it is taken, and the replay ends as the file says."""
+    try:
+        world = initial_world(scenario, record.start)
+    except UserError as error:
+        raise check.fail("start", str(error)) from None
+    for tick, command in enumerate(record.commands):
+        if command not in valid_commands(world):
+            raise check.fail(
+                "commands",
+                f"invalid command {command!r} at tick {tick} (robot at [{world.robot[0]}, "
+                f"{world.robot[1]}]; valid: {', '.join(valid_commands(world))})",
+            )
+        world = step(world, command)
+    final_robot, final_index, final_collisions = record.final
+    if (world.robot, world.waypoint_index, world.collisions) != record.final:
+        raise check.fail(
+            "final",
+            f"replay ends with robot [{world.robot[0]}, {world.robot[1]}], waypoint_index "
+            f"{world.waypoint_index}, collisions {world.collisions}; the file says robot "
+            f"[{final_robot[0]}, {final_robot[1]}], waypoint_index {final_index}, "
+            f"collisions {final_collisions}",
+        )
+
+
+def _resolve_scenario(check: _Check, name: str, path: str | None,
+                      given: dict[str, Scenario], cache: dict | None) -> Scenario:
+    """A given scenario by name, else the recorded file, else the bundled scenario."""
+    if name in given:
+        return given[name]
+    if path is not None and Path(path).is_file():
+        key, field = path, "scenario_path"
+    elif name in bundled_names():
+        key, field = name, "scenario"
+    elif path is not None:
+        raise check.fail(
+            "scenario_path", f"no such file {path!r} (and {name!r} is not a bundled scenario)"
+        )
+    else:
+        raise check.fail(
+            "scenario",
+            f"unknown scenario {name!r} (not bundled, no scenario_path; "
+            f"bundled: {', '.join(bundled_names())})",
+        )
+    if cache is not None and key in cache:
+        return cache[key]
+    try:
+        scenario = load_scenario(key)
+    except ScenarioError as error:
+        raise check.fail(field, f"cannot load scenario: {error}") from None
+    if cache is not None:
+        cache[key] = scenario
+    return scenario

@@ -1,0 +1,71 @@
+"""The demonstration record: who drove the robot through which scenario, command by command.
+
+DESIGN §4. A :class:`Demonstration` holds enough to replay every world exactly: the scenario
+(its name, source and content hash), the start cell and the commands from tick 0. A
+``correction`` also holds the commands the learned policy took before the person took over;
+``instances_from`` says where the demonstrated stretch begins, and only that stretch makes
+training instances. Its files are :mod:`learch.demos.files`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as _dt
+
+from learch.core.scenario import Scenario
+from learch.core.world import COMMANDS, Position, World, initial_world, rollout
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Demonstration:
+    """One demonstrated episode (or, for a correction, the episode up to the hand-back)."""
+
+    scenario: Scenario
+    start: Position
+    commands: tuple[str, ...]
+    """The robot's commands from tick 0, one per tick."""
+    source: str = "human"
+    """``human``, ``expert:<style>`` or ``correction``."""
+    seed: int | None = None
+    """The seed that chose the start and the demonstrator's noise, if any."""
+    created: str = ""
+    """When it was made, ISO 8601 in UTC."""
+    instances_from: int = 0
+    """Index of the first command that was demonstrated (0 except for corrections)."""
+
+    def __post_init__(self):
+        for i, command in enumerate(self.commands):
+            if command not in COMMANDS:
+                raise ValueError(f"commands[{i}]: unknown command {command!r}")
+        if not 0 <= self.instances_from <= len(self.commands):
+            raise ValueError(
+                f"instances_from={self.instances_from} outside 0..{len(self.commands)}"
+            )
+
+    def __len__(self) -> int:
+        return len(self.commands)
+
+    def worlds(self) -> list[World]:
+        """Every world of the episode, ``len(commands) + 1`` of them, replayed exactly."""
+        return rollout(initial_world(self.scenario, self.start), self.commands)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Demonstration):
+            return NotImplemented
+        return (
+            self.scenario.content_hash == other.scenario.content_hash
+            and self.scenario.name == other.scenario.name
+            and self.start == other.start
+            and self.commands == other.commands
+            and self.source == other.source
+            and self.seed == other.seed
+            and self.created == other.created
+            and self.instances_from == other.instances_from
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+def now_iso() -> str:
+    """Now, ISO 8601 in UTC to the second (a demonstration's ``created``)."""
+    return _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat()
