@@ -275,6 +275,38 @@ class _Parser(FieldReader):
         raise self.fail(f"{field}.type", f"expected 'script' or 'ahead', got {kind!r}")
 
     def scenario(self, doc: Any, content_hash: str, default_name: str) -> Scenario:
+        """The whole file, checked field by field in a fixed order (the first mistake wins)."""
+        self.top_level(doc)
+        name, description = self.naming(doc, default_name)
+        obstacles = self.obstacles(doc["map"])
+        starts = self.starts(doc, obstacles)
+        waypoints = self.waypoints(doc["waypoints"], obstacles)
+        for i, start in enumerate(starts):
+            if start == waypoints[0]:
+                field = "robot" if "robot" in doc else f"starts[{i}]"
+                raise self.fail(field, f"cell [{start[0]}, {start[1]}] is the first waypoint")
+        commands = self.commands(doc.get("commands", list(COMMANDS)))
+        open_edges = self.open_edges(doc.get("open_edges", []))
+        horizon = self.integer(doc.get("horizon", 200), "horizon", minimum=1)
+        agents = self.agents(doc.get("agents", []) or [], obstacles, starts)
+        scenario = Scenario(
+            name=name,
+            description=description.strip(),
+            obstacles=obstacles,
+            starts=starts,
+            waypoints=waypoints,
+            agents=agents,
+            commands=commands,
+            open_edges=open_edges,
+            horizon=horizon,
+            source=self.source,
+            content_hash=content_hash,
+        )
+        self.check_scripts(scenario)
+        return scenario
+
+    def top_level(self, doc: Any) -> None:
+        """A mapping of known keys with a map, waypoints and either ``robot`` or ``starts``."""
         if not isinstance(doc, dict):
             raise ScenarioError(f"{self.source}: expected a YAML mapping at the top level")
         self.unknown_keys(doc, _TOP_KEYS, "")
@@ -285,32 +317,37 @@ class _Parser(FieldReader):
             raise self.fail("starts", "give either 'robot' (one start) or 'starts', not both")
         if "robot" not in doc and "starts" not in doc:
             raise self.fail("robot", "missing (the robot's start cell [x, y])")
+
+    def naming(self, doc: dict, default_name: str) -> tuple[str, str]:
+        """``name`` (default: the file's stem) and ``description``."""
         name = doc.get("name", default_name)
         if not isinstance(name, str) or not name:
             raise self.fail("name", f"expected a non-empty string, got {name!r}")
         description = doc.get("description", "")
         if not isinstance(description, str):
             raise self.fail("description", f"expected a string, got {description!r}")
-        obstacles = self.obstacles(doc["map"])
+        return name, description
 
+    def starts(self, doc: dict, obstacles: np.ndarray) -> tuple[Position, ...]:
+        """The robot's start cells: ``robot`` (one) or ``starts`` (a list, no repeats)."""
         if "robot" in doc:
-            starts = (self.free_cell(doc["robot"], "robot", obstacles),)
-        else:
-            raw_starts = doc["starts"]
-            if not isinstance(raw_starts, list) or not raw_starts:
-                raise self.fail("starts", "expected a non-empty list of cells [x, y]")
-            starts = tuple(
-                self.free_cell(cell, f"starts[{i}]", obstacles) for i, cell in enumerate(raw_starts)
-            )
-            if len(set(starts)) != len(starts):
-                raise self.fail("starts", "the same cell is listed twice")
+            return (self.free_cell(doc["robot"], "robot", obstacles),)
+        raw_starts = doc["starts"]
+        if not isinstance(raw_starts, list) or not raw_starts:
+            raise self.fail("starts", "expected a non-empty list of cells [x, y]")
+        starts = tuple(
+            self.free_cell(cell, f"starts[{i}]", obstacles) for i, cell in enumerate(raw_starts)
+        )
+        if len(set(starts)) != len(starts):
+            raise self.fail("starts", "the same cell is listed twice")
+        return starts
 
-        raw_waypoints = doc["waypoints"]
-        if not isinstance(raw_waypoints, list) or not raw_waypoints:
+    def waypoints(self, value: Any, obstacles: np.ndarray) -> tuple[Position, ...]:
+        """Free cells, none repeating the one before it."""
+        if not isinstance(value, list) or not value:
             raise self.fail("waypoints", "expected a non-empty list of cells [x, y]")
         waypoints = tuple(
-            self.free_cell(cell, f"waypoints[{i}]", obstacles)
-            for i, cell in enumerate(raw_waypoints)
+            self.free_cell(cell, f"waypoints[{i}]", obstacles) for i, cell in enumerate(value)
         )
         for i in range(1, len(waypoints)):
             if waypoints[i] == waypoints[i - 1]:
@@ -318,49 +355,42 @@ class _Parser(FieldReader):
                     f"waypoints[{i}]",
                     f"cell [{waypoints[i][0]}, {waypoints[i][1]}] repeats the waypoint before it",
                 )
-        for i, start in enumerate(starts):
-            if start == waypoints[0]:
-                field = "robot" if "robot" in doc else f"starts[{i}]"
-                raise self.fail(field, f"cell [{start[0]}, {start[1]}] is the first waypoint")
+        return waypoints
 
-        commands_raw = doc.get("commands", list(COMMANDS))
-        if not isinstance(commands_raw, list) or not commands_raw:
+    def commands(self, value: Any) -> tuple[str, ...]:
+        """The robot's commands, ``stop`` among them, in :data:`COMMANDS` order."""
+        if not isinstance(value, list) or not value:
             raise self.fail("commands", "expected a non-empty list of commands")
-        for i, command in enumerate(commands_raw):
+        for i, command in enumerate(value):
             if command not in COMMANDS:
                 raise self.fail(
                     f"commands[{i}]", f"unknown command {command!r} (use {', '.join(COMMANDS)})"
                 )
-        if "stop" not in commands_raw:
+        if "stop" not in value:
             raise self.fail("commands", "must include 'stop'")
-        commands = tuple(c for c in COMMANDS if c in commands_raw)
+        return tuple(c for c in COMMANDS if c in value)
 
-        edges_raw = doc.get("open_edges", [])
-        if not isinstance(edges_raw, list):
+    def open_edges(self, value: Any) -> frozenset[str]:
+        """Map edges seen as clear space (top, bottom, left, right)."""
+        if not isinstance(value, list):
             raise self.fail("open_edges", "expected a list of edges (top, bottom, left, right)")
-        for i, edge in enumerate(edges_raw):
+        for i, edge in enumerate(value):
             if edge not in EDGES:
-                raise self.fail(f"open_edges[{i}]", f"unknown edge {edge!r} (use {', '.join(EDGES)})")
-        horizon = self.integer(doc.get("horizon", 200), "horizon", minimum=1)
+                raise self.fail(
+                    f"open_edges[{i}]", f"unknown edge {edge!r} (use {', '.join(EDGES)})"
+                )
+        return frozenset(value)
 
-        agents_raw = doc.get("agents", []) or []
-        if not isinstance(agents_raw, list):
+    def agents(self, value: Any, obstacles: np.ndarray,
+               starts: tuple[Position, ...]) -> tuple[AgentSpec, ...]:
+        """Each agent on its own free cell, not on a robot start."""
+        if not isinstance(value, list):
             raise self.fail("agents", "expected a list of agents")
         agents = []
         taken: dict[Position, str] = {}
-        for i, entry in enumerate(agents_raw):
+        for i, entry in enumerate(value):
             field = f"agents[{i}]"
-            if not isinstance(entry, dict):
-                raise self.fail(field, "expected a mapping with 'start' and 'motion'")
-            self.unknown_keys(entry, _AGENT_KEYS, field)
-            agent_name = entry.get("name", f"agent{i + 1}")
-            if not isinstance(agent_name, str) or not agent_name:
-                raise self.fail(f"{field}.name", f"expected a non-empty string, got {agent_name!r}")
-            if "start" not in entry:
-                raise self.fail(f"{field}.start", "missing")
-            if "motion" not in entry:
-                raise self.fail(f"{field}.motion", "missing")
-            start = self.free_cell(entry["start"], f"{field}.start", obstacles)
+            agent_name, start = self.agent_placement(entry, field, f"agent{i + 1}", obstacles)
             if start in taken:
                 raise self.fail(
                     f"{field}.start",
@@ -371,23 +401,24 @@ class _Parser(FieldReader):
                     f"{field}.start", f"cell [{start[0]}, {start[1]}] is a start of the robot"
                 )
             taken[start] = agent_name
-            agents.append(AgentSpec(agent_name, start, self.motion(entry["motion"], f"{field}.motion")))
+            motion = self.motion(entry["motion"], f"{field}.motion")
+            agents.append(AgentSpec(agent_name, start, motion))
+        return tuple(agents)
 
-        scenario = Scenario(
-            name=name,
-            description=description.strip(),
-            obstacles=obstacles,
-            starts=starts,
-            waypoints=waypoints,
-            agents=tuple(agents),
-            commands=commands,
-            open_edges=frozenset(edges_raw),
-            horizon=horizon,
-            source=self.source,
-            content_hash=content_hash,
-        )
-        self.check_scripts(scenario)
-        return scenario
+    def agent_placement(self, entry: Any, field: str, default_name: str,
+                        obstacles: np.ndarray) -> tuple[str, Position]:
+        """An agent's name and start cell (its motion is read once the start is known good)."""
+        if not isinstance(entry, dict):
+            raise self.fail(field, "expected a mapping with 'start' and 'motion'")
+        self.unknown_keys(entry, _AGENT_KEYS, field)
+        agent_name = entry.get("name", default_name)
+        if not isinstance(agent_name, str) or not agent_name:
+            raise self.fail(f"{field}.name", f"expected a non-empty string, got {agent_name!r}")
+        if "start" not in entry:
+            raise self.fail(f"{field}.start", "missing")
+        if "motion" not in entry:
+            raise self.fail(f"{field}.motion", "missing")
+        return agent_name, self.free_cell(entry["start"], f"{field}.start", obstacles)
 
     def check_scripts(self, scenario: Scenario) -> None:
         """Scripted agents must stay on free cells for the whole horizon, never two on one cell
