@@ -27,13 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     subparsers.required = True
     for name in MODULES:
-        try:
-            module = importlib.import_module(f"learch.commands.{name}")
-        except ModuleNotFoundError as error:
-            if error.name == f"learch.commands.{name}":
-                continue  # not written yet
-            raise
-        module.register(subparsers)
+        importlib.import_module(f"learch.commands.{name}").register(subparsers)
     return parser
 
 

@@ -157,3 +157,20 @@ def test_through_a_real_process_scenarios():
     )
     assert result.returncode == 0 and result.stderr == ""
     assert len(result.stdout.splitlines()) == len(bundled_names())
+
+
+def test_every_subcommand_module_is_registered():
+    from learch.cli import build_parser
+    from learch.commands import MODULES
+
+    parser = build_parser()
+    (subparsers,) = [a for a in parser._actions if a.dest == "command"]
+    assert list(subparsers.choices) == list(MODULES)
+
+
+def test_a_subcommand_module_that_cannot_be_imported_is_an_error(monkeypatch):
+    import learch.cli
+
+    monkeypatch.setattr(learch.cli, "MODULES", ("scenarios", "no_such_subcommand"))
+    with pytest.raises(ModuleNotFoundError, match="learch.commands.no_such_subcommand"):
+        learch.cli.build_parser()
