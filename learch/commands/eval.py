@@ -11,12 +11,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import math
 import sys
 from pathlib import Path
 
 from learch.core.errors import UserError
 from learch.evaluation.episodes import DEFAULT_STUCK_TICKS, evaluate, first_command_agreement
+
+logger = logging.getLogger(__name__)
 
 
 def register(subparsers) -> None:
@@ -70,8 +73,9 @@ def load_model(path: Path):
     if path.suffix.lower() == ".json":
         try:
             data = json.loads(path.read_text(encoding="utf-8"))
-        except (UnicodeDecodeError, json.JSONDecodeError):
-            data = None  # let the learner's loader name the problem
+        except (UnicodeDecodeError, json.JSONDecodeError) as error:
+            logger.debug("%s: not JSON (%s); the model loader names the problem", path, error)
+            data = None
     if is_baseline_file(data):
         return BehaviourCloning.load(path)
     from learch.learn.learner import Learch
