@@ -7,7 +7,9 @@ import re
 import pytest
 
 from learch.cli import main
+from learch.core.scenario import load_scenario
 from learch.demos.files import load_demonstration, load_folder
+from learch.expert.demonstrator import Demonstrator
 
 
 def run(argv, capsys):
@@ -44,6 +46,10 @@ def test_style_and_noise_are_recorded(tmp_path, capsys):
     (file,) = tmp_path.glob("*.yaml")
     demo = load_demonstration(file)
     assert demo.source == "expert:lining" and demo.seed == 0
+    # Style and noise reach the demonstrator: the file holds exactly its demonstration.
+    expected = Demonstrator("lining", noise=0.3).demonstrate(
+        load_scenario("smooth-turn"), seed=0, created=demo.created)
+    assert demo == expected
 
 
 @pytest.mark.parametrize("extra, match", [

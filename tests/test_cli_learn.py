@@ -10,6 +10,7 @@ from learch.cli import main
 from learch.expert.demonstrator import Demonstrator
 from learch.demos.files import save_demonstration
 from learch.core.scenario import load_scenario
+from learch.learn.learner import Learch
 
 SCENARIO = "smooth-turn"
 RESULT_KEYS = {"model", "n_steps", "scenario", "episodes", "success_rate", "collisions",
@@ -49,8 +50,18 @@ def one_line_error(capsys, argv) -> str:
 def test_train_writes_one_model_per_n(trained):
     assert sorted(p.name for p in trained.iterdir()) == ["baseline.json", "learch-N1.json",
                                                         "learch-N2.json"]
-    data = json.loads((trained / "learch-N2.json").read_text())
-    assert isinstance(data, dict)
+    for n in (1, 2):
+        data = json.loads((trained / f"learch-N{n}.json").read_text())
+        assert data["format"] == "learch-nav/learch-model"
+        assert data["n_steps"] == data["params"]["n_steps"] == n
+        # The command line's options reach the model: --n-iter 3, --seed 1, default refinement.
+        assert data["params"]["n_iter"] == 3 and data["params"]["random_state"] == 1
+        assert data["params"]["refine"] == "auto"
+        assert [record["iteration"] for record in data["history"]] == [1, 2, 3]
+        assert data["n_instances"] > 0
+        assert Learch.load(trained / f"learch-N{n}.json").n_steps == n
+    baseline = json.loads((trained / "baseline.json").read_text())
+    assert baseline["format"] == "learch-nav/behaviour-cloning"
 
 
 def test_train_prints_errors_and_paths(demo_dir, tmp_path, capsys):
