@@ -109,6 +109,7 @@ def serial_out(serial_run) -> Path:
     ({"steps": [0]}, "steps[0]", "0 is outside 1..5"),
     ({"steps": [1, 1]}, "steps[1]", "given twice"),
     ({"seeds": []}, "seeds", "empty list"),
+    ({"train": None}, "train", "got nothing"),
     ({"seeds": [0, -1]}, "seeds[1]", "at least 0"),
     ({"episodes": 1.5}, "episodes", "expected an integer"),
     ({"options": ["a", "b"]}, "options", "expected a mapping"),

@@ -205,8 +205,10 @@ class _SpecReader(FieldReader):
 
     def items(self, value: Any, key: str) -> list:
         """A non-empty list (a single value reads as a list of one)."""
+        if value is None:
+            raise self.fail(key, "expected a value or a list, got nothing")
         items = value if isinstance(value, list) else [value]
-        if not items or value is None:
+        if not items:
             raise self.fail(key, "empty list")
         return items
 
@@ -216,10 +218,10 @@ class _SpecReader(FieldReader):
         for i, item in enumerate(items):
             field = f"{key}[{i}]" if isinstance(value, list) else key
             self.integer(item, field)
-            if item < low or (high is not None and item > high):
-                span = f"{low}..{high}" if high is not None else f"at least {low}"
-                raise self.fail(field, f"{item} is outside {span}" if high is not None
-                                else f"must be {span}, got {item}")
+            if high is not None and not low <= item <= high:
+                raise self.fail(field, f"{item} is outside {low}..{high}")
+            if item < low:
+                raise self.fail(field, f"must be at least {low}, got {item}")
             if item in seen:
                 raise self.fail(field, f"{item} is given twice")
             seen.add(item)
