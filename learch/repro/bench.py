@@ -1,4 +1,4 @@
-"""The benchmark behind ``learch-nav bench`` (issue 3, item 9; DESIGN §3, last paragraph).
+"""The benchmark behind ``learch-nav bench`` (DESIGN §3, last paragraph).
 
 On the bundled ``complex`` scenario with expert demonstrations (the smooth demonstrator with
 noise 0.1, seeds 0, 1, ...), in one run:
@@ -25,6 +25,7 @@ iterations; its figures are not judged against the targets.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import platform
 import resource
@@ -152,7 +153,6 @@ def _fit_timed(demos, n_steps: int, n_iter: int, seed: int):
 def run_benchmark(quick: bool = False, seed: int = 0,
                   progress: Callable[[str], None] = _quiet) -> dict:
     """Run every measurement once; returns the JSON-ready result (see the module docstring)."""
-    from learch.learn.learner import act_exhaustive
     from learch.core.scenario import load_scenario
 
     settings = QUICK if quick else FULL
@@ -162,43 +162,9 @@ def run_benchmark(quick: bool = False, seed: int = 0,
     progress(f"demonstrations of {SCENARIO} (noise {settings['noise']})")
     pool = _demonstration_pool(scenario, max(sizes.values()), settings["noise"])
     worlds = [w for d in pool for w in d.worlds()[:-1]]
-
-    act_fast: dict[str, float] = {}
-    act_exh: dict[str, float] = {}
-    calls = {"fast": {}, "exhaustive": {}}
-    agree = True
-    train: dict[str, dict[str, float]] = {str(n): {} for n in TRAIN_STEPS}
-    build: dict[str, dict[str, float]] = {str(n): {} for n in TRAIN_STEPS}
-    counts: dict[str, dict[str, int]] = {str(n): {} for n in TRAIN_STEPS}
-    small_label = str(SIZES[0])
-    for n in STEPS:
-        demos = training_set(pool, n, sizes[small_label])
-        progress(f"N={n}: training on {sizes[small_label]} instances")
-        model, build_s = _fit_timed(demos, n, settings["act_model_iterations"], seed)
-        if n in TRAIN_STEPS:
-            timed = [r.seconds for r in model.history_[:settings["timed_iterations"]]]
-            train[str(n)][small_label] = statistics.median(timed)
-            build[str(n)][small_label] = build_s
-            counts[str(n)][small_label] = model.n_instances_
-        progress(f"N={n}: act() latency")
-        n_fast, n_exh = settings["fast_calls"], settings["exhaustive_calls"][n]
-        act_fast[str(n)], fast_answers = _median_ms(model.act, worlds, n_fast)
-        act_exh[str(n)], exh_answers = _median_ms(lambda w: act_exhaustive(model, w), worlds, n_exh)
-        calls["fast"][str(n)] = n_fast
-        calls["exhaustive"][str(n)] = n_exh
-        agree &= fast_answers[:n_exh] == exh_answers[:n_fast]
-    for label, size in sizes.items():
-        if label == small_label:
-            continue
-        for n in TRAIN_STEPS:
-            progress(f"N={n}: training iterations on {size} instances")
-            demos = training_set(pool, n, size)
-            model, build_s = _fit_timed(demos, n, settings["timed_iterations"], seed)
-            train[str(n)][label] = statistics.median(r.seconds for r in model.history_)
-            build[str(n)][label] = build_s
-            counts[str(n)][label] = model.n_instances_
-
-    big = str(SIZES[-1])
+    training = _Training()
+    act = _act_latencies(pool, worlds, sizes, settings, seed, training, progress)
+    _training_iterations(pool, sizes, settings, seed, training, progress)
     result = {
         "scenario": SCENARIO,
         "quick": quick,
@@ -206,34 +172,109 @@ def run_benchmark(quick: bool = False, seed: int = 0,
                     "platform": platform.platform()},
         "demonstrations": {"count": len(pool), "noise": settings["noise"],
                            "worlds_for_act": len(worlds)},
-        "act_ms": {"fast": act_fast, "exhaustive": act_exh},
-        "act_calls": calls,
-        "act_speedup": {n: act_exh[n] / act_fast[n] for n in act_fast},
-        "act_searches_agree": bool(agree),
-        "train_iteration_s": train,
-        "cache_build_s": build,
-        "train_instances": counts,
-        "train_ratio_5_1": {label: train["5"][label] / train["1"][label] for label in sizes},
+        "act_ms": {"fast": act.fast, "exhaustive": act.exhaustive},
+        "act_calls": act.calls,
+        "act_speedup": {n: act.exhaustive[n] / act.fast[n] for n in act.fast},
+        "act_searches_agree": bool(act.agree),
+        "train_iteration_s": training.seconds,
+        "cache_build_s": training.build,
+        "train_instances": training.counts,
+        "train_ratio_5_1": {label: training.seconds["5"][label] / training.seconds["1"][label]
+                            for label in sizes},
         "peak_rss_mb": _peak_rss_mb(),
         "seconds": time.perf_counter() - began,
     }
+    result["targets"] = _targets(result, quick)
+    return result
+
+
+@dataclasses.dataclass
+class _Training:
+    """One training iteration's cost per N (``"1"``, ``"5"``) and training-set label."""
+
+    seconds: dict[str, dict[str, float]] = dataclasses.field(
+        default_factory=lambda: {str(n): {} for n in TRAIN_STEPS})
+    build: dict[str, dict[str, float]] = dataclasses.field(
+        default_factory=lambda: {str(n): {} for n in TRAIN_STEPS})
+    counts: dict[str, dict[str, int]] = dataclasses.field(
+        default_factory=lambda: {str(n): {} for n in TRAIN_STEPS})
+
+    def record(self, n: int, label: str, model, seconds: float, build: float) -> None:
+        self.seconds[str(n)][label] = seconds
+        self.build[str(n)][label] = build
+        self.counts[str(n)][label] = model.n_instances_
+
+
+@dataclasses.dataclass
+class _Act:
+    """``act()`` latencies per N, fast and exhaustive, and whether their answers agree."""
+
+    fast: dict[str, float] = dataclasses.field(default_factory=dict)
+    exhaustive: dict[str, float] = dataclasses.field(default_factory=dict)
+    calls: dict[str, dict[str, int]] = dataclasses.field(
+        default_factory=lambda: {"fast": {}, "exhaustive": {}})
+    agree: bool = True
+
+
+def _act_latencies(pool, worlds, sizes: dict, settings: dict, seed: int, training: _Training,
+                   progress) -> _Act:
+    """``act()`` latency per N on models trained on the small set (its iterations timed too)."""
+    from learch.learn.learner import act_exhaustive
+
+    act = _Act()
+    small_label = str(SIZES[0])
+    for n in STEPS:
+        demos = training_set(pool, n, sizes[small_label])
+        progress(f"N={n}: training on {sizes[small_label]} instances")
+        model, build_s = _fit_timed(demos, n, settings["act_model_iterations"], seed)
+        if n in TRAIN_STEPS:
+            timed = [r.seconds for r in model.history_[:settings["timed_iterations"]]]
+            training.record(n, small_label, model, statistics.median(timed), build_s)
+        progress(f"N={n}: act() latency")
+        n_fast, n_exh = settings["fast_calls"], settings["exhaustive_calls"][n]
+        act.fast[str(n)], fast_answers = _median_ms(model.act, worlds, n_fast)
+        act.exhaustive[str(n)], exh_answers = _median_ms(lambda w: act_exhaustive(model, w),
+                                                         worlds, n_exh)
+        act.calls["fast"][str(n)] = n_fast
+        act.calls["exhaustive"][str(n)] = n_exh
+        act.agree &= fast_answers[:n_exh] == exh_answers[:n_fast]
+    return act
+
+
+def _training_iterations(pool, sizes: dict, settings: dict, seed: int, training: _Training,
+                         progress) -> None:
+    """Training iterations at N in :data:`TRAIN_STEPS` on every set but the small one."""
+    for label, size in sizes.items():
+        if label == str(SIZES[0]):
+            continue
+        for n in TRAIN_STEPS:
+            progress(f"N={n}: training iterations on {size} instances")
+            demos = training_set(pool, n, size)
+            model, build_s = _fit_timed(demos, n, settings["timed_iterations"], seed)
+            training.record(n, label, model,
+                            statistics.median(r.seconds for r in model.history_), build_s)
+
+
+def _targets(result: dict, quick: bool) -> list[dict]:
+    """Each of :data:`TARGETS` with its measured figure (not judged on a quick run)."""
+    big = str(SIZES[-1])
     measured = {
-        "act_ms_fast_5": act_fast["5"],
+        "act_ms_fast_5": result["act_ms"]["fast"]["5"],
         "act_speedup_5": result["act_speedup"]["5"],
-        "train_iteration_s_5_2000": train["5"][big],
+        "train_iteration_s_5_2000": result["train_iteration_s"]["5"][big],
         "train_ratio_5_1_2000": result["train_ratio_5_1"][big],
     }
-    result["targets"] = [
+    return [
         {
             "name": name,
             "what": what,
             "target": f"{op} {bound:g}",
             "measured": measured[name],
-            "met": None if quick else bool(measured[name] <= bound if op == "<=" else measured[name] >= bound),
+            "met": None if quick else bool(measured[name] <= bound if op == "<="
+                                           else measured[name] >= bound),
         }
         for name, what, op, bound in TARGETS
     ]
-    return result
 
 
 def format_table(result: dict) -> str:
