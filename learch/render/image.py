@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import io
 import math
 from typing import Iterable, Sequence
 
@@ -162,12 +163,14 @@ def side_by_side(images: Sequence[np.ndarray], gap: int = 10) -> np.ndarray:
     return canvas
 
 
-def blank(text: str, width: int = MIN_WIDTH, height: int = 200) -> np.ndarray:
-    """A placeholder image with one line of text (e.g. ``no model yet``)."""
-    image = Image.new("RGB", (width, height), FREE)
-    draw = ImageDraw.Draw(image)
-    draw.text((12, height // 2 - 8), text, fill=OBSTACLE, font=_font(14))
-    return np.asarray(image, dtype=np.uint8).copy()
+def to_png(image: np.ndarray) -> bytes:
+    """The PNG encoding of an RGB image (as drawn by :func:`render_world`)."""
+    buffer = io.BytesIO()
+    pixels = np.ascontiguousarray(image, dtype=np.uint8)
+    if pixels.ndim != 3 or pixels.shape[2] != 3:
+        raise ValueError(f"expected an (H, W, 3) RGB image, got shape {pixels.shape}")
+    Image.fromarray(pixels).save(buffer, format="PNG")
+    return buffer.getvalue()
 
 
 # --------------------------------------------------------------------------------------------
