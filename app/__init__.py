@@ -1,6 +1,14 @@
 """The learch-nav web app on viser (DESIGN §6): demonstrate, train, compare, correct.
 
-``app.session`` holds every tab's state and the shared data
-(no viser there), ``app.trainer`` trains in a background thread, ``app.gui`` wires viser
-handles to sessions and ``app.server`` starts it all.
+No viser below the GUI layer:
+
+* ``app.store`` (:class:`~app.store.AppState`): what every browser tab shares, the saved
+  demonstrations and, through ``app.trainer`` (with ``app.slots``), the models trained in a
+  background thread;
+* ``app.episodes``: one state machine per activity (demonstrate, compare, correct), each with
+  its lock and a frozen ``view()``; ``app.session`` holds one tab's three episodes;
+* ``app.text``: the words on the page; ``app.policies``, ``app.errors``: shared vocabulary.
+
+With viser: ``app.tabs`` (one module per tab, handles wired to session methods),
+``app.gui`` (one browser tab's page), ``app.server`` (starts it all), ``app.screenshots``.
 """

@@ -89,10 +89,10 @@ def take(out: Path, timeout: float = 180.0) -> list[Path]:
 
     from app.gui import PANEL_WIDTH
     from app.server import App, AppSettings
-    from app.session import CorrectPhase
+    from app.episodes.correct import CorrectPhase
 
     data = Path(tempfile.mkdtemp(prefix="learch-nav-shots-"))
-    app = App(AppSettings(data_dir=data, port=0), log=lambda message: None).start()
+    app = App(AppSettings(data_dir=data, port=0)).start()
     trainer = app.trainer
     scenario = app.settings.scenario
     shots = []
@@ -117,7 +117,7 @@ def take(out: Path, timeout: float = 180.0) -> list[Path]:
             shots.append(shoot(page, out / "train.png", width))
 
             page.get_by_role("tab", name="Compare").click()
-            view.session.compare.speed = 30
+            view.session.compare.set_speed(30)
             button(page, "Play").click()
             wait_for(lambda: view.session.compare.over or
                      view.session.compare.sides[0].worlds[-1].tick >= 60, 60, "the replay")

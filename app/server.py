@@ -5,24 +5,30 @@
 demonstrations of the opening scenario it first saves a few expert demonstrations (the
 scripted demonstrator takes well under a second each), so the trainer has N=1 and N=5 models
 to show in Compare within a minute.
+
+The app reports through :mod:`logging` (loggers under ``app``); :func:`serve` sends those
+records to the console as ``learch-nav: ...`` lines.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import logging
 import sys
 import threading
 import time
-import traceback
 from pathlib import Path
 
 import viser
 
 from app.gui import ClientView
-from app.session import DEFAULT_SCENARIO, AppState, Session
+from app.session import Session
+from app.store import DEFAULT_SCENARIO, AppState
 from app.trainer import TrainSettings, Trainer
 from learch.core.errors import UserError
 from learch.core.scenario import bundled_names
+
+logger = logging.getLogger(__name__)
 
 LOCALHOST = "127.0.0.1"
 TICK_SECONDS = 0.04
@@ -50,12 +56,12 @@ class AppSettings:
 class App:
     """The running app: call :meth:`start`, then :meth:`stop`."""
 
-    def __init__(self, settings: AppSettings, log=print):
+    def __init__(self, settings: AppSettings):
         self.settings = settings
-        self.log = log
-        self.trainer = Trainer(Path(settings.data_dir) / "models", settings.train, log=log)
+        self.trainer = Trainer(Path(settings.data_dir) / "models", settings.train)
         self.state = AppState(settings.data_dir, trainer=self.trainer)
         self.views: dict[int, ClientView] = {}
+        """One view per connected browser tab, by viser client id."""
         self._views_lock = threading.Lock()
         self._stop = threading.Event()
         self.server: viser.ViserServer | None = None
@@ -68,12 +74,11 @@ class App:
         if scenario not in bundled_names():
             raise UserError(f"--scenario: unknown scenario {scenario!r} "
                             f"(bundled: {', '.join(bundled_names())})")
-        for name in sorted({e.scenario for e in self.state.entries()}):
-            self.trainer.load_saved(name, {e.name: e.demo for e in self.state.entries(name)})
+        self.state.resume()
         seeded = self.seed_demonstrations()
         if seeded:
-            self.log(f"learch-nav: saved {seeded} expert demonstrations of {scenario!r} "
-                     f"in {self.state.demos_dir}")
+            logger.info("saved %d expert demonstrations of %r in %s", seeded, scenario,
+                        self.state.demos_dir)
         self.trainer.start()
         self.server = viser.ViserServer(host=self.settings.host, port=self.settings.port,
                                         verbose=False)
@@ -122,7 +127,7 @@ class App:
             try:
                 demo = demonstrator.demonstrate(scenario, start=start, seed=i)
             except UserError as error:
-                self.log(f"learch-nav: no expert demonstration from {start}: {error}")
+                logger.warning("no expert demonstration from %s: %s", start, error)
                 continue
             self.state.save(demo)
             count += 1
@@ -142,10 +147,6 @@ class App:
         if view is not None:
             view.close()
 
-    def sessions(self) -> list[Session]:
-        with self._views_lock:
-            return [view.session for view in self.views.values()]
-
     def _tick_loop(self) -> None:
         while not self._stop.wait(TICK_SECONDS):
             with self._views_lock:
@@ -156,17 +157,40 @@ class App:
                     view.tick(now)
                 except Exception:  # one broken tab must not stop the others' replays
                     if not self._stop.is_set():
-                        traceback.print_exc()
+                        logger.exception("client %s: the replay tick failed",
+                                         view.client.client_id)
+
+
+class _ConsoleFormatter(logging.Formatter):
+    """``learch-nav: message``; warnings and errors say so (``learch-nav: warning: ...``)."""
+
+    def format(self, record: logging.LogRecord) -> str:
+        text = super().format(record)
+        if record.levelno >= logging.WARNING:
+            return f"learch-nav: {record.levelname.lower()}: {text}"
+        return f"learch-nav: {text}"
+
+
+def configure_logging(level: int = logging.INFO) -> None:
+    """Send the app's log records (loggers under ``app``) to stderr, one line each (with the
+    traceback of an unexpected error)."""
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(_ConsoleFormatter("%(message)s"))
+    root = logging.getLogger("app")
+    root.handlers[:] = [handler]
+    root.setLevel(level)
+    root.propagate = False
 
 
 def serve(host: str = LOCALHOST, port: int = 8080, data: str | Path | None = None,
           scenario: str | None = None) -> int:
     """Run the app until interrupted (``learch-nav serve``)."""
+    configure_logging()
     data_dir = Path(data).expanduser() if data else default_data_dir()
     data_dir.mkdir(parents=True, exist_ok=True)
     if host not in (LOCALHOST, "localhost"):
-        print(f"learch-nav: warning: binding {host}: anyone who can reach this machine on "
-              f"port {port} can use the app and write to {data_dir}", file=sys.stderr)
+        logger.warning("binding %s: anyone who can reach this machine on port %s can use the "
+                       "app and write to %s", host, port, data_dir)
     settings = AppSettings(data_dir=data_dir, host=host, port=port,
                            scenario=scenario or DEFAULT_SCENARIO)
     print(f"learch-nav: data folder {data_dir}")

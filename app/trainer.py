@@ -5,13 +5,14 @@ work (:meth:`Trainer.add`: new demonstrations; :meth:`Trainer.train_more`) and r
 *snapshots* (:meth:`Trainer.snapshot`): a copy of a model published after each batch of
 iterations, so that a replay acts on a consistent model while the live one keeps learning.
 
-Per scenario and N there is one :class:`Slot`: its model, the names of the demonstrations it
-has seen, an iteration budget, its history of the paper's three error curves. A new
-demonstration joins through ``partial_fit`` (training continues from the current log-costmap)
-and adds ``settings.iter_per_demo`` iterations to the budget. Work runs in batches of
-``settings.batch`` iterations, slots with new demonstrations first (oldest ticket first), then
-round robin; after each batch the model is saved (``Learch.save`` writes atomically) with a
-``.state.json`` beside it (demonstrations seen, history), and loaded again at the next start.
+Per scenario and N there is one :class:`~app.slots.Slot`: its model, the names of the
+demonstrations it has seen, an iteration budget, its history of the paper's three error
+curves. A new demonstration joins through ``partial_fit`` (training continues from the current
+log-costmap) and adds ``settings.iter_per_demo`` iterations to the budget. Work runs in
+batches of ``settings.batch`` iterations, slots with new demonstrations first (oldest ticket
+first), then round robin; after each batch the model is saved (``Learch.save`` writes
+atomically) with a ``.state.json`` beside it (demonstrations seen, history), and loaded again
+at the next start.
 
 The behaviour-cloning baseline of a scenario is refitted on all its demonstrations after every
 batch that brought new ones.
@@ -22,136 +23,51 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
+import logging
 import threading
 from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
+from app.slots import Goal, GoalState, Queued, Slot, SlotStatus, TrainSettings, record_dict
 from learch.core.fileio import write_atomic
 from learch.demos.files import Demonstration
 
-DEFAULT_STEPS = (1, 5)
+logger = logging.getLogger(__name__)
 
 
 @dataclasses.dataclass(frozen=True)
-class TrainSettings:
-    steps: tuple[int, ...] = DEFAULT_STEPS
-    """The N trained for every scenario that has demonstrations."""
-    initial_iter: int = 60
-    """Iterations of a new model's first training."""
-    iter_per_demo: int = 10
-    """Iterations added to the budget by each new demonstration (a correction, too)."""
-    batch: int = 10
-    """Iterations between two saves and snapshots."""
-    correction_weight: int = 25
-    """A ``correction`` joins as this many copies of its demonstrated stretch: the person
-    pointed at one mistake, and one instance among hundreds barely moves AdaBoost's stumps."""
-    correction_iter: int = 60
-    """After a correction made on a model, that model trains in batches until it takes the
-    corrected command at the take-over tick, or this many iterations have passed."""
-    learner_options: dict = dataclasses.field(default_factory=dict)
-    """Extra keyword arguments of :class:`learch.learn.learner.Learch` (e.g. ``n_stumps``)."""
+class Batch:
+    """One batch the trainer thread runs without the lock: the slot, the live model, the
+    demonstrations joining, the iterations."""
 
-
-HISTORY_FIELDS = ("classifier_error", "error_with_loss", "error_without_loss", "refined",
-                  "updated", "n_instances", "seconds")
-
-
-def record_dict(record) -> dict:
-    """The history fields of a learner's iteration record, JSON-ready."""
-    return {name: _plain(getattr(record, name, None)) for name in HISTORY_FIELDS}
-
-
-def _plain(value):
-    if hasattr(value, "item"):
-        value = value.item()
-    if isinstance(value, float) and value != value:  # NaN is not JSON
-        return None
-    return value
-
-
-def _write_json(path: Path, data) -> None:
-    write_atomic(path, json.dumps(data))
-
-
-@dataclasses.dataclass(frozen=True)
-class Goal:
-    """What a correction asks of model ``n``: ``command`` in ``world`` (the take-over tick)."""
-
-    n: int
-    world: object
-    command: str
-
-
-@dataclasses.dataclass
-class Slot:
-    """One model being trained: scenario and N."""
-
-    scenario: str
-    n: int
-    model: object | None = None
-    """The live model; touched only by the trainer thread once training started."""
-    published: object | None = None
-    """The last snapshot, handed out to replays."""
-    seen: list[str] = dataclasses.field(default_factory=list)
-    """Names of the demonstrations the model has been given, in order."""
-    pending: list[tuple[str, Demonstration, int]] = dataclasses.field(default_factory=list)
-    """Demonstrations waiting to join: (name, demonstration, ticket)."""
-    budget: int = 0
-    history: list[dict] = dataclasses.field(default_factory=list)
-    done_ticket: int = 0
-    """Every demonstration with a ticket up to this one has joined and been trained on."""
-    busy: bool = False
-    error: str = ""
-    goal: tuple[Goal, int, int] | None = None
-    """A correction's goal, its ticket and the iterations it may still take."""
-    reload_instances: bool = False
-    """A model loaded from disk has no training instances: the demonstrations it has seen
-    are given to it again (without extra iterations) with the next batch."""
-
-    @property
-    def iterations(self) -> int:
-        return len(self.history)
-
-
-@dataclasses.dataclass(frozen=True)
-class SlotStatus:
-    """What the Train tab shows of one model (a copy, safe to read anywhere)."""
-
-    scenario: str
-    n: int
+    slot: Slot
+    model: object | None
+    new: tuple[Queued, ...]
     iterations: int
-    instances: int
-    seconds_per_iteration: float | None
-    budget: int
-    busy: bool
-    demonstrations: int
-    pending: int
-    history: tuple[dict, ...]
-    error: str
 
 
 def _acts(model, world) -> str | None:
     try:
         return model.act(world)
     except Exception:  # a model that cannot act there cannot meet the goal
+        logger.debug("model cannot act at a correction's world", exc_info=True)
         return None
 
 
 def _default_make_learner(n: int, settings: TrainSettings):
-    from learch.learn.learner import Learch
+    from learch.learn import Learch
 
-    options = dict(settings.learner_options)
-    return Learch(n_steps=n, n_iter=settings.batch, **options)
+    return Learch(n_steps=n, n_iter=settings.batch, **dict(settings.learner_options))
 
 
 def _default_load_learner(path: Path):
-    from learch.learn.learner import Learch
+    from learch.learn import Learch
 
     return Learch.load(path)
 
 
 def _default_make_baseline():
-    from learch.learn.baseline import BehaviourCloning
+    from learch.learn import BehaviourCloning
 
     return BehaviourCloning()
 
@@ -161,13 +77,12 @@ class Trainer:
 
     def __init__(self, models_dir: Path | str, settings: TrainSettings = TrainSettings(), *,
                  make_learner: Callable | None = None, load_learner: Callable | None = None,
-                 make_baseline: Callable | None = None, log: Callable[[str], None] = print):
+                 make_baseline: Callable | None = None):
         self.models_dir = Path(models_dir)
         self.settings = settings
         self._make_learner = make_learner or _default_make_learner
         self._load_learner = load_learner or _default_load_learner
         self._make_baseline = make_baseline or _default_make_baseline
-        self._log = log
         self._lock = threading.RLock()
         self._wake = threading.Condition(self._lock)
         self._steps = tuple(sorted(set(settings.steps)))
@@ -210,8 +125,7 @@ class Trainer:
             for scenario in list(self._demos):
                 for n in chosen:
                     self._slot(scenario, n)
-            self._bump()
-            self._wake.notify_all()
+            self._changed()
 
     def paused(self) -> bool:
         return self._paused
@@ -219,8 +133,7 @@ class Trainer:
     def set_paused(self, paused: bool) -> None:
         with self._wake:
             self._paused = bool(paused)
-            self._bump()
-            self._wake.notify_all()
+            self._changed()
 
     def weight(self, demo: Demonstration) -> int:
         """How many copies of ``demo`` join training (see ``TrainSettings.correction_weight``)."""
@@ -244,16 +157,16 @@ class Trainer:
                 ticket += 1
                 for n in self._steps:
                     slot = self._slot(scenario, n)
-                    if name not in slot.seen and all(p[0] != name for p in slot.pending):
-                        slot.pending.append((name, demo, ticket))
+                    if name not in slot.seen and not slot.has_pending(name):
+                        slot.pending.append(Queued(name, demo, ticket))
                         if slot.seen or slot.iterations:
                             slot.budget += self.settings.iter_per_demo
             self._tickets[scenario] = ticket
             if goal is not None:
-                self._slot(scenario, goal.n).goal = (goal, ticket, self.settings.correction_iter)
+                self._slot(scenario, goal.n).goal = GoalState(goal, ticket,
+                                                              self.settings.correction_iter)
             self._baseline_stale.add(scenario)
-            self._bump()
-            self._wake.notify_all()
+            self._changed()
             return ticket
 
     def forget(self, scenario: str, name: str) -> None:
@@ -262,14 +175,9 @@ class Trainer:
             self._demos.get(scenario, {}).pop(name, None)
             for slot in self._slots.values():
                 if slot.scenario == scenario:
-                    slot.pending = [p for p in slot.pending if p[0] != name]
+                    slot.pending = [q for q in slot.pending if q.name != name]
             self._baseline_stale.add(scenario)
             self._wake.notify_all()
-
-    def ticket(self, scenario: str) -> int:
-        """The ticket of the latest demonstration of ``scenario`` (0 if none)."""
-        with self._lock:
-            return self._tickets.get(scenario, 0)
 
     def done(self, scenario: str, n: int, ticket: int | None) -> bool:
         """Whether the model (scenario, n) has trained on every demonstration up to ``ticket``."""
@@ -283,8 +191,7 @@ class Trainer:
         with self._wake:
             for n in self._steps:
                 self._slot(scenario, n).budget += iterations or self.settings.batch * 2
-            self._bump()
-            self._wake.notify_all()
+            self._changed()
 
     def snapshot(self, scenario: str, n: int):
         """The last published copy of model (scenario, n), or ``None`` before its first batch."""
@@ -298,26 +205,8 @@ class Trainer:
 
     def status(self, scenario: str) -> list[SlotStatus]:
         with self._lock:
-            out = []
-            for n in self._steps:
-                slot = self._slots.get((scenario, n))
-                if slot is None:
-                    slot = Slot(scenario, n)
-                recent = [h["seconds"] for h in slot.history[-5:] if h.get("seconds") is not None]
-                out.append(SlotStatus(
-                    scenario=scenario,
-                    n=n,
-                    iterations=slot.iterations,
-                    instances=int(slot.history[-1].get("n_instances") or 0) if slot.history else 0,
-                    seconds_per_iteration=sum(recent) / len(recent) if recent else None,
-                    budget=slot.budget,
-                    busy=slot.busy,
-                    demonstrations=len(slot.seen),
-                    pending=len(slot.pending),
-                    history=tuple(dict(h) for h in slot.history),
-                    error=slot.error,
-                ))
-            return out
+            return [self._slots.get((scenario, n), Slot(scenario, n)).status()
+                    for n in self._steps]
 
     def idle(self) -> bool:
         """Nothing left to do (no pending demonstration, no budget, no batch running)."""
@@ -335,31 +224,31 @@ class Trainer:
             self._demos[scenario] = dict(demos)
             self._tickets[scenario] = len(demos)
             self._baseline_stale.add(scenario)
-            folder = self.models_dir / scenario
-            baseline_path = folder / "baseline.json"
+            baseline_path = self.models_dir / scenario / "baseline.json"
             if baseline_path.is_file():
                 try:
                     self._baselines[scenario] = type(self._make_baseline()).load(baseline_path)
                 except Exception as error:
-                    self._log(f"learch-nav: {baseline_path}: not loaded ({error})")
+                    logger.warning("%s: not loaded (%s)", baseline_path, error)
             for n in self._steps:
                 slot = self._slot(scenario, n, fresh_budget=False)
                 loaded = self._load_slot(slot)
                 for ticket, (name, demo) in enumerate(demos.items(), start=1):
                     if name not in slot.seen:
-                        slot.pending.append((name, demo, ticket))
+                        slot.pending.append(Queued(name, demo, ticket))
                 if not loaded:
                     slot.budget = self.settings.initial_iter if slot.pending else 0
                 else:
                     slot.done_ticket = 0 if slot.pending else len(demos)
                     slot.budget = self.settings.iter_per_demo * len(slot.pending)
-            self._bump()
-            self._wake.notify_all()
+            self._changed()
 
     # ---------------------------------------------------------------- internals
 
-    def _bump(self) -> None:
+    def _changed(self) -> None:
+        """Under the lock: something shown changed; wake the trainer thread."""
         self.version += 1
+        self._wake.notify_all()
 
     def _path(self, scenario: str, n: int) -> Path:
         return self.models_dir / scenario / f"learch-n{n}.json"
@@ -371,7 +260,7 @@ class Trainer:
             if fresh_budget:
                 slot.budget = self.settings.initial_iter
                 for ticket, (name, demo) in enumerate(self._demos.get(scenario, {}).items(), 1):
-                    slot.pending.append((name, demo, ticket))
+                    slot.pending.append(Queued(name, demo, ticket))
             self._slots[key] = slot
         return self._slots[key]
 
@@ -385,7 +274,7 @@ class Trainer:
             state = json.loads(state_path.read_text(encoding="utf-8")) if state_path.is_file() \
                 else {}
         except Exception as error:
-            self._log(f"learch-nav: {path}: not loaded, training afresh ({error})")
+            logger.warning("%s: not loaded, training afresh (%s)", path, error)
             return False
         slot.model = model
         slot.published = model
@@ -399,7 +288,7 @@ class Trainer:
         slots = [s for s in self._slots.values() if s.n in self._steps]
         waiting = [s for s in slots if s.pending]
         if waiting:
-            return min(waiting, key=lambda s: (s.pending[0][2], s.n))
+            return min(waiting, key=lambda s: (s.pending[0].ticket, s.n))
         ready = [s for s in slots if s.budget > 0 and (s.seen or s.pending)]
         if not ready:
             return None
@@ -409,65 +298,86 @@ class Trainer:
     def _run(self) -> None:
         while True:
             with self._wake:
-                while not self._stop:
-                    slot = None if self._paused else self._pick()
-                    if slot is not None or (self._baseline_stale and not self._paused):
-                        break
-                    self._wake.wait(0.5)
-                if self._stop:
+                work = self._next_work()
+                if work is None:
                     return
-                stale = sorted(self._baseline_stale)
-                self._baseline_stale.clear()
-                if slot is not None:
-                    slot.busy = True
-                    new = list(slot.pending)
-                    slot.pending.clear()
-                    # a batch with new demonstrations always runs, even on an empty budget
-                    iterations = min(self.settings.batch, slot.budget) if slot.budget > 0 \
-                        else self.settings.batch
-                    model = slot.model
-                self._bump()
+                stale, batch = work
             for scenario in stale:
                 self._fit_baseline(scenario)
-            if slot is None:
+            if batch is None:
                 continue
+            slot = batch.slot
             try:
-                model = self._train(slot, model, new, iterations)
-                error = ""
+                model, error = self._train(batch), ""
             except Exception as exc:  # e.g. no instance yet (demonstrations shorter than N)
-                self._log(f"learch-nav: training N={slot.n} on {slot.scenario!r} failed: "
-                          f"{type(exc).__name__}: {exc}")
+                logger.warning("training N=%d on %r failed: %s: %s", slot.n, slot.scenario,
+                               type(exc).__name__, exc,
+                               exc_info=logger.isEnabledFor(logging.DEBUG))
                 model, error = None, f"training failed: {type(exc).__name__}: {exc}"
             published = None if model is None else self._publish(slot, model)
             with self._lock:
-                slot.busy = False
-                slot.error = error
-                if published is not None:
-                    slot.model = model
-                    slot.published = published
-                    slot.seen.extend(name for name, _, _ in new)
-                    slot.budget = max(0, slot.budget - iterations)
-                    done = max((t for _, _, t in new), default=slot.done_ticket)
-                    if slot.goal is not None:
-                        goal, ticket, left = slot.goal
-                        left -= iterations
-                        if left <= 0 or _acts(published, goal.world) == goal.command:
-                            slot.goal = None
-                            done = max(done, ticket)
-                        else:
-                            slot.goal = (goal, ticket, left)
-                            slot.budget = max(slot.budget, self.settings.batch)
-                            done = min(done, ticket - 1)
-                    slot.done_ticket = max(slot.done_ticket, done)
-                else:
-                    slot.budget = 0  # the demonstrations that failed are dropped, not retried
-                self._bump()
+                self._finish(batch, model, published, error)
             if published is not None:
                 self._save_state(slot)
+            with self._lock:
+                slot.busy = False  # only now: idle() means every file is written
+                self._changed()
 
-    def _train(self, slot: Slot, model, new: list, iterations: int):
+    def _next_work(self) -> tuple[list[str], Batch | None] | None:
+        """Under the lock: wait for work; the stale baselines and the next batch (``None``
+        once stopped)."""
+        while not self._stop:
+            slot = None if self._paused else self._pick()
+            if slot is not None or (self._baseline_stale and not self._paused):
+                break
+            self._wake.wait(0.5)
+        if self._stop:
+            return None
+        stale = sorted(self._baseline_stale)
+        self._baseline_stale.clear()
+        batch = None
+        if slot is not None:
+            slot.busy = True
+            new = tuple(slot.pending)
+            slot.pending.clear()
+            # a batch with new demonstrations always runs, even on an empty budget
+            iterations = min(self.settings.batch, slot.budget) if slot.budget > 0 \
+                else self.settings.batch
+            batch = Batch(slot, slot.model, new, iterations)
+        self._changed()
+        return stale, batch
+
+    def _finish(self, batch: Batch, model, published, error: str) -> None:
+        """Under the lock: record a batch's outcome (and a correction goal's progress); the
+        slot stays busy until its state file is written."""
+        slot = batch.slot
+        slot.error = error
+        if published is None:
+            slot.budget = 0  # the demonstrations that failed are dropped, not retried
+            self._changed()
+            return
+        slot.model = model
+        slot.published = published
+        slot.seen.extend(q.name for q in batch.new)
+        slot.budget = max(0, slot.budget - batch.iterations)
+        done = max((q.ticket for q in batch.new), default=slot.done_ticket)
+        if slot.goal is not None:
+            goal = slot.goal
+            left = goal.left - batch.iterations
+            if left <= 0 or _acts(published, goal.goal.world) == goal.goal.command:
+                slot.goal = None
+                done = max(done, goal.ticket)
+            else:
+                slot.goal = dataclasses.replace(goal, left=left)
+                slot.budget = max(slot.budget, self.settings.batch)
+                done = min(done, goal.ticket - 1)
+        slot.done_ticket = max(slot.done_ticket, done)
+        self._changed()
+
+    def _train(self, batch: Batch):
         """One batch of iterations; runs on the trainer thread only, no lock held."""
-        demos = [demo for _, demo, _ in new for _ in range(self.weight(demo))]
+        slot, model = batch.slot, batch.model
+        demos = [q.demo for q in batch.new for _ in range(self.weight(q.demo))]
         if slot.reload_instances and model is not None:
             with self._lock:
                 known = self._demos.get(slot.scenario, {})
@@ -478,13 +388,11 @@ class Trainer:
         def callback(record) -> None:
             with self._lock:
                 slot.history.append(record_dict(record))
-                self._bump()
+                self._changed()
 
         if model is None:
             model = self._make_learner(slot.n, self.settings)
-            model.partial_fit(demos, n_iter=iterations, callback=callback)
-        else:
-            model.partial_fit(demos, n_iter=iterations, callback=callback)
+        model.partial_fit(demos, n_iter=batch.iterations, callback=callback)
         return model
 
     def _publish(self, slot: Slot, model):
@@ -496,7 +404,7 @@ class Trainer:
             model.save(path)
             return self._load_learner(path)
         except Exception as error:
-            self._log(f"learch-nav: could not save {path}: {error}")
+            logger.warning("could not save %s: %s", path, error)
             return copy.deepcopy(model)
 
     def _save_state(self, slot: Slot) -> None:
@@ -505,9 +413,9 @@ class Trainer:
         with self._lock:
             state = {"seen": list(slot.seen), "history": list(slot.history)}
         try:
-            _write_json(path, state)
+            write_atomic(path, json.dumps(state))
         except OSError as error:
-            self._log(f"learch-nav: could not save {path}: {error}")
+            logger.warning("could not save %s: %s", path, error)
 
     def _fit_baseline(self, scenario: str) -> None:
         with self._lock:
@@ -517,14 +425,14 @@ class Trainer:
         try:
             baseline = self._make_baseline().fit(demos)
         except Exception as error:
-            self._log(f"learch-nav: baseline on {scenario!r} not trained ({error})")
+            logger.warning("baseline on %r not trained (%s)", scenario, error)
             return
         with self._lock:
             self._baselines[scenario] = baseline
-            self._bump()
+            self._changed()
         try:
             path = self.models_dir / scenario / "baseline.json"
             path.parent.mkdir(parents=True, exist_ok=True)
             baseline.save(path)
         except Exception as error:
-            self._log(f"learch-nav: could not save the baseline of {scenario!r}: {error}")
+            logger.warning("could not save the baseline of %r: %s", scenario, error)

@@ -16,7 +16,9 @@ import pytest
 from app.gui import HOTKEYS
 from app.screenshots import browser_missing, button, launch, open_page, select, shoot, wait_for
 from app.server import App, AppSettings
-from app.session import CorrectPhase, Play, PolicyKind
+from app.episodes.common import Play
+from app.episodes.correct import CorrectPhase
+from app.policies import PolicyKind
 from app.trainer import TrainSettings
 from learch.demos import files as demos_io
 from learch.expert.demonstrator import Demonstrator
@@ -26,7 +28,7 @@ pytestmark = pytest.mark.browser
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "test-artifacts"
 SCENARIO = "complex"
-TRAIN = TrainSettings(steps=(1, 5), initial_iter=4, iter_per_demo=2, batch=2, correction_iter=10)
+TRAIN = TrainSettings(steps=(1, 5), initial_iter=4, iter_per_demo=2, batch=2, correction_iter=40)
 MODELS_TIMEOUT = 90.0
 
 
@@ -49,7 +51,7 @@ def browser():
 def app(browser, tmp_path_factory):
     data = tmp_path_factory.mktemp("data")
     app = App(AppSettings(data_dir=data, port=0, scenario=SCENARIO, train=TRAIN,
-                          expert_demos=2), log=lambda message: None).start()
+                          expert_demos=2)).start()
     yield app
     app.stop()
 
@@ -75,6 +77,11 @@ def saved(app, source=None):
     return [d for d in demos if source is None or d.source == source]
 
 
+def files(app):
+    """The names of the demonstration files in the data folder."""
+    return [p.name for p in demos_io.demonstration_files(app.state.demos_dir)]
+
+
 def check_png(path: Path) -> None:
     data = path.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 1000
@@ -98,11 +105,13 @@ def test_demonstrate_by_clicks_and_keys(app, context):
     button(page, "Left").click()
     page.get_by_text("Left is refused").first.wait_for(timeout=10_000)
     assert demo.commands == ["up"]
-    humans = len(saved(app, "human"))
+    before = set(files(app))
     button(page, "Finish").click()
-    wait_for(lambda: len(saved(app, "human")) == humans + 1, 10, "the demonstration file")
-    assert saved(app, "human")[-1].commands == ("up",) or any(
-        d.commands == ("up",) for d in saved(app, "human"))
+    wait_for(lambda: len(set(files(app)) - before) == 1, 10, "the demonstration file")
+    (new,) = set(files(app)) - before
+    recorded = demos_io.load_demonstration(app.state.demos_dir / new)
+    assert recorded.source == "human" and recorded.commands == ("up",)
+    assert recorded.start == recorded.scenario.starts[0]
     wait_for(lambda: demo.world.tick == 0, 10, "a new episode")
     page.keyboard.press("i")
     wait_for(lambda: demo.world.tick == 1, 10, "the I key")
@@ -132,7 +141,7 @@ def test_quick_keys_keep_their_order(app, context):
 def test_download_upload_delete(app, context, tmp_path):
     page, view = open_page(context, app)
     state = app.state
-    name = view.gui_saved_pick.value
+    name = view.saved.gui_pick.value
     with page.expect_download() as download:
         button(page, "Download").click()
     assert Path(download.value.path()).read_bytes() == state.read(name)
@@ -154,9 +163,9 @@ def test_download_upload_delete(app, context, tmp_path):
     uploaded = wait_for(lambda: next((e for e in state.entries()
                                       if e.demo.source == "expert:lining"), None), 5, "upload")
 
-    wait_for(lambda: uploaded.name in view.gui_saved_pick.options, 10, "the list to refresh")
+    wait_for(lambda: uploaded.name in view.saved.gui_pick.options, 10, "the list to refresh")
     select(page, "Saved file", uploaded.name)
-    wait_for(lambda: view.gui_saved_pick.value == uploaded.name, 10, "the selection")
+    wait_for(lambda: view.saved.gui_pick.value == uploaded.name, 10, "the selection")
     button(page, "Delete").click()
     wait_for(lambda: not (state.demos_dir / uploaded.name).exists(), 10, "the deletion")
     assert len(state.entries()) == count
@@ -167,13 +176,13 @@ def test_train_tab(app, context):
     trainer = app.trainer
     page.get_by_role("tab", name="Train").click()
     models_ready(app)
-    wait_for(lambda: len(view.gui_train_plots[0].data[0]) > 0, 30, "the N=1 curve")
+    wait_for(lambda: len(view.train.gui_plots[0].data[0]) > 0, 30, "the N=1 curve")
     page.get_by_label("N=2", exact=True).check()
     wait_for(lambda: trainer.steps() == (1, 2, 5), 10, "N=2 to be trained")
-    wait_for(lambda: view.gui_train_plots[1].visible, 10, "the N=2 plot")
+    wait_for(lambda: view.train.gui_plots[1].visible, 10, "the N=2 plot")
     page.get_by_label("N=2", exact=True).uncheck()
     wait_for(lambda: trainer.steps() == (1, 5), 10, "N=2 to be dropped")
-    assert "Models of complex" in view.gui_train_status.content
+    assert "Models of complex" in view.train.gui_status.content
     check_png(shoot(page, ARTIFACTS / "train.png"))
 
 
@@ -192,7 +201,7 @@ def test_compare_tab(app, context):
              "the replay to run")
     button(page, "Pause").click()
     wait_for(lambda: compare.play is Play.PAUSED, 10, "the pause")
-    assert "LEARCH N=1" in view.gui_cmp_summary.content
+    assert "LEARCH N=1" in view.compare.gui_summary.content
     check_png(shoot(page, ARTIFACTS / "compare.png"))
     select(page, "Right", "Demonstrator")
     wait_for(lambda: compare.sides[1].key.kind is PolicyKind.DEMONSTRATOR, 10, "the switch")
@@ -214,14 +223,23 @@ def test_correct_tab(app, context):
     other = next(c for c in valid_commands(correct.world) if c != correct.before)
     button(page, other.capitalize()).click()
     wait_for(lambda: len(correct.commands) == 3, 10, "the person's command")
-    corrections = len(saved(app, "correction"))
+    before = set(files(app))
     button(page, "Hand back").click()
-    wait_for(lambda: len(saved(app, "correction")) == corrections + 1, 10, "the correction file")
-    demo = saved(app, "correction")[-1]
+    wait_for(lambda: len(set(files(app)) - before) == 1, 10, "the correction file")
+    (new,) = set(files(app)) - before
+    demo = demos_io.load_demonstration(app.state.demos_dir / new)
+    assert demo.source == "correction"
     assert demo.instances_from == 2 and demo.commands[2] == other and len(demo.commands) >= 5
     wait_for(lambda: correct.phase is CorrectPhase.RETRAINED, MODELS_TIMEOUT, "retraining")
-    assert correct.retrained.after is not None
+    # the page promises the retrained model's command at the take-over tick, retrained until
+    # it is the person's: it says so, and the model drives on from there with that command
+    assert (correct.retrained.before, correct.retrained.after) == (correct.before, other)
     page.get_by_text("before retraining").first.wait_for(timeout=10_000)
+    page.get_by_text("its command changed").first.wait_for(timeout=10_000)
+    assert correct.world.tick == 2
+    button(page, "Step model").click()
+    wait_for(lambda: len(correct.commands) == 3, 10, "the retrained model's tick")
+    assert correct.commands[2] == other
     check_png(shoot(page, ARTIFACTS / "correct.png"))
 
 

@@ -1,4 +1,5 @@
-"""Sessions, shared data and the trainer, without a browser (app/session.py, app/trainer.py)."""
+"""Sessions, episodes, shared data and the trainer, without a browser (app.session,
+app.episodes, app.store, app.trainer)."""
 
 from __future__ import annotations
 
@@ -11,25 +12,15 @@ from pathlib import Path
 import pytest
 
 from learch.render.image import waypoints_text
-from app.session import (
-    AppState,
-    CompareEpisode,
-    CorrectEpisode,
-    CorrectPhase,
-    DemonstrateEpisode,
-    DemoPhase,
-    Play,
-    PolicyKey,
-    PolicyKind,
-    RefusedCommand,
-    Session,
-    StartMode,
-    UploadError,
-    AppError,
-    figures,
-    learch_key,
-    markdown_table,
-)
+from app.episodes.common import Play, StartMode, figures
+from app.episodes.compare import CompareEpisode
+from app.episodes.correct import CorrectEpisode, CorrectPhase
+from app.episodes.demonstrate import DemonstrateEpisode, DemoPhase
+from app.errors import AppError, RefusedCommand, UploadError
+from app.policies import PolicyKey, PolicyKind, learch_key
+from app.session import Activity, Session
+from app.store import AppState
+from app.text import markdown_table
 from app.trainer import Trainer, TrainSettings
 from learch.demos import files as demos_io
 from learch.expert.demonstrator import Demonstrator
@@ -134,7 +125,6 @@ def fake_trainer(models_dir, steps=(1, 5), batch=2, learner=FakeLearner, correct
         make_learner=lambda n, settings: learner(n),
         load_learner=FakeLearner.load,
         make_baseline=FakeBaseline,
-        log=lambda message: None,
     )
 
 
@@ -505,8 +495,8 @@ def test_unmet_correction_goal_ends_after_correction_iter(tmp_path):
         wait_until(lambda: not any(s.busy for s in trainer.status(SCENARIO)))
         correct.hand_back()
         slot = trainer._slots[(SCENARIO, 1)]
-        goal, ticket, _ = slot.goal
-        slot.goal = (dataclasses.replace(goal, command="never"), ticket, 6)  # unreachable
+        unreachable = dataclasses.replace(slot.goal.goal, command="never")
+        slot.goal = dataclasses.replace(slot.goal, goal=unreachable, left=6)
         trainer.set_paused(False)
         wait_until(lambda: correct.poll())
         assert trainer.status(SCENARIO)[0].iterations - before >= 6
@@ -538,10 +528,10 @@ def test_correct_refuses_commands_before_take_over(trained):
 
 def test_keys_drive_correct_only_while_taken_over(trained):
     session = Session(trained, SCENARIO)
-    assert session.key_command("up") == "Demonstrate"
+    assert session.key_command("up") is Activity.DEMONSTRATE
     session.correct.take_over()
-    assert session.key_command("up") == "Correct"
-    assert session.key_undo() == "Correct"
+    assert session.key_command("up") is Activity.CORRECT
+    assert session.key_undo() is Activity.CORRECT
     assert session.demonstrate.commands == ["up"] and session.correct.commands == []
 
 
@@ -597,8 +587,6 @@ def test_live_figures_match_the_evaluation_of_the_same_episode():
     """The Compare tab's figures and `learch-nav eval` use one definition of each metric."""
     from learch.evaluation.episodes import rollout_policy
     from learch.core.scenario import load_scenario
-
-    from app.session import figures
 
     class Zigzag:
         def act(self, world):

@@ -1,0 +1,150 @@
+"""What the episodes share: start cells, command checks, replay pacing, live figures."""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import random
+from typing import Sequence
+
+from app.errors import RefusedCommand
+from app.locking import locked
+from learch.core.scenario import Scenario
+from learch.core.world import COMMANDS, Position, World, valid_commands
+from learch.evaluation.episodes import DEFAULT_STUCK_TICKS, count_direction_changes, longest_stall
+
+DEFAULT_SPEED = 8.0
+"""Replay speed in ticks per second."""
+
+
+class StartMode(enum.Enum):
+    DEFAULT = "default"
+    RANDOM = "random"
+
+
+class Play(enum.Enum):
+    PAUSED = "paused"
+    PLAYING = "playing"
+
+
+class Outcome(enum.Enum):
+    SUCCESS = "success"
+    TIME_UP = "time up"
+    RUNNING = "running"
+
+
+@dataclasses.dataclass(frozen=True)
+class Figures:
+    """Per-side figures shown live (DESIGN §5's definitions, from learch.evaluation.episodes)."""
+
+    tick: int
+    waypoints: int
+    n_waypoints: int
+    collisions: int
+    direction_changes: int
+    stuck: bool
+    longest_stall: int
+    done: bool
+    timed_out: bool
+
+    @property
+    def outcome(self) -> Outcome:
+        if self.done:
+            return Outcome.SUCCESS
+        if self.timed_out:
+            return Outcome.TIME_UP
+        return Outcome.RUNNING
+
+
+def figures(worlds: Sequence[World], commands: Sequence[str],
+            stuck_ticks: int = DEFAULT_STUCK_TICKS) -> Figures:
+    """Figures of an episode so far, with ``stuck`` as in
+    :func:`learch.evaluation.episodes.rollout_policy`."""
+    scenario = worlds[0].scenario
+    longest = longest_stall(worlds)
+    last = worlds[-1]
+    return Figures(
+        tick=last.tick,
+        waypoints=last.waypoint_index,
+        n_waypoints=len(scenario.waypoints),
+        collisions=last.collisions,
+        direction_changes=count_direction_changes(commands),
+        stuck=longest >= stuck_ticks,
+        longest_stall=longest,
+        done=last.done,
+        timed_out=last.timed_out,
+    )
+
+
+def random_start(scenario: Scenario, rng: random.Random) -> Position:
+    """One of the scenario's starts; for a single-start scenario, any free cell reachable from
+    it where no agent starts and that is not a waypoint."""
+    if len(scenario.starts) > 1:
+        return rng.choice(scenario.starts)
+    blocked = {spec.start for spec in scenario.agents} | set(scenario.waypoints)
+    seen = {scenario.starts[0]}
+    frontier = [scenario.starts[0]]
+    while frontier:
+        x, y = frontier.pop()
+        for cell in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
+            if cell not in seen and scenario.is_free(cell):
+                seen.add(cell)
+                frontier.append(cell)
+    cells = sorted(seen - blocked) or [scenario.starts[0]]
+    return rng.choice(cells)
+
+
+def choose_start(scenario: Scenario, mode: StartMode, rng: random.Random) -> Position:
+    return scenario.starts[0] if mode is StartMode.DEFAULT else random_start(scenario, rng)
+
+
+def check_command(world: World, command: str) -> None:
+    """Raise :class:`RefusedCommand` with the reason if ``command`` is not valid in ``world``."""
+    scenario = world.scenario
+    if command not in COMMANDS or command not in scenario.commands:
+        raise RefusedCommand(f"{command!r} is not a command of scenario {scenario.name!r} "
+                             f"(its commands: {', '.join(scenario.commands)})")
+    if world.done:
+        raise RefusedCommand("the last waypoint is reached: only Stop is left")
+    if command not in valid_commands(world):
+        x, y = world.robot
+        dx, dy = {"up": (0, 1), "left": (-1, 0), "right": (1, 0), "down": (0, -1)}[command]
+        target = (x + dx, y + dy)
+        where = "off the map" if not scenario.in_bounds(target) else "into an obstacle"
+        raise RefusedCommand(f"{command.capitalize()} is refused: it leads {where} "
+                             f"(robot at {world.robot})")
+
+
+class Paced:
+    """A replayed episode: play/pause and a speed in ticks per second, paced on the server
+    (``advance(now)``), on a scenario and start the user picks. Subclasses hold ``state``,
+    ``scenario``, ``start_mode`` and ``_lock``, and define ``reset(new_start=False)``."""
+
+    play: Play
+    speed: float
+    _last: float
+
+    @locked
+    def set_scenario(self, name: str) -> None:
+        self.scenario = self.state.scenario(name)
+        self.reset(new_start=True)
+
+    @locked
+    def set_start_mode(self, mode: StartMode) -> None:
+        self.start_mode = mode
+        self.reset(new_start=True)
+
+    @locked
+    def set_speed(self, speed: float) -> None:
+        self.speed = float(speed)
+
+    def _pace_init(self) -> None:
+        self.play = Play.PAUSED
+        self.speed = DEFAULT_SPEED
+        self._last = 0.0
+
+    def due(self, now: float) -> bool:
+        if self.play is not Play.PLAYING or now - self._last < 1.0 / max(self.speed, 0.1) - 1e-6:
+            return False
+        self._last = now
+        return True

@@ -1,0 +1,271 @@
+"""Correct: a LEARCH model drives; the person takes over, drives, and hands back; the stretch
+is saved as a ``correction`` demonstration and the model retrains (DESIGN §6).
+
+A correction shorter than the model's N: the trainer needs N demonstrated commands from the
+take-over tick to make even one instance, so at hand-back the model's own next commands are
+appended until the demonstrated stretch has N commands (the page says so). This is what would
+happen anyway after hand-back: the model drives on from where the person left it.
+
+The trainer weighs a correction as ``TrainSettings.correction_weight`` copies and trains the
+corrected model until it takes the person's command at the take-over tick (or
+``correction_iter`` iterations pass); :meth:`CorrectEpisode.poll` then shows the old and the
+new command.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import random
+import threading
+from typing import TYPE_CHECKING
+
+from app import text
+from app.episodes.common import Paced, Play, StartMode, check_command, choose_start
+from app.errors import AppError, RefusedCommand
+from app.locking import locked
+from app.policies import PolicyKey, PolicyKind, learch_key
+from app.slots import Goal
+from learch.core.scenario import Scenario
+from learch.core.world import World, initial_world, step
+from learch.demos.files import Demonstration, now_iso
+
+if TYPE_CHECKING:  # pragma: no cover
+    from app.store import AppState, DemoEntry
+
+
+class CorrectPhase(enum.Enum):
+    DRIVING = "driving"
+    """The model drives (playing or paused)."""
+    TAKEN_OVER = "taken over"
+    """The person drives with the command buttons."""
+    RETRAINING = "retraining"
+    """The correction was saved; the trainer is running its iterations."""
+    RETRAINED = "retrained"
+    """The retrained model's command at the take-over tick is shown next to the old one."""
+
+
+MODEL_DRIVES = (CorrectPhase.DRIVING, CorrectPhase.RETRAINED)
+
+
+@dataclasses.dataclass(frozen=True)
+class Retrained:
+    """The outcome of a correction, shown on the page."""
+
+    tick: int
+    human: str
+    """The person's first command at the take-over tick."""
+    before: str
+    """The model's command at that tick before retraining."""
+    after: str | None = None
+    """The retrained model's command there (``None`` while training)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class CorrectView:
+    """The Correct episode at one moment (what the page draws)."""
+
+    scenario: Scenario
+    start_mode: StartMode
+    key: PolicyKey
+    phase: CorrectPhase
+    play: Play
+    speed: float
+    worlds: tuple[World, ...]
+    commands: tuple[str, ...]
+    takeover: int | None
+    before: str | None
+    message: str
+    retrained: Retrained | None
+    has_policy: bool
+
+    @property
+    def world(self) -> World:
+        return self.worlds[-1]
+
+
+class CorrectEpisode(Paced):
+    """A LEARCH model drives; the person takes over and hands back; see the module docstring."""
+
+    def __init__(self, state: "AppState", scenario: str, seed: int = 0,
+                 key: PolicyKey = learch_key(5)):
+        self._lock = threading.RLock()
+        self.state = state
+        self.rng = random.Random(seed)
+        self.scenario = state.scenario(scenario)
+        self.start_mode = StartMode.DEFAULT
+        self.start = self.scenario.starts[0]
+        self.key = key
+        self.message = ""
+        self.retrained: Retrained | None = None
+        self.ticket: int | None = None
+        self._pace_init()
+        self.reset()
+
+    @locked
+    def view(self) -> CorrectView:
+        return CorrectView(
+            scenario=self.scenario, start_mode=self.start_mode, key=self.key, phase=self.phase,
+            play=self.play, speed=self.speed, worlds=tuple(self.worlds),
+            commands=tuple(self.commands), takeover=self.takeover, before=self.before,
+            message=self.message, retrained=self.retrained, has_policy=self.policy is not None,
+        )
+
+    @locked
+    def reset(self, new_start: bool = False) -> None:
+        if new_start:
+            self.start = choose_start(self.scenario, self.start_mode, self.rng)
+        self.policy = self.state.policy(self.scenario.name, self.key)
+        self.worlds: list[World] = [initial_world(self.scenario, self.start)]
+        self.commands: list[str] = []
+        self.takeover: int | None = None
+        self.before: str | None = None
+        self.phase = CorrectPhase.DRIVING
+        self.play = Play.PAUSED
+        self.retrained = None
+        self.ticket = None
+        self.message = "" if self.policy is not None else text.no_model(self.key.label)
+
+    @locked
+    def set_model(self, key: PolicyKey) -> None:
+        if key.kind is not PolicyKind.LEARCH:
+            raise AppError("only a LEARCH model can be corrected")
+        self.key = key
+        self.reset()
+
+    @property
+    def world(self) -> World:
+        return self.worlds[-1]
+
+    @locked
+    def step(self) -> None:
+        """The model takes one tick (while driving)."""
+        if self.phase not in MODEL_DRIVES:
+            raise RefusedCommand("the model is not driving: hand back first")
+        if self.policy is None:
+            self.policy = self.state.policy(self.scenario.name, self.key)
+            if self.policy is None:
+                raise RefusedCommand(f"{self.key.label} has no trained model yet")
+        if self.world.over:
+            self.play = Play.PAUSED
+            return
+        self._model_tick()
+        if self.world.over:
+            self.play = Play.PAUSED
+
+    def _model_tick(self) -> None:
+        command = self.policy.act(self.world)
+        self.worlds.append(step(self.world, command))
+        self.commands.append(command)
+
+    @locked
+    def toggle_play(self) -> None:
+        if self.phase not in MODEL_DRIVES:
+            raise RefusedCommand("the model is not driving: hand back first")
+        self.play = Play.PAUSED if self.play is Play.PLAYING else Play.PLAYING
+
+    @locked
+    def advance(self, now: float) -> bool:
+        if self.phase not in MODEL_DRIVES or not self.due(now):
+            return False
+        try:
+            self.step()
+        except AppError as error:
+            self.play = Play.PAUSED
+            self.message = str(error)
+        return True
+
+    @locked
+    def refresh_missing(self) -> bool:
+        """At tick 0 while driving, take the latest snapshot of the model; ``True`` if new."""
+        if self.phase is not CorrectPhase.DRIVING or self.commands:
+            return False
+        policy = self.state.policy(self.scenario.name, self.key)
+        if policy is self.policy:
+            return False
+        self.policy = policy
+        self.message = "" if policy is not None else text.no_model(self.key.label)
+        return True
+
+    @locked
+    def take_over(self) -> None:
+        """Pause the model; from this tick the person drives."""
+        if self.phase not in MODEL_DRIVES:
+            raise RefusedCommand("already taken over" if self.phase is CorrectPhase.TAKEN_OVER
+                                 else "wait for retraining to finish")
+        if self.policy is None:
+            raise RefusedCommand(f"{self.key.label} has no trained model yet")
+        if self.world.over:
+            raise RefusedCommand("the episode is over: Reset to start again")
+        self.play = Play.PAUSED
+        self.phase = CorrectPhase.TAKEN_OVER
+        self.takeover = len(self.commands)
+        self.before = self.policy.act(self.world)
+        self.retrained = None
+        self.message = text.takeover_message(self.takeover, self.before)
+
+    @locked
+    def command(self, command: str) -> None:
+        if self.phase is not CorrectPhase.TAKEN_OVER:
+            raise RefusedCommand("press Take over first")
+        check_command(self.world, command)
+        self.worlds.append(step(self.world, command))
+        self.commands.append(command)
+
+    @locked
+    def undo(self) -> None:
+        if self.phase is not CorrectPhase.TAKEN_OVER or len(self.commands) <= self.takeover:
+            raise RefusedCommand("nothing of yours to undo")
+        self.commands.pop()
+        self.worlds.pop()
+
+    @locked
+    def hand_back(self) -> "DemoEntry":
+        """Save the correction (extended by the model to N commands if shorter) and retrain."""
+        if self.phase is not CorrectPhase.TAKEN_OVER:
+            raise RefusedCommand("press Take over first")
+        taken = len(self.commands) - self.takeover
+        if taken == 0:
+            raise RefusedCommand("give at least one command before handing back")
+        n = self.key.n or 1
+        extended = 0
+        while len(self.commands) - self.takeover < n and not self.world.over:
+            self._model_tick()
+            extended += 1
+        demo = Demonstration(
+            scenario=self.scenario,
+            start=self.start,
+            commands=tuple(self.commands),
+            source="correction",
+            created=now_iso(),
+            instances_from=self.takeover,
+        )
+        human = self.commands[self.takeover]
+        entry = self.state.save(demo, goal=Goal(n, self.worlds[self.takeover], human))
+        self.ticket = entry.ticket
+        self.retrained = Retrained(tick=self.takeover, human=human, before=self.before)
+        self.phase = CorrectPhase.RETRAINING
+        self.message = text.handback_message(entry.name, self.takeover, taken, n, extended)
+        return entry
+
+    @locked
+    def poll(self) -> bool:
+        """While retraining: once the trainer has finished, show the new command. ``True`` if
+        the phase changed."""
+        if self.phase is not CorrectPhase.RETRAINING:
+            return False
+        trainer = self.state.trainer
+        if trainer is not None and not trainer.done(self.scenario.name, self.key.n, self.ticket):
+            return False
+        policy = self.state.policy(self.scenario.name, self.key)
+        if policy is None:
+            return False
+        self.policy = policy
+        after = policy.act(self.worlds[self.takeover])
+        self.retrained = dataclasses.replace(self.retrained, after=after)
+        self.message = text.retrained_message(self.retrained)
+        # Back to the take-over tick: the retrained model drives from the same world.
+        del self.worlds[self.takeover + 1:]
+        del self.commands[self.takeover:]
+        self.phase = CorrectPhase.RETRAINED
+        return True

@@ -1,0 +1,155 @@
+"""What the trainer keeps per model (DESIGN §3, §6): its settings, one :class:`Slot` per
+(scenario, N), the goal of a correction, and the :class:`SlotStatus` copies the Train tab
+shows. Plain data; the locking and the thread live in :mod:`app.trainer`."""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+
+from learch.demos.files import Demonstration
+
+DEFAULT_STEPS = (1, 5)
+HISTORY_FIELDS = ("classifier_error", "error_with_loss", "error_without_loss", "refined",
+                  "updated", "n_instances", "seconds")
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainSettings:
+    steps: tuple[int, ...] = DEFAULT_STEPS
+    """The N trained for every scenario that has demonstrations."""
+    initial_iter: int = 60
+    """Iterations of a new model's first training."""
+    iter_per_demo: int = 10
+    """Iterations added to the budget by each new demonstration (a correction, too)."""
+    batch: int = 10
+    """Iterations between two saves and snapshots."""
+    correction_weight: int = 25
+    """A ``correction`` joins as this many copies of its demonstrated stretch: the person
+    pointed at one mistake, and one instance among hundreds barely moves AdaBoost's stumps."""
+    correction_iter: int = 60
+    """After a correction made on a model, that model trains in batches until it takes the
+    corrected command at the take-over tick, or this many iterations have passed."""
+    learner_options: dict = dataclasses.field(default_factory=dict)
+    """Extra keyword arguments of :class:`learch.learn.Learch` (e.g. ``n_stumps``)."""
+
+
+def record_dict(record) -> dict:
+    """The history fields of a learner's iteration record, JSON-ready."""
+    return {name: _plain(getattr(record, name, None)) for name in HISTORY_FIELDS}
+
+
+def _plain(value):
+    if hasattr(value, "item"):
+        value = value.item()
+    if isinstance(value, float) and value != value:  # NaN is not JSON
+        return None
+    return value
+
+
+@dataclasses.dataclass(frozen=True)
+class Goal:
+    """What a correction asks of model ``n``: ``command`` in ``world`` (the take-over tick)."""
+
+    n: int
+    world: object
+    command: str
+
+
+@dataclasses.dataclass(frozen=True)
+class GoalState:
+    """A correction's goal in training: the ticket of the correction, iterations left."""
+
+    goal: Goal
+    ticket: int
+    left: int
+
+
+@dataclasses.dataclass(frozen=True)
+class Queued:
+    """A demonstration waiting to join a model."""
+
+    name: str
+    demo: Demonstration
+    ticket: int
+
+
+class SlotState(enum.Enum):
+    TRAINING = "training"
+    QUEUED = "queued"
+    IDLE = "idle"
+    FAILED = "failed"
+
+
+@dataclasses.dataclass
+class Slot:
+    """One model being trained: scenario and N."""
+
+    scenario: str
+    n: int
+    model: object | None = None
+    """The live model; touched only by the trainer thread once training started."""
+    published: object | None = None
+    """The last snapshot, handed out to replays."""
+    seen: list[str] = dataclasses.field(default_factory=list)
+    """Names of the demonstrations the model has been given, in order."""
+    pending: list[Queued] = dataclasses.field(default_factory=list)
+    """Demonstrations waiting to join."""
+    budget: int = 0
+    history: list[dict] = dataclasses.field(default_factory=list)
+    done_ticket: int = 0
+    """Every demonstration with a ticket up to this one has joined and been trained on."""
+    busy: bool = False
+    error: str = ""
+    goal: GoalState | None = None
+    reload_instances: bool = False
+    """A model loaded from disk has no training instances: the demonstrations it has seen
+    are given to it again (without extra iterations) with the next batch."""
+
+    @property
+    def iterations(self) -> int:
+        return len(self.history)
+
+    def has_pending(self, name: str) -> bool:
+        return any(q.name == name for q in self.pending)
+
+    def status(self) -> "SlotStatus":
+        recent = [h["seconds"] for h in self.history[-5:] if h.get("seconds") is not None]
+        return SlotStatus(
+            scenario=self.scenario,
+            n=self.n,
+            iterations=self.iterations,
+            instances=int(self.history[-1].get("n_instances") or 0) if self.history else 0,
+            seconds_per_iteration=sum(recent) / len(recent) if recent else None,
+            budget=self.budget,
+            busy=self.busy,
+            demonstrations=len(self.seen),
+            pending=len(self.pending),
+            history=tuple(dict(h) for h in self.history),
+            error=self.error,
+        )
+
+
+@dataclasses.dataclass(frozen=True)
+class SlotStatus:
+    """What the Train tab shows of one model (a copy, safe to read anywhere)."""
+
+    scenario: str
+    n: int
+    iterations: int
+    instances: int
+    seconds_per_iteration: float | None
+    budget: int
+    busy: bool
+    demonstrations: int
+    pending: int
+    history: tuple[dict, ...]
+    error: str
+
+    @property
+    def state(self) -> SlotState:
+        if self.error:
+            return SlotState.FAILED
+        if self.busy:
+            return SlotState.TRAINING
+        return SlotState.QUEUED if self.budget or self.pending else SlotState.IDLE

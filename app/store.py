@@ -1,0 +1,215 @@
+"""The data every browser tab shares (DESIGN §6): saved demonstrations, models, the trainer.
+
+:class:`AppState` is one per server. A lock guards it, and ``version`` grows at every change
+of the saved data so that pages know to refresh. Models live in the
+:class:`~app.trainer.Trainer`; :meth:`AppState.policy` hands out snapshots of them.
+
+Data folder layout (everything the app writes lives under it)::
+
+    <data>/demonstrations/   one file per demonstration (learch.demos.files)
+    <data>/models/<scenario>/  learch-n<N>.json + its .state.json, baseline.json
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import threading
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from app.locking import locked
+from app.errors import AppError, UploadError
+from app.policies import PolicyKey, PolicyKind, learch_key
+from learch.core.errors import UserError
+from learch.core.scenario import Scenario, bundled_names, load_scenario
+from learch.demos import files as demos_io
+from learch.demos.files import Demonstration
+
+if TYPE_CHECKING:  # pragma: no cover
+    from app.slots import Goal
+    from app.trainer import Trainer
+
+DEFAULT_SCENARIO = "complex"
+MAX_UPLOAD_BYTES = 2_000_000
+
+
+@dataclasses.dataclass(frozen=True)
+class DemoEntry:
+    """A saved demonstration as listed on the page."""
+
+    name: str
+    """File name inside the demonstrations folder."""
+    demo: Demonstration
+    ticket: int | None = None
+    """The trainer's ticket when it was saved in this run (``None``: no trainer, or found on
+    disk at start); :meth:`app.trainer.Trainer.done` tells when a model has trained on it."""
+
+    @property
+    def scenario(self) -> str:
+        return self.demo.scenario.name
+
+    @property
+    def source_kind(self) -> str:
+        """``human``, ``expert`` or ``correction`` (the style of an expert is dropped)."""
+        return self.demo.source.split(":", 1)[0]
+
+
+class AppState:
+    """The data shared by every tab: saved demonstrations, models (through the trainer)."""
+
+    def __init__(self, data_dir: Path | str, trainer: "Trainer | None" = None):
+        self.data_dir = Path(data_dir)
+        self.demos_dir = self.data_dir / "demonstrations"
+        self.models_dir = self.data_dir / "models"
+        self.demos_dir.mkdir(parents=True, exist_ok=True)
+        self.models_dir.mkdir(parents=True, exist_ok=True)
+        self.trainer = trainer
+        self._lock = threading.RLock()
+        self._scenarios: dict[str, Scenario] = {}
+        self._entries: dict[str, DemoEntry] = {}
+        self.warnings: list[str] = []
+        """Files in the demonstrations folder that could not be loaded (one line each)."""
+        self.version = 0
+        self._rescan()
+
+    # scenarios
+
+    def scenario_names(self) -> list[str]:
+        return bundled_names()
+
+    @locked
+    def scenario(self, name: str) -> Scenario:
+        """A bundled scenario, loaded once (demonstrations of it share the same object)."""
+        if name not in self._scenarios:
+            self._scenarios[name] = load_scenario(name)
+        return self._scenarios[name]
+
+    # demonstrations
+
+    @locked
+    def _rescan(self) -> None:
+        """Load every demonstration file; files that do not load are listed in ``warnings``."""
+        entries: dict[str, DemoEntry] = {}
+        warnings = []
+        lookup = self._lookup()
+        for path in demos_io.demonstration_files(self.demos_dir):
+            try:
+                entries[path.name] = DemoEntry(path.name, demos_io.load_demonstration(
+                    path, scenarios=lookup))
+            except UserError as error:
+                warnings.append(str(error))
+        self._entries = entries
+        self.warnings = warnings
+        self.version += 1
+
+    def _lookup(self) -> dict[str, Scenario]:
+        """Every bundled scenario, loaded once, so that all worlds of one scenario share one
+        object (world equality compares scenarios by identity)."""
+        for name in bundled_names():
+            self.scenario(name)
+        return dict(self._scenarios)
+
+    @locked
+    def resume(self) -> None:
+        """At start: give the trainer every saved demonstration, per scenario; it loads the
+        saved models of those scenarios and trains on from them."""
+        if self.trainer is None:
+            return
+        for name in sorted({e.scenario for e in self._entries.values()}):
+            self.trainer.load_saved(name, {e.name: e.demo for e in self.entries(name)})
+
+    @locked
+    def entries(self, scenario: str | None = None) -> list[DemoEntry]:
+        """Saved demonstrations, oldest first (of one scenario if given)."""
+        entries = sorted(self._entries.values(), key=lambda e: (e.demo.created, e.name))
+        return [e for e in entries if scenario is None or e.scenario == scenario]
+
+    @locked
+    def demonstrations(self, scenario: str) -> list[Demonstration]:
+        return [e.demo for e in self.entries(scenario)]
+
+    @locked
+    def counts(self) -> dict[tuple[str, str], int]:
+        """Number of saved demonstrations per ``(scenario, source kind)``."""
+        counter = collections.Counter((e.scenario, e.source_kind) for e in self._entries.values())
+        return dict(sorted(counter.items()))
+
+    @locked
+    def save(self, demo: Demonstration, goal: "Goal | None" = None) -> DemoEntry:
+        """Save a demonstration (atomically, by :mod:`learch.demos.files`); it joins training.
+
+        ``goal``: for a correction, what the corrected model should do (see the trainer).
+        """
+        path = demos_io.save_demonstration(demo, self.demos_dir)
+        ticket = None
+        if self.trainer is not None:
+            ticket = self.trainer.add(demo.scenario.name, [(Path(path).name, demo)], goal=goal)
+        entry = DemoEntry(Path(path).name, demo, ticket)
+        self._entries[entry.name] = entry
+        self.version += 1
+        return entry
+
+    @locked
+    def delete(self, name: str) -> None:
+        """Delete a saved demonstration file (models already trained on it keep what they learnt)."""
+        entry = self._entry(name)
+        (self.demos_dir / entry.name).unlink(missing_ok=True)
+        del self._entries[entry.name]
+        self.version += 1
+        if self.trainer is not None:
+            self.trainer.forget(entry.scenario, entry.name)
+
+    @locked
+    def read(self, name: str) -> bytes:
+        """The bytes of a saved demonstration file, for download."""
+        path = self.demos_dir / self._entry(name).name
+        try:
+            return path.read_bytes()
+        except OSError as error:
+            raise AppError(f"{path}: cannot be read ({error.strerror or error})") from None
+
+    def _entry(self, name: str) -> DemoEntry:
+        if name not in self._entries:
+            raise AppError(f"no saved demonstration named {name!r}")
+        return self._entries[name]
+
+    def upload(self, filename: str, content: bytes) -> DemoEntry:
+        """Validate an uploaded file with the demonstration loader, then save it.
+
+        A bad file raises :class:`UploadError` naming the file and the problem; nothing changes.
+        """
+        safe = Path(filename).name or "upload"
+        if len(content) > MAX_UPLOAD_BYTES:
+            raise UploadError(f"{safe}: file too large ({len(content)} bytes, at most "
+                              f"{MAX_UPLOAD_BYTES})")
+        if Path(safe).suffix not in demos_io.SUFFIXES:
+            raise UploadError(f"{safe}: not a demonstration file (expected "
+                              f"{', '.join(demos_io.SUFFIXES)})")
+        with self._lock:
+            try:
+                demo = demos_io.loads(content, name=safe, scenarios=self._lookup())
+            except UserError as error:
+                raise UploadError(str(error)) from None
+            return self.save(demo)
+
+    # policies
+
+    def policy_keys(self) -> list[PolicyKey]:
+        """The policies the page offers: LEARCH for each trained N, the baseline, the expert."""
+        steps = self.trainer.steps() if self.trainer is not None else ()
+        keys = [learch_key(n) for n in steps]
+        return keys + [PolicyKey(PolicyKind.BASELINE), PolicyKey(PolicyKind.DEMONSTRATOR)]
+
+    def policy(self, scenario: str, key: PolicyKey):
+        """A policy to drive with (a snapshot: training goes on meanwhile), or ``None`` if
+        that model has not been trained yet."""
+        if key.kind is PolicyKind.DEMONSTRATOR:
+            from learch.expert.demonstrator import Demonstrator
+
+            return Demonstrator()
+        if self.trainer is None:
+            return None
+        if key.kind is PolicyKind.BASELINE:
+            return self.trainer.baseline(scenario)
+        return self.trainer.snapshot(scenario, key.n)

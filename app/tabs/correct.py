@@ -1,0 +1,120 @@
+"""The Correct tab: a LEARCH model drives, the person takes over and hands back, and the page
+shows the retrained model's command at the take-over tick (DESIGN §6)."""
+
+from __future__ import annotations
+
+import numpy as np
+import viser
+
+from app import text
+from app.episodes.common import Play, StartMode
+from app.episodes.correct import CorrectPhase, CorrectView
+from app.policies import PolicyKey, PolicyKind
+from app.session import Activity
+from app.tabs.base import Page, clicked_command, command_buttons, set_options, show_commands
+from app.tabs.saved import SavedPanel
+from learch.core.world import COMMANDS
+from learch.render import image as render
+
+PLAY, PAUSE = "Play model", "Pause model"
+"""The labels of the play button (it shows what a click does)."""
+
+
+def correct_image(view: CorrectView) -> np.ndarray:
+    return render.render_world(view.world, title=f"Correct {view.key.label}",
+                               note=view.phase.value, trail=[w.robot for w in view.worlds[:-1]])
+
+
+def learch_labels(keys: list[PolicyKey]) -> tuple[str, ...]:
+    return tuple(key.label for key in keys if key.kind is PolicyKind.LEARCH)
+
+
+class CorrectTab:
+    """Handles of the Correct tab, each wired to one method of the Correct episode."""
+
+    def __init__(self, page: Page, tabs: viser.GuiTabGroupHandle, saved: SavedPanel):
+        self.page = page
+        self.saved = saved
+        self.episode = page.session.correct
+        view = self.episode.view()
+        gui = page.client.gui
+        with tabs.add_tab(Activity.CORRECT.value, viser.Icon.PENCIL):
+            self.gui_image = gui.add_image(correct_image(view), format="png")
+            self.gui_status = gui.add_markdown("")
+            self.gui_play = gui.add_button(PLAY)
+            self.gui_step = gui.add_button("Step model")
+            self.gui_reset = gui.add_button("Reset episode")
+            self.gui_take = gui.add_button("Take over", color="orange",
+                                           icon=viser.Icon.HAND_STOP)
+            self.gui_commands = command_buttons(gui, "Command ", COMMANDS)
+            self.gui_undo = gui.add_button("Undo correction")
+            self.gui_hand_back = gui.add_button("Hand back")
+            self.gui_model = gui.add_dropdown(
+                "Model", learch_labels(page.state.policy_keys()), initial_value=view.key.label)
+            self.gui_scenario = gui.add_dropdown("Scenario", page.state.scenario_names(),
+                                                 initial_value=view.scenario.name)
+            self.gui_start = gui.add_dropdown("Start", [m.value for m in StartMode],
+                                              initial_value=view.start_mode.value)
+            gui.add_markdown(text.CORRECT_HELP)
+        self._wire()
+
+    def _wire(self) -> None:
+        page, episode = self.page, self.episode
+        for handle, action in ((self.gui_play, episode.toggle_play),
+                               (self.gui_step, episode.step),
+                               (self.gui_reset, episode.reset),
+                               (self.gui_take, episode.take_over)):
+            @handle.on_click
+            @page.ordered
+            def _(_, action=action) -> None:
+                page.attempt(action)
+                self.draw()
+
+        for handle, action in ((self.gui_undo, episode.undo),
+                               (self.gui_hand_back, episode.hand_back)):
+            @handle.on_click
+            @page.ordered
+            def _(_, action=action) -> None:
+                page.attempt(action)
+                self.draw()
+                self.saved.draw()
+
+        @self.gui_commands.on_click
+        @page.ordered
+        def _(event: viser.GuiEvent) -> None:
+            page.attempt(episode.command, clicked_command(event))
+            self.draw()
+
+        @self.gui_model.on_update
+        @page.ordered
+        def _(_) -> None:
+            page.attempt(episode.set_model, PolicyKey.parse(self.gui_model.value))
+            self.draw()
+
+        @self.gui_scenario.on_update
+        @page.ordered
+        def _(_) -> None:
+            page.attempt(episode.set_scenario, self.gui_scenario.value)
+            self.draw()
+
+        @self.gui_start.on_update
+        @page.ordered
+        def _(_) -> None:
+            page.attempt(episode.set_start_mode, StartMode(self.gui_start.value))
+            self.draw()
+
+    def show_policies(self, keys: list[PolicyKey]) -> None:
+        """The models offered changed (an N trained or dropped)."""
+        with self.page.drawing():
+            set_options(self.gui_model, learch_labels(keys))
+
+    def draw(self) -> None:
+        view = self.episode.view()
+        image = correct_image(view)
+        with self.page.drawing():
+            self.gui_image.image = image
+            self.gui_play.label = PAUSE if view.play is Play.PLAYING else PLAY
+            show_commands(self.gui_commands, view.scenario.commands)
+            self.gui_take.disabled = view.phase in (CorrectPhase.TAKEN_OVER,
+                                                    CorrectPhase.RETRAINING)
+            self.gui_status.content = text.correct_status(view)

@@ -1,0 +1,65 @@
+"""The Saved demonstrations folder of the Demonstrate tab: counts, download, delete, upload."""
+
+from __future__ import annotations
+
+import viser
+
+from app import text
+from app.tabs.base import Page
+
+NONE = "(none)"
+
+
+class SavedPanel:
+    """Saved demonstrations: counts per scenario and source, one file picked to download or
+    delete, and an upload button (validated by the demonstration loader)."""
+
+    def __init__(self, page: Page):
+        self.page = page
+        gui = page.client.gui
+        with gui.add_folder("Saved demonstrations"):
+            self.gui_counts = gui.add_markdown("")
+            self.gui_pick = gui.add_dropdown("Saved file", [NONE])
+            self.gui_download = gui.add_button("Download", icon=viser.Icon.DOWNLOAD)
+            self.gui_delete = gui.add_button("Delete", color="red", icon=viser.Icon.TRASH)
+            self.gui_upload = gui.add_upload_button(
+                "Upload demonstration", icon=viser.Icon.UPLOAD, mime_type="*/*")
+        self.version = -1
+        """The data version last drawn."""
+        self._wire()
+
+    def _wire(self) -> None:
+        page, state = self.page, self.page.state
+
+        @self.gui_download.on_click
+        @page.ordered
+        def _(_) -> None:
+            name = self.gui_pick.value
+            data = page.attempt(state.read, name)
+            if data is not None:
+                page.client.send_file_download(name, data, save_immediately=True)
+
+        @self.gui_delete.on_click
+        @page.ordered
+        def _(_) -> None:
+            page.attempt(state.delete, self.gui_pick.value)
+            self.draw()
+
+        @self.gui_upload.on_upload
+        @page.ordered
+        def _(_) -> None:
+            upload = self.gui_upload.value
+            entry = page.attempt(state.upload, upload.name, upload.content)
+            if entry is not None:
+                page.notify("Uploaded", text.uploaded_notice(upload.name, entry))
+            self.draw()
+
+    def draw(self) -> None:
+        state = self.page.state
+        with self.page.drawing():
+            self.version = state.version
+            self.gui_counts.content = text.saved_counts(state.counts(), state.warnings)
+            names = [e.name for e in state.entries()] or [NONE]
+            current = self.gui_pick.value
+            self.gui_pick.options = names
+            self.gui_pick.value = current if current in names else names[-1]

@@ -1,0 +1,200 @@
+"""The words on the page (DESIGN §6): status lines, messages, help, Markdown tables.
+
+Pure functions of the episodes' frozen views and the trainer's statuses, so that what the page
+says is tested without a browser. Refusals are not here: an :class:`~app.errors.AppError`
+carries its own one-line message from where it is raised.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Iterable, Sequence
+
+from app.episodes.demonstrate import DemoPhase
+
+if TYPE_CHECKING:  # pragma: no cover
+    from app.episodes.common import Figures
+    from app.episodes.compare import CompareView, SideView
+    from app.episodes.correct import CorrectView, Retrained
+    from app.episodes.demonstrate import DemonstrateView
+    from app.slots import SlotStatus
+    from app.store import DemoEntry
+    from learch.core.world import World
+
+TITLE = ("**learch-nav**: multi-step LEARCH (Yu & Wang 2014): demonstrate, train, compare N=1 "
+         "with N=5, correct.")
+KEYS_HELP = ("Keys: **I** up, **J** left, **K** down, **L** right, **Space** stop, **U** undo "
+             "(they drive Correct while you have taken over, Demonstrate otherwise).")
+CORRECT_HELP = (
+    "The model drives; pause it at any tick with **Take over**, drive with the "
+    "command buttons or keys, then **Hand back**. Your stretch, with the ticks "
+    "before it, is saved as a `correction` demonstration and joins training; "
+    "the page then shows the retrained model's command at the take-over tick. "
+    "A correction shorter than the model's N is extended by the model's own next "
+    "commands to N commands (the model needs N demonstrated commands to learn from "
+    "one tick). A correction weighs as many demonstrations of its stretch, and the "
+    "model retrains until it takes your command there (or gives up after a few "
+    "batches and says so).")
+
+
+def markdown_table(header: Sequence[object], rows: Iterable[Sequence[object]]) -> str:
+    """A Markdown table with every column left-aligned, its headers included (without
+    alignment markers the page centres headers over left-aligned values)."""
+    lines = ["| " + " | ".join(str(h) for h in header) + " |", "|" + ":---|" * len(header)]
+    lines += ["| " + " | ".join(str(v) for v in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def command_label(command: str) -> str:
+    """A command as written on its button (``up`` -> ``Up``)."""
+    return command.capitalize()
+
+
+def no_model(label: str) -> str:
+    return f"{label}: no model yet"
+
+
+# ---------------------------------------------------------------------------- Demonstrate
+
+
+def _ending(world: "World") -> str:
+    return "reached the last waypoint" if world.done else "reached the horizon"
+
+
+def demo_status(view: "DemonstrateView") -> str:
+    world = view.world
+    if view.phase is DemoPhase.ENDED:
+        return (f"**Episode over: the robot {_ending(world)}.** Press **Finish** to save it "
+                f"or **Discard** to drop it.")
+    return (f"Recording on **{view.scenario.name}** from {list(view.start)}: tick "
+            f"{world.tick}, {len(view.commands)} command(s). {view.scenario.description}")
+
+
+def demo_end_notice(world: "World") -> tuple[str, str, str]:
+    """Title, body and colour of the notification when an episode has ended by itself."""
+    return ("Episode over", f"The robot {_ending(world)}. Finish saves it, Discard drops it.",
+            "green" if world.done else "yellow")
+
+
+def saved_notice(entry: "DemoEntry") -> str:
+    return f"{entry.name} ({len(entry.demo)} commands) joins training."
+
+
+def uploaded_notice(filename: str, entry: "DemoEntry") -> str:
+    return f"{filename} saved as {entry.name}; it joins training."
+
+
+def saved_counts(counts: dict[tuple[str, str], int], warnings: Sequence[str]) -> str:
+    """The Saved demonstrations folder: counts per scenario and source, skipped files."""
+    if counts:
+        lines = [markdown_table(["scenario", "source", "count"],
+                                [(s, k, c) for (s, k), c in counts.items()])]
+    else:
+        lines = ["No saved demonstrations yet."]
+    if warnings:
+        lines += ["", *(f"- skipped: {w}" for w in warnings)]
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------- Train
+
+
+def train_status(scenario: str, statuses: Sequence["SlotStatus"], paused: bool) -> str:
+    head = f"**Models of {scenario}**" + (" — training paused" if paused else "")
+    rows = []
+    for s in statuses:
+        per = f"{s.seconds_per_iteration:.2f}" if s.seconds_per_iteration is not None else "-"
+        rows.append((s.n, s.iterations, s.instances, per, s.demonstrations, s.pending,
+                     s.error or s.state.value))
+    table = markdown_table(["N", "iterations", "instances", "s / iteration", "demos",
+                            "waiting", "state"], rows)
+    return "\n".join([head, "", table])
+
+
+# ---------------------------------------------------------------------------- Compare
+
+
+def side_note(side: "SideView") -> str:
+    """The note in a side's world header."""
+    if side.error:
+        return "failed"
+    return "" if side.has_policy else "no model yet"
+
+
+def compare_summary(view: "CompareView") -> str:
+    """Markdown: the figures of both sides (an end-of-episode summary once both are over)."""
+    figs = [s.figures() for s in view.sides]
+    table = [
+        ("outcome", [f.outcome.value for f in figs]),
+        ("tick", [str(f.tick) for f in figs]),
+        ("waypoints reached", [f"{f.waypoints}/{f.n_waypoints}" for f in figs]),
+        ("collisions", [str(f.collisions) for f in figs]),
+        ("direction changes", [str(f.direction_changes) for f in figs]),
+        ("stuck", ["yes" if f.stuck else "no" for f in figs]),
+    ]
+    rows = markdown_table(["", *(s.key.label for s in view.sides)],
+                          [[name, *values] for name, values in table])
+    title = "**End of episode**" if view.over else "**Live figures**"
+    notes = [s.error or f"{s.key.label}: no model trained yet" for s in view.sides
+             if s.error or not s.has_policy]
+    if view.over:
+        notes = [verdict(s.key.label, f) for s, f in zip(view.sides, figs)
+                 if not (s.error or not s.has_policy)] + notes
+    return "\n".join([title, "", rows, *(["", *notes] if notes else [])])
+
+
+def verdict(label: str, f: "Figures") -> str:
+    """One line of the end-of-episode summary."""
+    if f.done:
+        text = f"reached the last waypoint at tick {f.tick}"
+    elif f.timed_out:
+        text = f"ran out of time at tick {f.tick} after reaching {f.waypoints}/{f.n_waypoints}"
+    else:
+        text = f"stopped at tick {f.tick} after reaching {f.waypoints}/{f.n_waypoints}"
+    extra = [f"{f.collisions} collision(s)", f"{f.direction_changes} direction change(s)"]
+    if f.stuck:
+        extra.append(f"stuck ({f.longest_stall} ticks without progress)")
+    return f"- **{label}** {text}; " + ", ".join(extra) + "."
+
+
+# ---------------------------------------------------------------------------- Correct
+
+
+def takeover_message(tick: int, before: str) -> str:
+    return (f"You drive from tick {tick} (the model would go {before}). Give commands, then "
+            f"Hand back.")
+
+
+def handback_message(name: str, tick: int, taken: int, n: int, extended: int) -> str:
+    """What the page says once a correction of ``taken`` commands is saved."""
+    note = ""
+    if extended:
+        note = (f" Your correction had {taken} command(s), shorter than N={n}: the model's "
+                f"own next {extended} command(s) were appended so that it makes a training "
+                f"instance.")
+    elif taken < n:
+        note = f" The episode ended after {taken} command(s), fewer than N={n}."
+    return f"Saved correction {name} from tick {tick}.{note}"
+
+
+def retrained_message(r: "Retrained") -> str:
+    if r.after != r.before:
+        outcome = "its command changed"
+    else:
+        outcome = ("its command did not change within the retraining budget; Take over "
+                   "again to repeat the correction")
+    return (f"At tick {r.tick} the model chose {r.before} before retraining and chooses "
+            f"{r.after} now (you chose {r.human}): {outcome}. Play to watch it drive on "
+            f"from there.")
+
+
+def correct_status(view: "CorrectView") -> str:
+    lines = [f"**{view.phase.value.capitalize()}** at tick {view.world.tick}."]
+    if view.message:
+        lines.append(view.message)
+    if view.retrained is not None:
+        r = view.retrained
+        after = r.after if r.after is not None else "(retraining...)"
+        lines.append(markdown_table(["at tick", "you", "model before", "model after"],
+                                    [(r.tick, r.human, r.before, after)]))
+    return "\n\n".join(lines)
+
