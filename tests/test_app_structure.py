@@ -54,7 +54,11 @@ def test_the_page_takes_no_episode_lock_and_dispatches_on_no_label(path):
     for node in ast.walk(tree):
         if isinstance(node, ast.Attribute) and node.attr == "_lock":
             pytest.fail(f"{_rel(path)}:{node.lineno} takes a private lock")
-        # a callback looking up an action by the label clicked: ACTIONS[event.target.value]
+        # a callback finding its action by the label clicked: only a ButtonRow reads it,
+        # from the values its buttons were built with
+        if isinstance(node, ast.Attribute) and ast.unparse(node) == "event.target.value":
+            if path.name != "base.py":
+                pytest.fail(f"{_rel(path)}:{node.lineno} reads the label clicked")
         if isinstance(node, ast.Subscript) and ast.unparse(node.slice) == "event.target.value":
-            if ast.unparse(node.value) != "_COMMAND_OF_LABEL":
+            if ast.unparse(node.value) != "self._values":
                 pytest.fail(f"{_rel(path)}:{node.lineno} dispatches on a label")

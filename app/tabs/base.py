@@ -13,7 +13,8 @@ import contextlib
 import logging
 import queue
 import threading
-from typing import Callable, Iterator
+from types import MappingProxyType
+from typing import Callable, Generic, Iterator, Mapping, Sequence, TypeVar
 
 import viser
 
@@ -24,6 +25,7 @@ from learch.core.errors import UserError
 from learch.core.world import COMMANDS
 
 logger = logging.getLogger(__name__)
+T = TypeVar("T")
 
 
 class Page:
@@ -93,22 +95,46 @@ def set_options(dropdown, options: tuple[str, ...]) -> None:
         dropdown.value = value
 
 
-def command_buttons(gui, label: str, commands: tuple[str, ...]):
-    """A row of command buttons (``Up``, ``Left``, ...): the option clicked is the command's
-    value, read back by :func:`clicked_command`."""
-    return gui.add_button_group(label, [command_label(c) for c in commands])
+class ButtonRow(Generic[T]):
+    """Buttons side by side (a viser button group), each bound to a value when the row is
+    built: the action it runs, or the command it gives.
+
+    viser reports a click in a button group by the clicked option's label only. The row keeps
+    the value of every button it may show (fixed when built, so safe to read from any thread)
+    and hands the value to its click handler: no callback compares label text.
+    """
+
+    def __init__(self, gui, label: str, buttons: Mapping[str, T],
+                 shown: Sequence[str] | None = None):
+        self._values: Mapping[str, T] = MappingProxyType(dict(buttons))
+        self.handle = gui.add_button_group(label, self._labels(shown or tuple(buttons)))
+
+    def _labels(self, shown: Sequence[str]) -> tuple[str, ...]:
+        unknown = [label for label in shown if label not in self._values]
+        if unknown:
+            raise ValueError(f"buttons {unknown} are not in this row")
+        return tuple(shown)
+
+    def show(self, shown: Sequence[str]) -> None:
+        """Show these buttons (of those the row was built with), in this order."""
+        labels = self._labels(shown)
+        if tuple(self.handle.options) != labels:
+            self.handle.options = labels
+
+    def on_click(self, page: Page, handler: Callable[[T], None]) -> None:
+        """Call ``handler(value of the button clicked)`` on the page's input thread."""
+
+        @self.handle.on_click
+        @page.ordered
+        def _(event: viser.GuiEvent) -> None:
+            handler(self._values[event.target.value])
 
 
-def show_commands(group, commands: tuple[str, ...]) -> None:
+def command_row(gui, label: str) -> ButtonRow[str]:
+    """A row of command buttons (``Up``, ``Left``, ...), each giving its command."""
+    return ButtonRow(gui, label, {command_label(c): c for c in COMMANDS})
+
+
+def show_commands(row: ButtonRow[str], commands: Sequence[str]) -> None:
     """Offer the commands of the scenario in play (the 3x8 world has no ``down``)."""
-    labels = tuple(command_label(c) for c in commands)
-    if tuple(group.options) != labels:
-        group.options = labels
-
-
-def clicked_command(event: viser.GuiEvent) -> str:
-    """The command of the button clicked in a :func:`command_buttons` row."""
-    return _COMMAND_OF_LABEL[event.target.value]
-
-
-_COMMAND_OF_LABEL = {command_label(c): c for c in COMMANDS}
+    row.show([command_label(c) for c in commands])

@@ -11,11 +11,11 @@ from app.episodes.common import Play, StartMode
 from app.episodes.compare import CompareView, SideView
 from app.policies import PolicyKey
 from app.session import Activity
-from app.tabs.base import Page, set_options
+from app.tabs.base import ButtonRow, Page, set_options
 from learch.render import image as render
 
-PLAY, PAUSE = "Play", "Pause"
-"""The labels of the play button (it shows what a click does)."""
+PLAY, PAUSE, STEP, RESET = "Play", "Pause", "Step", "Reset"
+"""The replay buttons; the first shows Play or Pause, what a click on it does."""
 SIDE_PIXELS = 540
 """Width (or height) of one side's map, so that two fit the panel."""
 
@@ -46,9 +46,10 @@ class CompareTab:
         gui = page.client.gui
         with tabs.add_tab(Activity.COMPARE.value, viser.Icon.LAYOUT_COLUMNS):
             self.gui_image = gui.add_image(compare_image(view), format="png")
-            self.gui_play = gui.add_button(PLAY)
-            self.gui_step = gui.add_button("Step")
-            self.gui_reset = gui.add_button("Reset")
+            self.gui_replay = ButtonRow(gui, "Replay", {
+                PLAY: self.episode.toggle_play, PAUSE: self.episode.toggle_play,
+                STEP: self.episode.step, RESET: self.episode.reset,
+            }, shown=(PLAY, STEP, RESET))
             self.gui_speed = gui.add_slider("Speed (ticks/s)", min=1, max=30, step=1,
                                             initial_value=int(view.speed))
             self.gui_left = gui.add_dropdown("Left", labels,
@@ -64,14 +65,11 @@ class CompareTab:
 
     def _wire(self) -> None:
         page, episode = self.page, self.episode
-        for handle, action in ((self.gui_play, episode.toggle_play),
-                               (self.gui_step, episode.step),
-                               (self.gui_reset, episode.reset)):
-            @handle.on_click
-            @page.ordered
-            def _(_, action=action) -> None:
-                page.attempt(action)
-                self.draw()
+        def run(action) -> None:
+            page.attempt(action)
+            self.draw()
+
+        self.gui_replay.on_click(page, run)
 
         @self.gui_speed.on_update
         @page.ordered
@@ -108,5 +106,5 @@ class CompareTab:
         image = compare_image(view)
         with self.page.drawing():
             self.gui_image.image = image
-            self.gui_play.label = PAUSE if view.play is Play.PLAYING else PLAY
+            self.gui_replay.show((PAUSE if view.play is Play.PLAYING else PLAY, STEP, RESET))
             self.gui_summary.content = text.compare_summary(view)

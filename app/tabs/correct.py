@@ -11,13 +11,13 @@ from app.episodes.common import Play, StartMode
 from app.episodes.correct import CorrectPhase, CorrectView
 from app.policies import PolicyKey, PolicyKind
 from app.session import Activity
-from app.tabs.base import Page, clicked_command, command_buttons, set_options, show_commands
+from app.tabs.base import ButtonRow, Page, command_row, set_options, show_commands
 from app.tabs.saved import SavedPanel
-from learch.core.world import COMMANDS
 from learch.render import image as render
 
-PLAY, PAUSE = "Play model", "Pause model"
-"""The labels of the play button (it shows what a click does)."""
+PLAY, PAUSE, STEP, RESET = "Play model", "Pause model", "Step model", "Reset episode"
+"""The drive buttons; the first shows Play or Pause, what a click on it does."""
+UNDO, HAND_BACK = "Undo correction", "Hand back"
 
 
 def correct_image(view: CorrectView) -> np.ndarray:
@@ -41,14 +41,16 @@ class CorrectTab:
         with tabs.add_tab(Activity.CORRECT.value, viser.Icon.PENCIL):
             self.gui_image = gui.add_image(correct_image(view), format="png")
             self.gui_status = gui.add_markdown("")
-            self.gui_play = gui.add_button(PLAY)
-            self.gui_step = gui.add_button("Step model")
-            self.gui_reset = gui.add_button("Reset episode")
+            episode = self.episode
+            self.gui_drive = ButtonRow(gui, "Drive", {
+                PLAY: episode.toggle_play, PAUSE: episode.toggle_play, STEP: episode.step,
+                RESET: episode.reset,
+            }, shown=(PLAY, STEP, RESET))
             self.gui_take = gui.add_button("Take over", color="orange",
                                            icon=viser.Icon.HAND_STOP)
-            self.gui_commands = command_buttons(gui, "Command ", COMMANDS)
-            self.gui_undo = gui.add_button("Undo correction")
-            self.gui_hand_back = gui.add_button("Hand back")
+            self.gui_commands = command_row(gui, "Command ")
+            self.gui_yours = ButtonRow(gui, "Yours", {UNDO: episode.undo,
+                                                      HAND_BACK: episode.hand_back})
             self.gui_model = gui.add_dropdown(
                 "Model", learch_labels(page.state.policy_keys()), initial_value=view.key.label)
             self.gui_scenario = gui.add_dropdown("Scenario", page.state.scenario_names(),
@@ -60,29 +62,28 @@ class CorrectTab:
 
     def _wire(self) -> None:
         page, episode = self.page, self.episode
-        for handle, action in ((self.gui_play, episode.toggle_play),
-                               (self.gui_step, episode.step),
-                               (self.gui_reset, episode.reset),
-                               (self.gui_take, episode.take_over)):
-            @handle.on_click
-            @page.ordered
-            def _(_, action=action) -> None:
-                page.attempt(action)
-                self.draw()
 
-        for handle, action in ((self.gui_undo, episode.undo),
-                               (self.gui_hand_back, episode.hand_back)):
-            @handle.on_click
-            @page.ordered
-            def _(_, action=action) -> None:
-                page.attempt(action)
-                self.draw()
-                self.saved.draw()
+        def drive(action) -> None:
+            page.attempt(action)
+            self.draw()
 
-        @self.gui_commands.on_click
+        def yours(action) -> None:
+            page.attempt(action)
+            self.draw()
+            self.saved.draw()
+
+        def give(command: str) -> None:
+            page.attempt(episode.command, command)
+            self.draw()
+
+        self.gui_drive.on_click(page, drive)
+        self.gui_yours.on_click(page, yours)
+        self.gui_commands.on_click(page, give)
+
+        @self.gui_take.on_click
         @page.ordered
-        def _(event: viser.GuiEvent) -> None:
-            page.attempt(episode.command, clicked_command(event))
+        def _(_) -> None:
+            page.attempt(episode.take_over)
             self.draw()
 
         @self.gui_model.on_update
@@ -113,7 +114,7 @@ class CorrectTab:
         image = correct_image(view)
         with self.page.drawing():
             self.gui_image.image = image
-            self.gui_play.label = PAUSE if view.play is Play.PLAYING else PLAY
+            self.gui_drive.show((PAUSE if view.play is Play.PLAYING else PLAY, STEP, RESET))
             show_commands(self.gui_commands, view.scenario.commands)
             self.gui_take.disabled = view.phase in (CorrectPhase.TAKEN_OVER,
                                                     CorrectPhase.RETRAINING)

@@ -10,9 +10,8 @@ from app import text
 from app.episodes.common import StartMode
 from app.episodes.demonstrate import DemonstrateView, DemoPhase
 from app.session import Activity
-from app.tabs.base import Page, clicked_command, command_buttons, show_commands
+from app.tabs.base import Page, command_row, show_commands
 from app.tabs.saved import SavedPanel
-from learch.core.world import COMMANDS
 from learch.render import image as render
 
 
@@ -33,7 +32,7 @@ class DemonstrateTab:
         with tabs.add_tab(Activity.DEMONSTRATE.value, viser.Icon.HAND_FINGER):
             self.gui_image = gui.add_image(demo_image(view), format="png")
             self.gui_status = gui.add_markdown("")
-            self.gui_commands = command_buttons(gui, "Command", COMMANDS)
+            self.gui_commands = command_row(gui, "Command")
             self.gui_undo = gui.add_button("Undo", icon=viser.Icon.ARROW_BACK_UP)
             self.gui_finish = gui.add_button("Finish", color="green",
                                              icon=viser.Icon.DEVICE_FLOPPY)
@@ -50,12 +49,12 @@ class DemonstrateTab:
     def _wire(self) -> None:
         page, episode = self.page, self.episode
 
-        @self.gui_commands.on_click
-        @page.ordered
-        def _(event: viser.GuiEvent) -> None:
-            page.attempt(episode.command, clicked_command(event))
+        def give(command: str) -> None:
+            page.attempt(episode.command, command)
             self.draw()
             self.announce_end()
+
+        self.gui_commands.on_click(page, give)
 
         @self.gui_undo.on_click
         @page.ordered
