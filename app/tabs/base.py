@@ -1,0 +1,140 @@
+"""What the tabs of one browser page share: the input thread, refusals as notifications,
+atomic redraws (DESIGN §6).
+
+viser runs plain callbacks in a thread pool, so two quick presses (a click, then a key) could
+run in either order and record the commands swapped. :meth:`Page.ordered` wraps a handler in
+a coroutine, which viser runs on its event loop in message order: it only queues the event,
+and the page's own input thread runs the handlers one by one.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import queue
+import threading
+from types import MappingProxyType
+from typing import Callable, Generic, Iterator, Mapping, Sequence, TypeVar
+
+import viser
+
+from app.errors import AppError, UploadError
+from app.session import Session
+from app.text import command_label
+from learch.core.errors import UserError
+from learch.core.world import COMMANDS
+
+logger = logging.getLogger(__name__)
+T = TypeVar("T")
+
+
+class Page:
+    """One browser tab's client and session, and the helpers every tab module uses."""
+
+    def __init__(self, client: viser.ClientHandle, session: Session):
+        self.client = client
+        self.session = session
+        self.state = session.state
+        self._draw_lock = threading.Lock()
+        self._inbox: queue.SimpleQueue = queue.SimpleQueue()
+        self._worker = threading.Thread(target=self._work, daemon=True,
+                                        name=f"learch-input-{client.client_id}")
+        self._worker.start()
+
+    def ordered(self, handler: Callable) -> Callable:
+        """Run ``handler`` on this page's input thread, in the order the events arrived."""
+
+        async def enqueue(event) -> None:
+            self._inbox.put((handler, event))
+
+        return enqueue
+
+    def _work(self) -> None:
+        while True:
+            item = self._inbox.get()
+            if item is None:
+                return
+            handler, event = item
+            try:
+                handler(event)
+            except Exception:  # one failed action must not stop this page's later ones
+                logger.exception("client %s: an input handler failed", self.client.client_id)
+
+    def close(self) -> None:
+        """The page has gone: stop its input thread once the queued events have run."""
+        self._inbox.put(None)
+
+    def attempt(self, action: Callable, *args):
+        """Run a session action; a refused one becomes a notification (nothing changed)."""
+        try:
+            return action(*args)
+        except AppError as error:
+            title = "Upload refused" if isinstance(error, UploadError) else "Refused"
+            self.notify(title, str(error), color="red")
+        except UserError as error:  # a user mistake caught by the library, e.g. a bad start
+            self.notify("Refused", str(error), color="red")
+        return None
+
+    def notify(self, title: str, body: str, color: str = "blue") -> None:
+        self.client.add_notification(title, body, color=color, auto_close_seconds=6)
+
+    @contextlib.contextmanager
+    def drawing(self) -> Iterator[None]:
+        """One redraw: its handle updates reach the browser together."""
+        with self._draw_lock, self.client.atomic():
+            yield
+
+
+def set_options(dropdown, options: tuple[str, ...]) -> None:
+    """Give a dropdown new options, keeping its value if still offered."""
+    if tuple(dropdown.options) == options:
+        return
+    value = dropdown.value
+    dropdown.options = options
+    if value in options:
+        dropdown.value = value
+
+
+class ButtonRow(Generic[T]):
+    """Buttons side by side (a viser button group), each bound to a value when the row is
+    built: the action it runs, or the command it gives.
+
+    viser reports a click in a button group by the clicked option's label only. The row keeps
+    the value of every button it may show (fixed when built, so safe to read from any thread)
+    and hands the value to its click handler: no callback compares label text.
+    """
+
+    def __init__(self, gui, label: str, buttons: Mapping[str, T],
+                 shown: Sequence[str] | None = None):
+        self._values: Mapping[str, T] = MappingProxyType(dict(buttons))
+        self.handle = gui.add_button_group(label, self._labels(shown or tuple(buttons)))
+
+    def _labels(self, shown: Sequence[str]) -> tuple[str, ...]:
+        unknown = [label for label in shown if label not in self._values]
+        if unknown:
+            raise ValueError(f"buttons {unknown} are not in this row")
+        return tuple(shown)
+
+    def show(self, shown: Sequence[str]) -> None:
+        """Show these buttons (of those the row was built with), in this order."""
+        labels = self._labels(shown)
+        if tuple(self.handle.options) != labels:
+            self.handle.options = labels
+
+    def on_click(self, page: Page, handler: Callable[[T], None]) -> None:
+        """Call ``handler(value of the button clicked)`` on the page's input thread."""
+
+        @self.handle.on_click
+        @page.ordered
+        def _(event: viser.GuiEvent) -> None:
+            handler(self._values[event.target.value])
+
+
+def command_row(gui, label: str) -> ButtonRow[str]:
+    """A row of command buttons (``Up``, ``Left``, ...), each giving its command."""
+    return ButtonRow(gui, label, {command_label(c): c for c in COMMANDS})
+
+
+def show_commands(row: ButtonRow[str], commands: Sequence[str]) -> None:
+    """Offer the commands of the scenario in play (the 3x8 world has no ``down``)."""
+    row.show([command_label(c) for c in commands])
