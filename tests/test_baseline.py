@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -116,7 +117,9 @@ def test_explicit_feature_set_is_kept(room):
     demos = demonstrations(room, UpThenRight(), room.starts[:3])
     model = BehaviourCloning(feature_set="window+control").fit(demos)
     assert model.feature_set_ == "window+control"
-    with pytest.raises(ValueError, match="unknown feature set"):
+    with pytest.raises(ValueError, match=re.escape(
+            "The 'feature_set' parameter of BehaviourCloning must be a str among {'rays', ")
+            + r".*\} or None\. Got 'nonsense' instead"):
         BehaviourCloning(feature_set="nonsense").fit(demos)
 
 
@@ -131,21 +134,19 @@ def test_unfitted_model_refuses_to_act(room):
         ("not json {", "not valid JSON at line 1"),
         ("[1, 2]", "expected a JSON object"),
         ('{"format": "something-else"}', "format: expected 'learch-nav/behaviour-cloning'"),
-        ("MUTATE version=7", "version: unsupported version 7"),
-        ("MUTATE feature_set='x'", "feature_set: unknown feature set 'x'"),
-        ("MUTATE coef=[]", "coef: expected a non-empty list of numbers"),
-        ("MUTATE coef=[1.0]", "coef: lengths differ"),
-        ("MUTATE scale=None", "scale: expected a non-empty list"),
-        ("MUTATE intercept='a'", "intercept: expected a finite number"),
+        ({"version": 7}, "version: unsupported version 7"),
+        ({"feature_set": "x"}, "feature_set: unknown feature set 'x'"),
+        ({"coef": []}, "coef: expected a non-empty list of numbers"),
+        ({"coef": [1.0]}, "coef: lengths differ"),
+        ({"scale": None}, "scale: expected a non-empty list"),
+        ({"intercept": "a"}, "intercept: expected a finite number"),
     ],
 )
 def test_bad_files_are_one_line_user_errors(tmp_path, fitted, content, message):
+    """``content``: the file's text, or fields to change in the saved model's document."""
     model, _ = fitted
-    if content.startswith("MUTATE "):
-        field, value = content[len("MUTATE "):].split("=", 1)
-        data = model.to_dict()
-        data[field] = eval(value)
-        content = json.dumps(data)
+    if isinstance(content, dict):
+        content = json.dumps({**model.to_dict(), **content})
     path = tmp_path / "model.json"
     path.write_text(content)
     with pytest.raises(BaselineError, match=message) as info:

@@ -7,9 +7,9 @@ import dataclasses
 import numpy as np
 import pytest
 
+from learch.learn.command_index import index_of
 from learch.learn.features import (
     FEATURE_SETS,
-    NO_COMMAND,
     Featurizer,
     default_feature_set,
     feature_names,
@@ -265,7 +265,7 @@ def test_vectorised_features_equal_the_reference(scenario_name):
             for command in commands:
                 after = step(world, command)
                 layers.append(featurizer.layer(after.agents))
-                rows.append((world.robot, after.robot, scenario.commands.index(command),
+                rows.append((world.robot, after.robot, COMMANDS.index(command),
                              world.waypoint_index, after.waypoint_index))
                 expected.append(featurizer.phi(world, command, after))
             got = featurizer.edge_features(
@@ -273,8 +273,7 @@ def test_vectorised_features_equal_the_reference(scenario_name):
                 np.array([r[0] for r in rows]), np.array([r[1] for r in rows]),
                 np.array([r[2] for r in rows]), np.array([r[3] for r in rows]),
                 np.array([r[4] for r in rows]),
-                previous_command=np.full(len(rows), NO_COMMAND if world.last_command is None
-                                         else COMMANDS.index(world.last_command)))
+                previous_command=np.full(len(rows), index_of(world.last_command)))
             assert got.dtype == featurizer.dtype
             assert np.array_equal(got.astype(np.float32), np.array(expected)), feature_set
             world = step(world, commands[rng.integers(len(commands))])
@@ -314,3 +313,4 @@ def test_done_steps_carry_one_constant_vector(feature_set):
     for before in (done, later):
         assert np.array_equal(featurizer.phi(before, "stop", step(before, "stop")), expected)
     assert not np.array_equal(featurizer.phi(world, "stop", step(world, "stop")), expected)
+

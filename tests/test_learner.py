@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import re
 import textwrap
 
 import numpy as np
@@ -13,17 +15,12 @@ from sklearn.tree import DecisionTreeClassifier
 from learch.expert.demonstrator import Demonstrator
 from learch.demos.files import Demonstration
 from learch.learn.features import feature_names
-from learch.learn.learner import (
-    IterationRecord,
-    Learch,
-    ModelError,
-    Plan,
-    act_exhaustive,
-    demonstration_instances,
-    rounds_from_adaboost,
-)
+from learch.learn.learner import Learch, Plan, act_exhaustive
+from learch.learn.model import IterationRecord, LogCostmap, Round, rounds_from_adaboost
+from learch.learn.model_file import ModelError
+from learch.learn.training_set import demonstration_instances
 from learch.core.scenario import load_scenario, parse_scenario
-from learch.learn.search import LogCostmap, Round, exhaustive_search
+from learch.learn.search import exhaustive_search
 from learch.core.world import initial_world, step, valid_commands
 
 FEATURES = "window+control+goal"
@@ -284,16 +281,25 @@ def test_a_model_refuses_a_scenario_with_other_commands(complex_demos):
 # Parameters
 
 
+def _must_be(name: str, what: str) -> str:
+    """The pattern of scikit-learn's parameter-validation message for ``name``."""
+    return re.escape(f"The '{name}' parameter of Learch must be {what}")
+
+
 @pytest.mark.parametrize("params, message", [
-    ({"n_steps": 0}, "n_steps must be an integer >= 1"),
-    ({"n_iter": -1}, "n_iter must be"),
-    ({"n_stumps": 0}, "n_stumps must be"),
-    ({"refine": "sometimes"}, "refine must be one of never, always, auto"),
-    ({"loss": "l2"}, "loss must be one of manhattan, zero_one"),
-    ({"feature_set": "eyes"}, "feature_set must be one of"),
-    ({"step_size": 0}, "step_size must be a positive number"),
-    ({"step_schedule": "cosine"}, "step_schedule must be one of"),
-    ({"refine_threshold": 2}, "refine_threshold must be a number in"),
+    ({"n_steps": 0}, _must_be("n_steps", "an int in the range [1, inf)") + r".*Got 0"),
+    ({"n_steps": True}, _must_be("n_steps", "an int in the range [1, inf)") + r".*Got True"),
+    ({"n_iter": -1}, _must_be("n_iter", "an int in the range [0, inf)")),
+    ({"n_stumps": 0}, _must_be("n_stumps", "an int in the range [1, inf)")),
+    ({"refine": "sometimes"}, _must_be("refine", "a str among {'never', 'always', 'auto'}")),
+    ({"loss": "l2"}, _must_be("loss", "a str among {'manhattan', 'zero_one'}")),
+    ({"feature_set": "eyes"}, _must_be("feature_set", "a str among {'rays', ") + r".*\} or None\. Got 'eyes'"),
+    ({"step_size": 0}, _must_be("step_size", "a float in the range (0.0, inf)")),
+    ({"step_size": math.inf}, _must_be("step_size", "a float in the range (0.0, inf)")),
+    ({"step_schedule": "cosine"}, _must_be("step_schedule", "a str among {'constant', 'sqrt'}")),
+    ({"refine_threshold": 2}, _must_be("refine_threshold", "a float in the range [0.0, 1.0]")),
+    ({"random_state": "seven"}, _must_be("random_state", "an int") + r".* or None"),
+    ({"search": "quick"}, _must_be("search", "a str among {'fast', 'exhaustive'}")),
 ])
 def test_fit_validates_parameters(room, params, message):
     model = Learch(**params)  # __init__ only stores
@@ -301,6 +307,16 @@ def test_fit_validates_parameters(room, params, message):
     demo = Demonstration(room, room.starts[0], ("up", "up"))
     with pytest.raises(ValueError, match=message):
         model.fit([demo])
+    with pytest.raises(ValueError, match=message):
+        model.partial_fit([demo])
+
+
+def test_partial_fit_validates_its_iteration_count(room):
+    demo = Demonstration(room, room.starts[0], ("up", "up"))
+    with pytest.raises(ValueError, match=re.escape(
+            "The 'n_iter' parameter of Learch.partial_fit must be an int in the range [0, inf). "
+            "Got -2 instead.")):
+        Learch().partial_fit([demo], n_iter=-2)
 
 
 def test_fit_needs_instances(room):
@@ -314,7 +330,7 @@ def test_fit_needs_instances(room):
 def test_iteration_records_are_frozen(complex_demos):
     record = Learch(n_steps=1, feature_set=FEATURES, n_iter=1).fit(complex_demos).history_[0]
     assert isinstance(record, IterationRecord)
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError, match="cannot assign to field 'updated'"):
         record.updated = False  # type: ignore[misc]
     assert record.seconds >= 0 and record.n_pairs == record.n_instances
 
@@ -330,3 +346,4 @@ def test_cached_training_errors_equal_the_exhaustive_search(complex_demos, featu
         result = exhaustive_search(world, costmap, featurizer)
         mismatches += result.argmin_first_commands() != {demo[0]}
     assert mismatches == model.history_[-1].mismatches_without_loss
+

@@ -10,8 +10,8 @@ import pytest
 
 from learch.expert.demonstrator import Demonstrator
 from learch.core.errors import UserError
-from learch.learn.learner import Learch, ModelError
-from learch.learn.model_file import FORMAT, VERSION
+from learch.learn.learner import Learch
+from learch.learn.model_file import FORMAT, VERSION, ModelError
 from learch.core.scenario import load_scenario
 from learch.learn.search import fast_search
 
@@ -113,3 +113,4 @@ def test_bad_files_raise_one_line_model_errors(saved, damage, message):
 def test_a_missing_file_is_a_model_error(tmp_path):
     with pytest.raises(ModelError, match=r"no such model file"):
         Learch.load(tmp_path / "nothing.json")
+

@@ -6,7 +6,9 @@ scikit-learn); never the demonstrator, the evaluation or the reproduction.
 
 from learch.learn.baseline import BehaviourCloning
 from learch.learn.features import FEATURE_SETS, default_feature_set
-from learch.learn.learner import IterationRecord, Learch, ModelError, Plan
+from learch.learn.learner import Learch, Plan
+from learch.learn.model import IterationRecord
+from learch.learn.model_file import ModelError
 
 __all__ = [
     "FEATURE_SETS", "BehaviourCloning", "IterationRecord", "Learch", "ModelError", "Plan",

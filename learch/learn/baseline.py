@@ -18,14 +18,19 @@ from __future__ import annotations
 
 import json
 import math
+from numbers import Real
 from pathlib import Path
 from typing import Iterable
 
 import numpy as np
+from sklearn.base import BaseEstimator
+from sklearn.utils._param_validation import Interval
 
-from learch.core.fileio import write_atomic
 from learch.core.errors import UserError
+from learch.core.fileio import write_atomic
 from learch.core.world import World, step, valid_commands
+from learch.learn.features import FEATURE_SETS, Featurizer, default_feature_set
+from learch.learn.validation import choices
 
 FORMAT = "learch-nav/behaviour-cloning"
 VERSION = 1
@@ -35,41 +40,38 @@ class BaselineError(UserError):
     """A baseline model file that cannot be used; one line naming the file and the field."""
 
 
-def _resolve_feature_set(feature_set: str | None, scenario) -> str:
-    if feature_set is not None:
-        return feature_set
-    from learch.learn.features import default_feature_set
-
-    return default_feature_set(scenario)
-
-
-class BehaviourCloning:
+class BehaviourCloning(BaseEstimator):
     """Behaviour cloning over the step features; a policy with ``act(world) -> str``.
 
-    Parameters (stored, not validated, as scikit-learn does): ``feature_set`` (a name of
-    :data:`learch.learn.features.FEATURE_SETS`; ``None`` = the default of the demonstrations'
-    scenario), ``C`` (inverse L2 regularisation), ``random_state``.
+    A ``sklearn.base.BaseEstimator``. Parameters (stored in ``__init__``, validated by
+    :meth:`fit`): ``feature_set`` (a name of :data:`learch.learn.features.FEATURE_SETS`;
+    ``None`` = the default of the demonstrations' scenario), ``C`` (inverse L2
+    regularisation), ``random_state``.
     Fitted attributes: ``feature_set_``, ``mean_``, ``scale_``, ``coef_``, ``intercept_``,
     ``n_examples_`` (states used), ``training_agreement_`` (first-command agreement on them).
     """
 
     name = "behaviour-cloning"
 
+    _parameter_constraints: dict = {
+        "feature_set": [choices(FEATURE_SETS), None],
+        "C": [Interval(Real, 0, None, closed="right")],
+        "random_state": ["random_state"],
+    }
+
     def __init__(self, feature_set: str | None = None, C: float = 1.0, random_state: int = 0):
         self.feature_set = feature_set
         self.C = C
         self.random_state = random_state
-        self._featurizers: dict[int, tuple] = {}
 
     def _features(self, world: World, command: str, feature_set: str) -> np.ndarray:
         """phi(world, command, step(world, command)) as float64 (DESIGN §2)."""
-        from learch.learn.features import Featurizer
-
         scenario = world.scenario
-        cached = self._featurizers.get(id(scenario))
+        featurizers = self.__dict__.setdefault("_featurizers", {})
+        cached = featurizers.get(id(scenario))
         if cached is None or cached[0] is not scenario or cached[1].feature_set != feature_set:
             cached = (scenario, Featurizer(scenario, feature_set))
-            self._featurizers[id(scenario)] = cached
+            featurizers[id(scenario)] = cached
         return np.asarray(cached[1].phi(world, command, step(world, command)), dtype=float)
 
     # ---------------------------------------------------------------------------------------
@@ -78,13 +80,13 @@ class BehaviourCloning:
         """Learn from demonstrations (their demonstrated stretch); returns ``self``."""
         from sklearn.linear_model import LogisticRegression
 
+        self._validate_params()
         demos = list(demos)
         if not demos:
             raise ValueError("no demonstrations to learn from")
-        feature_set = _resolve_feature_set(self.feature_set, demos[0].scenario)
-        from learch.learn.features import feature_groups
-
-        feature_groups(feature_set)  # a ValueError naming the choices
+        feature_set = self.feature_set
+        if feature_set is None:
+            feature_set = default_feature_set(demos[0].scenario)
         rows: list[np.ndarray] = []
         labels: list[int] = []
         groups: list[int] = []
@@ -208,8 +210,6 @@ class BehaviourCloning:
         if data.get("version") != VERSION:
             raise fail("version", f"unsupported version {data.get('version')!r} (expected {VERSION})")
         feature_set = data.get("feature_set")
-        from learch.learn.features import FEATURE_SETS
-
         if feature_set not in FEATURE_SETS:
             raise fail("feature_set", f"unknown feature set {feature_set!r}")
 

@@ -1,8 +1,12 @@
 """The multi-step LEARCH learner (DESIGN §3; paper Algorithm 1, sections 3.1, 3.3 and 3.5).
 
-Shaped like scikit-learn's AdaBoost: :class:`Learch` stores its parameters in ``__init__``
-(validated in :meth:`Learch.fit`), ``fit`` clears earlier results and returns ``self``, fitted
-attributes end in ``_``, and :meth:`Learch.staged_models` lets a caller watch the model grow.
+Shaped like scikit-learn's AdaBoost, and a ``sklearn.base.BaseEstimator``: :class:`Learch`
+stores its parameters in ``__init__`` (``get_params``, ``set_params``, ``repr`` and
+``sklearn.base.clone`` come from scikit-learn; :meth:`Learch.fit` validates the parameters
+against ``_parameter_constraints``), ``fit`` clears earlier results and returns ``self``,
+fitted attributes end in ``_`` (all read from one immutable record, ``state_``, a
+:class:`learch.learn.model.FittedState`), and :meth:`Learch.staged_models` lets a caller watch
+the model grow.
 
 One iteration of Algorithm 1:
 
@@ -13,9 +17,9 @@ One iteration of Algorithm 1:
    the demonstration: same features, opposite labels). ``refine="never"``, ``"always"``, or
    ``"auto"``: on, and staying on, from the iteration after the classifier's training error
    exceeded ``refine_threshold`` (paper 3.1: 0.4) or AdaBoost refused the data set.
-3. ``h_t`` (line 10) is ``sklearn.ensemble.AdaBoostClassifier`` over depth-1 decision trees;
-   scikit-learn's binary decision function is ``sum_k w_k (+-2) / sum_k w_k``, so
-   ``h_t = decision_function / 2``, in [-1, 1]. When no stump beats chance scikit-learn raises
+3. ``h_t`` (line 10) is ``sklearn.ensemble.AdaBoostClassifier`` (discrete SAMME) over depth-1
+   decision trees; scikit-learn's binary decision function is ``sum_k w_k (+-2) / sum_k w_k``,
+   so ``h_t = decision_function / 2``, in [-1, 1] (:func:`learch.learn.model.rounds_from_adaboost`). When no stump beats chance scikit-learn raises
    ``ValueError: ... worse than random``: the round is recorded with ``updated=False`` and
    ``auto`` refinement switches on. A refined data set with no pairs is no update either.
 4. ``S_{t+1} = S_t + eta_t h_t`` (line 11). Step sizes: ``eta_t = step_size / sqrt(t)`` with
@@ -30,10 +34,7 @@ listed starts), 30 iterations, policies rolled out from 6 other free cells of ``
 direction changes (21.3 vs 24.7 at N=1, 17.0 vs 18.7 at N=5). Adding ``turn`` cut N=5's to
 14.8 but made N=1 fail from every cell (stuck), so the default feature set has no ``turn``.
 
-Instances (DESIGN §3): a demonstration of ``L`` commands, from ``instances_from`` on, gives
-one instance per tick ``t`` whose world is not yet done. When it reached its last waypoint it
-is padded with ``N - 1`` ``stop`` steps, so its last commands make instances too; otherwise
-only the ``L - N + 1`` full instances count.
+Instances and their cached candidate graphs: :mod:`learch.learn.training_set`.
 
 Errors (the paper's three, on the **first** command; :class:`IterationRecord`): the
 classifier's training error on its data set; ``error_with_loss`` (``a*`` vs demonstration)
@@ -52,68 +53,42 @@ of ``up, left, stop, right, down``.
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
 import time
+from numbers import Integral, Real
 from pathlib import Path
 from typing import Callable, Iterable, Iterator, Sequence
 
 import numpy as np
-from sklearn.ensemble import AdaBoostClassifier
-from sklearn.tree import DecisionTreeClassifier
+from sklearn.base import BaseEstimator
+from sklearn.utils._param_validation import validate_parameter_constraints
 
-from learch.learn.features import FEATURE_SETS, TURN_VECTORS, Featurizer, default_feature_set
-from learch.learn.model_file import ModelError, read_model, write_model
-from learch.learn.search import (
+from learch.core.world import World
+from learch.learn.command_index import names
+from learch.learn.features import FEATURE_SETS, Featurizer, default_feature_set
+from learch.learn.graph import build_graph
+from learch.learn.model import (
     LOSSES,
-    CandidateGraph,
+    FittedState,
+    IterationRecord,
     LogCostmap,
     Round,
-    add_round,
-    best_first_command,
-    build_graph,
-    exhaustive_search,
-    first_argmin,
-    prefix_sums,
-    search_graph,
-    sequence_features,
+    make_adaboost,
+    rounds_from_adaboost,
 )
-from learch.core.world import COMMANDS, World
+from learch.learn.model_file import ModelError, read_model, write_model
+from learch.learn.search import best_first_command, exhaustive_search, first_argmin, search_graph
+from learch.learn.training_set import TrainingSet, demonstration_instances
+from learch.learn.validation import StrictInterval, choices
 
 REFINE_MODES = ("never", "always", "auto")
 STEP_SCHEDULES = ("constant", "sqrt")
 SEARCHES = ("fast", "exhaustive")
 _WORSE_THAN_RANDOM = "worse than random"
-_COMMAND_INDEX = {c: i for i, c in enumerate(COMMANDS)}
 
-__all__ = ["IterationRecord", "Learch", "ModelError", "Plan", "REFINE_MODES", "STEP_SCHEDULES"]
-
-
-@dataclasses.dataclass(frozen=True)
-class IterationRecord:
-    """What one iteration of Algorithm 1 did, and the errors of the model after it."""
-
-    iteration: int
-    """1-based, counted over ``fit`` and every later ``partial_fit``."""
-    classifier_error: float
-    """AdaBoost's training error on its data set; NaN when there was no update."""
-    error_with_loss: float
-    """Fraction of instances whose loss-augmented argmin's first command is not the demonstrated one."""
-    error_without_loss: float
-    """Fraction of instances whose plain argmin set of first commands is not exactly the demonstrated one."""
-    mismatches_with_loss: int
-    mismatches_without_loss: int
-    refined: bool
-    """Refinement (line 9) was applied to this iteration's data set."""
-    updated: bool
-    """A round was added to the log-costmap."""
-    n_instances: int
-    n_pairs: int
-    """Example pairs given to AdaBoost (after refinement)."""
-    eta: float
-    seconds: float
-
-    def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
+__all__ = ["IterationRecord", "Learch", "ModelError", "Plan", "REFINE_MODES", "STEP_SCHEDULES",
+           "act_exhaustive"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -137,220 +112,10 @@ class Plan:
         return best
 
 
-# --------------------------------------------------------------------------------------------
-# Instances and their caches
+_N_ITER = [StrictInterval(Integral, 0, None, closed="left")]
 
 
-def demonstration_instances(demo, n_steps: int) -> list[tuple[World, tuple[str, ...]]]:
-    """``(world at t, demonstrated commands t .. t+N-1)`` for every instance of ``demo``."""
-    worlds = demo.worlds()
-    commands = tuple(demo.commands)
-    length = len(commands)
-    if worlds[-1].done:
-        padded = commands + ("stop",) * (n_steps - 1)
-        ticks = range(demo.instances_from, length)
-    else:
-        padded = commands
-        ticks = range(demo.instances_from, length - n_steps + 1)
-    return [(worlds[t], padded[t:t + n_steps]) for t in ticks if not worlds[t].done]
-
-
-class _TrainingSet:
-    """Every instance's candidate DAG and prefix tree, concatenated; edge scores cached per
-    depth and updated one round at a time (DESIGN §3, last paragraph)."""
-
-    def __init__(self, n_steps: int, step_dim: int, loss: str, path_dims: tuple = ()):
-        self.n_steps = n_steps
-        self.loss = loss
-        self.path_dims = tuple(path_dims)
-        """Dimensions scored per prefix (``turn``): edge scores leave their stumps out."""
-        self._off_path = tuple(j for j in range(step_dim) if j not in self.path_dims)
-        self.turn = [np.zeros(0, dtype=np.int8) for _ in range(n_steps)] if path_dims else None
-        """Per level: ``turn`` code of every prefix (see :class:`CandidateGraph`)."""
-        self._turn_X = np.zeros((len(TURN_VECTORS), step_dim), dtype=np.float32)
-        self._turn_X[:, list(self.path_dims)] = TURN_VECTORS[:, :len(self.path_dims)]
-        self.turn_values = [np.zeros(len(TURN_VECTORS)) for _ in range(n_steps)]
-        """Per step: the path part of the step term for each ``turn`` code, cached like ``scores``."""
-        self.features = [np.zeros((0, step_dim), dtype=np.int8) for _ in range(n_steps)]
-        self.scores = [np.zeros(0) for _ in range(n_steps)]
-        self.parents = [np.zeros(0, dtype=np.int32) for _ in range(n_steps)]
-        self.edges = [np.zeros(0, dtype=np.int32) for _ in range(n_steps)]
-        self.first = np.zeros(0, dtype=np.int8)
-        """Per candidate: COMMANDS index of its first command."""
-        self.loss_numerator = np.zeros(0, dtype=np.int16)
-        """Per candidate: summed Manhattan distance to the demonstration (or 0/1 for zero_one)."""
-        self.starts = np.zeros(0, dtype=np.int64)
-        """Per instance: index of its first candidate."""
-        self.segment = np.zeros(0, dtype=np.int32)
-        """Per candidate: its instance."""
-        self.demo_row = np.zeros(0, dtype=np.int64)
-        self.demo_first = np.zeros(0, dtype=np.int8)
-        self._wrong_first: np.ndarray | None = None
-
-    @property
-    def n_instances(self) -> int:
-        return len(self.starts)
-
-    @property
-    def n_candidates(self) -> int:
-        return len(self.first)
-
-    def _instance_arrays(self, graph: CandidateGraph, demo: Sequence[str]):
-        """(first commands, loss numerators, demo row) of one instance's candidates."""
-        target = [_COMMAND_INDEX[c] for c in demo]
-        current = 0
-        first = dist = differ = None
-        for n in range(self.n_steps):
-            parent, edge = graph.parents[n], graph.edges[n]
-            commands = graph.commands[n][edge]
-            positions = graph.positions[n][edge].astype(np.int64)
-            hits = np.flatnonzero((parent == current) & (commands == target[n])) if n else \
-                np.flatnonzero(commands == target[0])
-            if len(hits) != 1:
-                raise ValueError(f"demonstrated sequence {tuple(demo)} is not a valid candidate")
-            current = int(hits[0])
-            step_distance = np.abs(positions - positions[current]).sum(axis=1)
-            if n == 0:
-                first, dist, differ = commands, step_distance, commands != target[0]
-            else:
-                first = first[parent]
-                dist = dist[parent] + step_distance
-                differ = differ[parent] | (commands != target[n])
-        numerator = dist if self.loss == "manhattan" else differ
-        return first.astype(np.int8), numerator.astype(np.int16), current
-
-    def add(self, graphs: Sequence[CandidateGraph], demos: Sequence[Sequence[str]],
-            rounds: Sequence[Round]) -> None:
-        """Append instances; their edge scores get every existing round, in order.
-
-        Consumes ``graphs``: their index arrays are shifted in place.
-        """
-        if not graphs:
-            return
-        n = self.n_steps
-        edge_offset = [len(self.features[k]) for k in range(n)]
-        level_offset = [len(self.parents[k]) for k in range(n)]
-        new_parents = [[] for _ in range(n)]
-        new_edges = [[] for _ in range(n)]
-        firsts, numerators, starts, demo_rows, demo_firsts = [], [], [], [], []
-        for graph, demo in zip(graphs, demos):
-            first, numerator, row = self._instance_arrays(graph, demo)
-            starts.append(level_offset[-1])
-            demo_rows.append(level_offset[-1] + row)
-            demo_firsts.append(_COMMAND_INDEX[demo[0]])
-            firsts.append(first)
-            numerators.append(numerator)
-            for k in range(n):  # shifted in place: the graphs are this call's own temporaries
-                edges_k, parents_k = graph.edges[k], graph.parents[k]
-                edges_k += np.int32(edge_offset[k])
-                if k:
-                    parents_k += np.int32(level_offset[k - 1])
-                new_edges[k].append(edges_k)
-                new_parents[k].append(parents_k)
-            for k in range(n):
-                edge_offset[k] += len(graph.features[k])
-                level_offset[k] += len(graph.edges[k])
-        for k in range(n):
-            added = np.concatenate([g.features[k] for g in graphs])
-            dtype = np.result_type(self.features[k].dtype, added.dtype)
-            scores = np.zeros(len(added))
-            for round_ in rounds:
-                add_round(scores, added, k, round_, self.path_dims)
-            self.features[k] = np.concatenate([self.features[k].astype(dtype, copy=False), added.astype(dtype)])
-            self.scores[k] = np.concatenate([self.scores[k], scores])
-            self.parents[k] = np.concatenate([self.parents[k]] + new_parents[k])
-            self.edges[k] = np.concatenate([self.edges[k]] + new_edges[k])
-            if self.turn is not None:
-                self.turn[k] = np.concatenate([self.turn[k]] + [g.turn[k] for g in graphs])
-        self.first = np.concatenate([self.first] + firsts)
-        self.loss_numerator = np.concatenate([self.loss_numerator] + numerators)
-        self.starts = np.concatenate([self.starts, np.asarray(starts, dtype=np.int64)])
-        self.demo_row = np.concatenate([self.demo_row, np.asarray(demo_rows, dtype=np.int64)])
-        self.demo_first = np.concatenate([self.demo_first, np.asarray(demo_firsts, dtype=np.int8)])
-        counts = np.diff(np.append(self.starts, self.n_candidates))
-        self.segment = np.repeat(np.arange(self.n_instances, dtype=np.int32), counts)
-
-    def add_round(self, round_: Round) -> None:
-        for k in range(self.n_steps):
-            add_round(self.scores[k], self.features[k], k, round_, self.path_dims)
-            if self.turn is not None:
-                add_round(self.turn_values[k], self._turn_X, k, round_, self._off_path)
-
-    def losses(self) -> np.ndarray:
-        """``l(a, demo)`` of every candidate (as :func:`learch.learn.search.sequence_losses`)."""
-        if self.loss == "manhattan":
-            return self.loss_numerator / float(self.n_steps * (self.n_steps + 1))
-        return self.loss_numerator.astype(np.float64)
-
-    def evaluate(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(a* rows, mismatch with loss, mismatch without loss)`` under the cached scores."""
-        levels = None if self.turn is None else [
-            self.turn_values[k][self.turn[k]] for k in range(self.n_steps)]
-        costs = prefix_sums(self.parents, self.edges, self.scores, levels)
-        np.exp(costs, out=costs)
-        if self._wrong_first is None or len(self._wrong_first) != self.n_candidates:
-            self._wrong_first = self.first != self.demo_first[self.segment]
-        buffer = self.losses()  # a fresh float64 array, reused below to keep the peak low
-        np.subtract(costs, buffer, out=buffer)
-        a_star = _segment_first_argmin(buffer, self.starts, self.segment)
-        with_loss = self.first[a_star] != self.demo_first
-        # Some minimiser starts with another command iff the best such candidate is no worse
-        # than the best candidate starting with the demonstrated command.
-        np.copyto(buffer, np.inf)
-        np.copyto(buffer, costs, where=self._wrong_first)
-        best_wrong = np.minimum.reduceat(buffer, self.starts)
-        np.copyto(buffer, costs)
-        buffer[self._wrong_first] = np.inf
-        best_right = np.minimum.reduceat(buffer, self.starts)
-        without_loss = best_wrong <= best_right
-        return a_star, with_loss, without_loss
-
-    def sequence_features(self, rows: np.ndarray) -> np.ndarray:
-        return sequence_features(self.parents, self.edges, self.features, rows, self.turn,
-                                 self.path_dims)
-
-
-def _segment_first_argmin(values: np.ndarray, starts: np.ndarray, segment: np.ndarray) -> np.ndarray:
-    """The first index of each segment's minimum (segments begin at ``starts``)."""
-    minimum = np.minimum.reduceat(values, starts)
-    hits = np.flatnonzero(np.equal(values, minimum[segment]))
-    return hits[np.searchsorted(hits, starts)]
-
-
-def rounds_from_adaboost(ada: AdaBoostClassifier, eta: float) -> Round:
-    """A fitted binary AdaBoost over stumps as a plain :class:`Round` (``h = decision / 2``)."""
-    classes = ada.classes_
-    total = float(np.sum(ada.estimator_weights_))
-    features, thresholds, lefts, rights, weights = [], [], [], [], []
-    for estimator, weight in zip(ada.estimators_, ada.estimator_weights_):
-        tree = estimator.tree_
-        outputs = [float(classes[int(np.argmax(tree.value[node][0]))]) for node in range(tree.node_count)]
-        if tree.node_count == 1 or tree.feature[0] < 0:  # no split: a constant stump
-            features.append(0)
-            thresholds.append(0.0)
-            lefts.append(outputs[0])
-            rights.append(outputs[0])
-        else:
-            features.append(int(tree.feature[0]))
-            thresholds.append(float(tree.threshold[0]))
-            lefts.append(outputs[int(tree.children_left[0])])
-            rights.append(outputs[int(tree.children_right[0])])
-        weights.append(float(weight) / total)
-    return Round(
-        eta=float(eta),
-        feature=np.asarray(features, dtype=np.int64),
-        threshold=np.asarray(thresholds, dtype=np.float64),
-        left=np.asarray(lefts, dtype=np.float64),
-        right=np.asarray(rights, dtype=np.float64),
-        weight=np.asarray(weights, dtype=np.float64),
-    )
-
-
-# --------------------------------------------------------------------------------------------
-# The learner
-
-
-class Learch:
+class Learch(BaseEstimator):
     """Multi-step LEARCH (paper Algorithm 1) with AdaBoost stumps and data-set refinement.
 
     Parameters (stored as given; :meth:`fit` validates them):
@@ -364,9 +129,25 @@ class Learch:
     ``zero_one``); ``random_state`` (each round's AdaBoost gets a seed derived from it and the
     iteration number); ``search`` (``fast`` or ``exhaustive``, the reference, for acting).
 
-    Fitted attributes: ``feature_set_``, ``step_dim_``, ``rounds_`` (list of :class:`Round`),
-    ``history_`` (list of :class:`IterationRecord`), ``refine_active_``, ``n_instances_``.
+    Fitted attributes, all read from ``state_`` (a :class:`learch.learn.model.FittedState`,
+    replaced as a whole, never changed): ``feature_set_``, ``step_dim_``, ``rounds_`` (list of
+    :class:`learch.learn.model.Round`), ``history_`` (list of :class:`IterationRecord`),
+    ``refine_active_``, ``n_instances_``, ``model_`` (the :class:`LogCostmap`).
     """
+
+    _parameter_constraints: dict = {
+        "n_steps": [StrictInterval(Integral, 1, None, closed="left")],
+        "feature_set": [choices(FEATURE_SETS), None],
+        "n_iter": _N_ITER,
+        "step_size": [StrictInterval(Real, 0, None, closed="neither")],
+        "n_stumps": [StrictInterval(Integral, 1, None, closed="left")],
+        "refine": [choices(REFINE_MODES)],
+        "loss": [choices(LOSSES)],
+        "random_state": [StrictInterval(Integral, None, None, closed="neither"), None],
+        "refine_threshold": [StrictInterval(Real, 0, 1, closed="both")],
+        "step_schedule": [choices(STEP_SCHEDULES)],
+        "search": [choices(SEARCHES)],
+    }
 
     def __init__(self, n_steps: int = 1, feature_set: str | None = None, n_iter: int = 30,
                  step_size: float = 1.0, n_stumps: int = 10, refine: str = "auto",
@@ -384,77 +165,71 @@ class Learch:
         self.refine_threshold = refine_threshold
         self.step_schedule = step_schedule
         self.search = search
-        self._featurizers: dict = {}
-        self._training: _TrainingSet | None = None
-        self._current = None
+
+    def _ordered_params(self) -> dict:
+        """``get_params()`` in ``__init__`` order (the model file's order)."""
+        params = self.get_params(deep=False)
+        order = [name for name in inspect.signature(type(self).__init__).parameters if name != "self"]
+        return {name: params[name] for name in order}
 
     # ---------------------------------------------------------------------------------------
-    # Parameters
+    # Fitted state: one record, set in one place
 
-    _PARAMS = ("n_steps", "feature_set", "n_iter", "step_size", "n_stumps", "refine", "loss",
-               "random_state", "refine_threshold", "step_schedule", "search")
+    def _set_state(self, state: FittedState | None) -> None:
+        """The one place the fitted state is set (``None``: unfitted)."""
+        if state is None:
+            self.__dict__.pop("state_", None)
+        else:
+            self.state_ = state
 
-    def get_params(self, deep: bool = True) -> dict:
-        return {name: getattr(self, name) for name in self._PARAMS}
-
-    def set_params(self, **params) -> "Learch":
-        for name, value in params.items():
-            if name not in self._PARAMS:
-                raise ValueError(f"unknown parameter {name!r} of Learch")
-            setattr(self, name, value)
-        return self
-
-    def __repr__(self) -> str:
-        args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
-        return f"Learch({args})"
-
-    def _validate(self) -> None:
-        def integer(name, minimum):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-                raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-
-        integer("n_steps", 1)
-        integer("n_iter", 0)
-        integer("n_stumps", 1)
-        if self.feature_set is not None and self.feature_set not in FEATURE_SETS:
-            raise ValueError(f"feature_set must be one of {', '.join(FEATURE_SETS)} or None, "
-                             f"got {self.feature_set!r}")
-        if isinstance(self.step_size, bool) or not isinstance(self.step_size, (int, float)) \
-                or not math.isfinite(self.step_size) or self.step_size <= 0:
-            raise ValueError(f"step_size must be a positive number, got {self.step_size!r}")
-        for name, choices in (("refine", REFINE_MODES), ("loss", LOSSES),
-                              ("step_schedule", STEP_SCHEDULES), ("search", SEARCHES)):
-            if getattr(self, name) not in choices:
-                raise ValueError(f"{name} must be one of {', '.join(choices)}, got {getattr(self, name)!r}")
-        threshold = self.refine_threshold
-        if isinstance(threshold, bool) or not isinstance(threshold, (int, float)) \
-                or not 0.0 <= threshold <= 1.0:
-            raise ValueError(f"refine_threshold must be a number in [0, 1], got {threshold!r}")
-        if self.random_state is not None and (isinstance(self.random_state, bool)
-                                              or not isinstance(self.random_state, (int, np.integer))):
-            raise ValueError(f"random_state must be an integer or None, got {self.random_state!r}")
-
-    # ---------------------------------------------------------------------------------------
-    # Fitted state
+    def _state(self, attribute: str) -> FittedState:
+        state = self.__dict__.get("state_")
+        if state is None:
+            raise AttributeError(f"{attribute}: the model is not fitted (call fit first)")
+        return state
 
     @property
     def is_fitted(self) -> bool:
-        return hasattr(self, "rounds_")
+        return "state_" in self.__dict__
+
+    def __sklearn_is_fitted__(self) -> bool:
+        return self.is_fitted
+
+    @property
+    def feature_set_(self) -> str:
+        return self._state("feature_set_").feature_set
+
+    @property
+    def step_dim_(self) -> int:
+        return self._state("step_dim_").step_dim
+
+    @property
+    def rounds_(self) -> list[Round]:
+        return list(self._state("rounds_").rounds)
+
+    @property
+    def history_(self) -> list[IterationRecord]:
+        return list(self._state("history_").history)
+
+    @property
+    def refine_active_(self) -> bool:
+        return self._state("refine_active_").refine_active
+
+    @property
+    def n_instances_(self) -> int:
+        return self._state("n_instances_").n_instances
 
     @property
     def model_(self) -> LogCostmap:
         """The log-costmap ``S`` as plain data."""
-        if not self.is_fitted:
-            raise AttributeError("model_: the model is not fitted (call fit first)")
-        key = (id(self.rounds_), len(self.rounds_), self.n_steps, self.step_dim_)
-        cached = self.__dict__.get("_costmap_cache")
-        if cached is None or cached[0] != key:
-            cached = (key, LogCostmap(self.n_steps, self.step_dim_, tuple(self.rounds_)))
-            self._costmap_cache = cached
-        return cached[1]
+        return self._state("model_").log_costmap
 
     _LAYER_CACHE_LIMIT = 100_000
+
+    @property
+    def _featurizers(self) -> dict:
+        """Featurizers by (scenario, feature set): a cache, like the two below."""
+        return self.__dict__.setdefault("_featurizer_cache", {})
 
     def _layer_cache(self, featurizer: Featurizer) -> dict:
         """Memo of future agent layers per featurizer (pure: keyed by the agents' state)."""
@@ -480,33 +255,25 @@ class Learch:
         return featurizer
 
     def _reset(self) -> None:
-        for name in ("feature_set_", "step_dim_", "rounds_", "history_", "refine_active_",
-                     "n_instances_"):
-            self.__dict__.pop(name, None)
-        self._training = None
+        self._set_state(None)
+        self._training: TrainingSet | None = None
         self._current = None
-        self._featurizers = {}
+        self._featurizer_cache = {}
         self._layer_caches = {}
 
-    def _initialise(self, demos: Sequence) -> None:
+    def _initial_state(self, demos: Sequence) -> FittedState:
         first = demos[0].scenario
-        self.feature_set_ = self.feature_set if self.feature_set is not None else default_feature_set(first)
-        self.step_dim_ = Featurizer(first, self.feature_set_).dim
-        self.rounds_ = []
-        self.history_ = []
-        self.refine_active_ = self.refine == "always"
-        self.n_instances_ = 0
+        feature_set = self.feature_set if self.feature_set is not None else default_feature_set(first)
+        step_dim = Featurizer(first, feature_set).dim
+        return FittedState(feature_set=feature_set, log_costmap=LogCostmap(self.n_steps, step_dim),
+                           refine_active=self.refine == "always")
 
     @classmethod
     def from_costmap(cls, costmap: LogCostmap, feature_set: str, **params) -> "Learch":
         """A fitted model acting by a given log-costmap (e.g. a hand-made cost for tests)."""
         model = cls(n_steps=costmap.n_steps, feature_set=feature_set, **params)
-        model.feature_set_ = feature_set
-        model.step_dim_ = costmap.step_dim
-        model.rounds_ = list(costmap.rounds)
-        model.history_ = []
-        model.refine_active_ = model.refine == "always"
-        model.n_instances_ = 0
+        model._set_state(FittedState(feature_set=feature_set, log_costmap=costmap,
+                                     refine_active=model.refine == "always"))
         return model
 
     # ---------------------------------------------------------------------------------------
@@ -514,10 +281,10 @@ class Learch:
 
     def fit(self, demos: Iterable, callback: Callable[[IterationRecord], None] | None = None) -> "Learch":
         """Train from scratch on ``demos`` for ``n_iter`` iterations; returns ``self``."""
-        self._validate()
+        self._validate_params()
         demos = self._check_demos(demos)
         self._reset()
-        self._initialise(demos)
+        self._set_state(self._initial_state(demos))
         self._add_instances(demos)
         self._run(self.n_iter, callback)
         return self
@@ -526,14 +293,14 @@ class Learch:
                     callback: Callable[[IterationRecord], None] | None = None) -> "Learch":
         """Add the instances of ``new_demos`` and continue from the current log-costmap for
         ``n_iter`` iterations (default ``self.n_iter``); on an unfitted model, like ``fit``."""
-        self._validate()
+        self._validate_params()
         demos = self._check_demos(new_demos, allow_empty=self.is_fitted)
         if n_iter is None:
             n_iter = self.n_iter
-        if isinstance(n_iter, bool) or not isinstance(n_iter, (int, np.integer)) or n_iter < 0:
-            raise ValueError(f"n_iter must be an integer >= 0, got {n_iter!r}")
+        validate_parameter_constraints({"n_iter": _N_ITER}, {"n_iter": n_iter},
+                                       caller_name=f"{type(self).__name__}.partial_fit")
         if not self.is_fitted:
-            self._initialise(demos)
+            self._set_state(self._initial_state(demos))
         self._add_instances(demos)
         self._run(n_iter, callback)
         return self
@@ -551,9 +318,10 @@ class Learch:
     def _add_instances(self, demos: Sequence) -> None:
         if not demos:
             return
-        if self._training is None:
+        training = self.__dict__.get("_training")
+        if training is None:
             path_dims = self._featurizer(demos[0].scenario).path_dims
-            self._training = _TrainingSet(self.n_steps, self.step_dim_, self.loss, path_dims)
+            training = self._training = TrainingSet(self.n_steps, self.step_dim_, self.loss, path_dims)
         graphs, sequences = [], []
         for demo in demos:
             featurizer = self._featurizer(demo.scenario)
@@ -561,8 +329,9 @@ class Learch:
             for world, commands in demonstration_instances(demo, self.n_steps):
                 graphs.append(build_graph(world, self.n_steps, featurizer, layer_cache=cache))
                 sequences.append(commands)
-        self._training.add(graphs, sequences, self.rounds_)
-        self.n_instances_ = self._training.n_instances
+        state = self.state_
+        training.add(graphs, sequences, state.rounds)
+        self._set_state(dataclasses.replace(state, n_instances=training.n_instances))
         self._current = None
 
     def _eta(self, iteration: int) -> float:
@@ -576,70 +345,78 @@ class Learch:
         return int(np.random.SeedSequence([int(self.random_state), iteration]).generate_state(1)[0])
 
     def _run(self, n_iter: int, callback) -> None:
-        data = self._training
+        data = self.__dict__.get("_training")
         if data is None or data.n_instances == 0:
             if n_iter > 0:
                 raise ValueError(
                     f"no training instances: every demonstration is shorter than n_steps={self.n_steps} "
                     "and does not reach its last waypoint")
             return
-        if self._current is None:
+        if self.__dict__.get("_current") is None:
             self._current = data.evaluate()
         for _ in range(n_iter):
-            began = time.perf_counter()
-            iteration = len(self.history_) + 1
-            eta = self._eta(iteration)
-            a_star, _, _ = self._current
-            positive = data.sequence_features(a_star)
-            negative = data.sequence_features(data.demo_row)
-            refined = self.refine == "always" or (self.refine == "auto" and self.refine_active_)
-            if refined:
-                keep = ~np.all(positive == negative, axis=1)
-                positive, negative = positive[keep], negative[keep]
-            n_pairs = len(positive)
-            classifier_error = math.nan
-            updated = refused = False
-            if n_pairs > 0:
-                X = np.concatenate([positive, negative]).astype(np.float32)
-                y = np.concatenate([np.ones(n_pairs, dtype=np.int64), -np.ones(n_pairs, dtype=np.int64)])
-                ada = AdaBoostClassifier(estimator=DecisionTreeClassifier(max_depth=1),
-                                         n_estimators=int(self.n_stumps),
-                                         random_state=self._seed(iteration))
-                try:
-                    ada.fit(X, y)
-                except ValueError as error:
-                    if _WORSE_THAN_RANDOM not in str(error):
-                        raise
-                    refused = True
-                else:
-                    classifier_error = float(np.mean(ada.predict(X) != y))
-                    round_ = rounds_from_adaboost(ada, eta)
-                    self.rounds_.append(round_)
-                    data.add_round(round_)
-                    updated = True
-            if updated:
-                self._current = data.evaluate()
-            _, with_loss, without_loss = self._current
-            n = data.n_instances
-            record = IterationRecord(
-                iteration=iteration,
-                classifier_error=classifier_error,
-                error_with_loss=float(with_loss.sum()) / n,
-                error_without_loss=float(without_loss.sum()) / n,
-                mismatches_with_loss=int(with_loss.sum()),
-                mismatches_without_loss=int(without_loss.sum()),
-                refined=bool(refined),
-                updated=updated,
-                n_instances=n,
-                n_pairs=int(n_pairs),
-                eta=eta,
-                seconds=time.perf_counter() - began,
-            )
-            self.history_.append(record)
-            if self.refine == "auto" and (refused or (updated and classifier_error > self.refine_threshold)):
-                self.refine_active_ = True
+            record, round_, refused = self._iteration(data)
+            state = self.state_
+            switch = self.refine == "auto" and (
+                refused or (round_ is not None and record.classifier_error > self.refine_threshold))
+            self._set_state(state.after(record, round_, state.refine_active or switch))
             if callback is not None:
                 callback(record)
+
+    def _iteration(self, data: TrainingSet) -> tuple[IterationRecord, Round | None, bool]:
+        """One iteration of Algorithm 1 on the cached training set: (record, round or None,
+        whether AdaBoost refused the data set)."""
+        began = time.perf_counter()
+        state = self.state_
+        iteration = len(state.history) + 1
+        eta = self._eta(iteration)
+        a_star, _, _ = self._current
+        positive = data.sequence_features(a_star)
+        negative = data.sequence_features(data.demo_row)
+        refined = self.refine == "always" or (self.refine == "auto" and state.refine_active)
+        if refined:
+            keep = ~np.all(positive == negative, axis=1)
+            positive, negative = positive[keep], negative[keep]
+        round_, classifier_error, refused = self._boost(positive, negative, iteration, eta)
+        if round_ is not None:
+            data.add_round(round_)
+            self._current = data.evaluate()
+        _, with_loss, without_loss = self._current
+        n = data.n_instances
+        record = IterationRecord(
+            iteration=iteration,
+            classifier_error=classifier_error,
+            error_with_loss=float(with_loss.sum()) / n,
+            error_without_loss=float(without_loss.sum()) / n,
+            mismatches_with_loss=int(with_loss.sum()),
+            mismatches_without_loss=int(without_loss.sum()),
+            refined=bool(refined),
+            updated=round_ is not None,
+            n_instances=n,
+            n_pairs=int(len(positive)),
+            eta=eta,
+            seconds=time.perf_counter() - began,
+        )
+        return record, round_, refused
+
+    def _boost(self, positive: np.ndarray, negative: np.ndarray, iteration: int,
+               eta: float) -> tuple[Round | None, float, bool]:
+        """``eta * h_t`` from AdaBoost on the pairs (line 10): (round or None, training error,
+        refused); no pairs, or no stump better than chance, is no round."""
+        n_pairs = len(positive)
+        if n_pairs == 0:
+            return None, math.nan, False
+        X = np.concatenate([positive, negative]).astype(np.float32)
+        y = np.concatenate([np.ones(n_pairs, dtype=np.int64), -np.ones(n_pairs, dtype=np.int64)])
+        ada = make_adaboost(self.n_stumps, self._seed(iteration))
+        try:
+            ada.fit(X, y)
+        except ValueError as error:
+            if _WORSE_THAN_RANDOM not in str(error):
+                raise
+            return None, math.nan, True
+        classifier_error = float(np.mean(ada.predict(X) != y))
+        return rounds_from_adaboost(ada, eta), classifier_error, False
 
     # ---------------------------------------------------------------------------------------
     # Acting
@@ -667,7 +444,7 @@ class Learch:
             result = search_graph(graph, model)
         costs = result.costs
         best = first_argmin(costs)
-        sequences = [tuple(COMMANDS[i] for i in row) for row in result.commands.tolist()]
+        sequences = [names(row) for row in result.commands.tolist()]
         return Plan(
             commands=sequences[best],
             cost=float(costs[best]),
@@ -683,14 +460,11 @@ class Learch:
             yield self._snapshot(rounds, i + 1)
 
     def _snapshot(self, n_rounds: int, n_records: int) -> "Learch":
-        copy = Learch(**self.get_params())
-        copy.feature_set_ = self.feature_set_
-        copy.step_dim_ = self.step_dim_
-        copy.rounds_ = list(self.rounds_[:n_rounds])
-        copy.history_ = list(self.history_[:n_records])
-        copy.refine_active_ = self._refine_active_after(copy.history_)
-        copy.n_instances_ = self.n_instances_
-        copy._featurizers = self._featurizers
+        copy = type(self)(**self.get_params(deep=False))
+        state = self.state_
+        copy._set_state(state.prefix(n_rounds, n_records,
+                                     self._refine_active_after(state.history[:n_records])))
+        copy._featurizer_cache = self._featurizers
         return copy
 
     def _refine_active_after(self, records: Sequence[IterationRecord]) -> bool:
@@ -707,19 +481,14 @@ class Learch:
         """Write the model as JSON, atomically (see :mod:`learch.learn.model_file`)."""
         if not self.is_fitted:
             raise ModelError(f"{path}: cannot save an unfitted model (call fit first)")
-        return write_model(path, self)
+        return write_model(path, self._ordered_params(), self.state_)
 
     @classmethod
     def load(cls, path: str | Path) -> "Learch":
         """Load a model saved by :meth:`save`; it acts exactly as the saved one."""
-        data = read_model(path)
-        model = cls(**data["params"])
-        model.feature_set_ = data["feature_set"]
-        model.step_dim_ = data["step_dim"]
-        model.rounds_ = list(data["rounds"])
-        model.history_ = [IterationRecord(**record) for record in data["history"]]
-        model.refine_active_ = data["refine_active"]
-        model.n_instances_ = data["n_instances"]
+        data = read_model(path, param_names=cls._get_param_names())
+        model = cls(**data.params)
+        model._set_state(data.state)
         return model
 
 

@@ -1,6 +1,7 @@
-"""Model files: a trained :class:`learch.learn.learner.Learch` as JSON (DESIGN §3, last bullet).
+"""Model files: a trained model as JSON (DESIGN §3, last bullet).
 
-A model is data: its parameters, feature-set name, step count, loss, and every round's stump
+A model is data (:mod:`learch.learn.model`): the learner's parameters and its
+:class:`~learch.learn.model.FittedState`: feature-set name, step count, loss, and every round's stump
 table (feature index, threshold, outputs left and right, weight / sum of weights, and the
 round's step size). Floats are written with ``repr`` precision, so a loaded model's costs are
 bit-for-bit those of the saved one. The iteration history is kept too, without its wall-clock
@@ -9,32 +10,33 @@ Writes are atomic (temporary file in the same folder, then ``os.replace``). Noth
 pickle.
 
 Every problem with a file raises :class:`ModelError` with one line naming the file and field.
+This module knows the model's data types only (:mod:`learch.learn.model`), not the learner:
+:meth:`learch.learn.learner.Learch.save` and ``load`` call :func:`write_model` and
+:func:`read_model`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
-import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterable, Mapping
 
 import numpy as np
 
 from learch.core.errors import UserError
 from learch.core.fields import FieldReader
 from learch.core.fileio import write_atomic
-from learch.learn.search import Round
+from learch.learn.features import FEATURE_SETS
+from learch.learn.model import LOSSES, RECORD_FIELDS, FittedState, IterationRecord, LogCostmap, Round
 
 FORMAT = "learch-nav/learch-model"
 VERSION = 2
 """2: finished steps carry one constant feature vector (``learch.learn.features``); a version-1
 model scored them by their perception, so it would act differently: it is refused."""
 
-_HISTORY_FIELDS = {
-    "iteration": int, "classifier_error": float, "error_with_loss": float,
-    "error_without_loss": float, "mismatches_with_loss": int, "mismatches_without_loss": int,
-    "refined": bool, "updated": bool, "n_instances": int, "n_pairs": int, "eta": float,
-}
+_HISTORY_FIELDS = {name: kind for name, kind in RECORD_FIELDS.items() if name != "seconds"}
+"""The history fields a file holds: every :class:`IterationRecord` field but wall-clock ``seconds``."""
 _STUMP_FIELDS = ("feature", "threshold", "left", "right", "weight")
 
 
@@ -42,23 +44,28 @@ class ModelError(UserError):
     """A model file that cannot be used (or a model that does not fit a scenario); one line."""
 
 
-def _finite_or_none(value: float):
-    return None if value is None or (isinstance(value, float) and math.isnan(value)) else value
+@dataclasses.dataclass(frozen=True, eq=False)
+class ModelData:
+    """The contents of a model file: the learner's parameters and its fitted state."""
+
+    params: dict
+    """Constructor parameters, in the file's order."""
+    state: FittedState
 
 
-def model_payload(model) -> dict:
-    """The JSON document of a fitted :class:`learch.learn.learner.Learch`."""
-    params = model.get_params()
+def model_payload(params: Mapping[str, Any], state: FittedState) -> dict:
+    """The JSON document of a fitted model: ``params`` (its learner's parameters, in order,
+    with ``n_steps`` and ``loss``) and its ``state``."""
     return {
         "format": FORMAT,
         "version": VERSION,
-        "n_steps": int(model.n_steps),
-        "feature_set": model.feature_set_,
-        "step_dim": int(model.step_dim_),
-        "loss": model.loss,
+        "n_steps": int(params["n_steps"]),
+        "feature_set": state.feature_set,
+        "step_dim": int(state.step_dim),
+        "loss": params["loss"],
         "params": {k: (int(v) if isinstance(v, np.integer) else v) for k, v in params.items()},
-        "refine_active": bool(model.refine_active_),
-        "n_instances": int(model.n_instances_),
+        "refine_active": bool(state.refine_active),
+        "n_instances": int(state.n_instances),
         "rounds": [
             {
                 "eta": float(r.eta),
@@ -68,19 +75,20 @@ def model_payload(model) -> dict:
                 "right": [float(v) for v in r.right],
                 "weight": [float(v) for v in r.weight],
             }
-            for r in model.rounds_
+            for r in state.rounds
         ],
         "history": [
-            {name: _finite_or_none(getattr(record, name)) for name in _HISTORY_FIELDS}
-            for record in model.history_
+            {name: value for name, value in record.to_dict().items() if name in _HISTORY_FIELDS}
+            for record in state.history
         ],
     }
 
 
-def write_model(path: str | Path, model) -> Path:
-    """Write ``model`` to ``path`` atomically; returns the path."""
+def write_model(path: str | Path, params: Mapping[str, Any], state: FittedState) -> Path:
+    """Write a fitted model (its learner's ``params`` and ``state``) to ``path`` atomically;
+    returns the path."""
     path = Path(path)
-    text = json.dumps(model_payload(model), indent=1, allow_nan=False) + "\n"
+    text = json.dumps(model_payload(params, state), indent=1, allow_nan=False) + "\n"
     try:
         write_atomic(path, text)
     except OSError as error:
@@ -91,9 +99,10 @@ def write_model(path: str | Path, model) -> Path:
 class _Reader(FieldReader):
     error = ModelError
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, param_names: Iterable[str]):
         super().__init__(str(path))
         self.path = path
+        self.param_names = frozenset(param_names)
 
     def get(self, mapping: dict, key: str, field: str | None = None) -> Any:
         field = field or key
@@ -109,7 +118,7 @@ class _Reader(FieldReader):
         return np.asarray([self.number(v, f"{field}[{i}]") for i, v in enumerate(value)],
                           dtype=np.float64)
 
-    def read(self) -> dict:
+    def read(self) -> ModelData:
         path = self.path
         try:
             raw = path.read_bytes()
@@ -136,10 +145,7 @@ class _Reader(FieldReader):
             raise self.fail("version", f"unsupported model version {version!r} (this learch-nav reads {VERSION})")
         return self.validate(doc)
 
-    def validate(self, doc: dict) -> dict:
-        from learch.learn.features import FEATURE_SETS
-        from learch.learn.search import LOSSES
-
+    def validate(self, doc: dict) -> ModelData:
         n_steps = self.integer(self.get(doc, "n_steps"), "n_steps", minimum=1)
         feature_set = self.get(doc, "feature_set")
         if feature_set not in FEATURE_SETS:
@@ -151,11 +157,8 @@ class _Reader(FieldReader):
         params = self.get(doc, "params")
         if not isinstance(params, dict):
             raise self.fail("params", "expected a mapping")
-        from learch.learn.learner import Learch
-
-        allowed = set(Learch._PARAMS)
         for key in params:
-            if key not in allowed:
+            if key not in self.param_names:
                 raise self.fail(f"params.{key}", "unknown parameter")
         if params.get("n_steps", n_steps) != n_steps:
             raise self.fail("params.n_steps", f"{params.get('n_steps')!r} disagrees with n_steps={n_steps}")
@@ -176,9 +179,11 @@ class _Reader(FieldReader):
         if sum(r["updated"] for r in history) != len(rounds):
             raise self.fail("history", f"{sum(r['updated'] for r in history)} updated iterations "
                                        f"but {len(rounds)} rounds")
-        return {"n_steps": n_steps, "feature_set": feature_set, "step_dim": step_dim,
-                "loss": loss, "params": params, "refine_active": refine_active,
-                "n_instances": n_instances, "rounds": rounds, "history": history}
+        state = FittedState(
+            feature_set=feature_set, log_costmap=LogCostmap(n_steps, step_dim, tuple(rounds)),
+            history=tuple(IterationRecord.from_dict(r) for r in history),
+            refine_active=refine_active, n_instances=n_instances)
+        return ModelData(params=params, state=state)
 
     def round(self, raw: Any, field: str, n_features: int) -> Round:
         if not isinstance(raw, dict):
@@ -214,10 +219,10 @@ class _Reader(FieldReader):
             else:
                 value = self.number(value, f"{field}.{name}", allow_none=name == "classifier_error")
             record[name] = value
-        record["seconds"] = math.nan
         return record
 
 
-def read_model(path: str | Path) -> dict:
-    """The validated contents of a model file; :class:`ModelError` for any problem."""
-    return _Reader(Path(path)).read()
+def read_model(path: str | Path, param_names: Iterable[str]) -> ModelData:
+    """The validated contents of a model file (``param_names``: the learner's parameters, any
+    other is refused); :class:`ModelError` for any problem."""
+    return _Reader(Path(path), param_names).read()

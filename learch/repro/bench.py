@@ -78,7 +78,7 @@ def _peak_rss_mb() -> float:
 
 
 def instance_count(demos, n_steps: int) -> int:
-    from learch.learn.learner import demonstration_instances
+    from learch.learn.training_set import demonstration_instances
 
     return sum(len(demonstration_instances(d, n_steps)) for d in demos)
 
@@ -88,7 +88,7 @@ def training_set(pool: list[Demonstration], n_steps: int, target: int) -> list[D
 
     A cut demonstration stops before its last waypoint, so it gives ``L - N + 1`` instances.
     """
-    from learch.learn.learner import demonstration_instances
+    from learch.learn.training_set import demonstration_instances
 
     chosen: list[Demonstration] = []
     total = 0

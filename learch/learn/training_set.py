@@ -1,0 +1,206 @@
+"""The training set: every instance's candidate graph, concatenated, with cached scores (DESIGN §3).
+
+Instances (DESIGN §3): a demonstration of ``L`` commands, from ``instances_from`` on, gives
+one instance per tick ``t`` whose world is not yet done (:func:`demonstration_instances`).
+When it reached its last waypoint it is padded with ``N - 1`` ``stop`` steps, so its last
+commands make instances too; otherwise only the ``L - N + 1`` full instances count.
+
+:class:`TrainingSet` concatenates the candidate graphs (:mod:`learch.learn.graph`) of every
+instance, level by level, and caches each edge's step score. Because
+``S_{t+1} = S_t + eta_t h_t``, an iteration adds only the new round's stumps to the cache
+(:meth:`TrainingSet.add_round`); :meth:`TrainingSet.evaluate` then finds every instance's
+loss-augmented argmin ``a*`` and the two first-command errors of the paper (Algorithm 1,
+lines 5-6; DESIGN §3 "The three error curves") by segment-wise reductions, equal to searching
+each instance on its own (:func:`learch.learn.search.search_graph`).
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from learch.core.world import World
+from learch.learn.command_index import INDEX
+from learch.learn.feature_groups import TURN_VECTORS
+from learch.learn.graph import CandidateGraph, prefix_sums, sequence_features
+from learch.learn.model import Round, add_round
+
+
+def demonstration_instances(demo, n_steps: int) -> list[tuple[World, tuple[str, ...]]]:
+    """``(world at t, demonstrated commands t .. t+N-1)`` for every instance of ``demo``."""
+    worlds = demo.worlds()
+    commands = tuple(demo.commands)
+    length = len(commands)
+    if worlds[-1].done:
+        padded = commands + ("stop",) * (n_steps - 1)
+        ticks = range(demo.instances_from, length)
+    else:
+        padded = commands
+        ticks = range(demo.instances_from, length - n_steps + 1)
+    return [(worlds[t], padded[t:t + n_steps]) for t in ticks if not worlds[t].done]
+
+
+class TrainingSet:
+    """Every instance's candidate DAG and prefix tree, concatenated; edge scores cached per
+    depth and updated one round at a time (DESIGN §3, last paragraph)."""
+
+    def __init__(self, n_steps: int, step_dim: int, loss: str, path_dims: tuple = ()):
+        self.n_steps = n_steps
+        self.loss = loss
+        self.path_dims = tuple(path_dims)
+        """Dimensions scored per prefix (``turn``): edge scores leave their stumps out."""
+        self._off_path = tuple(j for j in range(step_dim) if j not in self.path_dims)
+        self.turn = [np.zeros(0, dtype=np.int8) for _ in range(n_steps)] if path_dims else None
+        """Per level: ``turn`` code of every prefix (see :class:`CandidateGraph`)."""
+        self._turn_X = np.zeros((len(TURN_VECTORS), step_dim), dtype=np.float32)
+        self._turn_X[:, list(self.path_dims)] = TURN_VECTORS[:, :len(self.path_dims)]
+        self.turn_values = [np.zeros(len(TURN_VECTORS)) for _ in range(n_steps)]
+        """Per step: the path part of the step term for each ``turn`` code, cached like ``scores``."""
+        self.features = [np.zeros((0, step_dim), dtype=np.int8) for _ in range(n_steps)]
+        self.scores = [np.zeros(0) for _ in range(n_steps)]
+        self.parents = [np.zeros(0, dtype=np.int32) for _ in range(n_steps)]
+        self.edges = [np.zeros(0, dtype=np.int32) for _ in range(n_steps)]
+        self.first = np.zeros(0, dtype=np.int8)
+        """Per candidate: COMMANDS index of its first command."""
+        self.loss_numerator = np.zeros(0, dtype=np.int16)
+        """Per candidate: summed Manhattan distance to the demonstration (or 0/1 for zero_one)."""
+        self.starts = np.zeros(0, dtype=np.int64)
+        """Per instance: index of its first candidate."""
+        self.segment = np.zeros(0, dtype=np.int32)
+        """Per candidate: its instance."""
+        self.demo_row = np.zeros(0, dtype=np.int64)
+        self.demo_first = np.zeros(0, dtype=np.int8)
+        self._wrong_first: np.ndarray | None = None
+
+    @property
+    def n_instances(self) -> int:
+        return len(self.starts)
+
+    @property
+    def n_candidates(self) -> int:
+        return len(self.first)
+
+    def _instance_arrays(self, graph: CandidateGraph, demo: Sequence[str]):
+        """(first commands, loss numerators, demo row) of one instance's candidates."""
+        target = [INDEX[c] for c in demo]
+        current = 0
+        first = dist = differ = None
+        for n in range(self.n_steps):
+            parent, edge = graph.parents[n], graph.edges[n]
+            commands = graph.commands[n][edge]
+            positions = graph.positions[n][edge].astype(np.int64)
+            hits = np.flatnonzero((parent == current) & (commands == target[n])) if n else \
+                np.flatnonzero(commands == target[0])
+            if len(hits) != 1:
+                raise ValueError(f"demonstrated sequence {tuple(demo)} is not a valid candidate")
+            current = int(hits[0])
+            step_distance = np.abs(positions - positions[current]).sum(axis=1)
+            if n == 0:
+                first, dist, differ = commands, step_distance, commands != target[0]
+            else:
+                first = first[parent]
+                dist = dist[parent] + step_distance
+                differ = differ[parent] | (commands != target[n])
+        numerator = dist if self.loss == "manhattan" else differ
+        return first.astype(np.int8), numerator.astype(np.int16), current
+
+    def add(self, graphs: Sequence[CandidateGraph], demos: Sequence[Sequence[str]],
+            rounds: Sequence[Round]) -> None:
+        """Append instances; their edge scores get every existing round, in order.
+
+        Consumes ``graphs``: their index arrays are shifted in place.
+        """
+        if not graphs:
+            return
+        n = self.n_steps
+        edge_offset = [len(self.features[k]) for k in range(n)]
+        level_offset = [len(self.parents[k]) for k in range(n)]
+        new_parents = [[] for _ in range(n)]
+        new_edges = [[] for _ in range(n)]
+        firsts, numerators, starts, demo_rows, demo_firsts = [], [], [], [], []
+        for graph, demo in zip(graphs, demos):
+            first, numerator, row = self._instance_arrays(graph, demo)
+            starts.append(level_offset[-1])
+            demo_rows.append(level_offset[-1] + row)
+            demo_firsts.append(INDEX[demo[0]])
+            firsts.append(first)
+            numerators.append(numerator)
+            for k in range(n):  # shifted in place: the graphs are this call's own temporaries
+                edges_k, parents_k = graph.edges[k], graph.parents[k]
+                edges_k += np.int32(edge_offset[k])
+                if k:
+                    parents_k += np.int32(level_offset[k - 1])
+                new_edges[k].append(edges_k)
+                new_parents[k].append(parents_k)
+            for k in range(n):
+                edge_offset[k] += len(graph.features[k])
+                level_offset[k] += len(graph.edges[k])
+        for k in range(n):
+            added = np.concatenate([g.features[k] for g in graphs])
+            dtype = np.result_type(self.features[k].dtype, added.dtype)
+            scores = np.zeros(len(added))
+            for round_ in rounds:
+                add_round(scores, added, k, round_, self.path_dims)
+            self.features[k] = np.concatenate([self.features[k].astype(dtype, copy=False), added.astype(dtype)])
+            self.scores[k] = np.concatenate([self.scores[k], scores])
+            self.parents[k] = np.concatenate([self.parents[k]] + new_parents[k])
+            self.edges[k] = np.concatenate([self.edges[k]] + new_edges[k])
+            if self.turn is not None:
+                self.turn[k] = np.concatenate([self.turn[k]] + [g.turn[k] for g in graphs])
+        self.first = np.concatenate([self.first] + firsts)
+        self.loss_numerator = np.concatenate([self.loss_numerator] + numerators)
+        self.starts = np.concatenate([self.starts, np.asarray(starts, dtype=np.int64)])
+        self.demo_row = np.concatenate([self.demo_row, np.asarray(demo_rows, dtype=np.int64)])
+        self.demo_first = np.concatenate([self.demo_first, np.asarray(demo_firsts, dtype=np.int8)])
+        counts = np.diff(np.append(self.starts, self.n_candidates))
+        self.segment = np.repeat(np.arange(self.n_instances, dtype=np.int32), counts)
+
+    def add_round(self, round_: Round) -> None:
+        for k in range(self.n_steps):
+            add_round(self.scores[k], self.features[k], k, round_, self.path_dims)
+            if self.turn is not None:
+                add_round(self.turn_values[k], self._turn_X, k, round_, self._off_path)
+
+    def losses(self) -> np.ndarray:
+        """``l(a, demo)`` of every candidate (as :func:`learch.learn.search.sequence_losses`)."""
+        if self.loss == "manhattan":
+            return self.loss_numerator / float(self.n_steps * (self.n_steps + 1))
+        return self.loss_numerator.astype(np.float64)
+
+    def evaluate(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(a* rows, mismatch with loss, mismatch without loss)`` under the cached scores."""
+        levels = None if self.turn is None else [
+            self.turn_values[k][self.turn[k]] for k in range(self.n_steps)]
+        costs = prefix_sums(self.parents, self.edges, self.scores, levels)
+        np.exp(costs, out=costs)
+        if self._wrong_first is None or len(self._wrong_first) != self.n_candidates:
+            self._wrong_first = self.first != self.demo_first[self.segment]
+        buffer = self.losses()  # a fresh float64 array, reused below to keep the peak low
+        np.subtract(costs, buffer, out=buffer)
+        a_star = _segment_first_argmin(buffer, self.starts, self.segment)
+        with_loss = self.first[a_star] != self.demo_first
+        # Some minimiser starts with another command iff the best such candidate is no worse
+        # than the best candidate starting with the demonstrated command.
+        np.copyto(buffer, np.inf)
+        np.copyto(buffer, costs, where=self._wrong_first)
+        best_wrong = np.minimum.reduceat(buffer, self.starts)
+        np.copyto(buffer, costs)
+        buffer[self._wrong_first] = np.inf
+        best_right = np.minimum.reduceat(buffer, self.starts)
+        without_loss = best_wrong <= best_right
+        return a_star, with_loss, without_loss
+
+    def sequence_features(self, rows: np.ndarray) -> np.ndarray:
+        return sequence_features(self.parents, self.edges, self.features, rows, self.turn,
+                                 self.path_dims)
+
+
+def _segment_first_argmin(values: np.ndarray, starts: np.ndarray, segment: np.ndarray) -> np.ndarray:
+    """The first index of each segment's minimum (segments begin at ``starts``)."""
+    minimum = np.minimum.reduceat(values, starts)
+    hits = np.flatnonzero(np.equal(values, minimum[segment]))
+    return hits[np.searchsorted(hits, starts)]
+
+
+__all__ = ["TrainingSet", "demonstration_instances"]
