@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from learch.learn.command_index import index_of
+from learch.learn.feature_groups import FEATURE_GROUPS, FeatureGroup, register
 from learch.learn.features import (
     FEATURE_SETS,
     Featurizer,
@@ -314,3 +315,85 @@ def test_done_steps_carry_one_constant_vector(feature_set):
         assert np.array_equal(featurizer.phi(before, "stop", step(before, "stop")), expected)
     assert not np.array_equal(featurizer.phi(world, "stop", step(world, "stop")), expected)
 
+
+# --------------------------------------------------------------------------------------------
+# The registry of groups
+
+
+def test_every_feature_set_names_registered_groups_and_every_group_is_used():
+    used = {group for groups in FEATURE_SETS.values() for group in groups}
+    assert used == set(FEATURE_GROUPS)
+    assert set(FEATURE_GROUPS) == {"rays", "window", "control", "goal", "goal-geodesic", "done", "turn"}
+    assert [name for name, cls in FEATURE_GROUPS.items() if cls.path] == ["turn"]
+
+
+def test_a_registered_group_is_one_class():
+    """A new group is one class: its names, reference and vectorised parts, registered."""
+    class Column(FeatureGroup):
+        name = "column-parity"
+
+        @classmethod
+        def names(cls, scenario):
+            return ["column-parity"]
+
+        def reference(self, before, command, after):
+            return [float(after.robot[0] % 2)]
+
+        def vectorised(self, steps):
+            return (steps.robot_after[:, :1] % 2).astype(np.int8)
+
+    register(Column)
+    try:
+        with pytest.raises(ValueError, match="registered twice"):
+            register(Column)
+        scenario = load_scenario("complex")
+        FEATURE_SETS["test-column"] = ("column-parity", "control", "done")
+        featurizer = Featurizer(scenario, "test-column")
+        assert featurizer.names[:2] == ["column-parity", "control.up"] and featurizer.dim == 7
+        world = initial_world(scenario)
+        commands = valid_commands(world)
+        afters = [step(world, c) for c in commands]
+        got = featurizer.edge_features(
+            [featurizer.layer(a.agents) for a in afters], np.arange(len(afters)),
+            np.array([world.robot] * len(afters)), np.array([a.robot for a in afters]),
+            np.array([COMMANDS.index(c) for c in commands]),
+            np.zeros(len(afters), dtype=np.int64), np.array([a.waypoint_index for a in afters]))
+        expected = [featurizer.phi(world, c, a) for c, a in zip(commands, afters)]
+        assert np.array_equal(got.astype(np.float32), np.array(expected))
+        assert {row[0] for row in expected} == {0.0, 1.0}
+    finally:
+        FEATURE_SETS.pop("test-column", None)
+        FEATURE_GROUPS.pop("column-parity")
+
+
+def test_agents_sharing_a_cell_are_seen_alike_by_both_paths(scenario_from):
+    """Two agents on one cell: the vectorised layer shows the first, as ``World.agent_at``."""
+    scenario = scenario_from(
+        """
+        map: |
+          .....
+          .....
+          .....
+        robot: [0, 1]
+        waypoints: [[4, 1]]
+        agents:
+          - name: waits
+            start: [2, 1]
+            motion: {type: script, moves: S}
+          - name: runs
+            start: [3, 1]
+            motion: {type: ahead, direction: left, period: 2}
+        """
+    )
+    world = World(scenario=scenario, tick=0, robot=(0, 1),
+                  agents=(Agent(0, (2, 1), "stop"), Agent(1, (2, 1), "left")))
+    for feature_set in ("rays+control", "window+control"):
+        featurizer = Featurizer(scenario, feature_set)
+        layers = [featurizer.layer(world.agents)]
+        expected = featurizer.phi(world, "stop", world)
+        got = featurizer.edge_features(layers, np.zeros(1, dtype=np.intp), np.array([[0, 1]]),
+                                       np.array([[0, 1]]), np.array([COMMANDS.index("stop")]),
+                                       np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64))
+        assert np.array_equal(got[0].astype(np.float32), expected), feature_set
+    rays = Featurizer(scenario, "rays").phi(world, "stop", world)
+    assert rays[6:9].tolist() == [2.0, 1.0, 0.0]  # right: the first agent, staying, speed 0

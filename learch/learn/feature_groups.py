@@ -199,7 +199,7 @@ class Rays(FeatureGroup):
     def layer_table(self, types, agents) -> np.ndarray:
         """The rays for a robot on every map cell: (H, W, 9), float32."""
         speed = np.zeros(types.shape, dtype=np.float32)
-        for agent in agents:
+        for agent in reversed(agents):  # a shared cell: the first agent's speed (``agent_at``)
             speed[agent.position[1] + PAD, agent.position[0] + PAD] = self.perception.agent_speed(agent)
         height, width = self.scenario.height, self.scenario.width
         table = np.zeros((height, width, 9), dtype=np.float32)

@@ -168,11 +168,12 @@ class Featurizer:
         return np.asarray(parts, dtype=np.float32)
 
     def layer(self, agents: Sequence[Agent]) -> AgentLayer:
-        """The numpy layer of one configuration of moving agents (``World.agents``)."""
+        """The numpy layer of one configuration of moving agents (``World.agents``). Where
+        agents share a cell the first one is seen, as :meth:`World.agent_at` (the reference)."""
         types = self._static.copy()
         dx = np.zeros_like(types)
         dy = np.zeros_like(types)
-        for agent in agents:
+        for agent in reversed(agents):  # the first agent of a shared cell is written last
             x, y = agent.position[0] + PAD, agent.position[1] + PAD
             types[y, x] = 1
             mx, my = DELTAS[agent.next_move]
