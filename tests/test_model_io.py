@@ -114,3 +114,15 @@ def test_a_missing_file_is_a_model_error(tmp_path):
     with pytest.raises(ModelError, match=r"no such model file"):
         Learch.load(tmp_path / "nothing.json")
 
+
+def test_a_loaded_path_feature_model_continues_as_the_saved_one_would(tmp_path):
+    """A loaded ``+turn`` model rebuilds its training set from its rounds: its per-path scores
+    get every saved round too, so continuing gives the rounds the model in memory gives."""
+    scenario = load_scenario("complex")
+    demos = [Demonstrator(noise=0.2).demonstrate(scenario, seed=seed) for seed in range(2)]
+    model = Learch(n_steps=2, feature_set="window+control+goal-geodesic+turn", n_iter=3).fit(demos)
+    loaded = Learch.load(model.save(tmp_path / "turn.json"))
+    model.partial_fit([], n_iter=3)
+    loaded.partial_fit(demos, n_iter=3)
+    assert loaded.rounds_ == model.rounds_
+    assert [r.mismatches_with_loss for r in loaded.history_] == [r.mismatches_with_loss for r in model.history_]

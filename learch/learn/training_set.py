@@ -57,6 +57,8 @@ class TrainingSet:
         self._turn_X[:, list(self.path_dims)] = TURN_VECTORS[:, :len(self.path_dims)]
         self.turn_values = [np.zeros(len(TURN_VECTORS)) for _ in range(n_steps)]
         """Per step: the path part of the step term for each ``turn`` code, cached like ``scores``."""
+        self._turn_rounds = 0
+        """Rounds folded into ``turn_values`` so far."""
         self.features = [np.zeros((0, step_dim), dtype=np.int8) for _ in range(n_steps)]
         self.scores = [np.zeros(0) for _ in range(n_steps)]
         self.parents = [np.zeros(0, dtype=np.int32) for _ in range(n_steps)]
@@ -109,8 +111,12 @@ class TrainingSet:
             rounds: Sequence[Round]) -> None:
         """Append instances; their edge scores get every existing round, in order.
 
-        Consumes ``graphs``: their index arrays are shifted in place.
+        ``rounds`` are the model's rounds so far (those this set has not seen yet, e.g. a loaded
+        model's, also go into the per-path ``turn`` values). Consumes ``graphs``: their index
+        arrays are shifted in place.
         """
+        for round_ in rounds[self._turn_rounds:]:
+            self._add_turn_round(round_)
         if not graphs:
             return
         n = self.n_steps
@@ -157,10 +163,16 @@ class TrainingSet:
         self.segment = np.repeat(np.arange(self.n_instances, dtype=np.int32), counts)
 
     def add_round(self, round_: Round) -> None:
+        """One more round of the model: its stumps go into every cached score."""
         for k in range(self.n_steps):
             add_round(self.scores[k], self.features[k], k, round_, self.path_dims)
-            if self.turn is not None:
+        self._add_turn_round(round_)
+
+    def _add_turn_round(self, round_: Round) -> None:
+        if self.turn is not None:
+            for k in range(self.n_steps):
                 add_round(self.turn_values[k], self._turn_X, k, round_, self._off_path)
+        self._turn_rounds += 1
 
     def losses(self) -> np.ndarray:
         """``l(a, demo)`` of every candidate (as :func:`learch.learn.search.sequence_losses`)."""
