@@ -9,18 +9,23 @@ import textwrap
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from learn_strategies import random_models, random_worlds
 from sklearn.ensemble import AdaBoostClassifier
 from sklearn.tree import DecisionTreeClassifier
 
 from learch.expert.demonstrator import Demonstrator
 from learch.demos.files import Demonstration
-from learch.learn.features import feature_names
+from learch.evaluation.episodes import evaluate
+from learch.learn.features import FEATURE_SETS, Featurizer, feature_names
+from learch.learn.graph import build_graph
 from learch.learn.learner import Learch, Plan, act_exhaustive
 from learch.learn.model import IterationRecord, LogCostmap, Round, rounds_from_adaboost
 from learch.learn.model_file import ModelError
-from learch.learn.training_set import demonstration_instances
+from learch.learn.training_set import TrainingSet, demonstration_instances
 from learch.core.scenario import load_scenario, parse_scenario
-from learch.learn.search import exhaustive_search
+from learch.learn.search import exhaustive_search, search_graph
 from learch.core.world import initial_world, step, valid_commands
 
 FEATURES = "window+control+goal"
@@ -347,3 +352,95 @@ def test_cached_training_errors_equal_the_exhaustive_search(complex_demos, featu
         mismatches += result.argmin_first_commands() != {demo[0]}
     assert mismatches == model.history_[-1].mismatches_without_loss
 
+
+@pytest.mark.parametrize("scenario_name, feature_set, n_steps, loss", [
+    ("complex", "window+control+goal-geodesic", 3, "manhattan"),
+    ("complex", "window+control+goal-geodesic+turn", 2, "zero_one"),
+    ("simple-dynamic", "rays+control+turn", 4, "manhattan"),
+    ("gateway-yield", "window+control+goal", 2, "manhattan"),
+])
+def test_cached_training_set_evaluation_equals_per_instance_search(scenario_name, feature_set,
+                                                                    n_steps, loss):
+    """The training set's segment-wise ``a*`` and both errors, from cached edge scores, are the
+    loss-augmented and plain searches of each instance on its own; a training set built
+    afresh from a model's rounds (a loaded model continuing) agrees with the model's history."""
+    scenario = load_scenario(scenario_name)
+    demos = [Demonstrator(noise=0.2).demonstrate(scenario, seed=seed) for seed in range(2)]
+    model = Learch(n_steps=n_steps, feature_set=feature_set, loss=loss, n_iter=4).fit(demos)
+    assert sum(r.updated for r in model.history_) >= 2
+    featurizer = Featurizer(scenario, feature_set)
+    instances = [i for demo in demos for i in demonstration_instances(demo, n_steps)]
+    training = TrainingSet(n_steps, featurizer.dim, loss, featurizer.path_dims)
+    training.add([build_graph(w, n_steps, featurizer) for w, _ in instances],
+                 [commands for _, commands in instances], model.rounds_)
+    a_star, with_loss, without_loss = training.evaluate()
+    for i, (world, demo) in enumerate(instances):
+        plain = search_graph(build_graph(world, n_steps, featurizer), model.model_)
+        augmented = search_graph(build_graph(world, n_steps, featurizer), model.model_,
+                                 demo=demo, loss=loss)
+        assert a_star[i] - training.starts[i] == augmented.best
+        assert bool(with_loss[i]) == (augmented.best_sequence[0] != demo[0])
+        assert bool(without_loss[i]) == (plain.argmin_first_commands() != {demo[0]})
+    last = model.history_[-1]
+    assert (int(with_loss.sum()), int(without_loss.sum())) == \
+        (last.mismatches_with_loss, last.mismatches_without_loss)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(world=random_worlds(), n_steps=st.integers(1, 5),
+       feature_set=st.sampled_from(sorted(FEATURE_SETS)), data=st.data())
+def test_warm_cache_act_equals_the_exhaustive_search(world, n_steps, feature_set, data):
+    """``act`` tick after tick through an episode, its featurizer and agent-layer caches warm
+    from the earlier ticks, picks what the exhaustive reference search picks."""
+    featurizer = Featurizer(world.scenario, feature_set)
+    model = Learch.from_costmap(data.draw(random_models(n_steps, featurizer.dim)), feature_set)
+    for _ in range(4):
+        if world.over:
+            break
+        command = model.act(world)
+        assert command == act_exhaustive(model, world)
+        assert model.act(world) == command  # the same world again, every cache warm
+        world = step(world, command)
+
+
+def teacher_costmap_n(scenario, n_steps: int) -> LogCostmap:
+    """A known N-step cost: per step, approach the waypoint, prefer right, then up; finished
+    steps are cheap (so the teacher finishes rather than postponing the finish)."""
+    names = feature_names(FEATURES, scenario)
+    d = len(names)
+    picked = [("goal.approach", 0.5, 4.0), ("control.right", 0.0, 2.0), ("control.up", 0.0, 1.0),
+              ("done", 0.5, 8.0)]
+    weights = np.array([w for _ in range(n_steps) for _, _, w in picked])
+    round_ = Round(
+        eta=1.0,
+        feature=np.array([n * d + names.index(name) for n in range(n_steps) for name, _, _ in picked]),
+        threshold=np.array([t for _ in range(n_steps) for _, t, _ in picked]),
+        left=np.ones(len(weights)), right=-np.ones(len(weights)),
+        weight=weights / weights.sum(),
+    )
+    return LogCostmap(n_steps, d, (round_,))
+
+
+def test_the_learner_recovers_a_known_five_step_cost(room):
+    teacher = Learch.from_costmap(teacher_costmap_n(room, 5), FEATURES)
+    demos = [roll(teacher, room, start) for start in room.starts]
+    assert all(d.worlds()[-1].done for d in demos)
+    untrained = Learch(n_steps=5, feature_set=FEATURES, n_iter=0).fit(demos)
+    model = Learch(n_steps=5, feature_set=FEATURES, n_iter=30).fit(demos)
+    worlds = [(w, c) for d in demos for w, c in zip(d.worlds(), d.commands)]
+    agree = sum(model.act(w) == c for w, c in worlds)
+    assert agree >= 0.95 * len(worlds) > sum(untrained.act(w) == c for w, c in worlds)
+    assert model.history_[-1].mismatches_without_loss <= 0.05 * model.n_instances_
+    again = [roll(model, room, start) for start in room.starts]
+    assert all(d.worlds()[-1].done for d in again)  # its own episodes reach both waypoints
+    assert sum(mine.commands == theirs.commands for mine, theirs in zip(again, demos)) >= 4
+
+
+@pytest.mark.slow
+def test_five_steps_change_direction_less_than_one_on_complex():
+    """Paper Fig. 8 / DESIGN §5: with the default settings, N=5 turns far less than N=1."""
+    scenario = load_scenario("complex")
+    demos = [Demonstrator().demonstrate(scenario, seed=seed) for seed in (1, 2, 3)]
+    summaries = {n: evaluate(Learch(n_steps=n).fit(demos), scenario) for n in (1, 5)}
+    assert summaries[5].direction_changes < 0.5 * summaries[1].direction_changes
+    assert summaries[5].success_rate >= summaries[1].success_rate

@@ -1,0 +1,95 @@
+"""The learners as scikit-learn estimators: clone, get/set_params, repr, validation at fit."""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+
+import pytest
+from sklearn.base import clone
+from sklearn.utils._param_validation import InvalidParameterError
+
+from learch.core.scenario import load_scenario
+from learch.expert.demonstrator import Demonstrator
+from learch.learn.baseline import BehaviourCloning
+from learch.learn.learner import Learch
+from learch.learn.model import FittedState
+
+
+@pytest.fixture(scope="module")
+def demos():
+    scenario = load_scenario("complex")
+    return [Demonstrator().demonstrate(scenario, seed=seed) for seed in range(2)]
+
+
+@pytest.mark.parametrize("estimator", [
+    Learch(n_steps=5), Learch(n_steps=2, feature_set="window+control", refine="never", random_state=None),
+    BehaviourCloning(C=0.5), BehaviourCloning(feature_set="rays+control", random_state=3),
+])
+def test_clone_gives_an_unfitted_estimator_with_equal_params(estimator):
+    copy = clone(estimator)
+    assert type(copy) is type(estimator) and copy is not estimator
+    assert copy.get_params() == estimator.get_params()
+
+
+def test_clone_of_a_fitted_learner_is_unfitted(demos):
+    model = Learch(n_steps=2, n_iter=1).fit(demos)
+    copy = clone(model)
+    assert model.is_fitted and not copy.is_fitted
+    assert not hasattr(copy, "rounds_") and not hasattr(copy, "history_")
+    assert copy.get_params() == model.get_params()
+
+
+def test_repr_shows_the_changed_parameters():
+    assert repr(Learch(n_steps=5)) == "Learch(n_steps=5)"
+    assert repr(Learch()) == "Learch()"
+    assert repr(Learch(n_steps=3, refine="always")) == "Learch(n_steps=3, refine='always')"
+    assert repr(BehaviourCloning(C=0.5)) == "BehaviourCloning(C=0.5)"
+
+
+def test_set_params_sets_and_refuses_unknown_names():
+    model = Learch()
+    assert model.set_params(n_steps=4, loss="zero_one") is model
+    assert (model.n_steps, model.loss) == (4, "zero_one")
+    with pytest.raises(ValueError, match=re.escape("Invalid parameter 'colour' for estimator Learch")):
+        model.set_params(colour="red")
+    baseline = BehaviourCloning().set_params(C=2.0)
+    assert baseline.get_params()["C"] == 2.0
+
+
+def test_params_are_the_constructor_arguments_in_order():
+    assert list(Learch()._ordered_params()) == [
+        "n_steps", "feature_set", "n_iter", "step_size", "n_stumps", "refine", "loss",
+        "random_state", "refine_threshold", "step_schedule", "search"]
+    assert set(Learch._parameter_constraints) == set(Learch().get_params())
+    assert set(BehaviourCloning._parameter_constraints) == set(BehaviourCloning().get_params())
+
+
+@pytest.mark.parametrize("estimator, message", [
+    (Learch(n_stumps=0), r"The 'n_stumps' parameter of Learch must be an int in the range \[1, inf\)"),
+    (Learch(refine_threshold=-0.1), r"The 'refine_threshold' parameter of Learch must be a float"),
+    (BehaviourCloning(C=0), r"The 'C' parameter of BehaviourCloning must be a float in the range \(0\.0, inf\]"),
+    (BehaviourCloning(random_state="x"), r"The 'random_state' parameter of BehaviourCloning must be"),
+])
+def test_an_invalid_parameter_raises_at_fit_not_at_construction(estimator, message, demos):
+    with pytest.raises(InvalidParameterError, match=message):
+        estimator.fit(demos)
+    assert not hasattr(estimator, "coef_") and not hasattr(estimator, "state_")
+
+
+def test_the_fitted_state_is_one_frozen_record(demos):
+    model = Learch(n_steps=2, n_iter=3).fit(demos)
+    state = model.state_
+    assert isinstance(state, FittedState)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        state.n_instances = 0  # type: ignore[misc]
+    assert model.rounds_ == list(state.rounds) and model.history_ == list(state.history)
+    assert (model.feature_set_, model.step_dim_, model.n_instances_, model.refine_active_) == \
+        (state.feature_set, state.step_dim, state.n_instances, state.refine_active)
+    assert model.model_ is state.log_costmap
+    model.rounds_.clear()  # a copy: the fitted state does not change
+    assert len(model.rounds_) == len(state.rounds) == 3
+    model.partial_fit([], n_iter=1)
+    assert model.state_ is not state and len(state.history) == 3 and len(model.history_) == 4
+    with pytest.raises(AttributeError, match="model_: the model is not fitted"):
+        Learch().model_  # noqa: B018
