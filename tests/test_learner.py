@@ -12,8 +12,6 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from learn_strategies import random_models, random_worlds
-from sklearn.ensemble import AdaBoostClassifier
-from sklearn.tree import DecisionTreeClassifier
 
 from learch.expert.demonstrator import Demonstrator
 from learch.demos.files import Demonstration
@@ -21,7 +19,7 @@ from learch.evaluation.episodes import evaluate
 from learch.learn.features import FEATURE_SETS, Featurizer, feature_names
 from learch.learn.graph import build_graph
 from learch.learn.learner import Learch, Plan, act_exhaustive
-from learch.learn.model import IterationRecord, LogCostmap, Round, rounds_from_adaboost
+from learch.learn.model import IterationRecord, LogCostmap, Round, make_adaboost, rounds_from_adaboost
 from learch.learn.model_file import ModelError
 from learch.learn.training_set import TrainingSet, demonstration_instances
 from learch.core.scenario import load_scenario, parse_scenario
@@ -89,8 +87,7 @@ def test_adaboost_decision_function_halved_is_the_round_in_minus_one_one():
     rng = np.random.default_rng(0)
     X = rng.integers(-1, 2, size=(300, 12)).astype(np.float32)
     y = np.where(X[:, 0] + 0.5 * X[:, 3] + rng.normal(0, 0.7, 300) > 0, 1, -1)
-    ada = AdaBoostClassifier(estimator=DecisionTreeClassifier(max_depth=1), n_estimators=10,
-                             random_state=0).fit(X, y)
+    ada = make_adaboost(10, random_state=0).fit(X, y)  # the learner's (SAMME) AdaBoost
     decision = ada.decision_function(X)
     round_ = rounds_from_adaboost(ada, eta=1.0)
     h = LogCostmap(1, 12, (round_,)).log_cost(X)
