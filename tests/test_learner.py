@@ -2,28 +2,28 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import re
 import textwrap
 
 import numpy as np
 import pytest
-from sklearn.ensemble import AdaBoostClassifier
-from sklearn.tree import DecisionTreeClassifier
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from learn_strategies import random_models, random_worlds
 
 from learch.expert.demonstrator import Demonstrator
 from learch.demos.files import Demonstration
-from learch.learn.features import feature_names
-from learch.learn.learner import (
-    IterationRecord,
-    Learch,
-    ModelError,
-    Plan,
-    act_exhaustive,
-    demonstration_instances,
-    rounds_from_adaboost,
-)
+from learch.evaluation.episodes import evaluate
+from learch.learn.features import FEATURE_SETS, Featurizer, feature_names
+from learch.learn.graph import build_graph
+from learch.learn.learner import Learch, Plan, act_exhaustive
+from learch.learn.model import IterationRecord, LogCostmap, Round, make_adaboost, rounds_from_adaboost
+from learch.learn.model_file import ModelError
+from learch.learn.training_set import TrainingSet, demonstration_instances
 from learch.core.scenario import load_scenario, parse_scenario
-from learch.learn.search import LogCostmap, Round, exhaustive_search
+from learch.learn.search import exhaustive_search, search_graph
 from learch.core.world import initial_world, step, valid_commands
 
 FEATURES = "window+control+goal"
@@ -87,8 +87,7 @@ def test_adaboost_decision_function_halved_is_the_round_in_minus_one_one():
     rng = np.random.default_rng(0)
     X = rng.integers(-1, 2, size=(300, 12)).astype(np.float32)
     y = np.where(X[:, 0] + 0.5 * X[:, 3] + rng.normal(0, 0.7, 300) > 0, 1, -1)
-    ada = AdaBoostClassifier(estimator=DecisionTreeClassifier(max_depth=1), n_estimators=10,
-                             random_state=0).fit(X, y)
+    ada = make_adaboost(10, random_state=0).fit(X, y)  # the learner's (SAMME) AdaBoost
     decision = ada.decision_function(X)
     round_ = rounds_from_adaboost(ada, eta=1.0)
     h = LogCostmap(1, 12, (round_,)).log_cost(X)
@@ -284,16 +283,25 @@ def test_a_model_refuses_a_scenario_with_other_commands(complex_demos):
 # Parameters
 
 
+def _must_be(name: str, what: str) -> str:
+    """The pattern of scikit-learn's parameter-validation message for ``name``."""
+    return re.escape(f"The '{name}' parameter of Learch must be {what}")
+
+
 @pytest.mark.parametrize("params, message", [
-    ({"n_steps": 0}, "n_steps must be an integer >= 1"),
-    ({"n_iter": -1}, "n_iter must be"),
-    ({"n_stumps": 0}, "n_stumps must be"),
-    ({"refine": "sometimes"}, "refine must be one of never, always, auto"),
-    ({"loss": "l2"}, "loss must be one of manhattan, zero_one"),
-    ({"feature_set": "eyes"}, "feature_set must be one of"),
-    ({"step_size": 0}, "step_size must be a positive number"),
-    ({"step_schedule": "cosine"}, "step_schedule must be one of"),
-    ({"refine_threshold": 2}, "refine_threshold must be a number in"),
+    ({"n_steps": 0}, _must_be("n_steps", "an int in the range [1, inf)") + r".*Got 0"),
+    ({"n_steps": True}, _must_be("n_steps", "an int in the range [1, inf)") + r".*Got True"),
+    ({"n_iter": -1}, _must_be("n_iter", "an int in the range [0, inf)")),
+    ({"n_stumps": 0}, _must_be("n_stumps", "an int in the range [1, inf)")),
+    ({"refine": "sometimes"}, _must_be("refine", "a str among {'never', 'always', 'auto'}")),
+    ({"loss": "l2"}, _must_be("loss", "a str among {'manhattan', 'zero_one'}")),
+    ({"feature_set": "eyes"}, _must_be("feature_set", "a str among {'rays', ") + r".*\} or None\. Got 'eyes'"),
+    ({"step_size": 0}, _must_be("step_size", "a float in the range (0.0, inf)")),
+    ({"step_size": math.inf}, _must_be("step_size", "a float in the range (0.0, inf)")),
+    ({"step_schedule": "cosine"}, _must_be("step_schedule", "a str among {'constant', 'sqrt'}")),
+    ({"refine_threshold": 2}, _must_be("refine_threshold", "a float in the range [0.0, 1.0]")),
+    ({"random_state": "seven"}, _must_be("random_state", "an int") + r".* or None"),
+    ({"search": "quick"}, _must_be("search", "a str among {'fast', 'exhaustive'}")),
 ])
 def test_fit_validates_parameters(room, params, message):
     model = Learch(**params)  # __init__ only stores
@@ -301,6 +309,16 @@ def test_fit_validates_parameters(room, params, message):
     demo = Demonstration(room, room.starts[0], ("up", "up"))
     with pytest.raises(ValueError, match=message):
         model.fit([demo])
+    with pytest.raises(ValueError, match=message):
+        model.partial_fit([demo])
+
+
+def test_partial_fit_validates_its_iteration_count(room):
+    demo = Demonstration(room, room.starts[0], ("up", "up"))
+    with pytest.raises(ValueError, match=re.escape(
+            "The 'n_iter' parameter of Learch.partial_fit must be an int in the range [0, inf). "
+            "Got -2 instead.")):
+        Learch().partial_fit([demo], n_iter=-2)
 
 
 def test_fit_needs_instances(room):
@@ -314,7 +332,7 @@ def test_fit_needs_instances(room):
 def test_iteration_records_are_frozen(complex_demos):
     record = Learch(n_steps=1, feature_set=FEATURES, n_iter=1).fit(complex_demos).history_[0]
     assert isinstance(record, IterationRecord)
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError, match="cannot assign to field 'updated'"):
         record.updated = False  # type: ignore[misc]
     assert record.seconds >= 0 and record.n_pairs == record.n_instances
 
@@ -330,3 +348,96 @@ def test_cached_training_errors_equal_the_exhaustive_search(complex_demos, featu
         result = exhaustive_search(world, costmap, featurizer)
         mismatches += result.argmin_first_commands() != {demo[0]}
     assert mismatches == model.history_[-1].mismatches_without_loss
+
+
+@pytest.mark.parametrize("scenario_name, feature_set, n_steps, loss", [
+    ("complex", "window+control+goal-geodesic", 3, "manhattan"),
+    ("complex", "window+control+goal-geodesic+turn", 2, "zero_one"),
+    ("simple-dynamic", "rays+control+turn", 4, "manhattan"),
+    ("gateway-yield", "window+control+goal", 2, "manhattan"),
+])
+def test_cached_training_set_evaluation_equals_per_instance_search(scenario_name, feature_set,
+                                                                    n_steps, loss):
+    """The training set's segment-wise ``a*`` and both errors, from cached edge scores, are the
+    loss-augmented and plain searches of each instance on its own; a training set built
+    afresh from a model's rounds (a loaded model continuing) agrees with the model's history."""
+    scenario = load_scenario(scenario_name)
+    demos = [Demonstrator(noise=0.2).demonstrate(scenario, seed=seed) for seed in range(2)]
+    model = Learch(n_steps=n_steps, feature_set=feature_set, loss=loss, n_iter=4).fit(demos)
+    assert sum(r.updated for r in model.history_) >= 2
+    featurizer = Featurizer(scenario, feature_set)
+    instances = [i for demo in demos for i in demonstration_instances(demo, n_steps)]
+    training = TrainingSet(n_steps, featurizer.dim, loss, featurizer.path_dims)
+    training.add([build_graph(w, n_steps, featurizer) for w, _ in instances],
+                 [commands for _, commands in instances], model.rounds_)
+    a_star, with_loss, without_loss = training.evaluate()
+    for i, (world, demo) in enumerate(instances):
+        plain = search_graph(build_graph(world, n_steps, featurizer), model.model_)
+        augmented = search_graph(build_graph(world, n_steps, featurizer), model.model_,
+                                 demo=demo, loss=loss)
+        assert a_star[i] - training.starts[i] == augmented.best
+        assert bool(with_loss[i]) == (augmented.best_sequence[0] != demo[0])
+        assert bool(without_loss[i]) == (plain.argmin_first_commands() != {demo[0]})
+    last = model.history_[-1]
+    assert (int(with_loss.sum()), int(without_loss.sum())) == \
+        (last.mismatches_with_loss, last.mismatches_without_loss)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(world=random_worlds(), n_steps=st.integers(1, 5),
+       feature_set=st.sampled_from(sorted(FEATURE_SETS)), data=st.data())
+def test_warm_cache_act_equals_the_exhaustive_search(world, n_steps, feature_set, data):
+    """``act`` tick after tick through an episode, its featurizer and agent-layer caches warm
+    from the earlier ticks, picks what the exhaustive reference search picks."""
+    featurizer = Featurizer(world.scenario, feature_set)
+    model = Learch.from_costmap(data.draw(random_models(n_steps, featurizer.dim)), feature_set)
+    for _ in range(4):
+        if world.over:
+            break
+        command = model.act(world)
+        assert command == act_exhaustive(model, world)
+        assert model.act(world) == command  # the same world again, every cache warm
+        world = step(world, command)
+
+
+def teacher_costmap_n(scenario, n_steps: int) -> LogCostmap:
+    """A known N-step cost: per step, approach the waypoint, prefer right, then up; finished
+    steps are cheap (so the teacher finishes rather than postponing the finish)."""
+    names = feature_names(FEATURES, scenario)
+    d = len(names)
+    picked = [("goal.approach", 0.5, 4.0), ("control.right", 0.0, 2.0), ("control.up", 0.0, 1.0),
+              ("done", 0.5, 8.0)]
+    weights = np.array([w for _ in range(n_steps) for _, _, w in picked])
+    round_ = Round(
+        eta=1.0,
+        feature=np.array([n * d + names.index(name) for n in range(n_steps) for name, _, _ in picked]),
+        threshold=np.array([t for _ in range(n_steps) for _, t, _ in picked]),
+        left=np.ones(len(weights)), right=-np.ones(len(weights)),
+        weight=weights / weights.sum(),
+    )
+    return LogCostmap(n_steps, d, (round_,))
+
+
+def test_the_learner_recovers_a_known_five_step_cost(room):
+    teacher = Learch.from_costmap(teacher_costmap_n(room, 5), FEATURES)
+    demos = [roll(teacher, room, start) for start in room.starts]
+    assert all(d.worlds()[-1].done for d in demos)
+    untrained = Learch(n_steps=5, feature_set=FEATURES, n_iter=0).fit(demos)
+    model = Learch(n_steps=5, feature_set=FEATURES, n_iter=30).fit(demos)
+    worlds = [(w, c) for d in demos for w, c in zip(d.worlds(), d.commands)]
+    agree = sum(model.act(w) == c for w, c in worlds)
+    assert agree >= 0.95 * len(worlds) > sum(untrained.act(w) == c for w, c in worlds)
+    assert model.history_[-1].mismatches_without_loss <= 0.05 * model.n_instances_
+    again = [roll(model, room, start) for start in room.starts]
+    assert all(d.worlds()[-1].done for d in again)  # its own episodes reach both waypoints
+    assert sum(mine.commands == theirs.commands for mine, theirs in zip(again, demos)) >= 4
+
+
+@pytest.mark.slow
+def test_five_steps_change_direction_less_than_one_on_complex():
+    """Paper Fig. 8 / DESIGN §5: with the default settings, N=5 turns far less than N=1."""
+    scenario = load_scenario("complex")
+    demos = [Demonstrator().demonstrate(scenario, seed=seed) for seed in (1, 2, 3)]
+    summaries = {n: evaluate(Learch(n_steps=n).fit(demos), scenario) for n in (1, 5)}
+    assert summaries[5].direction_changes < 0.5 * summaries[1].direction_changes
+    assert summaries[5].success_rate >= summaries[1].success_rate
