@@ -1,4 +1,5 @@
-"""The library's layering (docs/architecture.md), checked by import-linter over the import graph.
+"""The library's layering (docs/architecture.md), checked by import-linter over the import graph,
+and the size of its modules and functions.
 
 The contracts live in pyproject.toml (``[tool.importlinter]``). The second and third tests add
 a forbidden import to a copy of the packages and check that the contracts then break, so the
@@ -60,3 +61,29 @@ def test_the_library_importing_viser_or_the_app_breaks_the_contract(tmp_path, li
     result = _lint(where)
     assert result.returncode != 0
     assert "never imports viser" in result.stdout and "BROKEN" in result.stdout
+
+
+def _sizes(root: Path):
+    """(file, lines) and (file, function, lines) of every module of the two packages."""
+    import ast
+
+    for path in sorted(list((root / "learch").rglob("*.py")) + list((root / "app").rglob("*.py"))):
+        source = path.read_text()
+        yield path.relative_to(root), None, len(source.splitlines())
+        for node in ast.walk(ast.parse(source)):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                yield path.relative_to(root), node.name, node.end_lineno - node.lineno + 1
+
+
+def test_modules_and_functions_stay_small():
+    too_big = [(str(f), name, n) for f, name, n in _sizes(ROOT)
+               if (name is None and n > 500) or (name is not None and n > 80)]
+    assert too_big == [], "files over 500 lines or functions over 80: " + repr(too_big)
+
+
+def test_the_size_check_sees_a_long_function(tmp_path):
+    (tmp_path / "learch").mkdir()
+    (tmp_path / "app").mkdir()
+    body = "\n".join(f"    x{i} = {i}" for i in range(90))
+    (tmp_path / "learch" / "long.py").write_text(f"def long():\n{body}\n")
+    assert [(name, n) for _, name, n in _sizes(tmp_path) if name] == [("long", 91)]
