@@ -316,12 +316,15 @@ class _SpecReader(FieldReader):
 def _learner_value_problem(name: str, value: Any) -> str | None:
     """The learner's own complaint about ``name=value``, or ``None`` when it accepts it.
 
-    The learner checks its parameters when it starts fitting, before it looks at the
-    demonstrations; a complaint about a parameter starts with the parameter's name.
+    Asks scikit-learn's parameter validation, which the learner runs when it starts fitting:
+    "The 'n_iter' parameter of Learch must be ..." becomes "n_iter must be ...".
     """
+    from sklearn.utils._param_validation import InvalidParameterError  # noqa: PLC0415
+
     try:
-        Learch(**{name: value}).fit([])
-    except ValueError as error:
-        if str(error).startswith(name):
-            return str(error)
+        Learch(**{name: value})._validate_params()
+    except InvalidParameterError as error:
+        message = str(error)
+        prefix = f"The '{name}' parameter of Learch "
+        return name + " " + message[len(prefix):] if message.startswith(prefix) else message
     return None
