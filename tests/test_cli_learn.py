@@ -14,7 +14,7 @@ from learch.learn.learner import Learch
 
 SCENARIO = "smooth-turn"
 RESULT_KEYS = {"model", "n_steps", "scenario", "episodes", "success_rate", "collisions",
-               "direction_changes", "stuck_rate", "ticks"}
+               "avoidable_collisions", "direction_changes", "stuck_rate", "ticks"}
 
 
 @pytest.fixture(scope="module")
@@ -101,11 +101,13 @@ def test_eval_json_has_one_entry_per_model_and_scenario(trained, capsys):
         assert RESULT_KEYS <= set(entry)
         assert entry["episodes"] == 2
         assert 0.0 <= entry["success_rate"] <= 1.0
+        assert 0.0 <= entry["avoidable_collisions"] <= entry["collisions"]
     by_model = {(e["model"], e["scenario"]): e for e in results}
     assert by_model[(models[0], SCENARIO)]["n_steps"] == 1
     assert by_model[(models[1], SCENARIO)]["n_steps"] == 2
     assert by_model[("demonstrator", SCENARIO)]["success_rate"] == 1.0
     assert by_model[("demonstrator", SCENARIO)]["n_steps"] is None
+    assert by_model[("demonstrator", "trap")]["avoidable_collisions"] == 0.0
 
 
 def test_eval_table_and_agreement(trained, demo_dir, capsys):
@@ -114,8 +116,11 @@ def test_eval_table_and_agreement(trained, demo_dir, capsys):
     out = capsys.readouterr().out
     assert code == 0
     header, row = out.strip().splitlines()
-    for title in ("model", "N", "success", "collisions", "turns", "stuck", "ticks", "agreement"):
+    for title in ("model", "N", "success", "collisions", "avoidable", "turns", "stuck", "ticks",
+                  "agreement"):
         assert title in header.split()
+    titles = header.split()
+    assert titles.index("avoidable") == titles.index("collisions") + 1
     assert "learch-N1.json" in row and SCENARIO in row
 
 

@@ -315,3 +315,101 @@ def test_summary_prints_its_figures_on_one_line():
     text = repr(evaluate(Stop(), load_scenario("simple-static"), episodes=2))
     assert "\n" not in text and "commands" not in text
     assert text.startswith("Summary(simple-static: 2 episodes, success 0.00,")
+
+
+# --------------------------------------------------------------------------------------------
+# Avoidable collisions (DESIGN §7): the excess over the fewest new collisions of any valid command
+
+# A one-row dead end: the robot waits at the closed left end while an agent walks in and stays.
+DEAD_END = """
+name: dead-end
+map: |
+  .....
+robot: [0, 0]
+waypoints: [[4, 0]]
+horizon: 20
+agents:
+  - name: intruder
+    start: [2, 0]
+    motion: {type: script, moves: "LL"}
+"""
+
+# The robot in the corner of an L; agent A steps onto its cell, agent B onto A's old cell.
+CORNER = """
+name: corner
+map: |
+  .#
+  ..
+robot: [1, 0]
+waypoints: [[0, 1]]
+horizon: 6
+agents:
+  - name: a
+    start: [0, 0]
+    motion: {type: script, moves: "R"}
+  - name: b
+    start: [0, 1]
+    motion: {type: script, moves: "D"}
+"""
+
+
+def test_a_collision_another_command_avoided_is_avoidable():
+    crossing = parse_scenario(CROSSING)
+    # At tick 1 the walker stands on [2, 1]; `right` walks into it, `stop` would not have.
+    straight = rollout_policy(Script(["right"] * 4), crossing)
+    assert (straight.collisions, straight.avoidable_collisions) == (1, 1)
+    waiting = rollout_policy(Script(["right", "stop", "stop", "right", "right", "right"]), crossing)
+    assert (waiting.collisions, waiting.avoidable_collisions) == (0, 0)
+    # Standing in the walker's way every time it comes down: stepping aside was always possible.
+    blocked = rollout_policy(Script(["right", "right"] + ["stop"] * 18), crossing)
+    assert blocked.avoidable_collisions == blocked.collisions > 1
+
+
+def test_a_robot_cornered_in_a_dead_end_collides_unavoidably():
+    dead_end = parse_scenario(DEAD_END)
+    # Tick 0: `stop` is safe (`right` would meet the intruder on [1, 0]). Tick 1: the intruder
+    # steps onto [0, 0]: staying is a collision and `right` a swap, so nothing escapes it.
+    episode = rollout_policy(Script(["stop", "stop"] + ["right"] * 4), dead_end)
+    assert episode.success
+    assert (episode.collisions, episode.avoidable_collisions) == (1, 0)
+    # Walking out to meet it on [1, 0] at tick 0 was avoidable (`stop` was safe then).
+    eager = rollout_policy(Script(["right", "stop", "right", "right", "right"]), dead_end)
+    assert eager.success
+    assert eager.worlds()[1].collided == (0,)
+    assert (eager.collisions, eager.avoidable_collisions) == (1, 1)
+
+
+def test_the_excess_over_the_fewest_possible_collisions_counts():
+    corner = parse_scenario(CORNER)
+    # Tick 0: `stop` meets a (1 collision), `left` swaps with a and lands on b's new cell (2).
+    left = rollout_policy(Script(["left", "up"]), corner)
+    assert left.success
+    assert (left.collisions, left.avoidable_collisions) == (2, 1)
+    # Stopping: a steps onto the robot, then stays; `left` would be b's cell: every tick collides.
+    stay = rollout_policy(AlwaysStop(), corner)
+    assert stay.collisions == corner.horizon
+    assert stay.avoidable_collisions == 0
+
+
+def test_avoidable_collisions_recount_from_the_worlds():
+    from learch.evaluation.episodes import avoidable_at, avoidable_collisions
+
+    crossing = parse_scenario(CROSSING)
+    episode = rollout_policy(Script(["right", "right", "stop", "left", "right", "stop", "right"]),
+                             crossing)
+    worlds = episode.worlds()
+    assert avoidable_collisions(worlds) == episode.avoidable_collisions
+    per_tick = [avoidable_at(b, a) for b, a in zip(worlds, worlds[1:])]
+    new = [a.collisions - b.collisions for b, a in zip(worlds, worlds[1:])]
+    assert all(0 <= k <= n for k, n in zip(per_tick, new))
+    assert avoidable_collisions(worlds[:1]) == 0
+
+
+def test_summary_reports_mean_avoidable_collisions():
+    crossing = parse_scenario(CROSSING)
+    summary = evaluate(Script(["right"] * 4), crossing, episodes=2)
+    assert summary.avoidable_collisions == 1.0
+    data = summary.to_dict()
+    assert data["avoidable_collisions"] == 1.0 and data["collisions"] == 1.0
+    assert "(1.00 avoidable)" in repr(summary)
+    assert rollout_policy(Script(["right"] * 4), crossing).to_dict()["avoidable_collisions"] == 1

@@ -3,7 +3,8 @@
 Policies: LEARCH model files and behaviour-cloning files (``--model``, told apart by their
 content), and the scripted demonstrator as a reference row (``--policy demonstrator`` or
 ``demonstrator:<style>``). One result per policy and scenario: per-episode means of success,
-collisions, direction changes, stuck and ticks (see :mod:`learch.evaluation.episodes`); with ``--demos``
+collisions, avoidable collisions (those some valid command would have escaped at their tick),
+direction changes, stuck and ticks (see :mod:`learch.evaluation.episodes`); with ``--demos``
 also the first-command agreement with those demonstrations of the same scenario.
 """
 
@@ -27,7 +28,7 @@ def register(subparsers) -> None:
         "eval",
         help="evaluate trained models (and the demonstrator) on scenarios",
         description="Roll each policy out on each scenario and report success, collisions, "
-        "direction changes, stuck rate and ticks (per-episode means).",
+        "avoidable collisions, direction changes, stuck rate and ticks (per-episode means).",
     )
     parser.add_argument("--model", nargs="+", default=[], type=Path, metavar="FILE",
                         help="LEARCH or behaviour-cloning model files")
@@ -166,7 +167,8 @@ def run(args: argparse.Namespace) -> int:
 def print_table(results: list[dict], with_agreement: bool = False) -> None:
     columns = [("model", "model"), ("N", "n_steps"), ("scenario", "scenario"),
                ("episodes", "episodes"), ("success", "success_rate"),
-               ("collisions", "collisions"), ("turns", "direction_changes"),
+               ("collisions", "collisions"), ("avoidable", "avoidable_collisions"),
+               ("turns", "direction_changes"),
                ("stuck", "stuck_rate"), ("ticks", "ticks"), ("waypoints", "waypoints")]
     if with_agreement:
         columns.append(("agreement", "agreement"))

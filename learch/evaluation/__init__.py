@@ -9,12 +9,13 @@ from learch.evaluation.episodes import (
     Agreement,
     Episode,
     Summary,
+    avoidable_collisions,
     evaluate,
     first_command_agreement,
     rollout_policy,
 )
 
 __all__ = [
-    "DEFAULT_STUCK_TICKS", "Agreement", "Episode", "Summary", "evaluate",
+    "DEFAULT_STUCK_TICKS", "Agreement", "Episode", "Summary", "avoidable_collisions", "evaluate",
     "first_command_agreement", "rollout_policy",
 ]

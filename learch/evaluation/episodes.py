@@ -11,6 +11,19 @@ Per episode (:class:`Episode`):
   horizon); ``ticks``: ticks taken (the tick of success, or ``max_ticks``).
 * ``collisions``: as counted by :func:`learch.core.world.step` (entering an agent's cell or swapping
   cells with it).
+* ``avoidable_collisions`` (DESIGN §7): collisions the robot could have avoided at the tick
+  they happened, by the world model. At each tick the command taken brings ``k`` new
+  collisions (``World.collisions`` after :func:`learch.core.world.step` minus before); every
+  valid command of that world brings some number, the fewest being ``m``. The tick counts
+  ``k - m`` avoidable collisions: the *excess* over the best the robot could do there.
+  When at most one collision is possible in a tick this is exactly DESIGN's reading (a
+  collision is avoidable when some valid command led to a world without it). The excess is
+  chosen over "count ``k`` when ``m == 0``, else nothing" because a tick with two collisions
+  where one was forced would then count none, hiding a real mistake; the excess is never
+  more than ``collisions``, adds up over ticks, and is 0 for a policy that takes a
+  fewest-collision command at every tick. It looks one tick back only: a collision that the
+  robot made inevitable earlier (walking into a dead end an agent then closes) is not
+  avoidable, since at the tick before it no command escaped it.
 * ``stuck`` (the "freezing robot" of paper Fig. 10): at some point the robot made no progress
   for ``stuck_ticks`` consecutive ticks (:func:`longest_stall`). *Progress* at a tick is
   reaching a new waypoint, or entering a cell not yet visited since the active waypoint became
@@ -65,6 +78,8 @@ class Episode:
     success: bool
     ticks: int
     collisions: int
+    avoidable_collisions: int
+    """Collisions beyond the fewest any valid command allowed at their tick (module docstring)."""
     stuck: bool
     longest_stall: int
     """The longest run of consecutive ticks without progress."""
@@ -84,6 +99,7 @@ class Episode:
             "success": self.success,
             "ticks": self.ticks,
             "collisions": self.collisions,
+            "avoidable_collisions": self.avoidable_collisions,
             "stuck": self.stuck,
             "longest_stall": self.longest_stall,
             "direction_changes": self.direction_changes,
@@ -121,6 +137,11 @@ class Summary:
         return self._mean("collisions")
 
     @property
+    def avoidable_collisions(self) -> float:
+        """Mean avoidable collisions per episode (module docstring)."""
+        return self._mean("avoidable_collisions")
+
+    @property
     def direction_changes(self) -> float:
         return self._mean("direction_changes")
 
@@ -141,7 +162,8 @@ class Summary:
         """The aggregate figures on one line (the episodes are in ``.episodes``)."""
         return (
             f"Summary({self.scenario.name}: {self.n_episodes} episodes, "
-            f"success {self.success_rate:.2f}, collisions {self.collisions:.2f}, "
+            f"success {self.success_rate:.2f}, collisions {self.collisions:.2f} "
+            f"({self.avoidable_collisions:.2f} avoidable), "
             f"direction changes {self.direction_changes:.1f}, stuck {self.stuck_rate:.2f}, "
             f"ticks {self.ticks:.1f}, waypoints {self.waypoints:.1f})"
         )
@@ -153,6 +175,7 @@ class Summary:
             "episodes": self.n_episodes,
             "success_rate": self.success_rate,
             "collisions": self.collisions,
+            "avoidable_collisions": self.avoidable_collisions,
             "direction_changes": self.direction_changes,
             "stuck_rate": self.stuck_rate,
             "ticks": self.ticks,
@@ -216,6 +239,26 @@ def longest_stall(worlds: Sequence[World]) -> int:
     return longest
 
 
+def avoidable_at(before: World, after: World) -> int:
+    """Avoidable collisions of the tick from ``before`` to ``after`` (module docstring).
+
+    The new collisions of the command taken (``after.last_command``) minus the fewest new
+    collisions of any valid command in ``before``, each predicted by
+    :func:`learch.core.world.step`.
+    """
+    taken = after.collisions - before.collisions
+    if taken <= 0:
+        return 0
+    fewest = min(step(before, command).collisions - before.collisions
+                 for command in valid_commands(before))
+    return taken - fewest
+
+
+def avoidable_collisions(worlds: Sequence[World]) -> int:
+    """Avoidable collisions over consecutive ``worlds`` of one episode (module docstring)."""
+    return sum(avoidable_at(before, after) for before, after in zip(worlds, worlds[1:]))
+
+
 def policy_name(policy: object) -> str:
     return getattr(policy, "name", None) or type(policy).__name__
 
@@ -251,6 +294,7 @@ def rollout_policy(policy: Policy, scenario: Scenario, start: Position | None = 
         success=world.done,
         ticks=world.tick,
         collisions=world.collisions,
+        avoidable_collisions=avoidable_collisions(worlds),
         stuck=longest >= stuck_ticks,
         longest_stall=longest,
         direction_changes=count_direction_changes(commands),
@@ -305,7 +349,7 @@ def first_command_agreement(policy: Policy, demonstrations: Iterable) -> Agreeme
 
 
 __all__ = [
-    "Agreement", "DEFAULT_STUCK_TICKS", "Episode", "PolicyError", "Summary",
-    "count_direction_changes", "episode_starts", "evaluate", "first_command_agreement",
-    "longest_stall", "policy_name", "rollout_policy",
+    "Agreement", "DEFAULT_STUCK_TICKS", "Episode", "PolicyError", "Summary", "avoidable_at",
+    "avoidable_collisions", "count_direction_changes", "episode_starts", "evaluate",
+    "first_command_agreement", "longest_stall", "policy_name", "rollout_policy",
 ]
