@@ -25,11 +25,10 @@ import numpy as np
 from learch import Demonstrator, Learch, evaluate
 from learch.sweep.spec import DATA_FORMAT, ScenarioRef, check_environment
 
-METRICS = ("success_rate", "collisions", "direction_changes", "stuck_rate", "ticks")
-"""Per-episode means of :class:`learch.evaluation.Summary` reported per row, in column order.
-
-The one place to add a metric: ``avoidable_collisions`` (DESIGN §7) belongs here, after
-``collisions``, once ``Summary`` has such a field (today it does not)."""
+METRICS = ("success_rate", "collisions", "avoidable_collisions", "direction_changes", "stuck_rate",
+           "ticks")
+"""Per-episode means of :class:`learch.evaluation.Summary` reported per row, in column order
+(the one place to add a metric)."""
 
 KEY_COLUMNS = ("seed", "options", "N", "test", "episodes")
 """The columns that say which run a row is; the canonical row order sorts by the first four."""
