@@ -265,7 +265,7 @@ def test_vectorised_features_equal_the_reference(scenario_name):
             layers, rows, expected = [], [], []
             for command in commands:
                 after = step(world, command)
-                layers.append(featurizer.layer(after.agents))
+                layers.append(featurizer.layer(after.agents, world.agents))
                 rows.append((world.robot, after.robot, COMMANDS.index(command),
                              world.waypoint_index, after.waypoint_index))
                 expected.append(featurizer.phi(world, command, after))
@@ -323,7 +323,8 @@ def test_done_steps_carry_one_constant_vector(feature_set):
 def test_every_feature_set_names_registered_groups_and_every_group_is_used():
     used = {group for groups in FEATURE_SETS.values() for group in groups}
     assert used == set(FEATURE_GROUPS)
-    assert set(FEATURE_GROUPS) == {"rays", "window", "control", "goal", "goal-geodesic", "done", "turn"}
+    assert set(FEATURE_GROUPS) == {"rays", "window", "control", "goal", "goal-geodesic", "done", "turn",
+                                   "goal-route", "collision"}
     assert [name for name, cls in FEATURE_GROUPS.items() if cls.path] == ["turn"]
 
 

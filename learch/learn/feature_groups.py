@@ -53,6 +53,14 @@ class AgentLayer:
     dy: np.ndarray
     tables: dict
     """Group name -> a per-layer table a group precomputes (:meth:`FeatureGroup.layer_table`)."""
+    count: np.ndarray | None = None
+    """int8, same shape: how many agents stand on each cell (all of them, not only the first)."""
+    arrivals: np.ndarray | None = None
+    """int8 (len(COMMANDS), H + 2 PAD, W + 2 PAD): ``arrivals[c, y, x]`` agents moved into
+    ``(x, y)`` from the neighbour ``(x, y) + DELTAS[COMMANDS[c]]`` during the tick that led to
+    this layer (the ``stop`` row is 0); ``None`` for a layer built without the agents before
+    (:meth:`learch.learn.features.Featurizer.layer`). Collisions are read from it
+    (:mod:`learch.learn.collision`)."""
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

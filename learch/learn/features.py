@@ -23,6 +23,12 @@ concatenation of groups, in the order the feature set names them:
     (+1 approaching, -1 leaving, 0 neither, 0 when already done) and a reached-a-waypoint bit.
 ``goal-geodesic`` (2 numbers)
     The same with the BFS distance over static obstacles instead of Manhattan distance.
+``goal-route`` (2 numbers; beyond the paper, DESIGN §7)
+    The same with the shortest route around static obstacles and the agents standing still in
+    the world after the step (:mod:`learch.learn.route`): the way around a trap's blocker.
+``collision`` (1 number; beyond the paper, DESIGN §7)
+    1 when the step collides with an agent (the same cell after it, or swapped cells), else 0
+    (:mod:`learch.learn.collision`): a cost the learner can put on collisions.
 ``turn`` (2 numbers; an extension beyond the paper, which has no feature for it)
     Whether the command changes the robot's motion, in -1/+1 form, against the previous
     command (``world_before.last_command``; at the start, with no previous command, the robot
@@ -55,6 +61,7 @@ from typing import Sequence
 import numpy as np
 
 from learch.core.world import DELTAS, Agent, World
+from learch.learn.collision import agent_grids
 from learch.learn.feature_groups import (
     FEATURE_GROUPS,
     PAD,
@@ -64,6 +71,7 @@ from learch.learn.feature_groups import (
     Steps,
     Turn,
 )
+from learch.learn.route import GoalRoute  # noqa: F401 - registers the goal-route group
 
 FEATURE_SETS: dict[str, tuple[str, ...]] = {
     "rays": ("rays", "done"),
@@ -76,11 +84,20 @@ FEATURE_SETS: dict[str, tuple[str, ...]] = {
     "rays+control+turn": ("rays", "control", "turn", "done"),
     "window+control+goal+turn": ("window", "control", "goal", "turn", "done"),
     "window+control+goal-geodesic+turn": ("window", "control", "goal-geodesic", "turn", "done"),
+    "window+control+goal-geodesic+collision": ("window", "control", "goal-geodesic", "collision",
+                                               "done"),
+    "window+control+goal-geodesic+turn+collision": ("window", "control", "goal-geodesic", "turn",
+                                                    "collision", "done"),
+    "window+control+goal-route": ("window", "control", "goal-route", "done"),
+    "window+control+goal-route+collision": ("window", "control", "goal-route", "collision", "done"),
+    "window+control+goal-route+turn": ("window", "control", "goal-route", "turn", "done"),
+    "window+control+goal-route+turn+collision": ("window", "control", "goal-route", "turn",
+                                                 "collision", "done"),
 }
 """Named feature sets: name -> groups (of :data:`learch.learn.feature_groups.FEATURE_GROUPS`).
 ``rays`` and ``rays+control`` are the paper's Fig. 2c-e settings; ``window``,
-``window+control`` and ``window+control+goal`` are Fig. 7's three. The ``+turn`` sets add the
-(non-paper) ``turn`` group."""
+``window+control`` and ``window+control+goal`` are Fig. 7's three. The ``+turn``,
+``+collision`` and ``goal-route`` sets add the (non-paper) groups of DESIGN §7."""
 
 PAPER_FEATURE_SET = "window+control+goal"
 """The paper's full set for the complex world (Fig. 7), Manhattan goal sign."""
@@ -167,9 +184,11 @@ class Featurizer:
             parts += part.reference(before, command, after)
         return np.asarray(parts, dtype=np.float32)
 
-    def layer(self, agents: Sequence[Agent]) -> AgentLayer:
+    def layer(self, agents: Sequence[Agent], previous: Sequence[Agent] | None = None) -> AgentLayer:
         """The numpy layer of one configuration of moving agents (``World.agents``). Where
-        agents share a cell the first one is seen, as :meth:`World.agent_at` (the reference)."""
+        agents share a cell the first one is seen, as :meth:`World.agent_at` (the reference).
+        ``previous`` (the same agents one tick earlier) gives the layer its arrivals, which the
+        collision counts need (:mod:`learch.learn.collision`)."""
         types = self._static.copy()
         dx = np.zeros_like(types)
         dy = np.zeros_like(types)
@@ -184,7 +203,8 @@ class Featurizer:
             table = part.layer_table(types, agents)
             if table is not None:
                 tables[part.name] = table
-        return AgentLayer(types=types, dx=dx, dy=dy, tables=tables)
+        count, arrivals = agent_grids(types, agents, previous)
+        return AgentLayer(types=types, dx=dx, dy=dy, tables=tables, count=count, arrivals=arrivals)
 
     def edge_features(self, layers: Sequence[AgentLayer], layer_index: np.ndarray,
                       robot_before: np.ndarray, robot_after: np.ndarray,

@@ -10,6 +10,11 @@ order of command indices (:mod:`learch.learn.command_index`). The stump ensemble
 per-step terms, so a sequence's score is a sum of edge scores along its path
 (:func:`prefix_sums`); :mod:`learch.learn.search` scores graphs, :mod:`learch.learn.training_set`
 concatenates the graphs of every training instance.
+
+Every edge also holds its collisions (:mod:`learch.learn.collision`): from the agent layers in
+the fixed-agents graph, from ``World.collisions`` in the world-keyed graph; 0 for a step from a
+done world. A candidate's collisions are their sum along its path
+(:meth:`CandidateGraph.path_collisions`), what the safety shield reads.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from typing import Sequence
 import numpy as np
 
 from learch.core.world import DELTAS, World, agents_depend_on_robot, step, valid_commands
+from learch.learn.collision import collision_counts
 from learch.learn.command_index import INDEX, STOP, index_of, indices
 from learch.learn.feature_groups import TURN_VECTORS, AgentLayer
 from learch.learn.features import Featurizer
@@ -53,6 +59,9 @@ class CandidateGraph:
     edges' ``features`` hold 0 in those dimensions."""
     path_dims: tuple[int, ...] = ()
     """The featurizer's path dimensions (where ``turn`` lives in a step feature)."""
+    collisions: tuple[np.ndarray, ...] | None = None
+    """Per depth: int16 (E_n,) collisions of the edge's step (0 from a done world);
+    :func:`build_graph` always fills it."""
 
     @property
     def n_steps(self) -> int:
@@ -72,6 +81,16 @@ class CandidateGraph:
 
     def path_positions(self) -> np.ndarray:
         return np.stack([self.positions[n][self.paths[:, n]] for n in range(self.n_steps)], axis=1)
+
+    def path_collisions(self) -> np.ndarray:
+        """int32 (P,): the collisions of every candidate, summed along its path."""
+        return path_collisions(self.parents, self.edges, self.collisions)
+
+
+def path_collisions(parents: Sequence[np.ndarray], edges: Sequence[np.ndarray],
+                    collisions: Sequence[np.ndarray]) -> np.ndarray:
+    """int32 per last-level prefix: its edges' collisions summed along the prefix tree."""
+    return prefix_sums(parents, edges, [c.astype(np.int32) for c in collisions])
 
 
 def prefix_table(parents: Sequence[np.ndarray], rows: np.ndarray) -> np.ndarray:
@@ -193,7 +212,7 @@ def _fixed_layers(world: World, n_steps: int, featurizer: Featurizer,
         entry = None if layer_cache is None else layer_cache.get(key)
         if entry is None:
             after = step(current, "stop")
-            entry = (after, featurizer.layer(after.agents), _agents_state(after))
+            entry = (after, featurizer.layer(after.agents, current.agents), _agents_state(after))
             if layer_cache is not None:
                 layer_cache[key] = entry
         current, layer, key = entry
@@ -246,6 +265,8 @@ def _build_graph_fixed_agents(world: World, n_steps: int, featurizer: Featurizer
     joined = [np.concatenate([p[i] for p in parts]) for i in range(5)]
     depth_of = np.repeat(np.arange(n_steps, dtype=np.intp), sizes)
     feats = featurizer.edge_features(layers, depth_of, *joined)
+    collisions = collision_counts(layers, depth_of, joined[0], joined[1], joined[2])
+    collisions[joined[3] >= n_waypoints] = 0  # a step from a done world: the episode is over
     bounds = np.cumsum([0] + sizes)
     split = lambda a: tuple(a[bounds[n]:bounds[n + 1]] for n in range(n_steps))  # noqa: E731
     return CandidateGraph(
@@ -254,13 +275,14 @@ def _build_graph_fixed_agents(world: World, n_steps: int, featurizer: Featurizer
         positions=split(joined[1].astype(np.int16)),
         parents=tuple(parents),
         edges=tuple(edges),
+        collisions=split(collisions),
     )
 
 
 def _build_graph_worlds(world: World, n_steps: int, featurizer: Featurizer) -> CandidateGraph:
     """The DAG with nodes merged by ``World.key()`` (agents that react to the robot)."""
     nodes = [world]
-    features, commands, positions = [], [], []
+    features, commands, positions, collisions = [], [], [], []
     parents, edges = [], []
     prefix_end = np.zeros(1, dtype=np.int64)
     for depth in range(n_steps):
@@ -274,10 +296,11 @@ def _build_graph_worlds(world: World, n_steps: int, featurizer: Featurizer) -> C
         layers: list[AgentLayer] = []
         layer_index = np.empty(len(afters), dtype=np.intp)
         for e, after in enumerate(afters):
-            key = tuple((a.position, a.next_move) for a in after.agents)
+            before = nodes[src[e]].agents
+            key = (tuple(a.position for a in before), tuple((a.position, a.next_move) for a in after.agents))
             if key not in layer_of:
                 layer_of[key] = len(layers)
-                layers.append(featurizer.layer(after.agents))
+                layers.append(featurizer.layer(after.agents, before))
             layer_index[e] = layer_of[key]
         src_arr = np.asarray(src, dtype=np.int64)
         after_pos = np.array([w.robot for w in afters], dtype=np.int64).reshape(-1, 2)
@@ -290,6 +313,8 @@ def _build_graph_worlds(world: World, n_steps: int, featurizer: Featurizer) -> C
             np.array([w.waypoint_index for w in afters], dtype=np.int64)))
         commands.append(command_ids)
         positions.append(after_pos.astype(np.int16))
+        collisions.append(np.array([0 if nodes[v].done else w.collisions - nodes[v].collisions
+                                    for v, w in zip(src, afters)], dtype=np.int16))
         out_count = np.bincount(src_arr, minlength=len(nodes))
         parent, edge = _extend(prefix_end, np.cumsum(out_count) - out_count, out_count)
         parents.append(parent)
@@ -306,5 +331,5 @@ def _build_graph_worlds(world: World, n_steps: int, featurizer: Featurizer) -> C
         nodes = next_nodes
         prefix_end = edge_node[edge]
     return CandidateGraph(tuple(features), tuple(commands), tuple(positions),
-                          tuple(parents), tuple(edges))
+                          tuple(parents), tuple(edges), collisions=tuple(collisions))
 

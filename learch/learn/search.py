@@ -21,6 +21,14 @@ Two searches give the same answer, bit for bit:
   per world the layered DAG of distinct step states; edge scores come from the stumps, sequence
   scores from summing edge scores along the prefix tree (:func:`graph_log_costs`).
 
+**The safety shield** (DESIGN §7, ``safety="shield"``; :func:`choose`): among the candidates,
+the minimum-cost one whose predicted steps hold no collision when one exists, otherwise the
+minimum-cost one among those with the fewest collisions; ties again by the lexicographic order.
+A candidate's collisions are those of its predicted worlds (``World.collisions`` increments of
+its steps, 0 for the steps after the last waypoint: the episode is over there). ``"off"`` is the
+paper's plain argmin. Both searches count them alike: the exhaustive one by simulating, the
+fast one per edge of the graph (:mod:`learch.learn.collision`).
+
 Both evaluate the model with the same arithmetic: per step, the stumps of that step folded in
 model order (:meth:`learch.learn.model.LogCostmap.step_log_costs`), then the step terms added
 in step order. Commands are :data:`learch.core.world.COMMANDS` indices
@@ -61,9 +69,29 @@ def sequence_losses(commands: np.ndarray, positions: np.ndarray, demo: int, loss
     raise ValueError(f"unknown loss {loss!r} (choose from {', '.join(LOSSES)})")
 
 
+SAFETIES = ("shield", "off")
+"""How a policy treats predicted collisions when it acts (:func:`choose`)."""
+
+
 def first_argmin(values: np.ndarray) -> int:
     """Index of the first minimum (the lexicographic tie-break)."""
     return int(np.flatnonzero(values == values.min())[0])
+
+
+def fewest_collisions(collisions: np.ndarray) -> np.ndarray:
+    """The rows the shield may choose from: those with the fewest collisions (none, if any can)."""
+    return np.flatnonzero(collisions == collisions.min())
+
+
+def choose(values: np.ndarray, collisions: np.ndarray | None, safety: str) -> int:
+    """The row a policy picks: the first minimum of ``values``, among the fewest-collision rows
+    under the shield (``safety="shield"``), among all of them with ``"off"``."""
+    if safety == "off":
+        return first_argmin(values)
+    if safety != "shield":
+        raise ValueError(f"unknown safety {safety!r} (choose from {', '.join(SAFETIES)})")
+    rows = fewest_collisions(collisions)
+    return int(rows[first_argmin(values[rows])])
 
 
 # --------------------------------------------------------------------------------------------
@@ -82,6 +110,8 @@ class SearchResult:
     """float64 (P,): S."""
     losses: np.ndarray | None
     """float64 (P,): l(a, demo) for a loss-augmented search, else None."""
+    collisions: np.ndarray | None = None
+    """int (P,): the collisions of each candidate's predicted steps (both searches fill it)."""
 
     @property
     def costs(self) -> np.ndarray:
@@ -102,6 +132,10 @@ class SearchResult:
     @property
     def best_sequence(self) -> tuple[str, ...]:
         return self.sequence(self.best)
+
+    def choice(self, safety: str = "off") -> int:
+        """The row of the objective's minimum under ``safety`` (:func:`choose`)."""
+        return choose(self.objective, self.collisions, safety)
 
     def argmin_first_commands(self) -> set[str]:
         """First commands of every minimiser of the plain cost ``C`` (ties included)."""
@@ -131,6 +165,9 @@ class Candidates:
     """int64 (P, N, 2)."""
     features: np.ndarray
     """float32 (P, N * d): the sequence features."""
+    collisions: np.ndarray
+    """int64 (P,): ``World.collisions`` increments along each sequence, steps from a done world
+    left out."""
 
 
 def enumerate_candidates(world: World, n_steps: int, featurizer: Featurizer) -> Candidates:
@@ -138,23 +175,27 @@ def enumerate_candidates(world: World, n_steps: int, featurizer: Featurizer) -> 
     commands: list[list[int]] = []
     positions: list[list[tuple[int, int]]] = []
     features: list[np.ndarray] = []
+    collisions: list[int] = []
 
-    def grow(current: World, prefix: list[int], cells: list, feats: list) -> None:
+    def grow(current: World, prefix: list[int], cells: list, feats: list, hits: int) -> None:
         if len(prefix) == n_steps:
             commands.append(list(prefix))
             positions.append(list(cells))
             features.append(np.concatenate(feats))
+            collisions.append(hits)
             return
         for command in valid_commands(current):  # COMMANDS order
             after = step(current, command)
+            new = 0 if current.done else after.collisions - current.collisions
             grow(after, prefix + [INDEX[command]], cells + [after.robot],
-                 feats + [featurizer.phi(current, command, after)])
+                 feats + [featurizer.phi(current, command, after)], hits + new)
 
-    grow(world, [], [], [])
+    grow(world, [], [], [], 0)
     return Candidates(
         commands=np.asarray(commands, dtype=np.int8).reshape(-1, n_steps),
         positions=np.asarray(positions, dtype=np.int64).reshape(-1, n_steps, 2),
         features=np.asarray(features, dtype=np.float32).reshape(-1, n_steps * featurizer.dim),
+        collisions=np.asarray(collisions, dtype=np.int64),
     )
 
 
@@ -172,6 +213,7 @@ def exhaustive_search(world: World, model: LogCostmap, featurizer: Featurizer,
         positions=candidates.positions,
         log_costs=model.log_cost(candidates.features, featurizer.path_dims),
         losses=losses,
+        collisions=candidates.collisions,
     )
 
 # --------------------------------------------------------------------------------------------
@@ -209,7 +251,8 @@ def search_graph(graph: CandidateGraph, model: LogCostmap, demo: Sequence[str] |
     if demo is not None:
         losses = sequence_losses(commands, positions, _demo_row(commands, demo), loss)
     return SearchResult(commands=commands, positions=positions,
-                        log_costs=graph_log_costs(graph, model), losses=losses)
+                        log_costs=graph_log_costs(graph, model), losses=losses,
+                        collisions=graph.path_collisions())
 
 
 def fast_search(world: World, model: LogCostmap, featurizer: Featurizer,
@@ -219,11 +262,12 @@ def fast_search(world: World, model: LogCostmap, featurizer: Featurizer,
 
 
 def best_first_command(world: World, model: LogCostmap, featurizer: Featurizer,
-                       layer_cache: dict | None = None) -> str:
-    """The receding-horizon command: first command of ``argmin_a C(F(a))`` (fast path)."""
+                       layer_cache: dict | None = None, safety: str = "off") -> str:
+    """The receding-horizon command: first command of ``argmin_a C(F(a))`` (fast path), under
+    the shield with ``safety="shield"`` (:func:`choose`)."""
     graph = build_graph(world, model.n_steps, featurizer, layer_cache)
     costs = np.exp(graph_log_costs(graph, model))
-    row = first_argmin(costs)
+    row = choose(costs, graph.path_collisions() if safety == "shield" else None, safety)
     index = row
     for n in range(graph.n_steps - 1, 0, -1):
         index = graph.parents[n][index]
