@@ -435,9 +435,10 @@ def test_the_learner_recovers_a_known_five_step_cost(room):
 
 @pytest.mark.slow
 def test_five_steps_change_direction_less_than_one_on_complex():
-    """Paper Fig. 8 / DESIGN §5: with the default settings, N=5 turns far less than N=1."""
+    """Paper Fig. 8 / DESIGN §5: with the default settings of the paper's method (no shield),
+    N=5 turns far less than N=1."""
     scenario = load_scenario("complex")
     demos = [Demonstrator().demonstrate(scenario, seed=seed) for seed in (1, 2, 3)]
-    summaries = {n: evaluate(Learch(n_steps=n).fit(demos), scenario) for n in (1, 5)}
+    summaries = {n: evaluate(Learch(n_steps=n, safety="off").fit(demos), scenario) for n in (1, 5)}
     assert summaries[5].direction_changes < 0.5 * summaries[1].direction_changes
     assert summaries[5].success_rate >= summaries[1].success_rate

@@ -30,6 +30,7 @@ from learch.core.errors import UserError
 from learch.core.fileio import write_atomic
 from learch.core.world import World, step, valid_commands
 from learch.learn.features import FEATURE_SETS, Featurizer, default_feature_set
+from learch.learn.ordering import canonical_order
 from learch.learn.validation import choices
 
 FORMAT = "learch-nav/behaviour-cloning"
@@ -81,7 +82,7 @@ class BehaviourCloning(BaseEstimator):
         from sklearn.linear_model import LogisticRegression
 
         self._validate_params()
-        demos = list(demos)
+        demos = canonical_order(demos)  # the same set gives the same model, whatever its order
         if not demos:
             raise ValueError("no demonstrations to learn from")
         feature_set = self.feature_set

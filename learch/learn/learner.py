@@ -47,7 +47,19 @@ every instance with two or more valid commands mismatches). Both are measured on
 Acting is receding horizon: :meth:`Learch.act` returns the first command of
 ``argmin_a C(F(a))`` without loss; ties go to the lexicographically first sequence in
 :data:`learch.core.world.COMMANDS` order, so a model without rounds takes the first valid command
-of ``up, left, stop, right, down``.
+of ``up, left, stop, right, down``. ``safety="shield"`` (the default) chooses among the
+candidates with the fewest predicted collisions, ``"off"`` is the paper's plain argmin
+(:mod:`learch.learn.acting`).
+
+Beyond the paper (DESIGN §7): ``cost="shared"`` trains one per-step cost shared by the ``N``
+steps instead of the step-indexed one (:mod:`learch.learn.boosting`); ``train_safety="filter"``
+keeps each instance's searches during training to its fewest-collision candidates
+(:mod:`learch.learn.training_set`).
+
+**Order does not matter.** ``fit`` and ``partial_fit`` sort the demonstrations they are given
+by content (:func:`learch.learn.ordering.canonical_order`) before anything else, so the same set
+gives a bit-identical model whatever its order; the default feature set comes from the first
+demonstration in that order.
 """
 
 from __future__ import annotations
@@ -65,51 +77,24 @@ from sklearn.base import BaseEstimator
 from sklearn.utils._param_validation import validate_parameter_constraints
 
 from learch.core.world import World
-from learch.learn.command_index import names
+from learch.learn.acting import Plan, act_exhaustive, plan_from
+from learch.learn.boosting import COSTS, boost, example_pairs
 from learch.learn.features import FEATURE_SETS, Featurizer, default_feature_set
 from learch.learn.graph import build_graph
-from learch.learn.model import (
-    LOSSES,
-    FittedState,
-    IterationRecord,
-    LogCostmap,
-    Round,
-    make_adaboost,
-    rounds_from_adaboost,
-)
+from learch.learn.model import LOSSES, FittedState, IterationRecord, LogCostmap, Round
 from learch.learn.model_file import ModelError, read_model, write_model
-from learch.learn.search import best_first_command, exhaustive_search, first_argmin, search_graph
+from learch.learn.ordering import canonical_order
+from learch.learn.search import SAFETIES, best_first_command, exhaustive_search, search_graph
 from learch.learn.training_set import TrainingSet, demonstration_instances
 from learch.learn.validation import StrictInterval, choices
 
 REFINE_MODES = ("never", "always", "auto")
 STEP_SCHEDULES = ("constant", "sqrt")
 SEARCHES = ("fast", "exhaustive")
-_WORSE_THAN_RANDOM = "worse than random"
+TRAIN_SAFETIES = ("off", "filter")
 
-__all__ = ["IterationRecord", "Learch", "ModelError", "Plan", "REFINE_MODES", "STEP_SCHEDULES",
-           "act_exhaustive"]
-
-
-@dataclasses.dataclass(frozen=True)
-class Plan:
-    """The cheapest valid sequence from one world, and every candidate's cost (for the UI)."""
-
-    commands: tuple[str, ...]
-    cost: float
-    """``C = exp(S)`` of the best sequence."""
-    log_cost: float
-    candidates: tuple[tuple[tuple[str, ...], float], ...]
-    """Every valid sequence with its cost, in lexicographic order."""
-
-    @property
-    def first_command_costs(self) -> dict[str, float]:
-        """The best cost of the sequences starting with each valid first command."""
-        best: dict[str, float] = {}
-        for sequence, cost in self.candidates:
-            if sequence[0] not in best or cost < best[sequence[0]]:
-                best[sequence[0]] = cost
-        return best
+__all__ = ["COSTS", "IterationRecord", "Learch", "ModelError", "Plan", "REFINE_MODES", "SAFETIES",
+           "STEP_SCHEDULES", "TRAIN_SAFETIES", "act_exhaustive"]
 
 
 _N_ITER = [StrictInterval(Integral, 0, None, closed="left")]
@@ -127,7 +112,12 @@ class Learch(BaseEstimator):
     (``constant`` or ``sqrt``); ``n_stumps`` AdaBoost estimators per round; ``refine``
     (``never``, ``always``, ``auto``) with ``refine_threshold``; ``loss`` (``manhattan``,
     ``zero_one``); ``random_state`` (each round's AdaBoost gets a seed derived from it and the
-    iteration number); ``search`` (``fast`` or ``exhaustive``, the reference, for acting).
+    iteration number); ``search`` (``fast`` or ``exhaustive``, the reference, for acting);
+    ``cost`` (``indexed``, the paper's step-indexed cost, or ``shared``, one per-step cost
+    shared by the steps); ``safety`` (``shield``, the default: act on the cheapest candidate
+    among the fewest-collision ones; ``off``: the paper's plain argmin); ``train_safety``
+    (``off``, the default, or ``filter``: the training searches keep to the fewest-collision
+    candidates).
 
     Fitted attributes, all read from ``state_`` (a :class:`learch.learn.model.FittedState`,
     replaced as a whole, never changed): ``feature_set_``, ``step_dim_``, ``rounds_`` (list of
@@ -147,13 +137,17 @@ class Learch(BaseEstimator):
         "refine_threshold": [StrictInterval(Real, 0, 1, closed="both")],
         "step_schedule": [choices(STEP_SCHEDULES)],
         "search": [choices(SEARCHES)],
+        "cost": [choices(COSTS)],
+        "safety": [choices(SAFETIES)],
+        "train_safety": [choices(TRAIN_SAFETIES)],
     }
 
     def __init__(self, n_steps: int = 1, feature_set: str | None = None, n_iter: int = 30,
                  step_size: float = 1.0, n_stumps: int = 10, refine: str = "auto",
                  loss: str = "manhattan", random_state: int | None = 0,
                  refine_threshold: float = 0.4, step_schedule: str = "sqrt",
-                 search: str = "fast"):
+                 search: str = "fast", cost: str = "indexed", safety: str = "shield",
+                 train_safety: str = "off"):
         self.n_steps = n_steps
         self.feature_set = feature_set
         self.n_iter = n_iter
@@ -165,6 +159,9 @@ class Learch(BaseEstimator):
         self.refine_threshold = refine_threshold
         self.step_schedule = step_schedule
         self.search = search
+        self.cost = cost
+        self.safety = safety
+        self.train_safety = train_safety
 
     def _ordered_params(self) -> dict:
         """``get_params()`` in ``__init__`` order (the model file's order)."""
@@ -307,13 +304,14 @@ class Learch(BaseEstimator):
 
     @staticmethod
     def _check_demos(demos: Iterable, allow_empty: bool = False) -> list:
+        """The demonstrations, checked, in canonical order (:mod:`learch.learn.ordering`)."""
         demos = list(demos)
         if not demos and not allow_empty:
             raise ValueError("no demonstrations given")
         for i, demo in enumerate(demos):
             if not hasattr(demo, "worlds") or not hasattr(demo, "commands"):
                 raise ValueError(f"demos[{i}] is not a Demonstration: {type(demo).__name__}")
-        return demos
+        return canonical_order(demos)
 
     def _add_instances(self, demos: Sequence) -> None:
         if not demos:
@@ -321,7 +319,8 @@ class Learch(BaseEstimator):
         training = self.__dict__.get("_training")
         if training is None:
             path_dims = self._featurizer(demos[0].scenario).path_dims
-            training = self._training = TrainingSet(self.n_steps, self.step_dim_, self.loss, path_dims)
+            training = self._training = TrainingSet(self.n_steps, self.step_dim_, self.loss, path_dims,
+                                                    self.train_safety)
         graphs, sequences = [], []
         for demo in demos:
             featurizer = self._featurizer(demo.scenario)
@@ -371,13 +370,13 @@ class Learch(BaseEstimator):
         iteration = len(state.history) + 1
         eta = self._eta(iteration)
         a_star, _, _ = self._current
-        positive = data.sequence_features(a_star)
-        negative = data.sequence_features(data.demo_row)
         refined = self.refine == "always" or (self.refine == "auto" and state.refine_active)
-        if refined:
-            keep = ~np.all(positive == negative, axis=1)
-            positive, negative = positive[keep], negative[keep]
-        round_, classifier_error, refused = self._boost(positive, negative, iteration, eta)
+        positive, negative = example_pairs(data.sequence_features(a_star),
+                                           data.sequence_features(data.demo_row),
+                                           self.n_steps, self.cost, refined)
+        round_, classifier_error, refused = boost(
+            positive, negative, n_stumps=self.n_stumps, seed=self._seed(iteration), eta=eta,
+            n_steps=self.n_steps, cost=self.cost)
         if round_ is not None:
             data.add_round(round_)
             self._current = data.evaluate()
@@ -399,25 +398,6 @@ class Learch(BaseEstimator):
         )
         return record, round_, refused
 
-    def _boost(self, positive: np.ndarray, negative: np.ndarray, iteration: int,
-               eta: float) -> tuple[Round | None, float, bool]:
-        """``eta * h_t`` from AdaBoost on the pairs (line 10): (round or None, training error,
-        refused); no pairs, or no stump better than chance, is no round."""
-        n_pairs = len(positive)
-        if n_pairs == 0:
-            return None, math.nan, False
-        X = np.concatenate([positive, negative]).astype(np.float32)
-        y = np.concatenate([np.ones(n_pairs, dtype=np.int64), -np.ones(n_pairs, dtype=np.int64)])
-        ada = make_adaboost(self.n_stumps, self._seed(iteration))
-        try:
-            ada.fit(X, y)
-        except ValueError as error:
-            if _WORSE_THAN_RANDOM not in str(error):
-                raise
-            return None, math.nan, True
-        classifier_error = float(np.mean(ada.predict(X) != y))
-        return rounds_from_adaboost(ada, eta), classifier_error, False
-
     # ---------------------------------------------------------------------------------------
     # Acting
 
@@ -427,30 +407,32 @@ class Learch(BaseEstimator):
             return self.model_, featurizer
         return LogCostmap(self.n_steps, featurizer.dim), featurizer
 
-    def act(self, world: World) -> str:
-        """The receding-horizon command: first command of ``argmin_a C(F(a))``, no loss."""
-        if self.search == "exhaustive":
-            return act_exhaustive(self, world)
-        model, featurizer = self._costmap(world.scenario)
-        return best_first_command(world, model, featurizer, self._layer_cache(featurizer))
+    def _safety(self, safety: str | None) -> str:
+        safety = self.safety if safety is None else safety
+        if safety not in SAFETIES:
+            raise ValueError(f"unknown safety {safety!r} (choose from {', '.join(SAFETIES)})")
+        return safety
 
-    def plan(self, world: World) -> Plan:
-        """The best sequence, its cost, and every valid candidate with its cost."""
+    def act(self, world: World, safety: str | None = None) -> str:
+        """The receding-horizon command: first command of ``argmin_a C(F(a))``, no loss, under
+        ``safety`` (``None``: the model's ``safety``; :mod:`learch.learn.acting`)."""
+        safety = self._safety(safety)
+        if self.search == "exhaustive":
+            return act_exhaustive(self, world, safety)
+        model, featurizer = self._costmap(world.scenario)
+        return best_first_command(world, model, featurizer, self._layer_cache(featurizer), safety)
+
+    def plan(self, world: World, safety: str | None = None) -> Plan:
+        """The chosen sequence and its cost, and every valid candidate with its cost and its
+        predicted collisions (:class:`learch.learn.acting.Plan`)."""
+        safety = self._safety(safety)
         model, featurizer = self._costmap(world.scenario)
         if self.search == "exhaustive":
             result = exhaustive_search(world, model, featurizer)
         else:
             graph = build_graph(world, model.n_steps, featurizer, self._layer_cache(featurizer))
             result = search_graph(graph, model)
-        costs = result.costs
-        best = first_argmin(costs)
-        sequences = [names(row) for row in result.commands.tolist()]
-        return Plan(
-            commands=sequences[best],
-            cost=float(costs[best]),
-            log_cost=float(result.log_costs[best]),
-            candidates=tuple(zip(sequences, costs.tolist())),
-        )
+        return plan_from(result, safety)
 
     def staged_models(self) -> Iterator["Learch"]:
         """The model after each iteration of ``history_`` (like ``staged_predict``)."""
@@ -485,15 +467,16 @@ class Learch(BaseEstimator):
 
     @classmethod
     def load(cls, path: str | Path) -> "Learch":
-        """Load a model saved by :meth:`save`; it acts exactly as the saved one."""
+        """Load a model saved by :meth:`save`; it acts exactly as the saved one. A parameter the
+        file does not hold takes its default (files from before ``cost``, ``safety`` and
+        ``train_safety``: ``indexed``, ``shield``, ``off``)."""
         data = read_model(path, param_names=cls._get_param_names())
+        for name, value in data.params.items():  # e.g. a bad ``safety``: one line naming it
+            try:
+                validate_parameter_constraints({name: cls._parameter_constraints[name]},
+                                               {name: value}, caller_name=cls.__name__)
+            except ValueError as error:
+                raise ModelError(f"{path}: params.{name}: {error}") from None
         model = cls(**data.params)
         model._set_state(data.state)
         return model
-
-
-def act_exhaustive(model: Learch, world: World) -> str:
-    """``model.act(world)`` by the exhaustive reference search (for benchmarks and tests)."""
-    costmap, featurizer = model._costmap(world.scenario)
-    result = exhaustive_search(world, costmap, featurizer)
-    return result.sequence(first_argmin(result.costs))[0]

@@ -42,7 +42,9 @@ LOSSES = ("manhattan", "zero_one")
 class Round:
     """One boosting round ``eta_t * h_t`` as plain data: ``h_t(F) = sum_k weight_k *
     (left_k if F[feature_k] <= threshold_k else right_k)``, outputs ``left, right`` in
-    {-1, +1}, weights summing to 1, so ``h_t`` lies in [-1, 1]."""
+    {-1, +1}. A round of the step-indexed cost has weights summing to 1, so ``h_t`` lies in
+    [-1, 1]; a round of the step-shared cost is one per-step round replicated over the ``N``
+    steps (:func:`replicate_round`), its weights summing to ``N``. Nothing reads the sum."""
 
     eta: float
     feature: np.ndarray
@@ -229,6 +231,22 @@ def rounds_from_adaboost(ada: "AdaBoostClassifier", eta: float) -> Round:
     )
 
 
+def replicate_round(round_: Round, n_steps: int, step_dim: int) -> Round:
+    """A round over one step's ``step_dim`` features as a round over the sequence feature that
+    scores every step alike (the step-shared cost, DESIGN §7): stump ``k`` on dimension ``j``
+    becomes ``N`` stumps on ``n * d + j``, same thresholds, outputs and weights, steps in order."""
+    feature = np.asarray(round_.feature, dtype=np.int64)
+    if len(feature) and (feature.min() < 0 or feature.max() >= step_dim):
+        raise ValueError(f"a per-step round tests features 0..{step_dim - 1}, got {feature.max()}")
+    tile = lambda a: np.tile(np.asarray(a, dtype=np.float64), n_steps)  # noqa: E731
+    return Round(
+        eta=round_.eta,
+        feature=np.concatenate([n * step_dim + feature for n in range(n_steps)]).astype(np.int64),
+        threshold=tile(round_.threshold), left=tile(round_.left), right=tile(round_.right),
+        weight=tile(round_.weight),
+    )
+
+
 # --------------------------------------------------------------------------------------------
 # What training did, and the fitted state
 
@@ -253,7 +271,7 @@ class IterationRecord:
     """A round was added to the log-costmap."""
     n_instances: int
     n_pairs: int
-    """Example pairs given to AdaBoost (after refinement)."""
+    """Example pairs given to AdaBoost (after refinement); step pairs for the step-shared cost."""
     eta: float
     seconds: float
     """Wall-clock time of the iteration; NaN in a record read from a model file."""
@@ -322,5 +340,5 @@ class FittedState:
 
 __all__ = [
     "LOSSES", "RECORD_FIELDS", "FittedState", "IterationRecord", "LogCostmap", "Round",
-    "add_round", "make_adaboost", "rounds_from_adaboost",
+    "add_round", "make_adaboost", "replicate_round", "rounds_from_adaboost",
 ]

@@ -12,6 +12,12 @@ instance, level by level, and caches each edge's step score. Because
 loss-augmented argmin ``a*`` and the two first-command errors of the paper (Algorithm 1,
 lines 5-6; DESIGN §3 "The three error curves") by segment-wise reductions, equal to searching
 each instance on its own (:func:`learch.learn.search.search_graph`).
+
+``train_safety="filter"`` (DESIGN §7, the paper's "eliminate colliding commands when both
+training and testing"): each instance's searches, loss-augmented and plain, consider only its
+candidates with the fewest predicted collisions (the collision-free ones when there are any),
+as the shield does at acting time. The demonstration's features stay the -1 example whatever
+its collisions.
 """
 
 from __future__ import annotations
@@ -23,7 +29,7 @@ import numpy as np
 from learch.core.world import World
 from learch.learn.command_index import INDEX
 from learch.learn.feature_groups import TURN_VECTORS
-from learch.learn.graph import CandidateGraph, prefix_sums, sequence_features
+from learch.learn.graph import CandidateGraph, path_collisions, prefix_sums, sequence_features
 from learch.learn.model import Round, add_round
 
 
@@ -45,9 +51,12 @@ class TrainingSet:
     """Every instance's candidate DAG and prefix tree, concatenated; edge scores cached per
     depth and updated one round at a time (DESIGN §3, last paragraph)."""
 
-    def __init__(self, n_steps: int, step_dim: int, loss: str, path_dims: tuple = ()):
+    def __init__(self, n_steps: int, step_dim: int, loss: str, path_dims: tuple = (),
+                 train_safety: str = "off"):
         self.n_steps = n_steps
         self.loss = loss
+        self.train_safety = train_safety
+        """``"filter"``: the searches keep to each instance's fewest-collision candidates."""
         self.path_dims = tuple(path_dims)
         """Dimensions scored per prefix (``turn``): edge scores leave their stumps out."""
         self._off_path = tuple(j for j in range(step_dim) if j not in self.path_dims)
@@ -73,7 +82,10 @@ class TrainingSet:
         """Per candidate: its instance."""
         self.demo_row = np.zeros(0, dtype=np.int64)
         self.demo_first = np.zeros(0, dtype=np.int8)
+        self.collisions = np.zeros(0, dtype=np.int16)
+        """Per candidate: the collisions of its predicted steps."""
         self._wrong_first: np.ndarray | None = None
+        self._excluded: np.ndarray | None = None
 
     @property
     def n_instances(self) -> int:
@@ -124,9 +136,10 @@ class TrainingSet:
         level_offset = [len(self.parents[k]) for k in range(n)]
         new_parents = [[] for _ in range(n)]
         new_edges = [[] for _ in range(n)]
-        firsts, numerators, starts, demo_rows, demo_firsts = [], [], [], [], []
+        firsts, numerators, starts, demo_rows, demo_firsts, hits = [], [], [], [], [], []
         for graph, demo in zip(graphs, demos):
             first, numerator, row = self._instance_arrays(graph, demo)
+            hits.append(path_collisions(graph.parents, graph.edges, graph.collisions).astype(np.int16))
             starts.append(level_offset[-1])
             demo_rows.append(level_offset[-1] + row)
             demo_firsts.append(INDEX[demo[0]])
@@ -155,6 +168,7 @@ class TrainingSet:
             if self.turn is not None:
                 self.turn[k] = np.concatenate([self.turn[k]] + [g.turn[k] for g in graphs])
         self.first = np.concatenate([self.first] + firsts)
+        self.collisions = np.concatenate([self.collisions] + hits)
         self.loss_numerator = np.concatenate([self.loss_numerator] + numerators)
         self.starts = np.concatenate([self.starts, np.asarray(starts, dtype=np.int64)])
         self.demo_row = np.concatenate([self.demo_row, np.asarray(demo_rows, dtype=np.int64)])
@@ -188,6 +202,9 @@ class TrainingSet:
         np.exp(costs, out=costs)
         if self._wrong_first is None or len(self._wrong_first) != self.n_candidates:
             self._wrong_first = self.first != self.demo_first[self.segment]
+            self._excluded = self._colliding() if self.train_safety == "filter" else None
+        if self._excluded is not None:  # excluded candidates cost infinitely much
+            costs[self._excluded] = np.inf
         buffer = self.losses()  # a fresh float64 array, reused below to keep the peak low
         np.subtract(costs, buffer, out=buffer)
         a_star = _segment_first_argmin(buffer, self.starts, self.segment)
@@ -202,6 +219,11 @@ class TrainingSet:
         best_right = np.minimum.reduceat(buffer, self.starts)
         without_loss = best_wrong <= best_right
         return a_star, with_loss, without_loss
+
+    def _colliding(self) -> np.ndarray:
+        """Per candidate: it has more collisions than its instance's fewest (``filter``)."""
+        fewest = np.minimum.reduceat(self.collisions, self.starts)
+        return self.collisions > fewest[self.segment]
 
     def sequence_features(self, rows: np.ndarray) -> np.ndarray:
         return sequence_features(self.parents, self.edges, self.features, rows, self.turn,

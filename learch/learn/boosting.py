@@ -1,0 +1,76 @@
+"""One round of ``h_t`` from the iteration's example pairs (paper Algorithm 1, lines 9-10).
+
+:func:`example_pairs` turns the loss-augmented argmins and the demonstrations into AdaBoost's
+data set, for either cost (``Learch(cost=...)``):
+
+* ``indexed`` (the paper's): one example per sequence, its ``N * d`` concatenated step
+  features, so a stump tests one dimension of one step (a step-indexed cost). Refinement drops
+  the pairs whose two sequences have identical features.
+* ``shared`` (the original LEARCH form, DESIGN §7): one example per *step*, ``d`` numbers; the
+  ``N`` steps of ``a*`` are +1 examples, the demonstration's -1. Refinement drops the step
+  pairs whose features are identical at the same step ``n`` (which drops every step of an
+  identical sequence pair too). The round AdaBoost fits over the ``d`` step dimensions is then
+  replicated over the ``N`` steps (:func:`learch.learn.model.replicate_round`): one cost per
+  step, shared by every step, ``S(a) = sum_n s(phi_n(a))``. It is an ordinary round over the
+  sequence feature, so the searches, their caches and the model file are those of the indexed
+  cost, and fast == exhaustive holds as before.
+
+:func:`boost` fits scikit-learn's AdaBoost (:func:`learch.learn.model.make_adaboost`) and
+converts it (:func:`learch.learn.model.rounds_from_adaboost`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from learch.learn.model import Round, make_adaboost, replicate_round, rounds_from_adaboost
+
+COSTS = ("indexed", "shared")
+"""The forms of the cost: step-indexed (the paper's) or step-shared (:mod:`learch.learn.boosting`)."""
+_WORSE_THAN_RANDOM = "worse than random"
+
+
+def example_pairs(positive: np.ndarray, negative: np.ndarray, n_steps: int, cost: str,
+                  refined: bool) -> tuple[np.ndarray, np.ndarray]:
+    """AdaBoost's (+1 rows, -1 rows) from sequence features (P, N * d) of ``a*`` and of the
+    demonstrations, for ``cost`` (see the module docstring), refined or not."""
+    if cost == "shared":
+        d = positive.shape[1] // n_steps
+        positive = positive.reshape(-1, d)
+        negative = negative.reshape(-1, d)
+    elif cost != "indexed":
+        raise ValueError(f"unknown cost {cost!r} (choose from {', '.join(COSTS)})")
+    if refined:
+        keep = ~np.all(positive == negative, axis=1)
+        positive, negative = positive[keep], negative[keep]
+    return positive, negative
+
+
+def boost(positive: np.ndarray, negative: np.ndarray, *, n_stumps: int, seed: int | None,
+          eta: float, n_steps: int, cost: str) -> tuple[Round | None, float, bool]:
+    """``eta * h_t`` from AdaBoost on the pairs: (round or None, training error, refused).
+
+    No pairs, or no stump better than chance (scikit-learn's "worse than random"), is no round.
+    """
+    n_pairs = len(positive)
+    if n_pairs == 0:
+        return None, math.nan, False
+    X = np.concatenate([positive, negative]).astype(np.float32)
+    y = np.concatenate([np.ones(n_pairs, dtype=np.int64), -np.ones(n_pairs, dtype=np.int64)])
+    ada = make_adaboost(n_stumps, seed)
+    try:
+        ada.fit(X, y)
+    except ValueError as error:
+        if _WORSE_THAN_RANDOM not in str(error):
+            raise
+        return None, math.nan, True
+    classifier_error = float(np.mean(ada.predict(X) != y))
+    round_ = rounds_from_adaboost(ada, eta)
+    if cost == "shared":
+        round_ = replicate_round(round_, n_steps, X.shape[1])
+    return round_, classifier_error, False
+
+
+__all__ = ["COSTS", "boost", "example_pairs"]
