@@ -41,6 +41,7 @@ _FACE = {
     "save_demonstration": "learch.demos.files",
     "Demonstrator": "learch.expert.demonstrator",
     "Learch": "learch.learn.learner",
+    "AdaptivePolicy": "learch.learn.adaptive",
     "BehaviourCloning": "learch.learn.baseline",
     "evaluate": "learch.evaluation.episodes",
     "rollout_policy": "learch.evaluation.episodes",
@@ -72,6 +73,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     from learch.demos.files import Demonstration, load_demonstration, load_folder, save_demonstration
     from learch.evaluation.episodes import evaluate, rollout_policy
     from learch.expert.demonstrator import Demonstrator
+    from learch.learn.adaptive import AdaptivePolicy
     from learch.learn.baseline import BehaviourCloning
     from learch.learn.learner import Learch
     from learch.render.ascii import world_to_ascii

@@ -107,7 +107,10 @@ def test_correction_changes_the_command_at_the_take_over_tick(trained):
     before = correct.before
     world = correct.world
     assert trained.trainer.snapshot(SCENARIO, 1).act(world) == before
-    human = next(c for c in valid_commands(world) if c != before)
+    plan = trained.trainer.snapshot(SCENARIO, 1).plan(world)
+    safe = {seq[0] for (seq, _), hits in zip(plan.candidates, plan.collisions) if hits == 0}
+    # a command the safety shield lets the policy take (it never takes a colliding one)
+    human = next(c for c in valid_commands(world) if c != before and c in safe)
     correct.command(human)
     correct.hand_back()
     assert correct.phase is CorrectPhase.RETRAINING

@@ -60,7 +60,8 @@ def test_set_params_sets_and_refuses_unknown_names():
 def test_params_are_the_constructor_arguments_in_order():
     assert list(Learch()._ordered_params()) == [
         "n_steps", "feature_set", "n_iter", "step_size", "n_stumps", "refine", "loss",
-        "random_state", "refine_threshold", "step_schedule", "search"]
+        "random_state", "refine_threshold", "step_schedule", "search", "cost", "safety",
+        "train_safety"]
     assert set(Learch._parameter_constraints) == set(Learch().get_params())
     assert set(BehaviourCloning._parameter_constraints) == set(BehaviourCloning().get_params())
 

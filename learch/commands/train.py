@@ -4,6 +4,13 @@ One model per N (DESIGN §3, paper Algorithm 1), each written as ``learch-N<N>.j
 output folder; with ``--baseline`` also the behaviour-cloning baseline as ``baseline.json``.
 Skipped demonstration files are reported as warnings on stderr; a progress bar per N shows
 the iterations (on a terminal); the final three errors of the paper are printed per N.
+
+The folder's files may be listed in any order: the learner sorts the demonstrations by content
+(:mod:`learch.learn.ordering`), so the same set of demonstrations gives identical model files,
+whatever the files are called. ``--cost`` picks the step-indexed (the paper's) or the
+step-shared cost, ``--safety`` how the models act on predicted collisions (stored in the model
+file as its acting default), ``--train-safety`` whether training keeps to collision-free
+candidates (DESIGN §7).
 """
 
 from __future__ import annotations
@@ -29,7 +36,18 @@ def register(subparsers) -> None:
     parser.add_argument("--steps", type=int, nargs="+", default=[1, 5], metavar="N",
                         help=f"horizons to train, each 1..{MAX_STEPS} (default: 1 5)")
     parser.add_argument("--feature-set", default=None, metavar="F",
-                        help="feature set name (default: the scenario's default)")
+                        help="feature set name, one of: " + ", ".join(_feature_sets())
+                        + " (default: the scenario's default)")
+    parser.add_argument("--cost", choices=("indexed", "shared"), default="indexed",
+                        help="step-indexed cost (the paper's) or one per-step cost shared by the "
+                        "N steps (default indexed)")
+    parser.add_argument("--safety", choices=("shield", "off"), default="shield",
+                        help="acting default stored in the models: shield (never choose a "
+                        "predicted collision when a collision-free plan exists) or off (the "
+                        "paper's plain argmin); default shield")
+    parser.add_argument("--train-safety", choices=("off", "filter"), default="off",
+                        help="filter: the training searches keep to collision-free candidates "
+                        "(default off)")
     parser.add_argument("--n-iter", type=int, default=None, metavar="T",
                         help="LEARCH iterations (default: the learner's)")
     parser.add_argument("--refine", choices=("auto", "never", "always"), default="auto",
@@ -40,6 +58,12 @@ def register(subparsers) -> None:
     parser.add_argument("--baseline", action="store_true",
                         help="also train the behaviour-cloning baseline (baseline.json)")
     parser.set_defaults(func=run)
+
+
+def _feature_sets() -> list[str]:
+    from learch.learn.features import FEATURE_SETS
+
+    return list(FEATURE_SETS)
 
 
 def check_feature_set(name: str | None, option: str = "--feature-set") -> None:
@@ -87,7 +111,8 @@ def run(args: argparse.Namespace) -> int:
     written: list[Path] = []
     for n in steps:
         params = dict(n_steps=n, feature_set=args.feature_set, refine=args.refine,
-                      random_state=args.seed)
+                      random_state=args.seed, cost=args.cost, safety=args.safety,
+                      train_safety=args.train_safety)
         if args.n_iter is not None:
             params["n_iter"] = args.n_iter
         model = Learch(**params)
