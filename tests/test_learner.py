@@ -251,18 +251,23 @@ def test_a_model_without_rounds_takes_the_first_valid_command(room):
     assert unfitted.plan(world).commands == ("up", "up")
 
 
+@pytest.mark.parametrize("safety", ["off", "shield"])
 @pytest.mark.parametrize("feature_set", [FEATURES, "window+control+goal-geodesic+turn"])
-def test_plan_lists_every_candidate_and_act_takes_its_first_command(complex_demos, feature_set):
-    model = Learch(n_steps=3, feature_set=feature_set, n_iter=3).fit(complex_demos)
+def test_plan_lists_every_candidate_and_act_takes_its_first_command(complex_demos, feature_set,
+                                                                    safety):
+    model = Learch(n_steps=3, feature_set=feature_set, n_iter=3, safety=safety).fit(complex_demos)
     for world in complex_demos[1].worlds()[:30:6]:
         plan = model.plan(world)
         assert isinstance(plan, Plan)
         assert all(type(c) is str for c in plan.commands)
         assert all(type(c) is str for seq, _ in plan.candidates for c in seq)
         costs = [c for _, c in plan.candidates]
-        assert plan.cost == min(costs)
+        # the paper's argmin ("off"), or the argmin among the fewest-collision candidates
+        allowed = [c for c, hits in zip(costs, plan.collisions) if hits == min(plan.collisions)]
+        assert plan.cost == (min(costs) if safety == "off" else min(allowed))
         assert math.isclose(plan.cost, math.exp(plan.log_cost))
-        first_best = next(seq for seq, c in plan.candidates if c == plan.cost)
+        first_best = next(seq for (seq, c), hits in zip(plan.candidates, plan.collisions)
+                          if c == plan.cost and (safety == "off" or hits == min(plan.collisions)))
         assert plan.commands == first_best
         assert model.act(world) == plan.commands[0]
         assert set(plan.first_command_costs) == set(valid_commands(world))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import math
 
 import numpy as np
@@ -126,3 +127,39 @@ def test_a_loaded_path_feature_model_continues_as_the_saved_one_would(tmp_path):
     loaded.partial_fit(demos, n_iter=3)
     assert loaded.rounds_ == model.rounds_
     assert [r.mismatches_with_loss for r in loaded.history_] == [r.mismatches_with_loss for r in model.history_]
+
+
+def test_the_new_parameters_are_stored_and_a_file_without_them_takes_the_defaults(trained, saved):
+    """Files written before ``cost``, ``safety`` and ``train_safety`` existed still load (same
+    version): the missing parameters are ``indexed``, ``shield`` and ``off``."""
+    model, demos = trained
+    params = json.loads(saved.read_text())["params"]
+    assert (params["cost"], params["safety"], params["train_safety"]) == ("indexed", "shield", "off")
+    edit(saved, lambda d: [d["params"].pop(k) for k in ("cost", "safety", "train_safety")])
+    loaded = Learch.load(saved)
+    assert (loaded.cost, loaded.safety, loaded.train_safety) == ("indexed", "shield", "off")
+    assert loaded.rounds_ == model.rounds_
+    world = demos[1].worlds()[3]
+    assert loaded.plan(world) == model.plan(world)
+
+
+def test_a_shared_shielded_model_round_trips(trained, tmp_path):
+    _, demos = trained
+    model = Learch(n_steps=2, n_iter=2, cost="shared", safety="off", train_safety="filter",
+                   feature_set="window+control+goal-route+turn+collision").fit(demos)
+    loaded = Learch.load(model.save(tmp_path / "shared.json"))
+    assert loaded.get_params() == model.get_params()
+    for world in demos[0].worlds()[::9]:
+        assert loaded.plan(world) == model.plan(world)
+
+
+@pytest.mark.parametrize("name, value, words", [
+    ("safety", "sometimes", "params.safety: The 'safety' parameter of Learch must be a str among"),
+    ("cost", 3, "params.cost: The 'cost' parameter"),
+    ("train_safety", None, "params.train_safety: The 'train_safety' parameter"),
+])
+def test_a_bad_new_parameter_in_a_file_is_one_line(saved, name, value, words):
+    edit(saved, lambda d: d["params"].update({name: value}))
+    with pytest.raises(ModelError, match=re.escape(words)) as caught:
+        Learch.load(saved)
+    assert "\n" not in str(caught.value) and str(caught.value).startswith(str(saved))

@@ -113,6 +113,8 @@ def test_fast_search_equals_exhaustive_search(world, n_steps, feature_set, data)
     assert np.allclose(fast.costs, reference.costs, rtol=1e-12, atol=0)
     assert fast.best == reference.best
     assert fast.argmin_first_commands() == reference.argmin_first_commands()
+    assert np.array_equal(fast.collisions, reference.collisions)  # the shield's counts
+    assert fast.choice("shield") == reference.choice("shield")
     # Loss-augmented, against a random candidate as the demonstration.
     demo = reference.sequence(data.draw(st.integers(0, len(reference.commands) - 1)))
     loss = data.draw(st.sampled_from(["manhattan", "zero_one"]))
