@@ -2,7 +2,8 @@
 
 :func:`load_scenario` accepts a bundled scenario's name (``complex``) or a path to a YAML file.
 Every mistake in a file raises :class:`ScenarioError` with one line that names the file, the
-field and what is wrong.
+field and what is wrong. The file is read by :mod:`learch.core.parsing` and held to the limits
+of :mod:`learch.core.limits`, each checked before the work that grows with it.
 """
 
 from __future__ import annotations
@@ -14,10 +15,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
-from learch.core.errors import UserError
+from learch.core import limits
+from learch.core.errors import UserError, short
 from learch.core.fields import FieldReader
+from learch.core.parsing import Malformed, decode, parse_yaml, read_limited
+from learch.core.tracks import check_scripts
 from learch.core.world import COMMANDS, DELTAS, LETTERS, Position
 
 EDGES = ("top", "bottom", "left", "right")
@@ -92,7 +95,8 @@ class Scenario:
 
     def in_bounds(self, position: Position) -> bool:
         x, y = position
-        return 0 <= x < self.width and 0 <= y < self.height
+        height, width = self.obstacles.shape  # not the properties: this is the hot path of step
+        return 0 <= x < width and 0 <= y < height
 
     def is_free(self, position: Position) -> bool:
         """On the map and not a static obstacle."""
@@ -140,14 +144,37 @@ def bundled_names() -> list[str]:
     return sorted(p.stem for p in bundled_dir().glob("*.yaml"))
 
 
+def path_problem(text: str) -> str | None:
+    """Why ``text`` cannot be a file path here (too long, a part over 255 characters, a control
+    character), or ``None``: checked before the file system sees it."""
+    if len(text) > limits.MAX_PATH:
+        return f"path of {len(text):,} characters (at most {limits.MAX_PATH:,})"
+    if any(len(part) > 255 for part in text.replace("\\", "/").split("/")):
+        return "a part of the path is longer than 255 characters"
+    if not text.isprintable():
+        return "the path holds a control character"
+    return None
+
+
+def is_file(path: Path) -> bool:
+    """``path.is_file()``, false where the system refuses to look."""
+    try:
+        return path.is_file()
+    except (OSError, ValueError):
+        return False
+
+
 def resolve(name_or_path: str | Path) -> Path:
     """The file for a bundled scenario name or a path; :class:`ScenarioError` if neither."""
     text = str(name_or_path)
+    problem = path_problem(text)
+    if problem is not None:
+        raise ScenarioError(f"{short(text)}: not a scenario name or path: {problem}")
     candidate = bundled_dir() / f"{text}.yaml"
-    if "/" not in text and not text.endswith((".yaml", ".yml")) and candidate.is_file():
+    if "/" not in text and not text.endswith((".yaml", ".yml")) and is_file(candidate):
         return candidate
     path = Path(text)
-    if path.is_file():
+    if is_file(path):
         return path
     raise ScenarioError(
         f"{text}: no such scenario file or bundled scenario "
@@ -158,27 +185,20 @@ def resolve(name_or_path: str | Path) -> Path:
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """Load and validate a scenario by bundled name or path."""
     path = resolve(name_or_path)
-    try:
-        data = path.read_bytes()
-    except OSError as error:
-        raise ScenarioError(f"{path}: cannot read file: {error.strerror}") from None
+    data = read_limited(path, ScenarioError)
     return parse_scenario(data, source=str(path), default_name=path.stem)
 
 
 def parse_scenario(data: bytes | str, source: str = "<memory>",
                    default_name: str = "scenario") -> Scenario:
     """Validate the YAML text of a scenario file; ``source`` names it in error messages."""
-    raw = data.encode() if isinstance(data, str) else data
+    raw = data.encode("utf-8", "surrogatepass") if isinstance(data, str) else data
+    text = decode(raw, source, ScenarioError)
     content_hash = hashlib.sha256(raw).hexdigest()
     try:
-        doc = yaml.safe_load(raw.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise ScenarioError(f"{source}: not a UTF-8 text file") from None
-    except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        problem = getattr(error, "problem", None) or "invalid YAML"
-        raise ScenarioError(f"{source}: not valid YAML{where}: {problem}") from None
+        doc = parse_yaml(text)
+    except Malformed as error:
+        raise ScenarioError(f"{source}: not valid YAML{error.at}: {error.problem}") from None
     return _Parser(source).scenario(doc, content_hash, default_name)
 
 
@@ -193,25 +213,32 @@ class _Parser(FieldReader):
         unknown = sorted(set(map(str, mapping)) - allowed)
         if unknown:
             prefix = f"{field}." if field else ""
+            key = unknown[0] if len(unknown[0]) <= 40 and unknown[0].isprintable() else short(unknown[0], 40)
             raise self.fail(
-                f"{prefix}{unknown[0]}",
+                f"{prefix}{key}",
                 f"unknown key (allowed: {', '.join(sorted(allowed))})",
             )
+
+    def at_most(self, value: list, field: str, limit: int, what: str) -> None:
+        """Refuse a list longer than ``limit`` before reading its entries."""
+        if len(value) > limit:
+            raise self.fail(field, f"{len(value):,} {what}, at most {limit:,} (docs/scenarios.md, Limits)")
 
     def free_cell(self, value: Any, field: str, obstacles: np.ndarray) -> Position:
         x, y = self.cell(value, field)
         height, width = obstacles.shape
         if not (0 <= x < width and 0 <= y < height):
             raise self.fail(
-                field, f"cell [{x}, {y}] is off the map (x in 0..{width - 1}, y in 0..{height - 1})"
+                field, f"cell [{short(x, 35)}, {short(y, 35)}] is off the map "
+                       f"(x in 0..{width - 1}, y in 0..{height - 1})"
             )
         if obstacles[y, x]:
             raise self.fail(field, f"cell [{x}, {y}] is a static obstacle")
         return (x, y)
 
     def direction(self, value: Any, field: str) -> str:
-        if value not in DELTAS or value == "stop":
-            raise self.fail(field, f"expected one of up, left, right, down, got {value!r}")
+        if not isinstance(value, str) or value not in DELTAS or value == "stop":
+            raise self.fail(field, f"expected one of up, left, right, down, got {short(value)}")
         return value
 
     def obstacles(self, value: Any) -> np.ndarray:
@@ -222,6 +249,11 @@ class _Parser(FieldReader):
         if not value or not value.strip():
             raise self.fail("map", "empty map: expected rows of '.' (free) and '#' (obstacle)")
         rows = [row.strip() for row in value.strip("\n").splitlines()]
+        if len(rows) > limits.MAX_HEIGHT:
+            raise self.fail("map", f"{len(rows):,} rows, at most {limits.MAX_HEIGHT} (docs/scenarios.md, Limits)")
+        widest = max(len(row) for row in rows)
+        if widest > limits.MAX_WIDTH:
+            raise self.fail("map", f"a row of {widest:,} cells, at most {limits.MAX_WIDTH} (docs/scenarios.md, Limits)")
         if any(not row for row in rows):
             raise self.fail("map", "empty row in the map")
         widths = {len(row) for row in rows}
@@ -233,13 +265,14 @@ class _Parser(FieldReader):
                         f"ragged map: row {number} has {len(row)} cells, row 1 has {len(rows[0])}",
                     )
         for number, row in enumerate(rows, start=1):
-            for column, char in enumerate(row):
-                if char not in (MAP_FREE, MAP_OBSTACLE):
-                    raise self.fail(
-                        "map",
-                        f"row {number}, column {column + 1}: unknown map character {char!r} "
-                        f"(use '{MAP_FREE}' free, '{MAP_OBSTACLE}' obstacle)",
-                    )
+            bad = row.replace(MAP_FREE, "").replace(MAP_OBSTACLE, "")
+            if bad:
+                column = next(i for i, char in enumerate(row) if char not in (MAP_FREE, MAP_OBSTACLE))
+                raise self.fail(
+                    "map",
+                    f"row {number}, column {column + 1}: unknown map character {row[column]!r} "
+                    f"(use '{MAP_FREE}' free, '{MAP_OBSTACLE}' obstacle)",
+                )
         grid = np.array([[char == MAP_OBSTACLE for char in row] for row in rows], dtype=bool)
         return np.ascontiguousarray(grid[::-1])  # top row first in the file, y = 0 at the bottom
 
@@ -248,19 +281,7 @@ class _Parser(FieldReader):
             raise self.fail(field, "expected a mapping with a 'type' (script or ahead)")
         kind = value.get("type")
         if kind == "script":
-            self.unknown_keys(value, _SCRIPT_KEYS, field)
-            moves = value.get("moves", "")
-            if not isinstance(moves, str):
-                raise self.fail(f"{field}.moves", f"expected a string of move letters, got {moves!r}")
-            moves = moves.replace(" ", "").upper()
-            for i, letter in enumerate(moves):
-                if letter not in LETTERS:
-                    raise self.fail(
-                        f"{field}.moves",
-                        f"bad move letter {letter!r} at position {i + 1} (use U, L, S, R, D)",
-                    )
-            loop = self.boolean(value.get("loop", False), f"{field}.loop")
-            return ScriptMotion(moves=moves, loop=loop)
+            return self.script(value, field)
         if kind == "ahead":
             self.unknown_keys(value, _AHEAD_KEYS, field)
             if "direction" not in value:
@@ -272,7 +293,26 @@ class _Parser(FieldReader):
                 yields=self.boolean(value.get("yields", False), f"{field}.yields"),
                 respawn=self.boolean(value.get("respawn", False), f"{field}.respawn"),
             )
-        raise self.fail(f"{field}.type", f"expected 'script' or 'ahead', got {kind!r}")
+        raise self.fail(f"{field}.type", f"expected 'script' or 'ahead', got {short(kind)}")
+
+    def script(self, value: dict, field: str) -> ScriptMotion:
+        """``moves`` (at most :data:`~learch.core.limits.MAX_SCRIPT` letters) and ``loop``."""
+        self.unknown_keys(value, _SCRIPT_KEYS, field)
+        moves = value.get("moves", "")
+        if not isinstance(moves, str):
+            raise self.fail(f"{field}.moves", f"expected a string of move letters, got {short(moves)}")
+        moves = moves.replace(" ", "").upper()
+        if len(moves) > limits.MAX_SCRIPT:
+            raise self.fail(f"{field}.moves", f"{len(moves):,} move letters, at most "
+                                              f"{limits.MAX_SCRIPT:,} (docs/scenarios.md, Limits)")
+        for i, letter in enumerate(moves):
+            if letter not in LETTERS:
+                raise self.fail(
+                    f"{field}.moves",
+                    f"bad move letter {letter!r} at position {i + 1} (use U, L, S, R, D)",
+                )
+        loop = self.boolean(value.get("loop", False), f"{field}.loop")
+        return ScriptMotion(moves=moves, loop=loop)
 
     def scenario(self, doc: Any, content_hash: str, default_name: str) -> Scenario:
         """The whole file, checked field by field in a fixed order (the first mistake wins)."""
@@ -287,8 +327,12 @@ class _Parser(FieldReader):
                 raise self.fail(field, f"cell [{start[0]}, {start[1]}] is the first waypoint")
         commands = self.commands(doc.get("commands", list(COMMANDS)))
         open_edges = self.open_edges(doc.get("open_edges", []))
-        horizon = self.integer(doc.get("horizon", 200), "horizon", minimum=1)
-        agents = self.agents(doc.get("agents", []) or [], obstacles, starts)
+        horizon = self.integer(doc.get("horizon", 200), "horizon", minimum=1,
+                               maximum=limits.MAX_HORIZON)
+        if "agents" in doc and (doc["agents"] is None or doc["agents"] == []):
+            # A file cut right after "agents:" must not load as a world without agents.
+            raise self.fail("agents", "empty; remove the key for a world without agents")
+        agents = self.agents(doc.get("agents", []), obstacles, starts)
         scenario = Scenario(
             name=name,
             description=description.strip(),
@@ -302,7 +346,7 @@ class _Parser(FieldReader):
             source=self.source,
             content_hash=content_hash,
         )
-        self.check_scripts(scenario)
+        check_scripts(scenario, self.fail)
         return scenario
 
     def top_level(self, doc: Any) -> None:
@@ -320,12 +364,10 @@ class _Parser(FieldReader):
 
     def naming(self, doc: dict, default_name: str) -> tuple[str, str]:
         """``name`` (default: the file's stem) and ``description``."""
-        name = doc.get("name", default_name)
-        if not isinstance(name, str) or not name:
-            raise self.fail("name", f"expected a non-empty string, got {name!r}")
+        name = self.string(doc.get("name", default_name), "name", max_length=limits.MAX_NAME)
         description = doc.get("description", "")
         if not isinstance(description, str):
-            raise self.fail("description", f"expected a string, got {description!r}")
+            raise self.fail("description", f"expected a string, got {short(description)}")
         return name, description
 
     def starts(self, doc: dict, obstacles: np.ndarray) -> tuple[Position, ...]:
@@ -335,6 +377,7 @@ class _Parser(FieldReader):
         raw_starts = doc["starts"]
         if not isinstance(raw_starts, list) or not raw_starts:
             raise self.fail("starts", "expected a non-empty list of cells [x, y]")
+        self.at_most(raw_starts, "starts", limits.MAX_STARTS, "starts")
         starts = tuple(
             self.free_cell(cell, f"starts[{i}]", obstacles) for i, cell in enumerate(raw_starts)
         )
@@ -346,6 +389,7 @@ class _Parser(FieldReader):
         """Free cells, none repeating the one before it."""
         if not isinstance(value, list) or not value:
             raise self.fail("waypoints", "expected a non-empty list of cells [x, y]")
+        self.at_most(value, "waypoints", limits.MAX_WAYPOINTS, "waypoints")
         waypoints = tuple(
             self.free_cell(cell, f"waypoints[{i}]", obstacles) for i, cell in enumerate(value)
         )
@@ -362,9 +406,9 @@ class _Parser(FieldReader):
         if not isinstance(value, list) or not value:
             raise self.fail("commands", "expected a non-empty list of commands")
         for i, command in enumerate(value):
-            if command not in COMMANDS:
+            if not isinstance(command, str) or command not in COMMANDS:
                 raise self.fail(
-                    f"commands[{i}]", f"unknown command {command!r} (use {', '.join(COMMANDS)})"
+                    f"commands[{i}]", f"unknown command {short(command)} (use {', '.join(COMMANDS)})"
                 )
         if "stop" not in value:
             raise self.fail("commands", "must include 'stop'")
@@ -375,9 +419,9 @@ class _Parser(FieldReader):
         if not isinstance(value, list):
             raise self.fail("open_edges", "expected a list of edges (top, bottom, left, right)")
         for i, edge in enumerate(value):
-            if edge not in EDGES:
+            if not isinstance(edge, str) or edge not in EDGES:
                 raise self.fail(
-                    f"open_edges[{i}]", f"unknown edge {edge!r} (use {', '.join(EDGES)})"
+                    f"open_edges[{i}]", f"unknown edge {short(edge)} (use {', '.join(EDGES)})"
                 )
         return frozenset(value)
 
@@ -386,17 +430,19 @@ class _Parser(FieldReader):
         """Each agent on its own free cell, not on a robot start."""
         if not isinstance(value, list):
             raise self.fail("agents", "expected a list of agents")
+        self.at_most(value, "agents", limits.MAX_AGENTS, "agents")
         agents = []
         taken: dict[Position, str] = {}
+        robot_starts = set(starts)
         for i, entry in enumerate(value):
             field = f"agents[{i}]"
             agent_name, start = self.agent_placement(entry, field, f"agent{i + 1}", obstacles)
             if start in taken:
                 raise self.fail(
                     f"{field}.start",
-                    f"cell [{start[0]}, {start[1]}] already holds agent {taken[start]!r}",
+                    f"cell [{start[0]}, {start[1]}] already holds agent {short(taken[start])}",
                 )
-            if start in starts:
+            if start in robot_starts:
                 raise self.fail(
                     f"{field}.start", f"cell [{start[0]}, {start[1]}] is a start of the robot"
                 )
@@ -411,65 +457,10 @@ class _Parser(FieldReader):
         if not isinstance(entry, dict):
             raise self.fail(field, "expected a mapping with 'start' and 'motion'")
         self.unknown_keys(entry, _AGENT_KEYS, field)
-        agent_name = entry.get("name", default_name)
-        if not isinstance(agent_name, str) or not agent_name:
-            raise self.fail(f"{field}.name", f"expected a non-empty string, got {agent_name!r}")
+        agent_name = self.string(entry.get("name", default_name), f"{field}.name",
+                                 max_length=limits.MAX_NAME)
         if "start" not in entry:
             raise self.fail(f"{field}.start", "missing")
         if "motion" not in entry:
             raise self.fail(f"{field}.motion", "missing")
         return agent_name, self.free_cell(entry["start"], f"{field}.start", obstacles)
-
-    def check_scripts(self, scenario: Scenario) -> None:
-        """Scripted agents must stay on free cells for the whole horizon, never two on one cell
-        and never two swapping cells (the paper's agents avoid each other)."""
-        tracks: dict[int, list[Position]] = {}
-        for i, spec in enumerate(scenario.agents):
-            if spec.motion.kind != "script":
-                continue
-            tracks[i] = track = [spec.start]
-            x, y = spec.start
-            moves = spec.motion.moves
-            for tick in range(scenario.horizon):
-                if not moves or (tick >= len(moves) and not spec.motion.loop):
-                    break
-                letter = moves[tick % len(moves)]
-                dx, dy = DELTAS[LETTERS[letter]]
-                x, y = x + dx, y + dy
-                if not scenario.in_bounds((x, y)):
-                    raise self.fail(
-                        f"agents[{i}].motion.moves",
-                        f"move {letter!r} at tick {tick} takes agent {spec.name!r} off the map to [{x}, {y}]",
-                    )
-                if scenario.obstacles[y, x]:
-                    raise self.fail(
-                        f"agents[{i}].motion.moves",
-                        f"move {letter!r} at tick {tick} takes agent {spec.name!r} into the obstacle at [{x}, {y}]",
-                    )
-                track.append((x, y))
-        self.check_meetings(scenario, tracks)
-
-    def check_meetings(self, scenario: Scenario, tracks: dict[int, list[Position]]) -> None:
-        """No two scripted agents on one cell, or swapping cells, at any tick of the horizon."""
-        indices = sorted(tracks)
-
-        def at(i: int, tick: int) -> Position:
-            track = tracks[i]
-            return track[min(tick, len(track) - 1)]  # a finished script stays put
-
-        for tick in range(scenario.horizon + 1):
-            for a_pos, i in enumerate(indices):
-                for j in indices[a_pos + 1:]:
-                    pi, pj = at(i, tick), at(j, tick)
-                    names = f"agents {scenario.agents[i].name!r} and {scenario.agents[j].name!r}"
-                    if pi == pj:
-                        raise self.fail(
-                            f"agents[{j}].motion.moves",
-                            f"{names} both stand on [{pi[0]}, {pi[1]}] at tick {tick}",
-                        )
-                    if tick > 0 and pi == at(j, tick - 1) and pj == at(i, tick - 1):
-                        raise self.fail(
-                            f"agents[{j}].motion.moves",
-                            f"{names} swap cells [{pj[0]}, {pj[1]}] and [{pi[0]}, {pi[1]}] "
-                            f"during tick {tick - 1}",
-                        )

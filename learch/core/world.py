@@ -22,7 +22,7 @@ from __future__ import annotations
 import dataclasses
 from typing import TYPE_CHECKING
 
-from learch.core.errors import UserError
+from learch.core.errors import UserError, short
 
 if TYPE_CHECKING:  # pragma: no cover
     from learch.core.scenario import Scenario
@@ -168,7 +168,7 @@ def initial_world(scenario: "Scenario", start: Position | None = None) -> World:
     else:
         robot = tuple(int(v) for v in start)
         if len(robot) != 2:
-            raise InvalidStart(f"{scenario.source}: start: expected a cell [x, y], got {start!r}")
+            raise InvalidStart(f"{scenario.source}: start: expected a cell [x, y], got {short(start)}")
         where = f"{scenario.source}: start: cell [{robot[0]}, {robot[1]}]"
         if not scenario.in_bounds(robot):
             raise InvalidStart(
@@ -179,7 +179,7 @@ def initial_world(scenario: "Scenario", start: Position | None = None) -> World:
             raise InvalidStart(f"{where} is a static obstacle")
         for spec in scenario.agents:
             if spec.start == robot:
-                raise InvalidStart(f"{where} holds agent {spec.name!r} at tick 0")
+                raise InvalidStart(f"{where} holds agent {short(spec.name)} at tick 0")
     positions = tuple(spec.start for spec in scenario.agents)
     waypoint_index = _advance_waypoints(scenario, robot, 0)
     agents = _with_next_moves(scenario, 0, positions, robot)
@@ -290,12 +290,13 @@ def _move_agents(world: World, robot: Position) -> tuple[Position, ...]:
     occupied = set(positions)
     for i, agent in enumerate(world.agents):
         spec = scenario.agents[i]
+        # ``occupied`` less this agent's cell is what blocks it (discarded first rather than
+        # copied: the same set, in time linear in the number of agents).
+        occupied.discard(agent.position)
         if spec.motion.kind == "script":
             target = moved(agent.position, agent.next_move)
         else:
-            others = occupied - {agent.position}
-            _, target = _intended_move(scenario, i, world.tick, agent.position, others, robot)
-        occupied.discard(agent.position)
+            _, target = _intended_move(scenario, i, world.tick, agent.position, occupied, robot)
         occupied.add(target)
         positions[i] = target
     return tuple(positions)
@@ -307,13 +308,11 @@ def _with_next_moves(scenario: "Scenario", tick: int, positions: tuple[Position,
     agents = []
     occupied = set(positions)
     for i, position in enumerate(positions):
-        command, target = _intended_move(
-            scenario, i, tick, position, occupied - {position}, robot
-        )
+        occupied.discard(position)  # what blocks agent i: the others' cells (as in _move_agents)
+        command, target = _intended_move(scenario, i, tick, position, occupied, robot)
         if scenario.agents[i].motion.kind == "ahead" and command != "stop":
             # A respawn jump is shown as the agent's direction.
             command = scenario.agents[i].motion.direction
-        occupied.discard(position)
         occupied.add(target)
         agents.append(Agent(index=i, position=position, next_move=command))
     return tuple(agents)
