@@ -1,9 +1,13 @@
 """Reading a demonstration file's mapping back: every check, in file order (DESIGN §4).
 
 Resolves the scenario (a given mapping, the recorded path, or the bundled name), refuses an
-edited scenario (hash mismatch), replays every command through :func:`learch.core.world.step`
-and compares the final state. Every problem raises :class:`DemonstrationError` with one line
-naming the file and the field. The format itself is described in :mod:`learch.demos.files`.
+edited scenario (hash mismatch), refuses more commands than the scenario's horizon (an episode
+ends at the last waypoint or at the horizon), replays every command through
+:func:`learch.core.world.step` and compares the final state. Every problem raises
+:class:`DemonstrationError` with one line naming the file and the field. A recorded
+``scenario_path`` is followed anywhere by default (files you made), or only into given folders
+(``scenario_folders``: uploads), with one neutral refusal outside them. The format itself is
+described in :mod:`learch.demos.files`.
 """
 
 from __future__ import annotations
@@ -15,9 +19,18 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-from learch.core.errors import UserError
+from learch.core import limits
+from learch.core.errors import UserError, short
 from learch.core.fields import FieldReader
-from learch.core.scenario import Scenario, ScenarioError, bundled_names, load_scenario
+from learch.core.scenario import (
+    Scenario,
+    ScenarioError,
+    bundled_dir,
+    bundled_names,
+    is_file,
+    load_scenario,
+    path_problem,
+)
 from learch.core.world import LETTERS, Position, initial_world, step, valid_commands
 from learch.demos.record import Demonstration
 
@@ -31,6 +44,16 @@ FIELDS = (
 
 ScenarioLookup = Mapping[str, Scenario] | Iterable[Scenario] | None
 """Scenarios a caller gives for resolving files: by name, or a collection named by their own."""
+
+ScenarioFolders = Iterable[str | Path] | None
+"""Where a recorded ``scenario_path`` may lead: ``None`` anywhere (files you made yourself);
+else only into these folders or the bundled one (uploads: ``()`` allows bundled scenarios and
+those the caller gives, nothing else)."""
+
+REFUSED_PATH = ("not a scenario this loader may read (only bundled scenarios and those in its "
+                "scenario folders)")
+"""The one answer for a ``scenario_path`` outside the allowed folders: it tells nothing about
+the file there."""
 
 
 class DemonstrationError(UserError):
@@ -74,16 +97,18 @@ class _Record:
 
 
 def demonstration_from_dict(doc: Any, name: str = "<upload>", scenarios: ScenarioLookup = None,
-                            _cache: dict | None = None,
-                            _ends_cleanly: bool = True) -> Demonstration:
+                            _cache: dict | None = None, _ends_cleanly: bool = True,
+                            scenario_folders: ScenarioFolders = None) -> Demonstration:
     """The :class:`Demonstration` of a file's mapping, after every check of :func:`loads`."""
     check = _Check(name)
     _check_layout(check, doc, _ends_cleanly)
     record = _read_record(check, doc)
-    scenario = _resolve_scenario(
-        check, record.scenario_name, record.scenario_path, _lookup(scenarios), _cache
-    )
+    path = record.scenario_path
+    if path is not None and scenario_folders is not None and not _inside(path, scenario_folders):
+        path = None if record.scenario_name in bundled_names() else _REFUSED
+    scenario = _resolve_scenario(check, record.scenario_name, path, _lookup(scenarios), _cache)
     _check_hash(check, scenario, record)
+    _check_length(check, scenario, record)
     _replay(check, scenario, record)
     return Demonstration(
         scenario=scenario,
@@ -104,7 +129,8 @@ def _check_layout(check: _Check, doc: Any, ends_cleanly: bool) -> None:
         raise check.fail(None, "not a demonstration (expected a YAML/JSON mapping at the top)")
     unknown = sorted(set(map(str, doc)) - set(FIELDS))
     if unknown:
-        raise check.fail(unknown[0], f"unknown field (fields: {', '.join(FIELDS)})")
+        field = unknown[0] if len(unknown[0]) <= 40 and unknown[0].isprintable() else short(unknown[0], 40)
+        raise check.fail(field, f"unknown field (fields: {', '.join(FIELDS)})")
     missing = [field for field in FIELDS if field not in doc]
     if missing:
         first = FIELDS.index(missing[0])
@@ -112,7 +138,7 @@ def _check_layout(check: _Check, doc: Any, ends_cleanly: bool) -> None:
             raise check.fail(None, f"file is truncated: it ends before field '{missing[0]}'")
         raise check.fail(missing[0], "missing")
     if doc["format"] != FORMAT:
-        raise check.fail("format", f"expected {FORMAT!r}, got {doc['format']!r}")
+        raise check.fail("format", f"expected {FORMAT!r}, got {short(doc['format'])}")
     version = check.integer(doc["version"], "version")
     if version != VERSION:
         raise check.fail("version", f"unsupported version {version} (this learch-nav reads {VERSION})")
@@ -120,10 +146,13 @@ def _check_layout(check: _Check, doc: Any, ends_cleanly: bool) -> None:
 
 def _read_record(check: _Check, doc: dict) -> _Record:
     """Every field after ``version``, in file order, each checked for its type and form."""
-    scenario_name = check.string(doc["scenario"], "scenario")
+    scenario_name = check.string(doc["scenario"], "scenario", max_length=limits.MAX_NAME)
     recorded_path = doc["scenario_path"]
     if recorded_path is not None:
         recorded_path = check.string(recorded_path, "scenario_path")
+        problem = path_problem(recorded_path)
+        if problem is not None:
+            raise check.fail("scenario_path", problem)
     recorded_hash = check.string(doc["scenario_hash"], "scenario_hash")
     start = check.cell(doc["start"], "start")
     seed = doc["seed"]
@@ -131,12 +160,10 @@ def _read_record(check: _Check, doc: dict) -> _Record:
         seed = check.integer(seed, "seed")
     source = check.string(doc["source"], "source")
     if source not in ("human", "correction") and not re.fullmatch(r"expert:[\w.-]+", source):
-        raise check.fail("source", f"expected human, expert:<style> or correction, got {source!r}")
+        raise check.fail("source", f"expected human, expert:<style> or correction, got {short(source)}")
     created = check.string(doc["created"], "created")
-    try:
-        _dt.datetime.fromisoformat(created)
-    except ValueError:
-        raise check.fail("created", f"not an ISO 8601 time: {created!r}") from None
+    if utc_time(created) is None:
+        raise check.fail("created", f"not an ISO 8601 time: {short(created)}")
     commands = _read_commands(check, doc["commands"])
     ticks = check.integer(doc["ticks"], "ticks", minimum=0)
     if ticks != len(commands):
@@ -151,12 +178,24 @@ def _read_record(check: _Check, doc: dict) -> _Record:
     )
 
 
+def utc_time(text: str) -> _dt.datetime | None:
+    """``text`` as an ISO 8601 time in UTC (as the file name shows it), or ``None``."""
+    try:
+        return _dt.datetime.fromisoformat(text).astimezone(_dt.timezone.utc)
+    except (ValueError, OverflowError, OSError):  # not a time; beyond year 1..9999 in UTC
+        return None
+
+
 def _read_commands(check: _Check, letters: Any) -> tuple[str, ...]:
-    """The ``commands`` field: one letter per tick (an empty field is no commands)."""
+    """The ``commands`` field: one letter per tick (an empty field is no commands), no more
+    than the longest horizon of any scenario before the scenario is known."""
     if letters is None:
         letters = ""
     if not isinstance(letters, str):
-        raise check.fail("commands", f"expected a string of command letters, got {letters!r}")
+        raise check.fail("commands", f"expected a string of command letters, got {short(letters)}")
+    if len(letters) > limits.MAX_HORIZON:
+        raise check.fail("commands", f"{len(letters):,} commands, more than any scenario's "
+                                     f"horizon allows (at most {limits.MAX_HORIZON:,})")
     commands = []
     for tick, letter in enumerate(letters):
         if letter not in LETTERS:
@@ -183,9 +222,19 @@ def _check_hash(check: _Check, scenario: Scenario, record: _Record) -> None:
     if scenario.content_hash != record.scenario_hash:
         raise check.fail(
             "scenario_hash",
-            f"scenario {record.scenario_name!r} ({scenario.source}) has changed since this "
+            f"scenario {short(record.scenario_name)} ({scenario.source}) has changed since this "
             f"demonstration was recorded (sha256 {record.scenario_hash[:12]} recorded, "
             f"{scenario.content_hash[:12]} now)",
+        )
+
+
+def _check_length(check: _Check, scenario: Scenario, record: _Record) -> None:
+    """No more commands than the scenario's horizon: its episodes end there at the latest."""
+    if len(record.commands) > scenario.horizon:
+        raise check.fail(
+            "commands",
+            f"{len(record.commands):,} commands, more than the horizon of scenario "
+            f"{short(scenario.name)} ({scenario.horizon:,} ticks)",
         )
 
 
@@ -214,23 +263,43 @@ def _replay(check: _Check, scenario: Scenario, record: _Record) -> None:
         )
 
 
+_REFUSED = "\0refused"
+"""Stands for a recorded path outside the allowed folders (no real path holds a NUL)."""
+
+
+def _inside(path: str, folders: Iterable[str | Path]) -> bool:
+    """Whether ``path`` (no ``..``; symbolic links followed) lies inside one of ``folders`` or
+    the bundled folder."""
+    if ".." in Path(path).parts:
+        return False
+    try:
+        real = Path(path).resolve()
+        bases = [Path(folder).resolve() for folder in (*folders, bundled_dir())]
+    except (OSError, RuntimeError, ValueError):
+        return False
+    return any(real != base and real.is_relative_to(base) for base in bases)
+
+
 def _resolve_scenario(check: _Check, name: str, path: str | None,
                       given: dict[str, Scenario], cache: dict | None) -> Scenario:
     """A given scenario by name, else the recorded file, else the bundled scenario."""
     if name in given:
         return given[name]
-    if path is not None and Path(path).is_file():
+    if path == _REFUSED:
+        raise check.fail("scenario_path", REFUSED_PATH)
+    if path is not None and is_file(Path(path)):
         key, field = path, "scenario_path"
     elif name in bundled_names():
         key, field = name, "scenario"
     elif path is not None:
         raise check.fail(
-            "scenario_path", f"no such file {path!r} (and {name!r} is not a bundled scenario)"
+            "scenario_path",
+            f"no such file {short(path)} (and {short(name)} is not a bundled scenario)",
         )
     else:
         raise check.fail(
             "scenario",
-            f"unknown scenario {name!r} (not bundled, no scenario_path; "
+            f"unknown scenario {short(name)} (not bundled, no scenario_path; "
             f"bundled: {', '.join(bundled_names())})",
         )
     if cache is not None and key in cache:

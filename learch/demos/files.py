@@ -18,8 +18,10 @@ temporary file in the same folder, fsync, ``os.replace``), with the fields, in t
     ticks: 7                             # replay check: number of commands
     final: {robot: [3, 14], waypoint_index: 6, collisions: 0}   # replay check
 
-Loading resolves the scenario (a given mapping, the recorded path, or the bundled name),
-refuses an edited scenario (hash mismatch), replays every command through
+Loading reads the file with :mod:`learch.core.parsing` (bounded size, nesting and values; no
+aliases, tags or duplicate keys), resolves the scenario (a given mapping, the recorded path, or
+the bundled name; ``scenario_folders`` restricts the path, for uploads), refuses an edited
+scenario (hash mismatch) and more commands than its horizon, replays every command through
 :func:`learch.core.world.step` and compares the final state (:mod:`learch.demos.checks`). Every
 problem raises :class:`DemonstrationError` with one line naming the file and the field.
 """
@@ -27,7 +29,6 @@ problem raises :class:`DemonstrationError` with one line naming the file and the
 from __future__ import annotations
 
 import dataclasses
-import datetime as _dt
 import hashlib
 import json
 import logging
@@ -35,24 +36,27 @@ import re
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from learch.core.fileio import write_atomic
+from learch.core.parsing import Malformed, decode, parse_yaml, read_limited
 from learch.core.scenario import Scenario, bundled_dir
 from learch.core.world import COMMAND_LETTER
 from learch.demos.checks import (
     FIELDS,
     FORMAT,
     VERSION,
+    REFUSED_PATH,
     DemonstrationError,
+    ScenarioFolders,
     ScenarioLookup,
     demonstration_from_dict,
     fail,
+    utc_time,
 )
 from learch.demos.record import Demonstration, now_iso
 
 __all__ = [
-    "FIELDS", "FORMAT", "SUFFIXES", "VERSION", "Demonstration", "DemonstrationError",
+    "FIELDS", "FORMAT", "REFUSED_PATH", "SUFFIXES", "VERSION", "Demonstration",
+    "DemonstrationError", "ScenarioFolders",
     "demonstration_filename", "demonstration_files", "demonstration_from_dict",
     "demonstration_to_dict", "dumps", "load_demonstration", "load_folder", "loads", "now_iso",
     "save_demonstration",
@@ -124,45 +128,38 @@ def dumps(demo: Demonstration, fmt: str = "yaml") -> bytes:
     return "".join(lines).encode("utf-8")
 
 
-def _parse(raw: bytes, where: str) -> Any:
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise fail(where, None, "not a text file (expected YAML or JSON)") from None
+def _parse(raw: bytes | str, where: str) -> tuple[Any, bool]:
+    text = decode(raw, where, DemonstrationError, not_text="not a text file (expected YAML or JSON)")
     ends_cleanly = text.endswith("\n")
     try:
-        return yaml.safe_load(text), ends_cleanly
-    except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        line = mark.line + 1 if mark is not None else None
+        return parse_yaml(text), ends_cleanly  # JSON is read as YAML
+    except Malformed as error:
         last_line = text.count("\n") + (0 if ends_cleanly else 1)
-        at = f" at line {line}" if line is not None else ""
-        if not ends_cleanly and line is not None and line >= last_line:
-            raise fail(where, None, f"file is truncated or not valid YAML{at}") from None
-        problem = getattr(error, "problem", None) or "invalid syntax"
-        raise fail(where, None, f"not valid YAML or JSON{at}: {problem}") from None
+        if not ends_cleanly and error.line is not None and error.line >= last_line:
+            raise fail(where, None, f"file is truncated or not valid YAML{error.at}") from None
+        raise fail(where, None, f"not valid YAML or JSON{error.at}: {error.problem}") from None
 
 
-def loads(data: bytes | str, name: str = "<upload>",
-          scenarios: ScenarioLookup = None) -> Demonstration:
+def loads(data: bytes | str, name: str = "<upload>", scenarios: ScenarioLookup = None,
+          scenario_folders: ScenarioFolders = None) -> Demonstration:
     """Parse, resolve, replay and check a demonstration file's bytes; ``name`` names it in
-    error messages."""
-    raw = data.encode("utf-8") if isinstance(data, str) else data
-    doc, ends_cleanly = _parse(raw, name)
-    return demonstration_from_dict(doc, name=name, scenarios=scenarios, _ends_cleanly=ends_cleanly)
+    error messages. For an upload pass ``scenario_folders`` (``()``: bundled and given
+    scenarios only): a recorded ``scenario_path`` elsewhere gets one neutral refusal."""
+    doc, ends_cleanly = _parse(data, name)
+    return demonstration_from_dict(doc, name=name, scenarios=scenarios, _ends_cleanly=ends_cleanly,
+                                   scenario_folders=scenario_folders)
 
 
 def load_demonstration(path: str | Path, scenarios: ScenarioLookup = None,
-                       _cache: dict | None = None) -> Demonstration:
+                       _cache: dict | None = None,
+                       scenario_folders: ScenarioFolders = None) -> Demonstration:
     """Load, replay and check one demonstration file (see the module docstring)."""
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as error:
-        raise fail(str(path), None, f"cannot read file: {error.strerror}") from None
+    raw = read_limited(path, DemonstrationError)
     doc, ends_cleanly = _parse(raw, str(path))
     return demonstration_from_dict(
-        doc, name=str(path), scenarios=scenarios, _cache=_cache, _ends_cleanly=ends_cleanly
+        doc, name=str(path), scenarios=scenarios, _cache=_cache, _ends_cleanly=ends_cleanly,
+        scenario_folders=scenario_folders,
     )
 
 
@@ -172,10 +169,10 @@ def _slug(text: str) -> str:
 
 def demonstration_filename(demo: Demonstration, data: bytes, fmt: str = "yaml") -> str:
     """``<scenario>-<source>-<created, compact>-<first 8 hex of the file's sha256>.<fmt>``."""
-    try:
-        created = _dt.datetime.fromisoformat(demo.created).astimezone(_dt.timezone.utc)
+    created = utc_time(demo.created)
+    if created is not None:
         stamp = created.strftime("%Y%m%dT%H%M%SZ")
-    except ValueError:
+    else:
         logger.debug("created %r is not an ISO 8601 time: file name marked undated", demo.created)
         stamp = "undated"
     digest = hashlib.sha256(data).hexdigest()[:8]
@@ -220,8 +217,8 @@ def demonstration_files(folder: str | Path) -> list[Path]:
     )
 
 
-def load_folder(folder: str | Path,
-                scenarios: ScenarioLookup = None) -> tuple[list[Demonstration], list[str]]:
+def load_folder(folder: str | Path, scenarios: ScenarioLookup = None,
+                scenario_folders: ScenarioFolders = None) -> tuple[list[Demonstration], list[str]]:
     """Every good demonstration in ``folder`` and one warning line per file skipped.
 
     A missing folder holds no demonstrations; a path that is not a folder is an error.
@@ -235,7 +232,8 @@ def load_folder(folder: str | Path,
     cache: dict = {}
     for path in demonstration_files(folder):
         try:
-            demos.append(load_demonstration(path, scenarios=scenarios, _cache=cache))
+            demos.append(load_demonstration(path, scenarios=scenarios, _cache=cache,
+                                            scenario_folders=scenario_folders))
         except DemonstrationError as error:
             warnings.append(f"skipped {error}")
     return demos, warnings
