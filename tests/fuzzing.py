@@ -1,0 +1,439 @@
+"""Seeded malformed files for the file loaders, and the harness that feeds them to a loader.
+
+Used by tests/test_fuzz.py (a few hundred files per loader) and scripts/fuzz.py (thousands).
+Case ``i`` of loader ``L`` under seed ``S`` is a pure function of ``(S, L, i)``: a failure is
+reproduced with ``scripts/fuzz.py --loader L --seed S --case i --show``.
+
+A case starts from a good file (a bundled scenario, a demonstration of one) and applies one to
+three mutations: truncation, byte flips, junk and non-UTF-8 bytes, a field set to a value of
+the wrong type (huge and negative numbers, NaN/inf, deep nesting, long strings, dates, tags,
+anchors), huge or odd maps, unknown and duplicate keys, YAML tags, aliases, several documents.
+
+Every outcome must be a :class:`~learch.core.errors.UserError` whose message is one line that
+starts with the file's name, or a valid object; each within :data:`CASE_SECONDS` of CPU time
+and :data:`CASE_BYTES` of memory growth (tracemalloc's peak).
+
+To fuzz another loader (the model files, once ``learch.learn.model_file`` reads through
+``learch.core.parsing.load_json``), add a :class:`Loader` to :data:`LOADERS`: its ``seeds``
+return good files as bytes, ``load(data, name)`` reads one, ``valid(obj)`` checks a result.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import json
+import random
+import signal
+import tempfile
+import time
+import tracemalloc
+import zlib
+from pathlib import Path
+from typing import Any, Callable
+
+import yaml
+
+from learch.core.errors import UserError
+from learch.core.limits import MAX_AGENTS, MAX_HEIGHT, MAX_HORIZON, MAX_WIDTH
+from learch.core.scenario import Scenario, bundled_dir, bundled_names, load_scenario, parse_scenario
+from learch.core.world import initial_world
+from learch.demos.files import Demonstration, dumps, loads
+
+CASE_SECONDS = 1.0
+"""CPU seconds one file may take, at most."""
+CASE_BYTES = 200 * 2**20
+"""Memory one file may add at its peak (tracemalloc), at most."""
+WATCHDOG_SECONDS = 20
+"""Wall-clock seconds after which a case is stopped and counted as a hang."""
+
+OUTCOMES = ("one-line error", "traceback", "bad message", "hang/runaway", "loaded anyway")
+
+
+# --------------------------------------------------------------------------------------------
+# Loaders
+
+
+@dataclasses.dataclass(frozen=True)
+class Loader:
+    name: str
+    seeds: Callable[[Path], list[bytes]]
+    """Good files (bytes); the argument is a scratch folder for files they refer to."""
+    load: Callable[[bytes, str], Any]
+    valid: Callable[[Any], bool]
+
+
+def _scenario_seeds(folder: Path) -> list[bytes]:
+    files = [(bundled_dir() / f"{name}.yaml").read_bytes() for name in bundled_names()]
+    doc = yaml.safe_load(files[0])
+    files.append(json.dumps(doc).encode())  # JSON is YAML too
+    return files
+
+
+def _scenario_valid(scenario: Any) -> bool:
+    return (isinstance(scenario, Scenario) and scenario.width <= MAX_WIDTH
+            and scenario.height <= MAX_HEIGHT and len(scenario.agents) <= MAX_AGENTS
+            and scenario.horizon <= MAX_HORIZON and initial_world(scenario) is not None)
+
+
+_OWN_SCENARIO = """\
+name: own
+map: |
+  .....
+  .#...
+  .....
+robot: [0, 0]
+waypoints: [[4, 2]]
+horizon: 12
+agents:
+  - {name: pacer, start: [2, 1], motion: {type: script, moves: RRLL, loop: true}}
+"""
+
+
+def _demonstration_seeds(folder: Path) -> list[bytes]:
+    from learch.expert.demonstrator import Demonstrator
+
+    own = folder / "own.yaml"
+    own.write_text(_OWN_SCENARIO)
+    created = "2024-05-06T07:08:09+00:00"
+    demos = [
+        Demonstrator("direct").demonstrate(load_scenario("simple-dynamic"), seed=2, created=created),
+        Demonstrator("smooth").demonstrate(load_scenario("trap"), seed=1, created=created),
+        Demonstrator("direct").demonstrate(load_scenario(own), created=created),
+    ]
+    stops = Demonstration(scenario=load_scenario("gateway-yield"), start=(0, 0),
+                          commands=("stop",) * 40, source="human", created=created)
+    demos.append(stops)  # an episode that ends at the horizon
+    return [dumps(d) for d in demos] + [dumps(demos[0], "json"), dumps(demos[2], "json")]
+
+
+def _demonstration_valid(demo: Any) -> bool:
+    return isinstance(demo, Demonstration) and len(demo.commands) <= demo.scenario.horizon
+
+
+def _load_demonstration(data: bytes, name: str) -> Demonstration:
+    # Half the files are read as uploads: a recorded path is then followed only into the
+    # bundled folder (one neutral error elsewhere); the other half as the user's own files.
+    folders = () if zlib.crc32(data) % 2 else None
+    return loads(data, name=name, scenario_folders=folders)
+
+
+LOADERS: dict[str, Loader] = {
+    "scenario": Loader("scenario", _scenario_seeds,
+                       lambda data, name: parse_scenario(data, source=name), _scenario_valid),
+    "demonstration": Loader("demonstration", _demonstration_seeds, _load_demonstration,
+                            _demonstration_valid),
+}
+
+
+# --------------------------------------------------------------------------------------------
+# Mutations
+
+EVIL = [
+    "~", "''", "true", "no", "0", "-1", "-7", "3.5", "1e400", "-1e400", ".nan", ".inf", "-.inf",
+    "9" * 31, "-" + "9" * 40, "9" * 5000, "0x" + "F" * 40, "1:2:3:4:5:6:7:8:9", "0b" + "1" * 100,
+    "[]", "{}", "[1, 2, 3]", "[1, 2]", "[-1, -1]", "[1000000, 5]", "[1.5, 2]", "[true, false]",
+    '["1", "2"]', "[[1, 2]]", "[[[1]], 2]", "{a: 1}", "{x: 1, y: 2}", "[1, " + "9" * 400 + "]",
+    "'" + "x" * 5000 + "'", '"\\x00"', '"\\ud800"', "'\u202e\u0301'", '"\\e\\a"',
+    "2024-13-45", "9999-12-31T23:59:59-14:00", "0001-01-01T00:00:00+14:00", "2024-05-06",
+    "!!float abc", "!!timestamp 'nope'", "!!binary aGVsbG8=", "!!set {a, b}", "!!omap [{a: 1}]",
+    "!!python/object/apply:os.system ['true']", "!!python/name:os.system", "! 1", "!custom x",
+    "!!int 99", "!!str 1", "&a [1, 2]", "*a", "<<", "=", "{<<: {a: 1}}",
+    "[" * 51 + "]" * 51, "[" * 2000 + "]" * 2000, "{a: " * 60 + "1" + "}" * 60,
+    "[" + ", ".join(["0"] * 25000) + "]", "[" + ", ".join(["[0, 0]"] * 1200) + "]",
+    "up", "stop", "left", "script", "ahead", "UUUU", "UDX", "S" * 20000, "U" * 1001,
+    "/etc/passwd", "/dev/zero", "/proc/self/mem", "../../../../etc/passwd", "/", ".",
+    "'" + "/a" * 2600 + "'", "'" + "a" * 300 + "'", '"/tmp/\\0x"', '"a\\tb"',
+]
+
+
+def _paths(doc: Any, prefix: tuple = ()) -> list[tuple]:
+    """Every key path into ``doc`` (mappings by key, lists by index)."""
+    paths = [prefix] if prefix else []
+    if isinstance(doc, dict):
+        for key, value in doc.items():
+            paths += _paths(value, prefix + (key,))
+    elif isinstance(doc, list):
+        for i, value in enumerate(doc[:6]):
+            paths += _paths(value, prefix + (i,))
+    return paths
+
+
+def _set(doc: Any, path: tuple, value: Any) -> None:
+    for step in path[:-1]:
+        doc = doc[step]
+    doc[path[-1]] = value
+
+
+def _dump(doc: Any, raw: dict[str, str], as_json: bool) -> bytes:
+    """``doc`` as YAML (or JSON) with each placeholder replaced by its raw text."""
+    text = json.dumps(doc) if as_json else yaml.safe_dump(doc, sort_keys=False, width=10**9)
+    for token, value in raw.items():
+        for quoted in (f'"{token}"', f"'{token}'", token):
+            text = text.replace(quoted, value)
+    return text.encode("utf-8", "surrogatepass")
+
+
+def _map(rng: random.Random) -> list[str]:
+    width = rng.choice([0, 1, 2, 7, 199, 200, 201, 1000, 5000])
+    height = rng.choice([0, 1, 3, 199, 200, 201, 600])
+    if width * height > 2_000_000:
+        height = max(1, 2_000_000 // max(width, 1))
+    chars = rng.choice([".", ".#", ".#", ".#x", ". \t#"])
+    rows = ["".join(rng.choice(chars) for _ in range(min(width, 8))) * (width // 8 + 1)
+            for _ in range(min(height, 5))]
+    rows = [rows[i % len(rows)][:width] if rows else "" for i in range(height)]
+    if rows and rng.random() < 0.2:
+        rows[rng.randrange(len(rows))] += "."  # ragged
+    return rows
+
+
+_FAST = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+def _structured(rng: random.Random, data: bytes) -> bytes:
+    """Set fields to wrong-typed, huge or odd values (the file stays parseable, mostly)."""
+    text = data.decode("utf-8")
+    as_json = text.lstrip().startswith("{")
+    doc = yaml.load(text, Loader=_FAST)  # a good seed file: no aliases to expand
+    raw: dict[str, str] = {}
+    for n in range(rng.choice([1, 1, 2, 3])):
+        choice = rng.random()
+        token = f"@@evil{n}@@"
+        if choice < 0.1 and "map" in doc:
+            rows = _map(rng)
+            doc["map"] = token
+            raw[token] = (json.dumps("\n".join(rows) + "\n") if as_json else
+                          "|" + "".join(f"\n  {row}" for row in rows) if rows else "''")
+            continue
+        if choice < 0.2 and "commands" in doc and "ticks" in doc:
+            count = rng.choice([0, 29, 30, 31, 39, 40, 41, 250, 999, 1000, 1001, 20000])
+            doc["commands"], doc["ticks"] = rng.choice("SUDLR") * count, count
+            continue
+        if choice < 0.3:
+            key = rng.choice(["colour", "name", "agents", "horizon", "scenario", "final", 7, None])
+            doc[token] = 1
+            raw[token] = json.dumps(str(key)) if as_json else str(key)
+            continue
+        paths = _paths(doc)
+        if not paths:
+            break
+        path = rng.choice(paths)
+        _set(doc, path, token)
+        raw[token] = rng.choice(EVIL) if not as_json else rng.choice(
+            ["null", "true", "-1", "1e999", "NaN", "Infinity", "9" * 5000, "[]", "{}",
+             "[1, 2]", '"' + "x" * 5000 + '"', "[" * 3000 + "]" * 3000, '"2024-13-45"',
+             '{"a": 1, "a": 2}', '"/etc/passwd"', '"' + "S" * 20000 + '"', "0.5"])
+    return _dump(doc, raw, as_json and rng.random() < 0.9)
+
+
+def _truncate(rng: random.Random, data: bytes) -> bytes:
+    return data[: rng.randrange(len(data) + 1)]
+
+
+def _flip(rng: random.Random, data: bytes) -> bytes:
+    out = bytearray(data)
+    for _ in range(rng.choice([1, 2, 5, 20])):
+        if out:
+            out[rng.randrange(len(out))] = rng.randrange(256)
+    return bytes(out)
+
+
+def _junk(rng: random.Random, data: bytes) -> bytes:
+    junk = rng.choice([
+        bytes(rng.randrange(256) for _ in range(rng.choice([1, 16, 300]))),
+        b"\xff\xfe", b"\xc3\x28", b"\xed\xa0\x80", b"\x00", b"\x1b[31m", "\u00e9\u2028".encode(),
+        b"\r\n", b"\t", b"\xef\xbb\xbf", b"%YAML 1.1\n---\n", b"\n---\n", b"\n...\n",
+    ])
+    at = rng.randrange(len(data) + 1)
+    return data[:at] + junk + data[at:]
+
+
+def _keys(rng: random.Random, data: bytes) -> bytes:
+    """A duplicate or unknown key, a tag, an anchor and alias, or a second document."""
+    text = data.decode("utf-8", "replace")
+    first = text.split(":", 1)[0].strip("{\" \n")
+    return rng.choice([
+        lambda: text + f"{first}: again\n",
+        lambda: text + "speed: 3\n",
+        lambda: text.replace(": ", ": !!python/object:os.system ", 1),
+        lambda: text.replace(": ", ": !custom ", 1),
+        lambda: text.replace(": ", ": !!str ", rng.randrange(1, 4)),
+        lambda: "base: &a [1, 2]\n" + text + "copy: *a\n",
+        lambda: text.replace(": ", ": &x ", 1) + "again: *x\n",
+        lambda: text + "---\n" + text,
+        lambda: text.replace("\n", "\r\n"),
+        lambda: text.replace("  ", "\t", 1),
+    ])().encode("utf-8", "surrogatepass")
+
+
+def _whole(rng: random.Random, data: bytes) -> bytes:
+    """A file replaced whole: binary junk, laughs, deep nesting, a huge file, odd documents."""
+    kind = rng.randrange(8)
+    if kind == 0:
+        return bytes(rng.randrange(256) for _ in range(rng.choice([0, 1, 64, 4096])))
+    if kind == 1:
+        lines = ['a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]']
+        lines += [f"{chr(98 + i)}: &{chr(98 + i)} [" + ",".join([f"*{chr(97 + i)}"] * 9) + "]"
+                  for i in range(rng.choice([3, 8, 20]))]
+        return ("\n".join(lines) + "\n").encode()
+    if kind == 2:
+        depth = rng.choice([50, 51, 200, 5000, 200_000])
+        return ("[" * depth + "]" * depth).encode() if rng.random() < 0.5 else \
+            ("a:\n" + "".join(" " * (i + 1) + "a:\n" for i in range(min(depth, 1000)))).encode()
+    if kind == 3:
+        return data + b"#" + b"x" * (1_000_001 - len(data)) + b"\n"
+    if kind == 4:
+        return rng.choice([b"~\n", b"[]\n", b"42\n", b"'text'\n", b"---\n---\n", b"{}\n", b"- a\n"])
+    if kind == 5:
+        return ("[" + ",".join(["1"] * rng.choice([9_999, 10_001, 90_000])) + "]").encode()
+    if kind == 6:
+        return ("{" + ",".join(f'"k{i}": {i}' for i in range(30_000)) + "}").encode()
+    return data.replace(b"\n", b"\n" + b" " * rng.randrange(1, 4), 1)
+
+
+MUTATIONS: dict[str, Callable[[random.Random, bytes], bytes]] = {
+    "structured": _structured, "truncate": _truncate, "flip": _flip, "junk": _junk,
+    "keys": _keys, "whole": _whole,
+}
+_WEIGHTS = {"structured": 6, "truncate": 2, "flip": 2, "junk": 1, "keys": 2, "whole": 1}
+
+
+def case(seeds: list[bytes], seed: int, loader: str, index: int) -> tuple[bytes, list[str]]:
+    """The file of case ``index`` and the names of the mutations that made it."""
+    rng = random.Random(f"{seed}:{loader}:{index}")
+    data = seeds[rng.randrange(len(seeds))]
+    names = rng.choices(list(_WEIGHTS), weights=list(_WEIGHTS.values()), k=rng.choice([1, 1, 2, 3]))
+    applied = []
+    for name in names:
+        if name == "structured" and applied:
+            continue  # only a good seed is parsed here (a mutated one may be a bomb)
+        data = MUTATIONS[name](rng, data)
+        applied.append(name)
+    return data, applied
+
+
+# --------------------------------------------------------------------------------------------
+# Running
+
+
+@dataclasses.dataclass
+class Result:
+    outcome: str
+    seconds: float
+    peak_bytes: int
+    detail: str = ""
+
+
+class _Watchdog(BaseException):
+    """Raised by the alarm in a case that runs away (not an Exception: no loader catches it)."""
+
+
+@contextlib.contextmanager
+def _watchdog(seconds: int):
+    if not hasattr(signal, "SIGALRM"):  # pragma: no cover - no alarms on this platform
+        yield
+        return
+
+    def ring(signum, frame):
+        raise _Watchdog()
+
+    previous = signal.signal(signal.SIGALRM, ring)
+    signal.alarm(seconds)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def run_one(loader: Loader, data: bytes, name: str) -> Result:
+    """Feed one file to ``loader`` and sort the outcome into :data:`OUTCOMES`."""
+    started = not tracemalloc.is_tracing()
+    if started:
+        tracemalloc.start()
+    base = tracemalloc.get_traced_memory()[0]
+    tracemalloc.reset_peak()
+    cpu = time.process_time()
+    outcome, detail = "", ""
+    try:
+        with _watchdog(WATCHDOG_SECONDS):
+            result = loader.load(data, name)
+        outcome = "loaded anyway" if loader.valid(result) else "traceback"
+        detail = "" if outcome == "loaded anyway" else f"invalid object {type(result).__name__}"
+    except _Watchdog:
+        outcome, detail = "hang/runaway", f"still running after {WATCHDOG_SECONDS} s"
+    except UserError as error:
+        message = str(error)
+        good = message.startswith(f"{name}: ") and "\n" not in message and "\r" not in message
+        outcome = "one-line error" if good and len(message) <= 600 else "bad message"
+        detail = message[:300]
+    except Exception as error:  # noqa: BLE001 - what the fuzzer looks for
+        outcome, detail = "traceback", f"{type(error).__name__}: {str(error)[:200]}"
+    seconds = time.process_time() - cpu
+    peak = tracemalloc.get_traced_memory()[1] - base
+    if started:
+        tracemalloc.stop()
+    if outcome != "hang/runaway" and (seconds > CASE_SECONDS or peak > CASE_BYTES):
+        detail = f"{seconds:.2f} s CPU, {peak / 2**20:.0f} MB peak ({outcome}: {detail})"
+        outcome = "hang/runaway"
+    return Result(outcome, seconds, peak, detail)
+
+
+def run(loader_name: str, count: int, seed: int, folder: Path | None = None,
+        on_result: Callable[[int, list[str], Result], None] | None = None) -> dict[str, int]:
+    """Run ``count`` cases of one loader; the number of each outcome."""
+    loader = LOADERS[loader_name]
+    with contextlib.ExitStack() as stack:
+        if folder is None:
+            folder = Path(stack.enter_context(tempfile.TemporaryDirectory()))
+        seeds = loader.seeds(folder)
+        counts = dict.fromkeys(OUTCOMES, 0)
+        tracemalloc.start()
+        try:
+            for index in range(count):
+                data, names = case(seeds, seed, loader_name, index)
+                result = run_one(loader, data, f"case{index}.{'yaml' if index % 3 else 'json'}")
+                counts[result.outcome] += 1
+                if on_result is not None:
+                    on_result(index, names, result)
+        finally:
+            tracemalloc.stop()
+    return counts
+
+
+# --------------------------------------------------------------------------------------------
+# The largest files within every limit
+
+
+def worst_case_scenario() -> str:
+    """A scenario at every limit of :mod:`learch.core.limits`: a 200x200 map, 100 agents (50
+    scripted with 1,000-letter looping scripts, 50 ``ahead`` agents that yield and re-enter),
+    horizon 1,000, 100 waypoints, 1,000 starts, 100-character names."""
+    from learch.core import limits
+
+    width, height = limits.MAX_WIDTH, limits.MAX_HEIGHT
+    rows = ["." * width for _ in range(height)]
+    script = "U" * (height - 1) + "D" * (height - 1)
+    script += "S" * (limits.MAX_SCRIPT - len(script))
+    agents = []
+    for k in range(limits.MAX_AGENTS):
+        name = f"agent-{k:03d}".ljust(limits.MAX_NAME, "x")
+        if k % 2 == 0:  # scripted, each in a column of its own
+            start, motion = [2 + k, 0], f"{{type: script, moves: {script}, loop: true}}"
+        else:
+            start, motion = [150 + k % 40, k], "{type: ahead, direction: right, yields: true, respawn: true}"
+        agents.append(f"  - name: {name}\n    start: {start}\n    motion: {motion}\n")
+    starts = [[x, y] for x in range(101, 141) for y in range(100, 125)][: limits.MAX_STARTS]
+    waypoints = [[width - 1, y] for y in range(height - limits.MAX_WAYPOINTS, height)]
+    return (f"name: {'w' * limits.MAX_NAME}\nmap: |\n" + "".join(f"  {row}\n" for row in rows)
+            + f"starts: {json.dumps(starts)}\nwaypoints: {json.dumps(waypoints)}\n"
+            + f"horizon: {limits.MAX_HORIZON}\nagents:\n" + "".join(agents))
+
+
+def worst_case_demonstration(scenario: Scenario) -> Demonstration:
+    """A demonstration of as many commands as the scenario's horizon, the robot pacing."""
+    pattern = ("up",) * 50 + ("down",) * 50
+    commands = (pattern * (scenario.horizon // len(pattern) + 1))[: scenario.horizon]
+    return Demonstration(scenario=scenario, start=scenario.starts[0], commands=commands,
+                         source="human", created="2024-05-06T07:08:09+00:00")
