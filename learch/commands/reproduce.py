@@ -2,7 +2,9 @@
 
 Runs :func:`learch.repro.experiments.run_all` and writes into DIR a CSV and a PNG per figure and
 ``RESULTS.md`` (tables, images by relative link, one verdict per paper claim) with
-:func:`learch.repro.outputs.write_outputs`. Every file is written atomically.
+:func:`learch.repro.outputs.write_outputs`. Every file is written atomically. ``--jobs K`` runs
+the experiments' units of work in K local processes, ``--cluster ADDRESS`` on a Dask cluster
+(``local:K`` starts one here), with the same numbers as a serial run (docs/sweep.md).
 """
 
 from __future__ import annotations
@@ -31,18 +33,32 @@ def register(subparsers) -> None:
                              "iterations, N in {1, 5}")
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--jobs", type=int, default=None, metavar="K",
+                       help="run the units of work in K local processes (joblib)")
+    where.add_argument("--cluster", default=None, metavar="ADDRESS",
+                       help="run the units of work on the Dask scheduler at ADDRESS "
+                       "(tcp://HOST:8786), or on a local cluster of K worker processes "
+                       "started here (local:K)")
     parser.set_defaults(func=run)
 
 
 def run(args) -> int:
+    from learch.parallel import describe, parse_cluster
     from learch.repro import experiments
     from learch.repro.outputs import write_outputs
 
+    if args.jobs is not None and args.jobs < 1:
+        raise UserError(f"--jobs: must be at least 1, got {args.jobs}")
+    if args.cluster is not None:
+        parse_cluster(args.cluster)
     out = _output_folder(args.out)
     sizes = experiments.QUICK if args.quick else experiments.FULL
+    print(f"reproducing the paper's experiments ({sizes.name} sizes) on "
+          f"{describe(args.jobs, args.cluster)}", flush=True)
     began = time.perf_counter()
     with _progress(disabled=args.no_progress) as progress:
-        results = experiments.run_all(sizes, progress)
+        results = experiments.run_all(sizes, progress, jobs=args.jobs, cluster=args.cluster)
     write_outputs(results, out)
     for claim in experiments.claims(results):
         print(f"{claim.figure:>12}  {claim.key:<22} {claim.verdict}")
@@ -65,7 +81,7 @@ def _output_folder(text: str) -> Path:
 
 
 class _progress:
-    """A tqdm bar whose description follows the experiments' status lines."""
+    """A tqdm bar counting the finished units of work, described by the last one."""
 
     def __init__(self, disabled: bool):
         self.disabled = disabled
@@ -73,8 +89,8 @@ class _progress:
     def __enter__(self):
         from tqdm import tqdm
 
-        self.bar = tqdm(total=None, unit="step", disable=self.disabled, dynamic_ncols=True,
-                        bar_format="{desc} | {n_fmt} steps, {elapsed}")
+        self.bar = tqdm(total=None, unit="unit", disable=self.disabled, dynamic_ncols=True,
+                        bar_format="{desc} | {n_fmt} units, {elapsed}")
         return self
 
     def __call__(self, status: str) -> None:

@@ -11,13 +11,14 @@ whether the final plan there finishes later than another candidate could
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any, Sequence
 
 import numpy as np
 
 from learch.core.scenario import Scenario, load_scenario
-from learch.core.world import Position, World, rollout
+from learch.core.world import Position, World, initial_world, rollout
 from learch.evaluation.episodes import rollout_policy
 from learch.repro.records import BehaviourResult, LateFinish
 from learch.repro.settings import HELDOUT, TEST_SCENARIOS, Progress, quiet
@@ -26,45 +27,81 @@ NEAR_GOAL_RADIUS = 2
 """A failed episode ends "near the goal" within this Manhattan distance of the last waypoint."""
 
 
+def evaluation_sets(
+        test_starts: Sequence[Position]) -> list[tuple[str, Scenario, list[Position]]]:
+    """Every test set as ``(label, scenario, starts)``: the held-out starts of ``complex``,
+    then every listed start of each of :data:`~learch.repro.settings.TEST_SCENARIOS`."""
+    tests = [(HELDOUT, load_scenario("complex"), [tuple(s) for s in test_starts])]
+    for name in TEST_SCENARIOS:
+        scenario = load_scenario(name)
+        tests.append((name, scenario, [tuple(s) for s in scenario.starts]))
+    return tests
+
+
+def policy_behaviour(label: str, policy, test_starts: Sequence[Position],
+                     progress: Progress = quiet) -> dict:
+    """One policy on every test set, as plain data: its ``rows`` (:func:`summary_row`), its
+    first episode per test set as ``paths`` rows ``[test, start, commands]`` and, for a
+    planning policy, its ``late_finishes`` (:func:`late_finish`, as dicts)."""
+    rows, paths, late_finishes = [], [], []
+    for test_name, scenario, starts in evaluation_sets(test_starts):
+        progress(f"testing {label} on {test_name}")
+        episodes = [rollout_policy(policy, scenario, start) for start in starts]
+        row = summary_row(label, test_name, episodes)
+        if hasattr(policy, "plan"):
+            late = [late_finish(policy, e.worlds()[-1], label)
+                    for e in episodes if failed_near_goal(e)]
+            late = [dataclasses.asdict(record) for record in late if record is not None]
+            row["late_finish"] = len(late)
+            late_finishes += late
+        rows.append(row)
+        paths.append([test_name, list(episodes[0].start), list(episodes[0].commands)])
+    return {"rows": rows, "paths": paths, "late_finishes": late_finishes}
+
+
+def behaviour_record(parts: Sequence[dict], train_starts: Sequence[Position],
+                     test_starts: Sequence[Position],
+                     done_log_costs: dict[str, Sequence[float]]) -> BehaviourResult:
+    """Figs. 8 and 11 from :func:`policy_behaviour`'s results in policy order, the episodes'
+    worlds replayed from their commands."""
+    scenarios = {label: scenario for label, scenario, _ in evaluation_sets(test_starts)}
+    rows, late_finishes = [], []
+    paths: dict[tuple[str, str], list[World]] = {}
+    for part in parts:
+        rows += part["rows"]
+        late_finishes += [LateFinish(**record) for record in part["late_finishes"]]
+        for row, (test_name, start, commands) in zip(part["rows"], part["paths"]):
+            scenario = scenarios[test_name]
+            paths[(test_name, row["policy"])] = rollout(initial_world(scenario, tuple(start)),
+                                                        commands)
+    return BehaviourResult(
+        rows=rows, paths=paths, train_starts=list(train_starts), test_starts=list(test_starts),
+        late_finishes=late_finishes,
+        done_log_costs={label: tuple(costs) for label, costs in done_log_costs.items()},
+    )
+
+
+def baseline_policies(demos, feature_set: str, progress: Progress = quiet) -> dict[str, Any]:
+    """The policies besides LEARCH: the behaviour-cloning baseline and the demonstrator."""
+    from learch.expert.demonstrator import Demonstrator
+    from learch.learn.baseline import BehaviourCloning
+
+    progress("fitting the behaviour-cloning baseline")
+    return {"behaviour cloning": BehaviourCloning(feature_set).fit(demos),
+            "demonstrator": Demonstrator(style="smooth", noise=0.0)}
+
+
 def held_out_behaviour(models: dict, demos, test_starts: Sequence[Position],
                        train_starts: Sequence[Position], feature_set: str,
                        progress: Progress = quiet) -> BehaviourResult:
     """Figs. 8 and 11: every policy on every test set, against the demonstrator's own figures."""
-    from learch.expert.demonstrator import Demonstrator
-    from learch.learn.baseline import BehaviourCloning
-
     policies: dict[str, Any] = {f"LEARCH N={n}": m for n, m in sorted(models.items())}
-    progress("fitting the behaviour-cloning baseline")
-    policies["behaviour cloning"] = BehaviourCloning(feature_set).fit(demos)
-    policies["demonstrator"] = Demonstrator(style="smooth", noise=0.0)
-    tests: list[tuple[str, Scenario, list[Position]]] = [
-        (HELDOUT, load_scenario("complex"), list(test_starts))
-    ]
-    for name in TEST_SCENARIOS:
-        scenario = load_scenario(name)
-        tests.append((name, scenario, [tuple(s) for s in scenario.starts]))
-    rows, late_finishes = [], []
-    paths: dict[tuple[str, str], list[World]] = {}
-    for label, policy in policies.items():
-        for test_name, scenario, starts in tests:
-            progress(f"testing {label} on {test_name}")
-            episodes = [rollout_policy(policy, scenario, start) for start in starts]
-            row = summary_row(label, test_name, episodes)
-            if hasattr(policy, "plan"):
-                late = [late_finish(policy, e.worlds()[-1], label)
-                        for e in episodes if failed_near_goal(e)]
-                late = [record for record in late if record is not None]
-                row["late_finish"] = len(late)
-                late_finishes += late
-            rows.append(row)
-            paths[(test_name, label)] = episodes[0].worlds()
-    complex_scenario = tests[0][1]
-    return BehaviourResult(
-        rows=rows, paths=paths, train_starts=list(train_starts), test_starts=list(test_starts),
-        late_finishes=late_finishes,
-        done_log_costs={f"LEARCH N={n}": done_log_costs(m, complex_scenario)
-                        for n, m in sorted(models.items())},
-    )
+    policies |= baseline_policies(demos, feature_set, progress)
+    parts = [policy_behaviour(label, policy, test_starts, progress)
+             for label, policy in policies.items()]
+    complex_scenario = load_scenario("complex")
+    return behaviour_record(parts, train_starts, test_starts, {
+        f"LEARCH N={n}": done_log_costs(m, complex_scenario) for n, m in sorted(models.items())})
 
 
 def summary_row(policy: str, test: str, episodes: Sequence[Any]) -> dict:

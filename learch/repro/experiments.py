@@ -9,7 +9,9 @@ runs them all at one of two sizes (:data:`QUICK`, :data:`FULL`) and returns plai
 
 The experiments, one module per group of figures: :mod:`learch.repro.simple_worlds` (Figs.
 1-3), :mod:`learch.repro.gateways` (Figs. 4-5), :mod:`learch.repro.complex_world` (Figs. 7,
-10), :mod:`learch.repro.behaviour` (Figs. 8, 11).
+10), :mod:`learch.repro.behaviour` (Figs. 8, 11). :func:`run_all` runs them as independent
+units of work (:mod:`learch.repro.units`), serially, in local processes or on a Dask cluster
+(:mod:`learch.parallel`), with the same numbers bit for bit.
 
 Which data trains which test (paper 4.2: "for each testing scenario, either with different
 waypoints or moving agents"): the multi-step models are trained on demonstrations of
@@ -25,6 +27,7 @@ from __future__ import annotations
 
 import time
 
+from learch.parallel import Runner
 from learch.repro.behaviour import held_out_behaviour
 from learch.repro.claims import VERDICTS, Claim, claims
 from learch.repro.complex_world import complex_training, figs7_10_training, select_features
@@ -33,28 +36,33 @@ from learch.repro.records import Results
 from learch.repro.settings import FULL, QUICK, Progress, Sizes, quiet
 from learch.repro.simple_worlds import figs2_3_settings, fig1_refinement_need
 from learch.repro.training import split_complex_starts
+from learch.repro.units import assemble, first_keys, job_data, next_keys, run_unit, unit_label
 
 
-def run_all(sizes: Sizes, progress: Progress = quiet) -> Results:
-    """Every experiment at ``sizes``; deterministic."""
+def run_all(sizes: Sizes, progress: Progress = quiet, *, jobs: int | None = None,
+            cluster: str | None = None) -> Results:
+    """Every experiment at ``sizes``; deterministic.
+
+    The units of work (:mod:`learch.repro.units`) run in this process, in ``jobs`` local
+    processes or on the Dask ``cluster`` (an address or ``local:K``, :mod:`learch.parallel`),
+    with the same results: they are assembled in a fixed order, never the order they finish
+    in. The units that need the chosen goal feature set start once the selection's are done.
+    ``progress`` receives each unit's label as it finishes.
+    """
     began = time.perf_counter()
-    progress("Fig. 1")
-    fig1 = fig1_refinement_need(sizes, progress)
-    progress("Figs. 2-3")
-    simple, fig3 = figs2_3_settings(sizes, progress)
-    progress("Figs. 4-5")
-    gateways = figs4_5_gateways(sizes, progress)
-    scenario, demos, train, test = complex_training(sizes, progress)
-    selection = select_features(sizes, scenario, demos, train, progress)
-    fig7, fig10, models = figs7_10_training(sizes, demos, selection.chosen, progress)
-    behaviour = held_out_behaviour(models, demos, test, train, selection.chosen, progress)
-    return Results(sizes=sizes, fig1=fig1, simple=simple, fig3=fig3, gateways=gateways,
-                   selection=selection, fig7=fig7, fig10=fig10, behaviour=behaviour,
-                   seconds=time.perf_counter() - began)
+    job = job_data(sizes)
+
+    def done(key) -> None:
+        progress(f"finished {unit_label(key)}")
+
+    with Runner(jobs=jobs, cluster=cluster) as runner:
+        results = runner.run(run_unit, job, first_keys(sizes), done=done,
+                             then=lambda key, so_far: next_keys(sizes, key, so_far))
+    return assemble(sizes, results, seconds=time.perf_counter() - began)
 
 
 __all__ = [
-    "Claim", "FULL", "QUICK", "Results", "Sizes", "VERDICTS", "claims", "fig1_refinement_need",
-    "figs2_3_settings", "figs4_5_gateways", "figs7_10_training", "held_out_behaviour",
-    "run_all", "select_features", "split_complex_starts",
+    "Claim", "FULL", "QUICK", "Results", "Sizes", "VERDICTS", "claims", "complex_training",
+    "fig1_refinement_need", "figs2_3_settings", "figs4_5_gateways", "figs7_10_training",
+    "held_out_behaviour", "run_all", "select_features", "split_complex_starts",
 ]

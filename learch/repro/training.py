@@ -6,10 +6,11 @@ derives from :data:`learch.repro.settings.SEED`.
 
 from __future__ import annotations
 
+import functools
 import random
 from typing import Sequence
 
-from learch.core.scenario import Scenario
+from learch.core.scenario import Scenario, load_scenario
 from learch.core.world import Position
 from learch.repro.settings import SEED, Progress
 
@@ -27,6 +28,19 @@ def demonstrate(scenario: Scenario, starts: Sequence[Position], *, style: str = 
                 demonstrator.demonstrate(scenario, start=tuple(start), seed=seed + 1000 * r + i)
             )
     return demos
+
+
+@functools.lru_cache(maxsize=16)
+def bundled_demonstrations(name: str, starts: tuple[Position, ...], *, style: str = "smooth",
+                           noise: float = 0.0, repeats: int = 1, seed: int = SEED) -> tuple:
+    """:func:`demonstrate` on the bundled scenario ``name``, remembered in this process.
+
+    Several units of work of a run (:mod:`learch.repro.units`) train on the same
+    demonstrations; a process that runs more than one of them makes them once. Demonstrations
+    are immutable and a function of these arguments, so remembering them changes no number.
+    """
+    return tuple(demonstrate(load_scenario(name), starts, style=style, noise=noise,
+                             repeats=repeats, seed=seed))
 
 
 def fit(demos, *, n_steps: int, feature_set: str, n_iter: int, refine: str, loss: str,
