@@ -191,3 +191,38 @@ def test_bad_eval_arguments(trained, capsys):
     assert "--episodes" in one_line_error(
         capsys, ["eval", "--model", model, "--scenario", SCENARIO, "--episodes", "0"])
     assert "at least one" in one_line_error(capsys, ["eval", "--scenario", SCENARIO])
+
+
+def test_eval_safety_shield_leaves_no_avoidable_collision_at_n1(trained, capsys):
+    model = str(trained / "learch-N1.json")
+    rows = {}
+    for safety in ("off", "shield"):
+        code = main(["eval", "--model", model, "--safety", safety, "--scenario", "complex",
+                     "traps-heldout", "--json", "--max-ticks", "80"])
+        captured = capsys.readouterr()
+        assert code == 0, captured.err
+        rows[safety] = json.loads(captured.out)["results"]
+    for entry in rows["shield"]:
+        assert entry["safety"] == "shield"
+        # At N=1 the shield takes a collision-free command whenever one exists.
+        assert entry["avoidable_collisions"] == 0.0
+    assert all(entry["safety"] == "off" for entry in rows["off"])
+
+
+def test_eval_adaptive_policy_row(trained, capsys):
+    models = [str(trained / name) for name in ("learch-N1.json", "learch-N2.json")]
+    code = main(["eval", "--model", *models, "--policy", "adaptive", "--scenario", SCENARIO,
+                 "--episodes", "2", "--json"])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    results = json.loads(captured.out)["results"]
+    adaptive = [e for e in results if e["model"] == "adaptive"]
+    assert len(adaptive) == 1
+    assert adaptive[0]["n_steps"] == "auto" and adaptive[0]["steps"] == [1, 2]
+    assert adaptive[0]["episodes"] == 2
+
+
+def test_eval_adaptive_needs_two_horizons(trained, capsys):
+    line = one_line_error(capsys, ["eval", "--model", str(trained / "learch-N1.json"),
+                                   "--policy", "adaptive", "--scenario", SCENARIO])
+    assert "--policy adaptive" in line and "at least two" in line

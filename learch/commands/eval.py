@@ -33,7 +33,12 @@ def register(subparsers) -> None:
     parser.add_argument("--model", nargs="+", default=[], type=Path, metavar="FILE",
                         help="LEARCH or behaviour-cloning model files")
     parser.add_argument("--policy", action="append", default=[], metavar="NAME",
-                        help="a built-in policy: demonstrator or demonstrator:<style> (repeatable)")
+                        help="a built-in policy: demonstrator, demonstrator:<style>, or adaptive "
+                        "(N chosen online from the given LEARCH models; repeatable)")
+    parser.add_argument("--safety", choices=("shield", "off"), default=None,
+                        help="how LEARCH models act: shield (the cheapest plan among the "
+                        "fewest-collision ones) or off (the paper's plain argmin); default: "
+                        "what each model was trained with")
     parser.add_argument("--scenario", nargs="+", required=True, metavar="X",
                         help="bundled scenario names or scenario files")
     parser.add_argument("--episodes", type=int, default=None, metavar="K",
@@ -84,12 +89,24 @@ def load_model(path: Path):
     return Learch.load(path)
 
 
+def make_adaptive(models: list, safety: str | None):
+    """The adaptive policy over the LEARCH models given with ``--model`` (lowest and highest N)."""
+    from learch.learn import AdaptivePolicy, Learch
+
+    by_n = {int(m.n_steps): m for m in models if isinstance(m, Learch)}
+    if len(by_n) < 2:
+        raise UserError("--policy adaptive: give --model files of LEARCH models for at least two "
+                        f"values of N (got N={sorted(by_n) or 'none'})")
+    return AdaptivePolicy(by_n, low=min(by_n), high=max(by_n), safety=safety or "shield")
+
+
 def make_policy(name: str):
     from learch.expert.demonstrator import STYLES, Demonstrator
 
     kind, _, style = name.partition(":")
     if kind != "demonstrator":
-        raise UserError(f"--policy: unknown policy {name!r} (use demonstrator or demonstrator:<style>)")
+        raise UserError(f"--policy: unknown policy {name!r} (use demonstrator, "
+                        "demonstrator:<style> or adaptive)")
     if style and style not in STYLES:
         raise UserError(f"--policy: unknown demonstrator style {style!r} (styles: {', '.join(STYLES)})")
     return Demonstrator(style) if style else Demonstrator()
@@ -103,8 +120,12 @@ def describe(policy, label: str) -> dict:
                 "feature_set": policy.feature_set_}
     if type(policy).__name__ == "Demonstrator":
         return {"model": label, "kind": "demonstrator", "n_steps": None, "feature_set": None}
+    if type(policy).__name__ == "AdaptivePolicy":
+        return {"model": label, "kind": "adaptive", "n_steps": "auto", "feature_set": None,
+                "safety": policy.safety, "steps": sorted(policy.models)}
     return {"model": label, "kind": "learch", "n_steps": int(policy.n_steps),
-            "feature_set": getattr(policy, "feature_set_", None) or policy.feature_set}
+            "feature_set": getattr(policy, "feature_set_", None) or policy.feature_set,
+            "safety": policy.safety}
 
 
 def _finite(value):
@@ -133,7 +154,13 @@ def run(args: argparse.Namespace) -> int:
                 raise UserError(f"--starts: cell {list(start)} is not a free cell of scenario "
                                 f"{scenario.name!r}")
     policies = [(str(path), load_model(path)) for path in args.model]
-    policies += [(name, make_policy(name)) for name in args.policy]
+    if args.safety is not None:
+        for _, model in policies:
+            if hasattr(model, "safety"):
+                model.set_params(safety=args.safety)
+    models = [model for _, model in policies]
+    policies += [(name, make_adaptive(models, args.safety) if name == "adaptive" else make_policy(name))
+                 for name in args.policy]
     demos = []
     if args.demos is not None:
         from learch.commands.train import load_demos

@@ -45,12 +45,16 @@ def bundled_demonstrations(name: str, starts: tuple[Position, ...], *, style: st
 
 def fit(demos, *, n_steps: int, feature_set: str, n_iter: int, refine: str, loss: str,
         label: str, progress: Progress):
-    """A :class:`learch.learn.learner.Learch` fitted on ``demos``, reporting each iteration."""
+    """A :class:`learch.learn.learner.Learch` fitted on ``demos``, reporting each iteration.
+
+    It acts as the paper's method does (``safety="off"``: the plain argmin, no shield); the
+    product's shield is measured in the "Beyond the paper" part (:mod:`learch.repro.beyond`).
+    """
     from learch.learn.learner import Learch
 
     learner = Learch(
         n_steps=n_steps, feature_set=feature_set, n_iter=n_iter, refine=refine, loss=loss,
-        random_state=SEED,
+        random_state=SEED, safety="off",
     )
 
     def callback(record) -> None:
