@@ -163,3 +163,37 @@ def test_a_bad_new_parameter_in_a_file_is_one_line(saved, name, value, words):
     with pytest.raises(ModelError, match=re.escape(words)) as caught:
         Learch.load(saved)
     assert "\n" not in str(caught.value) and str(caught.value).startswith(str(saved))
+
+
+@pytest.mark.parametrize("change, field", [
+    (lambda d: d["params"].pop("n_steps"), "params.n_steps: missing"),
+    (lambda d: d["params"].pop("n_stumps"), "params.n_stumps: missing"),
+    (lambda d: d.update(n_steps=50), "n_steps: must be at most 5"),
+    (lambda d: d.update(feature_set=["window"]), "feature_set: unknown feature set"),
+    (lambda d: d["params"].update(search=7), "params.search"),
+    (lambda d: d["params"].update(n_stumps=-3), "params.n_stumps"),
+])
+def test_model_files_with_missing_or_bad_parameters_are_refused(saved, change, field):
+    doc = json.loads(saved.read_text())
+    change(doc)
+    saved.write_text(json.dumps(doc))
+    with pytest.raises(ModelError, match=re.escape(field)) as caught:
+        Learch.load(saved)
+    assert str(caught.value).startswith(str(saved)) and "\n" not in str(caught.value)
+
+
+def test_model_files_before_the_safety_parameters_load_with_their_defaults(saved):
+    doc = json.loads(saved.read_text())
+    for name in ("cost", "safety", "train_safety"):
+        doc["params"].pop(name)
+    saved.write_text(json.dumps(doc))
+    model = Learch.load(saved)
+    assert (model.cost, model.safety, model.train_safety) == ("indexed", "shield", "off")
+
+
+def test_an_oversized_model_file_is_refused_before_parsing(saved, monkeypatch):
+    from learch.learn import model_file
+
+    monkeypatch.setattr(model_file, "MAX_MODEL_BYTES", 100)
+    with pytest.raises(ModelError, match="larger than|too large|bytes"):
+        Learch.load(saved)

@@ -28,8 +28,15 @@ from learch.core.errors import UserError
 from learch.core.fields import FieldReader
 from learch.core.fileio import write_atomic
 from learch.learn.features import FEATURE_SETS
+from learch.core.parsing import Malformed, parse_json, read_limited
 from learch.learn.model import LOSSES, RECORD_FIELDS, FittedState, IterationRecord, LogCostmap, Round
 
+OPTIONAL_PARAMS = ("cost", "safety", "train_safety")
+"""Parameters added after model files of this version were first written: a file without them
+gets the learner's defaults (``indexed``, ``shield``, ``off``)."""
+MAX_MODEL_BYTES = 50_000_000
+"""Model files larger than this are refused before they are parsed (a 30-iteration N=5 model
+of the bundled worlds is about 10-100 kB)."""
 FORMAT = "learch-nav/learch-model"
 VERSION = 2
 """2: finished steps carry one constant feature vector (``learch.learn.features``); a version-1
@@ -120,20 +127,17 @@ class _Reader(FieldReader):
 
     def read(self) -> ModelData:
         path = self.path
+        if not path.exists():
+            raise ModelError(f"{path}: no such model file")
+        raw = read_limited(path, ModelError, max_bytes=MAX_MODEL_BYTES)
         try:
-            raw = path.read_bytes()
-        except FileNotFoundError:
-            raise ModelError(f"{path}: no such model file") from None
-        except OSError as error:
-            raise ModelError(f"{path}: cannot read model file: {error.strerror or error}") from None
-        try:
-            doc = json.loads(raw.decode("utf-8"))
+            doc = parse_json(raw.decode("utf-8"))
         except UnicodeDecodeError:
             raise ModelError(f"{path}: not a learch-nav model file (not UTF-8 text)") from None
-        except json.JSONDecodeError as error:
+        except Malformed as error:
             raise ModelError(
-                f"{path}: corrupt or truncated model file (invalid JSON at line {error.lineno}, "
-                f"column {error.colno}: {error.msg})") from None
+                f"{path}: corrupt or truncated model file (invalid JSON{error.at}: {error.problem})"
+            ) from None
         if not isinstance(doc, dict) or doc.get("format") != FORMAT:
             found = doc.get("format") if isinstance(doc, dict) else type(doc).__name__
             raise self.fail("format", f"not a learch-nav model file (expected {FORMAT!r}, found {found!r})")
@@ -146,9 +150,9 @@ class _Reader(FieldReader):
         return self.validate(doc)
 
     def validate(self, doc: dict) -> ModelData:
-        n_steps = self.integer(self.get(doc, "n_steps"), "n_steps", minimum=1)
+        n_steps = self.integer(self.get(doc, "n_steps"), "n_steps", minimum=1, maximum=5)
         feature_set = self.get(doc, "feature_set")
-        if feature_set not in FEATURE_SETS:
+        if not isinstance(feature_set, str) or feature_set not in FEATURE_SETS:
             raise self.fail("feature_set", f"unknown feature set {feature_set!r}")
         step_dim = self.integer(self.get(doc, "step_dim"), "step_dim", minimum=1)
         loss = self.get(doc, "loss")
@@ -160,6 +164,10 @@ class _Reader(FieldReader):
         for key in params:
             if key not in self.param_names:
                 raise self.fail(f"params.{key}", "unknown parameter")
+        missing = [name for name in self.param_names if name not in params and name not in OPTIONAL_PARAMS]
+        if missing:
+            raise self.fail(f"params.{missing[0]}", "missing (a model file names every parameter "
+                                                    "of the learner that trained it)")
         if params.get("n_steps", n_steps) != n_steps:
             raise self.fail("params.n_steps", f"{params.get('n_steps')!r} disagrees with n_steps={n_steps}")
         if params.get("loss", loss) != loss:

@@ -80,7 +80,8 @@ class _Draft:
         lines.append("starts: [" + ", ".join(f"[{x}, {y}]" for x, y in starts) + "]")
         lines.append("waypoints: [" + ", ".join(f"[{x}, {y}]" for x, y in waypoints) + "]")
         lines.append(f"horizon: {horizon}")
-        lines.append("agents:")
+        if self.agents:
+            lines.append("agents:")
         for i, ((x, y), moves) in enumerate(self.agents):
             lines.append(f"  - name: agent{i + 1}")
             lines.append(f"    start: [{x}, {y}]")
