@@ -33,6 +33,9 @@ def register(subparsers) -> None:
                              "iterations, N in {1, 5}")
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--skip-beyond", action="store_true",
+                        help="leave out the 'Beyond the paper' part (shield, shared cost, "
+                        "adaptive N on the world families; about 10 minutes at full sizes)")
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--jobs", type=int, default=None, metavar="K",
                        help="run the units of work in K local processes (joblib)")
@@ -60,11 +63,29 @@ def run(args) -> int:
     with _progress(disabled=args.no_progress) as progress:
         results = experiments.run_all(sizes, progress, jobs=args.jobs, cluster=args.cluster)
     write_outputs(results, out)
+    if not args.skip_beyond:
+        _beyond(out, args.quick, args.no_progress)
     for claim in experiments.claims(results):
         print(f"{claim.figure:>12}  {claim.key:<22} {claim.verdict}")
     print(f"wrote {out / 'RESULTS.md'} and {len(FIGURES)} figures "
           f"in {time.perf_counter() - began:.0f} s")
     return 0
+
+
+def _beyond(out: Path, quick: bool, no_progress: bool) -> None:
+    """Append the "Beyond the paper" section to RESULTS.md and write its CSVs."""
+    from learch.core.fileio import write_atomic
+    from learch.repro.beyond_run import run_beyond, write_beyond
+
+    def progress(message: str) -> None:
+        if not no_progress:
+            print(f"  beyond the paper: {message}", flush=True)
+
+    tables = run_beyond(quick, progress)
+    write_beyond(tables, out)
+    results_md = out / "RESULTS.md"
+    write_atomic(results_md, results_md.read_text(encoding="utf-8").rstrip("\n") + "\n\n"
+                 + tables["markdown"].rstrip("\n") + "\n")
 
 
 def _output_folder(text: str) -> Path:
