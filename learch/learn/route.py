@@ -22,7 +22,6 @@ from collections import deque
 
 import numpy as np
 
-from learch.core.grid import geodesic_distances
 from learch.learn.feature_groups import PAD, Goal, Perception, Steps, register
 
 _NEIGHBOURS = ((0, 1), (-1, 0), (1, 0), (0, -1))
