@@ -131,13 +131,13 @@ def test_a_loaded_path_feature_model_continues_as_the_saved_one_would(tmp_path):
 
 def test_the_new_parameters_are_stored_and_a_file_without_them_takes_the_defaults(trained, saved):
     """Files written before ``cost``, ``safety`` and ``train_safety`` existed still load (same
-    version): the missing parameters are ``indexed``, ``shield`` and ``off``."""
+    version): the missing parameters are ``indexed``, ``off`` and ``off``."""
     model, demos = trained
     params = json.loads(saved.read_text())["params"]
-    assert (params["cost"], params["safety"], params["train_safety"]) == ("indexed", "shield", "off")
+    assert (params["cost"], params["safety"], params["train_safety"]) == ("indexed", "off", "off")
     edit(saved, lambda d: [d["params"].pop(k) for k in ("cost", "safety", "train_safety")])
     loaded = Learch.load(saved)
-    assert (loaded.cost, loaded.safety, loaded.train_safety) == ("indexed", "shield", "off")
+    assert (loaded.cost, loaded.safety, loaded.train_safety) == ("indexed", "off", "off")
     assert loaded.rounds_ == model.rounds_
     world = demos[1].worlds()[3]
     assert loaded.plan(world) == model.plan(world)
@@ -188,7 +188,7 @@ def test_model_files_before_the_safety_parameters_load_with_their_defaults(saved
         doc["params"].pop(name)
     saved.write_text(json.dumps(doc))
     model = Learch.load(saved)
-    assert (model.cost, model.safety, model.train_safety) == ("indexed", "shield", "off")
+    assert (model.cost, model.safety, model.train_safety) == ("indexed", "off", "off")
 
 
 def test_an_oversized_model_file_is_refused_before_parsing(saved, monkeypatch):

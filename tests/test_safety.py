@@ -187,8 +187,8 @@ def test_the_shield_removes_the_collisions_of_a_policy_on_a_bundled_world():
 def test_plan_reports_collisions_and_the_shields_choice():
     scenario = load_scenario("simple-dynamic")
     d = Featurizer(scenario, "rays+control").dim
-    model = Learch.from_costmap(LogCostmap(1, d), "rays+control")
-    assert model.safety == "shield"
+    assert Learch.from_costmap(LogCostmap(1, d), "rays+control").safety == "off"  # the default
+    model = Learch.from_costmap(LogCostmap(1, d), "rays+control", safety="shield")
     episode = rollout_policy(Learch.from_costmap(LogCostmap(1, d), "rays+control", safety="off"),
                              scenario)
     worlds = episode.worlds()

@@ -97,7 +97,7 @@ def make_adaptive(models: list, safety: str | None):
     if len(by_n) < 2:
         raise UserError("--policy adaptive: give --model files of LEARCH models for at least two "
                         f"values of N (got N={sorted(by_n) or 'none'})")
-    return AdaptivePolicy(by_n, low=min(by_n), high=max(by_n), safety=safety or "shield")
+    return AdaptivePolicy(by_n, low=min(by_n), high=max(by_n), safety=safety)
 
 
 def make_policy(name: str):

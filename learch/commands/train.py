@@ -41,10 +41,10 @@ def register(subparsers) -> None:
     parser.add_argument("--cost", choices=("indexed", "shared"), default="indexed",
                         help="step-indexed cost (the paper's) or one per-step cost shared by the "
                         "N steps (default indexed)")
-    parser.add_argument("--safety", choices=("shield", "off"), default="shield",
+    parser.add_argument("--safety", choices=("shield", "off"), default="off",
                         help="acting default stored in the models: shield (never choose a "
                         "predicted collision when a collision-free plan exists) or off (the "
-                        "paper's plain argmin); default shield")
+                        "paper's plain argmin); default off")
     parser.add_argument("--train-safety", choices=("off", "filter"), default="off",
                         help="filter: the training searches keep to collision-free candidates "
                         "(default off)")

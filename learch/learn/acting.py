@@ -2,9 +2,9 @@
 
 A policy picks ``argmin_a C(F(a))`` over the candidate sequences, executes only the first
 command and re-plans next tick; ties go to the lexicographically first sequence in
-:data:`learch.core.world.COMMANDS` order. With ``safety="shield"`` (the product's default) it
+:data:`learch.core.world.COMMANDS` order. With ``safety="shield"`` it
 picks among the candidates with the fewest predicted collisions — the collision-free ones when
-there are any (:func:`learch.learn.search.choose`); ``"off"`` is the paper's plain argmin.
+there are any (:func:`learch.learn.search.choose`); ``"off"`` (the default) is the paper's plain argmin.
 :class:`Plan` is what the choice saw, for the UI: every candidate with its cost and its
 collisions, the sequence chosen and the one the plain argmin would have chosen.
 """

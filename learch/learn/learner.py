@@ -47,9 +47,11 @@ every instance with two or more valid commands mismatches). Both are measured on
 Acting is receding horizon: :meth:`Learch.act` returns the first command of
 ``argmin_a C(F(a))`` without loss; ties go to the lexicographically first sequence in
 :data:`learch.core.world.COMMANDS` order, so a model without rounds takes the first valid command
-of ``up, left, stop, right, down``. ``safety="shield"`` (the default) chooses among the
-candidates with the fewest predicted collisions, ``"off"`` is the paper's plain argmin
-(:mod:`learch.learn.acting`).
+of ``up, left, stop, right, down``. ``safety="shield"`` chooses among the candidates with
+the fewest predicted collisions, ``"off"`` (the default) is the paper's plain argmin
+(:mod:`learch.learn.acting`). The shield is not the default because on its own it freezes
+the robot where a blocking agent never leaves (measured on ``complex``: N=5 success 1.0 with
+collisions, 0.0 shielded; docs/results/RESULTS.md, "Beyond the paper").
 
 Beyond the paper (DESIGN §7): ``cost="shared"`` trains one per-step cost shared by the ``N``
 steps instead of the step-indexed one (:mod:`learch.learn.boosting`); ``train_safety="filter"``
@@ -114,8 +116,8 @@ class Learch(BaseEstimator):
     ``zero_one``); ``random_state`` (each round's AdaBoost gets a seed derived from it and the
     iteration number); ``search`` (``fast`` or ``exhaustive``, the reference, for acting);
     ``cost`` (``indexed``, the paper's step-indexed cost, or ``shared``, one per-step cost
-    shared by the steps); ``safety`` (``shield``, the default: act on the cheapest candidate
-    among the fewest-collision ones; ``off``: the paper's plain argmin); ``train_safety``
+    shared by the steps); ``safety`` (``off``, the default: the paper's plain argmin;
+    ``shield``: act on the cheapest candidate among the fewest-collision ones); ``train_safety``
     (``off``, the default, or ``filter``: the training searches keep to the fewest-collision
     candidates).
 
@@ -146,7 +148,7 @@ class Learch(BaseEstimator):
                  step_size: float = 1.0, n_stumps: int = 10, refine: str = "auto",
                  loss: str = "manhattan", random_state: int | None = 0,
                  refine_threshold: float = 0.4, step_schedule: str = "sqrt",
-                 search: str = "fast", cost: str = "indexed", safety: str = "shield",
+                 search: str = "fast", cost: str = "indexed", safety: str = "off",
                  train_safety: str = "off"):
         self.n_steps = n_steps
         self.feature_set = feature_set

@@ -33,7 +33,7 @@ from learch.learn.model import LOSSES, RECORD_FIELDS, FittedState, IterationReco
 
 OPTIONAL_PARAMS = ("cost", "safety", "train_safety")
 """Parameters added after model files of this version were first written: a file without them
-gets the learner's defaults (``indexed``, ``shield``, ``off``)."""
+gets the learner's defaults (``indexed``, ``off``, ``off``)."""
 MAX_MODEL_BYTES = 50_000_000
 """Model files larger than this are refused before they are parsed (a 30-iteration N=5 model
 of the bundled worlds is about 10-100 kB)."""
