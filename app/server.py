@@ -6,6 +6,10 @@ demonstrations of the opening scenario it first saves a few expert demonstration
 scripted demonstrator takes well under a second each), so the trainer has N=1 and N=5 models
 to show in Compare within a minute.
 
+At start the data folder is checked (:mod:`app.datadir`: usable, or one line and exit status
+2; temporary files of interrupted writes removed) and the websocket accepts only this app's
+own page (:mod:`app.origins`, applied to viser by :mod:`app.viser_shims`).
+
 The app reports through :mod:`logging` (loggers under ``app``); :func:`serve` sends those
 records to the console as ``learch-nav: ...`` lines.
 """
@@ -21,6 +25,7 @@ from pathlib import Path
 
 import viser
 
+from app import datadir, viser_shims
 from app.gui import ClientView
 from app.session import Session
 from app.store import DEFAULT_SCENARIO, AppState
@@ -31,6 +36,7 @@ from learch.core.scenario import bundled_names
 logger = logging.getLogger(__name__)
 
 LOCALHOST = "127.0.0.1"
+LOOPBACK_HOSTS = (LOCALHOST, "localhost", "::1")
 TICK_SECONDS = 0.04
 """The replay ticker's period; replays are paced by each episode's speed on top of it."""
 
@@ -57,7 +63,10 @@ class App:
     """The running app: call :meth:`start`, then :meth:`stop`."""
 
     def __init__(self, settings: AppSettings):
+        """Checks the data folder (:class:`UserError` if unusable) and cleans it."""
         self.settings = settings
+        datadir.prepare(settings.data_dir)
+        datadir.clean_temporaries(settings.data_dir)
         self.trainer = Trainer(Path(settings.data_dir) / "models", settings.train)
         self.state = AppState(settings.data_dir, trainer=self.trainer)
         self.views: dict[int, ClientView] = {}
@@ -79,9 +88,8 @@ class App:
         if seeded:
             logger.info("saved %d expert demonstrations of %r in %s", seeded, scenario,
                         self.state.demos_dir)
+        self.server = viser_shims.guarded_server(self.settings.host, self.settings.port)
         self.trainer.start()
-        self.server = viser.ViserServer(host=self.settings.host, port=self.settings.port,
-                                        verbose=False)
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
         self._ticker = threading.Thread(target=self._tick_loop, name="learch-ticker",
@@ -107,8 +115,11 @@ class App:
 
     @property
     def url(self) -> str:
-        host = "localhost" if self.settings.host in (LOCALHOST, "localhost") else \
-            self.settings.host
+        host = self.settings.host
+        if host in (LOCALHOST, "localhost"):
+            host = "localhost"
+        elif ":" in host:
+            host = f"[{host}]"
         return f"http://{host}:{self.port}"
 
     def seed_demonstrations(self) -> int:
@@ -136,6 +147,7 @@ class App:
     # ------------------------------------------------------------------ clients
 
     def _connect(self, client: viser.ClientHandle) -> None:
+        viser_shims.wake_client_on_loop(client)
         session = Session(self.state, scenario=self.settings.scenario, seed=client.client_id)
         view = ClientView(client, session)
         with self._views_lock:
@@ -187,8 +199,7 @@ def serve(host: str = LOCALHOST, port: int = 8080, data: str | Path | None = Non
     """Run the app until interrupted (``learch-nav serve``)."""
     configure_logging()
     data_dir = Path(data).expanduser() if data else default_data_dir()
-    data_dir.mkdir(parents=True, exist_ok=True)
-    if host not in (LOCALHOST, "localhost"):
+    if host not in LOOPBACK_HOSTS:
         logger.warning("binding %s: anyone who can reach this machine on port %s can use the "
                        "app and write to %s", host, port, data_dir)
     settings = AppSettings(data_dir=data_dir, host=host, port=port,

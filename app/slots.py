@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import json
+import math
 
 from learch.demos.files import Demonstration
 
@@ -37,6 +39,30 @@ class TrainSettings:
 def record_dict(record) -> dict:
     """The history fields of a learner's iteration record, JSON-ready."""
     return {name: _plain(getattr(record, name, None)) for name in HISTORY_FIELDS}
+
+
+def read_state(text: str) -> tuple[list[str], list[dict]]:
+    """``(seen, history)`` of a model's ``.state.json``; :class:`ValueError` naming the field
+    if it is not what the trainer writes."""
+    try:
+        doc = json.loads(text)
+    except RecursionError:
+        raise ValueError("nested too deeply") from None
+    if not isinstance(doc, dict):
+        raise ValueError("expected a JSON object with 'seen' and 'history'")
+    seen, history = doc.get("seen", []), doc.get("history", [])
+    if not isinstance(seen, list) or not all(isinstance(name, str) for name in seen):
+        raise ValueError("seen: expected a list of demonstration file names")
+    if not isinstance(history, list) or not all(isinstance(h, dict) for h in history):
+        raise ValueError("history: expected a list of iteration records")
+    for i, record in enumerate(history):
+        for name in HISTORY_FIELDS:
+            value = record.get(name)
+            number = isinstance(value, (int, float)) and (
+                isinstance(value, bool) or math.isfinite(value))
+            if value is not None and not number:
+                raise ValueError(f"history[{i}].{name}: expected a number")
+    return list(seen), [{name: h.get(name) for name in HISTORY_FIELDS} for h in history]
 
 
 def _plain(value):

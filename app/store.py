@@ -8,16 +8,23 @@ Data folder layout (everything the app writes lives under it)::
 
     <data>/demonstrations/   one file per demonstration (learch.demos.files)
     <data>/models/<scenario>/  learch-n<N>.json + its .state.json, baseline.json
+
+Every demonstration file passes :mod:`app.intake` before the loader replays it: an upload may
+name only a bundled scenario or a scenario file in the data folder, and no file may hold
+more commands than its scenario's horizon (a saved one that does is set aside at start,
+:func:`app.datadir.set_aside`).
 """
 
 from __future__ import annotations
 
 import collections
 import dataclasses
+import logging
 import threading
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from app import datadir, intake
 from app.locking import locked
 from app.errors import AppError, UploadError
 from app.policies import PolicyKey, PolicyKind, learch_key
@@ -30,8 +37,11 @@ if TYPE_CHECKING:  # pragma: no cover
     from app.slots import Goal
     from app.trainer import Trainer
 
+logger = logging.getLogger(__name__)
+
 DEFAULT_SCENARIO = "complex"
 MAX_UPLOAD_BYTES = 2_000_000
+"""Bytes of an uploaded (or, at start, a saved) demonstration file."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -89,19 +99,77 @@ class AppState:
 
     @locked
     def _rescan(self) -> None:
-        """Load every demonstration file; files that do not load are listed in ``warnings``."""
+        """Load every demonstration file; files that do not load are listed in ``warnings``,
+        and those over the limits are also set aside."""
         entries: dict[str, DemoEntry] = {}
-        warnings = []
+        self.warnings = []
         lookup = self._lookup()
+        files: dict[str, Scenario | None] = {}
         for path in demos_io.demonstration_files(self.demos_dir):
-            try:
-                entries[path.name] = DemoEntry(path.name, demos_io.load_demonstration(
-                    path, scenarios=lookup))
-            except UserError as error:
-                warnings.append(str(error))
+            demo = self._load_saved(path, lookup, files)
+            if demo is not None:
+                entries[path.name] = DemoEntry(path.name, demo)
         self._entries = entries
-        self.warnings = warnings
         self.version += 1
+
+    def _load_saved(self, path: Path, lookup: dict[str, Scenario],
+                    files: dict[str, Scenario | None]) -> Demonstration | None:
+        """One saved file, checked by :mod:`app.intake` before it is replayed."""
+        try:
+            scenarios = self._check_saved(path, lookup, files)
+            return demos_io.load_demonstration(path, scenarios=scenarios)
+        except UploadError as refusal:  # over a limit: out of the way of every later start
+            aside = datadir.set_aside(path)
+            where = f"set aside as {aside.name}" if aside is not None else "not loaded"
+            self.warnings.append(f"{refusal} ({where})")
+            logger.warning("%s (%s)", refusal, where)
+        except UserError as error:
+            self.warnings.append(str(error))
+        except Exception as error:  # a loader bug must not keep the app from starting
+            logger.exception("%s: not loaded", path)
+            self.warnings.append(f"{path}: not loaded ({type(error).__name__})")
+        return None
+
+    def _check_saved(self, path: Path, lookup: dict[str, Scenario],
+                     files: dict[str, Scenario | None]) -> dict[str, Scenario]:
+        """A saved file's size and length, refused (:class:`UploadError`) before the replay;
+        the scenarios to load it with."""
+        try:
+            size = path.stat().st_size
+        except OSError:
+            return lookup  # the loader says it cannot be read
+        if size > MAX_UPLOAD_BYTES:
+            raise UploadError(f"{path}: file too large ({size} bytes, at most "
+                              f"{MAX_UPLOAD_BYTES})")
+        try:
+            doc = intake.mapping(path.read_bytes())
+        except OSError:
+            return lookup
+        name = doc.get("scenario") if doc is not None else None
+        if not isinstance(name, str):
+            return lookup  # the loader says what is wrong
+        recorded = doc.get("scenario_path")
+        scenario = lookup.get(name)
+        if scenario is None and isinstance(recorded, str):
+            scenario = self._scenario_file(Path(recorded), files)
+            if scenario is not None:
+                lookup = {**lookup, name: scenario}
+        if scenario is not None:
+            intake.check_length(doc, str(path), scenario)
+        return lookup
+
+    @staticmethod
+    def _scenario_file(path: Path, cache: dict[str, Scenario | None] | None = None):
+        """The scenario file a demonstration names, once per path in ``cache`` (``None`` if it
+        does not load: the demonstration loader then says why)."""
+        cache = {} if cache is None else cache
+        key = str(path)
+        if key not in cache:
+            try:
+                cache[key] = load_scenario(path)
+            except (UserError, OSError, ValueError):
+                cache[key] = None
+        return cache[key]
 
     def _lookup(self) -> dict[str, Scenario]:
         """Every bundled scenario, loaded once, so that all worlds of one scenario share one
@@ -175,7 +243,8 @@ class AppState:
         return self._entries[name]
 
     def upload(self, filename: str, content: bytes) -> DemoEntry:
-        """Validate an uploaded file with the demonstration loader, then save it.
+        """Check an uploaded file (:mod:`app.intake`), validate it with the demonstration
+        loader, then save it.
 
         A bad file raises :class:`UploadError` naming the file and the problem; nothing changes.
         """
@@ -187,11 +256,40 @@ class AppState:
             raise UploadError(f"{safe}: not a demonstration file (expected "
                               f"{', '.join(demos_io.SUFFIXES)})")
         with self._lock:
+            lookup = self._lookup()
+            doc = intake.mapping(content)
+            if doc is not None:
+                intake.refuse_scenario_file(doc, safe)
+                scenario = self._upload_scenario(doc, safe, lookup)
+                if scenario is not None:
+                    intake.check_length(doc, safe, scenario)
             try:
-                demo = demos_io.loads(content, name=safe, scenarios=self._lookup())
+                demo = demos_io.loads(content, name=safe, scenarios=lookup)
             except UserError as error:
                 raise UploadError(str(error)) from None
             return self.save(demo)
+
+    def _upload_scenario(self, doc: dict, where: str,
+                         lookup: dict[str, Scenario]) -> Scenario | None:
+        """The scenario an upload names: bundled, or a file in the data folder (then added to
+        ``lookup``, so that the loader never opens the recorded path itself). Any other
+        ``scenario_path`` is refused, with one message whatever it names."""
+        name, recorded = doc.get("scenario"), doc.get("scenario_path")
+        allowed = None
+        if recorded is not None:
+            allowed = intake.allowed_scenario_path(recorded, self.data_dir)
+            if allowed is None:
+                raise intake.path_refusal(where)
+        if not isinstance(name, str):
+            return None  # the loader refuses the field
+        if name in lookup or allowed is None:
+            return lookup.get(name)  # none: the loader says the scenario is unknown
+        scenario = self._scenario_file(allowed)
+        if scenario is None:
+            raise UploadError(f"{where}: scenario_path: not a valid scenario file in the "
+                              f"data folder")
+        lookup[name] = scenario
+        return scenario
 
     # policies
 

@@ -28,7 +28,9 @@ import threading
 from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
-from app.slots import Goal, GoalState, Queued, Slot, SlotStatus, TrainSettings, record_dict
+from app import datadir
+from app.slots import (Goal, GoalState, Queued, Slot, SlotStatus, TrainSettings, read_state,
+                       record_dict)
 from learch.core.fileio import write_atomic
 from learch.demos.files import Demonstration
 
@@ -265,22 +267,31 @@ class Trainer:
         return self._slots[key]
 
     def _load_slot(self, slot: Slot) -> bool:
+        """A saved model and its state file; ``False`` (the model trains afresh) if either
+        does not load. A state file that is not what the trainer writes is set aside."""
         path = self._path(slot.scenario, slot.n)
         state_path = path.with_suffix(".state.json")
         if not path.is_file():
             return False
         try:
             model = self._load_learner(path)
-            state = json.loads(state_path.read_text(encoding="utf-8")) if state_path.is_file() \
-                else {}
         except Exception as error:
             logger.warning("%s: not loaded, training afresh (%s)", path, error)
+            return False
+        try:
+            seen, history = read_state(state_path.read_text(encoding="utf-8")) \
+                if state_path.is_file() else ([], [])
+        except (OSError, ValueError) as error:
+            aside = datadir.set_aside(state_path)
+            logger.warning("%s: not loaded, N=%d of %r trains afresh (%s)%s", state_path,
+                           slot.n, slot.scenario, error,
+                           f"; set aside as {aside.name}" if aside is not None else "")
             return False
         slot.model = model
         slot.published = model
         slot.reload_instances = True
-        slot.seen = [str(name) for name in state.get("seen", [])]
-        slot.history = [dict(h) for h in state.get("history", [])]
+        slot.seen = seen
+        slot.history = history
         return True
 
     def _pick(self) -> Slot | None:

@@ -10,7 +10,7 @@ import pytest
 
 APP = Path(__file__).resolve().parents[1] / "app"
 FILES = sorted(APP.rglob("*.py"))
-PAGE = {"gui.py", "server.py", "screenshots.py"}
+PAGE = {"gui.py", "server.py", "screenshots.py", "viser_shims.py"}
 """Modules that may use viser, besides the app.tabs package."""
 
 

@@ -5,6 +5,12 @@ viser runs plain callbacks in a thread pool, so two quick presses (a click, then
 run in either order and record the commands swapped. :meth:`Page.ordered` wraps a handler in
 a coroutine, which viser runs on its event loop in message order: it only queues the event,
 and the page's own input thread runs the handlers one by one.
+
+Three threads change a page's handles: its input thread, the server's replay ticker (replays,
+the trainer's progress) and viser's connect callback. Every change goes through the page's
+one GUI lock (:meth:`Page.drawing`, :meth:`Page.notify`, :meth:`Page.download`), so two
+redraws never interleave. Every failure reaches the page: a refusal as a red notification,
+anything unexpected also as ``logger.exception`` in the server's log.
 """
 
 from __future__ import annotations
@@ -27,6 +33,11 @@ from learch.core.world import COMMANDS
 logger = logging.getLogger(__name__)
 T = TypeVar("T")
 
+NOTICE_CHARS = 400
+"""A notification's body is cut to this length (an error quoting a huge value froze a tab)."""
+UNEXPECTED = "Something went wrong ({kind}); nothing more was done. The server's log has " \
+             "the details."
+
 
 class Page:
     """One browser tab's client and session, and the helpers every tab module uses."""
@@ -35,7 +46,8 @@ class Page:
         self.client = client
         self.session = session
         self.state = session.state
-        self._draw_lock = threading.Lock()
+        self._gui_lock = threading.RLock()
+        """Held for every change of this page's handles (see the module docstring)."""
         self._inbox: queue.SimpleQueue = queue.SimpleQueue()
         self._worker = threading.Thread(target=self._work, daemon=True,
                                         name=f"learch-input-{client.client_id}")
@@ -57,31 +69,54 @@ class Page:
             handler, event = item
             try:
                 handler(event)
-            except Exception:  # one failed action must not stop this page's later ones
+            except Exception as error:  # one failed action must not stop this page's later ones
                 logger.exception("client %s: an input handler failed", self.client.client_id)
+                self._tell_failure("Failed", error)
 
     def close(self) -> None:
         """The page has gone: stop its input thread once the queued events have run."""
         self._inbox.put(None)
 
-    def attempt(self, action: Callable, *args):
-        """Run a session action; a refused one becomes a notification (nothing changed)."""
+    def attempt(self, action: Callable, *args, title: str | None = None):
+        """Run a session action; a refused one becomes a notification (nothing changed), an
+        unexpected failure a notification and ``logger.exception``. ``title``: the
+        notification's title (default ``Upload refused`` or ``Refused``, by the error)."""
         try:
             return action(*args)
         except AppError as error:
-            title = "Upload refused" if isinstance(error, UploadError) else "Refused"
-            self.notify(title, str(error), color="red")
+            default = "Upload refused" if isinstance(error, UploadError) else "Refused"
+            self.notify(title or default, str(error), color="red")
         except UserError as error:  # a user mistake caught by the library, e.g. a bad start
-            self.notify("Refused", str(error), color="red")
+            self.notify(title or "Refused", str(error), color="red")
+        except Exception as error:
+            logger.exception("client %s: %s failed", self.client.client_id,
+                             getattr(action, "__qualname__", repr(action)))
+            self._tell_failure(title or "Failed", error)
         return None
 
+    def _tell_failure(self, title: str, error: Exception) -> None:
+        try:
+            self.notify(title, UNEXPECTED.format(kind=type(error).__name__), color="red")
+        except Exception:  # the page itself is broken (e.g. gone): the log has the error
+            logger.debug("client %s: the failure could not be shown", self.client.client_id,
+                         exc_info=True)
+
     def notify(self, title: str, body: str, color: str = "blue") -> None:
-        self.client.add_notification(title, body, color=color, auto_close_seconds=6)
+        if len(body) > NOTICE_CHARS:
+            body = body[:NOTICE_CHARS - 1] + "…"
+        with self._gui_lock:
+            self.client.add_notification(title, body, color=color, auto_close_seconds=6)
+
+    def download(self, name: str, data: bytes) -> None:
+        """Send a file to this page's browser, saved at once."""
+        with self._gui_lock:
+            self.client.send_file_download(name, data, save_immediately=True)
 
     @contextlib.contextmanager
     def drawing(self) -> Iterator[None]:
-        """One redraw: its handle updates reach the browser together."""
-        with self._draw_lock, self.client.atomic():
+        """One redraw: its handle updates reach the browser together, and no other change of
+        this page's handles runs meanwhile."""
+        with self._gui_lock, self.client.atomic():
             yield
 
 

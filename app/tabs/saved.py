@@ -1,4 +1,9 @@
-"""The Saved demonstrations folder of the Demonstrate tab: counts, download, delete, upload."""
+"""The Saved demonstrations folder of the Demonstrate tab: counts, download, delete, upload.
+
+viser's page says "File uploaded successfully" once the bytes have arrived, whatever the app
+makes of them; the app's own notification follows: ``Uploaded``, or ``Upload refused`` with
+the reason (any failure, expected or not; unexpected ones also go to the server's log).
+"""
 
 from __future__ import annotations
 
@@ -37,7 +42,7 @@ class SavedPanel:
             name = self.gui_pick.value
             data = page.attempt(state.read, name)
             if data is not None:
-                page.client.send_file_download(name, data, save_immediately=True)
+                page.download(name, data)
 
         @self.gui_delete.on_click
         @page.ordered
@@ -49,7 +54,8 @@ class SavedPanel:
         @page.ordered
         def _(_) -> None:
             upload = self.gui_upload.value
-            entry = page.attempt(state.upload, upload.name, upload.content)
+            entry = page.attempt(state.upload, upload.name, upload.content,
+                                 title="Upload refused")
             if entry is not None:
                 page.notify("Uploaded", text.uploaded_notice(upload.name, entry))
             self.draw()

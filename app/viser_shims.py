@@ -1,0 +1,148 @@
+"""Two changes the app makes to viser 1.1.1 from outside, each checked when it is applied.
+
+**The websocket's Origin check** (:mod:`app.origins`). viser serves its page and its
+websocket with ``websockets.asyncio.server.serve(..., process_request=...)`` on its own
+thread, while ``viser.ViserServer()`` is constructed, and offers no hook into the handshake.
+:func:`guarded_server` replaces that function for the duration of the construction (under a
+lock, so one server at a time) by a wrapper that puts the Origin check in front of viser's
+``process_request``; a foreign origin gets ``403 Forbidden`` before viser sees the
+connection. The wrapper records that it ran: if viser did not call it (a viser that serves
+differently), the server is stopped and :func:`guarded_server` raises a
+:class:`~learch.core.errors.UserError`: the app does not run without the check. A viser other
+than :data:`VISER_CHECKED` gets a warning and the same check.
+
+**Waking a client's sender on its own thread.** viser's message buffer calls
+``asyncio.Event.set()`` on the thread that changed a handle (``AsyncMessageBuffer.push``).
+That method is not thread-safe: it walks the event's waiters while the event loop's thread
+adds and removes them, and about once in a thousand commands the walk raised ``RuntimeError:
+deque mutated during iteration`` into the app's thread, cutting a redraw short and leaving
+the client's sender asleep until the next message. :func:`wake_on_loop` turns the event of a
+buffer into a :class:`LoopEvent`, whose ``set()`` from another thread is handed to the loop's
+thread (``call_soon_threadsafe``), as the buffer already does for its second wake-up. A buffer
+without the expected event is left as it is, with a warning (the race is rare and loses no
+data).
+
+``tests/test_app_security.py`` checks both against the installed viser, and that it is the
+version checked here.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import http
+import logging
+import threading
+
+import viser
+import websockets.asyncio.server as ws_server
+
+from app.origins import OriginPolicy
+from learch.core.errors import UserError
+
+logger = logging.getLogger(__name__)
+
+VISER_CHECKED = "1.1.1"
+"""The viser version these shims were written against and tested with."""
+_construct_lock = threading.Lock()
+_ORIGIN_SHOWN = 80
+"""Characters of a refused Origin header quoted in the log."""
+
+
+def _guard(process_request, policy: OriginPolicy):
+    """viser's ``process_request`` with the Origin check of a websocket handshake in front."""
+
+    def guarded(connection, request):
+        headers = request.headers
+        if headers.get("Upgrade", "").lower() == "websocket":
+            origin = headers.get("Origin")
+            port = connection.local_address[1]
+            if not policy.allows(origin, port, headers.get("Host")):
+                logger.warning("refused a websocket from origin %r: not this app's page",
+                               str(origin)[:_ORIGIN_SHOWN])
+                return connection.respond(http.HTTPStatus.FORBIDDEN,
+                                          "Forbidden: this origin may not use the app.\n")
+        return None if process_request is None else process_request(connection, request)
+
+    return guarded
+
+
+@contextlib.contextmanager
+def _wrapped_serve(policy: OriginPolicy, engaged: list):
+    original = ws_server.serve
+
+    def serve(*args, process_request=None, **kwargs):
+        engaged.append(True)
+        return original(*args, process_request=_guard(process_request, policy),
+                        **kwargs)
+
+    ws_server.serve = serve
+    try:
+        yield
+    finally:
+        ws_server.serve = original
+
+
+def guarded_server(host: str, port: int) -> viser.ViserServer:
+    """A started viser server whose websocket only accepts this app's page (see above)."""
+    if viser.__version__ != VISER_CHECKED:
+        logger.warning("viser %s: the websocket Origin check was written for viser %s; "
+                       "it is applied and checked", viser.__version__, VISER_CHECKED)
+    engaged: list = []
+    with _construct_lock, _wrapped_serve(OriginPolicy(host), engaged):
+        server = viser.ViserServer(host=host, port=port, verbose=False)
+    if not engaged:
+        server.stop()
+        raise UserError(f"viser {viser.__version__}: cannot install the websocket Origin "
+                        f"check (written for viser {VISER_CHECKED}); install viser=="
+                        f"{VISER_CHECKED}")
+    wake_on_loop(server._websock_server.get_message_buffer())
+    return server
+
+
+class LoopEvent(asyncio.Event):
+    """An :class:`asyncio.Event` of one event loop whose ``set()`` from any other thread
+    runs on that loop's thread."""
+
+    _home: asyncio.AbstractEventLoop | None = None
+
+    def set(self) -> None:
+        home = self._home
+        try:
+            running = asyncio.get_running_loop()
+        except RuntimeError:
+            running = None
+        if home is None or running is home:
+            super().set()
+            return
+        try:
+            home.call_soon_threadsafe(asyncio.Event.set, self)
+        except RuntimeError:  # the loop has closed: nobody is left waiting
+            logger.debug("event set after its loop closed")
+
+
+def wake_on_loop(buffer) -> bool:
+    """Make ``buffer.message_event`` (a viser message buffer's) a :class:`LoopEvent` of
+    ``buffer.event_loop``; ``False`` (and a warning) if the buffer is not as expected."""
+    event = getattr(buffer, "message_event", None)
+    loop = getattr(buffer, "event_loop", None)
+    if type(event) is LoopEvent:
+        return True
+    if type(event) is not asyncio.Event or not isinstance(loop, asyncio.AbstractEventLoop):
+        logger.warning("viser %s: a message buffer without the expected asyncio.Event; GUI "
+                       "updates from threads may race (written for viser %s)",
+                       viser.__version__, VISER_CHECKED)
+        return False
+    event._home = loop
+    event.__class__ = LoopEvent
+    return True
+
+
+def wake_client_on_loop(client: viser.ClientHandle) -> bool:
+    """:func:`wake_on_loop` for the message buffer of one client."""
+    connection = getattr(client, "_websock_connection", None)
+    if connection is None or not hasattr(connection, "get_message_buffer"):
+        logger.warning("viser %s: a client without the expected message buffer",
+                       viser.__version__)
+        return False
+    return wake_on_loop(connection.get_message_buffer())
