@@ -9,9 +9,13 @@ file's mapping and refuses:
 * a ``scenario_path`` that is not a file in the bundled scenarios' folder or in the data
   folder: one message, the same whatever the path names (whether it exists, what is in it);
 * more commands than the scenario's ``horizon``: no episode is longer, and the replay of an
-  endless one took gigabytes. Saved files are held to the same limit at start.
+  endless one took gigabytes. Saved files are held to the same limit at start;
+* more bytes than a demonstration can need (:func:`max_bytes`: its fields and one letter per
+  tick of the horizon, with room to spare; :data:`UNKNOWN_BYTES` while the scenario is not
+  known): the loader's YAML parser is pure Python and took 25 s on a 900 kB list.
 
-A file that does not read as a mapping is left to the loader, which says what is wrong.
+This module reads with libyaml when PyYAML has it (a hundred times faster). A file that does
+not read as a mapping is left to the loader, which says what is wrong, if it is small.
 """
 
 from __future__ import annotations
@@ -28,12 +32,18 @@ SCENARIO_KEYS = frozenset({"map", "waypoints", "agents", "robot", "starts", "hor
                            "open_edges"})
 """Top-level keys of a scenario file that a demonstration never has."""
 MAX_PATH_CHARS = 1024
+FIELD_BYTES = 4096
+"""Room for a demonstration file's fields besides its command letters (a long
+``scenario_path``, JSON indentation)."""
+UNKNOWN_BYTES = 65_536
+"""At most this much reaches the loader while the file's scenario is not known."""
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 def mapping(raw: bytes) -> dict | None:
     """The file's top-level mapping, or ``None`` if it is not YAML/JSON holding one."""
     try:
-        doc = yaml.safe_load(raw.decode("utf-8"))
+        doc = yaml.load(raw.decode("utf-8"), Loader=_LOADER)  # noqa: S506 (a safe loader)
     except Exception:  # any parse problem: the loader reports it in its own words
         return None
     return doc if isinstance(doc, dict) else None
@@ -65,6 +75,20 @@ def path_refusal(where: str) -> UploadError:
     """The one message for every ``scenario_path`` an upload may not use."""
     return UploadError(f"{where}: scenario_path: refused (an uploaded demonstration may name a "
                    f"bundled scenario or a scenario file in the app's data folder)")
+
+
+def max_bytes(scenario: Scenario | None) -> int:
+    """The largest demonstration file of ``scenario`` (``None``: not known)."""
+    return UNKNOWN_BYTES if scenario is None else FIELD_BYTES + scenario.horizon
+
+
+def check_size(size: int, where: str, scenario: Scenario | None) -> None:
+    """No more bytes than :func:`max_bytes`."""
+    limit = max_bytes(scenario)
+    if size > limit:
+        of = "" if scenario is None else f" of scenario {scenario.name!r}"
+        raise UploadError(f"{where}: file too large for a demonstration{of} ({size} bytes, "
+                          f"at most {limit})")
 
 
 def command_count(doc: dict) -> int | None:

@@ -40,8 +40,9 @@ if TYPE_CHECKING:  # pragma: no cover
 logger = logging.getLogger(__name__)
 
 DEFAULT_SCENARIO = "complex"
-MAX_UPLOAD_BYTES = 2_000_000
-"""Bytes of an uploaded (or, at start, a saved) demonstration file."""
+MAX_UPLOAD_BYTES = 262_144
+"""Bytes of an uploaded (or, at start, a saved) demonstration file, before it is read: room
+for a horizon of 250,000 ticks (:func:`app.intake.max_bytes` then holds it to its scenario)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -171,6 +172,7 @@ class AppState:
                 cache[key] = None
         return cache[key]
 
+    @locked
     def _lookup(self) -> dict[str, Scenario]:
         """Every bundled scenario, loaded once, so that all worlds of one scenario share one
         object (world equality compares scenarios by identity)."""
@@ -255,19 +257,20 @@ class AppState:
         if Path(safe).suffix not in demos_io.SUFFIXES:
             raise UploadError(f"{safe}: not a demonstration file (expected "
                               f"{', '.join(demos_io.SUFFIXES)})")
-        with self._lock:
-            lookup = self._lookup()
-            doc = intake.mapping(content)
-            if doc is not None:
-                intake.refuse_scenario_file(doc, safe)
-                scenario = self._upload_scenario(doc, safe, lookup)
-                if scenario is not None:
-                    intake.check_length(doc, safe, scenario)
-            try:
-                demo = demos_io.loads(content, name=safe, scenarios=lookup)
-            except UserError as error:
-                raise UploadError(str(error)) from None
-            return self.save(demo)
+        lookup = self._lookup()  # checks and replay run outside the lock: other tabs go on
+        doc = intake.mapping(content)
+        scenario = None
+        if doc is not None:
+            intake.refuse_scenario_file(doc, safe)
+            scenario = self._upload_scenario(doc, safe, lookup)
+            if scenario is not None:
+                intake.check_length(doc, safe, scenario)
+        intake.check_size(len(content), safe, scenario)
+        try:
+            demo = demos_io.loads(content, name=safe, scenarios=lookup)
+        except UserError as error:
+            raise UploadError(str(error)) from None
+        return self.save(demo)
 
     def _upload_scenario(self, doc: dict, where: str,
                          lookup: dict[str, Scenario]) -> Scenario | None:

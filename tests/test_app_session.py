@@ -747,3 +747,29 @@ def test_a_malformed_state_file_is_set_aside_and_the_model_trains_afresh(
     assert len(list(models.glob("learch-n1.state.json.bad-*"))) == 1
     assert any("learch-n1.state.json" in r.getMessage() and "set aside" in r.getMessage()
                for r in caplog.records)
+
+
+@pytest.fixture
+def no_loader(monkeypatch):
+    """The demonstration loader fails the test if it is reached at all."""
+    def forbidden(*args, **kwargs):
+        raise AssertionError("the loader was reached")
+
+    monkeypatch.setattr(demos_io, "loads", forbidden)
+
+
+def test_a_large_upload_reaches_no_loader(state, no_loader):
+    demo = Demonstrator().demonstrate(state.scenario(SCENARIO), seed=0)
+    padded = demos_io.dumps(demo) + b"# padding\n" * 10_000
+    with pytest.raises(UploadError, match=r"big.yaml: file too large for a demonstration of "
+                                          r"scenario 'simple-dynamic' \(100\d+ bytes, at most "
+                                          r"4126\)"):
+        state.upload("big.yaml", padded)
+    junk = b"[" + b"1, " * 80_000 + b"\n"  # slow for the loader to parse, and not a mapping
+    with pytest.raises(UploadError, match=r"junk.yaml: file too large for a demonstration "
+                                          r"\(240002 bytes, at most 65536\)"):
+        state.upload("junk.yaml", junk)
+    with pytest.raises(UploadError, match=r"huge.yaml: file too large \(900002 bytes, at most "
+                                          r"262144\)"):
+        state.upload("huge.yaml", b"[" + b"1, " * 300_000 + b"\n")
+    assert state.entries() == []

@@ -116,10 +116,10 @@ def press(page, commands: list[str]) -> None:
         page.keyboard.press("Space" if key == "space" else key.lower())
 
 
-def human_files(app) -> dict[str, Demonstration]:
-    return {p.name: demos_io.load_demonstration(p)
-            for p in demos_io.demonstration_files(app.state.demos_dir)
-            if "-human-" in p.name}
+def human_files(app) -> list[Path]:
+    """The human demonstrations on disk (names only: polled while the server works)."""
+    return [p for p in demos_io.demonstration_files(app.state.demos_dir)
+            if "-human-" in p.name]
 
 
 def memory_kb() -> dict[str, int]:
@@ -156,7 +156,8 @@ def test_five_tabs_give_200_commands_each(app, browser, server_log, capfd):
                 button(page, "Finish").click()
                 wait_for(lambda: len(human_files(app)) == before + 1, 30, "the saved file")
                 sent.append((start, tuple(commands)))
-        on_disk = sorted((d.start, d.commands) for d in human_files(app).values())
+        on_disk = sorted((d.start, d.commands) for d in map(demos_io.load_demonstration,
+                                                              human_files(app)))
         assert on_disk == sorted(sent)
         assert sum(given) == TABS * COMMANDS
     finally:
