@@ -41,20 +41,28 @@ _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 def mapping(raw: bytes) -> dict | None:
-    """The file's top-level mapping, or ``None`` if it is not YAML/JSON holding one."""
-    try:
-        doc = yaml.load(raw.decode("utf-8"), Loader=_LOADER)  # noqa: S506 (a safe loader)
-    except Exception:  # any parse problem: the loader reports it in its own words
-        return None
-    return doc if isinstance(doc, dict) else None
+    """The file's top-level mapping, or ``None`` if it is not YAML/JSON holding one.
+
+    What libyaml cannot read is read again as the loader reads it (PyYAML's own safe loader),
+    if small enough to reach the loader: no file reaches it unchecked.
+    """
+    loaders = [_LOADER] + ([yaml.SafeLoader] if _LOADER is not yaml.SafeLoader
+                           and len(raw) <= UNKNOWN_BYTES else [])
+    for loader in loaders:
+        try:
+            doc = yaml.load(raw.decode("utf-8"), Loader=loader)
+        except Exception:  # any parse problem: the loader reports it in its own words
+            continue
+        return doc if isinstance(doc, dict) else None
+    return None
 
 
 def refuse_scenario_file(doc: dict, where: str) -> None:
     """A scenario uploaded in place of a demonstration."""
     keys = {str(key) for key in doc}
     if "format" not in keys and keys & SCENARIO_KEYS:
-        raise UploadError(f"{where}: this is a scenario file, not a demonstration (record one in "
-                      f"the Demonstrate tab, or with learch-nav demo)")
+        raise UploadError(f"{where}: this is a scenario file, not a demonstration (record "
+                          f"one in the Demonstrate tab, or with learch-nav demo)")
 
 
 def allowed_scenario_path(value: Any, data_dir: Path) -> Path | None:
