@@ -35,7 +35,8 @@ def register(subparsers) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--skip-beyond", action="store_true",
                         help="leave out the 'Beyond the paper' part (shield, shared cost, "
-                        "adaptive N on the world families; about 10 minutes at full sizes)")
+                        "adaptive N on the world families; about 10 minutes; never part of "
+                        "--quick)")
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--jobs", type=int, default=None, metavar="K",
                        help="run the units of work in K local processes (joblib)")
@@ -63,8 +64,8 @@ def run(args) -> int:
     with _progress(disabled=args.no_progress) as progress:
         results = experiments.run_all(sizes, progress, jobs=args.jobs, cluster=args.cluster)
     write_outputs(results, out)
-    if not args.skip_beyond:
-        _beyond(out, args.quick, args.no_progress)
+    if not (args.skip_beyond or args.quick):  # the quick run is the test suite's smoke test
+        _beyond(out, quick=False, no_progress=args.no_progress)
     for claim in experiments.claims(results):
         print(f"{claim.figure:>12}  {claim.key:<22} {claim.verdict}")
     print(f"wrote {out / 'RESULTS.md'} and {len(FIGURES)} figures "
