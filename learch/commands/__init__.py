@@ -4,4 +4,5 @@ Each module defines ``register(subparsers)``, which adds its parser and sets ``f
 function ``run(args) -> int``. Raise :class:`learch.core.errors.UserError` for user mistakes.
 """
 
-MODULES = ("scenarios", "show", "demo", "train", "eval", "bench", "reproduce", "sweep", "serve")
+MODULES = ("scenarios", "show", "demo", "train", "eval", "replay", "bench", "reproduce", "sweep",
+           "serve")

@@ -12,7 +12,14 @@ knows of viser, so it is unit-tested by reading pixel colours at known cells. Wh
 * the robot as a cyan disc, with a red ring on a tick where it collided;
 * the 5x5 perception window (DESIGN §2) outlined in blue;
 * an arrow from the robot toward the active waypoint when that lies outside the window;
-* optionally the robot's trail (its earlier cells) as small dots.
+* optionally the robot's trail (its earlier cells) as small dots, or (``path``, the earlier
+  worlds) a trail coloured by tick with revisits counted and collisions marked where they
+  happened, and (``plan``) a policy's predicted N-step plan with the cost of each first
+  command (both drawn by :mod:`learch.render.overlays`).
+
+Waypoint numbers are written last, with a light outline, so no trail hides them. The header
+wraps its words into as many lines as the image's width needs (:func:`header_lines`), so that
+narrow worlds (the 3x8 corridor) show all of it.
 
 Pixel geometry lives in :class:`Layout`: cell ``(x, y)`` (``y`` counted from the bottom) is the
 square ``layout.cell_box((x, y))``; row ``y = 0`` is drawn at the bottom of the image.
@@ -24,12 +31,15 @@ import dataclasses
 import functools
 import io
 import math
-from typing import Iterable, Sequence
+from typing import TYPE_CHECKING, Iterable, Sequence
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from learch.core.world import DELTAS, Position, World
+
+if TYPE_CHECKING:  # pragma: no cover
+    from learch.render.overlays import PlanOverlay
 
 
 BACKGROUND = (255, 255, 255)
@@ -75,10 +85,18 @@ class Layout:
     left: int
     """Pixel column of the map's left edge (the map is centred on narrow worlds)."""
     image_width: int
+    font_size: int = 13
+    """Size of the header's text (it grows with the cell, so big pictures stay readable)."""
+    lines: int = 2
+    """Lines of text in the header band."""
 
     @property
     def image_height(self) -> int:
         return self.header + self.height * self.cell
+
+    @property
+    def line_height(self) -> int:
+        return self.font_size + 5
 
     def cell_box(self, position: Position) -> tuple[int, int, int, int]:
         """``(x0, y0, x1, y1)`` pixel box of a cell, ``x1``/``y1`` exclusive."""
@@ -97,27 +115,96 @@ def default_cell(width: int, height: int) -> int:
     return max(12, min(40, 560 // max(width, height)))
 
 
-def layout_for(width: int, height: int, cell: int | None = None) -> Layout:
+def header_font_size(cell: int) -> int:
+    """13 points up to 30-pixel cells, growing with bigger cells up to 22."""
+    return max(13, min(22, round(cell * 0.42)))
+
+
+NOTE_ROOM = "x" * 14
+"""The header keeps room for a note this long (``no model yet``, ``episode over``)."""
+
+
+def layout_for(width: int, height: int, cell: int | None = None,
+               min_width: int = MIN_WIDTH) -> Layout:
+    """The layout of a ``width`` x ``height`` world; the header has as many lines as its
+    longest possible words need at this width (so every tick of a world has the same size)."""
     cell = default_cell(width, height) if cell is None else int(cell)
-    header = 2 * _line_height(cell) + 8
-    image_width = max(width * cell, MIN_WIDTH)
-    return Layout(
-        width=width,
-        height=height,
-        cell=cell,
-        header=header,
-        left=(image_width - width * cell) // 2,
-        image_width=image_width,
-    )
+    image_width = max(width * cell, min_width)
+    size = header_font_size(cell)
+    worst = ["tick 9999/9999", waypoints_text(8, 9), "collisions 999", NOTE_ROOM, "COLLISION"]
+    lines = 1 + len(_wrap([(text, HEADER_TEXT) for text in worst], image_width - 16, size))
+    header = lines * (size + 5) + 8
+    return Layout(width=width, height=height, cell=cell, header=header,
+                  left=(image_width - width * cell) // 2, image_width=image_width,
+                  font_size=size, lines=lines)
 
 
-def _line_height(cell: int) -> int:
-    return 18 if cell >= 16 else 16
-
-
-@functools.lru_cache(maxsize=8)
+@functools.lru_cache(maxsize=16)
 def _font(size: int) -> ImageFont.FreeTypeFont | ImageFont.ImageFont:
     return ImageFont.load_default(size=size)
+
+
+Segment = tuple[str, tuple[int, int, int]]
+"""A run of header text and its colour."""
+GAP = "   "
+
+
+def _wrap(segments: Sequence[Segment], width: float, size: int) -> list[list[Segment]]:
+    """Greedy wrap of segments into lines at most ``width`` pixels wide (a segment is never
+    split; one wider than a line is cut with an ellipsis)."""
+    font = _font(size)
+    lines: list[list[Segment]] = []
+    used = 0.0
+    for text, colour in segments:
+        text = _fit(text, width, font)
+        length = font.getlength(text)
+        if lines and used + font.getlength(GAP) + length <= width:
+            lines[-1].append((text, colour))
+            used += font.getlength(GAP) + length
+        else:
+            lines.append([(text, colour)])
+            used = length
+    return lines
+
+
+def _fit(text: str, width: float, font) -> str:
+    if font.getlength(text) <= width:
+        return text
+    while text and font.getlength(text + "…") > width:
+        text = text[:-1]
+    return text + "…"
+
+
+def header_lines(world: World, layout: Layout, title: str = "",
+                 note: str = "") -> list[list[Segment]]:
+    """The header's text, line by line: the title and scenario first, then the tick, the
+    waypoints, the collisions, the note and the flag, wrapped to the image's width."""
+    scenario = world.scenario
+    first = f"{title}  ·  {scenario.name}" if title else scenario.name
+    rest: list[Segment] = [
+        (f"tick {world.tick}/{scenario.horizon}", HEADER_TEXT),
+        (waypoints_text(world.waypoint_index, len(scenario.waypoints)), HEADER_TEXT),
+        (f"collisions {world.collisions}", HEADER_TEXT),
+    ]
+    if note:
+        rest.append((note, HEADER_TEXT))
+    flag = _flag(world)
+    if flag is not None:
+        rest.append(flag)
+    width = layout.image_width - 16
+    lines = _wrap([(first, HEADER_TEXT)], width, layout.font_size)
+    lines += _wrap(rest, width, layout.font_size)
+    return lines[: layout.lines]
+
+
+def _flag(world: World) -> Segment | None:
+    if world.collided:
+        return ("COLLISION", COLLISION)
+    if world.done:
+        return ("DONE", FLAG_DONE)
+    if world.timed_out:
+        return ("TIME UP", COLLISION)
+    return None
 
 
 def render_world(
@@ -128,26 +215,43 @@ def render_world(
     window: bool = True,
     trail: Iterable[Position] = (),
     note: str = "",
+    path: Sequence[World] = (),
+    plan: "PlanOverlay | None" = None,
+    min_width: int = MIN_WIDTH,
 ) -> np.ndarray:
     """The world as an ``(H, W, 3)`` uint8 RGB array.
 
     ``title`` starts the header (e.g. the policy's name); ``note`` is appended to its second
-    line (e.g. ``paused``); ``trail`` lists earlier robot cells to mark with dots.
+    line (e.g. ``paused``); ``trail`` lists earlier robot cells to mark with dots; ``path``
+    (the episode's earlier worlds, oldest first) draws the trail coloured by tick instead,
+    with revisits and collisions; ``plan`` draws a policy's predicted plan
+    (:func:`learch.render.overlays.plan_overlay`). ``min_width`` widens a narrow world's
+    canvas.
     """
+    from learch.render import overlays
+
     scenario = world.scenario
-    layout = layout_for(scenario.width, scenario.height, cell)
+    layout = layout_for(scenario.width, scenario.height, cell, min_width)
     image = Image.new("RGB", (layout.image_width, layout.image_height), BACKGROUND)
     draw = ImageDraw.Draw(image)
     _draw_header(draw, world, layout, title, note)
     _draw_grid(draw, world, layout)
     _draw_waypoints(draw, world, layout)
     _draw_trail(draw, layout, trail)
+    overlays.draw_path(draw, layout, path)
+    if plan is not None:
+        overlays.draw_plan_agents(draw, layout, plan)
     for agent in world.agents:
         _draw_agent(draw, layout, agent.position, agent.next_move)
+    if plan is not None:
+        overlays.draw_plan_robot(draw, layout, plan)
     _draw_robot(draw, world, layout)
     if window:
         _draw_window(draw, world, layout)
     _draw_goal_arrow(draw, world, layout)
+    _draw_waypoint_numbers(draw, world, layout)
+    if plan is not None:
+        overlays.draw_costs(draw, layout, plan)
     return np.asarray(image, dtype=np.uint8).copy()
 
 
@@ -178,27 +282,14 @@ def to_png(image: np.ndarray) -> bytes:
 
 def _draw_header(draw: ImageDraw.ImageDraw, world: World, layout: Layout, title: str,
                  note: str) -> None:
-    scenario = world.scenario
     draw.rectangle((0, 0, layout.image_width - 1, layout.header - 1), fill=HEADER)
-    line = _line_height(layout.cell)
-    font = _font(13)
-    first = f"{title}  ·  {scenario.name}" if title else scenario.name
-    draw.text((8, 4), first, fill=HEADER_TEXT, font=font)
-    waypoint = waypoints_text(world.waypoint_index, len(scenario.waypoints))
-    second = f"tick {world.tick}/{scenario.horizon}   {waypoint}   collisions {world.collisions}"
-    if note:
-        second += f"   {note}"
-    draw.text((8, 4 + line), second, fill=HEADER_TEXT, font=font)
-    flag, colour = "", HEADER_TEXT
-    if world.collided:
-        flag, colour = "COLLISION", COLLISION
-    elif world.done:
-        flag, colour = "DONE", FLAG_DONE
-    elif world.timed_out:
-        flag, colour = "TIME UP", COLLISION
-    if flag:
-        width = draw.textlength(flag, font=font)
-        draw.text((layout.image_width - 8 - width, 4), flag, fill=colour, font=font)
+    font = _font(layout.font_size)
+    gap = font.getlength(GAP)
+    for row, line in enumerate(header_lines(world, layout, title, note)):
+        x, y = 8.0, 4 + row * layout.line_height
+        for text, colour in line:
+            draw.text((x, y), text, fill=colour, font=font)
+            x += font.getlength(text) + gap
 
 
 def _draw_grid(draw: ImageDraw.ImageDraw, world: World, layout: Layout) -> None:
@@ -211,7 +302,6 @@ def _draw_grid(draw: ImageDraw.ImageDraw, world: World, layout: Layout) -> None:
 
 
 def _draw_waypoints(draw: ImageDraw.ImageDraw, world: World, layout: Layout) -> None:
-    font = _font(max(9, int(layout.cell * 0.5)))
     for i, position in enumerate(world.scenario.waypoints):
         if i < world.waypoint_index:
             fill = WAYPOINT_REACHED
@@ -221,8 +311,18 @@ def _draw_waypoints(draw: ImageDraw.ImageDraw, world: World, layout: Layout) -> 
             fill = WAYPOINT_FUTURE
         x0, y0, x1, y1 = layout.cell_box(position)
         draw.rectangle((x0 + 1, y0 + 1, x1 - 2, y1 - 2), fill=fill)
+
+
+def _draw_waypoint_numbers(draw: ImageDraw.ImageDraw, world: World, layout: Layout) -> None:
+    """The numbers on top of everything but the robot, outlined so that a trail or a plan
+    crossing a waypoint leaves its number readable."""
+    font = _font(max(9, int(layout.cell * 0.5)))
+    for i, position in enumerate(world.scenario.waypoints):
+        if position == world.robot:
+            continue
         cx, cy = layout.centre(position)
-        draw.text((cx, cy), str(i + 1), fill=OBSTACLE, font=font, anchor="mm")
+        draw.text((cx, cy), str(i + 1), fill=OBSTACLE, font=font, anchor="mm",
+                  stroke_width=max(1, layout.cell // 14), stroke_fill=FREE)
 
 
 def _draw_trail(draw: ImageDraw.ImageDraw, layout: Layout, trail: Iterable[Position]) -> None:
