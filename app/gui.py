@@ -1,65 +1,118 @@
-"""The page of one browser tab: the four tab modules over one :class:`~app.session.Session`.
+"""The page of one browser tab: the worlds in viser's 3-D scene, the controls of the activity
+shown in the side panel, over one :class:`~app.session.Session`.
 
-Four tabs, ``Demonstrate``, ``Train``, ``Compare``, ``Correct`` (DESIGN §6), one module each in
-:mod:`app.tabs`. Every callback is tiny: it calls one session method (through
+Four activities, ``Demonstrate``, ``Train``, ``Compare``, ``Correct`` (DESIGN §6), one module
+each in :mod:`app.tabs`. The row of activity buttons at the top of the panel shows one
+activity's controls at a time. The page (not only the browser) knows which one is shown:
+the scene draws that activity's worlds (:mod:`app.scene`) and the keys act on it and on
+nothing else. (viser's own tab group keeps the selected tab in the browser only.)
+
+Every callback is tiny: it calls one session method (through
 :meth:`~app.tabs.base.Page.attempt`, which turns a refused action into a notification) and
-then its tab's redraw, which reads the episode's frozen view and updates the handles inside
-``client.atomic()``. All state lives in the Session and the shared AppState; the replay
-ticker of :mod:`app.server` calls :meth:`ClientView.tick` to pace Play and refresh plots.
+then its tab's redraw, which reads the episode's frozen view, updates the handles inside
+``client.atomic()`` and, if that activity is shown, the scene. The replay ticker of
+:mod:`app.server` calls :meth:`ClientView.tick` to pace Play and refresh plots.
 
 Keyboard (viser's camera already uses the arrow keys and W/A/S/D/Q/E): ``I`` up, ``J`` left,
-``K`` down, ``L`` right, ``Space`` stop, ``U`` undo. The keys drive Correct while it is taken
-over, Demonstrate otherwise.
+``K`` down, ``L`` right, ``Space`` stop, ``U`` undo, for the activity shown: Demonstrate, or
+Correct once taken over (elsewhere a key is refused with a notification).
 """
 
 from __future__ import annotations
 
+import threading
+
 import viser
 
 from app import text
-from app.session import Session
-from app.tabs.base import Page
+from app.frames import fit_cell, render_picture
+from app.scene import WorldScene
+from app.session import Activity, Session
+from app.tabs.base import ButtonRow, Page
 from app.tabs.compare import CompareTab
 from app.tabs.correct import CorrectTab
 from app.tabs.demonstrate import DemonstrateTab
 from app.tabs.train import TrainTab
 from learch.core.world import COMMANDS
+from learch.render.legend import render_legend
 
 HOTKEYS = {"up": "I", "left": "J", "stop": "space", "right": "L", "down": "K"}
 UNDO_HOTKEY = "U"
-PANEL_WIDTH = 940
-"""Pixels; at 1280 wide, viser's notifications (about 300 px, right of the panel) still fit."""
+PANEL_WIDTH = 420
+"""Pixels; the scene fills the rest of the window (860 pixels of a 1280-wide one)."""
+SHOWN = "● "
+"""Marks the activity shown in the row of activity buttons."""
+
+
+def activity_label(activity: Activity, shown: bool) -> str:
+    return (SHOWN if shown else "") + activity.value
 
 
 class ClientView:
-    """The tabs of one browser tab and the session they drive."""
+    """The activities of one browser tab, its scene, and the session they drive."""
 
     def __init__(self, client: viser.ClientHandle, session: Session):
         self.client = client
         self.session = session
         self.state = session.state
         self.page = Page(client, session)
+        self._scene_lock = threading.Lock()
         gui = client.gui
-        gui.configure_theme(control_width="large", show_share_button=False)
+        gui.configure_theme(control_width="medium", show_share_button=False)
         gui.main_panel.dock_left()
         gui.main_panel.set_width(PANEL_WIDTH)
         gui.add_markdown(text.TITLE)
-        self.gui_tabs = gui.add_tab_group()
-        self.demonstrate = DemonstrateTab(self.page, self.gui_tabs)
+        self.gui_activity = ButtonRow(gui, "Activity", {
+            activity_label(a, shown): a for a in Activity for shown in (False, True)
+        }, shown=self._activity_labels())
+        self.sections = {a: gui.add_folder(a.value, visible=a is session.visible)
+                         for a in Activity}
+        self.demonstrate = DemonstrateTab(self.page, self.sections[Activity.DEMONSTRATE])
         self.saved = self.demonstrate.saved
-        self.train = TrainTab(self.page, self.gui_tabs, session.demonstrate.view().scenario.name)
-        self.compare = CompareTab(self.page, self.gui_tabs)
-        self.correct = CorrectTab(self.page, self.gui_tabs, self.saved)
+        self.train = TrainTab(self.page, self.sections[Activity.TRAIN],
+                              session.demonstrate.view().scenario.name)
+        self.compare = CompareTab(self.page, self.sections[Activity.COMPARE])
+        self.correct = CorrectTab(self.page, self.sections[Activity.CORRECT], self.saved)
+        self._add_view_folder(gui)
+        self.scene = WorldScene(client)
+        self.scene.on_resize = self.redraw_scene
+        self.tabs = {Activity.DEMONSTRATE: self.demonstrate, Activity.COMPARE: self.compare,
+                     Activity.CORRECT: self.correct}
+        for activity, tab in self.tabs.items():
+            tab.on_picture = lambda activity=activity: self.redraw_scene(activity)
         self.gui_keys = tuple(
             gui.add_command(f"{text.command_label(c)} ({HOTKEYS[c]})", hotkey=HOTKEYS[c])
             for c in COMMANDS
         )
         self.gui_key_undo = gui.add_command(f"Undo ({UNDO_HOTKEY})", hotkey=UNDO_HOTKEY)
-        self._wire_keys()
+        self._wire()
         self.redraw_all()
 
-    def _wire_keys(self) -> None:
+    def _activity_labels(self) -> tuple[str, ...]:
+        return tuple(activity_label(a, a is self.session.visible) for a in Activity)
+
+    def _add_view_folder(self, gui) -> None:
+        with gui.add_folder("View and legend"):
+            self.gui_plan = gui.add_checkbox("Show plans", True,
+                                             hint="the N-step plan of each LEARCH policy")
+            self.gui_fit = gui.add_button("Fit view", icon=viser.Icon.ZOOM_RESET)
+            gui.add_markdown(text.PLAN_HELP)
+            gui.add_image(render_legend(PANEL_WIDTH - 40), format="png")
+
+    def _wire(self) -> None:
         page = self.page
+        self.gui_activity.on_click(page, self.show)
+
+        @self.gui_plan.on_update
+        @page.ordered
+        def _(_) -> None:
+            self.redraw_scene()
+
+        @self.gui_fit.on_click
+        @page.ordered
+        def _(_) -> None:
+            self.scene.fit()
+
         for command, key in zip(COMMANDS, self.gui_keys):
             @key.on_trigger
             @page.ordered
@@ -76,6 +129,30 @@ class ClientView:
             self.demonstrate.draw()
             self.correct.draw()
 
+    def show(self, activity: Activity) -> None:
+        """Show one activity: its controls in the panel, its worlds in the scene."""
+        self.session.show(activity)
+        with self.page.drawing():
+            for a, folder in self.sections.items():
+                folder.visible = a is activity
+            self.gui_activity.show(self._activity_labels())
+        self.redraw_scene()
+        self.scene.fit()
+
+    def redraw_scene(self, activity: Activity | None = None) -> None:
+        """Draw the worlds of the activity shown (if ``activity`` is given, only if it is the
+        one shown). Train shows the Demonstrate world."""
+        shown = self.session.visible
+        if activity is not None and activity is not shown and not (
+                shown is Activity.TRAIN and activity is Activity.DEMONSTRATE):
+            return
+        tab = self.tabs.get(shown, self.demonstrate)
+        with self._scene_lock:
+            picture = tab.picture()
+            width, height = self.scene.canvas()
+            cell = fit_cell(picture.scenario, len(picture.tracks), width, height)
+            self.scene.show(render_picture(picture, cell, show_plan=self.gui_plan.value))
+
     def close(self) -> None:
         """The tab has gone: stop its input thread once the queued events have run."""
         self.page.close()
@@ -86,10 +163,11 @@ class ClientView:
         self.train.draw()
         self.compare.draw()
         self.correct.draw()
+        self.redraw_scene()
 
     def tick(self, now: float) -> None:
         """Called by the server's ticker a few times per second: replays, plots, lists."""
-        compare_changed, correct_changed = self.session.advance(now)
+        compare_changed, correct_changed, watch_changed = self.session.advance(now)
         if self.state.trainer.version != self.train.version:
             self.train.draw()
             compare_changed = self.session.compare.refresh_missing() or compare_changed
@@ -101,5 +179,7 @@ class ClientView:
             self.compare.draw()
         if correct_changed:
             self.correct.draw()
+        if watch_changed:
+            self.demonstrate.draw()
         if self.state.version != self.saved.version:
             self.saved.draw()

@@ -10,6 +10,7 @@ and the ``playwright`` package (never ``playwright install``). The helpers here 
 from __future__ import annotations
 
 import argparse
+import re
 import tempfile
 import time
 from pathlib import Path
@@ -58,8 +59,21 @@ def open_page(context, app, timeout: float = 30.0):
     (client_id,) = wait_for(lambda: tuple(set(app.views) - before)[:1], timeout,
                             "the page to connect")  # a tuple: client ids start at 0
     view = app.views[client_id]
-    page.get_by_role("tab", name="Demonstrate").wait_for()
+    activity_button(page, "Demonstrate").wait_for()
     return page, view
+
+
+def activity_button(page, name: str):
+    """The button of an activity in the row at the top of the panel (``● Name`` when shown)."""
+    from app.gui import SHOWN
+
+    return page.get_by_role("button", name=re.compile(f"^({re.escape(SHOWN)})?{name}$"))
+
+
+def show_activity(page, view, name: str, timeout: float = 10.0) -> None:
+    """Click an activity's button and wait until the page shows it."""
+    activity_button(page, name).click()
+    wait_for(lambda: view.session.visible.value == name, timeout, f"the {name} activity")
 
 
 def select(page, label: str, option: str) -> None:

@@ -1,8 +1,9 @@
 """One browser tab's episodes, without any viser (DESIGN §6).
 
 A :class:`Session` holds the three episodes of one tab (:mod:`app.episodes`) over the
-:class:`~app.store.AppState` every tab shares, routes the keyboard to the episode it drives,
-and paces replays. Each episode has its own lock: viser runs callbacks in a thread pool, and
+:class:`~app.store.AppState` every tab shares, knows which activity the page shows, routes the
+keyboard to that activity only (a key never moves an episode you cannot see), and paces
+replays. Each episode has its own lock: viser runs callbacks in a thread pool, and
 the replay ticker also steps them.
 """
 
@@ -14,6 +15,7 @@ import time
 from app.episodes.compare import CompareEpisode
 from app.episodes.correct import CorrectEpisode, CorrectPhase
 from app.episodes.demonstrate import DemonstrateEpisode
+from app.errors import RefusedCommand
 from app.store import DEFAULT_SCENARIO, AppState
 
 
@@ -37,14 +39,25 @@ class Session:
         self.demonstrate = DemonstrateEpisode(state, scenario, seed)
         self.compare = CompareEpisode(state, scenario, seed + 1)
         self.correct = CorrectEpisode(state, scenario, seed + 2)
+        self.visible = Activity.DEMONSTRATE
+        """The activity the page shows; the keyboard drives it and nothing else."""
+
+    def show(self, activity: Activity) -> None:
+        self.visible = activity
 
     def _keys_drive(self) -> Activity:
-        """The keyboard drives Correct while it is taken over, Demonstrate otherwise."""
-        taken = self.correct.phase is CorrectPhase.TAKEN_OVER
-        return Activity.CORRECT if taken else Activity.DEMONSTRATE
+        """The keys drive the activity shown: Demonstrate, or Correct once taken over."""
+        if self.visible is Activity.DEMONSTRATE:
+            return Activity.DEMONSTRATE
+        if self.visible is Activity.CORRECT:
+            if self.correct.phase is not CorrectPhase.TAKEN_OVER:
+                raise RefusedCommand("the keys drive the robot here once you press Take over")
+            return Activity.CORRECT
+        raise RefusedCommand(f"the keys drive the robot in Demonstrate and Correct, not in "
+                             f"{self.visible.value}")
 
     def key_command(self, command: str) -> Activity:
-        """A keyboard command; returns the activity it went to."""
+        """A keyboard command for the activity shown; returns it (refused elsewhere)."""
         activity = self._keys_drive()
         if activity is Activity.CORRECT:
             self.correct.command(command)
@@ -62,14 +75,15 @@ class Session:
         return activity
 
     def set_replay_speed(self, speed: float) -> None:
-        """One speed for the replays of Compare and of Correct."""
+        """One speed for every replay: Compare, Correct, a watched demonstration."""
         self.compare.set_speed(speed)
         self.correct.set_speed(speed)
+        self.demonstrate.set_speed(speed)
 
-    def advance(self, now: float | None = None) -> tuple[bool, bool]:
-        """Replay ticks that are due; ``(compare changed, correct changed)``."""
+    def advance(self, now: float | None = None) -> tuple[bool, bool, bool]:
+        """Replay ticks that are due; ``(compare, correct, demonstrate changed)``."""
         now = time.monotonic() if now is None else now
         compare = self.compare.advance(now)
         correct = self.correct.advance(now)
         correct = self.correct.poll() or correct
-        return compare, correct
+        return compare, correct, self.demonstrate.advance(now)

@@ -116,6 +116,11 @@ class AppState:
         saved models of those scenarios and trains on from them."""
         if self.trainer is None:
             return
+        on_disk = {int(p.stem[len("learch-n"):]) for p in self.models_dir.glob("*/learch-n*.json")
+                   if p.stem[len("learch-n"):].isdigit()}  # the .state.json files are not
+        steps = set(self.trainer.steps()) | {n for n in on_disk if 1 <= n <= 5}
+        if steps != set(self.trainer.steps()):  # models of every N on disk stay offered
+            self.trainer.set_steps(steps)
         for name in sorted({e.scenario for e in self._entries.values()}):
             self.trainer.load_saved(name, {e.name: e.demo for e in self.entries(name)})
 

@@ -12,7 +12,9 @@ from typing import TYPE_CHECKING, Iterable, Sequence
 from app.episodes.demonstrate import DemoPhase
 
 if TYPE_CHECKING:  # pragma: no cover
+    from app.drafts import Draft
     from app.episodes.common import Figures
+    from app.provenance import Provenance
     from app.episodes.compare import CompareView, SideView
     from app.episodes.correct import CorrectView, Retrained
     from app.episodes.demonstrate import DemonstrateView
@@ -22,8 +24,15 @@ if TYPE_CHECKING:  # pragma: no cover
 
 TITLE = ("**learch-nav**: multi-step LEARCH (Yu & Wang 2014): demonstrate, train, compare N=1 "
          "with N=5, correct.")
-KEYS_HELP = ("Keys: **I** up, **J** left, **K** down, **L** right, **Space** stop, **U** undo "
-             "(they drive Correct while you have taken over, Demonstrate otherwise).")
+KEYS_HELP = ("Keys: **I** up, **J** left, **K** down, **L** right, **Space** stop, **U** undo. "
+             "They drive the activity shown: Demonstrate, or Correct once you have taken "
+             "over. After choosing from a list, press **Esc** or click the world first: "
+             "until then the list has the keyboard and the keys type into it.")
+DELETE_BODY = "The file is removed from the data folder. Models trained on it keep what they learnt."
+PLAN_HELP = ("**Show plans**: the N-step plan each LEARCH policy chooses at the tick shown "
+             "(its predicted cells 1..N, the agents' predicted cells, a predicted collision "
+             "ringed red) and, around the robot, the cost of each first command (green: "
+             "chosen). Only the first command is executed; the policy plans again next tick.")
 CORRECT_HELP = (
     "The model drives; pause it at any tick with **Take over**, drive with the "
     "command buttons or keys, then **Hand back**. Your stretch, with the ticks "
@@ -62,11 +71,26 @@ def _ending(world: "World") -> str:
 
 def demo_status(view: "DemonstrateView") -> str:
     world = view.world
+    if view.watching is not None:
+        w = view.watching
+        shown = w.worlds[w.shown_index]
+        return (f"**Watching** `{w.name}` ({w.source}): tick {shown.tick} of "
+                f"{w.worlds[-1].tick}. Your recording waits: **Back to recording**.")
     if view.phase is DemoPhase.ENDED:
         return (f"**Episode over: the robot {_ending(world)}.** Press **Finish** to save it "
                 f"or **Discard** to drop it.")
     return (f"Recording on **{view.scenario.name}** from {list(view.start)}: tick "
             f"{world.tick}, {len(view.commands)} command(s). {view.scenario.description}")
+
+
+def draft_offer(draft: "Draft") -> str:
+    return (f"**A recording was left unfinished**: {len(draft.commands)} command(s) on "
+            f"**{draft.scenario}** from {list(draft.start)} (last change {draft.updated}). "
+            f"**Resume draft** picks it up where it stopped.")
+
+
+def discard_body(commands: int) -> str:
+    return f"The recording in progress ({commands} command(s)) is dropped; nothing is saved."
 
 
 def demo_end_notice(world: "World") -> tuple[str, str, str]:
@@ -120,9 +144,24 @@ def side_note(side: "SideView") -> str:
     return "" if side.has_policy else "no model yet"
 
 
+def missing_models(view: "CompareView") -> str:
+    """What a side without a model needs, and how to get it."""
+    names = [s.key.label for s in view.sides if not s.has_policy]
+    scenario = view.scenario.name
+    return (f"**No model yet** for {', '.join(dict.fromkeys(names))} on **{scenario}**: "
+            f"no model trained yet. Record demonstrations of {scenario} in **Demonstrate** "
+            f"(or upload some, or write expert ones with `learch-nav demo --scenario "
+            f"{scenario} --expert --count 4 --out <data>/demonstrations`); **Train** then "
+            f"trains the checked N within a minute, and this side picks the model up.")
+
+
 def compare_summary(view: "CompareView") -> str:
-    """Markdown: the figures of both sides (an end-of-episode summary once both are over)."""
-    figs = [s.figures() for s in view.sides]
+    """Markdown: the figures of both sides at the tick shown (an end-of-episode summary once
+    both are over and the last tick is shown); what is missing when a side has no model."""
+    shown = view.shown
+    if all(not s.has_policy for s in shown) and view.last_index == 0:
+        return missing_models(view)
+    figs = [s.figures() for s in shown]
     table = [
         ("outcome", [f.outcome.value for f in figs]),
         ("tick", [str(f.tick) for f in figs]),
@@ -133,13 +172,45 @@ def compare_summary(view: "CompareView") -> str:
     ]
     rows = markdown_table(["", *(s.key.label for s in view.sides)],
                           [[name, *values] for name, values in table])
-    title = "**End of episode**" if view.over else "**Live figures**"
-    notes = [s.error or f"{s.key.label}: no model trained yet" for s in view.sides
+    at_end = view.over and view.shown_index == view.last_index
+    title = "**End of episode**" if at_end else "**Live figures**"
+    if view.cursor is not None:
+        title = f"**Tick {view.shown_index} of {view.last_index}** (stepped back)"
+    notes = [s.error or f"{s.key.label}: no model trained yet" for s in shown
              if s.error or not s.has_policy]
-    if view.over:
-        notes = [verdict(s.key.label, f) for s, f in zip(view.sides, figs)
+    if at_end:
+        notes = [verdict(s.key.label, f) for s, f in zip(shown, figs)
                  if not (s.error or not s.has_policy)] + notes
     return "\n".join([title, "", rows, *(["", *notes] if notes else [])])
+
+
+def when(seconds: float | None) -> str:
+    if seconds is None:
+        return "not saved yet"
+    import datetime
+
+    return datetime.datetime.fromtimestamp(seconds).strftime("%Y-%m-%d %H:%M:%S")
+
+
+def provenance_line(p: "Provenance | None", label: str) -> str:
+    """Which model version plays: ``LEARCH N=5: 60 iterations on 4 demonstrations, trained
+    2026-01-01 12:00:00``."""
+    if p is None:
+        return f"{label}: no model yet"
+    if p.iterations is None and p.demonstrations is None and p.trained is None:
+        return f"{label}: scripted, no training"
+    parts = []
+    if p.iterations is not None:
+        parts.append(f"{p.iterations} iterations")
+    if p.demonstrations is not None:
+        parts.append(f"on {p.demonstrations} demonstration(s)")
+    parts.append(f"trained {when(p.trained)}")
+    return f"{label}: " + " ".join(parts)
+
+
+def compare_models(view: "CompareView") -> str:
+    """The model versions of both sides."""
+    return "\n".join(f"- {provenance_line(s.provenance, s.key.label)}" for s in view.sides)
 
 
 def verdict(label: str, f: "Figures") -> str:
@@ -188,7 +259,12 @@ def retrained_message(r: "Retrained") -> str:
 
 
 def correct_status(view: "CorrectView") -> str:
-    lines = [f"**{view.phase.value.capitalize()}** at tick {view.world.tick}."]
+    shown = view.shown
+    where = f"tick {shown.tick}"
+    if view.cursor is not None:
+        where += f" of {view.world.tick} (stepped back: Take over here rewrites what follows)"
+    lines = [f"**{view.phase.value.capitalize()}** at {where}.",
+             provenance_line(view.provenance, view.key.label)]
     if view.message:
         lines.append(view.message)
     if view.retrained is not None:

@@ -527,12 +527,25 @@ def test_correct_refuses_commands_before_take_over(trained):
 
 
 def test_keys_drive_correct_only_while_taken_over(trained):
+    """The keys drive the activity shown (Demonstrate; Correct once taken over), and no
+    episode the page does not show (a user on Compare moved the hidden Demonstrate robot)."""
     session = Session(trained, SCENARIO)
     assert session.key_command("up") is Activity.DEMONSTRATE
+    session.show(Activity.CORRECT)
+    with pytest.raises(RefusedCommand, match="Take over"):
+        session.key_command("up")
     session.correct.take_over()
     assert session.key_command("up") is Activity.CORRECT
     assert session.key_undo() is Activity.CORRECT
     assert session.demonstrate.commands == ["up"] and session.correct.commands == []
+    for hidden in (Activity.COMPARE, Activity.TRAIN):
+        session.show(hidden)
+        with pytest.raises(RefusedCommand, match="Demonstrate and Correct"):
+            session.key_command("up")
+        with pytest.raises(RefusedCommand):
+            session.key_undo()
+    assert session.demonstrate.commands == ["up"] and session.correct.commands == []
+    assert [len(s.commands) for s in session.compare.sides] == [0, 0]
 
 
 # ------------------------------------------------------------------------------ Trainer

@@ -10,7 +10,7 @@ import pytest
 
 APP = Path(__file__).resolve().parents[1] / "app"
 FILES = sorted(APP.rglob("*.py"))
-PAGE = {"gui.py", "server.py", "screenshots.py"}
+PAGE = {"gui.py", "scene.py", "server.py", "screenshots.py"}
 """Modules that may use viser, besides the app.tabs package."""
 
 
@@ -42,7 +42,7 @@ def test_files_and_functions_are_small(path):
                                   and p.name not in PAGE], ids=_rel)
 def test_no_viser_below_the_page(path):
     imports = _imports(ast.parse(path.read_text(encoding="utf-8")))
-    page = {"viser", "app.gui", "app.server", "app.screenshots"}
+    page = {"viser", "app.gui", "app.scene", "app.server", "app.screenshots"}
     assert not {name for name in imports
                 if name.split(".")[0] == "viser" or name in page or name.startswith("app.tabs")}
 

@@ -1,17 +1,24 @@
-"""What the episodes share: start cells, command checks, replay pacing, live figures."""
+"""What the episodes share: start cells, command checks, replay pacing, the timeline (a cursor
+over the ticks played so far), live figures, and the plans of LEARCH policies."""
 
 from __future__ import annotations
 
 import dataclasses
 import enum
+import logging
 import random
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 from app.errors import RefusedCommand
 from app.locking import locked
 from learch.core.scenario import Scenario
 from learch.core.world import COMMANDS, Position, World, valid_commands
 from learch.evaluation.episodes import DEFAULT_STUCK_TICKS, count_direction_changes, longest_stall
+
+if TYPE_CHECKING:  # pragma: no cover
+    from learch.render.overlays import PlanOverlay
+
+logger = logging.getLogger(__name__)
 
 DEFAULT_SPEED = 8.0
 """Replay speed in ticks per second."""
@@ -148,3 +155,67 @@ class Paced:
             return False
         self._last = now
         return True
+
+
+class Timeline:
+    """A cursor over the ticks played so far (DESIGN §6: step back, scrub). ``cursor`` is the
+    index of the world shown, or ``None`` to follow the latest one. Subclasses hold ``play``
+    and ``_lock`` and define ``_last_index()``; stepping forward over recorded ticks goes
+    through :meth:`_forward_recorded` before anything new is played."""
+
+    cursor: int | None = None
+    play: Play
+
+    def _last_index(self) -> int:
+        raise NotImplementedError
+
+    def shown_index(self) -> int:
+        last = self._last_index()
+        return last if self.cursor is None else min(self.cursor, last)
+
+    def _check_scrub(self) -> None:
+        """Raise :class:`RefusedCommand` when the timeline may not move now."""
+
+    @locked
+    def back(self) -> None:
+        """One tick back (the world shown is the one of the tick before)."""
+        self._check_scrub()
+        index = self.shown_index()
+        if index == 0:
+            raise RefusedCommand("already at tick 0: nothing to step back to")
+        self.play = Play.PAUSED
+        self.cursor = index - 1
+
+    @locked
+    def seek(self, index: int) -> None:
+        """Show the world of tick ``index`` (clamped to the ticks played)."""
+        self._check_scrub()
+        last = self._last_index()
+        index = max(0, min(int(index), last))
+        self.play = Play.PAUSED
+        self.cursor = None if index >= last else index
+
+    def _forward_recorded(self) -> bool:
+        """One recorded tick forward; ``False`` when the cursor already follows the latest."""
+        if self.cursor is None:
+            return False
+        self.cursor += 1
+        if self.cursor >= self._last_index():
+            self.cursor = None
+        return True
+
+
+def plan_of(policy, world: World) -> "PlanOverlay | None":
+    """The N-step plan a LEARCH policy chooses at ``world`` (``Learch.plan``), ready to draw;
+    ``None`` for other policies, at the end of an episode, or if planning failed."""
+    from learch.learn.learner import Learch
+    from learch.render.overlays import plan_overlay
+
+    if not isinstance(policy, Learch) or world.over:
+        return None
+    try:
+        plan = policy.plan(world)
+    except Exception:  # a plan that cannot be drawn must not stop the replay
+        logger.exception("no plan at tick %d", world.tick)
+        return None
+    return plan_overlay(world, plan.commands, plan.first_command_costs)

@@ -1,5 +1,12 @@
 """Compare: two policies drive the same scenario from the same start, side by side, replayed
-at a chosen speed (DESIGN §6), with live figures and an end-of-episode verdict per side."""
+at a chosen speed (DESIGN §6), with live figures and an end-of-episode verdict per side.
+
+Each side keeps every world it has played and, for a LEARCH policy, the N-step plan it chose
+at each (:func:`~app.episodes.common.plan_of`). A timeline (:class:`~app.episodes.common.Timeline`)
+steps back and scrubs over the ticks played; stepping forward from an earlier tick replays
+the recorded ticks before new ones are played. Each side also says which model version plays
+(:mod:`app.provenance`).
+"""
 
 from __future__ import annotations
 
@@ -10,14 +17,17 @@ import threading
 from typing import TYPE_CHECKING
 
 from app import text
-from app.episodes.common import Figures, Paced, Play, StartMode, choose_start, figures
+from app.episodes.common import (Figures, Paced, Play, StartMode, Timeline, choose_start,
+                                 figures, plan_of)
 from app.locking import locked
 from app.policies import PolicyKey, PolicyKind, learch_key
+from app.provenance import Provenance, provenance
 from learch.core.scenario import Scenario
 from learch.core.world import World, initial_world, step
 
 if TYPE_CHECKING:  # pragma: no cover
     from app.store import AppState
+    from learch.render.overlays import PlanOverlay
 
 logger = logging.getLogger(__name__)
 
@@ -33,6 +43,9 @@ class SideView:
     commands: tuple[str, ...]
     error: str
     """Why the policy stopped (it raised), or empty."""
+    plans: tuple["PlanOverlay | None", ...] = ()
+    """``plans[k]``: the plan chosen at ``worlds[k]`` (``None`` for other policies)."""
+    provenance: Provenance | None = None
 
     @property
     def over(self) -> bool:
@@ -40,6 +53,20 @@ class SideView:
 
     def figures(self) -> Figures:
         return figures(self.worlds, self.commands)
+
+    def at(self, index: int) -> "SideView":
+        """This side as it was at world ``index`` (its last world once it has ended); an
+        error shows only from the tick it happened."""
+        k = max(0, min(index, len(self.worlds) - 1))
+        error = self.error if k == len(self.worlds) - 1 else ""
+        return dataclasses.replace(self, worlds=self.worlds[: k + 1],
+                                   commands=self.commands[:k], error=error,
+                                   plans=self.plans[: k + 1])
+
+    @property
+    def plan(self) -> "PlanOverlay | None":
+        """The plan chosen at the last world of this view."""
+        return self.plans[len(self.worlds) - 1] if len(self.plans) >= len(self.worlds) else None
 
 
 @dataclasses.dataclass
@@ -52,6 +79,15 @@ class Side:
     worlds: list[World]
     commands: list[str] = dataclasses.field(default_factory=list)
     error: str = ""
+    plans: list = dataclasses.field(default_factory=list)
+    provenance: Provenance | None = None
+
+    def __post_init__(self) -> None:
+        self.replan()
+
+    def replan(self) -> None:
+        """The plans of every world so far (after a new snapshot of the policy)."""
+        self.plans = [plan_of(self.policy, w) for w in self.worlds]
 
     @property
     def over(self) -> bool:
@@ -70,10 +106,11 @@ class Side:
             return
         self.worlds.append(after)
         self.commands.append(command)
+        self.plans.append(plan_of(self.policy, after))
 
     def view(self) -> SideView:
         return SideView(self.key, self.policy is not None, tuple(self.worlds),
-                        tuple(self.commands), self.error)
+                        tuple(self.commands), self.error, tuple(self.plans), self.provenance)
 
     def figures(self) -> Figures:
         return figures(self.worlds, self.commands)
@@ -88,13 +125,33 @@ class CompareView:
     sides: tuple[SideView, ...]
     play: Play
     speed: float
+    cursor: int | None = None
+    """The world shown (an index into the ticks played), ``None``: the latest."""
+
+    @property
+    def last_index(self) -> int:
+        return max(len(side.worlds) for side in self.sides) - 1
+
+    @property
+    def shown_index(self) -> int:
+        return self.last_index if self.cursor is None else min(self.cursor, self.last_index)
+
+    @property
+    def shown(self) -> tuple[SideView, ...]:
+        """Both sides at the tick shown."""
+        return tuple(side.at(self.shown_index) for side in self.sides)
 
     @property
     def over(self) -> bool:
         return all(side.over for side in self.sides)
 
+    @property
+    def at_end(self) -> bool:
+        """Both sides have ended and the latest tick is shown."""
+        return self.over and self.shown_index == self.last_index
 
-class CompareEpisode(Paced):
+
+class CompareEpisode(Timeline, Paced):
     """Two policies drive the same scenario from the same start, side by side."""
 
     def __init__(self, state: "AppState", scenario: str, seed: int = 0,
@@ -112,7 +169,16 @@ class CompareEpisode(Paced):
     @locked
     def view(self) -> CompareView:
         return CompareView(self.scenario, self.start_mode,
-                           tuple(side.view() for side in self.sides), self.play, self.speed)
+                           tuple(side.view() for side in self.sides), self.play, self.speed,
+                           self.cursor)
+
+    def _last_index(self) -> int:
+        return max(len(side.worlds) for side in self.sides) - 1
+
+    def _side(self, key: PolicyKey, world: World) -> Side:
+        policy = self.state.policy(self.scenario.name, key)
+        return Side(key, policy, [world],
+                    provenance=provenance(self.state, self.scenario.name, key, policy))
 
     @locked
     def reset(self, new_start: bool = False) -> None:
@@ -120,10 +186,9 @@ class CompareEpisode(Paced):
         if new_start:
             self.start = choose_start(self.scenario, self.start_mode, self.rng)
         world = initial_world(self.scenario, self.start)
-        self.sides = [
-            Side(key, self.state.policy(self.scenario.name, key), [world]) for key in self.keys
-        ]
+        self.sides = [self._side(key, world) for key in self.keys]
         self.play = Play.PAUSED
+        self.cursor = None
 
     @locked
     def set_policy(self, index: int, key: PolicyKey) -> None:
@@ -132,14 +197,17 @@ class CompareEpisode(Paced):
 
     @locked
     def step(self) -> None:
-        for side in self.sides:
-            side.step()
-        if self.over:
+        """One tick forward: the next recorded tick when an earlier one is shown, else both
+        policies play one more."""
+        if not self._forward_recorded():
+            for side in self.sides:
+                side.step()
+        if self.over and self.cursor is None:
             self.play = Play.PAUSED
 
     @locked
     def toggle_play(self) -> None:
-        if self.over:
+        if self.over and self.cursor is None:
             self.reset()
         self.play = Play.PAUSED if self.play is Play.PLAYING else Play.PLAYING
 
@@ -165,6 +233,9 @@ class CompareEpisode(Paced):
                 policy = self.state.policy(self.scenario.name, side.key)
                 if policy is not side.policy:
                     side.policy, side.error, changed = policy, "", True
+                    side.provenance = provenance(self.state, self.scenario.name, side.key,
+                                                 policy)
+                    side.replan()
         return changed
 
     def summary(self) -> str:

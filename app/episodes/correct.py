@@ -6,6 +6,11 @@ take-over tick to make even one instance, so at hand-back the model's own next c
 appended until the demonstrated stretch has N commands (the page says so). This is what would
 happen anyway after hand-back: the model drives on from where the person left it.
 
+While the model drives, a timeline steps back and scrubs over the ticks played (taking over
+at an earlier tick drops the ticks after it: the person rewrites what follows). The model may
+not be changed, nor the scenario or the start, while the person has taken over or the
+correction is retraining: that would drop the correction silently, so it is refused.
+
 The trainer weighs a correction as ``TrainSettings.correction_weight`` copies and trains the
 corrected model until it takes the person's command at the take-over tick (or
 ``correction_iter`` iterations pass); :meth:`CorrectEpisode.poll` then shows the old and the
@@ -21,10 +26,12 @@ import threading
 from typing import TYPE_CHECKING
 
 from app import text
-from app.episodes.common import Paced, Play, StartMode, check_command, choose_start
+from app.episodes.common import (Paced, Play, StartMode, Timeline, check_command, choose_start,
+                                 plan_of)
 from app.errors import AppError, RefusedCommand
 from app.locking import locked
 from app.policies import PolicyKey, PolicyKind, learch_key
+from app.provenance import Provenance, provenance
 from app.slots import Goal
 from learch.core.scenario import Scenario
 from learch.core.world import World, initial_world, step
@@ -32,6 +39,7 @@ from learch.demos.files import Demonstration, now_iso
 
 if TYPE_CHECKING:  # pragma: no cover
     from app.store import AppState, DemoEntry
+    from learch.render.overlays import PlanOverlay
 
 
 class CorrectPhase(enum.Enum):
@@ -78,13 +86,27 @@ class CorrectView:
     message: str
     retrained: Retrained | None
     has_policy: bool
+    cursor: int | None = None
+    """The world shown (an index into ``worlds``), ``None``: the latest."""
+    plan: "PlanOverlay | None" = None
+    """The model's plan at the world shown (while the model drives)."""
+    provenance: Provenance | None = None
 
     @property
     def world(self) -> World:
         return self.worlds[-1]
 
+    @property
+    def shown_index(self) -> int:
+        last = len(self.worlds) - 1
+        return last if self.cursor is None else min(self.cursor, last)
 
-class CorrectEpisode(Paced):
+    @property
+    def shown(self) -> World:
+        return self.worlds[self.shown_index]
+
+
+class CorrectEpisode(Timeline, Paced):
     """A LEARCH model drives; the person takes over and hands back; see the module docstring."""
 
     def __init__(self, state: "AppState", scenario: str, seed: int = 0,
@@ -109,13 +131,54 @@ class CorrectEpisode(Paced):
             play=self.play, speed=self.speed, worlds=tuple(self.worlds),
             commands=tuple(self.commands), takeover=self.takeover, before=self.before,
             message=self.message, retrained=self.retrained, has_policy=self.policy is not None,
+            cursor=self.cursor, plan=self._plan(), provenance=self.provenance,
         )
+
+    def _plan(self) -> "PlanOverlay | None":
+        """The model's plan at the world shown, while it drives (cached per world)."""
+        if self.phase not in MODEL_DRIVES:
+            return None
+        world = self.worlds[self.shown_index()]
+        cached = self._plans.get(id(world))
+        if cached is None or cached[0] is not world or cached[1] is not self.policy:
+            cached = (world, self.policy, plan_of(self.policy, world))
+            self._plans[id(world)] = cached
+        return cached[2]
+
+    def _last_index(self) -> int:
+        return len(self.worlds) - 1
+
+    def _check_scrub(self) -> None:
+        if self.phase not in MODEL_DRIVES:
+            raise RefusedCommand("the timeline moves while the model drives: hand back first"
+                                 if self.phase is CorrectPhase.TAKEN_OVER
+                                 else "wait for retraining to finish")
+
+    def _check_not_correcting(self, what: str) -> None:
+        if self.phase is CorrectPhase.TAKEN_OVER:
+            raise RefusedCommand(f"you have taken over: hand back (or Reset episode) before "
+                                 f"changing the {what}")
+        if self.phase is CorrectPhase.RETRAINING:
+            raise RefusedCommand(f"your correction is retraining: wait for it before changing "
+                                 f"the {what}")
+
+    @locked
+    def set_scenario(self, name: str) -> None:
+        self._check_not_correcting("scenario")
+        super().set_scenario(name)
+
+    @locked
+    def set_start_mode(self, mode: StartMode) -> None:
+        self._check_not_correcting("start")
+        super().set_start_mode(mode)
 
     @locked
     def reset(self, new_start: bool = False) -> None:
         if new_start:
             self.start = choose_start(self.scenario, self.start_mode, self.rng)
-        self.policy = self.state.policy(self.scenario.name, self.key)
+        self._take_policy()
+        self._plans: dict = {}
+        self.cursor = None
         self.worlds: list[World] = [initial_world(self.scenario, self.start)]
         self.commands: list[str] = []
         self.takeover: int | None = None
@@ -126,10 +189,18 @@ class CorrectEpisode(Paced):
         self.ticket = None
         self.message = "" if self.policy is not None else text.no_model(self.key.label)
 
+    def _take_policy(self) -> None:
+        """The latest snapshot of the model, and its provenance."""
+        self.policy = self.state.policy(self.scenario.name, self.key)
+        self.provenance = provenance(self.state, self.scenario.name, self.key, self.policy)
+
     @locked
     def set_model(self, key: PolicyKey) -> None:
         if key.kind is not PolicyKind.LEARCH:
             raise AppError("only a LEARCH model can be corrected")
+        if key == self.key:
+            return
+        self._check_not_correcting("model")
         self.key = key
         self.reset()
 
@@ -142,8 +213,10 @@ class CorrectEpisode(Paced):
         """The model takes one tick (while driving)."""
         if self.phase not in MODEL_DRIVES:
             raise RefusedCommand("the model is not driving: hand back first")
+        if self._forward_recorded():
+            return
         if self.policy is None:
-            self.policy = self.state.policy(self.scenario.name, self.key)
+            self._take_policy()
             if self.policy is None:
                 raise RefusedCommand(f"{self.key.label} has no trained model yet")
         if self.world.over:
@@ -180,11 +253,10 @@ class CorrectEpisode(Paced):
         """At tick 0 while driving, take the latest snapshot of the model; ``True`` if new."""
         if self.phase is not CorrectPhase.DRIVING or self.commands:
             return False
-        policy = self.state.policy(self.scenario.name, self.key)
-        if policy is self.policy:
+        if self.state.policy(self.scenario.name, self.key) is self.policy:
             return False
-        self.policy = policy
-        self.message = "" if policy is not None else text.no_model(self.key.label)
+        self._take_policy()
+        self.message = "" if self.policy is not None else text.no_model(self.key.label)
         return True
 
     @locked
@@ -195,8 +267,12 @@ class CorrectEpisode(Paced):
                                  else "wait for retraining to finish")
         if self.policy is None:
             raise RefusedCommand(f"{self.key.label} has no trained model yet")
-        if self.world.over:
+        shown = self.shown_index()
+        if self.worlds[shown].over:
             raise RefusedCommand("the episode is over: Reset to start again")
+        del self.worlds[shown + 1:]  # taking over at an earlier tick rewrites what follows
+        del self.commands[shown:]
+        self.cursor = None
         self.play = Play.PAUSED
         self.phase = CorrectPhase.TAKEN_OVER
         self.takeover = len(self.commands)
@@ -260,7 +336,7 @@ class CorrectEpisode(Paced):
         policy = self.state.policy(self.scenario.name, self.key)
         if policy is None:
             return False
-        self.policy = policy
+        self._take_policy()
         after = policy.act(self.worlds[self.takeover])
         self.retrained = dataclasses.replace(self.retrained, after=after)
         self.message = text.retrained_message(self.retrained)

@@ -1,17 +1,26 @@
 """Demonstrate: a person drives the robot tick by tick (DESIGN §6); the episode is saved as a
 ``human`` demonstration. It ends by itself at the last waypoint or the horizon, then waits for
-Finish (save) or Discard."""
+Finish (save) or Discard.
+
+The recording in progress is kept on disk as a draft (:mod:`app.drafts`) after every command,
+so a reload does not lose it: a new page offers to resume the draft it finds. A saved
+demonstration can be watched on a timeline (step, step back, scrub, play) without touching the
+recording in progress.
+"""
 
 from __future__ import annotations
 
 import dataclasses
 import enum
+import logging
 import random
 import threading
 from typing import TYPE_CHECKING
 
-from app.episodes.common import StartMode, check_command, choose_start
-from app.errors import RefusedCommand
+from app.drafts import Draft, DraftStore
+from app.episodes.common import (Paced, Play, StartMode, Timeline, check_command,
+                                 choose_start)
+from app.errors import AppError, RefusedCommand
 from app.locking import locked
 from learch.core.scenario import Scenario
 from learch.core.world import Position, World, initial_world, step
@@ -20,11 +29,29 @@ from learch.demos.files import Demonstration, now_iso
 if TYPE_CHECKING:  # pragma: no cover
     from app.store import AppState, DemoEntry
 
+logger = logging.getLogger(__name__)
+
 
 class DemoPhase(enum.Enum):
     RECORDING = "recording"
     ENDED = "ended"
     """The last waypoint or the horizon was reached: save or discard."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Watched:
+    """A saved demonstration being watched on the timeline."""
+
+    name: str
+    source: str
+    worlds: tuple[World, ...]
+    commands: tuple[str, ...]
+    cursor: int | None = None
+
+    @property
+    def shown_index(self) -> int:
+        last = len(self.worlds) - 1
+        return last if self.cursor is None else min(self.cursor, last)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -37,13 +64,17 @@ class DemonstrateView:
     worlds: tuple[World, ...]
     commands: tuple[str, ...]
     phase: DemoPhase
+    watching: Watched | None = None
+    draft: Draft | None = None
+    """A draft found on disk and not resumed yet (offered to the person)."""
+    play: Play = Play.PAUSED
 
     @property
     def world(self) -> World:
         return self.worlds[-1]
 
 
-class DemonstrateEpisode:
+class DemonstrateEpisode(Timeline, Paced):
     """A person drives the robot tick by tick; the episode is saved as a ``human`` demonstration."""
 
     def __init__(self, state: "AppState", scenario: str, seed: int = 0):
@@ -53,12 +84,23 @@ class DemonstrateEpisode:
         self.start_mode = StartMode.DEFAULT
         self.scenario = state.scenario(scenario)
         self.seed = seed
+        self.drafts = DraftStore(state.data_dir)
+        self._owns_draft = False
+        """Whether the draft on disk is this episode's recording."""
+        found = self.drafts.load()
+        self.offer = found if found is not None and found.commands else None
+        self.watched: Watched | None = None
+        self._pace_init()
         self.restart()
 
     @locked
     def view(self) -> DemonstrateView:
+        watching = None
+        if self.watched is not None:
+            watching = dataclasses.replace(self.watched, cursor=self.cursor)
         return DemonstrateView(self.scenario, self.start, self.start_mode, tuple(self.worlds),
-                               tuple(self.commands), self.phase)
+                               tuple(self.commands), self.phase, watching, self.offer,
+                               self.play)
 
     @locked
     def restart(self) -> None:
@@ -67,6 +109,7 @@ class DemonstrateEpisode:
         self.worlds: list[World] = [initial_world(self.scenario, self.start)]
         self.commands: list[str] = []
         self.phase = DemoPhase.RECORDING
+        self._drop_own_draft()
 
     @locked
     def set_scenario(self, name: str) -> None:
@@ -82,30 +125,43 @@ class DemonstrateEpisode:
     def world(self) -> World:
         return self.worlds[-1]
 
+    def _check_recording(self) -> None:
+        if self.watched is not None:
+            raise RefusedCommand("you are watching a saved demonstration: press Back to "
+                                 "recording first")
+
     @locked
     def command(self, command: str) -> World:
         """Advance one tick; the episode ends by itself at the last waypoint or the horizon."""
+        self._check_recording()
         if self.phase is DemoPhase.ENDED:
             raise RefusedCommand("the episode is over: save it (Finish) or Discard it")
+        self._play(command)
+        self._keep_draft()
+        return self.world
+
+    def _play(self, command: str) -> None:
         check_command(self.world, command)
         self.worlds.append(step(self.world, command))
         self.commands.append(command)
         if self.world.over:
             self.phase = DemoPhase.ENDED
-        return self.world
 
     @locked
     def undo(self) -> World:
+        self._check_recording()
         if not self.commands:
             raise RefusedCommand("nothing to undo: the episode is at tick 0")
         self.commands.pop()
         self.worlds.pop()
         self.phase = DemoPhase.RECORDING
+        self._keep_draft()
         return self.world
 
     @locked
     def finish(self) -> "DemoEntry":
         """Save the episode as a ``human`` demonstration and start a new one."""
+        self._check_recording()
         if not self.commands:
             raise RefusedCommand("nothing to save: give at least one command first")
         demo = Demonstration(
@@ -122,4 +178,106 @@ class DemonstrateEpisode:
 
     @locked
     def discard(self) -> None:
+        self._check_recording()
         self.restart()
+
+    # ------------------------------------------------------------------ the draft
+
+    def _keep_draft(self) -> None:
+        """The recording as the data folder's draft (none at tick 0)."""
+        if not self.commands:
+            self._drop_own_draft()
+            return
+        self._owns_draft, self.offer = True, None
+        self.drafts.save(Draft(self.scenario.name, self.start, self.seed, self.start_mode.value,
+                               tuple(self.commands), now_iso()))
+
+    def _drop_own_draft(self) -> None:
+        if self._owns_draft:
+            self.drafts.clear()
+            self._owns_draft = False
+
+    @locked
+    def resume_draft(self) -> int:
+        """Replace the recording with the offered draft; returns the commands replayed."""
+        draft = self.offer
+        if draft is None:
+            raise RefusedCommand("no draft to resume")
+        self._check_recording()
+        if draft.scenario not in self.state.scenario_names():
+            self.offer = None
+            raise AppError(f"the draft is of scenario {draft.scenario!r}, which is not bundled")
+        self.scenario = self.state.scenario(draft.scenario)
+        self.start_mode = StartMode(draft.start_mode) if draft.start_mode in \
+            {m.value for m in StartMode} else StartMode.DEFAULT
+        self.start, self.seed = draft.start, draft.seed
+        self.worlds, self.commands = [initial_world(self.scenario, self.start)], []
+        self.phase = DemoPhase.RECORDING
+        for command in draft.commands:
+            try:
+                self._play(command)
+            except AppError as error:  # a draft written for another version of a scenario
+                logger.warning("the draft stops at tick %d: %s", len(self.commands), error)
+                break
+        self.offer = None
+        self._keep_draft()
+        return len(self.commands)
+
+    @locked
+    def drop_draft(self) -> None:
+        """Forget the offered draft (its file too)."""
+        if self.offer is None:
+            raise RefusedCommand("no draft to drop")
+        self.offer = None
+        self.drafts.clear()
+
+    # ------------------------------------------------------------------ watching
+
+    @locked
+    def watch(self, name: str) -> None:
+        """Watch the saved demonstration ``name`` on the timeline, from tick 0."""
+        entry = next((e for e in self.state.entries() if e.name == name), None)
+        if entry is None:
+            raise AppError(f"no saved demonstration named {name!r}")
+        demo = entry.demo
+        self.watched = Watched(name, demo.source, tuple(demo.worlds()), tuple(demo.commands))
+        self.cursor = 0
+        self.play = Play.PAUSED
+
+    @locked
+    def stop_watching(self) -> None:
+        if self.watched is None:
+            raise RefusedCommand("not watching a saved demonstration")
+        self.watched, self.cursor, self.play = None, None, Play.PAUSED
+
+    def _last_index(self) -> int:
+        return len(self.watched.worlds) - 1 if self.watched is not None else len(self.worlds) - 1
+
+    def _check_scrub(self) -> None:
+        if self.watched is None:
+            raise RefusedCommand("the timeline is for watching a saved demonstration: Undo "
+                                 "steps the recording back")
+
+    @locked
+    def forward(self) -> None:
+        """One tick forward in the demonstration watched."""
+        self._check_scrub()
+        if not self._forward_recorded():
+            self.play = Play.PAUSED
+            raise RefusedCommand("at the last tick of the demonstration")
+
+    @locked
+    def toggle_play(self) -> None:
+        self._check_scrub()
+        if self.cursor is None:
+            self.cursor = 0
+        self.play = Play.PAUSED if self.play is Play.PLAYING else Play.PLAYING
+
+    @locked
+    def advance(self, now: float) -> bool:
+        """Play the demonstration watched; ``True`` if a tick was shown."""
+        if self.watched is None or not self.due(now):
+            return False
+        if not self._forward_recorded() or self.cursor is None:
+            self.play = Play.PAUSED
+        return True

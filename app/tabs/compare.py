@@ -1,55 +1,54 @@
-"""The Compare tab: two policies replayed side by side from the same start, with live figures
-and an end-of-episode verdict per side (DESIGN §5, §6)."""
+"""The Compare tab: two policies replayed side by side from the same start, with a timeline
+(step back, scrub), live figures, each side's model version, an end-of-episode verdict per
+side, and an export of the replay as GIF or MP4 (DESIGN §5, §6)."""
 
 from __future__ import annotations
 
-import numpy as np
+from typing import Callable
+
 import viser
 
 from app import text
 from app.episodes.common import Play, StartMode
-from app.episodes.compare import CompareView, SideView
+from app.frames import Picture, compare_picture, compare_tracks
 from app.policies import PolicyKey
-from app.session import Activity
 from app.tabs.base import ButtonRow, Page, set_options
-from learch.render import image as render
+from learch.render.movie import encode_movie, replay_frames
 
-PLAY, PAUSE, STEP, RESET = "Play", "Pause", "Step", "Reset"
+PLAY, PAUSE, BACK, STEP, RESET = "Play", "Pause", "Back", "Step", "Reset"
 """The replay buttons; the first shows Play or Pause, what a click on it does."""
-SIDE_PIXELS = 540
-"""Width (or height) of one side's map, so that two fit the panel."""
+GIF, MP4 = "GIF", "MP4"
+EXPORT_FPS = 8.0
 
 
-def _cell(side: SideView) -> int:
-    scenario = side.worlds[0].scenario
-    return max(10, min(render.default_cell(scenario.width, scenario.height),
-                       SIDE_PIXELS // max(scenario.width, scenario.height)))
-
-
-def compare_image(view: CompareView) -> np.ndarray:
-    return render.side_by_side([
-        render.render_world(side.worlds[-1], title=side.key.label, note=text.side_note(side),
-                            trail=[w.robot for w in side.worlds[:-1]], cell=_cell(side))
-        for side in view.sides
-    ])
+def export(view, suffix: str) -> tuple[str, bytes, int]:
+    """The replay of ``view`` (every tick played, plans drawn) as a movie: name, bytes, frames."""
+    tracks = compare_tracks(view)
+    frames = replay_frames(tracks, show_plan=True)
+    labels = "-vs-".join(t.label.replace("LEARCH ", "").replace("=", "") for t in tracks)
+    name = f"{view.scenario.name}-{labels}-{len(frames) - 1}ticks{suffix}".replace(" ", "")
+    return name, encode_movie(frames, suffix, fps=EXPORT_FPS), len(frames)
 
 
 class CompareTab:
     """Handles of the Compare tab, each wired to one method of the Compare episode."""
 
-    def __init__(self, page: Page, tabs: viser.GuiTabGroupHandle):
+    def __init__(self, page: Page, section):
         self.page = page
         self.episode = page.session.compare
+        self.on_picture: Callable[[], None] = lambda: None
         view = self.episode.view()
         labels = [key.label for key in page.state.policy_keys()]
         names = page.state.scenario_names()
         gui = page.client.gui
-        with tabs.add_tab(Activity.COMPARE.value, viser.Icon.LAYOUT_COLUMNS):
-            self.gui_image = gui.add_image(compare_image(view), format="png")
+        episode = self.episode
+        with section:
             self.gui_replay = ButtonRow(gui, "Replay", {
-                PLAY: self.episode.toggle_play, PAUSE: self.episode.toggle_play,
-                STEP: self.episode.step, RESET: self.episode.reset,
-            }, shown=(PLAY, STEP, RESET))
+                PLAY: episode.toggle_play, PAUSE: episode.toggle_play, BACK: episode.back,
+                STEP: episode.step, RESET: episode.reset,
+            }, shown=(PLAY, BACK, STEP, RESET))
+            self.gui_tick = gui.add_slider("Tick", min=0, max=1, step=1, initial_value=0,
+                                           disabled=True)
             self.gui_speed = gui.add_slider("Speed (ticks/s)", min=1, max=30, step=1,
                                             initial_value=int(view.speed))
             self.gui_left = gui.add_dropdown("Left", labels,
@@ -60,16 +59,26 @@ class CompareTab:
                                                  initial_value=view.scenario.name)
             self.gui_start = gui.add_dropdown("Start", [m.value for m in StartMode],
                                               initial_value=view.start_mode.value)
+            self.gui_export = ButtonRow(gui, "Export replay", {GIF: ".gif", MP4: ".mp4"})
             self.gui_summary = gui.add_markdown("")
+            self.gui_models = gui.add_markdown("")
         self._wire()
 
     def _wire(self) -> None:
         page, episode = self.page, self.episode
+
         def run(action) -> None:
             page.attempt(action)
             self.draw()
 
         self.gui_replay.on_click(page, run)
+        self.gui_export.on_click(page, self.send_export)
+
+        @self.gui_tick.on_update
+        @page.ordered
+        def _(event) -> None:
+            if event.client is not None:  # the person moved it (not a redraw)
+                run(lambda: episode.seek(self.gui_tick.value))
 
         @self.gui_speed.on_update
         @page.ordered
@@ -79,21 +88,33 @@ class CompareTab:
         for index, dropdown in enumerate((self.gui_left, self.gui_right)):
             @dropdown.on_update
             @page.ordered
-            def _(_, index=index, dropdown=dropdown) -> None:
-                page.attempt(episode.set_policy, index, PolicyKey.parse(dropdown.value))
-                self.draw()
+            def _(event, index=index, dropdown=dropdown) -> None:
+                if event.client is not None:
+                    page.attempt(episode.set_policy, index, PolicyKey.parse(dropdown.value))
+                    self.draw()
 
         @self.gui_scenario.on_update
         @page.ordered
-        def _(_) -> None:
-            page.attempt(episode.set_scenario, self.gui_scenario.value)
-            self.draw()
+        def _(event) -> None:
+            if event.client is not None:
+                page.attempt(episode.set_scenario, self.gui_scenario.value)
+                self.draw()
 
         @self.gui_start.on_update
         @page.ordered
-        def _(_) -> None:
-            page.attempt(episode.set_start_mode, StartMode(self.gui_start.value))
-            self.draw()
+        def _(event) -> None:
+            if event.client is not None:
+                page.attempt(episode.set_start_mode, StartMode(self.gui_start.value))
+                self.draw()
+
+    def send_export(self, suffix: str) -> None:
+        """Write the replay so far as a movie and send it to the browser."""
+        view = self.episode.view()
+        self.page.notify("Exporting", f"{view.last_index + 1} frames as {suffix[1:].upper()}")
+        result = self.page.attempt(export, view, suffix)
+        if result is not None:
+            name, data, _ = result
+            self.page.client.send_file_download(name, data, save_immediately=True)
 
     def show_policies(self, labels: tuple[str, ...]) -> None:
         """The policies offered changed (an N trained or dropped)."""
@@ -101,10 +122,17 @@ class CompareTab:
             set_options(self.gui_left, labels)
             set_options(self.gui_right, labels)
 
+    def picture(self) -> Picture:
+        return compare_picture(self.episode.view())
+
     def draw(self) -> None:
         view = self.episode.view()
-        image = compare_image(view)
         with self.page.drawing():
-            self.gui_image.image = image
-            self.gui_replay.show((PAUSE if view.play is Play.PLAYING else PLAY, STEP, RESET))
+            self.gui_replay.show((PAUSE if view.play is Play.PLAYING else PLAY, BACK, STEP,
+                                  RESET))
+            self.gui_tick.max = max(1, view.last_index)
+            self.gui_tick.value = view.shown_index
+            self.gui_tick.disabled = view.last_index == 0
             self.gui_summary.content = text.compare_summary(view)
+            self.gui_models.content = text.compare_models(view)
+        self.on_picture()

@@ -1,28 +1,25 @@
-"""The Correct tab: a LEARCH model drives, the person takes over and hands back, and the page
-shows the retrained model's command at the take-over tick (DESIGN §6)."""
+"""The Correct tab: a LEARCH model drives (its plan shown), the person steps back or takes
+over and hands back, and the page shows the retrained model's command at the take-over tick
+and which model version drives (DESIGN §6)."""
 
 from __future__ import annotations
 
-import numpy as np
+from typing import Callable
+
 import viser
 
 from app import text
 from app.episodes.common import Play, StartMode
-from app.episodes.correct import CorrectPhase, CorrectView
+from app.episodes.correct import CorrectPhase
+from app.frames import Picture, correct_picture
 from app.policies import PolicyKey, PolicyKind
-from app.session import Activity
 from app.tabs.base import ButtonRow, Page, command_row, set_options, show_commands
 from app.tabs.saved import SavedPanel
-from learch.render import image as render
 
-PLAY, PAUSE, STEP, RESET = "Play model", "Pause model", "Step model", "Reset episode"
+PLAY, PAUSE, BACK, STEP, RESET = "Play model", "Pause model", "Back", "Step model", \
+    "Reset episode"
 """The drive buttons; the first shows Play or Pause, what a click on it does."""
 UNDO, HAND_BACK = "Undo correction", "Hand back"
-
-
-def correct_image(view: CorrectView) -> np.ndarray:
-    return render.render_world(view.world, title=f"Correct {view.key.label}",
-                               note=view.phase.value, trail=[w.robot for w in view.worlds[:-1]])
 
 
 def learch_labels(keys: list[PolicyKey]) -> tuple[str, ...]:
@@ -32,25 +29,27 @@ def learch_labels(keys: list[PolicyKey]) -> tuple[str, ...]:
 class CorrectTab:
     """Handles of the Correct tab, each wired to one method of the Correct episode."""
 
-    def __init__(self, page: Page, tabs: viser.GuiTabGroupHandle, saved: SavedPanel):
+    def __init__(self, page: Page, section, saved: SavedPanel):
         self.page = page
         self.saved = saved
         self.episode = page.session.correct
+        self.on_picture: Callable[[], None] = lambda: None
         view = self.episode.view()
         gui = page.client.gui
-        with tabs.add_tab(Activity.CORRECT.value, viser.Icon.PENCIL):
-            self.gui_image = gui.add_image(correct_image(view), format="png")
-            self.gui_status = gui.add_markdown("")
-            episode = self.episode
+        episode = self.episode
+        with section:
             self.gui_drive = ButtonRow(gui, "Drive", {
-                PLAY: episode.toggle_play, PAUSE: episode.toggle_play, STEP: episode.step,
-                RESET: episode.reset,
-            }, shown=(PLAY, STEP, RESET))
+                PLAY: episode.toggle_play, PAUSE: episode.toggle_play, BACK: episode.back,
+                STEP: episode.step, RESET: episode.reset,
+            }, shown=(PLAY, BACK, STEP, RESET))
+            self.gui_tick = gui.add_slider("Tick", min=0, max=1, step=1, initial_value=0,
+                                           disabled=True)
             self.gui_take = gui.add_button("Take over", color="orange",
                                            icon=viser.Icon.HAND_STOP)
             self.gui_commands = command_row(gui, "Command ")
             self.gui_yours = ButtonRow(gui, "Yours", {UNDO: episode.undo,
                                                       HAND_BACK: episode.hand_back})
+            self.gui_status = gui.add_markdown("")
             self.gui_model = gui.add_dropdown(
                 "Model", learch_labels(page.state.policy_keys()), initial_value=view.key.label)
             self.gui_scenario = gui.add_dropdown("Scenario", page.state.scenario_names(),
@@ -80,42 +79,68 @@ class CorrectTab:
         self.gui_yours.on_click(page, yours)
         self.gui_commands.on_click(page, give)
 
+        @self.gui_tick.on_update
+        @page.ordered
+        def _(event) -> None:
+            if event.client is not None:  # the person moved it (not a redraw)
+                drive(lambda: episode.seek(self.gui_tick.value))
+
         @self.gui_take.on_click
         @page.ordered
         def _(_) -> None:
             page.attempt(episode.take_over)
             self.draw()
 
+        self._wire_choices()
+
+    def _wire_choices(self) -> None:
+        """The dropdowns: a refused change (while taken over) puts the old value back."""
+        page, episode = self.page, self.episode
+
         @self.gui_model.on_update
         @page.ordered
-        def _(_) -> None:
-            page.attempt(episode.set_model, PolicyKey.parse(self.gui_model.value))
-            self.draw()
+        def _(event) -> None:
+            if event.client is not None:
+                page.attempt(episode.set_model, PolicyKey.parse(self.gui_model.value))
+                self.draw()
 
         @self.gui_scenario.on_update
         @page.ordered
-        def _(_) -> None:
-            page.attempt(episode.set_scenario, self.gui_scenario.value)
-            self.draw()
+        def _(event) -> None:
+            if event.client is not None:
+                page.attempt(episode.set_scenario, self.gui_scenario.value)
+                self.draw()
 
         @self.gui_start.on_update
         @page.ordered
-        def _(_) -> None:
-            page.attempt(episode.set_start_mode, StartMode(self.gui_start.value))
-            self.draw()
+        def _(event) -> None:
+            if event.client is not None:
+                page.attempt(episode.set_start_mode, StartMode(self.gui_start.value))
+                self.draw()
 
     def show_policies(self, keys: list[PolicyKey]) -> None:
         """The models offered changed (an N trained or dropped)."""
         with self.page.drawing():
             set_options(self.gui_model, learch_labels(keys))
 
+    def picture(self) -> Picture:
+        return correct_picture(self.episode.view())
+
     def draw(self) -> None:
         view = self.episode.view()
-        image = correct_image(view)
+        driving = view.phase in (CorrectPhase.DRIVING, CorrectPhase.RETRAINED)
         with self.page.drawing():
-            self.gui_image.image = image
-            self.gui_drive.show((PAUSE if view.play is Play.PLAYING else PLAY, STEP, RESET))
+            self.gui_drive.show((PAUSE if view.play is Play.PLAYING else PLAY, BACK, STEP,
+                                 RESET))
+            last = len(view.worlds) - 1
+            self.gui_tick.max = max(1, last)
+            self.gui_tick.value = view.shown_index
+            self.gui_tick.disabled = last == 0 or not driving
             show_commands(self.gui_commands, view.scenario.commands)
-            self.gui_take.disabled = view.phase in (CorrectPhase.TAKEN_OVER,
-                                                    CorrectPhase.RETRAINING)
+            self.gui_take.disabled = not driving
+            if view.key.label in self.gui_model.options:
+                self.gui_model.value = view.key.label
+            self.gui_scenario.value = view.scenario.name
+            self.gui_start.value = view.start_mode.value
             self.gui_status.content = text.correct_status(view)
+        self.on_picture()

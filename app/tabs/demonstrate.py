@@ -1,48 +1,61 @@
 """The Demonstrate tab: the person drives the robot with buttons or keys and saves the
-episode as a ``human`` demonstration (DESIGN §6); the saved demonstrations below it."""
+episode as a ``human`` demonstration (DESIGN §6); a draft left by a reload is offered back; a
+saved demonstration can be watched on a timeline; the saved demonstrations below it."""
 
 from __future__ import annotations
 
-import numpy as np
+from typing import Callable
+
 import viser
 
 from app import text
-from app.episodes.common import StartMode
-from app.episodes.demonstrate import DemonstrateView, DemoPhase
-from app.session import Activity
-from app.tabs.base import Page, command_row, show_commands
+from app.episodes.common import Play, StartMode
+from app.episodes.demonstrate import DemoPhase
+from app.frames import Picture, demonstrate_picture
+from app.tabs.base import ButtonRow, Page, command_row, show_commands
+from app.tabs.confirm import confirm
 from app.tabs.saved import SavedPanel
-from learch.render import image as render
 
-
-def demo_image(view: DemonstrateView) -> np.ndarray:
-    note = "episode over" if view.phase is DemoPhase.ENDED else ""
-    return render.render_world(view.world, title=Activity.DEMONSTRATE.value,
-                               trail=[w.robot for w in view.worlds[:-1]], note=note)
+RESUME, DROP = "Resume draft", "Drop draft"
+PLAY, PAUSE, BACK, STEP, RECORD = "Play", "Pause", "Back", "Step", "Back to recording"
+"""The buttons of the timeline of a demonstration watched."""
 
 
 class DemonstrateTab:
     """Handles of the Demonstrate tab, each wired to one method of the Demonstrate episode."""
 
-    def __init__(self, page: Page, tabs: viser.GuiTabGroupHandle):
+    def __init__(self, page: Page, section):
         self.page = page
         self.episode = page.session.demonstrate
+        self.on_picture: Callable[[], None] = lambda: None
+        """Called after each redraw: the scene shows this tab's picture if it is shown."""
         view = self.episode.view()
         gui = page.client.gui
-        with tabs.add_tab(Activity.DEMONSTRATE.value, viser.Icon.HAND_FINGER):
-            self.gui_image = gui.add_image(demo_image(view), format="png")
-            self.gui_status = gui.add_markdown("")
+        episode = self.episode
+        with section:
+            self.gui_draft = gui.add_markdown("", visible=False)
+            self.gui_draft_row = ButtonRow(gui, "Draft", {RESUME: episode.resume_draft,
+                                                          DROP: episode.drop_draft})
             self.gui_commands = command_row(gui, "Command")
             self.gui_undo = gui.add_button("Undo", icon=viser.Icon.ARROW_BACK_UP)
             self.gui_finish = gui.add_button("Finish", color="green",
                                              icon=viser.Icon.DEVICE_FLOPPY)
             self.gui_discard = gui.add_button("Discard", color="red", icon=viser.Icon.TRASH)
+            self.gui_watch = ButtonRow(gui, "Watching", {
+                PLAY: episode.toggle_play, PAUSE: episode.toggle_play, BACK: episode.back,
+                STEP: episode.forward, RECORD: episode.stop_watching,
+            }, shown=(PLAY, BACK, STEP, RECORD))
+            self.gui_tick = gui.add_slider("Tick", min=0, max=1, step=1, initial_value=0,
+                                           visible=False)
+            self.gui_status = gui.add_markdown("")
             self.gui_scenario = gui.add_dropdown("Scenario", page.state.scenario_names(),
                                                  initial_value=view.scenario.name)
             self.gui_start = gui.add_dropdown("Start", [m.value for m in StartMode],
                                               initial_value=view.start_mode.value)
             gui.add_markdown(text.KEYS_HELP)
             self.saved = SavedPanel(page)
+            self.gui_watch_saved = gui.add_button("Watch the saved file picked",
+                                                  icon=viser.Icon.PLAYER_PLAY)
         self._announced = False
         self._wire()
 
@@ -54,7 +67,13 @@ class DemonstrateTab:
             self.draw()
             self.announce_end()
 
+        def run(action) -> None:
+            page.attempt(action)
+            self.draw()
+
         self.gui_commands.on_click(page, give)
+        self.gui_draft_row.on_click(page, run)
+        self.gui_watch.on_click(page, run)
 
         @self.gui_undo.on_click
         @page.ordered
@@ -74,20 +93,37 @@ class DemonstrateTab:
         @self.gui_discard.on_click
         @page.ordered
         def _(_) -> None:
-            page.attempt(episode.discard)
-            self.draw()
+            commands = len(episode.view().commands)
+            if not commands:
+                run(episode.discard)
+                return
+            confirm(page, "Discard the recording?", text.discard_body(commands),
+                    "Discard for good", lambda: run(episode.discard))
+
+        @self.gui_tick.on_update
+        @page.ordered
+        def _(event) -> None:
+            if event.client is not None:  # the person moved it (not a redraw)
+                run(lambda: episode.seek(self.gui_tick.value))
+
+        @self.gui_watch_saved.on_click
+        @page.ordered
+        def _(_) -> None:
+            run(lambda: episode.watch(self.saved.gui_pick.value))
 
         @self.gui_scenario.on_update
         @page.ordered
-        def _(_) -> None:
-            page.attempt(episode.set_scenario, self.gui_scenario.value)
-            self.draw()
+        def _(event) -> None:
+            if event.client is not None:  # not a redraw showing a resumed draft's scenario
+                page.attempt(episode.set_scenario, self.gui_scenario.value)
+                self.draw()
 
         @self.gui_start.on_update
         @page.ordered
-        def _(_) -> None:
-            page.attempt(episode.set_start_mode, StartMode(self.gui_start.value))
-            self.draw()
+        def _(event) -> None:
+            if event.client is not None:
+                page.attempt(episode.set_start_mode, StartMode(self.gui_start.value))
+                self.draw()
 
     def announce_end(self) -> None:
         """Once per episode, when it has ended by itself: ask to save or discard."""
@@ -99,10 +135,30 @@ class DemonstrateTab:
         elif view.phase is not DemoPhase.ENDED:
             self._announced = False
 
+    def picture(self) -> Picture:
+        return demonstrate_picture(self.episode.view())
+
     def draw(self) -> None:
         view = self.episode.view()
-        image = demo_image(view)
+        watching = view.watching is not None
         with self.page.drawing():
-            self.gui_image.image = image
             show_commands(self.gui_commands, view.scenario.commands)
+            for handle in (self.gui_commands.handle, self.gui_undo, self.gui_finish,
+                           self.gui_discard):
+                handle.visible = not watching
+            self.gui_draft.visible = view.draft is not None and not watching
+            self.gui_draft_row.handle.visible = self.gui_draft.visible
+            if view.draft is not None:
+                self.gui_draft.content = text.draft_offer(view.draft)
+            self.gui_watch.handle.visible = watching
+            self.gui_tick.visible = watching
+            if watching:
+                w = view.watching
+                self.gui_watch.show((PAUSE if view.play is Play.PLAYING else PLAY, BACK, STEP,
+                                     RECORD))
+                self.gui_tick.max = max(1, len(w.worlds) - 1)
+                self.gui_tick.value = w.shown_index
+            self.gui_scenario.value = view.scenario.name
+            self.gui_start.value = view.start_mode.value
             self.gui_status.content = text.demo_status(view)
+        self.on_picture()

@@ -6,6 +6,7 @@ import viser
 
 from app import text
 from app.tabs.base import Page
+from app.tabs.confirm import confirm
 
 NONE = "(none)"
 
@@ -42,8 +43,11 @@ class SavedPanel:
         @self.gui_delete.on_click
         @page.ordered
         def _(_) -> None:
-            page.attempt(state.delete, self.gui_pick.value)
-            self.draw()
+            name = self.gui_pick.value
+            if name == NONE:
+                return
+            confirm(page, f"Delete {name}?", text.DELETE_BODY, "Delete for good",
+                    lambda: (page.attempt(state.delete, name), self.draw()))
 
         @self.gui_upload.on_upload
         @page.ordered

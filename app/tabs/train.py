@@ -1,5 +1,8 @@
 """The Train tab: which N are trained, pause, train more, and the paper's three error curves
-per iteration for each model (DESIGN §3, §6), redrawn as the trainer publishes."""
+per iteration for each model (DESIGN §3, §6), redrawn as the trainer publishes.
+
+A plot is created the first time its N is trained, not hidden from the start: a uPlot chart
+created hidden has no size, and stayed empty when shown until the page was reloaded."""
 
 from __future__ import annotations
 
@@ -8,7 +11,6 @@ import viser
 import viser.uplot
 
 from app import text
-from app.session import Activity
 from app.slots import SlotStatus
 from app.tabs.base import Page
 
@@ -38,10 +40,10 @@ def curves(status: SlotStatus) -> tuple[np.ndarray, ...]:
     return (x, *columns)
 
 
-def _add_plot(gui, n: int, visible: bool):
+def _add_plot(gui, n: int, order: float, data=None):
     empty = (np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0))
     return gui.add_uplot(
-        data=empty,
+        data=empty if data is None else data,
         series=(
             viser.uplot.Series(label="iteration"),
             *(viser.uplot.Series(label=label, stroke=colour, width=2)
@@ -50,28 +52,33 @@ def _add_plot(gui, n: int, visible: bool):
         title=f"N={n}: the paper's three errors per iteration",
         scales={"x": viser.uplot.Scale(time=False, auto=True),
                 "y": viser.uplot.Scale(range=(0.0, 1.0))},
+        axes=(viser.uplot.Axis(label="iteration", size=36, labelSize=18),
+              viser.uplot.Axis(label="error", size=44, labelSize=18)),
         legend=viser.uplot.Legend(show=True),
-        aspect=4.0,
-        visible=visible,
+        aspect=2.0,
+        padding=(14, 12, 0, 0),
+        order=order,
     )
 
 
 class TrainTab:
     """Handles of the Train tab, wired to the shared trainer."""
 
-    def __init__(self, page: Page, tabs: viser.GuiTabGroupHandle, scenario: str):
+    def __init__(self, page: Page, section, scenario: str):
         self.page = page
         self.trainer = page.state.trainer
+        self.section = section
         steps = self.trainer.steps()
         gui = page.client.gui
-        with tabs.add_tab(Activity.TRAIN.value, viser.Icon.CHART_LINE):
+        with section:
             self.gui_scenario = gui.add_dropdown("Models of", page.state.scenario_names(),
                                                  initial_value=scenario)
             self.gui_steps = tuple(gui.add_checkbox(f"N={n}", n in steps) for n in STEPS)
             self.gui_pause = gui.add_checkbox("Pause training", False)
             self.gui_more = gui.add_button("Train more", icon=viser.Icon.PLAYER_PLAY)
             self.gui_status = gui.add_markdown("")
-            self.gui_plots = tuple(_add_plot(gui, n, n in steps) for n in STEPS)
+        self.gui_plots: dict[int, object] = {}
+        """The plot of each N trained so far on this page, created when first needed."""
         self.version = -1
         """The trainer version last drawn."""
         self._wire()
@@ -102,6 +109,19 @@ class TrainTab:
         def _(_) -> None:
             self.draw()
 
+    def _order(self, n: int) -> float:
+        """Plots come after the status, in the order of N, whenever each is created."""
+        return float(self.gui_status.order) + n / 10
+
+    def _plot(self, n: int, data):
+        """The plot of N (created now if it is the first time N is shown)."""
+        plot = self.gui_plots.get(n)
+        if plot is None:
+            with self.section:
+                plot = _add_plot(self.page.client.gui, n, self._order(n), data)
+            self.gui_plots[n] = plot
+        return plot
+
     def checked_steps(self) -> list[int]:
         return [n for n, box in zip(STEPS, self.gui_steps) if box.value]
 
@@ -116,8 +136,12 @@ class TrainTab:
                 box.value = n in steps
             self.gui_pause.value = trainer.paused()
             by_n = {s.n: s for s in statuses}
-            for n, plot in zip(STEPS, self.gui_plots):
-                plot.visible = n in steps
-                if n in by_n:
-                    plot.data = curves(by_n[n])
+            for n in STEPS:
+                if n in steps and n in by_n:
+                    data = curves(by_n[n])
+                    plot = self._plot(n, data)
+                    plot.visible = True
+                    plot.data = data
+                elif n in self.gui_plots:
+                    self.gui_plots[n].visible = False
             self.gui_status.content = text.train_status(scenario, statuses, trainer.paused())

@@ -1,0 +1,94 @@
+"""What the scene shows of each activity (DESIGN §6): the episodes' frozen views as
+:class:`~learch.render.movie.Track` pictures at the tick shown, with the cell size that fills
+the browser's canvas. No viser here: :mod:`app.scene` puts the pictures in the 3-D scene.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import TYPE_CHECKING, Sequence
+
+import numpy as np
+
+from app import text
+from app.episodes.correct import CorrectPhase
+from app.episodes.demonstrate import DemoPhase
+from learch.render.image import MIN_WIDTH, layout_for
+from learch.render.movie import Track, track_image
+
+if TYPE_CHECKING:  # pragma: no cover
+    from app.episodes.compare import CompareView
+    from app.episodes.correct import CorrectView
+    from app.episodes.demonstrate import DemonstrateView
+    from learch.core.scenario import Scenario
+
+GAP = 16
+"""Pixels between two worlds shown side by side."""
+MARGIN = 12
+"""Pixels kept free around the pictures, inside the canvas."""
+MIN_CELL, MAX_CELL = 8, 96
+
+
+@dataclasses.dataclass(frozen=True)
+class Picture:
+    """One activity's worlds at the tick shown, side by side."""
+
+    tracks: tuple[Track, ...]
+    index: int
+    """The index of the world shown in each track (a track that ended stays on its last)."""
+
+    @property
+    def scenario(self) -> "Scenario":
+        return self.tracks[0].worlds[0].scenario
+
+
+def demonstrate_picture(view: "DemonstrateView") -> Picture:
+    if view.watching is not None:
+        w = view.watching
+        return Picture((Track(f"Watching {w.source}", w.worlds, (), "saved"),), w.shown_index)
+    note = "episode over" if view.phase is DemoPhase.ENDED else "recording"
+    return Picture((Track("Demonstrate", view.worlds, (), note),), len(view.worlds) - 1)
+
+
+def compare_tracks(view: "CompareView") -> tuple[Track, ...]:
+    """Both sides, every tick played, with their plans (what an export writes)."""
+    return tuple(Track(side.key.label, side.worlds, side.plans, text.side_note(side))
+                 for side in view.sides)
+
+
+def compare_picture(view: "CompareView") -> Picture:
+    index = view.shown_index
+    tracks = tuple(Track(side.key.label, side.worlds, side.plans,
+                         text.side_note(side.at(index))) for side in view.sides)
+    return Picture(tracks, index)
+
+
+def correct_picture(view: "CorrectView") -> Picture:
+    index = view.shown_index
+    plans = tuple(view.plan if k == index else None for k in range(index + 1))
+    note = view.phase.value
+    if view.phase is CorrectPhase.DRIVING and view.cursor is not None:
+        note = "stepped back"
+    return Picture((Track(f"Correct {view.key.label}", view.worlds, plans, note),), index)
+
+
+def fit_cell(scenario: "Scenario", count: int, width: int, height: int) -> int:
+    """The largest cell size at which ``count`` pictures of ``scenario`` fit side by side in a
+    ``width`` x ``height`` canvas (at least :data:`MIN_CELL`)."""
+    width, height = width - 2 * MARGIN, height - 2 * MARGIN
+    for cell in range(MAX_CELL, MIN_CELL, -1):
+        layout = layout_for(scenario.width, scenario.height, cell)
+        total = count * layout.image_width + GAP * (count - 1)
+        if total <= width and layout.image_height <= height:
+            return cell
+    return MIN_CELL
+
+
+def render_picture(picture: Picture, cell: int, show_plan: bool = True) -> list[np.ndarray]:
+    """The pictures of the tracks at the tick shown, one array each."""
+    return [track_image(t, picture.index, cell=cell, show_plan=show_plan, min_width=MIN_WIDTH)
+            for t in picture.tracks]
+
+
+def sizes(images: Sequence[np.ndarray]) -> tuple[tuple[int, int], ...]:
+    return tuple((int(i.shape[1]), int(i.shape[0])) for i in images)

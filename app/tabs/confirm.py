@@ -1,0 +1,33 @@
+"""A second click for actions that cannot be undone (Discard, Delete): a modal window with
+the action's consequence, a button that does it, and Cancel (DESIGN §6)."""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import viser
+
+from app.tabs.base import Page
+
+CANCEL = "Cancel"
+
+
+def confirm(page: Page, title: str, body: str, label: str, action: Callable[[], None]) -> None:
+    """Ask before running ``action``: it runs (on the page's input thread) only if the
+    ``label`` button of the modal is clicked; Cancel closes the modal and changes nothing."""
+    gui = page.client.gui
+    with gui.add_modal(title) as modal:
+        gui.add_markdown(body)
+        go = gui.add_button(label, color="red", icon=viser.Icon.TRASH)
+        cancel = gui.add_button(CANCEL)
+
+    @go.on_click
+    @page.ordered
+    def _(_) -> None:
+        modal.close()
+        action()
+
+    @cancel.on_click
+    @page.ordered
+    def _(_) -> None:
+        modal.close()
