@@ -243,6 +243,7 @@ def render_world(
         overlays.draw_plan_agents(draw, layout, plan)
     for agent in world.agents:
         _draw_agent(draw, layout, agent.position, agent.next_move)
+    overlays.draw_collisions(draw, layout, path)
     if plan is not None:
         overlays.draw_plan_robot(draw, layout, plan)
     _draw_robot(draw, world, layout)

@@ -110,10 +110,15 @@ def draw_path(draw: ImageDraw.ImageDraw, layout: "Layout", path: Sequence[World]
         visits[world.robot] = visits.get(world.robot, 0) + 1
         cx, cy = layout.centre(world.robot)
         draw.ellipse((cx - r, cy - r, cx + r, cy + r), fill=tick_colour(world.tick, horizon))
+    _draw_revisits(draw, layout, visits)
+
+
+def draw_collisions(draw: ImageDraw.ImageDraw, layout: "Layout", path: Sequence[World]) -> None:
+    """A red cross where each earlier collision happened (over the agents, which may still
+    stand there)."""
     for world in path:
         if world.collided:
             _cross(draw, layout, world.robot)
-    _draw_revisits(draw, layout, visits)
 
 
 def _draw_revisits(draw: ImageDraw.ImageDraw, layout: "Layout",
