@@ -125,12 +125,12 @@ def take(out: Path, timeout: float = 180.0) -> list[Path]:
             page.wait_for_timeout(600)
             shots.append(shoot(page, out / "demonstrate.png", width))
 
-            page.get_by_role("tab", name="Train").click()
+            show_activity(page, view, "Train")
             wait_for(trainer.idle, timeout, "training to settle")
             page.wait_for_timeout(1200)
             shots.append(shoot(page, out / "train.png", width))
 
-            page.get_by_role("tab", name="Compare").click()
+            show_activity(page, view, "Compare")
             view.session.compare.set_speed(30)
             button(page, "Play").click()
             wait_for(lambda: view.session.compare.over or
@@ -139,7 +139,7 @@ def take(out: Path, timeout: float = 180.0) -> list[Path]:
             page.wait_for_timeout(800)
             shots.append(shoot(page, out / "compare.png", width))
 
-            page.get_by_role("tab", name="Correct").click()
+            show_activity(page, view, "Correct")
             correct = view.session.correct
             for _ in range(4):
                 button(page, "Step model").click()

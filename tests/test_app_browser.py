@@ -14,7 +14,8 @@ from pathlib import Path
 import pytest
 
 from app.gui import HOTKEYS
-from app.screenshots import browser_missing, button, launch, open_page, select, shoot, wait_for
+from app.screenshots import (browser_missing, button, launch, open_page, select, shoot,
+                             show_activity, wait_for)
 from app.server import App, AppSettings
 from app.episodes.common import Play
 from app.episodes.correct import CorrectPhase
@@ -134,7 +135,8 @@ def test_quick_keys_keep_their_order(app, context):
         page.keyboard.press("Space" if key == "space" else key.lower())
     wait_for(lambda: len(demo.commands) >= len(commands), 20, "every command")
     assert demo.commands == commands
-    button(page, "Discard").click()
+    button(page, "Discard").click()  # a second click confirms: no recording lost by mistake
+    button(page, "Discard for good").click()
     wait_for(lambda: demo.world.tick == 0, 10, "the discard")
 
 
@@ -167,6 +169,11 @@ def test_download_upload_delete(app, context, tmp_path):
     select(page, "Saved file", uploaded.name)
     wait_for(lambda: view.saved.gui_pick.value == uploaded.name, 10, "the selection")
     button(page, "Delete").click()
+    button(page, "Cancel").click()  # the first click only asks
+    page.wait_for_timeout(300)
+    assert (state.demos_dir / uploaded.name).exists()
+    button(page, "Delete").click()
+    button(page, "Delete for good").click()
     wait_for(lambda: not (state.demos_dir / uploaded.name).exists(), 10, "the deletion")
     assert len(state.entries()) == count
 
@@ -174,12 +181,17 @@ def test_download_upload_delete(app, context, tmp_path):
 def test_train_tab(app, context):
     page, view = open_page(context, app)
     trainer = app.trainer
-    page.get_by_role("tab", name="Train").click()
+    show_activity(page, view, "Train")
     models_ready(app)
-    wait_for(lambda: len(view.train.gui_plots[0].data[0]) > 0, 30, "the N=1 curve")
+    wait_for(lambda: 1 in view.train.gui_plots and len(view.train.gui_plots[1].data[0]) > 0,
+             30, "the N=1 curve")
     page.get_by_label("N=2", exact=True).check()
     wait_for(lambda: trainer.steps() == (1, 2, 5), 10, "N=2 to be trained")
-    wait_for(lambda: view.train.gui_plots[1].visible, 10, "the N=2 plot")
+    # regression: the plot of a newly ticked N stayed empty until a reload (it was created
+    # hidden); it is created once N=2 has a curve, and shows it
+    wait_for(lambda: 2 in view.train.gui_plots and view.train.gui_plots[2].visible
+             and len(view.train.gui_plots[2].data[0]) > 0, 60, "the N=2 plot")
+    page.get_by_text("N=2: the paper's three errors per iteration").wait_for(timeout=10_000)
     page.get_by_label("N=2", exact=True).uncheck()
     wait_for(lambda: trainer.steps() == (1, 5), 10, "N=2 to be dropped")
     assert "Models of complex" in view.train.gui_status.content
@@ -190,7 +202,7 @@ def test_compare_tab(app, context):
     models_ready(app)
     page, view = open_page(context, app)
     compare = view.session.compare
-    page.get_by_role("tab", name="Compare").click()
+    show_activity(page, view, "Compare")
     wait_for(lambda: all(side.policy is not None for side in compare.sides), 30,
              "both sides to have a model")
     assert [side.key.n for side in compare.sides] == [1, 5]
@@ -213,7 +225,7 @@ def test_correct_tab(app, context):
     models_ready(app)
     page, view = open_page(context, app)
     correct = view.session.correct
-    page.get_by_role("tab", name="Correct").click()
+    show_activity(page, view, "Correct")
     wait_for(lambda: correct.policy is not None, 30, "the N=5 model")
     button(page, "Step model").click()
     button(page, "Step model").click()
@@ -255,7 +267,7 @@ def test_readable_at_1280x800(app, browser):
         note.wait_for(timeout=10_000)
         box = note.bounding_box()
         assert box["x"] >= 0 and box["x"] + box["width"] <= 1280
-        page.get_by_role("tab", name="Train").click()
+        show_activity(page, view, "Train")
         table = page.locator("table").filter(has_text="s / iteration")
         table.wait_for(timeout=10_000)
         aligns = table.evaluate("""t => [...t.querySelectorAll('tr')].map(
@@ -281,3 +293,146 @@ def test_two_tabs_have_their_own_episodes(app, context):
     wait_for(lambda: len(saved(app, "human")) == humans + 2, 10, "both demonstrations")
     commands = {d.commands for d in saved(app, "human")}
     assert ("up",) * 3 in commands and ("right",) * 3 in commands
+
+
+# ------------------------------------------------------------------------------ the scene
+
+
+def canvas_pixels(page, path: Path):
+    """The screenshot's canvas part (right of the panel), as an RGB array."""
+    import numpy as np
+    from PIL import Image
+
+    from app.gui import PANEL_WIDTH
+
+    shoot(page, path)
+    with Image.open(path) as image:
+        pixels = np.asarray(image.convert("RGB"))
+    return pixels[:, PANEL_WIDTH + 10:]
+
+
+def count_colour(pixels, colour, tolerance=12) -> int:
+    import numpy as np
+
+    return int((np.abs(pixels.astype(int) - np.array(colour)).max(axis=2) <= tolerance).sum())
+
+
+def test_scene_holds_the_world_at_1920x1080(app, browser):
+    from learch.render import image as render
+
+    context = browser.new_context(viewport={"width": 1920, "height": 1080})
+    try:
+        page, view = open_page(context, app)
+        scenario = view.session.demonstrate.view().scenario
+        # the picture was drawn for this canvas: it fills most of its width or height
+        wait_for(lambda: view.scene.canvas()[0] > 1200, 20, "the canvas size")
+        wait_for(lambda: view.scene.shown_sizes, 20, "the picture")
+        (width, height), = view.scene.shown_sizes
+        canvas_w, canvas_h = view.scene.canvas()
+        assert width > 0.8 * canvas_w or height > 0.8 * canvas_h
+        layout = render.layout_for(scenario.width, scenario.height,
+                                   (width - 0) // scenario.width)
+        obstacles = int(scenario.obstacles.sum()) * layout.cell ** 2
+
+        def drawn():
+            pixels = canvas_pixels(page, ARTIFACTS / "scene-1920.png")
+            return count_colour(pixels, render.OBSTACLE) > 0.5 * obstacles and \
+                count_colour(pixels, render.ROBOT) > 0.5 * (0.36 * layout.cell) ** 2 * 3
+        wait_for(drawn, 60, "the world in the scene (obstacles and robot pixels)")
+    finally:
+        context.close()
+
+
+def test_plan_toggle_draws_and_hides_the_plan(app, context):
+    from learch.render.overlays import PLAN_ROBOT
+
+    models_ready(app)
+    page, view = open_page(context, app)
+    compare = view.session.compare
+    show_activity(page, view, "Compare")
+    wait_for(lambda: all(side.policy is not None for side in compare.sides), 30, "models")
+    button(page, "Step").click()
+    wait_for(lambda: all(len(s.worlds) == 2 for s in compare.sides), 10, "one step")
+    shot = ARTIFACTS / "plan-on.png"
+    wait_for(lambda: count_colour(canvas_pixels(page, shot), PLAN_ROBOT, 6) > 30, 60,
+             "the plans in the scene")
+    page.get_by_label("Show plans", exact=True).uncheck()
+    wait_for(lambda: not view.gui_plan.value, 10, "the toggle")
+    shot = ARTIFACTS / "plan-off.png"
+    wait_for(lambda: count_colour(canvas_pixels(page, shot), PLAN_ROBOT, 6) == 0, 60,
+             "the plans to go")
+    page.get_by_label("Show plans", exact=True).check()
+    wait_for(lambda: view.gui_plan.value, 10, "the toggle back")
+
+
+def expected_scene(view):
+    """The pictures the scene should show now (rendered again from the episode)."""
+    from app.frames import arrange, compare_picture, render_picture
+
+    picture = compare_picture(view.session.compare.view())
+    cell, _ = arrange(picture.scenario, 2, *view.scene.canvas())
+    return render_picture(picture, cell, show_plan=view.gui_plan.value)
+
+
+def test_step_back_returns_the_previous_tick_and_export_writes_each_tick(app, context):
+    import numpy as np
+
+    models_ready(app)
+    page, view = open_page(context, app)
+    compare = view.session.compare
+    show_activity(page, view, "Compare")
+    wait_for(lambda: all(side.policy is not None for side in compare.sides), 30, "models")
+    for tick in range(1, 4):
+        button(page, "Step").click()
+        wait_for(lambda: compare.view().shown_index == tick, 10, f"tick {tick}")
+    at_three = expected_scene(view)
+    button(page, "Back").click()
+    wait_for(lambda: compare.view().shown_index == 2, 10, "one tick back")
+    worlds = [side.worlds[2] for side in compare.view().sides]
+    assert [s.worlds[-1] for s in compare.view().shown] == worlds
+    at_two = expected_scene(view)
+    assert not all(np.array_equal(a, b) for a, b in zip(at_two, at_three))
+    wait_for(lambda: len(view.scene._nodes) == 2 and all(
+        np.array_equal(np.asarray(n.image), old) for n, old in zip(view.scene._nodes, at_two)),
+        10, "the scene to show tick 2 again")
+    page.get_by_text("Tick 2 of 3").first.wait_for(timeout=10_000)
+    # the export has one frame per tick played (tick 0 to 3), whatever tick is shown
+    import imageio.v3 as iio
+
+    with page.expect_download(timeout=60_000) as download:
+        button(page, "GIF").click()
+    frames = iio.imread(download.value.path(), index=None, extension=".gif")
+    assert frames.shape[0] == compare.view().last_index + 1 == 4
+
+
+def test_keys_act_on_the_activity_shown_only(app, context):
+    page, view = open_page(context, app)
+    demo = view.session.demonstrate
+    show_activity(page, view, "Compare")
+    page.keyboard.press("i")
+    page.get_by_text("not in Compare").first.wait_for(timeout=10_000)
+    assert demo.commands == [] and all(len(s.commands) == 0 for s in view.session.compare.sides)
+    show_activity(page, view, "Demonstrate")
+    page.keyboard.press("i")
+    wait_for(lambda: demo.commands == ["up"], 10, "the key on Demonstrate")
+    button(page, "Discard").click()
+    button(page, "Discard for good").click()
+    wait_for(lambda: demo.commands == [], 10, "the discard")
+
+
+def test_a_reload_resumes_the_draft(app, context):
+    page, view = open_page(context, app)
+    page.keyboard.press("i")
+    page.keyboard.press("l")
+    wait_for(lambda: view.session.demonstrate.commands == ["up", "right"], 10, "two keys")
+    before = set(app.views)
+    page.reload()
+    (client_id,) = wait_for(lambda: tuple(set(app.views) - before)[:1], 30, "the reload")
+    fresh = app.views[client_id]
+    assert fresh.session.demonstrate.commands == []
+    button(page, "Resume draft").click()
+    wait_for(lambda: fresh.session.demonstrate.commands == ["up", "right"], 10,
+             "the draft to be resumed")
+    button(page, "Discard").click()
+    button(page, "Discard for good").click()
+    wait_for(lambda: fresh.session.demonstrate.commands == [], 10, "the discard")
