@@ -72,16 +72,39 @@ def correct_picture(view: "CorrectView") -> Picture:
     return Picture((Track(f"Correct {view.key.label}", view.worlds, plans, note),), index)
 
 
-def fit_cell(scenario: "Scenario", count: int, width: int, height: int) -> int:
-    """The largest cell size at which ``count`` pictures of ``scenario`` fit side by side in a
-    ``width`` x ``height`` canvas (at least :data:`MIN_CELL`)."""
+def train_picture(scenario: "Scenario", models: Sequence[tuple[str, object]]) -> Picture:
+    """What each trained model plans at the scenario's start (Train: N=1 next to N=5)."""
+    from app.episodes.common import plan_of
+    from learch.core.world import initial_world
+
+    world = initial_world(scenario)
+    return Picture(tuple(Track(label, (world,), (plan_of(policy, world),), "plan at the start")
+                         for label, policy in models), 0)
+
+
+def fit_cell(scenario: "Scenario", count: int, width: int, height: int,
+             stacked: bool = False) -> int:
+    """The largest cell size at which ``count`` pictures of ``scenario`` fit side by side (one
+    above the other if ``stacked``) in a ``width`` x ``height`` canvas (at least
+    :data:`MIN_CELL`)."""
     width, height = width - 2 * MARGIN, height - 2 * MARGIN
     for cell in range(MAX_CELL, MIN_CELL, -1):
         layout = layout_for(scenario.width, scenario.height, cell)
-        total = count * layout.image_width + GAP * (count - 1)
-        if total <= width and layout.image_height <= height:
+        across, down = (1, count) if stacked else (count, 1)
+        if across * layout.image_width + GAP * (across - 1) <= width and \
+                down * layout.image_height + GAP * (down - 1) <= height:
             return cell
     return MIN_CELL
+
+
+def arrange(scenario: "Scenario", count: int, width: int, height: int) -> tuple[int, bool]:
+    """``(cell, stacked)``: side by side, unless one above the other makes cells at least a
+    fifth bigger (two wide worlds in a narrow window)."""
+    across = fit_cell(scenario, count, width, height)
+    if count < 2:
+        return across, False
+    down = fit_cell(scenario, count, width, height, stacked=True)
+    return (down, True) if down >= 1.2 * across else (across, False)
 
 
 def render_picture(picture: Picture, cell: int, show_plan: bool = True) -> list[np.ndarray]:

@@ -25,7 +25,7 @@ import threading
 import viser
 
 from app import text
-from app.frames import fit_cell, render_picture
+from app.frames import arrange, render_picture
 from app.scene import WorldScene
 from app.session import Activity, Session
 from app.tabs.base import ButtonRow, Page
@@ -76,8 +76,8 @@ class ClientView:
         self._add_view_folder(gui)
         self.scene = WorldScene(client)
         self.scene.on_resize = self.redraw_scene
-        self.tabs = {Activity.DEMONSTRATE: self.demonstrate, Activity.COMPARE: self.compare,
-                     Activity.CORRECT: self.correct}
+        self.tabs = {Activity.DEMONSTRATE: self.demonstrate, Activity.TRAIN: self.train,
+                     Activity.COMPARE: self.compare, Activity.CORRECT: self.correct}
         for activity, tab in self.tabs.items():
             tab.on_picture = lambda activity=activity: self.redraw_scene(activity)
         self.gui_keys = tuple(
@@ -141,17 +141,17 @@ class ClientView:
 
     def redraw_scene(self, activity: Activity | None = None) -> None:
         """Draw the worlds of the activity shown (if ``activity`` is given, only if it is the
-        one shown). Train shows the Demonstrate world."""
+        one shown). Train shows what each model plans at the start, or before the first
+        model the Demonstrate world."""
         shown = self.session.visible
-        if activity is not None and activity is not shown and not (
-                shown is Activity.TRAIN and activity is Activity.DEMONSTRATE):
+        if activity is not None and activity is not shown:
             return
-        tab = self.tabs.get(shown, self.demonstrate)
         with self._scene_lock:
-            picture = tab.picture()
+            picture = self.tabs[shown].picture() or self.demonstrate.picture()
             width, height = self.scene.canvas()
-            cell = fit_cell(picture.scenario, len(picture.tracks), width, height)
-            self.scene.show(render_picture(picture, cell, show_plan=self.gui_plan.value))
+            cell, stacked = arrange(picture.scenario, len(picture.tracks), width, height)
+            self.scene.show(render_picture(picture, cell, show_plan=self.gui_plan.value),
+                            stacked)
 
     def close(self) -> None:
         """The tab has gone: stop its input thread once the queued events have run."""

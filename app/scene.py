@@ -41,6 +41,7 @@ class WorldScene:
         self._lock = threading.Lock()
         self._nodes: list = []
         self._sizes: tuple[tuple[int, int], ...] = ()
+        self._stacked = False
         self._fitted: tuple | None = None
         self._canvas: tuple[int, int] | None = None
         self.on_resize = None
@@ -66,38 +67,53 @@ class WorldScene:
 
     # ------------------------------------------------------------------ pictures
 
-    def show(self, images: Sequence[np.ndarray]) -> None:
-        """Show these pictures side by side (top-aligned), replacing the ones shown."""
+    def show(self, images: Sequence[np.ndarray], stacked: bool = False) -> None:
+        """Show these pictures side by side (top-aligned; or one above the other, centred),
+        replacing the ones shown."""
         with self._lock:
             new_sizes = sizes(images)
-            if new_sizes != self._sizes:
-                self._rebuild(images, new_sizes)
+            if (new_sizes, stacked) != (self._sizes, self._stacked):
+                self._rebuild(images, new_sizes, stacked)
             else:
                 for node, image in zip(self._nodes, images):
                     node.image = image
             if self._fitted != (self._sizes, self.canvas()):
                 self._fit()
 
-    def _rebuild(self, images: Sequence[np.ndarray], new_sizes) -> None:
+    def _rebuild(self, images: Sequence[np.ndarray], new_sizes, stacked: bool) -> None:
         for node in self._nodes:
             node.remove()
-        total = sum(w for w, _ in new_sizes) + GAP * (len(new_sizes) - 1)
-        height = max(h for _, h in new_sizes)
-        canvas_w, canvas_h = self.canvas()
-        # half a pixel off when the parities differ, so image pixels land on canvas pixels
-        dx = ((canvas_w - total) % 2) / 2
-        dy = ((canvas_h - height) % 2) / 2
-        x = -total / 2 + dx
         self._nodes = []
-        for i, (image, (w, h)) in enumerate(zip(images, new_sizes)):
-            centre = (x + w / 2, height / 2 - h / 2 - dy)
+        for i, (image, centre) in enumerate(zip(images, self._centres(new_sizes, stacked))):
+            w, h = new_sizes[i]
             self._nodes.append(self.client.scene.add_image(
                 f"{ROOT}/{i}", image, render_width=w / PIXELS_PER_UNIT,
                 render_height=h / PIXELS_PER_UNIT, format="png", wxyz=(0.0, 1.0, 0.0, 0.0),
                 position=(centre[0] / PIXELS_PER_UNIT, centre[1] / PIXELS_PER_UNIT, 0.0),
                 cast_shadow=False, receive_shadow=False))
-            x += w + GAP
-        self._sizes = new_sizes
+        self._sizes, self._stacked = new_sizes, stacked
+
+    def _centres(self, new_sizes, stacked: bool) -> list[tuple[float, float]]:
+        """Pixel centres (``+y`` up) of pictures laid out around the origin."""
+        if stacked:
+            total_w = max(w for w, _ in new_sizes)
+            total_h = sum(h for _, h in new_sizes) + GAP * (len(new_sizes) - 1)
+        else:
+            total_w = sum(w for w, _ in new_sizes) + GAP * (len(new_sizes) - 1)
+            total_h = max(h for _, h in new_sizes)
+        canvas_w, canvas_h = self.canvas()
+        # half a pixel off when the parities differ, so image pixels land on canvas pixels
+        dx, dy = ((canvas_w - total_w) % 2) / 2, ((canvas_h - total_h) % 2) / 2
+        x, y = -total_w / 2 + dx, total_h / 2 - dy
+        centres = []
+        for w, h in new_sizes:
+            if stacked:
+                centres.append((x + total_w / 2, y - h / 2))
+                y -= h + GAP
+            else:
+                centres.append((x + w / 2, total_h / 2 - dy - h / 2))
+                x += w + GAP
+        return centres
 
     def fit(self) -> None:
         """Look straight down at the pictures, one image pixel per canvas pixel."""

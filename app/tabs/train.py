@@ -11,6 +11,8 @@ import viser
 import viser.uplot
 
 from app import text
+from app.frames import Picture, train_picture
+from app.policies import learch_key
 from app.slots import SlotStatus
 from app.tabs.base import Page
 
@@ -81,6 +83,9 @@ class TrainTab:
         """The plot of each N trained so far on this page, created when first needed."""
         self.version = -1
         """The trainer version last drawn."""
+        self.on_picture = lambda: None
+        """Called after each redraw: the scene shows this tab's picture if it is shown."""
+        self._pictured: tuple = ()
         self._wire()
 
     def _wire(self) -> None:
@@ -122,6 +127,16 @@ class TrainTab:
             self.gui_plots[n] = plot
         return plot
 
+    def picture(self) -> Picture | None:
+        """The plan of every trained model at the start of the scenario picked (``None``
+        before the first model)."""
+        state = self.page.state
+        scenario = state.scenario(self.gui_scenario.value)
+        models = [(f"LEARCH N={n}", state.policy(scenario.name, learch_key(n)))
+                  for n in self.trainer.steps()]
+        models = [(label, policy) for label, policy in models if policy is not None]
+        return train_picture(scenario, models) if models else None
+
     def checked_steps(self) -> list[int]:
         return [n for n, box in zip(STEPS, self.gui_steps) if box.value]
 
@@ -145,3 +160,8 @@ class TrainTab:
                 elif n in self.gui_plots:
                     self.gui_plots[n].visible = False
             self.gui_status.content = text.train_status(scenario, statuses, trainer.paused())
+        shown = (scenario, tuple(id(self.page.state.policy(scenario, learch_key(n)))
+                                 for n in steps))
+        if shown != self._pictured:  # a new snapshot, not every iteration's curve point
+            self._pictured = shown
+            self.on_picture()
