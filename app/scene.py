@@ -46,6 +46,8 @@ class WorldScene:
         self._canvas: tuple[int, int] | None = None
         self.on_resize = None
         """Called (no arguments) when the browser reports a new canvas size."""
+        self.shown = 0
+        """Pictures sent so far (benchmarks wait on it)."""
         client.camera.on_update(self._camera_moved)
 
     # ------------------------------------------------------------------ canvas
@@ -79,6 +81,7 @@ class WorldScene:
                     node.image = image
             if self._fitted != (self._sizes, self.canvas()):
                 self._fit()
+            self.shown += 1
 
     def _rebuild(self, images: Sequence[np.ndarray], new_sizes, stacked: bool) -> None:
         for node in self._nodes:

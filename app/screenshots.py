@@ -1,8 +1,9 @@
 """Screenshots of the four tabs for the docs, taken in headless Chromium (and browser helpers).
 
 ``python -m app.screenshots --out docs/screenshots`` starts the app on a temporary data folder,
-lets it seed and train, drives each tab as a person would, and saves ``demonstrate.png``,
-``train.png``, ``compare.png`` and ``correct.png``. It needs Debian's ``/usr/bin/chromium``
+lets it seed and train, drives each activity as a person would, and saves the whole window
+(panel and scene) at 1280x800: ``demonstrate.png``, ``train.png``, ``compare.png`` and
+``correct.png``, and ``compare-1920.png`` at 1920x1080. It needs Debian's ``/usr/bin/chromium``
 and the ``playwright`` package (never ``playwright install``). The helpers here are shared with
 ``tests/test_app_browser.py``.
 """
@@ -21,7 +22,8 @@ LAUNCH_ARGS = [
     "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
     "--disable-background-networking", "--disable-component-update", "--disable-sync",
 ]
-VIEWPORT = {"width": 1400, "height": 1000}
+VIEWPORT = {"width": 1280, "height": 800}
+WIDE = {"width": 1920, "height": 1080}
 
 
 def browser_missing() -> str | None:
@@ -98,12 +100,55 @@ def shoot(page, path: Path, width: int | None = None) -> Path:
     return path
 
 
+def dismiss_webgl_notice(page) -> None:
+    """Close the browser's "Software WebGL rendering detected" notification, if shown."""
+    notice = page.locator(".mantine-Notifications-notification").filter(
+        has_text="Software WebGL")
+    try:
+        notice.first.wait_for(timeout=3000)
+        notice.first.locator("button").first.click()
+    except Exception:  # noqa: BLE001 - not shown (a browser with a GPU): nothing to close
+        return
+
+
+def _compare(page, view, out: Path, name: str) -> Path:
+    show_activity(page, view, "Compare")
+    compare = view.session.compare
+    compare.set_speed(30)
+    button(page, "Play").click()
+    wait_for(lambda: compare.over or compare.sides[0].worlds[-1].tick >= 40, 60, "the replay")
+    if not compare.over:
+        button(page, "Pause").click()
+    wait_for(lambda: compare.play.value == "paused", 10, "the pause")
+    page.wait_for_timeout(1200)
+    return shoot(page, out / name)
+
+
+def _correct(page, view, out: Path, timeout: float) -> Path:
+    from app.episodes.correct import CorrectPhase
+    from learch.core.world import valid_commands
+
+    show_activity(page, view, "Correct")
+    correct = view.session.correct
+    for _ in range(4):
+        button(page, "Step model").click()
+        page.wait_for_timeout(120)
+    wait_for(lambda: len(correct.commands) == 4, 10, "four model ticks")
+    button(page, "Take over").click()
+    wait_for(lambda: correct.phase is CorrectPhase.TAKEN_OVER, 10, "take-over")
+    other = next(c for c in valid_commands(correct.world) if c != correct.before)
+    button(page, other.capitalize()).click()
+    wait_for(lambda: len(correct.commands) == 5, 10, "the correction")
+    button(page, "Hand back").click()
+    wait_for(lambda: correct.phase is CorrectPhase.RETRAINED, timeout, "retraining")
+    page.wait_for_timeout(1200)
+    return shoot(page, out / "correct.png")
+
+
 def take(out: Path, timeout: float = 180.0) -> list[Path]:
     from playwright.sync_api import sync_playwright
 
-    from app.gui import PANEL_WIDTH
     from app.server import App, AppSettings
-    from app.episodes.correct import CorrectPhase
 
     data = Path(tempfile.mkdtemp(prefix="learch-nav-shots-"))
     app = App(AppSettings(data_dir=data, port=0)).start()
@@ -115,46 +160,22 @@ def take(out: Path, timeout: float = 180.0) -> list[Path]:
                  and trainer.baseline(scenario), timeout, "the first models")
         with sync_playwright() as playwright:
             browser = launch(playwright)
-            context = browser.new_context(viewport=VIEWPORT)
-            page, view = open_page(context, app)
-            width = PANEL_WIDTH + 20
-            page.wait_for_timeout(500)
+            page, view = open_page(browser.new_context(viewport=VIEWPORT), app)
+            dismiss_webgl_notice(page)
             for key in "iiilll":
                 page.keyboard.press(key)
             wait_for(lambda: view.session.demonstrate.world.tick == 6, 10, "six ticks")
-            page.wait_for_timeout(600)
-            shots.append(shoot(page, out / "demonstrate.png", width))
-
+            page.wait_for_timeout(1200)
+            shots.append(shoot(page, out / "demonstrate.png"))
             show_activity(page, view, "Train")
             wait_for(trainer.idle, timeout, "training to settle")
-            page.wait_for_timeout(1200)
-            shots.append(shoot(page, out / "train.png", width))
-
-            show_activity(page, view, "Compare")
-            view.session.compare.set_speed(30)
-            button(page, "Play").click()
-            wait_for(lambda: view.session.compare.over or
-                     view.session.compare.sides[0].worlds[-1].tick >= 60, 60, "the replay")
-            button(page, "Pause").click() if not view.session.compare.over else None
-            page.wait_for_timeout(800)
-            shots.append(shoot(page, out / "compare.png", width))
-
-            show_activity(page, view, "Correct")
-            correct = view.session.correct
-            for _ in range(4):
-                button(page, "Step model").click()
-            wait_for(lambda: len(correct.commands) == 4, 10, "four model ticks")
-            button(page, "Take over").click()
-            wait_for(lambda: correct.phase is CorrectPhase.TAKEN_OVER, 10, "take-over")
-            from learch.core.world import valid_commands
-
-            other = next(c for c in valid_commands(correct.world) if c != correct.before)
-            button(page, other.capitalize()).click()
-            wait_for(lambda: len(correct.commands) == 5, 10, "the correction")
-            button(page, "Hand back").click()
-            wait_for(lambda: correct.phase is CorrectPhase.RETRAINED, timeout, "retraining")
-            page.wait_for_timeout(800)
-            shots.append(shoot(page, out / "correct.png", width))
+            page.wait_for_timeout(1500)
+            shots.append(shoot(page, out / "train.png"))
+            shots.append(_compare(page, view, out, "compare.png"))
+            shots.append(_correct(page, view, out, timeout))
+            page, view = open_page(browser.new_context(viewport=WIDE), app)
+            dismiss_webgl_notice(page)
+            shots.append(_compare(page, view, out, "compare-1920.png"))
             browser.close()
     finally:
         app.stop()

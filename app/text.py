@@ -26,8 +26,8 @@ TITLE = ("**learch-nav**: multi-step LEARCH (Yu & Wang 2014): demonstrate, train
          "with N=5, correct.")
 KEYS_HELP = ("Keys: **I** up, **J** left, **K** down, **L** right, **Space** stop, **U** undo. "
              "They drive the activity shown: Demonstrate, or Correct once you have taken "
-             "over. After choosing from a list, press **Esc** or click the world first: "
-             "until then the list has the keyboard and the keys type into it.")
+             "over. After choosing from a list, click the world first: until then the list "
+             "keeps the keyboard and the keys type into it.")
 DELETE_BODY = "The file is removed from the data folder. Models trained on it keep what they learnt."
 PLAN_HELP = ("**Show plans**: the N-step plan each LEARCH policy chooses at the tick shown "
              "(its predicted cells 1..N, the agents' predicted cells, a predicted collision "

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from app.gui import HOTKEYS
+from app.gui import HOTKEYS, PANEL_WIDTH
 from app.screenshots import (browser_missing, button, launch, open_page, select, shoot,
                              show_activity, wait_for)
 from app.server import App, AppSettings
@@ -230,6 +230,7 @@ def test_correct_tab(app, context):
     button(page, "Step model").click()
     button(page, "Step model").click()
     wait_for(lambda: len(correct.commands) == 2, 10, "two model ticks")
+    controls_y = button(page, "Hand back").bounding_box()["y"]
     button(page, "Take over").click()
     wait_for(lambda: correct.phase is CorrectPhase.TAKEN_OVER, 10, "the take-over")
     other = next(c for c in valid_commands(correct.world) if c != correct.before)
@@ -249,6 +250,8 @@ def test_correct_tab(app, context):
     page.get_by_text("before retraining").first.wait_for(timeout=10_000)
     page.get_by_text("its command changed").first.wait_for(timeout=10_000)
     assert correct.world.tick == 2
+    # regression: the controls jumped down as the status text grew; it is below them now
+    assert button(page, "Hand back").bounding_box()["y"] == controls_y
     button(page, "Step model").click()
     wait_for(lambda: len(correct.commands) == 3, 10, "the retrained model's tick")
     assert correct.commands[2] == other
@@ -413,6 +416,12 @@ def test_keys_act_on_the_activity_shown_only(app, context):
     page.get_by_text("not in Compare").first.wait_for(timeout=10_000)
     assert demo.commands == [] and all(len(s.commands) == 0 for s in view.session.compare.sides)
     show_activity(page, view, "Demonstrate")
+    # after choosing from a list the list keeps the keyboard (viser): the page says to click
+    # the world first, and then the keys drive
+    assert "click the world first" in view.demonstrate.gui_keys_help.content
+    select(page, "Start", "default")
+    page.wait_for_timeout(300)
+    page.mouse.click(PANEL_WIDTH + 300, 400)
     page.keyboard.press("i")
     wait_for(lambda: demo.commands == ["up"], 10, "the key on Demonstrate")
     button(page, "Discard").click()

@@ -52,7 +52,7 @@ class DemonstrateTab:
                                                  initial_value=view.scenario.name)
             self.gui_start = gui.add_dropdown("Start", [m.value for m in StartMode],
                                               initial_value=view.start_mode.value)
-            gui.add_markdown(text.KEYS_HELP)
+            self.gui_keys_help = gui.add_markdown(text.KEYS_HELP)
             self.saved = SavedPanel(page)
             self.gui_watch_saved = gui.add_button("Watch the saved file picked",
                                                   icon=viser.Icon.PLAYER_PLAY)
