@@ -376,6 +376,25 @@ def pinned_cases(scenarios: dict):
                        lambda e=walker, w=walk, k=salt: _walk_outcome(e, scenario, w, k))
 
 
+@pytest.fixture(scope="module")
+def pinned():
+    fixture = json.loads(PLANS_FIXTURE.read_text())
+    return fixture, _pinned_scenarios(fixture)
+
+
+@pytest.mark.parametrize("name", sorted(json.loads(PLANS_FIXTURE.read_text())["scenario_hashes"]))
+def test_plans_are_the_pinned_ones(pinned, name):
+    """Demonstrations (styles, noise 0 and 0.3, seeds) and plan()/act() along random walks are
+    exactly those recorded before the planner was rewritten for big worlds."""
+    fixture, scenarios = pinned
+    assert scenarios[name].content_hash == fixture["scenario_hashes"][name], (
+        f"{name}: the world is not the pinned one")
+    cases = [(key, thunk) for key, thunk in pinned_cases({name: scenarios[name]})]
+    assert len(cases) == sum(key.startswith(f"{name}|") for key in fixture["cases"])
+    wrong = [key for key, thunk in cases if _digest(thunk()) != fixture["cases"][key]]
+    assert not wrong, f"{len(wrong)} of {len(cases)} cases differ, e.g. {wrong[:5]}"
+
+
 def record_fixture() -> None:
     families = _family_worlds()
     scenarios = _pinned_scenarios({"family_worlds": families})

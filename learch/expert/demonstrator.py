@@ -28,6 +28,8 @@ current plan -- then replans. All randomness comes from ``numpy.random.default_r
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 
 from learch.core.errors import UserError
@@ -35,8 +37,15 @@ from learch.core.scenario import Scenario
 from learch.core.world import COMMANDS, Position, World, initial_world, step, valid_commands
 from learch.demos.files import Demonstration, now_iso
 from learch.expert.astar import search_worlds
-from learch.expert.costs import NO_DIRECTION, STYLE_COSTS, STYLES, Plan, StyleCosts
-from learch.expert.tables import ScenarioTables, read_plan
+from learch.expert.costs import (
+    COLLISION_COST,
+    NO_DIRECTION,
+    STYLE_COSTS,
+    STYLES,
+    Plan,
+    StyleCosts,
+)
+from learch.expert.tables import ScenarioTables, plan_steps, read_plan
 
 __all__ = ["STYLES", "STYLE_COSTS", "Demonstrator", "DemonstratorError", "Plan", "StyleCosts"]
 
@@ -89,25 +98,22 @@ class Demonstrator:
         world = initial_world(scenario, start)
         start_cell = world.robot
         last: str | None = None
-        plan = self.plan(world, last)
-        if plan is None:
+        steps = self._steps(world, last)
+        if steps is None:
             raise DemonstratorError(
                 f"{scenario.source}: no plan from start {list(world.robot)} reaches every "
                 f"waypoint within the horizon ({scenario.horizon} ticks)"
             )
-        remaining = list(plan.commands)
-        remaining_collisions = plan.collisions
+        remaining_collisions, remaining = steps
         commands: list[str] = []
         while not world.done:
-            if not remaining:
+            command = next(remaining, None)
+            if command is None:
                 raise RuntimeError(f"plan on {scenario.name!r} ended before the last waypoint")
-            command = remaining.pop(0)
             if self.noise > 0 and rng.random() < self.noise:
                 alternative = self._noisy(world, last, command, remaining_collisions, rng)
                 if alternative is not None:
-                    command, plan = alternative
-                    remaining = list(plan.commands)
-                    remaining_collisions = plan.collisions
+                    command, (remaining_collisions, remaining) = alternative
             before = world.collisions
             world = step(world, command)
             remaining_collisions -= world.collisions - before
@@ -152,15 +158,30 @@ class Demonstrator:
         within the horizon. ``last_direction`` is the robot's last moving command, if any."""
         if world.done:
             return Plan(commands=(), collisions=0, cost=0)
-        tables = self._tables_for(world.scenario)
-        last = NO_DIRECTION
-        if last_direction not in (None, "stop") and self.costs.tracks_direction:
-            last = COMMANDS.index(last_direction)
         if world.tick >= world.scenario.horizon:
             return None
+        tables, last = self._tables_for(world.scenario), self._last_index(last_direction)
         if tables.independent:
             return read_plan(tables, world, last)
         return search_worlds(tables, world, last)
+
+    def _steps(self, world: World, last_direction: str | None
+               ) -> tuple[int, Iterator[str]] | None:
+        """The collisions of :meth:`plan` and its commands, read as they are taken."""
+        if world.done or world.tick >= world.scenario.horizon:
+            plan = self.plan(world, last_direction)
+            return None if plan is None else (plan.collisions, iter(plan.commands))
+        tables, last = self._tables_for(world.scenario), self._last_index(last_direction)
+        if tables.independent:
+            steps = plan_steps(tables, world, last)
+            return None if steps is None else (steps[0] // COLLISION_COST, steps[1])
+        plan = search_worlds(tables, world, last)
+        return None if plan is None else (plan.collisions, iter(plan.commands))
+
+    def _last_index(self, last_direction: str | None) -> int:
+        if last_direction not in (None, "stop") and self.costs.tracks_direction:
+            return COMMANDS.index(last_direction)
+        return NO_DIRECTION
 
     # ----------------------------------------------------------------------------------------
 
@@ -173,7 +194,7 @@ class Demonstrator:
         return tables
 
     def _noisy(self, world: World, last: str | None, planned: str, remaining_collisions: int,
-               rng: np.random.Generator) -> tuple[str, Plan] | None:
+               rng: np.random.Generator) -> tuple[str, tuple[int, Iterator[str]]] | None:
         """A safe command other than ``planned`` and the plan from the world after it."""
         candidates = [c for c in valid_commands(world) if c != planned]
         for index in rng.permutation(len(candidates)):
@@ -181,9 +202,9 @@ class Demonstrator:
             after = step(world, command)
             if after.collisions > world.collisions:
                 continue
-            plan = self.plan(after, last if command == "stop" else command)
-            if plan is not None and plan.collisions <= remaining_collisions:
-                return command, plan
+            steps = self._steps(after, last if command == "stop" else command)
+            if steps is not None and steps[0] <= remaining_collisions:
+                return command, steps
         return None
 
     def _fallback(self, world: World) -> str:

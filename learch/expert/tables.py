@@ -1,11 +1,14 @@
-"""Per-scenario tables of the demonstrator: the space-time dynamic programme and its bounds.
+"""Per-scenario tables of the demonstrator: the space-time values, their bounds, the read-out.
 
 DESIGN §4. When :func:`learch.core.world.agents_depend_on_robot` is ``False`` the agents' cells
 at every tick are fixed by the scenario, and the state is ``(tick, robot cell, waypoint index,
-last moving direction)``. A backward dynamic programme over all such states
-(:func:`space_time_cost_to_go`, numpy, once per scenario and style) gives the exact
-cost-to-go; any plan is then read off it in ``O(ticks)`` (:func:`read_plan`), which makes
-replanning nearly free.
+last moving direction)``. A backward dynamic programme (:mod:`learch.expert.spacetime`) gives
+the exact cost-to-go of such states; a plan is read off it in ``O(ticks)`` (:func:`read_plan`).
+On a small world (at most :data:`FULL_TABLE_STATES` states) the programme runs once over every
+state, which makes replanning free; on a bigger one it runs from the world a plan is asked for,
+over the states that plan can reach within a window of ticks just long enough to be exact, and
+again from a later world whenever a question falls outside (:meth:`ScenarioTables.table_for`).
+Both give the same values, so the same plans.
 
 For agents that yield to the robot, :mod:`learch.expert.astar` searches over worlds instead;
 its heuristic is :func:`relaxed_cost_to_go` (the exact style cost-to-go without agents and
@@ -18,21 +21,14 @@ from __future__ import annotations
 
 import functools
 import heapq
+import logging
+from collections.abc import Iterator
 
 import numpy as np
 
 from learch.core.grid import UNREACHABLE, geodesic_distances
 from learch.core.scenario import Scenario
-from learch.core.world import (
-    COMMANDS,
-    DELTAS,
-    DIRECTION_OF,
-    Position,
-    World,
-    agents_depend_on_robot,
-    initial_world,
-    step,
-)
+from learch.core.world import COMMANDS, DELTAS, Position, World, agents_depend_on_robot
 from learch.expert.costs import (
     COLLISION_COST,
     INF,
@@ -40,18 +36,27 @@ from learch.expert.costs import (
     STOP,
     Plan,
     StyleCosts,
-    headings,
-    pair_penalty,
     tick_cost,
     turn_extra,
 )
+from learch.expert.spacetime import AgentTracks, SpaceTimeTable, forward_distances
+
+logger = logging.getLogger(__name__)
+
+FULL_TABLE_STATES = 5_000_000
+"""Worlds with at most this many space-time states (ticks x waypoints x cells x directions)
+get one table over every state."""
+
+MIN_SLACK, MAX_SLACK = 8, 128
+"""Bounds of the ticks a table's window spans beyond the estimated plan."""
 
 
 class ScenarioTables:
-    """Per-scenario, per-style tables: tick bounds, and either the space-time cost-to-go
+    """Per-scenario, per-style tables: tick bounds, and either the space-time values
     (independent agents) or the relaxed cost-to-go that is A*'s heuristic."""
 
-    def __init__(self, scenario: Scenario, costs: StyleCosts):
+    def __init__(self, scenario: Scenario, costs: StyleCosts,
+                 full_table_states: int = FULL_TABLE_STATES):
         self.scenario = scenario
         self.costs = costs
         self.free = {
@@ -66,49 +71,69 @@ class ScenarioTables:
         ]
         self.ticks = tick_bounds(scenario)
         """Lower bound on the ticks to finish, ``ticks[k][y][x]`` with waypoint index ``k``."""
+        self.ticks_array = [np.array(level, np.int64) for level in self.ticks]
         self.independent = not agents_depend_on_robot(scenario)
+        self.table: SpaceTimeTable | None = None
+        """The current space-time values (independent agents only)."""
+        self._forward: dict[Position, np.ndarray] = {}
+        self._slack = MIN_SLACK
         if self.independent:
-            self._agent_tables()
-            self.table = space_time_cost_to_go(self)
-            """``table[t, k, y, x, d]``: exact value (collisions * COLLISION_COST + style cost)
-            of the best way to finish from that state, ``INF`` when none finishes in time."""
+            self.agents = AgentTracks(scenario, costs, self.free)
+            depth = 5 if costs.tracks_direction else 1
+            size = scenario.horizon * len(scenario.waypoints) * len(self.free) * depth
+            self.full = size <= full_table_states
+            """One table over every state."""
 
     @functools.cached_property
     def value(self) -> list:
         """A*'s heuristic: the relaxed cost-to-go ``value[k][y][x][d]``."""
         return relaxed_cost_to_go(self.scenario, self.costs, self.free)
 
-    def _agent_tables(self) -> None:
-        scenario = self.scenario
-        world = initial_world(scenario, scenario.starts[0])
-        positions = [tuple(a.position for a in world.agents)]
-        for _ in range(scenario.horizon):
-            # Agents do not depend on the robot here, so a robot that stays gives their motion
-            # (it never finishes: a start is never the first waypoint).
-            world = step(world, "stop")
-            positions.append(tuple(a.position for a in world.agents))
-        self.positions = positions
-        self.after_count: list[dict[Position, int]] = []
-        self.swaps: list[dict[tuple[Position, Position], int]] = []
-        self.headings: list[tuple[int | None, ...]] = []
-        for t in range(scenario.horizon):
-            before, after = positions[t], positions[t + 1]
-            count: dict[Position, int] = {}
-            swaps: dict[tuple[Position, Position], int] = {}
-            for p, q in zip(before, after):
-                count[q] = count.get(q, 0) + 1
-                if p != q:
-                    swaps[(p, q)] = swaps.get((p, q), 0) + 1
-            self.after_count.append(count)
-            self.swaps.append(swaps)
-            self.headings.append(headings(scenario, before, after))
+    def forward_from(self, cell: Position) -> np.ndarray:
+        """Fewest moves from ``cell`` to every cell (:func:`forward_distances`), cached."""
+        if cell not in self._forward:
+            if len(self._forward) >= 64:
+                self._forward.pop(next(iter(self._forward)))
+            self._forward[cell] = forward_distances(self.scenario, cell)
+        return self._forward[cell]
+
+    def table_for(self, t: int, k: int, cell: Position, d: int) -> SpaceTimeTable:
+        """A table whose value of the state is exact (:meth:`SpaceTimeTable.exact`): the
+        current one, or a new one from this state with a window of ticks grown until exact.
+
+        The window first spans the fewest ticks to finish, one turn per waypoint left and a
+        slack; every time a later question falls outside, the slack doubles (a noisy
+        demonstration strays from its plans, so fewer, longer tables pay off)."""
+        if self.table is not None and self.table.exact(t, k, cell, d) is not None:
+            return self.table
+        horizon = self.scenario.horizon
+        if self.full:
+            self.table = SpaceTimeTable(self, None, horizon)
+            return self.table
+        needed = int(self.ticks[k][cell[1]][cell[0]])
+        turns = self.costs.turn * (len(self.scenario.waypoints) - k)
+        end = min(horizon, t + needed + turns + self._slack) if needed < INF else horizon
+        if self.table is not None:
+            self._slack = min(2 * self._slack, MAX_SLACK)
+            known = self.table.bound(t, k, cell, d)
+            if known < COLLISION_COST:  # a plan that good exists, so this window is exact
+                end = min(horizon, t + known + self._slack)
+        while True:
+            table = SpaceTimeTable(self, (t, k, cell), end)
+            logger.debug("space-time table from tick %d to %d: %d states", t, end, table.states)
+            if table.exact(t, k, cell, d) is not None:
+                break
+            value = table.value(t, k, cell, d)
+            if value < COLLISION_COST:  # every plan as good finishes by t + value
+                end = min(horizon, t + value + self._slack)
+            else:
+                end = min(horizon, t + 2 * (end - t))
+        self.table = table
+        return table
 
     def collisions(self, t: int, robot: Position, robot_after: Position) -> int:
         """Collisions of the robot going ``robot -> robot_after`` during tick ``t``."""
-        count = self.after_count[t].get(robot_after, 0)
-        if robot_after != robot:
-            count += self.swaps[t].get((robot_after, robot), 0)
-        return count
+        return self.agents.collisions(t, robot, robot_after)
 
 
 def tick_bounds(scenario: Scenario) -> list:
@@ -184,126 +209,32 @@ def relaxed_cost_to_go(scenario: Scenario, costs: StyleCosts, free: set[Position
     return value
 
 
-def _shifted(grid: np.ndarray, dx: int, dy: int, fill, yaxis: int) -> np.ndarray:
-    """``out[..., y, x, ...] = grid[..., y + dy, x + dx, ...]``, ``fill`` off the map."""
-    out = np.full_like(grid, fill)
-    height, width = grid.shape[yaxis], grid.shape[yaxis + 1]
-    dst = [slice(None)] * grid.ndim
-    src = [slice(None)] * grid.ndim
-    dst[yaxis] = slice(max(-dy, 0), height - max(dy, 0))
-    src[yaxis] = slice(max(dy, 0), height - max(-dy, 0))
-    dst[yaxis + 1] = slice(max(-dx, 0), width - max(dx, 0))
-    src[yaxis + 1] = slice(max(dx, 0), width - max(-dx, 0))
-    out[tuple(dst)] = grid[tuple(src)]
-    return out
-
-
-def _lining_arrays(tables: ScenarioTables, t: int) -> tuple[dict[int, np.ndarray], np.ndarray]:
-    """Per-cell ``lining`` terms of tick ``t``: move penalties ``[move][y, x]`` by the robot's
-    cell before the move, and ``queued[y, x, d]`` (waiting behind an agent heading ``d``)."""
-    scenario, costs = tables.scenario, tables.costs
-    height, width = scenario.height, scenario.width
-    penalty = {ci: np.zeros((height, width), np.int64) for ci, _, _ in tables.moves}
-    queued = np.zeros((height, width, 5), bool)
-    before, after = tables.positions[t], tables.positions[t + 1]
-    for p, q, heading in zip(before, after, tables.headings[t]):
-        if heading is None:
-            continue
-        dx, dy = DELTAS[COMMANDS[heading]]
-        r = (q[0] - dx, q[1] - dy)
-        if scenario.in_bounds(r):
-            queued[r[1], r[0], heading] = True
-        if heading not in penalty:
-            continue
-        # The penalty needs the agent level with or just behind the robot after the move, in a
-        # neighbouring lane (see pair_penalty): four candidate cells for the robot.
-        for side in (-1, 1):
-            for back in (0, 1):
-                robot_after = (q[0] + side * dy + back * dx, q[1] + side * dx + back * dy)
-                x, y = robot_after[0] - dx, robot_after[1] - dy
-                if (x, y) in tables.free and robot_after in tables.free:
-                    penalty[heading][y, x] += pair_penalty(
-                        costs, heading, (x, y), robot_after, p, q
-                    )
-    return penalty, queued
-
-
-def _tick_collisions(tables: ScenarioTables, t: int) -> tuple[np.ndarray, dict[int, np.ndarray]]:
-    """Agents ending tick ``t`` on each cell (``count[y, x]``), and per move the agents that
-    swap with a robot arriving at ``[y, x]`` by that move (``swap[move][y, x]``)."""
-    scenario = tables.scenario
-    count = np.zeros((scenario.height, scenario.width), np.int64)
-    for q in tables.positions[t + 1]:
-        count[q[1], q[0]] += 1
-    swap = {ci: np.zeros((scenario.height, scenario.width), np.int64) for ci, _, _ in tables.moves}
-    for p, q in zip(tables.positions[t], tables.positions[t + 1]):
-        command = DIRECTION_OF.get((p[0] - q[0], p[1] - q[1]))
-        if command not in (None, "stop") and COMMANDS.index(command) in swap:
-            swap[COMMANDS.index(command)][q[1], q[0]] += 1
-    return count, swap
-
-
-def space_time_cost_to_go(tables: ScenarioTables) -> np.ndarray:
-    """Backward dynamic programme over ``(tick, waypoint index, y, x, last direction)``."""
-    scenario, costs = tables.scenario, tables.costs
-    horizon, waypoints = scenario.horizon, scenario.waypoints
-    n, height, width = len(waypoints), scenario.height, scenario.width
-    free = ~scenario.obstacles
-    table = np.empty((horizon + 1, n + 1, height, width, 5), np.int64)
-    table[horizon] = INF
-    table[horizon, n] = 0
-    targets = {ci: _shifted(free, dx, dy, False, 0) for ci, dx, dy in tables.moves}
-    turns = {
-        ci: np.array([turn_extra(costs, last, ci) for last in range(5)], np.int64)
-        for ci, _, _ in tables.moves
-    }
-    track = costs.tracks_direction
-    for t in reversed(range(horizon)):
-        following = table[t + 1]
-        best = np.full((n + 1, height, width, 5), INF, np.int64)
-        count, swap = _tick_collisions(tables, t)
-        if costs.agent_terms:
-            penalty, queued = _lining_arrays(tables, t)
-        for ci, dx, dy in tables.moves:
-            after = _shifted(following, dx, dy, INF, 1)
-            after[:, ~targets[ci], :] = INF
-            for k, (wx, wy) in enumerate(waypoints):
-                if scenario.in_bounds((wx - dx, wy - dy)):
-                    after[k, wy - dy, wx - dx, :] = following[k + 1, wy, wx, :]
-            collisions = _shifted(count, dx, dy, 0, 0) + swap[ci] * (ci != STOP)
-            if ci == STOP:
-                extra = np.broadcast_to(
-                    (costs.tick + costs.stop + COLLISION_COST * collisions)[:, :, None],
-                    (height, width, 5),
-                )
-                if costs.agent_terms:
-                    extra = extra - costs.stop * queued
-                candidate = after + extra[None]
-            else:
-                extra = costs.tick + COLLISION_COST * collisions
-                if costs.agent_terms:
-                    extra = extra + penalty[ci]
-                nd = ci if track else NO_DIRECTION
-                candidate = (after[..., nd] + extra[None])[..., None] + turns[ci]
-            np.minimum(best, candidate, out=best)
-        np.minimum(best, INF, out=best)
-        best[n] = 0
-        table[t] = best
-    return table
-
-
 def read_plan(tables: ScenarioTables, world: World, last: int) -> Plan | None:
-    """Follow the space-time table from ``world``: at each tick the first command, in
+    """Follow the space-time values from ``world``: at each tick the first command, in
     :data:`COMMANDS` order, whose value equals the table's."""
-    table, costs = tables.table, tables.costs
-    waypoints, free, n = tables.scenario.waypoints, tables.free, len(tables.scenario.waypoints)
-    t, robot, k, d = world.tick, world.robot, world.waypoint_index, last
-    total = int(table[t, k, robot[1], robot[0], d])
+    steps = plan_steps(tables, world, last)
+    if steps is None:
+        return None
+    total, commands = steps
+    return Plan(tuple(commands), collisions=total // COLLISION_COST, cost=total % COLLISION_COST)
+
+
+def plan_steps(tables: ScenarioTables, world: World, last: int) -> tuple[int, Iterator[str]] | None:
+    """The value of the plan :func:`read_plan` reads from ``world``, and its commands read one
+    tick at a time (a caller that replans early reads only what it executes)."""
+    t, robot, k = world.tick, world.robot, world.waypoint_index
+    table = tables.table_for(t, k, robot, last)
+    total = table.value(t, k, robot, last)
     if total >= INF:
         return None
-    commands = []
+    return total, _read(tables, table, t, robot, k, last, total)
+
+
+def _read(tables: ScenarioTables, table: SpaceTimeTable, t: int, robot: Position, k: int,
+          d: int, expected: int) -> Iterator[str]:
+    costs, agents = tables.costs, tables.agents
+    waypoints, free, n = tables.scenario.waypoints, tables.free, len(tables.scenario.waypoints)
     track = costs.tracks_direction
-    expected = total
     while k < n:
         best = None
         for ci, dx, dy in tables.moves:
@@ -312,11 +243,11 @@ def read_plan(tables: ScenarioTables, world: World, last: int) -> Plan | None:
                 continue
             nk = k + 1 if robot_after == waypoints[k] else k
             nd = d if ci == STOP else (ci if track else NO_DIRECTION)
-            step_value = COLLISION_COST * tables.collisions(t, robot, robot_after) + tick_cost(
-                costs, d, ci, robot, robot_after, tables.positions[t], tables.positions[t + 1],
-                tables.headings[t],
+            step_value = COLLISION_COST * agents.collisions(t, robot, robot_after) + tick_cost(
+                costs, d, ci, robot, robot_after, agents.positions[t], agents.positions[t + 1],
+                agents.headings[t],
             )
-            rest = int(table[t + 1, nk, robot_after[1], robot_after[0], nd])
+            rest = table.value(t + 1, nk, robot_after, nd)
             if best is None or step_value + rest < best[0]:
                 best = (step_value + rest, rest, ci, robot_after, nk, nd)
         if best is None or best[0] != expected:
@@ -325,6 +256,5 @@ def read_plan(tables: ScenarioTables, world: World, last: int) -> Plan | None:
                 f"{tables.scenario.name!r}"
             )
         _, expected, ci, robot, k, d = best
-        commands.append(COMMANDS[ci])
         t += 1
-    return Plan(tuple(commands), collisions=total // COLLISION_COST, cost=total % COLLISION_COST)
+        yield COMMANDS[ci]

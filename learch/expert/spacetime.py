@@ -1,0 +1,328 @@
+"""The space-time dynamic programme of the demonstrator, over only the states a plan needs.
+
+DESIGN §4. When no agent depends on the robot, the agents' cells at every tick are fixed, and
+the state is ``(tick, waypoint index k, cell, last moving direction d)``. The value of a state
+is the exact best ``collisions * COLLISION_COST + style cost`` of finishing from it, ``INF``
+when no plan finishes in time; a plan is read off the values tick by tick
+(:func:`learch.expert.tables.read_plan`).
+
+A :class:`SpaceTimeTable` holds these values over a *domain* and a time window
+``[root tick, end]``:
+
+* ``end``: the values are those of plans finishing by ``end`` (the scenario's horizon, or
+  less). Every tick costs at least 1, so a collision-free value ``v`` at tick ``t`` with
+  ``t + v <= end`` is also the value with the full horizon: any plan as good finishes by
+  ``t + v`` (:meth:`SpaceTimeTable.exact`).
+* the domain: states reachable from the root state (``tick >= tmin[k][cell]``, the breadth-first
+  earliest arrival, waypoints in order) that can still finish by ``end`` (``tick + ticks[k][cell]
+  <= end``, :func:`learch.expert.tables.tick_bounds`). It holds every successor of its states
+  that can finish, so the programme restricted to it is exact on it. Without a root the domain
+  is every state (the whole table, as for small worlds).
+
+Per tick and waypoint index the programme runs, vectorised with numpy, over the bounding box
+of the domain's cells; states in a box but outside the domain get upper bounds, never read.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from learch.core.grid import UNREACHABLE, geodesic_distances
+from learch.core.scenario import Scenario
+from learch.core.world import COMMANDS, DELTAS, DIRECTION_OF, Position, initial_world, step
+from learch.expert.costs import (
+    COLLISION_COST,
+    INF,
+    NO_DIRECTION,
+    STOP,
+    StyleCosts,
+    headings,
+    pair_penalty,
+    turn_extra,
+)
+
+_REVERSE = {"up": "down", "down": "up", "left": "right", "right": "left", "stop": "stop"}
+
+
+class AgentTracks:
+    """The agents' cells tick by tick (the robot never influences them here), extended on
+    demand, and per tick what the programme and the read-out need of them."""
+
+    def __init__(self, scenario: Scenario, costs: StyleCosts, free: set[Position]):
+        self.scenario, self.costs, self.free = scenario, costs, free
+        self._world = initial_world(scenario, scenario.starts[0])
+        self.positions: list[tuple[Position, ...]] = [tuple(a.position for a in self._world.agents)]
+        self.after_count: list[dict[Position, int]] = []
+        self.swaps: list[dict[tuple[Position, Position], int]] = []
+        self.headings: list[tuple[int | None, ...]] = []
+        self._lining: dict[int, tuple[list, list]] = {}
+
+    def extend(self, end: int) -> None:
+        """Know the agents up to tick ``end`` (at most the horizon)."""
+        while len(self.positions) <= end:
+            # A robot that stays never finishes (a start is never the first waypoint).
+            self._world = step(self._world, "stop")
+            before, after = self.positions[-1], tuple(a.position for a in self._world.agents)
+            self.positions.append(after)
+            count: dict[Position, int] = {}
+            swaps: dict[tuple[Position, Position], int] = {}
+            for p, q in zip(before, after):
+                count[q] = count.get(q, 0) + 1
+                if p != q:
+                    swaps[(p, q)] = swaps.get((p, q), 0) + 1
+            self.after_count.append(count)
+            self.swaps.append(swaps)
+            self.headings.append(headings(self.scenario, before, after))
+
+    def collisions(self, t: int, robot: Position, robot_after: Position) -> int:
+        """Collisions of the robot going ``robot -> robot_after`` during tick ``t``."""
+        count = self.after_count[t].get(robot_after, 0)
+        if robot_after != robot:
+            count += self.swaps[t].get((robot_after, robot), 0)
+        return count
+
+    def lining_entries(self, t: int) -> tuple[list, list]:
+        """``lining`` terms of tick ``t``: ``(move, x, y, penalty)`` by the robot's cell before
+        the move, and ``(x, y, d)`` where a stop waits behind an agent heading ``d``."""
+        if t not in self._lining:
+            self._lining[t] = self._lining_terms(t)
+        return self._lining[t]
+
+    def _lining_terms(self, t: int) -> tuple[list, list]:
+        scenario, costs = self.scenario, self.costs
+        penalties, queued = [], []
+        before, after = self.positions[t], self.positions[t + 1]
+        for p, q, heading in zip(before, after, self.headings[t]):
+            if heading is None:
+                continue
+            dx, dy = DELTAS[COMMANDS[heading]]
+            r = (q[0] - dx, q[1] - dy)
+            if scenario.in_bounds(r):
+                queued.append((r[0], r[1], heading))
+            if COMMANDS[heading] not in scenario.commands:
+                continue
+            # The penalty needs the agent level with or just behind the robot after the move,
+            # in a neighbouring lane (see pair_penalty): four candidate cells for the robot.
+            for side in (-1, 1):
+                for back in (0, 1):
+                    robot_after = (q[0] + side * dy + back * dx, q[1] + side * dx + back * dy)
+                    x, y = robot_after[0] - dx, robot_after[1] - dy
+                    if (x, y) in self.free and robot_after in self.free:
+                        value = pair_penalty(costs, heading, (x, y), robot_after, p, q)
+                        if value:
+                            penalties.append((heading, x, y, value))
+        return penalties, queued
+
+
+@dataclasses.dataclass
+class _Tick:
+    """Per-cell terms of one tick on the map padded by one cell (index ``[y + 1, x + 1]``)."""
+
+    count: np.ndarray
+    """Agents ending the tick on each cell."""
+    swap: dict[int, np.ndarray]
+    """Per move, the agents that swap with a robot leaving that cell by that move."""
+    penalty: dict[int, np.ndarray] | None = None
+    queued: np.ndarray | None = None
+
+
+class SpaceTimeTable:
+    """Exact values over a domain and a time window (see the module docstring)."""
+
+    def __init__(self, tables, root: tuple[int, int, Position] | None, end: int):
+        scenario = tables.scenario
+        self.tables, self.end = tables, end
+        self.n = len(scenario.waypoints)
+        self.depth = 5 if tables.costs.tracks_direction else 1
+        self.start_tick, self.start_level = (root[0], root[1]) if root else (0, 0)
+        self.tmin = _earliest(tables, root)
+        self.boxes: list[list] = []
+        self.layers: list[list] = []
+        self.states = 0
+        """States computed (the boxes' sizes times the directions)."""
+        tables.agents.extend(end)
+        _build(self)
+
+    def value(self, t: int, k: int, cell: Position, d: int) -> int:
+        """The value of a state the domain holds, or of a successor of one."""
+        if k >= self.n:
+            return 0
+        if t >= self.end or t < self.start_tick or k < self.start_level:
+            return INF
+        box = self.boxes[t - self.start_tick][k]
+        x, y = cell
+        if box is None or not (box[0] <= y < box[1] and box[2] <= x < box[3]):
+            return INF
+        layer = self.layers[t - self.start_tick][k]
+        return int(layer[y - box[0], x - box[2], d if self.depth == 5 else 0])
+
+    def bound(self, t: int, k: int, cell: Position, d: int) -> int:
+        """An upper bound on the state's value with the full horizon (``INF``: none known)."""
+        if k < self.n and (t < self.start_tick or k < self.start_level
+                           or self.tmin[k][cell[1], cell[0]] > t):
+            return INF
+        return self.value(t, k, cell, d)
+
+    def exact(self, t: int, k: int, cell: Position, d: int) -> int | None:
+        """The state's value with the scenario's full horizon, or ``None`` when this table
+        cannot tell (the state is outside the domain, or a plan finishing after ``end``
+        might be as good)."""
+        if k >= self.n:
+            return 0
+        if t < self.start_tick or k < self.start_level or self.tmin[k][cell[1], cell[0]] > t:
+            return None
+        value = self.value(t, k, cell, d)
+        if self.end >= self.tables.scenario.horizon:
+            return value
+        if value < COLLISION_COST and t + value <= self.end:
+            return value
+        return None
+
+
+def _earliest(tables, root: tuple[int, int, Position] | None) -> list[np.ndarray]:
+    """``tmin[k]``: a lower bound on the tick the robot can stand on each cell with waypoint
+    index ``k`` (0 everywhere without a root); ``INF`` where it cannot."""
+    scenario = tables.scenario
+    n = len(scenario.waypoints)
+    shape = (scenario.height, scenario.width)
+    if root is None:
+        return [np.zeros(shape, np.int64) for _ in range(n)]
+    tick, level, cell = root
+    tmin = [np.full(shape, INF, np.int64) for _ in range(n)]
+    arrival = tick
+    source = cell
+    for k in range(level, n):
+        tmin[k] = np.where(tables.forward_from(source) == UNREACHABLE, INF,
+                           arrival + tables.forward_from(source))
+        target = scenario.waypoints[k]
+        arrival = int(tmin[k][target[1], target[0]])
+        if arrival >= INF:
+            break
+        source = target
+    return tmin
+
+
+def forward_distances(scenario: Scenario, source: Position) -> np.ndarray:
+    """Fewest moves from ``source`` to every cell with the scenario's commands."""
+    reverse = [_REVERSE[c] for c in scenario.commands]
+    return geodesic_distances(scenario, source, reverse)
+
+
+def _boxes(table: SpaceTimeTable) -> None:
+    """Per tick and waypoint index, the bounding box ``(y0, y1, x0, x1)`` of the domain."""
+    tables, end = table.tables, table.end
+    for t in range(table.start_tick, end):
+        row = []
+        for k in range(table.n):
+            if k < table.start_level:
+                row.append(None)
+                continue
+            inside = (table.tmin[k] <= t) & (tables.ticks_array[k] <= end - t)
+            rows = np.flatnonzero(inside.any(axis=1))
+            if rows.size == 0:
+                row.append(None)
+                continue
+            cols = np.flatnonzero(inside.any(axis=0))
+            row.append((int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1))
+        table.boxes.append(row)
+
+
+def _tick_terms(tables, t: int) -> _Tick:
+    """Collision (and ``lining``) terms of tick ``t`` over the padded map."""
+    scenario, agents = tables.scenario, tables.agents
+    shape = (scenario.height + 2, scenario.width + 2)
+    count = np.zeros(shape, np.int64)
+    for q in agents.positions[t + 1]:
+        count[q[1] + 1, q[0] + 1] += 1
+    swap = {ci: np.zeros(shape, np.int64) for ci, _, _ in tables.moves if ci != STOP}
+    for p, q in zip(agents.positions[t], agents.positions[t + 1]):
+        command = DIRECTION_OF.get((p[0] - q[0], p[1] - q[1]))
+        if command not in (None, "stop") and COMMANDS.index(command) in swap:
+            swap[COMMANDS.index(command)][q[1] + 1, q[0] + 1] += 1
+    terms = _Tick(count, swap)
+    if tables.costs.agent_terms:
+        penalties, queued = agents.lining_entries(t)
+        terms.penalty = {ci: np.zeros(shape, np.int64) for ci, _, _ in tables.moves}
+        for ci, x, y, value in penalties:
+            terms.penalty[ci][y + 1, x + 1] += value
+        terms.queued = np.zeros(shape + (5,), bool)
+        for x, y, d in queued:
+            terms.queued[y + 1, x + 1, d] = True
+    return terms
+
+
+def _build(table: SpaceTimeTable) -> None:
+    """The backward programme, tick by tick, waypoint index by waypoint index."""
+    tables = table.tables
+    _boxes(table)
+    table.layers = [[None] * table.n for _ in table.boxes]
+    turns = {ci: np.array([turn_extra(tables.costs, last, ci) for last in range(5)], np.int64)
+             for ci, _, _ in tables.moves}
+    blocked = np.pad(tables.scenario.obstacles, 1, constant_values=True)
+    for t in reversed(range(table.start_tick, table.end)):
+        if all(box is None for box in table.boxes[t - table.start_tick]):
+            continue
+        terms = _tick_terms(tables, t)
+        for k in reversed(range(table.start_level, table.n)):
+            box = table.boxes[t - table.start_tick][k]
+            if box is not None:
+                layer = _level_tick(table, t, k, box, terms, turns)
+                layer[blocked[box[0] + 1:box[1] + 1, box[2] + 1:box[3] + 1]] = INF
+                table.layers[t - table.start_tick][k] = layer
+                table.states += layer.size
+
+
+def _following(table: SpaceTimeTable, t: int, k: int, box: tuple) -> np.ndarray:
+    """Values at tick ``t + 1`` over ``box`` grown by one cell, ``INF`` outside the domain's
+    box; the cell of waypoint ``k`` holds the values with the next waypoint active."""
+    y0, y1, x0, x1 = box
+    canvas = np.full((y1 - y0 + 2, x1 - x0 + 2, table.depth), INF, np.int64)
+    if t + 1 < table.end:
+        nbox = table.boxes[t + 1 - table.start_tick][k]
+        if nbox is not None:
+            ya, yb = max(nbox[0], y0 - 1), min(nbox[1], y1 + 1)
+            xa, xb = max(nbox[2], x0 - 1), min(nbox[3], x1 + 1)
+            if ya < yb and xa < xb:
+                layer = table.layers[t + 1 - table.start_tick][k]
+                canvas[ya - y0 + 1:yb - y0 + 1, xa - x0 + 1:xb - x0 + 1] = \
+                    layer[ya - nbox[0]:yb - nbox[0], xa - nbox[2]:xb - nbox[2]]
+    wx, wy = table.tables.scenario.waypoints[k]
+    if y0 - 1 <= wy <= y1 and x0 - 1 <= wx <= x1:
+        for d in range(table.depth):
+            canvas[wy - y0 + 1, wx - x0 + 1, d] = table.value(
+                t + 1, k + 1, (wx, wy), d if table.depth == 5 else NO_DIRECTION)
+    return canvas
+
+
+def _level_tick(table: SpaceTimeTable, t: int, k: int, box: tuple, terms: _Tick,
+                turns: dict) -> np.ndarray:
+    """Values at tick ``t`` with waypoint index ``k`` over ``box``: the best command."""
+    costs = table.tables.costs
+    y0, y1, x0, x1 = box
+    height, width = y1 - y0, x1 - x0
+    following = _following(table, t, k, box)
+    best = np.full((height, width, table.depth), INF, np.int64)
+    track = costs.tracks_direction
+    here = (slice(y0 + 1, y1 + 1), slice(x0 + 1, x1 + 1))
+    for ci, dx, dy in table.tables.moves:
+        after = following[1 + dy:1 + dy + height, 1 + dx:1 + dx + width]
+        collisions = terms.count[y0 + 1 + dy:y1 + 1 + dy, x0 + 1 + dx:x1 + 1 + dx]
+        if ci == STOP:
+            extra = costs.tick + costs.stop + COLLISION_COST * collisions
+            candidate = after + extra[:, :, None]
+            if costs.agent_terms:
+                candidate -= costs.stop * terms.queued[here]
+        else:
+            extra = costs.tick + COLLISION_COST * (collisions + terms.swap[ci][here])
+            if costs.agent_terms:
+                extra = extra + terms.penalty[ci][here]
+            nd = (ci if track else NO_DIRECTION) if table.depth == 5 else 0
+            if table.depth == 5:
+                candidate = (after[:, :, nd] + extra)[:, :, None] + turns[ci]
+            else:
+                candidate = (after[:, :, 0] + extra)[:, :, None]
+        np.minimum(best, candidate, out=best)
+    np.minimum(best, INF, out=best)
+    return best
