@@ -40,7 +40,6 @@ from learch.expert.costs import (
     StyleCosts,
     headings,
     pair_penalty,
-    turn_extra,
 )
 
 _REVERSE = {"up": "down", "down": "up", "left": "right", "right": "left", "stop": "stop"}
@@ -118,14 +117,16 @@ class AgentTracks:
 
 @dataclasses.dataclass
 class _Tick:
-    """Per-cell terms of one tick on the map padded by one cell (index ``[y + 1, x + 1]``)."""
+    """The cost of each command during one tick, by the robot's cell before it, over the
+    union ``region`` ``(y0, y1, x0, x1)`` of the tick's boxes (index ``[y - y0, x - x0]``)."""
 
-    count: np.ndarray
-    """Agents ending the tick on each cell."""
-    swap: dict[int, np.ndarray]
-    """Per move, the agents that swap with a robot leaving that cell by that move."""
-    penalty: dict[int, np.ndarray] | None = None
+    region: tuple[int, int, int, int]
+    moves: dict[int, np.ndarray]
+    """Per moving command: tick cost, collisions and ``lining`` penalties."""
+    stop: np.ndarray
+    """``stop``: tick and stop cost, and collisions."""
     queued: np.ndarray | None = None
+    """``lining``: ``queued[d, y, x]``, a stop there waits behind an agent heading ``d``."""
 
 
 class SpaceTimeTable:
@@ -156,7 +157,7 @@ class SpaceTimeTable:
         if box is None or not (box[0] <= y < box[1] and box[2] <= x < box[3]):
             return INF
         layer = self.layers[t - self.start_tick][k]
-        return int(layer[y - box[0], x - box[2], d if self.depth == 5 else 0])
+        return int(layer[d if self.depth == 5 else 0, y - box[0], x - box[2]])
 
     def bound(self, t: int, k: int, cell: Position, d: int) -> int:
         """An upper bound on the state's value with the full horizon (``INF``: none known)."""
@@ -204,52 +205,80 @@ def _earliest(tables, root: tuple[int, int, Position] | None) -> list[np.ndarray
     return tmin
 
 
+def distances_to(scenario: Scenario, target: Position, commands) -> np.ndarray:
+    """:func:`learch.core.grid.geodesic_distances`; on a map without obstacles where all four
+    moves are allowed these are the Manhattan distances, computed directly."""
+    if all(c in commands for c in _REVERSE) and not scenario.obstacles.any():
+        ys, xs = np.indices(scenario.obstacles.shape)
+        return (np.abs(xs - target[0]) + np.abs(ys - target[1])).astype(np.int64)
+    return geodesic_distances(scenario, target, commands)
+
+
 def forward_distances(scenario: Scenario, source: Position) -> np.ndarray:
     """Fewest moves from ``source`` to every cell with the scenario's commands."""
-    reverse = [_REVERSE[c] for c in scenario.commands]
-    return geodesic_distances(scenario, source, reverse)
+    return distances_to(scenario, source, [_REVERSE[c] for c in scenario.commands])
 
 
 def _boxes(table: SpaceTimeTable) -> None:
     """Per tick and waypoint index, the bounding box ``(y0, y1, x0, x1)`` of the domain."""
-    tables, end = table.tables, table.end
-    for t in range(table.start_tick, end):
-        row = []
-        for k in range(table.n):
-            if k < table.start_level:
-                row.append(None)
-                continue
-            inside = (table.tmin[k] <= t) & (tables.ticks_array[k] <= end - t)
-            rows = np.flatnonzero(inside.any(axis=1))
-            if rows.size == 0:
-                row.append(None)
-                continue
-            cols = np.flatnonzero(inside.any(axis=0))
-            row.append((int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1))
-        table.boxes.append(row)
+    tables, first, end = table.tables, table.start_tick, table.end
+    span = end - first
+    table.boxes = [[None] * table.n for _ in range(span)]
+    for k in range(table.start_level, table.n):
+        # Each cell is in the domain from tick lo to tick hi; count the cells in the domain
+        # per (row, tick) and per (column, tick) with difference arrays.
+        lo = np.maximum(table.tmin[k], first) - first
+        hi = np.minimum(end - tables.ticks_array[k], end - 1) - first
+        ys, xs = np.nonzero(lo <= hi)
+        if ys.size == 0:
+            continue
+        lo, hi = lo[ys, xs], hi[ys, xs]
+        extent = []
+        for index, size in ((ys, tables.scenario.height), (xs, tables.scenario.width)):
+            counts = np.zeros((size, span + 1), np.int64)
+            np.add.at(counts, (index, lo), 1)
+            np.add.at(counts, (index, hi + 1), -1)
+            active = np.cumsum(counts, axis=1)[:, :span] > 0
+            extent.append((active.any(axis=0), np.argmax(active, axis=0),
+                           size - np.argmax(active[::-1], axis=0)))
+        (used, y0, y1), (_, x0, x1) = extent
+        for i in np.flatnonzero(used):
+            table.boxes[i][k] = (int(y0[i]), int(y1[i]), int(x0[i]), int(x1[i]))
 
 
-def _tick_terms(tables, t: int) -> _Tick:
-    """Collision (and ``lining``) terms of tick ``t`` over the padded map."""
-    scenario, agents = tables.scenario, tables.agents
-    shape = (scenario.height + 2, scenario.width + 2)
-    count = np.zeros(shape, np.int64)
+def _tick_terms(tables, t: int, boxes: list) -> _Tick:
+    """The costs of tick ``t`` over the union of ``boxes`` (see :class:`_Tick`)."""
+    scenario, agents, costs = tables.scenario, tables.agents, tables.costs
+    y0 = min(b[0] for b in boxes if b)
+    y1 = max(b[1] for b in boxes if b)
+    x0 = min(b[2] for b in boxes if b)
+    x1 = max(b[3] for b in boxes if b)
+    # Agents ending the tick on each cell, over the region grown by one cell.
+    count = np.zeros((y1 - y0 + 2, x1 - x0 + 2), np.int64)
     for q in agents.positions[t + 1]:
-        count[q[1] + 1, q[0] + 1] += 1
-    swap = {ci: np.zeros(shape, np.int64) for ci, _, _ in tables.moves if ci != STOP}
+        if y0 - 1 <= q[1] <= y1 and x0 - 1 <= q[0] <= x1:
+            count[q[1] - y0 + 1, q[0] - x0 + 1] += 1
+    inner = count[1:-1, 1:-1]
+    terms = _Tick((y0, y1, x0, x1), {}, costs.tick + costs.stop + COLLISION_COST * inner)
+    for ci, dx, dy in tables.moves:
+        if ci != STOP:
+            hit = count[1 + dy:y1 - y0 + 1 + dy, 1 + dx:x1 - x0 + 1 + dx]
+            terms.moves[ci] = costs.tick + COLLISION_COST * hit
     for p, q in zip(agents.positions[t], agents.positions[t + 1]):
+        # A robot leaving q for p while the agent goes p -> q swaps with it.
         command = DIRECTION_OF.get((p[0] - q[0], p[1] - q[1]))
-        if command not in (None, "stop") and COMMANDS.index(command) in swap:
-            swap[COMMANDS.index(command)][q[1] + 1, q[0] + 1] += 1
-    terms = _Tick(count, swap)
-    if tables.costs.agent_terms:
+        if command not in (None, "stop") and COMMANDS.index(command) in terms.moves:
+            if y0 <= q[1] < y1 and x0 <= q[0] < x1:
+                terms.moves[COMMANDS.index(command)][q[1] - y0, q[0] - x0] += COLLISION_COST
+    if costs.agent_terms:
         penalties, queued = agents.lining_entries(t)
-        terms.penalty = {ci: np.zeros(shape, np.int64) for ci, _, _ in tables.moves}
         for ci, x, y, value in penalties:
-            terms.penalty[ci][y + 1, x + 1] += value
-        terms.queued = np.zeros(shape + (5,), bool)
+            if ci in terms.moves and y0 <= y < y1 and x0 <= x < x1:
+                terms.moves[ci][y - y0, x - x0] += value
+        terms.queued = np.zeros((5, y1 - y0, x1 - x0), bool)
         for x, y, d in queued:
-            terms.queued[y + 1, x + 1, d] = True
+            if y0 <= y < y1 and x0 <= x < x1:
+                terms.queued[d, y - y0, x - x0] = True
     return terms
 
 
@@ -258,27 +287,26 @@ def _build(table: SpaceTimeTable) -> None:
     tables = table.tables
     _boxes(table)
     table.layers = [[None] * table.n for _ in table.boxes]
-    turns = {ci: np.array([turn_extra(tables.costs, last, ci) for last in range(5)], np.int64)
-             for ci, _, _ in tables.moves}
-    blocked = np.pad(tables.scenario.obstacles, 1, constant_values=True)
+    blocked = tables.scenario.obstacles
     for t in reversed(range(table.start_tick, table.end)):
-        if all(box is None for box in table.boxes[t - table.start_tick]):
+        boxes = table.boxes[t - table.start_tick]
+        if all(box is None for box in boxes):
             continue
-        terms = _tick_terms(tables, t)
+        terms = _tick_terms(tables, t, boxes)
         for k in reversed(range(table.start_level, table.n)):
-            box = table.boxes[t - table.start_tick][k]
+            box = boxes[k]
             if box is not None:
-                layer = _level_tick(table, t, k, box, terms, turns)
-                layer[blocked[box[0] + 1:box[1] + 1, box[2] + 1:box[3] + 1]] = INF
+                layer = _level_tick(table, t, k, box, terms)
+                layer[:, blocked[box[0]:box[1], box[2]:box[3]]] = INF
                 table.layers[t - table.start_tick][k] = layer
                 table.states += layer.size
 
 
 def _following(table: SpaceTimeTable, t: int, k: int, box: tuple) -> np.ndarray:
-    """Values at tick ``t + 1`` over ``box`` grown by one cell, ``INF`` outside the domain's
-    box; the cell of waypoint ``k`` holds the values with the next waypoint active."""
+    """Values at tick ``t + 1`` over ``box`` grown by one cell (``[d, y, x]``), ``INF`` outside
+    the domain's box; the cell of waypoint ``k`` holds the values with the next one active."""
     y0, y1, x0, x1 = box
-    canvas = np.full((y1 - y0 + 2, x1 - x0 + 2, table.depth), INF, np.int64)
+    canvas = np.full((table.depth, y1 - y0 + 2, x1 - x0 + 2), INF, np.int64)
     if t + 1 < table.end:
         nbox = table.boxes[t + 1 - table.start_tick][k]
         if nbox is not None:
@@ -286,43 +314,47 @@ def _following(table: SpaceTimeTable, t: int, k: int, box: tuple) -> np.ndarray:
             xa, xb = max(nbox[2], x0 - 1), min(nbox[3], x1 + 1)
             if ya < yb and xa < xb:
                 layer = table.layers[t + 1 - table.start_tick][k]
-                canvas[ya - y0 + 1:yb - y0 + 1, xa - x0 + 1:xb - x0 + 1] = \
-                    layer[ya - nbox[0]:yb - nbox[0], xa - nbox[2]:xb - nbox[2]]
+                canvas[:, ya - y0 + 1:yb - y0 + 1, xa - x0 + 1:xb - x0 + 1] = \
+                    layer[:, ya - nbox[0]:yb - nbox[0], xa - nbox[2]:xb - nbox[2]]
     wx, wy = table.tables.scenario.waypoints[k]
     if y0 - 1 <= wy <= y1 and x0 - 1 <= wx <= x1:
         for d in range(table.depth):
-            canvas[wy - y0 + 1, wx - x0 + 1, d] = table.value(
+            canvas[d, wy - y0 + 1, wx - x0 + 1] = table.value(
                 t + 1, k + 1, (wx, wy), d if table.depth == 5 else NO_DIRECTION)
     return canvas
 
 
-def _level_tick(table: SpaceTimeTable, t: int, k: int, box: tuple, terms: _Tick,
-                turns: dict) -> np.ndarray:
-    """Values at tick ``t`` with waypoint index ``k`` over ``box``: the best command."""
+def _level_tick(table: SpaceTimeTable, t: int, k: int, box: tuple, terms: _Tick) -> np.ndarray:
+    """Values ``[d, y, x]`` at tick ``t`` with waypoint index ``k`` over ``box``: the best
+    command (a move's cost depends on ``d`` only through the turn it makes)."""
     costs = table.tables.costs
     y0, y1, x0, x1 = box
     height, width = y1 - y0, x1 - x0
     following = _following(table, t, k, box)
-    best = np.full((height, width, table.depth), INF, np.int64)
-    track = costs.tracks_direction
-    here = (slice(y0 + 1, y1 + 1), slice(x0 + 1, x1 + 1))
+    ry, rx = y0 - terms.region[0], x0 - terms.region[2]
+    here = (slice(ry, ry + height), slice(rx, rx + width))
+    best = following[:, 1:1 + height, 1:1 + width] + terms.stop[here]
+    if costs.agent_terms:
+        best -= costs.stop * terms.queued[:, here[0], here[1]]
+    infinite = np.full((height, width), INF, np.int64)
+    moved = {}  # per move: its cost plus the value after it
     for ci, dx, dy in table.tables.moves:
-        after = following[1 + dy:1 + dy + height, 1 + dx:1 + dx + width]
-        collisions = terms.count[y0 + 1 + dy:y1 + 1 + dy, x0 + 1 + dx:x1 + 1 + dx]
-        if ci == STOP:
-            extra = costs.tick + costs.stop + COLLISION_COST * collisions
-            candidate = after + extra[:, :, None]
-            if costs.agent_terms:
-                candidate -= costs.stop * terms.queued[here]
-        else:
-            extra = costs.tick + COLLISION_COST * (collisions + terms.swap[ci][here])
-            if costs.agent_terms:
-                extra = extra + terms.penalty[ci][here]
-            nd = (ci if track else NO_DIRECTION) if table.depth == 5 else 0
-            if table.depth == 5:
-                candidate = (after[:, :, nd] + extra)[:, :, None] + turns[ci]
-            else:
-                candidate = (after[:, :, 0] + extra)[:, :, None]
-        np.minimum(best, candidate, out=best)
+        if ci != STOP:
+            nd = ci if table.depth == 5 and costs.tracks_direction else 0
+            moved[ci] = following[nd, 1 + dy:1 + dy + height, 1 + dx:1 + dx + width] \
+                + terms.moves[ci][here]
+    up, left, right, down = (moved.get(COMMANDS.index(c), infinite)
+                             for c in ("up", "left", "right", "down"))
+    vertical, horizontal = np.minimum(up, down), np.minimum(left, right)
+    if table.depth == 1:
+        np.minimum(best[0], np.minimum(vertical, horizontal), out=best[0])
+    else:
+        np.minimum(best[NO_DIRECTION], np.minimum(vertical, horizontal), out=best[NO_DIRECTION])
+        for d, same, opposite, across in ((0, up, down, horizontal), (4, down, up, horizontal),
+                                          (1, left, right, vertical), (3, right, left, vertical)):
+            plane = best[d]
+            np.minimum(plane, same, out=plane)
+            np.minimum(plane, opposite + costs.reverse, out=plane)
+            np.minimum(plane, across + costs.turn, out=plane)
     np.minimum(best, INF, out=best)
     return best

@@ -26,7 +26,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from learch.core.grid import UNREACHABLE, geodesic_distances
+from learch.core.grid import UNREACHABLE
 from learch.core.scenario import Scenario
 from learch.core.world import COMMANDS, DELTAS, Position, World, agents_depend_on_robot
 from learch.expert.costs import (
@@ -39,7 +39,12 @@ from learch.expert.costs import (
     tick_cost,
     turn_extra,
 )
-from learch.expert.spacetime import AgentTracks, SpaceTimeTable, forward_distances
+from learch.expert.spacetime import (
+    AgentTracks,
+    SpaceTimeTable,
+    distances_to,
+    forward_distances,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -151,7 +156,7 @@ def tick_bounds(scenario: Scenario) -> list:
         rest = int(levels[0][target[1], target[0]])
         level = np.full((height, width), INF, np.int64)
         if rest < INF:
-            distances = geodesic_distances(scenario, target, scenario.commands)
+            distances = distances_to(scenario, target, scenario.commands)
             reachable = distances != UNREACHABLE
             level[reachable] = distances[reachable] + rest
             level[target[1], target[0]] = _out_and_back(scenario, level, target)
