@@ -11,11 +11,28 @@ import numpy as np
 import pytest
 
 from learch.expert.astar import search_worlds
-from learch.expert.costs import INF, NO_DIRECTION, STYLE_COSTS
+from learch.expert.costs import (
+    COLLISION_COST,
+    INF,
+    NO_DIRECTION,
+    STOP,
+    STYLE_COSTS,
+    pair_penalty,
+    turn_extra,
+)
 from learch.expert.demonstrator import STYLES, Demonstrator, DemonstratorError
-from learch.expert.tables import relaxed_cost_to_go, tick_bounds
+from learch.expert.spacetime import SpaceTimeTable
+from learch.expert.tables import ScenarioTables, relaxed_cost_to_go, tick_bounds
 from learch.core.scenario import bundled_names, load_scenario, parse_scenario
-from learch.core.world import initial_world, rollout, step, valid_commands
+from learch.core.world import (
+    COMMANDS,
+    DELTAS,
+    DIRECTION_OF,
+    initial_world,
+    rollout,
+    step,
+    valid_commands,
+)
 
 SCENARIOS = {name: load_scenario(name) for name in bundled_names()}
 _DEMONSTRATORS: dict[str, Demonstrator] = {}
@@ -393,6 +410,189 @@ def test_plans_are_the_pinned_ones(pinned, name):
     assert len(cases) == sum(key.startswith(f"{name}|") for key in fixture["cases"])
     wrong = [key for key, thunk in cases if _digest(thunk()) != fixture["cases"][key]]
     assert not wrong, f"{len(wrong)} of {len(cases)} cases differ, e.g. {wrong[:5]}"
+
+
+# --------------------------------------------------------------------------------------------
+# The space-time values against the dense programme they replaced (every state, every tick)
+
+
+class _DenseInputs:
+    """What the dense programme read from the old per-scenario tables."""
+
+    def __init__(self, tables):
+        tables.agents.extend(tables.scenario.horizon)
+        self.scenario, self.costs, self.moves = tables.scenario, tables.costs, tables.moves
+        self.free, self.positions = tables.free, tables.agents.positions
+        self.headings = tables.agents.headings
+
+
+def _shifted(grid: np.ndarray, dx: int, dy: int, fill, yaxis: int) -> np.ndarray:
+    """``out[..., y, x, ...] = grid[..., y + dy, x + dx, ...]``, ``fill`` off the map."""
+    out = np.full_like(grid, fill)
+    height, width = grid.shape[yaxis], grid.shape[yaxis + 1]
+    dst = [slice(None)] * grid.ndim
+    src = [slice(None)] * grid.ndim
+    dst[yaxis] = slice(max(-dy, 0), height - max(dy, 0))
+    src[yaxis] = slice(max(dy, 0), height - max(-dy, 0))
+    dst[yaxis + 1] = slice(max(-dx, 0), width - max(dx, 0))
+    src[yaxis + 1] = slice(max(dx, 0), width - max(-dx, 0))
+    out[tuple(dst)] = grid[tuple(src)]
+    return out
+
+
+def _lining_arrays(tables, t: int) -> tuple[dict[int, np.ndarray], np.ndarray]:
+    """Per-cell ``lining`` terms of tick ``t``: move penalties ``[move][y, x]`` by the robot's
+    cell before the move, and ``queued[y, x, d]`` (waiting behind an agent heading ``d``)."""
+    scenario, costs = tables.scenario, tables.costs
+    height, width = scenario.height, scenario.width
+    penalty = {ci: np.zeros((height, width), np.int64) for ci, _, _ in tables.moves}
+    queued = np.zeros((height, width, 5), bool)
+    before, after = tables.positions[t], tables.positions[t + 1]
+    for p, q, heading in zip(before, after, tables.headings[t]):
+        if heading is None:
+            continue
+        dx, dy = DELTAS[COMMANDS[heading]]
+        r = (q[0] - dx, q[1] - dy)
+        if scenario.in_bounds(r):
+            queued[r[1], r[0], heading] = True
+        if heading not in penalty:
+            continue
+        # The penalty needs the agent level with or just behind the robot after the move, in a
+        # neighbouring lane (see pair_penalty): four candidate cells for the robot.
+        for side in (-1, 1):
+            for back in (0, 1):
+                robot_after = (q[0] + side * dy + back * dx, q[1] + side * dx + back * dy)
+                x, y = robot_after[0] - dx, robot_after[1] - dy
+                if (x, y) in tables.free and robot_after in tables.free:
+                    penalty[heading][y, x] += pair_penalty(
+                        costs, heading, (x, y), robot_after, p, q
+                    )
+    return penalty, queued
+
+
+def _tick_collisions(tables, t: int) -> tuple[np.ndarray, dict[int, np.ndarray]]:
+    """Agents ending tick ``t`` on each cell (``count[y, x]``), and per move the agents that
+    swap with a robot arriving at ``[y, x]`` by that move (``swap[move][y, x]``)."""
+    scenario = tables.scenario
+    count = np.zeros((scenario.height, scenario.width), np.int64)
+    for q in tables.positions[t + 1]:
+        count[q[1], q[0]] += 1
+    swap = {ci: np.zeros((scenario.height, scenario.width), np.int64) for ci, _, _ in tables.moves}
+    for p, q in zip(tables.positions[t], tables.positions[t + 1]):
+        command = DIRECTION_OF.get((p[0] - q[0], p[1] - q[1]))
+        if command not in (None, "stop") and COMMANDS.index(command) in swap:
+            swap[COMMANDS.index(command)][q[1], q[0]] += 1
+    return count, swap
+
+
+def space_time_cost_to_go(tables) -> np.ndarray:
+    """Backward dynamic programme over ``(tick, waypoint index, y, x, last direction)``."""
+    scenario, costs = tables.scenario, tables.costs
+    horizon, waypoints = scenario.horizon, scenario.waypoints
+    n, height, width = len(waypoints), scenario.height, scenario.width
+    free = ~scenario.obstacles
+    table = np.empty((horizon + 1, n + 1, height, width, 5), np.int64)
+    table[horizon] = INF
+    table[horizon, n] = 0
+    targets = {ci: _shifted(free, dx, dy, False, 0) for ci, dx, dy in tables.moves}
+    turns = {
+        ci: np.array([turn_extra(costs, last, ci) for last in range(5)], np.int64)
+        for ci, _, _ in tables.moves
+    }
+    track = costs.tracks_direction
+    for t in reversed(range(horizon)):
+        following = table[t + 1]
+        best = np.full((n + 1, height, width, 5), INF, np.int64)
+        count, swap = _tick_collisions(tables, t)
+        if costs.agent_terms:
+            penalty, queued = _lining_arrays(tables, t)
+        for ci, dx, dy in tables.moves:
+            after = _shifted(following, dx, dy, INF, 1)
+            after[:, ~targets[ci], :] = INF
+            for k, (wx, wy) in enumerate(waypoints):
+                if scenario.in_bounds((wx - dx, wy - dy)):
+                    after[k, wy - dy, wx - dx, :] = following[k + 1, wy, wx, :]
+            collisions = _shifted(count, dx, dy, 0, 0) + swap[ci] * (ci != STOP)
+            if ci == STOP:
+                extra = np.broadcast_to(
+                    (costs.tick + costs.stop + COLLISION_COST * collisions)[:, :, None],
+                    (height, width, 5),
+                )
+                if costs.agent_terms:
+                    extra = extra - costs.stop * queued
+                candidate = after + extra[None]
+            else:
+                extra = costs.tick + COLLISION_COST * collisions
+                if costs.agent_terms:
+                    extra = extra + penalty[ci]
+                nd = ci if track else NO_DIRECTION
+                candidate = (after[..., nd] + extra[None])[..., None] + turns[ci]
+            np.minimum(best, candidate, out=best)
+        np.minimum(best, INF, out=best)
+        best[n] = 0
+        table[t] = best
+    return table
+
+
+
+
+def _values(table, shape) -> np.ndarray:
+    """A table's values as ``[t, k, y, x, d]`` (``INF`` outside its boxes)."""
+    horizon, n, height, width = shape
+    dense = np.full((horizon, n, height, width, 5), INF, np.int64)
+    for i, boxes in enumerate(table.boxes):
+        for k, box in enumerate(boxes):
+            if box is not None:
+                layer = np.moveaxis(table.layers[i][k], 0, -1)
+                dense[table.start_tick + i, k, box[0]:box[1], box[2]:box[3]] = layer
+    return dense
+
+
+SPACE_TIME_WORLDS = ["complex", "gateway-cut-in", "simple-dynamic", "smooth-turn", "trap",
+                     "open-25-0", "random-0", "corridors-0"]
+
+
+@pytest.mark.parametrize("style", STYLES)
+@pytest.mark.parametrize("name", SPACE_TIME_WORLDS)
+def test_space_time_values_are_the_dense_programme(pinned, name, style):
+    """The whole table equals the dense programme on every free cell, and a table from a
+    start over a short window equals it on every state it calls exact."""
+    scenario = pinned[1][name]
+    tables = ScenarioTables(scenario, STYLE_COSTS[style], full_table_states=0)
+    dense = space_time_cost_to_go(_DenseInputs(tables))[:scenario.horizon, :-1]
+    free = ~scenario.obstacles
+    depth = slice(None) if tables.costs.tracks_direction else slice(NO_DIRECTION, NO_DIRECTION + 1)
+    reference = dense[..., depth].transpose(0, 1, 4, 2, 3)[:, :, :, free]
+    whole = SpaceTimeTable(tables, None, scenario.horizon)
+    values = _values(whole, dense.shape[:4])[..., :whole.depth].transpose(0, 1, 4, 2, 3)
+    assert np.array_equal(values[:, :, :, free], reference)
+    start = scenario.starts[-1]
+    window = tables.table_for(0, 0, start, NO_DIRECTION)
+    assert window.root is not None and window.exact(0, 0, start, NO_DIRECTION) is not None
+    values = _values(window, dense.shape[:4])[..., :window.depth].transpose(0, 1, 4, 2, 3)
+    ticks = np.arange(scenario.horizon)[:, None, None, None, None]
+    tmin = np.stack(window.tmin)[None, :, None]
+    certified = ((tmin <= ticks) & (ticks >= window.start_tick)
+                 & (((values < COLLISION_COST) & (ticks + values <= window.end))
+                    | (window.end >= scenario.horizon)))[:, :, :, free]
+    assert certified.sum() > 0
+    assert np.array_equal(values[:, :, :, free][certified], reference[certified])
+
+
+WINDOWED_WORLDS = ["complex", "trap", "smooth-turn", "gateway-cut-in", "open-25-0", "random-0"]
+
+
+@pytest.mark.parametrize("name", WINDOWED_WORLDS)
+def test_windowed_tables_give_the_pinned_plans(pinned, name, monkeypatch):
+    """The tables big worlds use (from the world asked about, over a short window) give the
+    same demonstrations and plans as the whole table on small worlds."""
+    import learch.expert.tables as tables_module
+
+    monkeypatch.setattr(tables_module, "FULL_TABLE_STATES", 0)
+    fixture, scenarios = pinned
+    wrong = [key for key, thunk in pinned_cases({name: scenarios[name]})
+             if _digest(thunk()) != fixture["cases"][key]]
+    assert not wrong, f"{len(wrong)} cases differ, e.g. {wrong[:5]}"
 
 
 def record_fixture() -> None:

@@ -134,7 +134,7 @@ class SpaceTimeTable:
 
     def __init__(self, tables, root: tuple[int, int, Position] | None, end: int):
         scenario = tables.scenario
-        self.tables, self.end = tables, end
+        self.tables, self.root, self.end = tables, root, end
         self.n = len(scenario.waypoints)
         self.depth = 5 if tables.costs.tracks_direction else 1
         self.start_tick, self.start_level = (root[0], root[1]) if root else (0, 0)

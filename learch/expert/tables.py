@@ -61,7 +61,7 @@ class ScenarioTables:
     (independent agents) or the relaxed cost-to-go that is A*'s heuristic."""
 
     def __init__(self, scenario: Scenario, costs: StyleCosts,
-                 full_table_states: int = FULL_TABLE_STATES):
+                 full_table_states: int | None = None):
         self.scenario = scenario
         self.costs = costs
         self.free = {
@@ -86,7 +86,8 @@ class ScenarioTables:
             self.agents = AgentTracks(scenario, costs, self.free)
             depth = 5 if costs.tracks_direction else 1
             size = scenario.horizon * len(scenario.waypoints) * len(self.free) * depth
-            self.full = size <= full_table_states
+            limit = FULL_TABLE_STATES if full_table_states is None else full_table_states
+            self.full = size <= limit
             """One table over every state."""
 
     @functools.cached_property
