@@ -81,3 +81,66 @@ def test_table_reports_every_target(capsys):
     }
     text = format_table(result)
     assert "met" in text and "MISSED" in text and "25x" in text
+
+
+def test_quick_run_reports_the_large_training_iteration(quick_result):
+    large = quick_result["train_large"]
+    assert large["label"] == "20000" and large["instances"] == 200
+    assert positive(large["train_iteration_s"]) and positive(large["cache_build_s"])
+    assert positive(large["peak_rss_mb"])
+    assert {t["name"] for t in large["targets"]} == {"train_iteration_s", "peak_rss_mb"}
+    assert all(t["met"] is None for t in large["targets"])
+
+
+@pytest.fixture(scope="module")
+def scale_result():
+    import contextlib
+    import io
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(["bench", "--scale", "--quick", "--json"])
+    assert code == 0, err.getvalue()
+    return json.loads(out.getvalue())
+
+
+def test_scale_quick_run_reports_every_size(scale_result):
+    from learch.repro.scale import QUICK_SIZES
+
+    r = scale_result
+    assert r["quick"] is True
+    assert sorted(r["demonstrator"], key=int) == ["25", "50", "100"] == sorted(r["learner"], key=int)
+    for label, side in zip(("25", "50", "100"), QUICK_SIZES):
+        entry = r["demonstrator"][label]
+        assert entry["side"] == side
+        for noise in ("noise_0", "noise_0.1"):
+            assert positive(entry[noise]["seconds"]) and positive(entry[noise]["peak_rss_mb"])
+            assert len(entry[noise]["ticks_each"]) == 3  # one demonstration per start
+        learner = r["learner"][label]
+        assert learner["side"] == side and learner["instances"] > 0
+        assert positive(learner["act_ms"]) and positive(learner["train_iteration_s"])
+        assert positive(learner["peak_rss_mb"])
+    assert all(positive(v) for v in r["baseline_rss_mb"].values())
+
+
+def test_scale_table_names_each_size(scale_result):
+    from learch.repro.scale import format_scale
+
+    text = format_scale(scale_result)
+    assert "demonstrator" in text and "learner" in text
+    for label in ("25", "50", "100"):
+        side = scale_result["demonstrator"][label]["side"]
+        assert any(line.split()[:1] == [str(side)] for line in text.splitlines())
+
+
+def test_scale_worlds_are_deterministic_and_open():
+    from learch.expert import Demonstrator
+    from learch.repro.scale import load_scale_world, scale_world
+
+    assert scale_world(20, 3) == scale_world(20, 3) != scale_world(20, 4)
+    world = load_scale_world(20, 3)
+    assert world.width == world.height == 20 and not world.obstacles.any()
+    assert len(world.agents) == 10 and world.horizon == 160
+    assert {a.motion.kind for a in world.agents} == {"script", "ahead"}
+    demo = Demonstrator().demonstrate(world, start=world.starts[0])
+    assert demo.worlds()[-1].done

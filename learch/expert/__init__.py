@@ -2,7 +2,8 @@
 
 Stands in for the human in tests, experiments and the app's default data. May import
 :mod:`learch.core` and :mod:`learch.demos`; never the learner. Modules: ``costs`` (styles, the
-cost of one tick), ``tables`` (the space-time dynamic programme and its bounds), ``astar`` (the
+cost of one tick), ``spacetime`` (the space-time dynamic programme over the states a plan
+needs), ``tables`` (per-scenario tables, bounds, the read-out of a plan), ``astar`` (the
 search over worlds when agents yield), ``demonstrator`` (:class:`Demonstrator`).
 """
 

@@ -16,8 +16,13 @@ Search, exact in both cases:
 
 * When :func:`learch.core.world.agents_depend_on_robot` is ``False`` the plan is read off a
   backward dynamic programme over ``(tick, robot cell, waypoint index, last moving direction)``
-  (:mod:`learch.expert.tables`, built once per scenario and style), which makes replanning
-  (noise, :meth:`Demonstrator.act` on arbitrary worlds) nearly free.
+  (:mod:`learch.expert.spacetime`): on small worlds once over every state, per scenario and
+  style, which makes replanning (noise, :meth:`Demonstrator.act` on arbitrary worlds) free; on
+  big worlds over the states reachable from the world asked about within a window of ticks
+  just long enough to be exact, recomputed only when a later question falls outside it
+  (:meth:`learch.expert.tables.ScenarioTables.table_for`). While demonstrating, a plan's
+  commands are read one tick at a time, so replanning after a noisy command reads only what
+  is executed.
 * Otherwise (agents that yield to the robot) A* over full worlds (:mod:`learch.expert.astar`).
 
 ``noise`` stands in for a person's inconsistency: at each tick, with that probability, the

@@ -13,6 +13,11 @@ noise 0.1, seeds 0, 1, ...), in one run:
   instance's candidate graph and features) are built first and timed separately
   (``cache_build_s``); the figure is the median of the next few iterations' ``seconds``.
 * Peak memory: ``resource.getrusage(RUSAGE_SELF).ru_maxrss`` of the whole process.
+* ``train_large``: one N = 5 training iteration on 20,000 instances (the smooth demonstrator
+  with noise 0.1, seeds 0, 1, ...), the median of ``LARGE_ITERATIONS`` iterations after the
+  caches are built (timed separately), in its own subprocess
+  (:func:`learch.repro.scale.in_subprocess`), whose peak RSS is the figure's memory. Its
+  targets (at most 2 s, at most 2 GB) are reported in that section.
 
 Targets (a 2-core machine): ``act()`` at N=5 at most 5 ms median and at least 50x faster than
 exhaustive; one N=5 iteration on 2,000 instances at most 2 s; an N=5 iteration at most 3x the
@@ -20,7 +25,10 @@ cost of an N=1 iteration (2,000 instances).
 
 ``quick=True`` is a smoke run for tests: the training sets hold a tenth of the instances (the
 keys stay ``"500"`` and ``"2000"``, ``train_instances`` gives the real counts), few calls and
-iterations; its figures are not judged against the targets.
+iterations; its figures are not judged against the targets. ``train_large`` then holds 200
+instances (the key stays ``"20000"``).
+
+``learch-nav bench --scale`` runs :func:`learch.repro.scale.run_scale` instead.
 """
 
 from __future__ import annotations
@@ -59,6 +67,13 @@ QUICK = {
     "timed_iterations": 1,
     "noise": 0.0,
 }
+
+LARGE = 20_000
+LARGE_ITERATIONS = 3
+LARGE_TARGETS = (
+    ("train_iteration_s", "one N=5 iteration, 20,000 instances (s)", "<=", 2.0),
+    ("peak_rss_mb", "peak memory of that training run (MB)", "<=", 2048.0),
+)
 
 TARGETS = (
     ("act_ms_fast_5", "act() at N=5, fast search (median ms)", "<=", 5.0),
@@ -185,7 +200,28 @@ def run_benchmark(quick: bool = False, seed: int = 0,
         "seconds": time.perf_counter() - began,
     }
     result["targets"] = _targets(result, quick)
+    result["train_large"] = _train_large(quick, seed, progress)
+    result["seconds"] = time.perf_counter() - began
     return result
+
+
+def _train_large(quick: bool, seed: int, progress) -> dict:
+    """One N=5 iteration on :data:`LARGE` instances, in a subprocess (its peak RSS)."""
+    from learch.repro.scale import in_subprocess
+
+    instances = LARGE // 100 if quick else LARGE
+    progress(f"N=5: training iterations on {instances} instances (own process)")
+    run = in_subprocess({"task": "train_large", "scenario": SCENARIO, "noise": NOISE,
+                         "instances": instances, "seed": seed,
+                         "timed_iterations": 1 if quick else LARGE_ITERATIONS})
+    run["label"] = str(LARGE)
+    run["memory"] = "peak RSS of its own subprocess (ru_maxrss)"
+    run["targets"] = [
+        {"name": name, "what": what, "target": f"{op} {bound:g}", "measured": run[name],
+         "met": None if quick else bool(run[name] <= bound)}
+        for name, what, op, bound in LARGE_TARGETS
+    ]
+    return run
 
 
 @dataclasses.dataclass
@@ -301,9 +337,19 @@ def format_table(result: dict) -> str:
         lines.append(f"  N={n}  " + "   ".join(parts))
     lines.append("")
     lines.append(f"peak RSS {result['peak_rss_mb']:.0f} MB")
+    large = result.get("train_large")
+    if large is not None:
+        lines.append("")
+        lines.append(f"one N=5 iteration on {large['instances']} instances "
+                     f"({large['demonstrations']} demonstrations), in its own process: "
+                     f"median {large['train_iteration_s']:.2f} s "
+                     f"({large['train_iteration_cpu_s']:.2f} s CPU) of "
+                     f"{len(large['iterations_s'])}, cache build {large['cache_build_s']:.1f} s "
+                     f"({large['cache_build_cpu_s']:.1f} s CPU), "
+                     f"peak RSS {large['peak_rss_mb']:.0f} MB")
     lines.append("")
     lines.append("targets")
-    for target in result["targets"]:
+    for target in result["targets"] + (large["targets"] if large is not None else []):
         met = {True: "met", False: "MISSED", None: "not judged"}[target["met"]]
         lines.append(f"  {target['what']:<50} {target['target']:>6}  "
                      f"measured {target['measured']:.3g}  {met}")
