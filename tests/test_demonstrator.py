@@ -2,14 +2,37 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
+import zlib
+from pathlib import Path
+
+import numpy as np
 import pytest
 
 from learch.expert.astar import search_worlds
-from learch.expert.costs import INF, NO_DIRECTION, STYLE_COSTS
+from learch.expert.costs import (
+    COLLISION_COST,
+    INF,
+    NO_DIRECTION,
+    STOP,
+    STYLE_COSTS,
+    pair_penalty,
+    turn_extra,
+)
 from learch.expert.demonstrator import STYLES, Demonstrator, DemonstratorError
-from learch.expert.tables import relaxed_cost_to_go, tick_bounds
-from learch.core.scenario import bundled_names, load_scenario
-from learch.core.world import initial_world, rollout, step, valid_commands
+from learch.expert.spacetime import SpaceTimeTable
+from learch.expert.tables import ScenarioTables, relaxed_cost_to_go, tick_bounds
+from learch.core.scenario import bundled_names, load_scenario, parse_scenario
+from learch.core.world import (
+    COMMANDS,
+    DELTAS,
+    DIRECTION_OF,
+    initial_world,
+    rollout,
+    step,
+    valid_commands,
+)
 
 SCENARIOS = {name: load_scenario(name) for name in bundled_names()}
 _DEMONSTRATORS: dict[str, Demonstrator] = {}
@@ -279,3 +302,311 @@ def test_tick_bounds_follow_the_scenario_commands(scenario_from):
     assert ticks[0][2][0] >= INF  # from the top row the bottom row cannot be reached
     assert ticks[0][0][0] == 2 + 2  # right, right to [2, 0], then left, left to [0, 0]
     assert ticks[1][0][2] == 2 and ticks[2][1][1] == 0
+
+
+# --------------------------------------------------------------------------------------------
+# Plans pinned: the demonstrator's output on every bundled scenario, generated open worlds and
+# three family worlds, recorded before the planner was rewritten for big worlds.
+# ``python tests/test_demonstrator.py --record`` rewrites the fixture (only do that for an
+# intended change of the demonstrator's behaviour).
+
+PLANS_FIXTURE = Path(__file__).with_name("demonstrator_plans.json")
+PINNED_NOISE_SEEDS = (0, 1, 2)
+PINNED_WALKS = 2
+BIG_WORLDS = ("open-50-0", "open-100-0")
+"""Pinned with fewer cases: the first start, one noise seed, one walk."""
+
+
+def _digest(value) -> str:
+    return hashlib.sha256(json.dumps(value).encode()).hexdigest()[:16]
+
+
+def _pinned_scenarios(fixture: dict | None = None) -> dict:
+    """Bundled scenarios, the generated open 25x25 worlds and the family worlds of the fixture."""
+    from learch.repro.scale import load_scale_world
+
+    scenarios = dict(SCENARIOS)
+    for seed in range(3):
+        scenarios[f"open-25-{seed}"] = load_scale_world(25, seed)
+    for name in BIG_WORLDS:
+        size, seed = (int(v) for v in name.split("-")[1:])
+        scenarios[name] = load_scale_world(size, seed)
+    families = (fixture or {}).get("family_worlds") or _family_worlds()
+    for name, text in families.items():
+        scenarios[name] = parse_scenario(text, source=name)
+    return scenarios
+
+
+def _family_worlds() -> dict[str, str]:
+    from learch.repro.families import FAMILIES, generate
+
+    return {f"{family}-0": generate(family, 0, check=False) for family in FAMILIES}
+
+
+def _demonstration_outcome(expert: Demonstrator, scenario, start, seed: int):
+    try:
+        demo = expert.demonstrate(scenario, start=start, seed=seed, created="x")
+    except DemonstratorError:
+        return "no plan"
+    return "".join(c[0] for c in demo.commands)
+
+
+def _walk_outcome(expert: Demonstrator, scenario, walk: int, salt: int) -> list:
+    """``plan()`` and ``act()`` along a random walk (random valid commands) from a start."""
+    rng = np.random.default_rng([walk, salt])
+    world = initial_world(scenario, scenario.starts[walk % len(scenario.starts)])
+    stride = max(1, scenario.horizon // 30)
+    last_move = None
+    outcome = []
+    while not world.over:
+        if world.tick % stride == 0:
+            plan = expert.plan(world, last_move)
+            outcome.append(None if plan is None
+                           else ["".join(c[0] for c in plan.commands), plan.collisions, plan.cost])
+            outcome.append(expert.act(world))
+        valid = valid_commands(world)
+        command = valid[int(rng.integers(len(valid)))]
+        if command != "stop":
+            last_move = command
+        world = step(world, command)
+    return outcome
+
+
+def pinned_cases(scenarios: dict):
+    """``(key, outcome thunk)`` for every pinned case, in a fixed order."""
+    for name in sorted(scenarios):
+        scenario, salt = scenarios[name], zlib.crc32(name.encode())
+        big = name in BIG_WORLDS
+        for style in STYLES:
+            expert = Demonstrator(style)
+            for start in scenario.starts[:1] if big else scenario.starts:
+                yield (f"{name}|{style}|0|{list(start)}",
+                       lambda e=expert, s=start: _demonstration_outcome(e, scenario, s, 0))
+                for seed in PINNED_NOISE_SEEDS[:1] if big else PINNED_NOISE_SEEDS:
+                    noisy = expert.with_noise(0.3)
+                    yield (f"{name}|{style}|0.3|{list(start)}|{seed}",
+                           lambda e=noisy, s=start, r=seed: _demonstration_outcome(e, scenario, s, r))
+            walker = Demonstrator(style)
+            walker._tables = expert._tables
+            for walk in range(1 if big else PINNED_WALKS):
+                yield (f"{name}|{style}|walk{walk}",
+                       lambda e=walker, w=walk, k=salt: _walk_outcome(e, scenario, w, k))
+
+
+@pytest.fixture(scope="module")
+def pinned():
+    fixture = json.loads(PLANS_FIXTURE.read_text())
+    return fixture, _pinned_scenarios(fixture)
+
+
+@pytest.mark.parametrize("name", sorted(json.loads(PLANS_FIXTURE.read_text())["scenario_hashes"]))
+def test_plans_are_the_pinned_ones(pinned, name):
+    """Demonstrations (styles, noise 0 and 0.3, seeds) and plan()/act() along random walks are
+    exactly those recorded before the planner was rewritten for big worlds."""
+    fixture, scenarios = pinned
+    assert scenarios[name].content_hash == fixture["scenario_hashes"][name], (
+        f"{name}: the world is not the pinned one")
+    cases = [(key, thunk) for key, thunk in pinned_cases({name: scenarios[name]})]
+    assert len(cases) == sum(key.startswith(f"{name}|") for key in fixture["cases"])
+    wrong = [key for key, thunk in cases if _digest(thunk()) != fixture["cases"][key]]
+    assert not wrong, f"{len(wrong)} of {len(cases)} cases differ, e.g. {wrong[:5]}"
+
+
+# --------------------------------------------------------------------------------------------
+# The space-time values against the dense programme they replaced (every state, every tick)
+
+
+class _DenseInputs:
+    """What the dense programme read from the old per-scenario tables."""
+
+    def __init__(self, tables):
+        tables.agents.extend(tables.scenario.horizon)
+        self.scenario, self.costs, self.moves = tables.scenario, tables.costs, tables.moves
+        self.free, self.positions = tables.free, tables.agents.positions
+        self.headings = tables.agents.headings
+
+
+def _shifted(grid: np.ndarray, dx: int, dy: int, fill, yaxis: int) -> np.ndarray:
+    """``out[..., y, x, ...] = grid[..., y + dy, x + dx, ...]``, ``fill`` off the map."""
+    out = np.full_like(grid, fill)
+    height, width = grid.shape[yaxis], grid.shape[yaxis + 1]
+    dst = [slice(None)] * grid.ndim
+    src = [slice(None)] * grid.ndim
+    dst[yaxis] = slice(max(-dy, 0), height - max(dy, 0))
+    src[yaxis] = slice(max(dy, 0), height - max(-dy, 0))
+    dst[yaxis + 1] = slice(max(-dx, 0), width - max(dx, 0))
+    src[yaxis + 1] = slice(max(dx, 0), width - max(-dx, 0))
+    out[tuple(dst)] = grid[tuple(src)]
+    return out
+
+
+def _lining_arrays(tables, t: int) -> tuple[dict[int, np.ndarray], np.ndarray]:
+    """Per-cell ``lining`` terms of tick ``t``: move penalties ``[move][y, x]`` by the robot's
+    cell before the move, and ``queued[y, x, d]`` (waiting behind an agent heading ``d``)."""
+    scenario, costs = tables.scenario, tables.costs
+    height, width = scenario.height, scenario.width
+    penalty = {ci: np.zeros((height, width), np.int64) for ci, _, _ in tables.moves}
+    queued = np.zeros((height, width, 5), bool)
+    before, after = tables.positions[t], tables.positions[t + 1]
+    for p, q, heading in zip(before, after, tables.headings[t]):
+        if heading is None:
+            continue
+        dx, dy = DELTAS[COMMANDS[heading]]
+        r = (q[0] - dx, q[1] - dy)
+        if scenario.in_bounds(r):
+            queued[r[1], r[0], heading] = True
+        if heading not in penalty:
+            continue
+        # The penalty needs the agent level with or just behind the robot after the move, in a
+        # neighbouring lane (see pair_penalty): four candidate cells for the robot.
+        for side in (-1, 1):
+            for back in (0, 1):
+                robot_after = (q[0] + side * dy + back * dx, q[1] + side * dx + back * dy)
+                x, y = robot_after[0] - dx, robot_after[1] - dy
+                if (x, y) in tables.free and robot_after in tables.free:
+                    penalty[heading][y, x] += pair_penalty(
+                        costs, heading, (x, y), robot_after, p, q
+                    )
+    return penalty, queued
+
+
+def _tick_collisions(tables, t: int) -> tuple[np.ndarray, dict[int, np.ndarray]]:
+    """Agents ending tick ``t`` on each cell (``count[y, x]``), and per move the agents that
+    swap with a robot arriving at ``[y, x]`` by that move (``swap[move][y, x]``)."""
+    scenario = tables.scenario
+    count = np.zeros((scenario.height, scenario.width), np.int64)
+    for q in tables.positions[t + 1]:
+        count[q[1], q[0]] += 1
+    swap = {ci: np.zeros((scenario.height, scenario.width), np.int64) for ci, _, _ in tables.moves}
+    for p, q in zip(tables.positions[t], tables.positions[t + 1]):
+        command = DIRECTION_OF.get((p[0] - q[0], p[1] - q[1]))
+        if command not in (None, "stop") and COMMANDS.index(command) in swap:
+            swap[COMMANDS.index(command)][q[1], q[0]] += 1
+    return count, swap
+
+
+def space_time_cost_to_go(tables) -> np.ndarray:
+    """Backward dynamic programme over ``(tick, waypoint index, y, x, last direction)``."""
+    scenario, costs = tables.scenario, tables.costs
+    horizon, waypoints = scenario.horizon, scenario.waypoints
+    n, height, width = len(waypoints), scenario.height, scenario.width
+    free = ~scenario.obstacles
+    table = np.empty((horizon + 1, n + 1, height, width, 5), np.int64)
+    table[horizon] = INF
+    table[horizon, n] = 0
+    targets = {ci: _shifted(free, dx, dy, False, 0) for ci, dx, dy in tables.moves}
+    turns = {
+        ci: np.array([turn_extra(costs, last, ci) for last in range(5)], np.int64)
+        for ci, _, _ in tables.moves
+    }
+    track = costs.tracks_direction
+    for t in reversed(range(horizon)):
+        following = table[t + 1]
+        best = np.full((n + 1, height, width, 5), INF, np.int64)
+        count, swap = _tick_collisions(tables, t)
+        if costs.agent_terms:
+            penalty, queued = _lining_arrays(tables, t)
+        for ci, dx, dy in tables.moves:
+            after = _shifted(following, dx, dy, INF, 1)
+            after[:, ~targets[ci], :] = INF
+            for k, (wx, wy) in enumerate(waypoints):
+                if scenario.in_bounds((wx - dx, wy - dy)):
+                    after[k, wy - dy, wx - dx, :] = following[k + 1, wy, wx, :]
+            collisions = _shifted(count, dx, dy, 0, 0) + swap[ci] * (ci != STOP)
+            if ci == STOP:
+                extra = np.broadcast_to(
+                    (costs.tick + costs.stop + COLLISION_COST * collisions)[:, :, None],
+                    (height, width, 5),
+                )
+                if costs.agent_terms:
+                    extra = extra - costs.stop * queued
+                candidate = after + extra[None]
+            else:
+                extra = costs.tick + COLLISION_COST * collisions
+                if costs.agent_terms:
+                    extra = extra + penalty[ci]
+                nd = ci if track else NO_DIRECTION
+                candidate = (after[..., nd] + extra[None])[..., None] + turns[ci]
+            np.minimum(best, candidate, out=best)
+        np.minimum(best, INF, out=best)
+        best[n] = 0
+        table[t] = best
+    return table
+
+
+
+
+def _values(table, shape) -> np.ndarray:
+    """A table's values as ``[t, k, y, x, d]`` (``INF`` outside its boxes)."""
+    horizon, n, height, width = shape
+    dense = np.full((horizon, n, height, width, 5), INF, np.int64)
+    for i, boxes in enumerate(table.boxes):
+        for k, box in enumerate(boxes):
+            if box is not None:
+                layer = np.moveaxis(table.layers[i][k], 0, -1)
+                dense[table.start_tick + i, k, box[0]:box[1], box[2]:box[3]] = layer
+    return dense
+
+
+SPACE_TIME_WORLDS = ["complex", "gateway-cut-in", "simple-dynamic", "smooth-turn", "trap",
+                     "open-25-0", "random-0", "corridors-0"]
+
+
+@pytest.mark.parametrize("style", STYLES)
+@pytest.mark.parametrize("name", SPACE_TIME_WORLDS)
+def test_space_time_values_are_the_dense_programme(pinned, name, style):
+    """The whole table equals the dense programme on every free cell, and a table from a
+    start over a short window equals it on every state it calls exact."""
+    scenario = pinned[1][name]
+    tables = ScenarioTables(scenario, STYLE_COSTS[style], full_table_states=0)
+    dense = space_time_cost_to_go(_DenseInputs(tables))[:scenario.horizon, :-1]
+    free = ~scenario.obstacles
+    depth = slice(None) if tables.costs.tracks_direction else slice(NO_DIRECTION, NO_DIRECTION + 1)
+    reference = dense[..., depth].transpose(0, 1, 4, 2, 3)[:, :, :, free]
+    whole = SpaceTimeTable(tables, None, scenario.horizon)
+    values = _values(whole, dense.shape[:4])[..., :whole.depth].transpose(0, 1, 4, 2, 3)
+    assert np.array_equal(values[:, :, :, free], reference)
+    start = scenario.starts[-1]
+    window = tables.table_for(0, 0, start, NO_DIRECTION)
+    assert window.root is not None and window.exact(0, 0, start, NO_DIRECTION) is not None
+    values = _values(window, dense.shape[:4])[..., :window.depth].transpose(0, 1, 4, 2, 3)
+    ticks = np.arange(scenario.horizon)[:, None, None, None, None]
+    tmin = np.stack(window.tmin)[None, :, None]
+    certified = ((tmin <= ticks) & (ticks >= window.start_tick)
+                 & (((values < COLLISION_COST) & (ticks + values <= window.end))
+                    | (window.end >= scenario.horizon)))[:, :, :, free]
+    assert certified.sum() > 0
+    assert np.array_equal(values[:, :, :, free][certified], reference[certified])
+
+
+WINDOWED_WORLDS = ["complex", "trap", "smooth-turn", "gateway-cut-in", "open-25-0", "random-0"]
+
+
+@pytest.mark.parametrize("name", WINDOWED_WORLDS)
+def test_windowed_tables_give_the_pinned_plans(pinned, name, monkeypatch):
+    """The tables big worlds use (from the world asked about, over a short window) give the
+    same demonstrations and plans as the whole table on small worlds."""
+    import learch.expert.tables as tables_module
+
+    monkeypatch.setattr(tables_module, "FULL_TABLE_STATES", 0)
+    fixture, scenarios = pinned
+    wrong = [key for key, thunk in pinned_cases({name: scenarios[name]})
+             if _digest(thunk()) != fixture["cases"][key]]
+    assert not wrong, f"{len(wrong)} cases differ, e.g. {wrong[:5]}"
+
+
+def record_fixture() -> None:
+    families = _family_worlds()
+    scenarios = _pinned_scenarios({"family_worlds": families})
+    cases = {key: _digest(thunk()) for key, thunk in pinned_cases(scenarios)}
+    hashes = {name: scenarios[name].content_hash for name in sorted(scenarios)}
+    PLANS_FIXTURE.write_text(json.dumps(
+        {"scenario_hashes": hashes, "family_worlds": families, "cases": cases}, indent=0) + "\n")
+    print(f"{len(cases)} cases written to {PLANS_FIXTURE}")
+
+
+if __name__ == "__main__":
+    import sys
+
+    if sys.argv[1:] == ["--record"]:
+        record_fixture()
