@@ -46,7 +46,12 @@ def test_quick_run_is_not_judged_and_searches_agree(quick_result):
     assert quick_result["quick"] is True
     names = {t["name"] for t in quick_result["targets"]}
     assert names == {"act_ms_fast_5", "act_speedup_5", "train_iteration_s_5_2000",
-                     "train_ratio_5_1_2000"}
+                     "train_ratio_5_1_2000", "act_ms_shield_5", "act_shield_ratio_5",
+                     "train_ratio_shared_5_1"}
+    beyond = quick_result["beyond"]
+    assert set(beyond) == {"off", "shield", "shared", "iteration_1_s", "shared_iteration_s",
+                           "indexed_iteration_s"}
+    assert all(value > 0 for value in beyond.values())
     assert all(t["met"] is None for t in quick_result["targets"])
     assert quick_result["act_searches_agree"] is True
     # The quick run uses a tenth of the instances, and says so.
@@ -74,6 +79,8 @@ def test_table_reports_every_target(capsys):
         "act_speedup": {"5": 25.0}, "act_searches_agree": True,
         "train_iteration_s": {"5": {"2000": 3.0}}, "cache_build_s": {"5": {"2000": 1.0}},
         "train_instances": {"5": {"2000": 2000}}, "peak_rss_mb": 100.0,
+        "beyond": {"off": 2.0, "shield": 2.5, "shared": 4.0, "iteration_1_s": 0.1,
+                   "shared_iteration_s": 0.3, "indexed_iteration_s": 0.4},
         "targets": [
             {"what": "act() at N=5", "target": "<= 5", "measured": 2.0, "met": True},
             {"what": "speedup", "target": ">= 50", "measured": 25.0, "met": False},
@@ -81,6 +88,7 @@ def test_table_reports_every_target(capsys):
     }
     text = format_table(result)
     assert "met" in text and "MISSED" in text and "25x" in text
+    assert "shield 2.50 ms" in text and "shared 0.300 s" in text
 
 
 def test_quick_run_reports_the_large_training_iteration(quick_result):

@@ -80,6 +80,9 @@ TARGETS = (
     ("act_speedup_5", "act() at N=5, exhaustive / fast", ">=", 50.0),
     ("train_iteration_s_5_2000", "one N=5 iteration, 2,000 instances (s)", "<=", 2.0),
     ("train_ratio_5_1_2000", "N=5 iteration / N=1 iteration, 2,000 instances", "<=", 3.0),
+    ("act_ms_shield_5", "act() at N=5 with the shield (median ms)", "<=", 3.0),
+    ("act_shield_ratio_5", "act() at N=5, shield / off, same run", "<=", 1.5),
+    ("train_ratio_shared_5_1", "shared-cost N=5 iteration / N=1 iteration", "<=", 2.0),
 )
 
 
@@ -153,11 +156,11 @@ def _median_ms(function: Callable, worlds: list, calls: int) -> tuple[float, lis
     return 1000.0 * statistics.median(times), answers
 
 
-def _fit_timed(demos, n_steps: int, n_iter: int, seed: int):
+def _fit_timed(demos, n_steps: int, n_iter: int, seed: int, **options):
     """A model whose caches are built (timed), then ``n_iter`` iterations; ``(model, build_s)``."""
     from learch.learn.learner import Learch
 
-    model = Learch(n_steps=n_steps, random_state=seed)
+    model = Learch(n_steps=n_steps, random_state=seed, safety="off", **options)
     began = time.perf_counter()
     model.partial_fit(demos, n_iter=0)
     build = time.perf_counter() - began
@@ -188,6 +191,7 @@ def run_benchmark(quick: bool = False, seed: int = 0,
         "demonstrations": {"count": len(pool), "noise": settings["noise"],
                            "worlds_for_act": len(worlds)},
         "act_ms": {"fast": act.fast, "exhaustive": act.exhaustive},
+        "beyond": act.beyond,
         "act_calls": act.calls,
         "act_speedup": {n: act.exhaustive[n] / act.fast[n] for n in act.fast},
         "act_searches_agree": bool(act.agree),
@@ -247,6 +251,10 @@ class _Act:
 
     fast: dict[str, float] = dataclasses.field(default_factory=dict)
     exhaustive: dict[str, float] = dataclasses.field(default_factory=dict)
+    beyond: dict[str, float] = dataclasses.field(default_factory=dict)
+    """At N=5 in the same run (DESIGN §7): ``off``, ``shield``, ``shared`` (shared cost, shield)
+    act() medians, and ``shared_iteration_s`` / ``indexed_iteration_s`` (N=5) beside the N=1
+    iteration ``iteration_1_s``."""
     calls: dict[str, dict[str, int]] = dataclasses.field(
         default_factory=lambda: {"fast": {}, "exhaustive": {}})
     agree: bool = True
@@ -274,7 +282,23 @@ def _act_latencies(pool, worlds, sizes: dict, settings: dict, seed: int, trainin
         act.calls["fast"][str(n)] = n_fast
         act.calls["exhaustive"][str(n)] = n_exh
         act.agree &= fast_answers[:n_exh] == exh_answers[:n_fast]
+        if n == 1:
+            act.beyond["iteration_1_s"] = statistics.median(r.seconds for r in model.history_)
+        if n == 5:
+            _beyond_latencies(act, model, demos, worlds, settings, seed, progress)
     return act
+
+
+def _beyond_latencies(act: _Act, model, demos, worlds, settings: dict, seed: int, progress) -> None:
+    """The shield and the shared cost at N=5, timed beside the plain act() in the same run."""
+    calls = settings["fast_calls"]
+    progress("N=5: act() with the shield, and a shared-cost model")
+    act.beyond["off"], _ = _median_ms(lambda w: model.act(w, safety="off"), worlds, calls)
+    act.beyond["shield"], _ = _median_ms(lambda w: model.act(w, safety="shield"), worlds, calls)
+    shared, _ = _fit_timed(demos, 5, settings["act_model_iterations"], seed, cost="shared")
+    act.beyond["shared"], _ = _median_ms(lambda w: shared.act(w, safety="shield"), worlds, calls)
+    act.beyond["shared_iteration_s"] = statistics.median(r.seconds for r in shared.history_)
+    act.beyond["indexed_iteration_s"] = statistics.median(r.seconds for r in model.history_)
 
 
 def _training_iterations(pool, sizes: dict, settings: dict, seed: int, training: _Training,
@@ -299,6 +323,10 @@ def _targets(result: dict, quick: bool) -> list[dict]:
         "act_speedup_5": result["act_speedup"]["5"],
         "train_iteration_s_5_2000": result["train_iteration_s"]["5"][big],
         "train_ratio_5_1_2000": result["train_ratio_5_1"][big],
+        "act_ms_shield_5": result["beyond"]["shield"],
+        "act_shield_ratio_5": result["beyond"]["shield"] / result["beyond"]["off"],
+        "train_ratio_shared_5_1": (result["beyond"]["shared_iteration_s"]
+                                   / result["beyond"]["iteration_1_s"]),
     }
     return [
         {
@@ -329,6 +357,11 @@ def format_table(result: dict) -> str:
                      f"{result['act_speedup'][n]:>7.0f}x")
     lines.append(f"fast and exhaustive searches agree on every checked world: "
                  f"{'yes' if result['act_searches_agree'] else 'NO'}")
+    b = result["beyond"]
+    lines.append(f"N=5 in the same run: act() off {b['off']:.2f} ms, shield {b['shield']:.2f} ms, "
+                 f"shared cost + shield {b['shared']:.2f} ms; one iteration indexed "
+                 f"{b['indexed_iteration_s']:.3f} s, shared {b['shared_iteration_s']:.3f} s, "
+                 f"N=1 {b['iteration_1_s']:.3f} s")
     lines.append("")
     lines.append("one training iteration, median s (cache build s, instances)")
     for n, by_size in result["train_iteration_s"].items():
