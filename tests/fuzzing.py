@@ -118,7 +118,41 @@ def _load_demonstration(data: bytes, name: str) -> Demonstration:
     return loads(data, name=name, scenario_folders=folders)
 
 
+def _model_seeds(folder: Path) -> list[bytes]:
+    from learch.expert.demonstrator import Demonstrator
+    from learch.learn import BehaviourCloning, Learch
+
+    scenario = load_scenario("simple-dynamic")
+    demos = [Demonstrator("direct").demonstrate(scenario, seed=s) for s in range(2)]
+    files = []
+    for n_steps, cost in ((1, "indexed"), (3, "shared")):
+        path = Learch(n_steps=n_steps, n_iter=3, cost=cost).fit(demos).save(folder / f"m{n_steps}.json")
+        files.append(path.read_bytes())
+    files.append(BehaviourCloning().fit(demos).save(folder / "bc.json").read_bytes())
+    return files
+
+
+def _load_model(data: bytes, name: str) -> Any:
+    import tempfile as _tempfile
+
+    from learch.commands.eval import load_model
+
+    # Read from the scratch folder as the working directory, so messages name the file as given.
+    with _tempfile.TemporaryDirectory() as scratch, contextlib.chdir(scratch):
+        Path(name).write_bytes(data)
+        return load_model(Path(name))
+
+
+def _model_valid(model: Any) -> bool:
+    from learch.learn import BehaviourCloning, Learch
+
+    if isinstance(model, BehaviourCloning):
+        return True
+    return isinstance(model, Learch) and 1 <= model.n_steps <= 5
+
+
 LOADERS: dict[str, Loader] = {
+    "model": Loader("model", _model_seeds, _load_model, _model_valid),
     "scenario": Loader("scenario", _scenario_seeds,
                        lambda data, name: parse_scenario(data, source=name), _scenario_valid),
     "demonstration": Loader("demonstration", _demonstration_seeds, _load_demonstration,

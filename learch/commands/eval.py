@@ -77,9 +77,13 @@ def load_model(path: Path):
         raise UserError(f"{path}: --model: no such file")
     data = None
     if path.suffix.lower() == ".json":
+        from learch.core.parsing import Malformed, parse_json, read_limited
+        from learch.learn.model_file import MAX_MODEL_BYTES, ModelError
+
         try:
-            data = json.loads(path.read_text(encoding="utf-8"))
-        except (UnicodeDecodeError, json.JSONDecodeError) as error:
+            data = parse_json(read_limited(path, ModelError, max_bytes=MAX_MODEL_BYTES)
+                              .decode("utf-8"))
+        except (UnicodeDecodeError, Malformed) as error:
             logger.debug("%s: not JSON (%s); the model loader names the problem", path, error)
             data = None
     if is_baseline_file(data):

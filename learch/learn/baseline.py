@@ -192,10 +192,12 @@ class BehaviourCloning(BaseEstimator):
             raise BaselineError(f"{path}: not a UTF-8 JSON file") from None
         except OSError as error:
             raise BaselineError(f"{path}: cannot read file: {error.strerror}") from None
+        from learch.core.parsing import Malformed, parse_json
+
         try:
-            data = json.loads(text)
-        except json.JSONDecodeError as error:
-            raise BaselineError(f"{path}: not valid JSON at line {error.lineno}: {error.msg}") from None
+            data = parse_json(text)
+        except Malformed as error:
+            raise BaselineError(f"{path}: not valid JSON{error.at}: {error.problem}") from None
         return cls.from_dict(data, source=str(path))
 
     @classmethod

@@ -28,6 +28,7 @@ from learch.core.errors import UserError
 from learch.core.fields import FieldReader
 from learch.core.fileio import write_atomic
 from learch.learn.features import FEATURE_SETS
+from learch.core.errors import short
 from learch.core.parsing import Malformed, parse_json, read_limited
 from learch.learn.model import LOSSES, RECORD_FIELDS, FittedState, IterationRecord, LogCostmap, Round
 
@@ -140,7 +141,8 @@ class _Reader(FieldReader):
             ) from None
         if not isinstance(doc, dict) or doc.get("format") != FORMAT:
             found = doc.get("format") if isinstance(doc, dict) else type(doc).__name__
-            raise self.fail("format", f"not a learch-nav model file (expected {FORMAT!r}, found {found!r})")
+            raise self.fail("format", f"not a learch-nav model file (expected {FORMAT!r}, "
+                                      f"found {short(found)})")
         version = doc.get("version")
         if version == 1:
             raise self.fail("version", "model version 1 predates the constant features of finished "
