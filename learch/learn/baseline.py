@@ -26,7 +26,7 @@ import numpy as np
 from sklearn.base import BaseEstimator
 from sklearn.utils._param_validation import Interval
 
-from learch.core.errors import UserError
+from learch.core.errors import UserError, short
 from learch.core.fileio import write_atomic
 from learch.core.world import World, step, valid_commands
 from learch.learn.features import FEATURE_SETS, Featurizer, default_feature_set
@@ -213,8 +213,8 @@ class BehaviourCloning(BaseEstimator):
         if data.get("version") != VERSION:
             raise fail("version", f"unsupported version {data.get('version')!r} (expected {VERSION})")
         feature_set = data.get("feature_set")
-        if feature_set not in FEATURE_SETS:
-            raise fail("feature_set", f"unknown feature set {feature_set!r}")
+        if not isinstance(feature_set, str) or feature_set not in FEATURE_SETS:
+            raise fail("feature_set", f"unknown feature set {short(feature_set)}")
 
         def vector(field: str) -> np.ndarray:
             value = data.get(field)

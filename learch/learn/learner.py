@@ -78,6 +78,7 @@ import numpy as np
 from sklearn.base import BaseEstimator
 from sklearn.utils._param_validation import validate_parameter_constraints
 
+from learch.core.errors import short
 from learch.core.world import World
 from learch.learn.acting import Plan, act_exhaustive, plan_from
 from learch.learn.boosting import COSTS, boost, example_pairs
@@ -471,14 +472,15 @@ class Learch(BaseEstimator):
     def load(cls, path: str | Path) -> "Learch":
         """Load a model saved by :meth:`save`; it acts exactly as the saved one. A parameter the
         file does not hold takes its default (files from before ``cost``, ``safety`` and
-        ``train_safety``: ``indexed``, ``shield``, ``off``)."""
+        ``train_safety``: ``indexed``, ``off``, ``off``)."""
         data = read_model(path, param_names=cls._get_param_names())
         for name, value in data.params.items():  # e.g. a bad ``safety``: one line naming it
             try:
                 validate_parameter_constraints({name: cls._parameter_constraints[name]},
                                                {name: value}, caller_name=cls.__name__)
             except ValueError as error:
-                raise ModelError(f"{path}: params.{name}: {error}") from None
+                rule = str(error).split(". Got ", 1)[0]  # scikit-learn's rule, without the value
+                raise ModelError(f"{path}: params.{name}: {rule}; got {short(value)}") from None
         model = cls(**data.params)
         model._set_state(data.state)
         return model

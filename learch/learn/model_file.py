@@ -155,7 +155,7 @@ class _Reader(FieldReader):
         n_steps = self.integer(self.get(doc, "n_steps"), "n_steps", minimum=1, maximum=5)
         feature_set = self.get(doc, "feature_set")
         if not isinstance(feature_set, str) or feature_set not in FEATURE_SETS:
-            raise self.fail("feature_set", f"unknown feature set {feature_set!r}")
+            raise self.fail("feature_set", f"unknown feature set {short(feature_set)}")
         step_dim = self.integer(self.get(doc, "step_dim"), "step_dim", minimum=1)
         loss = self.get(doc, "loss")
         if loss not in LOSSES:
