@@ -226,3 +226,15 @@ def test_eval_adaptive_needs_two_horizons(trained, capsys):
     line = one_line_error(capsys, ["eval", "--model", str(trained / "learch-N1.json"),
                                    "--policy", "adaptive", "--scenario", SCENARIO])
     assert "--policy adaptive" in line and "at least two" in line
+
+
+def test_train_on_demonstrations_with_no_instance_at_n_is_one_line(tmp_path, capsys):
+    scenario = load_scenario(SCENARIO)
+    demo = Demonstrator("smooth").demonstrate(scenario, seed=0)
+    short = type(demo)(scenario=scenario, start=demo.start, commands=demo.commands[:2],
+                       source="human", created=demo.created)
+    folder = tmp_path / "short"
+    save_demonstration(short, folder)
+    line = one_line_error(capsys, ["train", "--demos", str(folder), "--steps", "5",
+                                   "--out", str(tmp_path / "models")])
+    assert "N=5: no training instances" in line and str(folder) in line

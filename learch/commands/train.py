@@ -93,7 +93,7 @@ def load_demos(folder: Path) -> list:
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from learch.learn.learner import Learch
+    from learch.learn.learner import Learch, NoTrainingInstances
 
     steps = list(dict.fromkeys(args.steps))
     for n in steps:
@@ -118,7 +118,10 @@ def run(args: argparse.Namespace) -> int:
         model = Learch(**params)
         with tqdm(total=model.n_iter, desc=f"N={n}", unit="iter", file=sys.stderr,
                   disable=None, leave=False) as bar:
-            model.fit(demos, callback=lambda record: bar.update(1))
+            try:
+                model.fit(demos, callback=lambda record: bar.update(1))
+            except NoTrainingInstances as error:
+                raise UserError(f"{args.demos}: N={n}: {error}") from None
         last = model.history_[-1] if model.history_ else None
         if last is None:
             print(f"N={n}: no iterations recorded")

@@ -103,6 +103,10 @@ __all__ = ["COSTS", "IterationRecord", "Learch", "ModelError", "Plan", "REFINE_M
 _N_ITER = [StrictInterval(Integral, 0, None, closed="left")]
 
 
+class NoTrainingInstances(ValueError):
+    """The demonstrations give no instance at this N (each too short and unfinished)."""
+
+
 class Learch(BaseEstimator):
     """Multi-step LEARCH (paper Algorithm 1) with AdaBoost stumps and data-set refinement.
 
@@ -350,7 +354,7 @@ class Learch(BaseEstimator):
         data = self.__dict__.get("_training")
         if data is None or data.n_instances == 0:
             if n_iter > 0:
-                raise ValueError(
+                raise NoTrainingInstances(
                     f"no training instances: every demonstration is shorter than n_steps={self.n_steps} "
                     "and does not reach its last waypoint")
             return
