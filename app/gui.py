@@ -57,6 +57,7 @@ class ClientView:
         self.state = session.state
         self.page = Page(client, session)
         self._scene_lock = threading.Lock()
+        self.closed = False
         gui = client.gui
         gui.configure_theme(control_width="medium", show_share_button=False)
         gui.main_panel.dock_left()
@@ -155,6 +156,7 @@ class ClientView:
 
     def close(self) -> None:
         """The tab has gone: stop its input thread once the queued events have run."""
+        self.closed = True
         self.page.close()
 
     def redraw_all(self) -> None:
@@ -167,6 +169,8 @@ class ClientView:
 
     def tick(self, now: float) -> None:
         """Called by the server's ticker a few times per second: replays, plots, lists."""
+        if self.closed:
+            return
         compare_changed, correct_changed, watch_changed = self.session.advance(now)
         if self.state.trainer.version != self.train.version:
             self.train.draw()

@@ -445,3 +445,24 @@ def test_a_reload_resumes_the_draft(app, context):
     button(page, "Discard").click()
     button(page, "Discard for good").click()
     wait_for(lambda: fresh.session.demonstrate.commands == [], 10, "the discard")
+
+
+def test_watch_a_saved_demonstration_on_the_timeline(app, context):
+    page, view = open_page(context, app)
+    demo = view.session.demonstrate
+    name = view.saved.gui_pick.value
+    button(page, "Watch the saved file picked").click()
+    wait_for(lambda: demo.view().watching is not None, 10, "watching")
+    assert demo.view().watching.name == name and demo.view().watching.shown_index == 0
+    button(page, "Step").click()
+    wait_for(lambda: demo.view().watching.shown_index == 1, 10, "one tick forward")
+    button(page, "Step").click()
+    wait_for(lambda: demo.view().watching.shown_index == 2, 10, "two ticks forward")
+    button(page, "Back").click()
+    wait_for(lambda: demo.view().watching.shown_index == 1, 10, "one tick back")
+    saved_worlds = demo.view().watching.worlds
+    wait_for(lambda: view.scene.shown and "Watching" in view.demonstrate.gui_status.content,
+             10, "the status")
+    assert saved_worlds[1].tick == 1
+    button(page, "Back to recording").click()
+    wait_for(lambda: demo.view().watching is None, 10, "back to recording")
