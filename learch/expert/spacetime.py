@@ -135,7 +135,7 @@ class SpaceTimeTable:
     def __init__(self, tables, root: tuple[int, int, Position] | None, end: int):
         scenario = tables.scenario
         self.tables, self.root, self.end = tables, root, end
-        self.n = len(scenario.waypoints)
+        self.horizon, self.n = scenario.horizon, len(scenario.waypoints)
         self.depth = 5 if tables.costs.tracks_direction else 1
         self.start_tick, self.start_level = (root[0], root[1]) if root else (0, 0)
         self.tmin = _earliest(tables, root)
@@ -145,6 +145,7 @@ class SpaceTimeTable:
         """States computed (the boxes' sizes times the directions)."""
         tables.agents.extend(end)
         _build(self)
+        del self.tables  # the scenario's tables hold this table: no cycle keeps it alive
 
     def value(self, t: int, k: int, cell: Position, d: int) -> int:
         """The value of a state the domain holds, or of a successor of one."""
@@ -175,7 +176,7 @@ class SpaceTimeTable:
         if t < self.start_tick or k < self.start_level or self.tmin[k][cell[1], cell[0]] > t:
             return None
         value = self.value(t, k, cell, d)
-        if self.end >= self.tables.scenario.horizon:
+        if self.end >= self.horizon:
             return value
         if value < COLLISION_COST and t + value <= self.end:
             return value
