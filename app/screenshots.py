@@ -79,9 +79,22 @@ def show_activity(page, view, name: str, timeout: float = 10.0) -> None:
 
 
 def select(page, label: str, option: str) -> None:
-    """Choose ``option`` in the visible dropdown labelled ``label``."""
-    page.get_by_label(label, exact=True).click()
-    page.get_by_role("option", name=option, exact=True).click()
+    """Choose ``option`` in the visible dropdown labelled ``label``.
+
+    Tries three times: right after an activity switch the browser may still be redrawing the
+    panel, and a click can land before the list is there.
+    """
+    for attempt in range(3):
+        page.get_by_label(label, exact=True).click()
+        choice = page.get_by_role("option", name=option, exact=True)
+        try:
+            choice.click(timeout=10_000)
+            return
+        except Exception:  # noqa: BLE001 - playwright's timeout; retried, then raised
+            if attempt == 2:
+                raise
+            page.keyboard.press("Escape")
+            page.wait_for_timeout(500)
 
 
 def button(page, name: str):
