@@ -79,8 +79,3 @@ def run_cell(job: dict, cell) -> list[dict]:
         rows.append(row)
     return rows
 
-
-def keyed_cell(job: dict, cell) -> tuple[tuple[int, str, int], list[dict]]:
-    """:func:`run_cell` with its key, for executors that return results as they finish."""
-    key = (int(cell[0]), str(cell[1]), int(cell[2]))
-    return key, run_cell(job, key)
