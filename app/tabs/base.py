@@ -173,3 +173,24 @@ def command_row(gui, label: str) -> ButtonRow[str]:
 def show_commands(row: ButtonRow[str], commands: Sequence[str]) -> None:
     """Offer the commands of the scenario in play (the 3x8 world has no ``down``)."""
     row.show([command_label(c) for c in commands])
+
+
+def wire_scenario_and_start(page: "Page", episode, gui_scenario, gui_start,
+                            draw: Callable[[], None]) -> None:
+    """The Scenario and Start dropdowns of a paced episode (Compare, Correct): each change goes
+    to the episode's setter on the tab's ordered input thread, then the tab redraws."""
+    from app.episodes.common import StartMode
+
+    @gui_scenario.on_update
+    @page.ordered
+    def _(event) -> None:
+        if event.client is not None:
+            page.attempt(episode.set_scenario, gui_scenario.value)
+            draw()
+
+    @gui_start.on_update
+    @page.ordered
+    def _(event) -> None:
+        if event.client is not None:
+            page.attempt(episode.set_start_mode, StartMode(gui_start.value))
+            draw()

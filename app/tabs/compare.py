@@ -12,7 +12,7 @@ from app import text
 from app.episodes.common import Play, StartMode
 from app.frames import Picture, compare_picture, compare_tracks
 from app.policies import PolicyKey
-from app.tabs.base import ButtonRow, Page, set_options
+from app.tabs.base import ButtonRow, Page, wire_scenario_and_start, set_options
 from learch.render.movie import encode_movie, replay_frames
 
 PLAY, PAUSE, BACK, STEP, RESET = "Play", "Pause", "Back", "Step", "Reset"
@@ -93,19 +93,7 @@ class CompareTab:
                     page.attempt(episode.set_policy, index, PolicyKey.parse(dropdown.value))
                     self.draw()
 
-        @self.gui_scenario.on_update
-        @page.ordered
-        def _(event) -> None:
-            if event.client is not None:
-                page.attempt(episode.set_scenario, self.gui_scenario.value)
-                self.draw()
-
-        @self.gui_start.on_update
-        @page.ordered
-        def _(event) -> None:
-            if event.client is not None:
-                page.attempt(episode.set_start_mode, StartMode(self.gui_start.value))
-                self.draw()
+        wire_scenario_and_start(page, episode, self.gui_scenario, self.gui_start, self.draw)
 
     def send_export(self, suffix: str) -> None:
         """Write the replay so far as a movie and send it to the browser."""

@@ -13,7 +13,7 @@ from app.episodes.common import Play, StartMode
 from app.episodes.correct import CorrectPhase
 from app.frames import Picture, correct_picture
 from app.policies import PolicyKey, PolicyKind
-from app.tabs.base import ButtonRow, Page, command_row, set_options, show_commands
+from app.tabs.base import ButtonRow, Page, wire_scenario_and_start, command_row, set_options, show_commands
 from app.tabs.saved import SavedPanel
 
 PLAY, PAUSE, BACK, STEP, RESET = "Play model", "Pause model", "Back", "Step model", \
@@ -104,19 +104,7 @@ class CorrectTab:
                 page.attempt(episode.set_model, PolicyKey.parse(self.gui_model.value))
                 self.draw()
 
-        @self.gui_scenario.on_update
-        @page.ordered
-        def _(event) -> None:
-            if event.client is not None:
-                page.attempt(episode.set_scenario, self.gui_scenario.value)
-                self.draw()
-
-        @self.gui_start.on_update
-        @page.ordered
-        def _(event) -> None:
-            if event.client is not None:
-                page.attempt(episode.set_start_mode, StartMode(self.gui_start.value))
-                self.draw()
+        wire_scenario_and_start(page, episode, self.gui_scenario, self.gui_start, self.draw)
 
     def show_policies(self, keys: list[PolicyKey]) -> None:
         """The models offered changed (an N trained or dropped)."""
