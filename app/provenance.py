@@ -13,7 +13,7 @@ import dataclasses
 import logging
 from typing import TYPE_CHECKING
 
-from app.policies import PolicyKey, PolicyKind
+from app.policies import PolicyKey, PolicyKind, base_model, learch_key
 
 if TYPE_CHECKING:  # pragma: no cover
     from app.store import AppState
@@ -30,6 +30,8 @@ class Provenance:
     demonstrations: int | None = None
     trained: float | None = None
     """When the model file was written (seconds since the epoch), if known."""
+    parts: tuple["Provenance", ...] = ()
+    """For an adaptive policy: the provenance of each of its models, lowest N first."""
 
 
 def model_file(state: "AppState", scenario: str, key: PolicyKey):
@@ -56,6 +58,11 @@ def provenance(state: "AppState", scenario: str, key: PolicyKey, policy) -> Prov
         return None
     if key.kind is PolicyKind.DEMONSTRATOR:
         return Provenance(key)
+    if key.kind is PolicyKind.ADAPTIVE:
+        return Provenance(key, parts=tuple(
+            provenance(state, scenario, learch_key(n), base_model(policy, n))
+            for n in key.horizons))
+    policy = base_model(policy)
     demos = None
     if key.kind is PolicyKind.LEARCH and state.trainer is not None:
         demos = next((s.demonstrations for s in state.trainer.status(scenario) if s.n == key.n),

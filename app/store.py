@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING
 from app import datadir, intake
 from app.locking import locked
 from app.errors import AppError, UploadError
-from app.policies import PolicyKey, PolicyKind, learch_key
+from app.policies import PolicyKey, PolicyKind, learned_keys, learned_policy
 from learch.core.errors import UserError
 from learch.core.scenario import Scenario, bundled_names, load_scenario
 from learch.demos import files as demos_io
@@ -302,14 +302,16 @@ class AppState:
     # policies
 
     def policy_keys(self) -> list[PolicyKey]:
-        """The policies the page offers: LEARCH for each trained N, the baseline, the expert."""
+        """The policies the page offers: for each trained N LEARCH as trained and under the
+        shield, the adaptive policy (two N or more), the baseline, the expert
+        (:func:`app.policies.learned_keys`)."""
         steps = self.trainer.steps() if self.trainer is not None else ()
-        keys = [learch_key(n) for n in steps]
-        return keys + [PolicyKey(PolicyKind.BASELINE), PolicyKey(PolicyKind.DEMONSTRATOR)]
+        return learned_keys(steps) + [PolicyKey(PolicyKind.BASELINE),
+                                      PolicyKey(PolicyKind.DEMONSTRATOR)]
 
     def policy(self, scenario: str, key: PolicyKey):
-        """A policy to drive with (a snapshot: training goes on meanwhile), or ``None`` if
-        that model has not been trained yet."""
+        """A policy to drive with (built from snapshots: training goes on meanwhile), or
+        ``None`` if a model it needs has not been trained yet."""
         if key.kind is PolicyKind.DEMONSTRATOR:
             from learch.expert.demonstrator import Demonstrator
 
@@ -318,4 +320,4 @@ class AppState:
             return None
         if key.kind is PolicyKind.BASELINE:
             return self.trainer.baseline(scenario)
-        return self.trainer.snapshot(scenario, key.n)
+        return learned_policy(key, lambda n: self.trainer.snapshot(scenario, n))

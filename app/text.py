@@ -166,7 +166,7 @@ def compare_summary(view: "CompareView") -> str:
         ("outcome", [f.outcome.value for f in figs]),
         ("tick", [str(f.tick) for f in figs]),
         ("waypoints reached", [f"{f.waypoints}/{f.n_waypoints}" for f in figs]),
-        ("collisions", [str(f.collisions) for f in figs]),
+        ("collisions (avoidable)", [f"{f.collisions} ({f.avoidable_collisions})" for f in figs]),
         ("direction changes", [str(f.direction_changes) for f in figs]),
         ("stuck", ["yes" if f.stuck else "no" for f in figs]),
     ]
@@ -197,6 +197,9 @@ def provenance_line(p: "Provenance | None", label: str) -> str:
     2026-01-01 12:00:00``."""
     if p is None:
         return f"{label}: no model yet"
+    if p.parts:
+        return f"{label}: " + "; ".join(provenance_line(part, f"N={part.key.n}")
+                                        for part in p.parts)
     if p.iterations is None and p.demonstrations is None and p.trained is None:
         return f"{label}: scripted, no training"
     parts = []
@@ -221,7 +224,8 @@ def verdict(label: str, f: "Figures") -> str:
         text = f"ran out of time at tick {f.tick} after reaching {f.waypoints}/{f.n_waypoints}"
     else:
         text = f"stopped at tick {f.tick} after reaching {f.waypoints}/{f.n_waypoints}"
-    extra = [f"{f.collisions} collision(s)", f"{f.direction_changes} direction change(s)"]
+    extra = [f"{f.collisions} collision(s), {f.avoidable_collisions} of them avoidable",
+             f"{f.direction_changes} direction change(s)"]
     if f.stuck:
         extra.append(f"stuck ({f.longest_stall} ticks without progress)")
     return f"- **{label}** {text}; " + ", ".join(extra) + "."
@@ -263,7 +267,11 @@ def correct_status(view: "CorrectView") -> str:
     where = f"tick {shown.tick}"
     if view.cursor is not None:
         where += f" of {view.world.tick} (stepped back: Take over here rewrites what follows)"
-    lines = [f"**{view.phase.value.capitalize()}** at {where}.",
+    from learch.evaluation.episodes import avoidable_collisions
+
+    played = view.worlds[: view.shown_index + 1]
+    lines = [f"**{view.phase.value.capitalize()}** at {where}: {shown.collisions} "
+             f"collision(s), {avoidable_collisions(played)} of them avoidable.",
              provenance_line(view.provenance, view.key.label)]
     if view.message:
         lines.append(view.message)

@@ -13,7 +13,8 @@ from app.errors import RefusedCommand
 from app.locking import locked
 from learch.core.scenario import Scenario
 from learch.core.world import COMMANDS, Position, World, valid_commands
-from learch.evaluation.episodes import DEFAULT_STUCK_TICKS, count_direction_changes, longest_stall
+from learch.evaluation.episodes import (DEFAULT_STUCK_TICKS, avoidable_collisions,
+                                        count_direction_changes, longest_stall)
 
 if TYPE_CHECKING:  # pragma: no cover
     from learch.render.overlays import PlanOverlay
@@ -48,6 +49,8 @@ class Figures:
     waypoints: int
     n_waypoints: int
     collisions: int
+    avoidable_collisions: int
+    """Collisions some valid command at the tick before would have avoided (issue 9, item 6)."""
     direction_changes: int
     stuck: bool
     longest_stall: int
@@ -75,6 +78,7 @@ def figures(worlds: Sequence[World], commands: Sequence[str],
         waypoints=last.waypoint_index,
         n_waypoints=len(scenario.waypoints),
         collisions=last.collisions,
+        avoidable_collisions=avoidable_collisions(worlds),
         direction_changes=count_direction_changes(commands),
         stuck=longest >= stuck_ticks,
         longest_stall=longest,
@@ -206,12 +210,14 @@ class Timeline:
 
 
 def plan_of(policy, world: World) -> "PlanOverlay | None":
-    """The N-step plan a LEARCH policy chooses at ``world`` (``Learch.plan``), ready to draw;
-    ``None`` for other policies, at the end of an episode, or if planning failed."""
+    """The N-step plan a learned policy chooses at ``world`` (``Learch.plan``, under the shield
+    for a shielded or adaptive one), ready to draw; ``None`` for other policies, at the end of
+    an episode, or if planning failed."""
+    from app.policies import Adaptive, Shielded
     from learch.learn.learner import Learch
     from learch.render.overlays import plan_overlay
 
-    if not isinstance(policy, Learch) or world.over:
+    if not isinstance(policy, (Learch, Shielded, Adaptive)) or world.over:
         return None
     try:
         plan = policy.plan(world)

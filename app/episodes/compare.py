@@ -231,7 +231,7 @@ class CompareEpisode(Timeline, Paced):
         for side in self.sides:
             if len(side.worlds) == 1 and side.key.kind is not PolicyKind.DEMONSTRATOR:
                 policy = self.state.policy(self.scenario.name, side.key)
-                if policy is not side.policy:
+                if policy != side.policy:  # equal: built from the same snapshots
                     side.policy, side.error, changed = policy, "", True
                     side.provenance = provenance(self.state, self.scenario.name, side.key,
                                                  policy)

@@ -30,7 +30,7 @@ from app.episodes.common import (Paced, Play, StartMode, Timeline, check_command
                                  plan_of)
 from app.errors import AppError, RefusedCommand
 from app.locking import locked
-from app.policies import PolicyKey, PolicyKind, learch_key
+from app.policies import PolicyKey, acting_horizon, command_of, learch_key
 from app.provenance import Provenance, provenance
 from app.slots import Goal
 from learch.core.scenario import Scenario
@@ -182,6 +182,8 @@ class CorrectEpisode(Timeline, Paced):
         self.worlds: list[World] = [initial_world(self.scenario, self.start)]
         self.commands: list[str] = []
         self.takeover: int | None = None
+        self.corrected_n = self.key.n
+        """The N of the model the correction is for (the one that acted at the take-over)."""
         self.before: str | None = None
         self.phase = CorrectPhase.DRIVING
         self.play = Play.PAUSED
@@ -196,7 +198,7 @@ class CorrectEpisode(Timeline, Paced):
 
     @locked
     def set_model(self, key: PolicyKey) -> None:
-        if key.kind is not PolicyKind.LEARCH:
+        if not key.learned:
             raise AppError("only a LEARCH model can be corrected")
         if key == self.key:
             return
@@ -253,7 +255,7 @@ class CorrectEpisode(Timeline, Paced):
         """At tick 0 while driving, take the latest snapshot of the model; ``True`` if new."""
         if self.phase is not CorrectPhase.DRIVING or self.commands:
             return False
-        if self.state.policy(self.scenario.name, self.key) is self.policy:
+        if self.state.policy(self.scenario.name, self.key) == self.policy:
             return False
         self._take_policy()
         self.message = "" if self.policy is not None else text.no_model(self.key.label)
@@ -277,6 +279,7 @@ class CorrectEpisode(Timeline, Paced):
         self.phase = CorrectPhase.TAKEN_OVER
         self.takeover = len(self.commands)
         self.before = self.policy.act(self.world)
+        self.corrected_n = acting_horizon(self.policy, self.key)
         self.retrained = None
         self.message = text.takeover_message(self.takeover, self.before)
 
@@ -303,7 +306,7 @@ class CorrectEpisode(Timeline, Paced):
         taken = len(self.commands) - self.takeover
         if taken == 0:
             raise RefusedCommand("give at least one command before handing back")
-        n = self.key.n or 1
+        n = self.corrected_n
         extended = 0
         while len(self.commands) - self.takeover < n and not self.world.over:
             self._model_tick()
@@ -331,13 +334,14 @@ class CorrectEpisode(Timeline, Paced):
         if self.phase is not CorrectPhase.RETRAINING:
             return False
         trainer = self.state.trainer
-        if trainer is not None and not trainer.done(self.scenario.name, self.key.n, self.ticket):
+        if trainer is not None and not trainer.done(self.scenario.name, self.corrected_n,
+                                                    self.ticket):
             return False
         policy = self.state.policy(self.scenario.name, self.key)
         if policy is None:
             return False
         self._take_policy()
-        after = policy.act(self.worlds[self.takeover])
+        after = command_of(policy, self.worlds[self.takeover], self.corrected_n)
         self.retrained = dataclasses.replace(self.retrained, after=after)
         self.message = text.retrained_message(self.retrained)
         # Back to the take-over tick: the retrained model drives from the same world.

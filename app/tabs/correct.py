@@ -12,7 +12,7 @@ from app import text
 from app.episodes.common import Play, StartMode
 from app.episodes.correct import CorrectPhase
 from app.frames import Picture, correct_picture
-from app.policies import PolicyKey, PolicyKind
+from app.policies import PolicyKey
 from app.tabs.base import ButtonRow, Page, wire_scenario_and_start, command_row, set_options, show_commands
 from app.tabs.saved import SavedPanel
 
@@ -23,7 +23,7 @@ UNDO, HAND_BACK = "Undo correction", "Hand back"
 
 
 def learch_labels(keys: list[PolicyKey]) -> tuple[str, ...]:
-    return tuple(key.label for key in keys if key.kind is PolicyKind.LEARCH)
+    return tuple(key.label for key in keys if key.learned)
 
 
 class CorrectTab:

@@ -63,14 +63,23 @@ class AdaptivePolicy:
         self.stall = 0
         """Consecutive ticks without progress, up to the current world."""
 
+    def _follows(self, world: World) -> bool:
+        """``world`` continues the episode seen so far (the tick after the last world seen)."""
+        previous = self._previous
+        return not (previous is None or world.tick == 0 or world.tick != previous.tick + 1
+                    or world.scenario is not previous.scenario)
+
+    def _progress(self, world: World) -> bool:
+        """``world`` (which follows) reached the next waypoint or a cell not visited yet."""
+        return world.waypoint_index > self._previous.waypoint_index \
+            or world.robot not in self._visited
+
     def _observe(self, world: World) -> None:
         """Update the episode's history with ``world`` (a new episode when it does not follow)."""
-        previous = self._previous
-        if (previous is None or world.tick == 0 or world.tick != previous.tick + 1
-                or world.scenario is not previous.scenario):
+        if not self._follows(world):
             self._reset(world)
             return
-        if world.waypoint_index > previous.waypoint_index:
+        if world.waypoint_index > self._previous.waypoint_index:
             self._visited = {world.robot}
             self.stall = 0
         elif world.robot not in self._visited:
@@ -79,6 +88,11 @@ class AdaptivePolicy:
         else:
             self.stall += 1
         self._previous = world
+
+    def peek(self, world: World) -> int:
+        """The N :meth:`act` would pick at ``world``, without recording ``world``."""
+        stall = self.stall + 1 if self._follows(world) and not self._progress(world) else 0
+        return self.low if stall >= self.patience else self.high
 
     def horizon(self) -> int:
         """The N the rule picks for the current world (after :meth:`act` has seen it)."""
