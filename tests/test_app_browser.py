@@ -221,6 +221,32 @@ def test_compare_tab(app, context):
     wait_for(lambda: all(len(side.worlds) == 1 for side in compare.sides), 10, "the reset")
 
 
+def test_compare_and_correct_offer_the_shield_and_the_adaptive_policy(app, context):
+    """The policies beyond the paper (issue: safe and adaptive navigation) are chosen from
+    the page's dropdowns and drive: their plans are drawn and the figures count avoidable
+    collisions."""
+    from app.policies import Adaptive, Shielded
+
+    models_ready(app)
+    page, view = open_page(context, app)
+    compare, correct = view.session.compare, view.session.correct
+    show_activity(page, view, "Compare")
+    select(page, "Left", "Adaptive N=1/5 + shield")
+    select(page, "Right", "LEARCH N=5 + shield")
+    wait_for(lambda: isinstance(compare.sides[0].policy, Adaptive)
+             and isinstance(compare.sides[1].policy, Shielded), 20, "the new policies")
+    button(page, "Step").click()
+    wait_for(lambda: all(len(side.worlds) == 2 for side in compare.sides), 10, "one step")
+    assert all(side.plans[0] is not None for side in compare.sides)
+    wait_for(lambda: "collisions (avoidable)" in view.compare.gui_summary.content, 10,
+             "the figures")
+    show_activity(page, view, "Correct")
+    select(page, "Model", "Adaptive N=1/5 + shield")
+    wait_for(lambda: isinstance(correct.policy, Adaptive), 20, "the adaptive model")
+    button(page, "Step model").click()
+    wait_for(lambda: len(correct.worlds) == 2, 10, "the model's step")
+
+
 def test_correct_tab(app, context):
     models_ready(app)
     page, view = open_page(context, app)
