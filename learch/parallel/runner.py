@@ -50,10 +50,11 @@ def environment() -> dict[str, str]:
             "scikit-learn": sklearn.__version__}
 
 
-def check_environment(expected: dict[str, str]) -> None:
-    """Refuse to run a task where the versions differ from those the run started with."""
+def check_environment(expected: dict[str, str], whose: str = "the run's") -> None:
+    """Refuse to run a task where the versions differ from those the run started with
+    (``whose``: how the message names the run, e.g. ``the sweep's``)."""
     here = environment()
-    differ = [f"{name} {here.get(name)} (the run's: {version})"
+    differ = [f"{name} {here.get(name)} ({whose}: {version})"
               for name, version in expected.items() if here.get(name) != version]
     if differ:
         raise UserError(f"this worker runs {', '.join(differ)}: install the same versions on "

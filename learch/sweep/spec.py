@@ -20,6 +20,7 @@ from typing import Any
 import yaml
 
 from learch import Demonstrator, Learch, UserError, bundled_names, load_scenario, parse_scenario
+from learch import parallel
 from learch.core.fields import FieldReader
 
 MAX_STEPS = 5
@@ -42,25 +43,9 @@ Cell = tuple[int, str, int]
 """One cell of the grid: (seed, option-set name, N)."""
 
 
-def environment() -> dict[str, str]:
-    """The versions a cell's numbers depend on; every worker must run the same."""
-    import numpy
-    import sklearn
-
-    import learch
-
-    return {"learch-nav": learch.__version__, "numpy": numpy.__version__,
-            "scikit-learn": sklearn.__version__}
-
-
 def check_environment(expected: dict[str, str]) -> None:
     """Refuse to run a cell where the versions differ from those the sweep started with."""
-    here = environment()
-    differ = [f"{name} {here.get(name)} (the sweep's: {version})"
-              for name, version in expected.items() if here.get(name) != version]
-    if differ:
-        raise UserError(f"this worker runs {', '.join(differ)}: install the same versions on "
-                        "every worker")
+    parallel.check_environment(expected, whose="the sweep's")
 
 
 class SpecError(UserError):
@@ -128,7 +113,7 @@ class SweepSpec:
         """What a worker needs to run any cell: plain data only."""
         return {
             "format": DATA_FORMAT,
-            "environment": environment(),
+            "environment": parallel.environment(),
             "train": [ref.to_data() for ref in self.train],
             "test": [ref.to_data() for ref in self.test],
             "demos": self.demos,
