@@ -22,7 +22,15 @@ thread (``call_soon_threadsafe``), as the buffer already does for its second wak
 without the expected event is left as it is, with a warning (the race is rare and loses no
 data).
 
-``tests/test_app_security.py`` checks both against the installed viser, and that it is the
+**viser's own upload notice.** An upload button's page shows "File uploaded successfully"
+once the bytes have arrived, whatever the app makes of them, so a refused upload showed it
+beside the app's "Upload refused". The page names that notice ``upload-<transfer uuid>``;
+:func:`track_uploads` records the transfer uuid of each upload as it starts (a second handler
+of viser's ``FileTransferStartUpload`` message), and :func:`hide_upload_notice` removes the
+notice of a client's last upload of a button (viser's ``RemoveNotificationMessage``) before
+the app shows its own verdict.
+
+``tests/test_app_security.py`` checks the first two against the installed viser, and that it is the
 version checked here.
 """
 
@@ -97,7 +105,45 @@ def guarded_server(host: str, port: int) -> viser.ViserServer:
                         f"check (written for viser {VISER_CHECKED}); install viser=="
                         f"{VISER_CHECKED}")
     wake_on_loop(server._websock_server.get_message_buffer())
+    track_uploads(server)
     return server
+
+
+_uploads: dict[tuple[int, str], str] = {}
+"""(client id, upload button uuid) -> transfer uuid of that button's last upload."""
+_uploads_lock = threading.Lock()
+HIDE_AGAIN_SECONDS = 0.5
+
+
+def track_uploads(server: viser.ViserServer) -> None:
+    """Record the transfer uuid of every upload as it starts (see the module docstring)."""
+    from viser._messages import FileTransferStartUpload
+
+    def started(client_id: int, message) -> None:
+        with _uploads_lock:
+            _uploads[(client_id, message.source_component_uuid)] = message.transfer_uuid
+
+    server._websock_server.register_handler(FileTransferStartUpload, started)
+
+
+def hide_upload_notice(client: viser.ClientHandle, button) -> bool:
+    """Remove viser's "File uploaded successfully" of the last upload of ``button`` on
+    ``client``'s page; ``False`` if no upload of it was recorded."""
+    from viser._messages import RemoveNotificationMessage
+
+    with _uploads_lock:
+        transfer = _uploads.pop((client.client_id, button._impl.uuid), None)
+    if transfer is None:
+        return False
+    message = RemoveNotificationMessage(f"upload-{transfer}")
+    client._websock_connection.queue_message(message)
+    # The page may show the notice only after this first removal arrives (both can come in
+    # one batch of messages, before its effects run): remove it once more a little later.
+    timer = threading.Timer(HIDE_AGAIN_SECONDS, client._websock_connection.queue_message,
+                            (message,))
+    timer.daemon = True
+    timer.start()
+    return True
 
 
 class LoopEvent(asyncio.Event):

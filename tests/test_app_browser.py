@@ -155,6 +155,9 @@ def test_download_upload_delete(app, context, tmp_path):
                                     "buffer": b"scenario: [unclosed"}])
     page.get_by_text("broken.yaml").first.wait_for(timeout=10_000)
     assert len(state.entries()) == count
+    # viser's own "File uploaded successfully" (it closes itself after 4 s) is taken away
+    # beside the app's "Upload refused"
+    page.get_by_text("File uploaded successfully").wait_for(state="detached", timeout=2_500)
 
     other = Demonstrator(style="lining").demonstrate(state.scenario(SCENARIO), seed=7)
     path = demos_io.save_demonstration(other, tmp_path)

@@ -165,3 +165,25 @@ def test_an_adaptive_correction_retrains_the_model_that_acted(state):
     assert "collision(s)" in text.correct_status(correct.view())
     with pytest.raises(AppError, match="only a LEARCH model"):
         correct.set_model(PolicyKey(PolicyKind.BASELINE))
+
+
+def test_export_names_the_new_policies_with_file_name_characters_only(state):
+    from app.tabs.compare import export
+
+    compare = CompareEpisode(state, SCENARIO, left=adaptive_key(1, 3),
+                             right=learch_key(3, "shield"))
+    compare.step()
+    name, _, frames = export(compare.view(), ".gif")
+    assert name == f"{SCENARIO}-AdaptiveN13shield-vs-N3shield-1ticks.gif" and frames == 2
+
+
+def test_the_dropdowns_keep_offering_a_policy_that_is_not_trained():
+    """A scenario trained for N=1 only: Compare's default N=5 side and Correct's N=5 model
+    stay offered (the page would refuse a value outside its options, and drop the client)."""
+    from app.tabs.base import offering, set_options
+
+    offered = [k.label for k in learned_keys((1,))]
+    assert offering(offered, "LEARCH N=1", "LEARCH N=5") == (*offered, "LEARCH N=5")
+    dropdown = types.SimpleNamespace(options=("LEARCH N=5",), value="LEARCH N=5")
+    set_options(dropdown, tuple(offered), "LEARCH N=5")
+    assert dropdown.options == (*offered, "LEARCH N=5") and dropdown.value == "LEARCH N=5"

@@ -120,14 +120,23 @@ class Page:
             yield
 
 
-def set_options(dropdown, options: tuple[str, ...]) -> None:
-    """Give a dropdown new options, keeping its value if still offered."""
+def set_options(dropdown, options: tuple[str, ...], *current: str) -> None:
+    """Give a dropdown new options, keeping its value if still offered; the ``current``
+    choices of the episode stay offered (:func:`offering`)."""
+    options = offering(options, *current)
     if tuple(dropdown.options) == options:
         return
     value = dropdown.value
     dropdown.options = options
     if value in options:
         dropdown.value = value
+
+
+def offering(options, *current: str) -> tuple[str, ...]:
+    """``options`` and, after them, any of the ``current`` choices they lack (a policy whose
+    model is not trained, or no longer: the page keeps showing what the episode holds)."""
+    options = tuple(options)
+    return options + tuple(c for c in dict.fromkeys(current) if c not in options)
 
 
 class ButtonRow(Generic[T]):

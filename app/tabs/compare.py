@@ -4,6 +4,7 @@ side, and an export of the replay as GIF or MP4 (DESIGN §5, §6)."""
 
 from __future__ import annotations
 
+import re
 from typing import Callable
 
 import viser
@@ -12,7 +13,7 @@ from app import text
 from app.episodes.common import Play, StartMode
 from app.frames import Picture, compare_picture, compare_tracks
 from app.policies import PolicyKey
-from app.tabs.base import ButtonRow, Page, wire_scenario_and_start, set_options
+from app.tabs.base import ButtonRow, Page, offering, set_options, wire_scenario_and_start
 from learch.render.movie import encode_movie, replay_frames
 
 PLAY, PAUSE, BACK, STEP, RESET = "Play", "Pause", "Back", "Step", "Reset"
@@ -25,8 +26,9 @@ def export(view, suffix: str) -> tuple[str, bytes, int]:
     """The replay of ``view`` (every tick played, plans drawn) as a movie: name, bytes, frames."""
     tracks = compare_tracks(view)
     frames = replay_frames(tracks, show_plan=True)
-    labels = "-vs-".join(t.label.replace("LEARCH ", "").replace("=", "") for t in tracks)
-    name = f"{view.scenario.name}-{labels}-{len(frames) - 1}ticks{suffix}".replace(" ", "")
+    labels = "-vs-".join(re.sub(r"[^A-Za-z0-9]+", "", t.label.replace("LEARCH ", "")
+                                .replace("+ shield", "shield")) for t in tracks)
+    name = f"{view.scenario.name}-{labels}-{len(frames) - 1}ticks{suffix}"
     return name, encode_movie(frames, suffix, fps=EXPORT_FPS), len(frames)
 
 
@@ -38,7 +40,8 @@ class CompareTab:
         self.episode = page.session.compare
         self.on_picture: Callable[[], None] = lambda: None
         view = self.episode.view()
-        labels = [key.label for key in page.state.policy_keys()]
+        left, right = (side.key.label for side in view.sides)
+        labels = offering((key.label for key in page.state.policy_keys()), left, right)
         names = page.state.scenario_names()
         gui = page.client.gui
         episode = self.episode
@@ -51,10 +54,8 @@ class CompareTab:
                                            disabled=True)
             self.gui_speed = gui.add_slider("Speed (ticks/s)", min=1, max=30, step=1,
                                             initial_value=int(view.speed))
-            self.gui_left = gui.add_dropdown("Left", labels,
-                                             initial_value=view.sides[0].key.label)
-            self.gui_right = gui.add_dropdown("Right", labels,
-                                              initial_value=view.sides[1].key.label)
+            self.gui_left = gui.add_dropdown("Left", labels, initial_value=left)
+            self.gui_right = gui.add_dropdown("Right", labels, initial_value=right)
             self.gui_scenario = gui.add_dropdown("Scenario", names,
                                                  initial_value=view.scenario.name)
             self.gui_start = gui.add_dropdown("Start", [m.value for m in StartMode],
@@ -106,9 +107,10 @@ class CompareTab:
 
     def show_policies(self, labels: tuple[str, ...]) -> None:
         """The policies offered changed (an N trained or dropped)."""
+        current = [side.key.label for side in self.episode.view().sides]
         with self.page.drawing():
-            set_options(self.gui_left, labels)
-            set_options(self.gui_right, labels)
+            set_options(self.gui_left, labels, *current)
+            set_options(self.gui_right, labels, *current)
 
     def picture(self) -> Picture:
         return compare_picture(self.episode.view())

@@ -13,7 +13,8 @@ from app.episodes.common import Play, StartMode
 from app.episodes.correct import CorrectPhase
 from app.frames import Picture, correct_picture
 from app.policies import PolicyKey
-from app.tabs.base import ButtonRow, Page, wire_scenario_and_start, command_row, set_options, show_commands
+from app.tabs.base import (ButtonRow, Page, command_row, offering, set_options, show_commands,
+                           wire_scenario_and_start)
 from app.tabs.saved import SavedPanel
 
 PLAY, PAUSE, BACK, STEP, RESET = "Play model", "Pause model", "Back", "Step model", \
@@ -51,7 +52,8 @@ class CorrectTab:
                                                       HAND_BACK: episode.hand_back})
             self.gui_status = gui.add_markdown("")
             self.gui_model = gui.add_dropdown(
-                "Model", learch_labels(page.state.policy_keys()), initial_value=view.key.label)
+                "Model", offering(learch_labels(page.state.policy_keys()), view.key.label),
+                initial_value=view.key.label)
             self.gui_scenario = gui.add_dropdown("Scenario", page.state.scenario_names(),
                                                  initial_value=view.scenario.name)
             self.gui_start = gui.add_dropdown("Start", [m.value for m in StartMode],
@@ -109,7 +111,7 @@ class CorrectTab:
     def show_policies(self, keys: list[PolicyKey]) -> None:
         """The models offered changed (an N trained or dropped)."""
         with self.page.drawing():
-            set_options(self.gui_model, learch_labels(keys))
+            set_options(self.gui_model, learch_labels(keys), self.episode.view().key.label)
 
     def picture(self) -> Picture:
         return correct_picture(self.episode.view())

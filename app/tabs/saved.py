@@ -1,8 +1,9 @@
 """The Saved demonstrations folder of the Demonstrate tab: counts, download, delete, upload.
 
 viser's page says "File uploaded successfully" once the bytes have arrived, whatever the app
-makes of them; the app's own notification follows: ``Uploaded``, or ``Upload refused`` with
-the reason (any failure, expected or not; unexpected ones also go to the server's log).
+makes of them; the app removes that notice (:func:`app.viser_shims.hide_upload_notice`) and
+shows its own: ``Uploaded``, or ``Upload refused`` with the reason (any failure, expected or
+not; unexpected ones also go to the server's log).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import viser
 from app import text
 from app.tabs.base import Page
 from app.tabs.confirm import confirm
+from app.viser_shims import hide_upload_notice
 
 NONE = "(none)"
 
@@ -60,6 +62,7 @@ class SavedPanel:
             upload = self.gui_upload.value
             entry = page.attempt(state.upload, upload.name, upload.content,
                                  title="Upload refused")
+            hide_upload_notice(page.client, self.gui_upload)
             if entry is not None:
                 page.notify("Uploaded", text.uploaded_notice(upload.name, entry))
             self.draw()
