@@ -175,3 +175,55 @@ def test_markdown_tables(validation_rows):
     header = next(line for line in lines if line.startswith("| candidate"))
     assert header.split(" | ")[3:6] == ["success", "collisions", "avoidable"]
     assert sum(line.startswith("| tiny |") for line in lines) == len(FAMILIES) + 1
+
+
+def test_validation_waypoints_are_variants_of_training_worlds_of_their_own_seeds():
+    (world,) = training_worlds(1, ("corridors",))
+    variants = beyond.validation_variants(world, 2)
+    assert [v.name for v in variants] == ["corridors-0-waypoints"] * 2
+    first, second = (set(v.waypoints) for v in variants)
+    assert first != second and not first & set(world.scenario.waypoints)
+    assert all(expert_solves(v, v.starts) for v in variants)
+    heldout_seeded = waypoint_variant(world, beyond.VARIANT_SEED).waypoints
+    assert all(v.waypoints != heldout_seeded for v in variants)
+    assert [v.waypoints for v in beyond.validation_variants(world, 2)] == [
+        v.waypoints for v in variants]
+    assert beyond.validation_variants(world, 0) == []
+
+
+def test_validation_tables_score_starts_and_waypoints_with_the_reference_last():
+    sizes = dataclasses.replace(beyond.QUICK, families=("traps",), demos=2, validation_starts=1,
+                                validation_variants=1, max_ticks=40)
+    configs = {"tiny": {"n_iter": 1}}
+    starts, waypoints = beyond.validation_tables(configs, sizes)
+    expected = [(c, f) for c in ("tiny", beyond.REFERENCE) for f in ("traps", beyond.ALL)]
+    assert [(r["candidate"], r["family"]) for r in starts] == expected
+    assert [(r["candidate"], r["family"]) for r in waypoints] == expected
+    assert starts[:2] == beyond.validation_candidates(configs, sizes)
+    (world,) = training_worlds(1, ("traps",))
+    (variant,) = beyond.validation_variants(world, 1)
+    assert waypoints[0]["episodes"] == len(variant.starts)
+    assert all(r["success_rate"] == 1 and r["collisions"] == 0 for r in waypoints[2:])
+    text = beyond.markdown(starts, sizes=sizes, validation_waypoints=waypoints)
+    assert "### Validation (training worlds, validation waypoints)" in text
+    assert sum(line.startswith("| tiny |") for line in text.splitlines()) == 4
+
+
+def test_write_beyond_writes_every_table(tmp_path):
+    from learch.repro.beyond_run import TABLES, write_beyond
+
+    tables = {name: [{"policy": name, "success_rate": 1.0}] for name in TABLES}
+    written = write_beyond(tables, tmp_path)
+    assert [p.name for p in written] == [f"beyond_{name}.csv" for name in TABLES]
+    assert "beyond_validation_waypoints.csv" in {p.name for p in written}
+    assert (tmp_path / "beyond_validation_waypoints.csv").read_text() == (
+        "policy,success_rate\nvalidation_waypoints,1.0\n")
+
+
+def test_the_progress_candidate_is_validated_and_held_out():
+    from learch.repro.beyond_run import CANDIDATES, HELDOUT_POLICIES, PROGRESS
+
+    config = CANDIDATES[PROGRESS]
+    assert config["rule"] == {"escape": "progress", "patience": 2}
+    assert config in HELDOUT_POLICIES.values()
+    check_config(config, PROGRESS)

@@ -10,8 +10,11 @@ would have escaped at their tick). Policies are named plain configs
 
 * :func:`validation_candidates`: train each candidate on each *training* world (8 expert
   demonstrations, ``Demonstrator("smooth", noise=0.1)``, start ``i`` cycled over the world's
-  starts, seed ``i``) and score it from *validation starts* of those worlds. The one place
-  to choose a default.
+  starts, seed ``i``) and score it from *validation starts* of those worlds;
+  :func:`validation_tables` also scores it on *validation waypoints*: waypoint variants of the
+  training worlds drawn as the held-out waypoints are (:func:`waypoint_variant`), by seeds of
+  their own (:data:`VALIDATION_VARIANT_SEED`), from the worlds' starts. The one place to
+  choose a default.
 * :func:`heldout_table`: the same training on each *held-out* world, tested from its own
   starts, from held-out starts, and with held-out waypoints; the demonstrator as reference.
   For reporting only.
@@ -52,6 +55,9 @@ HELDOUT_STARTS_SEED = 2
 """Draws the held-out starts of the held-out worlds."""
 VARIANT_SEED = 3
 """Draws the held-out waypoints of the held-out worlds."""
+VALIDATION_VARIANT_SEED = 4
+"""Variant ``j`` of the validation waypoints of a training world is drawn by seed
+``VALIDATION_VARIANT_SEED + j``."""
 ALL = "all"
 """The ``family`` of a row pooled over every family."""
 METRICS = (
@@ -92,6 +98,8 @@ class BeyondSizes:
     """Expert demonstrations per world."""
     validation_starts: int = 4
     """Validation starts per training world."""
+    validation_variants: int = 2
+    """Validation waypoint variants per training world (each tested from the world's starts)."""
     heldout_starts: int = 4
     """Held-out starts per held-out world."""
     max_ticks: int | None = None
@@ -104,7 +112,7 @@ class BeyondSizes:
 
 
 QUICK = BeyondSizes(name="quick", worlds=1, heldout_worlds=0, demos=4, validation_starts=2,
-                    heldout_starts=2, max_ticks=120, trap_few_demos=2, trap_pooled_worlds=2)
+                    validation_variants=1, heldout_starts=2, max_ticks=120, trap_few_demos=2, trap_pooled_worlds=2)
 """A smoke run: one training world per family, the bundled held-out worlds only, short
 episodes (the validation of two 3-iteration candidates takes seconds)."""
 FULL = BeyondSizes(name="full", worlds=2, heldout_worlds=1)
@@ -204,17 +212,51 @@ def validation_candidates(configs: Mapping[str, Mapping[str, Any]],
     one per family and one pooled (``family = "all"``), candidates in the order given.
     """
     steps = _check(configs)
-    episodes: dict[tuple, list] = {(label, f): [] for label in configs for f in sizes.families}
+    episodes = _validation_episodes(configs, sizes, progress, variants=0)
+    return _rows(episodes["starts"], sizes.families, ("candidate",), steps)
+
+
+def validation_tables(configs: Mapping[str, Mapping[str, Any]], sizes: BeyondSizes = QUICK,
+                      progress: Progress = quiet, reference: bool = True
+                      ) -> tuple[list[dict], list[dict]]:
+    """The rows of :func:`validation_candidates` and the same candidates' rows on validation
+    waypoints (``sizes.validation_variants`` variants per training world, from its starts),
+    each model trained once; with ``reference`` the demonstrator's rows come last in both."""
+    configs = dict(configs)
+    if reference:
+        configs.setdefault(REFERENCE, {"policy": "demonstrator"})
+    steps = _check(configs)
+    episodes = _validation_episodes(configs, sizes, progress, sizes.validation_variants)
+    return tuple(_rows(episodes[test], sizes.families, ("candidate",), steps)
+                 for test in ("starts", "waypoints"))
+
+
+def validation_variants(world: FamilyWorld, count: int) -> list[Scenario]:
+    """The validation waypoint variants of a training world (seeds from
+    :data:`VALIDATION_VARIANT_SEED`)."""
+    return [waypoint_variant(world, VALIDATION_VARIANT_SEED + j) for j in range(count)]
+
+
+def _validation_episodes(configs: Mapping[str, Mapping[str, Any]], sizes: BeyondSizes,
+                         progress: Progress, variants: int) -> dict[str, dict[tuple, list]]:
+    """Episodes keyed ``(label, family)`` per test (``starts``, ``waypoints``)."""
+    episodes: dict[str, dict[tuple, list]] = {
+        test: {(label, f): [] for label in configs for f in sizes.families}
+        for test in ("starts", "waypoints")}
     for world in training_worlds(sizes.worlds, sizes.families):
         progress(f"validation: demonstrations on {world.name}")
         demos = expert_demos(world.scenario, sizes.demos)
         starts = validation_starts(world.scenario, sizes.validation_starts, VALIDATION_SEED)
+        tests = [("starts", world.scenario, starts)]
+        tests += [("waypoints", v, list(v.starts)) for v in validation_variants(world, variants)]
         for label, config in configs.items():
             progress(f"validation: {label} on {world.name}")
             policy = make_policy(config, demos, label)
-            summary = evaluate(policy, world.scenario, starts=starts, max_ticks=sizes.max_ticks)
-            episodes[(label, world.family)] += summary.episodes
-    return _rows(episodes, sizes.families, ("candidate",), steps)
+            for test, scenario, test_starts in tests:
+                summary = evaluate(policy, scenario, starts=test_starts,
+                                   max_ticks=sizes.max_ticks)
+                episodes[test][(label, world.family)] += summary.episodes
+    return episodes
 
 
 def heldout_tests(world: FamilyWorld, sizes: BeyondSizes
@@ -336,7 +378,8 @@ def table(rows: Sequence[Mapping[str, Any]], keys: Sequence[tuple[str, str]]) ->
 
 
 def markdown(validation: Sequence[dict] = (), heldout: Sequence[dict] = (),
-             verdicts: Sequence[TrapVerdict] = (), sizes: BeyondSizes | None = None) -> str:
+             verdicts: Sequence[TrapVerdict] = (), sizes: BeyondSizes | None = None,
+             validation_waypoints: Sequence[dict] = ()) -> str:
     """The "Beyond the paper" section of ``RESULTS.md`` from the rows of this module."""
     parts = ["## Beyond the paper: safe and adaptive navigation", ""]
     if sizes is not None:
@@ -349,6 +392,10 @@ def markdown(validation: Sequence[dict] = (), heldout: Sequence[dict] = (),
         parts += ["### Validation (training worlds, validation starts)", "",
                   table(validation, (("candidate", "candidate"), ("N", "N"),
                                      ("family", "family"))), ""]
+    if validation_waypoints:
+        parts += ["### Validation (training worlds, validation waypoints)", "",
+                  table(validation_waypoints, (("candidate", "candidate"), ("N", "N"),
+                                               ("family", "family"))), ""]
     if heldout:
         parts += ["### Held-out worlds", "",
                   table(heldout, (("policy", "policy"), ("N", "N"), ("test", "test"),
@@ -364,5 +411,6 @@ def markdown(validation: Sequence[dict] = (), heldout: Sequence[dict] = (),
 __all__ = [
     "ALL", "FULL", "METRICS", "POLICIES", "QUICK", "REFERENCE", "REGIMES", "TESTS",
     "BeyondSizes", "TrapVerdict", "buildable", "expert_demos", "heldout_table", "heldout_tests",
-    "markdown", "metric_row", "table", "trap_verdict", "validation_candidates",
+    "VALIDATION_VARIANT_SEED", "markdown", "metric_row", "table", "trap_verdict",
+    "validation_candidates", "validation_tables", "validation_variants",
 ]
