@@ -35,12 +35,19 @@ Escapes:
   predicted, the commitment is dropped and the rule decides afresh. When no allowed sequence
   makes progress, the low horizon acts (as ``"low"``). The learned cost still ranks the plans;
   the escape only removes those that keep the robot where it has been, as the shield removes
-  those that collide. On validation waypoints and starts of the training worlds (two per
-  family, :mod:`learch.repro.beyond`) ``patience`` 1, 2, 3 and 8 reached success 0.99, 1.00,
-  1.00 and 1.00, stuck 0.01, 0.00, 0.00 and 0.12 (an escape that comes late leaves a stall of
-  10 ticks behind), direction changes 8.1, 8.0, 8.7 and 8.1 (the demonstrator: 5.7), no
-  collision; ``"low"`` with patience 8: success 0.92, stuck 0.09. :data:`PROGRESS_PATIENCE`
-  (2) is the patience to use with it.
+  those that collide. On training worlds only (seeds 0 and 1 of each family of
+  :mod:`learch.repro.families`, 8 demonstrations each; 160 episodes: four validation waypoint
+  variants, seeds 4-7, and four validation starts per world, as in
+  :func:`learch.repro.beyond.validation_tables`) ``patience`` 1, 2, 3 and 8 reached success
+  0.99, 1.00, 1.00 and 1.00, stuck 0.01, 0.00, 0.00 and 0.12 (an escape that comes late leaves
+  a stall of 10 ticks behind), direction changes 8.1, 8.0, 8.7 and 8.1 (the demonstrator:
+  5.7), no collision; ``"low"`` with patience 8: success 0.92, stuck 0.09.
+  :data:`PROGRESS_PATIENCE` (2) is the patience to use with it. Its limit: progress is judged
+  by the static geodesic distance and five steps ahead, so a way that is only open as a long
+  detour (``complex``'s north door, paced by ``door-guard`` over all three of its cells, where
+  the demonstrator goes round by the corridor) is found only when the learned cost itself leads
+  there (with ``goal-route``, ``turn`` and the shared cost it does; with the paper's features
+  the robot wanders, never stuck, and never through).
 
 Both models act with ``safety`` (default ``"shield"``; ``None``: each model's own). The policy
 is deterministic: its choice depends only on the worlds it was shown. It keeps the history of
