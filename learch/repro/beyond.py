@@ -112,7 +112,8 @@ class BeyondSizes:
 
 
 QUICK = BeyondSizes(name="quick", worlds=1, heldout_worlds=0, demos=4, validation_starts=2,
-                    validation_variants=1, heldout_starts=2, max_ticks=120, trap_few_demos=2, trap_pooled_worlds=2)
+                    validation_variants=1, heldout_starts=2, max_ticks=120, trap_few_demos=2,
+                    trap_pooled_worlds=2)
 """A smoke run: one training world per family, the bundled held-out worlds only, short
 episodes (the validation of two 3-iteration candidates takes seconds)."""
 FULL = BeyondSizes(name="full", worlds=2, heldout_worlds=1)
