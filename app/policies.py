@@ -17,7 +17,7 @@ import re
 from typing import Callable, Mapping
 
 from app.errors import AppError
-from learch.learn.adaptive import AdaptivePolicy
+from learch.learn.adaptive import PROGRESS_PATIENCE, AdaptivePolicy
 
 SHIELD = "shield"
 OFF = "off"
@@ -124,12 +124,21 @@ class Shielded:
 
 
 class Adaptive(AdaptivePolicy):
-    """:class:`learch.learn.adaptive.AdaptivePolicy` under the shield, with the plan of the
-    horizon that acts next (for the page); equal to another built from the same models."""
+    """:class:`learch.learn.adaptive.AdaptivePolicy` under the shield with the rule chosen on
+    validation data (the ``progress`` escape after :data:`PROGRESS_PATIENCE` ticks without
+    progress), and the plan it carries out next (for the page); equal to another built from
+    the same models."""
+
+    def __init__(self, models, low: int, high: int):
+        super().__init__(models, low=low, high=high, patience=PROGRESS_PATIENCE,
+                         safety=SHIELD, escape="progress")
 
     def plan(self, world):
-        """The plan the model of the horizon that will act at ``world`` chooses."""
-        return self.models[self.peek(world)].plan(world, safety=SHIELD)
+        """The plan of the model that will act at ``world``; a commitment of the escape is
+        drawn as the commands it will carry out."""
+        n, committed = self.preview(world)
+        plan = self.models[n].plan(world, safety=SHIELD)
+        return dataclasses.replace(plan, commands=committed) if committed else plan
 
     def __eq__(self, other) -> bool:
         return (type(other) is Adaptive and (self.low, self.high) == (other.low, other.high)
@@ -146,7 +155,7 @@ def learned_policy(key: PolicyKey, snapshot: Callable[[int], object]):
     if any(model is None for model in models.values()):
         return None
     if key.kind is PolicyKind.ADAPTIVE:
-        return Adaptive(models, low=key.low, high=key.n, safety=SHIELD)
+        return Adaptive(models, low=key.low, high=key.n)
     model = models[key.n]
     return Shielded(model) if key.safety == SHIELD else model
 

@@ -134,7 +134,8 @@ def test_adaptive_acts_like_its_rule_in_the_app_as_in_the_library(state):
     from learch.learn.adaptive import AdaptivePolicy
 
     models = {1: state.trainer.models[1], 3: state.trainer.models[3]}
-    reference = rollout_policy(AdaptivePolicy(models, low=1, high=3), state.scenario(SCENARIO))
+    reference = rollout_policy(AdaptivePolicy(models, low=1, high=3, patience=2,
+                                              escape="progress"), state.scenario(SCENARIO))
     compare = CompareEpisode(state, SCENARIO, left=adaptive_key(1, 3), right=learch_key(1))
     while not compare.view().sides[0].over:
         compare.step()

@@ -220,6 +220,17 @@ def test_eval_adaptive_policy_row(trained, capsys):
     assert len(adaptive) == 1
     assert adaptive[0]["n_steps"] == "auto" and adaptive[0]["steps"] == [1, 2]
     assert adaptive[0]["episodes"] == 2
+    assert (adaptive[0]["escape"], adaptive[0]["patience"]) == ("progress", 2)
+
+
+def test_eval_adaptive_low_is_the_earlier_rule(trained, capsys):
+    models = [str(trained / "learch-N1.json"), str(trained / "learch-N2.json")]
+    code = main(["eval", "--model", *models, "--policy", "adaptive:low", "--scenario", SCENARIO,
+                 "--json"])
+    assert code == 0
+    row = [e for e in json.loads(capsys.readouterr().out)["results"]
+           if e["model"] == "adaptive:low"]
+    assert len(row) == 1 and (row[0]["escape"], row[0]["patience"]) == ("low", 8)
 
 
 def test_eval_adaptive_needs_two_horizons(trained, capsys):

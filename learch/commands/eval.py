@@ -33,8 +33,11 @@ def register(subparsers) -> None:
     parser.add_argument("--model", nargs="+", default=[], type=Path, metavar="FILE",
                         help="LEARCH or behaviour-cloning model files")
     parser.add_argument("--policy", action="append", default=[], metavar="NAME",
-                        help="a built-in policy: demonstrator, demonstrator:<style>, or adaptive "
-                        "(N chosen online from the given LEARCH models; repeatable)")
+                        help="a built-in policy: demonstrator, demonstrator:<style>, adaptive "
+                        "(N chosen online from the given LEARCH models, with the rule chosen on "
+                        "validation data: the progress escape after 2 ticks without progress) "
+                        "or adaptive:low (the N=1 model after 8 ticks without progress); "
+                        "repeatable")
     parser.add_argument("--safety", choices=("shield", "off"), default=None,
                         help="how LEARCH models act: shield (the cheapest plan among the "
                         "fewest-collision ones) or off (the paper's plain argmin); default: "
@@ -93,15 +96,23 @@ def load_model(path: Path):
     return Learch.load(path)
 
 
-def make_adaptive(models: list, safety: str | None):
-    """The adaptive policy over the LEARCH models given with ``--model`` (lowest and highest N)."""
-    from learch.learn import AdaptivePolicy, Learch
+ADAPTIVE_RULES = {"adaptive": ("progress", "PROGRESS_PATIENCE"),
+                  "adaptive:low": ("low", "DEFAULT_PATIENCE")}
+"""``--policy`` name -> (escape, patience) of :class:`learch.learn.adaptive.AdaptivePolicy`."""
+
+
+def make_adaptive(name: str, models: list, safety: str | None):
+    """The adaptive policy ``name`` over the LEARCH models given with ``--model`` (lowest and
+    highest N)."""
+    from learch.learn import Learch, adaptive
 
     by_n = {int(m.n_steps): m for m in models if isinstance(m, Learch)}
     if len(by_n) < 2:
-        raise UserError("--policy adaptive: give --model files of LEARCH models for at least two "
+        raise UserError(f"--policy {name}: give --model files of LEARCH models for at least two "
                         f"values of N (got N={sorted(by_n) or 'none'})")
-    return AdaptivePolicy(by_n, low=min(by_n), high=max(by_n), safety=safety)
+    escape, patience = ADAPTIVE_RULES[name]
+    return adaptive.AdaptivePolicy(by_n, low=min(by_n), high=max(by_n), safety=safety,
+                                   escape=escape, patience=getattr(adaptive, patience))
 
 
 def make_policy(name: str):
@@ -110,7 +121,7 @@ def make_policy(name: str):
     kind, _, style = name.partition(":")
     if kind != "demonstrator":
         raise UserError(f"--policy: unknown policy {name!r} (use demonstrator, "
-                        "demonstrator:<style> or adaptive)")
+                        "demonstrator:<style>, adaptive or adaptive:low)")
     if style and style not in STYLES:
         raise UserError(f"--policy: unknown demonstrator style {style!r} (styles: {', '.join(STYLES)})")
     return Demonstrator(style) if style else Demonstrator()
@@ -126,7 +137,8 @@ def describe(policy, label: str) -> dict:
         return {"model": label, "kind": "demonstrator", "n_steps": None, "feature_set": None}
     if type(policy).__name__ == "AdaptivePolicy":
         return {"model": label, "kind": "adaptive", "n_steps": "auto", "feature_set": None,
-                "safety": policy.safety, "steps": sorted(policy.models)}
+                "safety": policy.safety, "steps": sorted(policy.models),
+                "escape": policy.escape, "patience": policy.patience}
     return {"model": label, "kind": "learch", "n_steps": int(policy.n_steps),
             "feature_set": getattr(policy, "feature_set_", None) or policy.feature_set,
             "safety": policy.safety}
@@ -163,8 +175,8 @@ def run(args: argparse.Namespace) -> int:
             if hasattr(model, "safety"):
                 model.set_params(safety=args.safety)
     models = [model for _, model in policies]
-    policies += [(name, make_adaptive(models, args.safety) if name == "adaptive" else make_policy(name))
-                 for name in args.policy]
+    policies += [(name, make_adaptive(name, models, args.safety) if name in ADAPTIVE_RULES
+                  else make_policy(name)) for name in args.policy]
     demos = []
     if args.demos is not None:
         from learch.commands.train import load_demos
