@@ -62,7 +62,7 @@ class ClientView:
         gui.configure_theme(control_width="medium", show_share_button=False)
         gui.main_panel.dock_left()
         gui.main_panel.set_width(PANEL_WIDTH)
-        gui.add_markdown(text.TITLE)
+        gui.add_markdown(text.title(session.state.learner))
         self.gui_activity = ButtonRow(gui, "Activity", {
             activity_label(a, shown): a for a in Activity for shown in (False, True)
         }, shown=self._activity_labels())

@@ -28,6 +28,7 @@ import viser
 from app import datadir, viser_shims
 from app.gui import ClientView
 from app.session import Session
+from app.slots import LEARNERS
 from app.store import DEFAULT_SCENARIO, AppState
 from app.trainer import TrainSettings, Trainer
 from learch.core.errors import UserError
@@ -57,6 +58,9 @@ class AppSettings:
     expert_demos: int = 4
     """Expert demonstrations saved on a data folder that has none of ``scenario``."""
     expert_style: str = "smooth"
+    learner: str = "paper"
+    """Which models the app trains (:data:`app.slots.LEARNERS`); ``safe`` keeps its models in
+    ``models-safe`` so the two never mix."""
 
 
 class App:
@@ -67,8 +71,15 @@ class App:
         self.settings = settings
         datadir.prepare(settings.data_dir)
         datadir.clean_temporaries(settings.data_dir)
-        self.trainer = Trainer(Path(settings.data_dir) / "models", settings.train)
-        self.state = AppState(settings.data_dir, trainer=self.trainer)
+        if settings.learner not in LEARNERS:
+            raise UserError(f"--learner: unknown learner {settings.learner!r} (choose from "
+                            f"{', '.join(LEARNERS)})")
+        models = Path(settings.data_dir) / models_folder(settings.learner)
+        train = dataclasses.replace(settings.train, learner_options={
+            **LEARNERS[settings.learner], **settings.train.learner_options})
+        self.trainer = Trainer(models, train)
+        self.state = AppState(settings.data_dir, trainer=self.trainer, models_dir=models,
+                              learner=settings.learner)
         self.views: dict[int, ClientView] = {}
         """One view per connected browser tab, by viser client id."""
         self._views_lock = threading.Lock()
@@ -194,8 +205,13 @@ def configure_logging(level: int = logging.INFO) -> None:
     root.propagate = False
 
 
+def models_folder(learner: str) -> str:
+    """The data folder's sub-folder of the models of ``learner``."""
+    return "models" if learner == "paper" else f"models-{learner}"
+
+
 def serve(host: str = LOCALHOST, port: int = 8080, data: str | Path | None = None,
-          scenario: str | None = None) -> int:
+          scenario: str | None = None, learner: str = "paper") -> int:
     """Run the app until interrupted (``learch-nav serve``)."""
     configure_logging()
     data_dir = Path(data).expanduser() if data else default_data_dir()
@@ -203,7 +219,7 @@ def serve(host: str = LOCALHOST, port: int = 8080, data: str | Path | None = Non
         logger.warning("binding %s: anyone who can reach this machine on port %s can use the "
                        "app and write to %s", host, port, data_dir)
     settings = AppSettings(data_dir=data_dir, host=host, port=port,
-                           scenario=scenario or DEFAULT_SCENARIO)
+                           scenario=scenario or DEFAULT_SCENARIO, learner=learner)
     print(f"learch-nav: data folder {data_dir}")
     app = App(settings).start()
     print(f"learch-nav: open {app.url}  (Ctrl+C to stop)", flush=True)

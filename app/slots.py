@@ -12,6 +12,15 @@ import math
 from learch.demos.files import Demonstration
 
 DEFAULT_STEPS = (1, 5)
+LEARNERS: dict[str, dict] = {
+    "paper": {},
+    "safe": {"cost": "shared", "feature_set": "window+control+goal-route+turn",
+             "safety": "shield"},
+}
+"""``serve --learner``: the options of every model the app trains. ``paper``: the paper's
+method (Learch's defaults); ``safe``: the configuration chosen on validation data for
+collision- and freezing-free navigation (docs/results/RESULTS.md, "Beyond the paper"): the
+step-shared cost, the route-aware goal sign and the turn feature, acting under the shield."""
 HISTORY_FIELDS = ("classifier_error", "error_with_loss", "error_without_loss", "refined",
                   "updated", "n_instances", "seconds")
 

@@ -69,10 +69,13 @@ class DemoEntry:
 class AppState:
     """The data shared by every tab: saved demonstrations, models (through the trainer)."""
 
-    def __init__(self, data_dir: Path | str, trainer: "Trainer | None" = None):
+    def __init__(self, data_dir: Path | str, trainer: "Trainer | None" = None,
+                 models_dir: Path | str | None = None, learner: str = "paper"):
         self.data_dir = Path(data_dir)
         self.demos_dir = self.data_dir / "demonstrations"
-        self.models_dir = self.data_dir / "models"
+        self.models_dir = Path(models_dir) if models_dir is not None else self.data_dir / "models"
+        self.learner = learner
+        """Which models the trainer trains (``serve --learner``; :data:`app.slots.LEARNERS`)."""
         self.demos_dir.mkdir(parents=True, exist_ok=True)
         self.models_dir.mkdir(parents=True, exist_ok=True)
         self.trainer = trainer

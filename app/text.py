@@ -24,6 +24,17 @@ if TYPE_CHECKING:  # pragma: no cover
 
 TITLE = ("**learch-nav**: multi-step LEARCH (Yu & Wang 2014): demonstrate, train, compare N=1 "
          "with N=5, correct.")
+LEARNER_NOTES = {
+    "paper": "Models: the paper's method (`serve --learner safe`: the collision-free "
+             "configuration).",
+    "safe": "Models: the collision-free configuration (step-shared cost, route-aware goal, "
+            "turn feature, under the shield; `serve --learner paper`: the paper's method).",
+}
+
+
+def title(learner: str) -> str:
+    """The line at the top of the panel: what the app is, and which models it trains."""
+    return f"{TITLE} {LEARNER_NOTES.get(learner, '')}".strip()
 KEYS_HELP = ("Keys: **I** up, **J** left, **K** down, **L** right, **Space** stop, **U** undo. "
              "They drive the activity shown: Demonstrate, or Correct once you have taken "
              "over. After choosing from a list, click the world first: until then the list "

@@ -188,3 +188,24 @@ def test_the_dropdowns_keep_offering_a_policy_that_is_not_trained():
     dropdown = types.SimpleNamespace(options=("LEARCH N=5",), value="LEARCH N=5")
     set_options(dropdown, tuple(offered), "LEARCH N=5")
     assert dropdown.options == (*offered, "LEARCH N=5") and dropdown.value == "LEARCH N=5"
+
+
+def test_serve_learner_safe_trains_the_collision_free_configuration_apart(tmp_path):
+    """``serve --learner safe``: every model the trainer makes has the validated options, and
+    the models live in ``models-safe`` (a paper model never continues as a safe one)."""
+    from app.server import App, AppSettings
+    from app.slots import LEARNERS
+    from learch.core.errors import UserError
+
+    app = App(AppSettings(data_dir=tmp_path, learner="safe"))
+    assert app.state.models_dir == tmp_path / "models-safe" == app.trainer.models_dir
+    assert app.state.learner == "safe"
+    learner = app.trainer._make_learner(5, app.trainer.settings)
+    params = learner.get_params()
+    assert {k: params[k] for k in LEARNERS["safe"]} == LEARNERS["safe"]
+    assert text.title("safe") != text.title("paper") and "shield" in text.title("safe")
+    paper = App(AppSettings(data_dir=tmp_path / "p"))
+    assert paper.state.models_dir == tmp_path / "p" / "models"
+    assert paper.trainer._make_learner(5, paper.trainer.settings).get_params()["cost"] == "indexed"
+    with pytest.raises(UserError, match="--learner: unknown learner 'fast'"):
+        App(AppSettings(data_dir=tmp_path / "q", learner="fast"))

@@ -24,10 +24,17 @@ def register(subparsers) -> None:
     parser.add_argument("--scenario", default=None, metavar="NAME",
                         help="scenario opened first and seeded with expert demonstrations "
                              "(default: complex)")
+    parser.add_argument("--learner", choices=("paper", "safe"), default="paper",
+                        help="which models the app trains: paper (the paper's method, the "
+                             "default) or safe (step-shared cost, route-aware goal and turn "
+                             "features, acting under the safety shield: the configuration "
+                             "chosen on validation data for collision-free navigation; its "
+                             "models live apart, in models-safe)")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from app.server import serve
 
-    return serve(host=args.host, port=args.port, data=args.data, scenario=args.scenario)
+    return serve(host=args.host, port=args.port, data=args.data, scenario=args.scenario,
+                 learner=args.learner)
