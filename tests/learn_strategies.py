@@ -88,3 +88,13 @@ def random_models(draw, n_steps: int, step_dim: int) -> LogCostmap:
             weight=weights / weights.sum(),
         ))
     return LogCostmap(n_steps, step_dim, tuple(rounds))
+
+
+@st.composite
+def random_shared_models(draw, n_steps: int, step_dim: int) -> LogCostmap:
+    """A step-shared log-costmap: random per-step rounds, each replicated over the steps."""
+    from learch.learn.model import replicate_round
+
+    per_step = draw(random_models(1, step_dim))
+    rounds = tuple(replicate_round(r, n_steps, step_dim) for r in per_step.rounds)
+    return LogCostmap(n_steps, step_dim, rounds)

@@ -5,14 +5,18 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from learn_strategies import random_shared_models, random_worlds
 
 from learch.core.scenario import load_scenario
 from learch.expert.demonstrator import Demonstrator
 from learch.learn.acting import act_exhaustive
 from learch.learn.boosting import example_pairs
-from learch.learn.features import Featurizer
+from learch.core.world import step
+from learch.learn.features import FEATURE_SETS, Featurizer
 from learch.learn.learner import Learch
-from learch.learn.model import LogCostmap, Round, replicate_round
+from learch.learn.model import LogCostmap, Round, SharedStepScorer, replicate_round, round_is_shared
 from learch.learn.search import exhaustive_search, fast_search
 
 TURN_SET = "window+control+goal-route+turn"
@@ -96,3 +100,87 @@ def test_the_shared_cost_gives_one_cost_to_a_step_wherever_it_falls(complex_demo
     indexed = Learch(n_steps=3, n_iter=3).fit(complex_demos).model_
     other = [indexed.step_log_costs(X, n) for n in range(3)]
     assert not np.allclose(other[0], other[2])
+
+
+# --------------------------------------------------------------------------------------------
+# The fast path of a step-shared model: one memoised scorer for every depth
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(world=random_worlds(), n_steps=st.integers(2, 5), feature_set=st.sampled_from(sorted(FEATURE_SETS)),
+       data=st.data())
+def test_fast_search_of_a_shared_model_equals_the_exhaustive_search_bit_for_bit(world, n_steps,
+                                                                               feature_set, data):
+    """The shared scorer's costs are the exhaustive search's, bit for bit, with and without a
+    demonstration, and ``act`` (shield on and off, memo cold and warm) picks what it picks."""
+    featurizer = Featurizer(world.scenario, feature_set)
+    costmap = data.draw(random_shared_models(n_steps, featurizer.dim))
+    assert costmap.step_shared == bool(costmap.rounds)
+    reference = exhaustive_search(world, costmap, featurizer)
+    fast = fast_search(world, costmap, featurizer)
+    assert np.array_equal(fast.commands, reference.commands)
+    assert np.array_equal(fast.log_costs, reference.log_costs)
+    demo = reference.sequence(data.draw(st.integers(0, len(reference.commands) - 1)))
+    augmented = fast_search(world, costmap, featurizer, demo=demo)
+    assert np.array_equal(augmented.objective, exhaustive_search(world, costmap, featurizer,
+                                                                 demo=demo).objective)
+    model = Learch.from_costmap(costmap, feature_set)
+    for _ in range(3):
+        if world.over:
+            break
+        for safety in ("off", "shield"):
+            command = model.act(world, safety=safety)
+            assert command == act_exhaustive(model, world, safety)
+            assert model.act(world, safety=safety) == command  # the memo warm
+        world = step(world, model.act(world))
+
+
+@settings(max_examples=40, deadline=None)
+@given(n_steps=st.integers(1, 4), data=st.data())
+def test_the_shared_scorer_is_every_steps_term_and_survives_a_full_memo(n_steps, data):
+    step_dim = 6
+    costmap = data.draw(random_shared_models(max(n_steps, 2), step_dim))
+    rows = np.array(data.draw(st.lists(st.lists(st.integers(-2, 11), min_size=step_dim,
+                                                max_size=step_dim), min_size=0, max_size=30)),
+                    dtype=np.int8).reshape(-1, step_dim)
+    if not costmap.rounds:
+        assert not costmap.step_shared
+        return
+    scorer = costmap.shared_scorer()
+    scorer.MEMO_LIMIT = 3  # forces clearing mid-way
+    for _ in range(2):
+        values = scorer(rows)
+        for n in range(costmap.n_steps):
+            assert np.array_equal(values, costmap.step_log_costs(rows, n))
+    path = (1, 4)
+    off = costmap.shared_scorer(path)(rows.astype(np.float32))
+    assert np.array_equal(off, costmap.step_log_cost_parts(rows, 1, path)[0])
+
+
+def test_step_shared_and_round_is_shared_tell_a_replicated_round_from_an_indexed_one():
+    round_ = Round(eta=0.5, feature=np.array([0, 2]), threshold=np.array([0.5, -0.5]),
+                   left=np.array([1.0, -1.0]), right=np.array([-1.0, 1.0]),
+                   weight=np.array([0.75, 0.25]))
+    shared = replicate_round(round_, n_steps=3, step_dim=4)
+    assert round_is_shared(shared, 3, 4) and round_is_shared(round_, 1, 4)
+    assert not round_is_shared(round_, 3, 4)  # stumps at step 0 only
+    assert LogCostmap(3, 4, (shared, shared)).step_shared
+    assert not LogCostmap(3, 4, (shared, round_)).step_shared
+    assert not LogCostmap(1, 4, (round_,)).step_shared  # one step: the indexed path
+    assert not LogCostmap(3, 4).step_shared
+    with pytest.raises(ValueError, match="step-shared"):
+        LogCostmap(3, 4, (round_,)).shared_scorer()
+    empty = SharedStepScorer(np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0), np.zeros(0))
+    assert empty(np.zeros((2, 4), dtype=np.int8)).tolist() == [0.0, 0.0]
+
+
+def test_a_saved_shared_model_loads_as_step_shared_and_acts_as_before(complex_demos, tmp_path):
+    """The model file keeps the replicated rounds: a loaded shared model takes the shared fast
+    path again and acts as the model it was saved from and as the exhaustive search."""
+    model = Learch(n_steps=4, n_iter=4, cost="shared").fit(complex_demos)
+    loaded = Learch.load(model.save(tmp_path / "shared.json"))
+    assert loaded.model_.step_shared and loaded.rounds_ == model.rounds_
+    for world in complex_demos[2].worlds()[:30:6]:
+        assert loaded.plan(world).candidates == model.plan(world).candidates
+        for safety in ("off", "shield"):
+            assert loaded.act(world, safety=safety) == act_exhaustive(model, world, safety)

@@ -153,6 +153,29 @@ class LogCostmap:
             return np.zeros(len(X)), np.zeros(len(X))
         return self._fold(X, entry[0]), self._fold(X, entry[1])
 
+    @functools.cached_property
+    def step_shared(self) -> bool:
+        """Every step holds the same stumps in the same order (the step-shared cost,
+        :func:`replicate_round`), so :meth:`step_log_costs` is one function of the step features
+        at every step (bit for bit). ``False`` for one step and for a model without rounds."""
+        table = self._stumps_by_step
+        if self.n_steps < 2 or len(table) != self.n_steps:
+            return False
+        first = [a.tobytes() for a in table[0]]
+        return all([a.tobytes() for a in table[n]] == first for n in range(1, self.n_steps))
+
+    def shared_scorer(self, path_dims: tuple = ()) -> "SharedStepScorer":
+        """The memoised per-step scorer of a :attr:`step_shared` model: the step term (its part
+        off ``path_dims`` when those are given, as :meth:`step_log_cost_parts`' first part)."""
+        if not self.step_shared:
+            raise ValueError("shared_scorer needs a step-shared model")
+        cache = self.__dict__.setdefault("_scorer_cache", {})
+        scorer = cache.get(tuple(path_dims))
+        if scorer is None:
+            entry = self._split(tuple(path_dims))[0][0] if path_dims else self._stumps_by_step[0]
+            scorer = cache[tuple(path_dims)] = SharedStepScorer(*entry)
+        return scorer
+
     def log_cost(self, F: np.ndarray, path_dims: tuple = ()) -> np.ndarray:
         """``S(F)`` for rows of sequence features (M, n_steps * step_dim)."""
         F = np.asarray(F)
@@ -161,6 +184,67 @@ class LogCostmap:
         for n in range(1, self.n_steps):
             total = total + self.step_log_costs(F[:, n * d:(n + 1) * d], n, path_dims)
         return total
+
+
+class SharedStepScorer:
+    """The step term of a step-shared model, memoised by the outcomes of its distinct tests.
+
+    A step's term is its stumps' values folded in model order (:meth:`LogCostmap._fold`); it
+    depends on a row of step features only through the outcomes of the distinct
+    ``(dimension, threshold)`` tests among the stumps (few: AdaBoost picks the same tests over
+    and over). Rows with the same outcomes get the same value, so the fold runs once per new
+    outcome pattern, from the pattern itself, with the same arithmetic: the values are those
+    of :meth:`LogCostmap.step_log_costs`, bit for bit. The memo lives as long as the model.
+    """
+
+    MEMO_LIMIT = 200_000
+
+    def __init__(self, dims: np.ndarray, thresholds: np.ndarray, lefts: np.ndarray,
+                 rights: np.ndarray):
+        tests, self._test_of = np.unique(np.stack([dims.astype(np.float64), thresholds], axis=1),
+                                         axis=0, return_inverse=True)
+        self._test_of = self._test_of.reshape(-1)
+        self._dims = tests[:, 0].astype(np.intp)
+        self._thresholds = tests[:, 1]
+        self._lefts, self._rights = lefts, rights
+        self._memo: dict[bytes, float] = {}
+
+    def __call__(self, X: np.ndarray) -> np.ndarray:
+        """The step term of every row of ``X`` (M, d)."""
+        if len(self._lefts) == 0:
+            return np.zeros(len(X))
+        outcomes = X[:, self._dims] <= self._thresholds  # (M, T), as the fold compares
+        packed = np.ascontiguousarray(np.packbits(outcomes, axis=1))
+        keys = packed.view(np.dtype((np.void, packed.shape[1]))).reshape(-1).tolist()
+        memo = self._memo  # read and written by whole-key operations only (threads may share it)
+        values = [memo.get(key) for key in keys]
+        missing = {key: row for row, (key, value) in enumerate(zip(keys, values)) if value is None}
+        if missing:  # equal keys, equal outcomes: any row of a key will do
+            rows = np.fromiter(missing.values(), dtype=np.intp, count=len(missing))
+            folded = np.where(outcomes[rows][:, self._test_of], self._lefts, self._rights)
+            new = dict(zip(missing, np.cumsum(folded, axis=1)[:, -1].tolist()))
+            if len(memo) + len(new) > self.MEMO_LIMIT:
+                memo.clear()
+            memo.update(new)
+            values = [new[key] if value is None else value for key, value in zip(keys, values)]
+        return np.asarray(values, dtype=np.float64).reshape(len(keys))
+
+
+def round_is_shared(round_: Round, n_steps: int, step_dim: int) -> bool:
+    """The round scores every step alike: its stumps of each step are those of step 0, in the
+    same order (as :func:`replicate_round` makes them). True for one step."""
+    feature = np.asarray(round_.feature, dtype=np.int64)
+    steps = feature // step_dim
+    parts = [feature % step_dim, round_.threshold, round_.value_left, round_.value_right]
+    first = None
+    for n in range(n_steps):
+        mine = steps == n
+        key = [np.asarray(a)[mine].tobytes() for a in parts]
+        if first is None:
+            first = key
+        elif key != first:
+            return False
+    return True
 
 
 def add_round(scores: np.ndarray, X: np.ndarray, step_index: int, round_: Round,
@@ -340,5 +424,6 @@ class FittedState:
 
 __all__ = [
     "LOSSES", "RECORD_FIELDS", "FittedState", "IterationRecord", "LogCostmap", "Round",
-    "add_round", "make_adaboost", "replicate_round", "rounds_from_adaboost",
+    "SharedStepScorer", "add_round", "make_adaboost", "replicate_round", "round_is_shared",
+    "rounds_from_adaboost",
 ]

@@ -19,7 +19,9 @@ Two searches give the same answer, bit for bit:
 * :func:`fast_search`: the model is a sum of decision stumps, each testing one dimension of one
   step, so ``S`` is a sum of per-step terms. :func:`learch.learn.graph.build_graph` builds once
   per world the layered DAG of distinct step states; edge scores come from the stumps, sequence
-  scores from summing edge scores along the prefix tree (:func:`graph_log_costs`).
+  scores from summing edge scores along the prefix tree (:func:`graph_log_costs`). A
+  step-shared model (:attr:`learch.learn.model.LogCostmap.step_shared`, DESIGN §7) has one
+  step term for every depth: all edges are scored by one memoised scorer.
 
 **The safety shield** (DESIGN §7, ``safety="shield"``; :func:`choose`): among the candidates,
 the minimum-cost one whose predicted steps hold no collision when one exists, otherwise the
@@ -232,6 +234,8 @@ def graph_log_costs(graph: CandidateGraph, model: LogCostmap) -> np.ndarray:
     """``S`` of every candidate: edge terms per depth, summed along the prefix tree in step order."""
     if model.n_steps != graph.n_steps:
         raise ValueError(f"model has n_steps={model.n_steps}, graph {graph.n_steps}")
+    if model.step_shared:
+        return _shared_graph_log_costs(graph, model)
     if graph.turn is None:
         edge = [model.step_log_costs(graph.features[n], n) for n in range(graph.n_steps)]
         return prefix_sums(graph.parents, graph.edges, edge)
@@ -240,6 +244,19 @@ def graph_log_costs(graph: CandidateGraph, model: LogCostmap) -> np.ndarray:
     level = [turn_level_values(model, model.step_dim, dims, n)[graph.turn[n]]
              for n in range(graph.n_steps)]
     return prefix_sums(graph.parents, graph.edges, edge, level)
+
+
+def _shared_graph_log_costs(graph: CandidateGraph, model: LogCostmap) -> np.ndarray:
+    """:func:`graph_log_costs` of a step-shared model: the step term is one function at every
+    depth, so every depth's edges are scored at once by its memoised scorer
+    (:class:`learch.learn.model.SharedStepScorer`, the same values bit for bit)."""
+    dims = graph.path_dims if graph.turn is not None else ()
+    values = model.shared_scorer(dims)(np.concatenate(graph.features))
+    edge = np.split(values, np.cumsum([len(f) for f in graph.features])[:-1])
+    if graph.turn is None:
+        return prefix_sums(graph.parents, graph.edges, edge)
+    turn = turn_level_values(model, model.step_dim, dims, 0)  # the same at every step
+    return prefix_sums(graph.parents, graph.edges, edge, [turn[code] for code in graph.turn])
 
 
 def search_graph(graph: CandidateGraph, model: LogCostmap, demo: Sequence[str] | None = None,
