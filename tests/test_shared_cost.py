@@ -17,7 +17,10 @@ from learch.core.world import step
 from learch.learn.features import FEATURE_SETS, Featurizer
 from learch.learn.learner import Learch
 from learch.learn.model import LogCostmap, Round, SharedStepScorer, replicate_round, round_is_shared
-from learch.learn.search import exhaustive_search, fast_search
+from learch.learn import training_set
+from learch.learn.graph import build_graph
+from learch.learn.search import exhaustive_search, fast_search, search_graph
+from learch.learn.training_set import TrainingSet, demonstration_instances, distinct_rows
 
 TURN_SET = "window+control+goal-route+turn"
 
@@ -184,3 +187,62 @@ def test_a_saved_shared_model_loads_as_step_shared_and_acts_as_before(complex_de
         assert loaded.plan(world).candidates == model.plan(world).candidates
         for safety in ("off", "shield"):
             assert loaded.act(world, safety=safety) == act_exhaustive(model, world, safety)
+
+
+# --------------------------------------------------------------------------------------------
+# The training set: distinct rows, one cache for every step while the rounds are shared
+
+
+def test_distinct_rows_gives_each_row_its_own_index_even_when_hashes_collide(monkeypatch):
+    rng = np.random.default_rng(0)
+    for dtype, d in ((np.int8, 83), (np.float32, 11), (np.int8, 8), (np.int8, 0)):
+        X = rng.integers(-1, 2, size=(300, d)).astype(dtype)
+        rows, inverse = distinct_rows(X)
+        assert np.array_equal(rows[inverse], X)
+        assert len(rows) == len(np.unique(X, axis=0))
+    monkeypatch.setattr(training_set, "_row_digest", lambda lanes: np.zeros(len(lanes), np.uint64))
+    X = rng.integers(-1, 2, size=(200, 9)).astype(np.int8)
+    rows, inverse = distinct_rows(X)
+    assert np.array_equal(rows[inverse], X) and len(rows) == len(np.unique(X, axis=0))
+
+
+@pytest.mark.parametrize("feature_set, n_steps", [("window+control+goal-geodesic", 3),
+                                                  (TURN_SET, 2)])
+def test_a_shared_training_set_evaluates_as_searching_each_instance(complex_demos, feature_set,
+                                                                    n_steps):
+    """Shared rounds score every step from one cache; an indexed round afterwards splits the
+    cache per step; each time the cached a* and errors are each instance's own searches."""
+    demos = complex_demos[:2]
+    model = Learch(n_steps=n_steps, n_iter=3, cost="shared", feature_set=feature_set).fit(demos)
+    featurizer = Featurizer(demos[0].scenario, feature_set)
+    instances = [i for demo in demos for i in demonstration_instances(demo, n_steps)]
+    training = TrainingSet(n_steps, featurizer.dim, "manhattan", featurizer.path_dims)
+    graphs = [build_graph(w, n_steps, featurizer) for w, _ in instances]
+    training.add(graphs[:9], [c for _, c in instances[:9]], model.rounds_[:1])
+    for round_ in model.rounds_[1:]:
+        training.add_round(round_)
+    training.add(graphs[9:], [c for _, c in instances[9:]], model.rounds_)
+    assert training._shared and len(training.rows) < sum(len(r) for r in training.row_of)
+    indexed = Round(eta=0.5, feature=np.array([featurizer.dim + 3]), threshold=np.array([0.5]),
+                    left=np.array([1.0]), right=np.array([-1.0]), weight=np.array([1.0]))
+    for costmap in (model.model_, model.model_.with_round(indexed)):
+        if costmap is not model.model_:
+            training.add_round(indexed)
+            assert not training._shared
+        a_star, with_loss, without_loss = training.evaluate()
+        for i, (world, demo) in enumerate(instances):
+            plain = search_graph(build_graph(world, n_steps, featurizer), costmap)
+            augmented = search_graph(build_graph(world, n_steps, featurizer), costmap, demo=demo)
+            assert a_star[i] - training.starts[i] == augmented.best
+            assert bool(with_loss[i]) == (augmented.best_sequence[0] != demo[0])
+            assert bool(without_loss[i]) == (plain.argmin_first_commands() != {demo[0]})
+            features = training.sequence_features(np.array([a_star[i]]))
+            reference = exhaustive_search(world, costmap, featurizer, demo=demo)
+            assert np.array_equal(features[0], reference_features(world, n_steps, featurizer,
+                                                                  reference.best))
+
+
+def reference_features(world, n_steps, featurizer, row):
+    from learch.learn.search import enumerate_candidates
+
+    return enumerate_candidates(world, n_steps, featurizer).features[row]

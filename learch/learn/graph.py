@@ -105,13 +105,15 @@ def prefix_table(parents: Sequence[np.ndarray], rows: np.ndarray) -> np.ndarray:
 
 
 def sequence_features(parents, edges, features, rows: np.ndarray, turn=None,
-                      path_dims: tuple = ()) -> np.ndarray:
+                      path_dims: tuple = (), row_of=None) -> np.ndarray:
     """Sequence features (len(rows), N * d) of last-level prefixes ``rows``; the path
-    dimensions are filled from the per-level ``turn`` codes."""
+    dimensions are filled from the per-level ``turn`` codes. With ``row_of`` (per depth, each
+    edge's row in ``features``, one table for every depth) the edges' features are looked up."""
     prefixes = prefix_table(parents, rows)
     blocks = []
     for n in range(len(edges)):
-        block = features[n][edges[n][prefixes[:, n]]]
+        index = edges[n][prefixes[:, n]]
+        block = features[n][index] if row_of is None else features[row_of[n][index]]
         if turn is not None and path_dims:
             block = block.copy()
             block[:, list(path_dims)] = TURN_VECTORS[turn[n][prefixes[:, n]]].astype(block.dtype)
@@ -132,21 +134,35 @@ def path_table(parents: Sequence[np.ndarray], edges: Sequence[np.ndarray], rows:
 
 def prefix_sums(parents: Sequence[np.ndarray], edges: Sequence[np.ndarray],
                 edge_values: Sequence[np.ndarray],
-                level_values: Sequence[np.ndarray] | None = None) -> np.ndarray:
+                level_values: Sequence[np.ndarray] | None = None,
+                child_counts: Sequence[np.ndarray | None] | None = None) -> np.ndarray:
     """Sum of per-edge values along every candidate, added in step order (level by level).
 
     ``level_values`` (per level, (P_n,)) are per-prefix terms (path features): step ``n``'s
     term is then ``edge value + level value``, as :meth:`LogCostmap.step_log_costs` adds them.
+    ``child_counts`` (per level ``n >= 1``, how many level-``n`` prefixes extend each level
+    ``n - 1`` prefix) repeats the parents' sums instead of gathering them: the same numbers,
+    since every prefix tree here lists a prefix's extensions together, in parent order.
     """
+    def extended(total: np.ndarray, n: int) -> np.ndarray:
+        return total[parents[n]] if child_counts is None else np.repeat(total, child_counts[n])
+
     if level_values is None:
-        total = edge_values[0][edges[0]]
+        total = np.take(edge_values[0], edges[0])
         for n in range(1, len(edges)):
-            total = total[parents[n]] + edge_values[n][edges[n]]
+            total = extended(total, n) + np.take(edge_values[n], edges[n])
         return total
-    total = edge_values[0][edges[0]] + level_values[0]
+    total = np.take(edge_values[0], edges[0]) + level_values[0]
     for n in range(1, len(edges)):
-        total = total[parents[n]] + (edge_values[n][edges[n]] + level_values[n])
+        total = extended(total, n) + (np.take(edge_values[n], edges[n]) + level_values[n])
     return total
+
+
+def child_counts(parents: Sequence[np.ndarray]) -> list[np.ndarray | None]:
+    """Per level ``n >= 1``: how many level-``n`` prefixes extend each level ``n - 1`` prefix
+    (``None`` at level 0), for :func:`prefix_sums`."""
+    return [None] + [np.bincount(parents[n], minlength=len(parents[n - 1]))
+                     for n in range(1, len(parents))]
 
 
 def _extend(prefix_end: np.ndarray, out_start: np.ndarray, out_count: np.ndarray):

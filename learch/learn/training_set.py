@@ -6,9 +6,13 @@ When it reached its last waypoint it is padded with ``N - 1`` ``stop`` steps, so
 commands make instances too; otherwise only the ``L - N + 1`` full instances count.
 
 :class:`TrainingSet` concatenates the candidate graphs (:mod:`learch.learn.graph`) of every
-instance, level by level, and caches each edge's step score. Because
+instance, level by level. The step features of all edges, every depth and every instance, are
+kept once per distinct row (demonstrations of one scenario repeat their step features many
+times over), and each row's step term is cached per step. Because
 ``S_{t+1} = S_t + eta_t h_t``, an iteration adds only the new round's stumps to the cache
-(:meth:`TrainingSet.add_round`); :meth:`TrainingSet.evaluate` then finds every instance's
+(:meth:`TrainingSet.add_round`). While every round scores every step alike (the step-shared
+cost, DESIGN §7; :func:`learch.learn.model.round_is_shared`) the steps share one cache, so a
+round's stumps are added once, not once per step. :meth:`TrainingSet.evaluate` then finds every instance's
 loss-augmented argmin ``a*`` and the two first-command errors of the paper (Algorithm 1,
 lines 5-6; DESIGN §3 "The three error curves") by segment-wise reductions, equal to searching
 each instance on its own (:func:`learch.learn.search.search_graph`).
@@ -29,8 +33,14 @@ import numpy as np
 from learch.core.world import World
 from learch.learn.command_index import INDEX
 from learch.learn.feature_groups import TURN_VECTORS
-from learch.learn.graph import CandidateGraph, path_collisions, prefix_sums, sequence_features
-from learch.learn.model import Round, add_round
+from learch.learn.graph import (
+    CandidateGraph,
+    child_counts,
+    path_collisions,
+    prefix_sums,
+    sequence_features,
+)
+from learch.learn.model import Round, add_round, round_is_shared
 
 
 def demonstration_instances(demo, n_steps: int) -> list[tuple[World, tuple[str, ...]]]:
@@ -68,8 +78,15 @@ class TrainingSet:
         """Per step: the path part of the step term for each ``turn`` code, cached like ``scores``."""
         self._turn_rounds = 0
         """Rounds folded into ``turn_values`` so far."""
-        self.features = [np.zeros((0, step_dim), dtype=np.int8) for _ in range(n_steps)]
-        self.scores = [np.zeros(0) for _ in range(n_steps)]
+        self.step_dim = step_dim
+        self.rows = np.zeros((0, step_dim), dtype=np.int8)
+        """(U, d): the distinct step-feature rows of the edges (see :func:`distinct_rows`)."""
+        self.row_of = [np.zeros(0, dtype=np.int32) for _ in range(n_steps)]
+        """Per depth: int32 (E_n,) each edge's row in ``rows``."""
+        self.row_scores = [np.zeros(0)] * n_steps
+        """Per step: every row's step term under the rounds so far (off the path dimensions);
+        one array for every step while every round is step-shared (``_shared``)."""
+        self._shared = True
         self.parents = [np.zeros(0, dtype=np.int32) for _ in range(n_steps)]
         self.edges = [np.zeros(0, dtype=np.int32) for _ in range(n_steps)]
         self.first = np.zeros(0, dtype=np.int8)
@@ -84,8 +101,9 @@ class TrainingSet:
         self.demo_first = np.zeros(0, dtype=np.int8)
         self.collisions = np.zeros(0, dtype=np.int16)
         """Per candidate: the collisions of its predicted steps."""
-        self._wrong_first: np.ndarray | None = None
         self._excluded: np.ndarray | None = None
+        self._layout: dict | None = None
+        """Index arrays :meth:`evaluate` derives from the tree (rebuilt after :meth:`add`)."""
 
     @property
     def n_instances(self) -> int:
@@ -132,7 +150,7 @@ class TrainingSet:
         if not graphs:
             return
         n = self.n_steps
-        edge_offset = [len(self.features[k]) for k in range(n)]
+        edge_offset = [len(self.row_of[k]) for k in range(n)]
         level_offset = [len(self.parents[k]) for k in range(n)]
         new_parents = [[] for _ in range(n)]
         new_edges = [[] for _ in range(n)]
@@ -155,14 +173,8 @@ class TrainingSet:
             for k in range(n):
                 edge_offset[k] += len(graph.features[k])
                 level_offset[k] += len(graph.edges[k])
+        self._add_rows(graphs, rounds)
         for k in range(n):
-            added = np.concatenate([g.features[k] for g in graphs])
-            dtype = np.result_type(self.features[k].dtype, added.dtype)
-            scores = np.zeros(len(added))
-            for round_ in rounds:
-                add_round(scores, added, k, round_, self.path_dims)
-            self.features[k] = np.concatenate([self.features[k].astype(dtype, copy=False), added.astype(dtype)])
-            self.scores[k] = np.concatenate([self.scores[k], scores])
             self.parents[k] = np.concatenate([self.parents[k]] + new_parents[k])
             self.edges[k] = np.concatenate([self.edges[k]] + new_edges[k])
             if self.turn is not None:
@@ -176,10 +188,42 @@ class TrainingSet:
         counts = np.diff(np.append(self.starts, self.n_candidates))
         self.segment = np.repeat(np.arange(self.n_instances, dtype=np.int32), counts)
 
+    def _add_rows(self, graphs: Sequence[CandidateGraph], rounds: Sequence[Round]) -> None:
+        """The graphs' edge features as rows (distinct within the batch), scored by ``rounds``."""
+        n = self.n_steps
+        sizes = [sum(len(g.features[k]) for g in graphs) for k in range(n)]
+        rows, inverse = distinct_rows(np.concatenate([g.features[k] for k in range(n) for g in graphs]))
+        inverse = (inverse + len(self.rows)).astype(np.int32)
+        bounds = np.cumsum([0] + sizes)
+        for k in range(n):
+            self.row_of[k] = np.concatenate([self.row_of[k], inverse[bounds[k]:bounds[k + 1]]])
+        if not all(round_is_shared(r, n, self.step_dim) for r in rounds):
+            self._unshare()
+        steps = [0] if self._shared else range(n)
+        added = []
+        for k in steps:
+            scores = np.zeros(len(rows))
+            for round_ in rounds:
+                add_round(scores, rows, k, round_, self.path_dims)
+            added.append(np.concatenate([self.row_scores[k], scores]))
+        self.row_scores = added * n if self._shared else added
+        dtype = np.result_type(self.rows.dtype, rows.dtype)
+        self.rows = np.concatenate([self.rows.astype(dtype, copy=False), rows.astype(dtype, copy=False)])
+        self._layout = None
+
+    def _unshare(self) -> None:
+        """From now on each step has its own cached scores (a round scored steps differently)."""
+        if self._shared:
+            self.row_scores = [self.row_scores[0].copy() for _ in range(self.n_steps)]
+            self._shared = False
+
     def add_round(self, round_: Round) -> None:
-        """One more round of the model: its stumps go into every cached score."""
-        for k in range(self.n_steps):
-            add_round(self.scores[k], self.features[k], k, round_, self.path_dims)
+        """One more round of the model: its stumps go into every cached score (once for all
+        steps while the steps share their cache)."""
+        if self._shared and not round_is_shared(round_, self.n_steps, self.step_dim):
+            self._unshare()
+        for k in [0] if self._shared else range(self.n_steps):
+            add_round(self.row_scores[k], self.rows, k, round_, self.path_dims)
         self._add_turn_round(round_)
 
     def _add_turn_round(self, round_: Round) -> None:
@@ -196,29 +240,45 @@ class TrainingSet:
 
     def evaluate(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(a* rows, mismatch with loss, mismatch without loss)`` under the cached scores."""
+        layout = self._tree_layout()
         levels = None if self.turn is None else [
             self.turn_values[k][self.turn[k]] for k in range(self.n_steps)]
-        costs = prefix_sums(self.parents, self.edges, self.scores, levels)
+        edge_scores = [np.take(self.row_scores[k], self.row_of[k]) for k in range(self.n_steps)]
+        costs = prefix_sums(self.parents, self.edges, edge_scores, levels, layout["children"])
         np.exp(costs, out=costs)
-        if self._wrong_first is None or len(self._wrong_first) != self.n_candidates:
-            self._wrong_first = self.first != self.demo_first[self.segment]
-            self._excluded = self._colliding() if self.train_safety == "filter" else None
         if self._excluded is not None:  # excluded candidates cost infinitely much
             costs[self._excluded] = np.inf
-        buffer = self.losses()  # a fresh float64 array, reused below to keep the peak low
-        np.subtract(costs, buffer, out=buffer)
-        a_star = _segment_first_argmin(buffer, self.starts, self.segment)
-        with_loss = self.first[a_star] != self.demo_first
         # Some minimiser starts with another command iff the best such candidate is no worse
-        # than the best candidate starting with the demonstrated command.
-        np.copyto(buffer, np.inf)
-        np.copyto(buffer, costs, where=self._wrong_first)
-        best_wrong = np.minimum.reduceat(buffer, self.starts)
-        np.copyto(buffer, costs)
-        buffer[self._wrong_first] = np.inf
-        best_right = np.minimum.reduceat(buffer, self.starts)
+        # than the best candidate starting with the demonstrated command. A first command's
+        # candidates lie together (lexicographic order): one minimum per first step.
+        best_first = np.minimum.reduceat(costs, layout["first_starts"])
+        right = layout["right_first"]
+        best_wrong = np.minimum.reduceat(np.where(right, np.inf, best_first), layout["instance_firsts"])
+        best_right = np.minimum.reduceat(np.where(right, best_first, np.inf), layout["instance_firsts"])
         without_loss = best_wrong <= best_right
+        objective = np.subtract(costs, self.losses(), out=costs)  # C - l, in place
+        a_star = _segment_first_argmin(objective, self.starts, layout["counts"])
+        with_loss = self.first[a_star] != self.demo_first
         return a_star, with_loss, without_loss
+
+    def _tree_layout(self) -> dict:
+        """Index arrays of the concatenated tree, derived once after each :meth:`add`."""
+        if self._layout is None:
+            self._excluded = self._colliding() if self.train_safety == "filter" else None
+            children = child_counts(self.parents)
+            root = np.arange(len(self.parents[0]), dtype=np.int32)  # each candidate's first step
+            for n in range(1, self.n_steps):
+                root = np.repeat(root, children[n])
+            first_starts = np.flatnonzero(root[1:] != root[:-1]) + 1
+            first_starts = np.concatenate([np.zeros(min(len(root), 1), dtype=np.int64), first_starts])
+            self._layout = {
+                "children": children,
+                "counts": np.diff(np.append(self.starts, self.n_candidates)),
+                "first_starts": first_starts,
+                "right_first": self.first[first_starts] == self.demo_first[self.segment[first_starts]],
+                "instance_firsts": np.searchsorted(first_starts, self.starts),
+            }
+        return self._layout
 
     def _colliding(self) -> np.ndarray:
         """Per candidate: it has more collisions than its instance's fewest (``filter``)."""
@@ -226,14 +286,42 @@ class TrainingSet:
         return self.collisions > fewest[self.segment]
 
     def sequence_features(self, rows: np.ndarray) -> np.ndarray:
-        return sequence_features(self.parents, self.edges, self.features, rows, self.turn,
-                                 self.path_dims)
+        return sequence_features(self.parents, self.edges, self.rows, rows, self.turn,
+                                 self.path_dims, row_of=self.row_of)
 
 
-def _segment_first_argmin(values: np.ndarray, starts: np.ndarray, segment: np.ndarray) -> np.ndarray:
-    """The first index of each segment's minimum (segments begin at ``starts``)."""
+def distinct_rows(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(rows, inverse)``: the distinct rows of ``X`` (M, d) and each row's index among them,
+    ``rows[inverse] == X``. Rows are hashed as whole machine words and grouped by hash; the
+    grouping is checked, and an unlucky collision falls back to comparing the bytes."""
+    X = np.ascontiguousarray(X)
+    width = X.shape[1] * X.itemsize
+    words = -(-width // 8)
+    padded = np.zeros((len(X), words * 8), dtype=np.uint8)
+    padded[:, :width] = X.view(np.uint8).reshape(len(X), width)
+    _, first, inverse = np.unique(_row_digest(padded.view(np.uint64)), return_index=True,
+                                  return_inverse=True)
+    rows = X[first]
+    if not np.array_equal(rows[inverse.reshape(-1)], X):
+        _, first, inverse = np.unique(padded.view(np.dtype((np.void, words * 8))).reshape(-1),
+                                      return_index=True, return_inverse=True)
+        rows = X[first]
+    return rows, inverse.reshape(-1)
+
+
+def _row_digest(lanes: np.ndarray) -> np.ndarray:
+    """A 64-bit hash of each row of machine words (M, W): equal rows, equal hashes."""
+    digest = lanes[:, 0].copy() if lanes.shape[1] else np.zeros(len(lanes), dtype=np.uint64)
+    for j in range(1, lanes.shape[1]):
+        digest *= np.uint64(0x9E3779B97F4A7C15)  # wraps around
+        digest += lanes[:, j]
+    return digest
+
+
+def _segment_first_argmin(values: np.ndarray, starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """The first index of each segment's minimum (segments begin at ``starts``, ``counts`` long)."""
     minimum = np.minimum.reduceat(values, starts)
-    hits = np.flatnonzero(np.equal(values, minimum[segment]))
+    hits = np.flatnonzero(np.equal(values, np.repeat(minimum, counts)))
     return hits[np.searchsorted(hits, starts)]
 
 
