@@ -89,6 +89,17 @@ def test_table_reports_every_target(capsys):
     text = format_table(result)
     assert "met" in text and "MISSED" in text and "25x" in text
     assert "shield 2.50 ms" in text and "shared 0.300 s" in text
+    assert "parts" not in text  # a result without them (older JSON) still formats
+    result["shared_parts"] = {"boost_s": 0.15, "search_s": 0.05, "pairs": 2500}
+    text = format_table(result)
+    assert "AdaBoost on 2500 step pairs 0.150 s (1.50x N=1)" in text
+    assert "loss-augmented search 0.050 s (0.50x N=1)" in text
+
+
+def test_quick_run_splits_the_shared_iteration_into_its_parts(quick_result):
+    parts = quick_result["shared_parts"]
+    assert set(parts) == {"boost_s", "search_s", "pairs"}
+    assert positive(parts["boost_s"]) and positive(parts["search_s"]) and parts["pairs"] > 0
 
 
 def test_quick_run_reports_the_large_training_iteration(quick_result):

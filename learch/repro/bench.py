@@ -12,6 +12,11 @@ noise 0.1, seeds 0, 1, ...), in one run:
 * One training iteration at N = 1 and N = 5 on 500 and 2,000 instances: the caches (every
   instance's candidate graph and features) are built first and timed separately
   (``cache_build_s``); the figure is the median of the next few iterations' ``seconds``.
+* Beyond the paper (DESIGN §7), at N = 5 in the same run: ``act()`` with the shield and with
+  a step-shared cost, and a shared-cost iteration beside an N = 1 one; ``shared_parts`` splits
+  the shared-cost iteration into its two big parts, re-run on the trained model's training set:
+  AdaBoost on the step pairs of its last iteration (``N`` times the pairs of an N = 1
+  iteration) and the loss-augmented search over every instance.
 * Peak memory: ``resource.getrusage(RUSAGE_SELF).ru_maxrss`` of the whole process.
 * ``train_large``: one N = 5 training iteration on 20,000 instances (the smooth demonstrator
   with noise 0.1, seeds 0, 1, ...), the median of ``LARGE_ITERATIONS`` iterations after the
@@ -192,6 +197,7 @@ def run_benchmark(quick: bool = False, seed: int = 0,
                            "worlds_for_act": len(worlds)},
         "act_ms": {"fast": act.fast, "exhaustive": act.exhaustive},
         "beyond": act.beyond,
+        "shared_parts": act.shared_parts,
         "act_calls": act.calls,
         "act_speedup": {n: act.exhaustive[n] / act.fast[n] for n in act.fast},
         "act_searches_agree": bool(act.agree),
@@ -255,6 +261,8 @@ class _Act:
     """At N=5 in the same run (DESIGN §7): ``off``, ``shield``, ``shared`` (shared cost, shield)
     act() medians, and ``shared_iteration_s`` / ``indexed_iteration_s`` (N=5) beside the N=1
     iteration ``iteration_1_s``."""
+    shared_parts: dict[str, float] = dataclasses.field(default_factory=dict)
+    """``boost_s`` and ``search_s``: the parts of one shared-cost N=5 iteration (:func:`_shared_parts`)."""
     calls: dict[str, dict[str, int]] = dataclasses.field(
         default_factory=lambda: {"fast": {}, "exhaustive": {}})
     agree: bool = True
@@ -299,6 +307,37 @@ def _beyond_latencies(act: _Act, model, demos, worlds, settings: dict, seed: int
     act.beyond["shared"], _ = _median_ms(lambda w: shared.act(w, safety="shield"), worlds, calls)
     act.beyond["shared_iteration_s"] = statistics.median(r.seconds for r in shared.history_)
     act.beyond["indexed_iteration_s"] = statistics.median(r.seconds for r in model.history_)
+    act.shared_parts = _shared_parts(shared, settings["timed_iterations"])
+
+
+def _shared_parts(model, repeats: int) -> dict[str, float]:
+    """Median seconds of the two big parts of one iteration of ``model``, re-run on its
+    training set after its last iteration: AdaBoost on that iteration's example pairs
+    (``boost_s``) and the loss-augmented search over every instance (``search_s``). Reads the
+    learner's training set (``_training``, ``_current``): these figures explain an
+    iteration's cost, they are no API."""
+    from learch.learn.boosting import boost, example_pairs
+
+    data, a_star = model._training, model._current[0]
+    refined = model.refine == "always" or (model.refine == "auto" and model.refine_active_)
+    positive, negative = example_pairs(data.sequence_features(a_star),
+                                       data.sequence_features(data.demo_row), model.n_steps,
+                                       model.cost, refined)
+
+    def median_s(function: Callable) -> float:
+        times = []
+        for _ in range(max(repeats, 3)):
+            began = time.perf_counter()
+            function()
+            times.append(time.perf_counter() - began)
+        return statistics.median(times)
+
+    return {
+        "boost_s": median_s(lambda: boost(positive, negative, n_stumps=model.n_stumps, seed=0,
+                                          eta=1.0, n_steps=model.n_steps, cost=model.cost)),
+        "search_s": median_s(data.evaluate),
+        "pairs": int(len(positive)),
+    }
 
 
 def _training_iterations(pool, sizes: dict, settings: dict, seed: int, training: _Training,
@@ -362,6 +401,12 @@ def format_table(result: dict) -> str:
                  f"shared cost + shield {b['shared']:.2f} ms; one iteration indexed "
                  f"{b['indexed_iteration_s']:.3f} s, shared {b['shared_iteration_s']:.3f} s, "
                  f"N=1 {b['iteration_1_s']:.3f} s")
+    parts = result.get("shared_parts")
+    if parts:
+        lines.append(f"  the shared-cost iteration's parts: AdaBoost on {parts['pairs']} step pairs "
+                     f"{parts['boost_s']:.3f} s ({parts['boost_s'] / b['iteration_1_s']:.2f}x N=1), "
+                     f"loss-augmented search {parts['search_s']:.3f} s "
+                     f"({parts['search_s'] / b['iteration_1_s']:.2f}x N=1)")
     lines.append("")
     lines.append("one training iteration, median s (cache build s, instances)")
     for n, by_size in result["train_iteration_s"].items():
