@@ -12,8 +12,12 @@ data set, for either cost (``Learch(cost=...)``):
   identical sequence pair too). The round AdaBoost fits over the ``d`` step dimensions is then
   replicated over the ``N`` steps (:func:`learch.learn.model.replicate_round`): one cost per
   step, shared by every step, ``S(a) = sum_n s(phi_n(a))``. It is an ordinary round over the
-  sequence feature, so the searches, their caches and the model file are those of the indexed
-  cost, and fast == exhaustive holds as before.
+  sequence feature, so the model file and the exhaustive search are those of the indexed cost.
+  The fast paths know it by its form (:attr:`learch.learn.model.LogCostmap.step_shared`,
+  :func:`learch.learn.model.round_is_shared`) and compute ``s`` once per distinct step
+  (:class:`learch.learn.model.SharedStepScorer` when acting, one score cache for every step in
+  :class:`learch.learn.training_set.TrainingSet`), with the same arithmetic: fast ==
+  exhaustive holds bit for bit.
 
 :func:`boost` fits scikit-learn's AdaBoost (:func:`learch.learn.model.make_adaboost`) and
 converts it (:func:`learch.learn.model.rounds_from_adaboost`).
