@@ -3,6 +3,8 @@ fast == exhaustive for it, with the ``turn`` path dimensions too."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -246,3 +248,29 @@ def reference_features(world, n_steps, featurizer, row):
     from learch.learn.search import enumerate_candidates
 
     return enumerate_candidates(world, n_steps, featurizer).features[row]
+
+
+SHARED_FIXTURE = Path(__file__).with_name("shared_cost_model.json")
+"""A shared-cost model (N=3, ``turn`` path features) saved before the shared fast paths existed."""
+FIXTURE_COMMANDS = ["right", "right", "right", "right", "right", "down", "down", "down", "down",
+                    "right", "down", "right", "right", "right", "right"]
+FIXTURE_LOG_COSTS = [
+    -1.8791312698891132, -2.6268470508563775, -3.2731252979437033, -2.7035904271917843,
+    -3.2406364352413775, -2.7829333063751176, -2.456946328950043, -2.7829333063751176,
+    -2.943597816225147, -3.133605854114827, -2.615372623099402, -2.169187322304222,
+    -2.9227009219973437, -2.5289942591702883, -3.403555239429963]
+"""What that model chose and the chosen plans' log-costs, recorded when it was saved."""
+
+
+def test_an_old_shared_model_file_loads_and_acts_as_it_did():
+    model = Learch.load(SHARED_FIXTURE)
+    assert model.cost == "shared" and model.model_.step_shared
+    scenario = load_scenario("complex")
+    worlds = Demonstrator(noise=0.3).demonstrate(scenario, seed=11).worlds()[:60:4]
+    for safety in ("off", "shield"):
+        assert [model.act(w, safety=safety) for w in worlds] == FIXTURE_COMMANDS
+    assert [model.plan(w).log_cost for w in worlds] == FIXTURE_LOG_COSTS  # bit for bit
+    featurizer = Featurizer(scenario, model.feature_set_)
+    for world in worlds[::5]:
+        assert np.array_equal(fast_search(world, model.model_, featurizer).log_costs,
+                              exhaustive_search(world, model.model_, featurizer).log_costs)

@@ -197,7 +197,7 @@ class SharedStepScorer:
     of :meth:`LogCostmap.step_log_costs`, bit for bit. The memo lives as long as the model.
     """
 
-    MEMO_LIMIT = 200_000
+    MEMO_LIMIT = 50_000
 
     def __init__(self, dims: np.ndarray, thresholds: np.ndarray, lefts: np.ndarray,
                  rights: np.ndarray):
