@@ -135,17 +135,18 @@ def path_table(parents: Sequence[np.ndarray], edges: Sequence[np.ndarray], rows:
 def prefix_sums(parents: Sequence[np.ndarray], edges: Sequence[np.ndarray],
                 edge_values: Sequence[np.ndarray],
                 level_values: Sequence[np.ndarray] | None = None,
-                child_counts: Sequence[np.ndarray | None] | None = None) -> np.ndarray:
+                children: Sequence[np.ndarray | None] | None = None) -> np.ndarray:
     """Sum of per-edge values along every candidate, added in step order (level by level).
 
     ``level_values`` (per level, (P_n,)) are per-prefix terms (path features): step ``n``'s
     term is then ``edge value + level value``, as :meth:`LogCostmap.step_log_costs` adds them.
-    ``child_counts`` (per level ``n >= 1``, how many level-``n`` prefixes extend each level
-    ``n - 1`` prefix) repeats the parents' sums instead of gathering them: the same numbers,
-    since every prefix tree here lists a prefix's extensions together, in parent order.
+    ``children`` (per level ``n >= 1``, how many level-``n`` prefixes extend each level
+    ``n - 1`` prefix: :func:`child_counts`) repeats the parents' sums instead of gathering
+    them: the same numbers, since every prefix tree here lists a prefix's extensions together,
+    in parent order.
     """
     def extended(total: np.ndarray, n: int) -> np.ndarray:
-        return total[parents[n]] if child_counts is None else np.repeat(total, child_counts[n])
+        return total[parents[n]] if children is None else np.repeat(total, children[n])
 
     if level_values is None:
         total = np.take(edge_values[0], edges[0])

@@ -12,10 +12,10 @@ times over), and each row's step term is cached per step. Because
 ``S_{t+1} = S_t + eta_t h_t``, an iteration adds only the new round's stumps to the cache
 (:meth:`TrainingSet.add_round`). While every round scores every step alike (the step-shared
 cost, DESIGN §7; :func:`learch.learn.model.round_is_shared`) the steps share one cache, so a
-round's stumps are added once, not once per step. :meth:`TrainingSet.evaluate` then finds every instance's
-loss-augmented argmin ``a*`` and the two first-command errors of the paper (Algorithm 1,
-lines 5-6; DESIGN §3 "The three error curves") by segment-wise reductions, equal to searching
-each instance on its own (:func:`learch.learn.search.search_graph`).
+round's stumps are added once, not once per step. :meth:`TrainingSet.evaluate` then finds
+every instance's loss-augmented argmin ``a*`` and the two first-command errors of the paper
+(Algorithm 1, lines 5-6; DESIGN §3 "The three error curves") by segment-wise reductions, equal
+to searching each instance on its own (:func:`learch.learn.search.search_graph`).
 
 ``train_safety="filter"`` (DESIGN §7, the paper's "eliminate colliding commands when both
 training and testing"): each instance's searches, loss-augmented and plain, consider only its
@@ -75,7 +75,7 @@ class TrainingSet:
         self._turn_X = np.zeros((len(TURN_VECTORS), step_dim), dtype=np.float32)
         self._turn_X[:, list(self.path_dims)] = TURN_VECTORS[:, :len(self.path_dims)]
         self.turn_values = [np.zeros(len(TURN_VECTORS)) for _ in range(n_steps)]
-        """Per step: the path part of the step term for each ``turn`` code, cached like ``scores``."""
+        """Per step: the path part of the step term for each ``turn`` code, cached like ``row_scores``."""
         self._turn_rounds = 0
         """Rounds folded into ``turn_values`` so far."""
         self.step_dim = step_dim
@@ -244,7 +244,8 @@ class TrainingSet:
         levels = None if self.turn is None else [
             self.turn_values[k][self.turn[k]] for k in range(self.n_steps)]
         edge_scores = [np.take(self.row_scores[k], self.row_of[k]) for k in range(self.n_steps)]
-        costs = prefix_sums(self.parents, self.edges, edge_scores, levels, layout["children"])
+        costs = prefix_sums(self.parents, self.edges, edge_scores, levels,
+                            children=layout["children"])
         np.exp(costs, out=costs)
         if self._excluded is not None:  # excluded candidates cost infinitely much
             costs[self._excluded] = np.inf
