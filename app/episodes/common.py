@@ -50,7 +50,8 @@ class Figures:
     n_waypoints: int
     collisions: int
     avoidable_collisions: int
-    """Collisions some valid command at the tick before would have avoided (issue 9, item 6)."""
+    """Collisions some valid command at the tick before would have escaped
+    (:func:`learch.evaluation.episodes.avoidable_collisions`)."""
     direction_changes: int
     stuck: bool
     longest_stall: int
