@@ -229,6 +229,21 @@ def rollout(world: World, commands) -> list[World]:
     return worlds
 
 
+def avoidable_at(before: World, after: World) -> int:
+    """Avoidable collisions of the tick from ``before`` to ``after``
+    (:mod:`learch.evaluation.episodes`, ``avoidable_collisions``).
+
+    The new collisions of the command taken (``after.last_command``) minus the fewest new
+    collisions of any valid command in ``before``, each predicted by :func:`step`.
+    """
+    taken = after.collisions - before.collisions
+    if taken <= 0:
+        return 0
+    fewest = min(step(before, command).collisions - before.collisions
+                 for command in valid_commands(before))
+    return taken - fewest
+
+
 def agents_depend_on_robot(scenario: "Scenario") -> bool:
     """Whether any agent's motion depends on the robot (an ``ahead`` agent that yields).
 

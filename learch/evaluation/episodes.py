@@ -53,7 +53,8 @@ from typing import Iterable, Protocol, Sequence
 import numpy as np
 
 from learch.core.scenario import Scenario
-from learch.core.world import Position, World, initial_world, rollout, step, valid_commands
+from learch.core.world import (Position, World, avoidable_at, initial_world, rollout, step,
+                               valid_commands)
 
 DEFAULT_STUCK_TICKS = 10
 """Ticks without progress after which an episode counts as stuck."""
@@ -237,21 +238,6 @@ def longest_stall(worlds: Sequence[World]) -> int:
             stall += 1
             longest = max(longest, stall)
     return longest
-
-
-def avoidable_at(before: World, after: World) -> int:
-    """Avoidable collisions of the tick from ``before`` to ``after`` (module docstring).
-
-    The new collisions of the command taken (``after.last_command``) minus the fewest new
-    collisions of any valid command in ``before``, each predicted by
-    :func:`learch.core.world.step`.
-    """
-    taken = after.collisions - before.collisions
-    if taken <= 0:
-        return 0
-    fewest = min(step(before, command).collisions - before.collisions
-                 for command in valid_commands(before))
-    return taken - fewest
 
 
 def avoidable_collisions(worlds: Sequence[World]) -> int:
