@@ -1,11 +1,14 @@
 """What the scene shows of each activity (DESIGN §6): the episodes' frozen views as
 :class:`~learch.render.movie.Track` pictures at the tick shown, with the cell size that fills
-the browser's canvas. No viser here: :mod:`app.scene` puts the pictures in the 3-D scene.
+the browser's canvas, as layers (:func:`render_marks`, :mod:`learch.render.marks`) that the
+scene updates piece by piece, or as whole pictures (:func:`render_picture`, what an export
+draws). No viser here: :mod:`app.scene` puts the layers in the 3-D scene.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
@@ -14,6 +17,7 @@ from app import text
 from app.episodes.correct import CorrectPhase
 from app.episodes.demonstrate import DemoPhase
 from learch.render.image import MIN_WIDTH, layout_for
+from learch.render.marks import Marks, world_marks
 from learch.render.movie import Track, track_image
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -87,9 +91,17 @@ def fit_cell(scenario: "Scenario", count: int, width: int, height: int,
     """The largest cell size at which ``count`` pictures of ``scenario`` fit side by side (one
     above the other if ``stacked``) in a ``width`` x ``height`` canvas (at least
     :data:`MIN_CELL`)."""
+    return _fit_cell(scenario.width, scenario.height, count, width, height, stacked)
+
+
+@functools.lru_cache(maxsize=256)
+def _fit_cell(map_width: int, map_height: int, count: int, width: int, height: int,
+              stacked: bool) -> int:
+    """:func:`fit_cell` by the map's size (cached: each redraw asks again, and laying out the
+    header of each cell size tried measures text)."""
     width, height = width - 2 * MARGIN, height - 2 * MARGIN
     for cell in range(MAX_CELL, MIN_CELL, -1):
-        layout = layout_for(scenario.width, scenario.height, cell)
+        layout = layout_for(map_width, map_height, cell)
         across, down = (1, count) if stacked else (count, 1)
         if across * layout.image_width + GAP * (across - 1) <= width and \
                 down * layout.image_height + GAP * (down - 1) <= height:
@@ -111,6 +123,20 @@ def render_picture(picture: Picture, cell: int, show_plan: bool = True) -> list[
     """The pictures of the tracks at the tick shown, one array each."""
     return [track_image(t, picture.index, cell=cell, show_plan=show_plan, min_width=MIN_WIDTH)
             for t in picture.tracks]
+
+
+def render_marks(picture: Picture, cell: int, show_plan: bool = True) -> list[Marks]:
+    """The layers of :func:`render_picture`'s pictures, one :class:`Marks` per track."""
+    return [track_marks(t, picture.index, cell=cell, show_plan=show_plan)
+            for t in picture.tracks]
+
+
+def track_marks(track: Track, tick: int, *, cell: int, show_plan: bool = True) -> Marks:
+    """:func:`learch.render.movie.track_image` as layers."""
+    k = min(max(tick, 0), len(track.worlds) - 1)
+    plan = track.plans[k] if show_plan and k < len(track.plans) else None
+    return world_marks(track.worlds[k], title=track.label, path=track.worlds[:k], plan=plan,
+                       cell=cell, note=track.note, min_width=MIN_WIDTH)
 
 
 def sizes(images: Sequence[np.ndarray]) -> tuple[tuple[int, int], ...]:

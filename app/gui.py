@@ -25,7 +25,7 @@ import threading
 import viser
 
 from app import text
-from app.frames import arrange, render_picture
+from app.frames import arrange, render_marks
 from app.scene import WorldScene
 from app.session import Activity, Session
 from app.tabs.base import ButtonRow, Page
@@ -151,7 +151,7 @@ class ClientView:
             picture = self.tabs[shown].picture() or self.demonstrate.picture()
             width, height = self.scene.canvas()
             cell, stacked = arrange(picture.scenario, len(picture.tracks), width, height)
-            self.scene.show(render_picture(picture, cell, show_plan=self.gui_plan.value),
+            self.scene.show(render_marks(picture, cell, show_plan=self.gui_plan.value),
                             stacked)
 
     def close(self) -> None:

@@ -1,14 +1,23 @@
 """The worlds in the browser tab's 3-D scene, seen from above (DESIGN §6).
 
-Each browser tab has its own episodes, so each has its own scene nodes (``client.scene``):
-one flat image per world (the Pillow pictures of :mod:`learch.render`, sent as PNG so cells
-stay crisp), side by side in the plane ``z = 0``. viser has no orthographic camera: the
-camera looks down from far along ``+z`` with a narrow field of view, ``+y`` up, at the
-distance where one image pixel is one canvas pixel. The pictures are drawn at the cell size
-that fills the canvas (:func:`app.frames.fit_cell`), so they are as big and as sharp as the
-browser window allows; the camera is fitted again when the canvas or the pictures change
-size, and on :meth:`WorldScene.fit` (the page's *Fit view* button), but not on every redraw,
-so a person who zooms or pans keeps the view.
+Each browser tab has its own episodes, so each has its own scene nodes (``client.scene``),
+one group per world, side by side in the plane ``z = 0``. A world is shown as the layers of
+:mod:`learch.render.marks`: the map (grid, obstacles, waypoints) as one picture sent again
+only when it changes (another scenario, size or waypoint reached), and what moves from tick
+to tick as light nodes that are moved or repainted only when they change: small pictures
+(the header, robot, agents, waypoint numbers, collision crosses, the plan's steps, the goal
+arrow, the cost bars) and point clouds (the trail's dots; its lines, the perception window and
+the plan's path and agent outlines as rows of square dots: viser's own lines are tone mapped,
+its points keep their colours exactly). A tick thus sends a few positions and the header instead of a
+picture of the whole canvas, and the browser decodes and uploads no big texture (what made
+a click slow: ``benchmarks/browser_latency.py``).
+
+Pictures are sent as PNG so cells stay crisp. viser has no orthographic camera: the camera
+looks down from far along ``+z`` with a narrow field of view, ``+y`` up, at the distance
+where one picture pixel is one canvas pixel. The layers are drawn at the cell size that fills
+the canvas (:func:`app.frames.fit_cell`); the camera is fitted again when the canvas or the
+pictures change size, and on :meth:`WorldScene.fit` (the page's *Fit view* button), but not
+on every redraw, so a person who zooms or pans keeps the view.
 """
 
 from __future__ import annotations
@@ -21,7 +30,8 @@ from typing import Sequence
 import numpy as np
 import viser
 
-from app.frames import GAP, sizes
+from app.frames import GAP
+from learch.render.marks import Dots, Lines, Marks, Sprite, depth, quarter_turn
 
 logger = logging.getLogger(__name__)
 
@@ -31,6 +41,155 @@ FOV = math.radians(8.0)
 DEFAULT_CANVAS = (880, 800)
 """Canvas size assumed until the browser reports its own (a 1280x800 window)."""
 ROOT = "/learch-worlds"
+LAYER_GAP = 0.002
+"""Scene units between two layers of a world (drawing order, :data:`marks.LAYERS`)."""
+
+
+def point_size(diameter: float) -> float:
+    """viser's ``point_size`` of dots ``diameter`` canvas pixels wide in the fitted view (its
+    shader draws a point twice as wide as ``point_size`` scene units: measured in Chromium
+    with viser 1.1.1)."""
+    return diameter / (2 * PIXELS_PER_UNIT)
+
+
+class WorldNodes:
+    """The nodes of one world's layers, kept by name and updated only where they changed."""
+
+    def __init__(self, scene: viser.SceneApi, root: str, origin: tuple[float, float]):
+        self.scene = scene
+        self.root = root
+        self.origin = origin
+        """Top-left corner of the picture, in pixels with ``+y`` up."""
+        self._nodes: dict[str, list] = {}
+        """name -> [handle, what it shows (a Sprite, Lines or Dots), visible]."""
+
+    def show(self, marks: Marks) -> None:
+        named = [*marks.sprites, *marks.lines, *marks.dots]
+        wanted = {name for name, _ in named}
+        for name, layer in named:
+            self._show(name, layer)
+        for name, entry in self._nodes.items():
+            if name not in wanted and entry[2]:
+                entry[0].visible = entry[2] = False
+
+    def remove(self) -> None:
+        for handle, _, _ in self._nodes.values():
+            handle.remove()
+        self._nodes = {}
+
+    def _show(self, name: str, layer) -> None:
+        entry = self._nodes.get(name)
+        if entry is not None and type(entry[1]) is not type(layer):
+            entry[0].remove()
+            entry = None
+        if entry is None:
+            handle = self._add(name, layer)
+            if handle is not None:
+                self._nodes[name] = [handle, layer, True]
+            return
+        handle, shown, visible = entry
+        if layer == shown and visible:
+            return
+        if isinstance(layer, Sprite):
+            fresh = self._update_sprite(name, handle, shown, layer)
+            if fresh is not handle:
+                self._nodes[name] = [fresh, layer, True]
+                return
+        elif not self._update_points(handle, shown, layer):
+            handle.remove()
+            del self._nodes[name]
+            return
+        if not visible:
+            handle.visible = True
+        self._nodes[name] = [handle, layer, True]
+
+    # ------------------------------------------------------------------ geometry
+
+    def _point(self, x: float, y: float, layer: str) -> tuple[float, float, float]:
+        ox, oy = self.origin
+        return ((ox + x) / PIXELS_PER_UNIT, (oy - y) / PIXELS_PER_UNIT, depth(layer) * LAYER_GAP)
+
+    def _centre(self, sprite: Sprite) -> tuple[float, float, float]:
+        x0, y0, x1, y1 = sprite.box
+        return self._point((x0 + x1) / 2, (y0 + y1) / 2, sprite.layer)
+
+    def _segments(self, lines: Lines) -> tuple[np.ndarray, np.ndarray]:
+        """Lines as square dots ``width`` wide, one every ``width`` pixels or closer, from end
+        to end (their colours are exact; viser's lines are tone mapped)."""
+        points, colours = [], []
+        half = lines.width / 2
+        for (x0, y0, x1, y1), colour in zip(lines.segments, lines.colours):
+            length = math.hypot(x1 - x0, y1 - y0)
+            inner = max(length - lines.width, 0.0)
+            count = max(1, math.ceil(inner / lines.width)) + 1
+            ux, uy = ((x1 - x0) / length, (y1 - y0) / length) if length else (0.0, 0.0)
+            for k in range(count):
+                at = (half + inner * k / (count - 1)) if length > lines.width else length / 2
+                points.append(self._point(x0 + ux * at, y0 + uy * at, lines.layer))
+                colours.append(colour)
+        return np.array(points, dtype=np.float32), np.array(colours, dtype=np.uint8)
+
+    def _dots(self, dots: Dots) -> tuple[np.ndarray, np.ndarray]:
+        points = np.array([self._point(x, y, dots.layer) for x, y in dots.centres],
+                          dtype=np.float32)
+        return points, np.array(dots.colours, dtype=np.uint8)
+
+    # ------------------------------------------------------------------ nodes
+
+    def _add(self, name: str, layer):
+        path = f"{self.root}/{name}"
+        if isinstance(layer, Sprite):
+            x0, y0, x1, y1 = layer.box
+            return self.scene.add_image(
+                path, layer.pixels(), render_width=(x1 - x0) / PIXELS_PER_UNIT,
+                render_height=(y1 - y0) / PIXELS_PER_UNIT, format="png",
+                wxyz=quarter_turn(layer.turns), position=self._centre(layer),
+                cast_shadow=False, receive_shadow=False)
+        if isinstance(layer, Lines):
+            if not layer.segments:
+                return None
+            points, colours = self._segments(layer)
+            size, shape = layer.width, "square"
+        else:
+            if not layer.centres:
+                return None
+            points, colours = self._dots(layer)
+            size, shape = layer.diameter, "circle"
+        return self.scene.add_point_cloud(
+            path, points, colours, point_size=point_size(size), point_shape=shape,
+            point_shading="flat", precision="float32")
+
+    def _update_sprite(self, name: str, handle, shown: Sprite, sprite: Sprite):
+        """Move, turn or repaint a picture node (a new node if its size changed)."""
+        size = (sprite.box[2] - sprite.box[0], sprite.box[3] - sprite.box[1])
+        if size != (shown.box[2] - shown.box[0], shown.box[3] - shown.box[1]):
+            handle.remove()
+            return self._add(name, sprite)
+        if sprite.key != shown.key:
+            handle.image = sprite.pixels()
+        if sprite.box != shown.box or sprite.layer != shown.layer:
+            handle.position = self._centre(sprite)
+        if sprite.turns != shown.turns:
+            handle.wxyz = quarter_turn(sprite.turns)
+        return handle
+
+    def _update_points(self, handle, shown, layer) -> bool:
+        """Update lines or dots in place; ``False`` when there are none left to show."""
+        if isinstance(layer, Lines):
+            if not layer.segments:
+                return False
+            points, colours = self._segments(layer)
+            if layer.width != shown.width:
+                handle.point_size = point_size(layer.width)
+        else:
+            if not layer.centres:
+                return False
+            points, colours = self._dots(layer)
+            if layer.diameter != shown.diameter:
+                handle.point_size = point_size(layer.diameter)
+        handle.points = points
+        handle.colors = colours
+        return True
 
 
 class WorldScene:
@@ -39,11 +198,12 @@ class WorldScene:
     def __init__(self, client: viser.ClientHandle):
         self.client = client
         self._lock = threading.Lock()
-        self._nodes: list = []
+        self._worlds: list[WorldNodes] = []
         self._sizes: tuple[tuple[int, int], ...] = ()
         self._stacked = False
         self._fitted: tuple | None = None
         self._canvas: tuple[int, int] | None = None
+        self._marks: tuple[Marks, ...] = ()
         self.on_resize = None
         """Called (no arguments) when the browser reports a new canvas size."""
         self.shown = 0
@@ -69,31 +229,28 @@ class WorldScene:
 
     # ------------------------------------------------------------------ pictures
 
-    def show(self, images: Sequence[np.ndarray], stacked: bool = False) -> None:
-        """Show these pictures side by side (top-aligned; or one above the other, centred),
-        replacing the ones shown."""
+    def show(self, pictures: Sequence[Marks], stacked: bool = False) -> None:
+        """Show these worlds side by side (top-aligned; or one above the other, centred),
+        replacing the ones shown; only the layers that changed are sent."""
         with self._lock:
-            new_sizes = sizes(images)
+            new_sizes = tuple(m.size for m in pictures)
             if (new_sizes, stacked) != (self._sizes, self._stacked):
-                self._rebuild(images, new_sizes, stacked)
-            else:
-                for node, image in zip(self._nodes, images):
-                    node.image = image
+                self._rebuild(new_sizes, stacked)
+            with self.client.atomic():
+                for nodes, marks in zip(self._worlds, pictures):
+                    nodes.show(marks)
+            self._marks = tuple(pictures)
             if self._fitted != (self._sizes, self.canvas()):
                 self._fit()
             self.shown += 1
 
-    def _rebuild(self, images: Sequence[np.ndarray], new_sizes, stacked: bool) -> None:
-        for node in self._nodes:
-            node.remove()
-        self._nodes = []
-        for i, (image, centre) in enumerate(zip(images, self._centres(new_sizes, stacked))):
-            w, h = new_sizes[i]
-            self._nodes.append(self.client.scene.add_image(
-                f"{ROOT}/{i}", image, render_width=w / PIXELS_PER_UNIT,
-                render_height=h / PIXELS_PER_UNIT, format="png", wxyz=(0.0, 1.0, 0.0, 0.0),
-                position=(centre[0] / PIXELS_PER_UNIT, centre[1] / PIXELS_PER_UNIT, 0.0),
-                cast_shadow=False, receive_shadow=False))
+    def _rebuild(self, new_sizes, stacked: bool) -> None:
+        for nodes in self._worlds:
+            nodes.remove()
+        self._worlds = []
+        for i, (centre, (w, h)) in enumerate(zip(self._centres(new_sizes, stacked), new_sizes)):
+            origin = (centre[0] - w / 2, centre[1] + h / 2)
+            self._worlds.append(WorldNodes(self.client.scene, f"{ROOT}/{i}", origin))
         self._sizes, self._stacked = new_sizes, stacked
 
     def _centres(self, new_sizes, stacked: bool) -> list[tuple[float, float]]:
@@ -141,3 +298,8 @@ class WorldScene:
     def shown_sizes(self) -> tuple[tuple[int, int], ...]:
         """Pixel sizes of the pictures shown (for tests)."""
         return self._sizes
+
+    @property
+    def shown_marks(self) -> tuple[Marks, ...]:
+        """The layers shown, one :class:`~learch.render.marks.Marks` per world (for tests)."""
+        return self._marks

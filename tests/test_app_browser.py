@@ -369,17 +369,15 @@ def test_plan_toggle_draws_and_hides_the_plan(app, context):
 
 
 def expected_scene(view):
-    """The pictures the scene should show now (rendered again from the episode)."""
-    from app.frames import arrange, compare_picture, render_picture
+    """The layers the scene should show now (drawn again from the episode)."""
+    from app.frames import arrange, compare_picture, render_marks
 
     picture = compare_picture(view.session.compare.view())
     cell, _ = arrange(picture.scenario, 2, *view.scene.canvas())
-    return render_picture(picture, cell, show_plan=view.gui_plan.value)
+    return tuple(render_marks(picture, cell, show_plan=view.gui_plan.value))
 
 
 def test_step_back_returns_the_previous_tick_and_export_writes_each_tick(app, context):
-    import numpy as np
-
     models_ready(app)
     page, view = open_page(context, app)
     compare = view.session.compare
@@ -394,10 +392,8 @@ def test_step_back_returns_the_previous_tick_and_export_writes_each_tick(app, co
     worlds = [side.worlds[2] for side in compare.view().sides]
     assert [s.worlds[-1] for s in compare.view().shown] == worlds
     at_two = expected_scene(view)
-    assert not all(np.array_equal(a, b) for a, b in zip(at_two, at_three))
-    wait_for(lambda: len(view.scene._nodes) == 2 and all(
-        np.array_equal(np.asarray(n.image), old) for n, old in zip(view.scene._nodes, at_two)),
-        10, "the scene to show tick 2 again")
+    assert any(a != b for a, b in zip(at_two, at_three))
+    wait_for(lambda: view.scene.shown_marks == at_two, 10, "the scene to show tick 2 again")
     page.get_by_text("Tick 2 of 3").first.wait_for(timeout=10_000)
     # the export has one frame per tick played (tick 0 to 3), whatever tick is shown
     import imageio.v3 as iio
