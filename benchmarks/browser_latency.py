@@ -3,11 +3,19 @@
 ``python benchmarks/browser_latency.py [--clicks 50] [--json]`` starts the app in-process on a
 free port (a temporary data folder, the default settings), waits for the first models, then
 clicks the Demonstrate tab's command buttons (``Up``/``Down`` in turn) and times each click until
-the page has redrawn: the server has sent the new world picture to the scene
-(``WorldScene.shown`` grows) and the browser has drawn two animation frames after it.
-Measured twice: with the trainer idle, and while it trains (``Train more`` with a large
-budget). Prints p50/p95/max in milliseconds of the whole (``total``) and of the server's part
-(``server``: from the new tick to the picture sent, i.e. drawing it and viser's PNG encoding).
+the page has redrawn: the server has sent the new world to the scene (``WorldScene.shown``
+grows) and the browser has drawn two animation frames after it. Measured twice: with the
+trainer idle, and while it trains (``Train more`` with a large budget). Prints p50/p95/max in
+milliseconds of three spans:
+
+* ``total``: from the page's ``pointerdown`` of the click to the browser's second animation
+  frame after the redraw was sent (both read on the browser's clock): what a person waits;
+* ``server``: from the new tick to the redraw sent (drawing the layers, encoding the few
+  pictures that changed);
+* ``driver``: from the benchmark's call of Playwright's ``click`` to the same second frame. It
+  adds Playwright's own checks before the click (the button is visible and stable, which takes
+  animation frames), so it grows with the frame time of the software renderer; earlier
+  versions of this benchmark reported it as ``total``.
 
 Headless Chromium draws WebGL in software (SwiftShader), about 20 frames per second at this
 size: a browser with a GPU redraws faster. A measurement, not a test: nothing here asserts.
@@ -25,7 +33,12 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-TWO_FRAMES = "() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))"
+TWO_FRAMES = ("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame("
+              "() => r(performance.now()))))")
+"""Resolves with the browser's clock at its second animation frame from now."""
+RECORD_CLICKS = ("() => { window.__clickTimes = []; document.addEventListener('pointerdown', "
+                 "() => window.__clickTimes.push(performance.now()), true); }")
+LAST_CLICK = "() => window.__clickTimes[window.__clickTimes.length - 1]"
 
 
 def percentile(values: list[float], q: float) -> float:
@@ -44,12 +57,13 @@ def poll(predicate, timeout: float = 30.0) -> float:
 
 
 def time_clicks(page, view, clicks: int) -> dict[str, list[float]]:
-    """Per click: ``total`` (click to the browser's second frame after the picture arrived)
-    and ``server`` (the episode's new tick seen to the picture sent)."""
+    """Per click, in milliseconds: ``total``, ``server`` and ``driver`` (see the module
+    docstring)."""
     from app.screenshots import button
 
     demo = view.session.demonstrate
-    times: dict[str, list[float]] = {"total": [], "server": []}
+    page.evaluate(RECORD_CLICKS)
+    times: dict[str, list[float]] = {"total": [], "server": [], "driver": []}
     for i in range(clicks):
         command = "Up" if i % 2 == 0 else "Down"
         before_tick, before_shown = demo.world.tick, view.scene.shown
@@ -57,8 +71,9 @@ def time_clicks(page, view, clicks: int) -> dict[str, list[float]]:
         button(page, command).click(no_wait_after=True)
         ticked = poll(lambda: demo.world.tick > before_tick)
         sent = poll(lambda: view.scene.shown > before_shown)
-        page.evaluate(TWO_FRAMES)
-        times["total"].append((time.perf_counter() - start) * 1000)
+        drawn = page.evaluate(TWO_FRAMES)
+        times["driver"].append((time.perf_counter() - start) * 1000)
+        times["total"].append(drawn - page.evaluate(LAST_CLICK))
         times["server"].append((sent - ticked) * 1000)
         page.wait_for_timeout(60)  # viser throttles button messages (50 ms)
     return times
@@ -116,7 +131,7 @@ def main(argv=None) -> int:
     else:
         for phase in ("idle", "busy"):
             r = result[phase]
-            for part in ("total", "server"):
+            for part in ("total", "server", "driver"):
                 t = r[part]
                 print(f"trainer {phase}, {part}: {r['clicks']} clicks, p50 {t['p50_ms']} ms, "
                       f"p95 {t['p95_ms']} ms, max {t['max_ms']} ms ({result['viewport']})")
