@@ -64,7 +64,8 @@ class WorldNodes:
         """name -> [handle, what it shows (a Sprite, Lines or Dots), visible]."""
 
     def show(self, marks: Marks) -> None:
-        named = [*marks.sprites, *marks.lines, *marks.dots]
+        named = [*marks.sprites, *[(n, x) for n, x in marks.lines if x.segments],
+                 *[(n, x) for n, x in marks.dots if x.centres]]
         wanted = {name for name, _ in named}
         for name, layer in named:
             self._show(name, layer)
@@ -83,22 +84,15 @@ class WorldNodes:
             entry[0].remove()
             entry = None
         if entry is None:
-            handle = self._add(name, layer)
-            if handle is not None:
-                self._nodes[name] = [handle, layer, True]
+            self._nodes[name] = [self._add(name, layer), layer, True]
             return
         handle, shown, visible = entry
         if layer == shown and visible:
             return
         if isinstance(layer, Sprite):
-            fresh = self._update_sprite(name, handle, shown, layer)
-            if fresh is not handle:
-                self._nodes[name] = [fresh, layer, True]
-                return
-        elif not self._update_points(handle, shown, layer):
-            handle.remove()
-            del self._nodes[name]
-            return
+            self._update_sprite(handle, shown, layer)
+        else:
+            self._update_points(handle, shown, layer)
         if not visible:
             handle.visible = True
         self._nodes[name] = [handle, layer, True]
@@ -146,50 +140,40 @@ class WorldNodes:
                 wxyz=quarter_turn(layer.turns), position=self._centre(layer),
                 cast_shadow=False, receive_shadow=False)
         if isinstance(layer, Lines):
-            if not layer.segments:
-                return None
             points, colours = self._segments(layer)
             size, shape = layer.width, "square"
         else:
-            if not layer.centres:
-                return None
             points, colours = self._dots(layer)
             size, shape = layer.diameter, "circle"
         return self.scene.add_point_cloud(
             path, points, colours, point_size=point_size(size), point_shape=shape,
             point_shading="flat", precision="float32")
 
-    def _update_sprite(self, name: str, handle, shown: Sprite, sprite: Sprite):
-        """Move, turn or repaint a picture node (a new node if its size changed)."""
-        size = (sprite.box[2] - sprite.box[0], sprite.box[3] - sprite.box[1])
-        if size != (shown.box[2] - shown.box[0], shown.box[3] - shown.box[1]):
-            handle.remove()
-            return self._add(name, sprite)
+    def _update_sprite(self, handle, shown: Sprite, sprite: Sprite) -> None:
+        """Move, turn, resize or repaint a picture node."""
+        width, height = sprite.box[2] - sprite.box[0], sprite.box[3] - sprite.box[1]
+        if (width, height) != (shown.box[2] - shown.box[0], shown.box[3] - shown.box[1]):
+            handle.render_width = width / PIXELS_PER_UNIT
+            handle.render_height = height / PIXELS_PER_UNIT
         if sprite.key != shown.key:
             handle.image = sprite.pixels()
         if sprite.box != shown.box or sprite.layer != shown.layer:
             handle.position = self._centre(sprite)
         if sprite.turns != shown.turns:
             handle.wxyz = quarter_turn(sprite.turns)
-        return handle
 
-    def _update_points(self, handle, shown, layer) -> bool:
-        """Update lines or dots in place; ``False`` when there are none left to show."""
+    def _update_points(self, handle, shown, layer) -> None:
+        """Update lines or dots in place (there is at least one)."""
         if isinstance(layer, Lines):
-            if not layer.segments:
-                return False
             points, colours = self._segments(layer)
-            if layer.width != shown.width:
-                handle.point_size = point_size(layer.width)
+            size, shown_size = layer.width, shown.width
         else:
-            if not layer.centres:
-                return False
             points, colours = self._dots(layer)
-            if layer.diameter != shown.diameter:
-                handle.point_size = point_size(layer.diameter)
+            size, shown_size = layer.diameter, shown.diameter
+        if size != shown_size:
+            handle.point_size = point_size(size)
         handle.points = points
         handle.colors = colours
-        return True
 
 
 class WorldScene:

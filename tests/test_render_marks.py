@@ -61,6 +61,10 @@ def differing(a: np.ndarray, b: np.ndarray, tolerance: int = 40) -> float:
     return float((np.abs(a.astype(int) - b.astype(int)).max(axis=2) > tolerance).mean())
 
 
+def agent_slot(agent) -> str:
+    return f"agent{agent.index}" + ("-stop" if agent.next_move == "stop" else "")
+
+
 def colour_count(image: np.ndarray, colour) -> int:
     return int((image == np.array(colour, dtype=np.uint8)).all(axis=2).sum())
 
@@ -100,7 +104,7 @@ def test_every_mark_of_render_world_has_its_layer():
     names = {name for name, _ in marks.sprites + marks.lines + marks.dots}
     assert {"map", "header", "robot", "window", "path", "dots", "plan-agents", "plan-path",
             "step1", "step2", "costs"} <= names
-    assert {f"agent{a.index}" for a in world.agents} <= names
+    assert {agent_slot(a) for a in world.agents} <= names
     assert sum(name.startswith("number") for name in names) >= len(world.scenario.waypoints) - 1
     for w in collided:
         assert f"cross{w.robot[0]}_{w.robot[1]}" in names
@@ -134,7 +138,7 @@ def test_agents_turn_one_picture_toward_their_next_move():
     world = initial_world(load_scenario("complex"))
     marks = mk.world_marks(world, cell=30)
     for agent in world.agents:
-        sprite = mk.layer_of(f"agent{agent.index}", marks)
+        sprite = mk.layer_of(agent_slot(agent), marks)
         assert sprite.key == ("agent", agent.next_move != "stop", 30)
         assert sprite.turns == mk.TURNS.get(agent.next_move, 0)
     assert mk.quarter_turn(0) == (0.0, 1.0, 0.0, 0.0)

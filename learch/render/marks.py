@@ -294,11 +294,13 @@ def _dashes(start, end, dash: int) -> list[tuple[float, float, float, float]]:
 
 
 def _agent_marks(world: World, layout, sprites) -> None:
-    """Each agent as a triangle turned toward its next move, or a square when it stays."""
+    """Each agent as a triangle turned toward its next move, or a square when it stays (two
+    slots, so a view shows one and hides the other instead of repainting)."""
     for agent in world.agents:
         box = layout.cell_box(agent.position)
         moving = agent.next_move != "stop"
-        sprites.append((f"agent{agent.index}", Sprite(
+        name = f"agent{agent.index}" + ("" if moving else "-stop")
+        sprites.append((name, Sprite(
             ("agent", moving, layout.cell), box, "agents",
             turns=TURNS.get(agent.next_move, 0),
             paint=lambda box=box, moving=moving, at=agent.position: _paint(
@@ -332,21 +334,11 @@ def _robot_marks(world: World, layout, lines, sprites) -> None:
 
 
 def _arrow_box(world: World, layout) -> Box:
-    """A box around the goal arrow (the geometry of ``_draw_goal_arrow``), in whole pixels
-    from the robot's cell so that one picture serves wherever the robot stands."""
-    target = world.active_waypoint
-    dx, dy = target[0] - world.robot[0], -(target[1] - world.robot[1])
-    length = math.hypot(dx, dy)
-    ux, uy = dx / length, dy / length
-    cx, cy = layout.centre(world.robot)
-    cell = layout.cell
-    xs, ys = [], []
-    for along, side in ((0.5, 0.0), (2.4, 0.0), (1.95, 0.27), (1.95, -0.27)):
-        xs.append(cx + (ux * along - uy * side) * cell)
-        ys.append(cy + (uy * along + ux * side) * cell)
-    pad = max(2, cell // 8)
-    return (math.floor(min(xs)) - pad, math.floor(min(ys)) - pad,
-            math.ceil(max(xs)) + pad + 1, math.ceil(max(ys)) + pad + 1)
+    """A box around the robot's cell that holds the goal arrow whatever its direction (its
+    tip is 2.4 cells from the cell's centre): one size, so the view repaints it in place."""
+    x0, y0, x1, y1 = layout.cell_box(world.robot)
+    pad = math.ceil(1.95 * layout.cell) + max(2, layout.cell // 8)
+    return (x0 - pad, y0 - pad, x1 + pad, y1 + pad)
 
 
 def _window_box(world: World, layout) -> Box:
