@@ -142,3 +142,20 @@ def test_agents_turn_one_picture_toward_their_next_move():
         assert sprite.key == ("agent", agent.next_move != "stop", 30)
         assert sprite.turns == mk.TURNS.get(agent.next_move, 0)
     assert mk.quarter_turn(0) == (0.0, 1.0, 0.0, 0.0)
+
+
+def test_pictures_drawn_are_kept_within_a_byte_budget(monkeypatch):
+    monkeypatch.setattr(mk, "CACHE_BYTES", 10_000)
+    painted = []
+
+    def paint(k):
+        painted.append(k)
+        return np.zeros((30, 30, 4), dtype=np.uint8)  # 3600 bytes
+
+    for k in range(10):
+        mk._cached(("budget-test", k), lambda k=k: paint(k))
+    assert mk._cache_bytes <= 10_000
+    mk._cached(("budget-test", 9), lambda: paint("again"))  # the newest is still there
+    assert "again" not in painted
+    mk._cached(("budget-test", 0), lambda: paint("again"))  # the oldest went first
+    assert "again" in painted

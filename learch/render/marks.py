@@ -15,9 +15,11 @@ changed. Nothing here knows of viser: :mod:`app.scene` puts the layers in the 3-
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import functools
 import math
+import threading
 from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
@@ -92,17 +94,30 @@ class Marks:
     dots: tuple[tuple[str, Dots], ...]
 
 
-_CACHE: dict[tuple, np.ndarray] = {}
-_CACHE_SIZE = 512
+CACHE_BYTES = 64 * 2**20
+"""Pictures drawn are kept by key up to this many bytes (the oldest go first)."""
+_cache: "collections.OrderedDict[tuple, np.ndarray]" = collections.OrderedDict()
+_cache_bytes = 0
+_cache_lock = threading.Lock()
 
 
 def _cached(key: tuple, paint: Callable[[], np.ndarray]) -> np.ndarray:
-    found = _CACHE.get(key)
-    if found is None:
-        if len(_CACHE) >= _CACHE_SIZE:
-            _CACHE.pop(next(iter(_CACHE)))
-        found = _CACHE[key] = paint()
-        found.setflags(write=False)
+    """The picture of ``key``, drawn by ``paint`` the first time (shared by every view and
+    thread: read-only)."""
+    global _cache_bytes
+    with _cache_lock:
+        found = _cache.get(key)
+        if found is not None:
+            _cache.move_to_end(key)
+            return found
+    found = paint()
+    found.setflags(write=False)
+    with _cache_lock:
+        if key not in _cache:
+            _cache[key] = found
+            _cache_bytes += found.nbytes
+        while _cache_bytes > CACHE_BYTES and len(_cache) > 1:
+            _cache_bytes -= _cache.popitem(last=False)[1].nbytes
     return found
 
 
