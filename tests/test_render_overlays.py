@@ -201,3 +201,39 @@ def test_movie_format_is_checked():
 
     with pytest.raises(UserError, match=".gif or .mp4"):
         encode_movie([np.zeros((4, 4, 3), np.uint8)], ".avi")
+
+
+DEAD_END = """
+name: dead-end
+map: |
+  .....
+robot: [0, 0]
+waypoints: [[4, 0]]
+horizon: 20
+agents:
+  - name: intruder
+    start: [2, 0]
+    motion: {type: script, moves: "LL"}
+"""
+
+
+def test_collision_crosses_tell_avoidable_from_unavoidable():
+    """The dead end of tests/test_evaluation.py: waiting, the robot is hit where nothing
+    escapes it (grey cross); walking out to meet the intruder was avoidable (red)."""
+    dead_end = parse_scenario(DEAD_END)
+    start = initial_world(dead_end)
+    waited = rollout(start, ["stop", "stop", "right", "right", "right", "right"])
+    eager = rollout(start, ["right", "stop", "right", "right", "right"])
+    assert overlays.collision_marks([start, *waited]) == {(0, 0): False}
+    assert overlays.collision_marks([start, *eager]) == {(1, 0): True}
+    layout = render.layout_for(dead_end.width, dead_end.height, cell=30)
+    for path, colour in (([start, *waited], overlays.CROSS_UNAVOIDABLE),
+                         ([start, *eager], overlays.CROSS)):
+        image = render.render_world(path[-1], cell=30, path=path, window=False)
+        cell = next(iter(overlays.collision_marks(path)))
+        x0, y0, x1, y1 = layout.cell_box(cell)
+        patch = image[y0:y1, x0:x1].reshape(-1, 3)
+        assert (patch == colour).all(axis=1).any()
+        red = (patch == overlays.CROSS).all(axis=1).any()
+        assert red == (colour == overlays.CROSS)  # no red cross where nothing escaped it
+    assert any(entry.text == "a collision no command escaped" for entry in ENTRIES)

@@ -94,6 +94,11 @@ def _cross(draw, layout) -> None:
     ov._cross(draw, layout, (0, 0))
 
 
+def _cross_unavoidable(draw, layout) -> None:
+    _free(draw, layout)
+    ov._cross(draw, layout, (0, 0), ov.CROSS_UNAVOIDABLE)
+
+
 def _plan_step(collided: bool) -> Draw:
     def draw_it(draw, layout) -> None:
         _free(draw, layout)
@@ -139,7 +144,8 @@ ENTRIES = (
     Entry("toward the active waypoint (off the window)", _arrow),
     Entry("trail: tick 0 ... now", _ramp),
     Entry("cell visited 3 times", _revisit),
-    Entry("a collision happened here", _cross),
+    Entry("an avoidable collision happened here", _cross),
+    Entry("a collision no command escaped", _cross_unavoidable),
     Entry("plan: robot after step 2 of N", _plan_step(False)),
     Entry("plan: predicted collision", _plan_step(True)),
     Entry("plan: an agent's predicted cell", _plan_agent),

@@ -235,12 +235,13 @@ def _path_marks(layout, path: Sequence[World], lines, dots, sprites) -> None:
             ("visits", count, layout.cell), box, "visits",
             paint=lambda box=box, cell=cell, count=count: _paint(
                 layout, box, lambda d, s: ov._draw_revisits(d, s, {cell: count})))))
-    for cell in {w.robot: None for w in path if w.collided}:
+    for cell, avoidable in ov.collision_marks(path).items():
         box = layout.cell_box(cell)
+        colour = ov.cross_colour(avoidable)
         sprites.append((f"cross{cell[0]}_{cell[1]}", Sprite(
-            ("cross", layout.cell), box, "crosses",
-            paint=lambda box=box, cell=cell: _paint(
-                layout, box, lambda d, s: ov._cross(d, s, cell)))))
+            ("cross", avoidable, layout.cell), box, "crosses",
+            paint=lambda box=box, cell=cell, colour=colour: _paint(
+                layout, box, lambda d, s: ov._cross(d, s, cell, colour)))))
 
 
 def _outline(box: Box, width: int) -> list[tuple[float, float, float, float]]:

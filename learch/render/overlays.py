@@ -4,8 +4,9 @@
   order, each step coloured by its tick on one ramp from tick 0 (yellow-green) to the
   current tick (deep purple), so two pictures at the same tick agree on what a colour means
   (Compare's two sides always are); a cell
-  the robot stood on more than once carries its count (``3``); a collision is a red cross on
-  the cell where it happened.
+  the robot stood on more than once carries its count (``3``); a collision is a cross on
+  the cell where it happened: red when it was avoidable (a valid command at the tick before
+  escaped it), grey when none did.
 * **The plan** (:class:`PlanOverlay`, from :func:`plan_overlay`): the N-step command
   sequence a LEARCH policy chose at this tick (receding horizon: only the first command is
   executed), drawn as the robot's predicted cells joined by a dashed line and numbered
@@ -27,7 +28,7 @@ from typing import TYPE_CHECKING, Mapping, Sequence
 
 from PIL import ImageDraw, ImageFont
 
-from learch.core.world import DELTAS, World, step
+from learch.core.world import DELTAS, World, avoidable_at, step
 
 if TYPE_CHECKING:  # pragma: no cover
     from learch.render.image import Layout
@@ -37,6 +38,9 @@ RAMP = ((190, 215, 30), (94, 201, 98), (33, 145, 140), (59, 82, 139), (68, 1, 84
 REVISIT_TEXT = (20, 20, 20)
 REVISIT_HALO = (255, 255, 255)
 CROSS = (225, 0, 0)
+"""An avoidable collision's cross."""
+CROSS_UNAVOIDABLE = (120, 120, 120)
+"""A collision no valid command escaped (an agent ran into the robot wherever it went)."""
 PLAN_ROBOT = (0, 120, 150)
 """The robot's predicted path: a darker cyan than the robot."""
 PLAN_AGENT = (232, 96, 44)
@@ -113,12 +117,28 @@ def draw_path(draw: ImageDraw.ImageDraw, layout: "Layout", path: Sequence[World]
     _draw_revisits(draw, layout, visits)
 
 
+def collision_marks(path: Sequence[World]) -> dict[tuple[int, int], bool]:
+    """Cell -> whether a collision there was avoidable (some valid command at the tick before
+    escaped it, :func:`learch.core.world.avoidable_at`), for every cell of ``path`` where the
+    robot collided; one avoidable collision makes the cell's mark avoidable."""
+    marks: dict[tuple[int, int], bool] = {}
+    for before, after in zip(path, path[1:]):
+        if after.collided:
+            marks[after.robot] = marks.get(after.robot, False) or avoidable_at(before, after) > 0
+    if path and path[0].collided:
+        marks.setdefault(path[0].robot, False)
+    return marks
+
+
+def cross_colour(avoidable: bool) -> tuple[int, int, int]:
+    return CROSS if avoidable else CROSS_UNAVOIDABLE
+
+
 def draw_collisions(draw: ImageDraw.ImageDraw, layout: "Layout", path: Sequence[World]) -> None:
-    """A red cross where each earlier collision happened (over the agents, which may still
-    stand there)."""
-    for world in path:
-        if world.collided:
-            _cross(draw, layout, world.robot)
+    """A cross where each earlier collision happened (over the agents, which may still stand
+    there): red where it was avoidable, grey where no command escaped it."""
+    for cell, avoidable in collision_marks(path).items():
+        _cross(draw, layout, cell, cross_colour(avoidable))
 
 
 def _draw_revisits(draw: ImageDraw.ImageDraw, layout: "Layout",
