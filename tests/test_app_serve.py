@@ -145,6 +145,16 @@ def test_start_removes_only_the_temporary_files_of_interrupted_writes(tmp_path):
 # ------------------------------------------------------------------------------ the page
 
 
+class Notice:
+    """A shown notification of :class:`FakeClient`."""
+
+    def __init__(self, client, note):
+        self.client, self.note = client, note
+
+    def remove(self):
+        self.client.removed.append(self.note)
+
+
 class FakeClient:
     """What :class:`app.tabs.base.Page` uses of a viser client, recorded."""
 
@@ -152,9 +162,11 @@ class FakeClient:
 
     def __init__(self):
         self.notes: list[tuple[str, str, str]] = []
+        self.removed: list[tuple[str, str, str]] = []
 
     def add_notification(self, title, body, color=None, auto_close_seconds=None):
         self.notes.append((title, body, color))
+        return Notice(self, (title, body, color))
 
     def atomic(self):
         import contextlib
@@ -226,3 +238,13 @@ def test_a_huge_message_is_cut_on_the_page(page):
     page.notify("Refused", "x" * 100_000)
     ((_, body, _),) = page.client.notes
     assert len(body) <= 400 and body.endswith("…")
+
+
+def test_the_same_notification_again_replaces_the_earlier_one(page):
+    """Four refused keys on Compare made a stack of four identical notices."""
+    for _ in range(4):
+        page.notify("Refused", "the keys drive the robot in Demonstrate", color="red")
+    page.notify("Refused", "something else", color="red")
+    assert len(page.client.notes) == 5
+    assert page.client.removed == [("Refused", "the keys drive the robot in Demonstrate",
+                                    "red")] * 3  # one left on the page, and the other one

@@ -35,6 +35,8 @@ T = TypeVar("T")
 
 NOTICE_CHARS = 400
 """A notification's body is cut to this length (an error quoting a huge value froze a tab)."""
+NOTICES_KEPT = 16
+"""Notifications remembered to be replaced when shown again (older ones just close)."""
 UNEXPECTED = "Something went wrong ({kind}); nothing more was done. The server's log has " \
              "the details."
 
@@ -48,6 +50,8 @@ class Page:
         self.state = session.state
         self._gui_lock = threading.RLock()
         """Held for every change of this page's handles (see the module docstring)."""
+        self._notices: dict = {}
+        """The notifications shown, by (title, body, colour), oldest first."""
         self._inbox: queue.SimpleQueue = queue.SimpleQueue()
         self._worker = threading.Thread(target=self._work, daemon=True,
                                         name=f"learch-input-{client.client_id}")
@@ -102,10 +106,21 @@ class Page:
                          exc_info=True)
 
     def notify(self, title: str, body: str, color: str = "blue") -> None:
+        """Show a notification; the same one shown again replaces the earlier one (four
+        refused keys make one notice, not a stack of four)."""
         if len(body) > NOTICE_CHARS:
             body = body[:NOTICE_CHARS - 1] + "…"
+        key = (title, body, color)
         with self._gui_lock:
-            self.client.add_notification(title, body, color=color, auto_close_seconds=6)
+            earlier = self._notices.pop(key, None)
+            if earlier is not None:
+                earlier.remove()
+            handle = self.client.add_notification(title, body, color=color,
+                                                  auto_close_seconds=6)
+            if handle is not None:
+                self._notices[key] = handle
+                while len(self._notices) > NOTICES_KEPT:
+                    self._notices.pop(next(iter(self._notices)))
 
     def download(self, name: str, data: bytes) -> None:
         """Send a file to this page's browser, saved at once."""
