@@ -9,6 +9,8 @@ import types
 
 import pytest
 
+from app_stubs import StubTrainer
+
 from app import text
 from app.episodes.compare import CompareEpisode
 from app.episodes.correct import CorrectEpisode, CorrectPhase
@@ -25,39 +27,6 @@ from learch.learn.features import Featurizer
 SCENARIO = "simple-dynamic"
 
 
-class StubTrainer:
-    """Hands out fixed models; every demonstration is 'trained on' at once."""
-
-    version = 0
-
-    def __init__(self, models):
-        self.models = dict(models)
-        self.asked: list[int] = []
-
-    def steps(self):
-        return tuple(sorted(self.models))
-
-    def snapshot(self, scenario, n):
-        return self.models.get(n)
-
-    def baseline(self, scenario):
-        return None
-
-    def status(self, scenario):
-        return [types.SimpleNamespace(n=n, demonstrations=2) for n in self.steps()]
-
-    def add(self, scenario, demos, goal=None):
-        self.goal = goal
-        return 1
-
-    def forget(self, scenario, name):
-        pass
-
-    def done(self, scenario, n, ticket):
-        self.asked.append(n)
-        return True
-
-
 def cost_free(n: int) -> Learch:
     """A model whose every plan costs the same: it always goes ``up`` (first valid command),
     into the agent of simple-dynamic unless shielded (tests/test_safety.py)."""
@@ -68,7 +37,8 @@ def cost_free(n: int) -> Learch:
 
 @pytest.fixture
 def state(tmp_path):
-    return AppState(tmp_path / "data", trainer=StubTrainer({1: cost_free(1), 3: cost_free(3)}))
+    return AppState(tmp_path / "data", trainer=StubTrainer({1: cost_free(1), 3: cost_free(3)},
+                                                            demonstrations=2))
 
 
 def test_labels_read_back_and_the_offer_follows_the_trained_horizons():

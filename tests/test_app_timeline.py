@@ -7,9 +7,10 @@ from __future__ import annotations
 
 import io
 import json
-import types
 
 import pytest
+
+from app_stubs import StubTrainer
 
 from app import text
 from app.drafts import DraftStore
@@ -28,36 +29,6 @@ from learch.render.image import layout_for
 
 SCENARIO = "trap"
 EXPERT = PolicyKey(PolicyKind.DEMONSTRATOR)
-
-
-class StubTrainer:
-    """Hands out fixed models; every demonstration is 'trained on' at once."""
-
-    version = 0
-
-    def __init__(self, models):
-        self.models = dict(models)
-
-    def steps(self):
-        return tuple(sorted(self.models))
-
-    def snapshot(self, scenario, n):
-        return self.models.get(n)
-
-    def baseline(self, scenario):
-        return None
-
-    def status(self, scenario):
-        return [types.SimpleNamespace(n=n, demonstrations=3) for n in self.steps()]
-
-    def add(self, scenario, demos, goal=None):
-        return 1
-
-    def forget(self, scenario, name):
-        pass
-
-    def done(self, scenario, n, ticket):
-        return True
 
 
 @pytest.fixture(scope="module")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
+from small_worlds import DEAD_END
 
 from learch.core import grid
 
@@ -320,19 +321,6 @@ def test_summary_prints_its_figures_on_one_line():
 # --------------------------------------------------------------------------------------------
 # Avoidable collisions (DESIGN §7): the excess over the fewest new collisions of any valid command
 
-# A one-row dead end: the robot waits at the closed left end while an agent walks in and stays.
-DEAD_END = """
-name: dead-end
-map: |
-  .....
-robot: [0, 0]
-waypoints: [[4, 0]]
-horizon: 20
-agents:
-  - name: intruder
-    start: [2, 0]
-    motion: {type: script, moves: "LL"}
-"""
 
 # The robot in the corner of an L; agent A steps onto its cell, agent B onto A's old cell.
 CORNER = """

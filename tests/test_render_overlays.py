@@ -7,6 +7,7 @@ import io
 
 import numpy as np
 import pytest
+from small_worlds import DEAD_END
 
 from learch.core.scenario import load_scenario, parse_scenario
 from learch.core.world import initial_world, rollout, step
@@ -203,18 +204,6 @@ def test_movie_format_is_checked():
         encode_movie([np.zeros((4, 4, 3), np.uint8)], ".avi")
 
 
-DEAD_END = """
-name: dead-end
-map: |
-  .....
-robot: [0, 0]
-waypoints: [[4, 0]]
-horizon: 20
-agents:
-  - name: intruder
-    start: [2, 0]
-    motion: {type: script, moves: "LL"}
-"""
 
 
 def test_collision_crosses_tell_avoidable_from_unavoidable():

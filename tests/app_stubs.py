@@ -1,0 +1,42 @@
+"""Stand-ins the app's tests share (imported by the test modules, not collected)."""
+
+from __future__ import annotations
+
+import types
+
+
+class StubTrainer:
+    """Hands out fixed models; every demonstration is 'trained on' at once. Records the last
+    correction goal given (``goal``) and the N asked about in :meth:`done` (``asked``)."""
+
+    version = 0
+
+    def __init__(self, models, demonstrations: int = 3):
+        self.models = dict(models)
+        self.demonstrations = demonstrations
+        self.goal = None
+        self.asked: list[int] = []
+
+    def steps(self):
+        return tuple(sorted(self.models))
+
+    def snapshot(self, scenario, n):
+        return self.models.get(n)
+
+    def baseline(self, scenario):
+        return None
+
+    def status(self, scenario):
+        return [types.SimpleNamespace(n=n, demonstrations=self.demonstrations)
+                for n in self.steps()]
+
+    def add(self, scenario, demos, goal=None):
+        self.goal = goal
+        return 1
+
+    def forget(self, scenario, name):
+        pass
+
+    def done(self, scenario, n, ticket):
+        self.asked.append(n)
+        return True
