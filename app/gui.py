@@ -148,6 +148,8 @@ class ClientView:
         if activity is not None and activity is not shown:
             return
         with self._scene_lock:
+            if self.closed:  # the tab has gone: its scene messages would never be delivered
+                return
             picture = self.tabs[shown].picture() or self.demonstrate.picture()
             width, height = self.scene.canvas()
             cell, stacked = arrange(picture.scenario, len(picture.tracks), width, height)
