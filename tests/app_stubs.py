@@ -1,4 +1,4 @@
-"""Stand-ins the app's tests share (imported by the test modules, not collected)."""
+"""Stand-ins and files the app's tests share (imported by the test modules, not collected)."""
 
 from __future__ import annotations
 
@@ -40,3 +40,23 @@ class StubTrainer:
     def done(self, scenario, n, ticket):
         self.asked.append(n)
         return True
+
+
+def endless_demonstration(scenario, ticks: int) -> bytes:
+    """A demonstration file of ``ticks`` stops that passes every check of the loader (the
+    final state is the one its replay ends with), however far beyond the horizon."""
+    import json
+
+    from learch.core.world import initial_world, step
+    from learch.demos import files as demos_io
+    from learch.demos.record import Demonstration, now_iso
+
+    demo = Demonstration(scenario, scenario.starts[0], ("stop",), created=now_iso())
+    doc = demos_io.demonstration_to_dict(demo)
+    world = initial_world(scenario, scenario.starts[0])
+    for _ in range(ticks):
+        world = step(world, "stop")
+    doc.update(commands="S" * ticks, ticks=ticks, final={
+        "robot": list(world.robot), "waypoint_index": world.waypoint_index,
+        "collisions": world.collisions})
+    return (json.dumps(doc) + "\n").encode("utf-8")

@@ -1,7 +1,9 @@
-"""Shared fixtures: small scenarios built from YAML text."""
+"""Shared fixtures: small scenarios built from YAML text, and headless Chromium for the browser
+tests."""
 
 from __future__ import annotations
 
+import os
 import textwrap
 
 import pytest
@@ -37,3 +39,22 @@ def open_room() -> Scenario:
         horizon: 50
         """
     )
+
+
+@pytest.fixture(scope="module")
+def browser():
+    """Debian's headless Chromium through playwright; without it the browser tests skip,
+    except under ``CI=true``, where they fail."""
+    from app.screenshots import browser_missing, launch
+
+    missing = browser_missing()
+    if missing:
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"browser tests must run in CI: {missing}")
+        pytest.skip(missing)
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as playwright:
+        browser = launch(playwright)
+        yield browser
+        browser.close()

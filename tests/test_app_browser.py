@@ -8,14 +8,12 @@ Without Chromium or playwright the tests skip, except under ``CI=true``, where t
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pytest
 
 from app.gui import HOTKEYS, PANEL_WIDTH
-from app.screenshots import (browser_missing, button, launch, open_page, select, shoot,
-                             show_activity, wait_for)
+from app.screenshots import button, open_page, select, shoot, show_activity, wait_for
 from app.server import App, AppSettings
 from app.episodes.common import Play
 from app.episodes.correct import CorrectPhase
@@ -31,21 +29,6 @@ ARTIFACTS = Path(__file__).resolve().parents[1] / "test-artifacts"
 SCENARIO = "complex"
 TRAIN = TrainSettings(steps=(1, 5), initial_iter=4, iter_per_demo=2, batch=2, correction_iter=40)
 MODELS_TIMEOUT = 90.0
-
-
-@pytest.fixture(scope="module")
-def browser():
-    missing = browser_missing()
-    if missing:
-        if os.environ.get("CI") == "true":
-            pytest.fail(f"browser tests must run in CI: {missing}")
-        pytest.skip(missing)
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as playwright:
-        browser = launch(playwright)
-        yield browser
-        browser.close()
 
 
 @pytest.fixture(scope="module")

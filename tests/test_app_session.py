@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
+from app_stubs import endless_demonstration
 
 from learch.render.image import waypoints_text
 from app.episodes.common import Play, StartMode, figures
@@ -616,23 +617,6 @@ def test_live_figures_match_the_evaluation_of_the_same_episode():
 
 
 # ------------------------------------------------------------------------------ hardening
-
-
-def endless_demonstration(scenario, ticks: int) -> bytes:
-    """A demonstration file of ``ticks`` stops that passes every check of the loader (the
-    final state is the one its replay ends with), however far beyond the horizon."""
-    from learch.core.world import step
-    from learch.demos.record import Demonstration, now_iso
-
-    demo = Demonstration(scenario, scenario.starts[0], ("stop",), created=now_iso())
-    doc = demos_io.demonstration_to_dict(demo)
-    world = initial_world(scenario, scenario.starts[0])
-    for _ in range(ticks):
-        world = step(world, "stop")
-    doc.update(commands="S" * ticks, ticks=ticks, final={
-        "robot": list(world.robot), "waypoint_index": world.waypoint_index,
-        "collisions": world.collisions})
-    return (json.dumps(doc) + "\n").encode("utf-8")
 
 
 @pytest.fixture

@@ -10,23 +10,21 @@ grow the server's resident memory by 50 MB. The figures are printed (``pytest -s
 
 from __future__ import annotations
 
-import json
 import logging
-import os
 import random
 import threading
 import time
 from pathlib import Path
 
 import pytest
+from app_stubs import endless_demonstration
 
 from app.gui import HOTKEYS
-from app.screenshots import browser_missing, button, launch, open_page, wait_for
+from app.screenshots import button, open_page, wait_for
 from app.server import App, AppSettings
 from app.trainer import TrainSettings
-from learch.core.world import initial_world, step, valid_commands
+from learch.core.world import step, valid_commands
 from learch.demos import files as demos_io
-from learch.demos.record import Demonstration, now_iso
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
@@ -74,21 +72,6 @@ def server_log():
     threading.excepthook = previous_hook
     for logger in loggers:
         logger.removeHandler(log)
-
-
-@pytest.fixture(scope="module")
-def browser():
-    missing = browser_missing()
-    if missing:
-        if os.environ.get("CI") == "true":
-            pytest.fail(f"browser tests must run in CI: {missing}")
-        pytest.skip(missing)
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as playwright:
-        browser = launch(playwright)
-        yield browser
-        browser.close()
 
 
 @pytest.fixture(scope="module")
@@ -174,21 +157,8 @@ def test_five_tabs_give_200_commands_each(app, browser, server_log, capfd):
     assert problems == []
 
 
-def endless_file(scenario, ticks: int = 20_000) -> bytes:
-    """20 kB: ``ticks`` stops, with the final state its replay really ends with."""
-    demo = Demonstration(scenario, scenario.starts[0], ("stop",), created=now_iso())
-    doc = demos_io.demonstration_to_dict(demo)
-    world = initial_world(scenario, scenario.starts[0])
-    for _ in range(ticks):
-        world = step(world, "stop")
-    doc.update(commands="S" * ticks, ticks=ticks, final={
-        "robot": list(world.robot), "waypoint_index": world.waypoint_index,
-        "collisions": world.collisions})
-    return (json.dumps(doc) + "\n").encode("utf-8")
-
-
 def test_an_endless_upload_is_refused_without_memory(app, browser, server_log, tmp_path):
-    content = endless_file(app.state.scenario(SCENARIO))
+    content = endless_demonstration(app.state.scenario(SCENARIO), 20_000)
     count = len(app.state.entries())
     context = browser.new_context(viewport={"width": 1400, "height": 1000})
     try:
