@@ -7,6 +7,7 @@ import dataclasses
 import enum
 import logging
 import random
+import threading
 from typing import TYPE_CHECKING, Sequence
 
 from app.errors import RefusedCommand
@@ -17,6 +18,7 @@ from learch.evaluation.episodes import (DEFAULT_STUCK_TICKS, avoidable_collision
                                         count_direction_changes, longest_stall)
 
 if TYPE_CHECKING:  # pragma: no cover
+    from app.store import AppState
     from learch.render.overlays import PlanOverlay
 
 logger = logging.getLogger(__name__)
@@ -129,8 +131,8 @@ def check_command(world: World, command: str) -> None:
 
 class Paced:
     """A replayed episode: play/pause and a speed in ticks per second, paced on the server
-    (``advance(now)``), on a scenario and start the user picks. Subclasses hold ``state``,
-    ``scenario``, ``start_mode`` and ``_lock``, and define ``reset(new_start=False)``."""
+    (``advance(now)``), on a scenario and start the user picks. Subclasses call
+    :meth:`_episode_init` first and define ``reset(new_start=False)``."""
 
     play: Play
     speed: float
@@ -150,7 +152,15 @@ class Paced:
     def set_speed(self, speed: float) -> None:
         self.speed = float(speed)
 
-    def _pace_init(self) -> None:
+    def _episode_init(self, state: "AppState", scenario: str, seed: int) -> None:
+        """What every episode starts with: its lock, the shared state, a seeded random
+        source, the scenario at its first start, paused at the default speed."""
+        self._lock = threading.RLock()
+        self.state = state
+        self.rng = random.Random(seed)
+        self.scenario = state.scenario(scenario)
+        self.start_mode = StartMode.DEFAULT
+        self.start = self.scenario.starts[0]
         self.play = Play.PAUSED
         self.speed = DEFAULT_SPEED
         self._last = 0.0

@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-import random
-import threading
 from typing import TYPE_CHECKING
 
 from app import text
@@ -156,14 +154,8 @@ class CompareEpisode(Timeline, Paced):
 
     def __init__(self, state: "AppState", scenario: str, seed: int = 0,
                  left: PolicyKey = learch_key(1), right: PolicyKey = learch_key(5)):
-        self._lock = threading.RLock()
-        self.state = state
-        self.rng = random.Random(seed)
-        self.scenario = state.scenario(scenario)
-        self.start_mode = StartMode.DEFAULT
-        self.start = self.scenario.starts[0]
+        self._episode_init(state, scenario, seed)
         self.keys = [left, right]
-        self._pace_init()
         self.reset()
 
     @locked

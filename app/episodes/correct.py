@@ -21,8 +21,6 @@ from __future__ import annotations
 
 import dataclasses
 import enum
-import random
-import threading
 from typing import TYPE_CHECKING
 
 from app import text
@@ -111,17 +109,11 @@ class CorrectEpisode(Timeline, Paced):
 
     def __init__(self, state: "AppState", scenario: str, seed: int = 0,
                  key: PolicyKey = learch_key(5)):
-        self._lock = threading.RLock()
-        self.state = state
-        self.rng = random.Random(seed)
-        self.scenario = state.scenario(scenario)
-        self.start_mode = StartMode.DEFAULT
-        self.start = self.scenario.starts[0]
+        self._episode_init(state, scenario, seed)
         self.key = key
         self.message = ""
         self.retrained: Retrained | None = None
         self.ticket: int | None = None
-        self._pace_init()
         self.reset()
 
     @locked

@@ -14,7 +14,6 @@ import dataclasses
 import enum
 import logging
 import random
-import threading
 from typing import TYPE_CHECKING
 
 from app.drafts import Draft, DraftStore
@@ -78,11 +77,7 @@ class DemonstrateEpisode(Timeline, Paced):
     """A person drives the robot tick by tick; the episode is saved as a ``human`` demonstration."""
 
     def __init__(self, state: "AppState", scenario: str, seed: int = 0):
-        self._lock = threading.RLock()
-        self.state = state
-        self.rng = random.Random(seed)
-        self.start_mode = StartMode.DEFAULT
-        self.scenario = state.scenario(scenario)
+        self._episode_init(state, scenario, seed)
         self.seed = seed
         self.drafts = DraftStore(state.data_dir)
         self._owns_draft = False
@@ -90,7 +85,6 @@ class DemonstrateEpisode(Timeline, Paced):
         found = self.drafts.load()
         self.offer = found if found is not None and found.commands else None
         self.watched: Watched | None = None
-        self._pace_init()
         self.restart()
 
     @locked
