@@ -351,11 +351,17 @@ def _draw_agent(draw: ImageDraw.ImageDraw, layout: Layout, position: Position,
 
 
 def _draw_robot(draw: ImageDraw.ImageDraw, world: World, layout: Layout) -> None:
-    cx, cy = layout.centre(world.robot)
+    draw_robot_at(draw, layout, world.robot, bool(world.collided))
+
+
+def draw_robot_at(draw: ImageDraw.ImageDraw, layout: Layout, cell: Position,
+                  collided: bool) -> None:
+    """The robot on ``cell``, framed red in a collision."""
+    cx, cy = layout.centre(cell)
     r = layout.cell * 0.36
     draw.ellipse((cx - r, cy - r, cx + r, cy + r), fill=ROBOT, outline=OBSTACLE)
-    if world.collided:
-        x0, y0, x1, y1 = layout.cell_box(world.robot)
+    if collided:
+        x0, y0, x1, y1 = layout.cell_box(cell)
         width = max(2, layout.cell // 10)
         draw.rectangle((x0, y0, x1 - 1, y1 - 1), outline=COLLISION, width=width)
 

@@ -50,13 +50,7 @@ def _agent(move: str) -> Draw:
 def _robot(collided: bool) -> Draw:
     def draw_it(draw, layout) -> None:
         _free(draw, layout)
-        cx, cy = layout.centre((0, 0))
-        r = layout.cell * 0.36
-        draw.ellipse((cx - r, cy - r, cx + r, cy + r), fill=img.ROBOT, outline=img.OBSTACLE)
-        if collided:
-            x0, y0, x1, y1 = layout.cell_box((0, 0))
-            draw.rectangle((x0, y0, x1 - 1, y1 - 1), outline=img.COLLISION,
-                           width=max(2, layout.cell // 10))
+        img.draw_robot_at(draw, layout, (0, 0), collided)
     return draw_it
 
 
@@ -102,17 +96,7 @@ def _cross_unavoidable(draw, layout) -> None:
 def _plan_step(collided: bool) -> Draw:
     def draw_it(draw, layout) -> None:
         _free(draw, layout)
-        cx, cy = layout.centre((0, 0))
-        r = layout.cell * 0.22
-        outline = ov.PLAN_COLLISION if collided else ov.PLAN_ROBOT
-        draw.ellipse((cx - r, cy - r, cx + r, cy + r), fill=(255, 255, 255), outline=outline,
-                     width=max(1, layout.cell // 12))
-        draw.text((cx, cy), "2", fill=ov.PLAN_ROBOT, anchor="mm",
-                  font=ov._font(max(8, int(layout.cell * 0.34))))
-        if collided:
-            x0, y0, x1, y1 = layout.cell_box((0, 0))
-            draw.ellipse((x0, y0, x1 - 1, y1 - 1), outline=ov.PLAN_COLLISION,
-                         width=max(2, layout.cell // 10))
+        ov.draw_plan_step(draw, layout, (0, 0), 2, collided)
     return draw_it
 
 

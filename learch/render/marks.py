@@ -268,7 +268,8 @@ def _plan_marks(layout, plan: "PlanOverlay", lines, sprites) -> None:
     lines.append(("plan-agents", Lines(tuple(outlines), tuple(colours), width, "plan-agents")))
     cells = [plan.world.robot] + [w.robot for w in plan.worlds]
     dashes = [d for a, b in zip(cells, cells[1:]) if a != b
-              for d in _dashes(_middle(layout, a), _middle(layout, b), max(3, layout.cell // 5))]
+              for d in ov.dash_pieces(_middle(layout, a), _middle(layout, b),
+                                      max(3, layout.cell // 5))]
     lines.append(("plan-path", Lines(tuple(dashes), (ov.PLAN_ROBOT,) * len(dashes),
                                      max(2, layout.cell // 8), "plan-path")))
     for k, world in enumerate(plan.worlds, start=1):
@@ -276,37 +277,8 @@ def _plan_marks(layout, plan: "PlanOverlay", lines, sprites) -> None:
         sprites.append((f"step{k}", Sprite(
             ("plan-step", k, world.collided != (), layout.cell), box, "plan-steps",
             paint=lambda box=box, k=k, world=world: _paint(
-                layout, box, lambda d, s: _draw_step(d, s, k, world)))))
-
-
-def _draw_step(draw, layout, k: int, world: World) -> None:
-    """One numbered step of :func:`learch.render.overlays.draw_plan_robot`."""
-    font = ov._font(max(8, int(layout.cell * 0.34)))
-    r = layout.cell * 0.22
-    cx, cy = layout.centre(world.robot)
-    outline = ov.PLAN_COLLISION if world.collided else ov.PLAN_ROBOT
-    draw.ellipse((cx - r, cy - r, cx + r, cy + r), fill=(255, 255, 255), outline=outline,
-                 width=max(1, layout.cell // 12))
-    draw.text((cx, cy), str(k), fill=ov.PLAN_ROBOT, font=font, anchor="mm")
-    if world.collided:
-        x0, y0, x1, y1 = layout.cell_box(world.robot)
-        draw.ellipse((x0, y0, x1 - 1, y1 - 1), outline=ov.PLAN_COLLISION,
-                     width=max(2, layout.cell // 10))
-
-
-def _dashes(start, end, dash: int) -> list[tuple[float, float, float, float]]:
-    """The pieces of :func:`learch.render.overlays._dashed`."""
-    length = math.hypot(end[0] - start[0], end[1] - start[1])
-    if length == 0:
-        return []
-    ux, uy = (end[0] - start[0]) / length, (end[1] - start[1]) / length
-    out, at = [], 0.0
-    while at < length:
-        stop = min(at + dash, length)
-        out.append((start[0] + ux * at, start[1] + uy * at, start[0] + ux * stop,
-                    start[1] + uy * stop))
-        at += 2 * dash
-    return out
+                layout, box, lambda d, s: ov.draw_plan_step(d, s, world.robot, k,
+                                                            bool(world.collided))))))
 
 
 def _agent_marks(world: World, layout, sprites) -> None:

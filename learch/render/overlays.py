@@ -188,31 +188,45 @@ def draw_plan_robot(draw: ImageDraw.ImageDraw, layout: "Layout", plan: PlanOverl
         if a != b:
             _dashed(draw, layout.centre(a), layout.centre(b), PLAN_ROBOT, width,
                     max(3, layout.cell // 5))
-    font = _font(max(8, int(layout.cell * 0.34)))
-    r = layout.cell * 0.22
     for k, world in enumerate(plan.worlds, start=1):
-        cx, cy = layout.centre(world.robot)
-        outline = PLAN_COLLISION if world.collided else PLAN_ROBOT
-        draw.ellipse((cx - r, cy - r, cx + r, cy + r), fill=(255, 255, 255), outline=outline,
-                     width=max(1, layout.cell // 12))
-        draw.text((cx, cy), str(k), fill=PLAN_ROBOT, font=font, anchor="mm")
-        if world.collided:
-            x0, y0, x1, y1 = layout.cell_box(world.robot)
-            draw.ellipse((x0, y0, x1 - 1, y1 - 1), outline=PLAN_COLLISION,
-                         width=max(2, layout.cell // 10))
+        draw_plan_step(draw, layout, world.robot, k, bool(world.collided))
+
+
+def draw_plan_step(draw: ImageDraw.ImageDraw, layout: "Layout", cell, k: int,
+                   collided: bool) -> None:
+    """Step ``k`` of a plan: a numbered circle on ``cell``, ringed red on a predicted
+    collision."""
+    cx, cy = layout.centre(cell)
+    r = layout.cell * 0.22
+    outline = PLAN_COLLISION if collided else PLAN_ROBOT
+    draw.ellipse((cx - r, cy - r, cx + r, cy + r), fill=(255, 255, 255), outline=outline,
+                 width=max(1, layout.cell // 12))
+    draw.text((cx, cy), str(k), fill=PLAN_ROBOT, font=_font(max(8, int(layout.cell * 0.34))),
+              anchor="mm")
+    if collided:
+        x0, y0, x1, y1 = layout.cell_box(cell)
+        draw.ellipse((x0, y0, x1 - 1, y1 - 1), outline=PLAN_COLLISION,
+                     width=max(2, layout.cell // 10))
+
+
+def dash_pieces(start, end, dash: int) -> list[tuple[float, float, float, float]]:
+    """The pieces of a dashed line from ``start`` to ``end``: ``dash`` long, ``dash`` apart."""
+    length = math.hypot(end[0] - start[0], end[1] - start[1])
+    if length == 0:
+        return []
+    ux, uy = (end[0] - start[0]) / length, (end[1] - start[1]) / length
+    pieces, at = [], 0.0
+    while at < length:
+        stop = min(at + dash, length)
+        pieces.append((start[0] + ux * at, start[1] + uy * at, start[0] + ux * stop,
+                       start[1] + uy * stop))
+        at += 2 * dash
+    return pieces
 
 
 def _dashed(draw: ImageDraw.ImageDraw, start, end, colour, width: int, dash: int) -> None:
-    length = math.hypot(end[0] - start[0], end[1] - start[1])
-    if length == 0:
-        return
-    ux, uy = (end[0] - start[0]) / length, (end[1] - start[1]) / length
-    at = 0.0
-    while at < length:
-        stop = min(at + dash, length)
-        draw.line((start[0] + ux * at, start[1] + uy * at, start[0] + ux * stop,
-                   start[1] + uy * stop), fill=colour, width=width)
-        at += 2 * dash
+    for piece in dash_pieces(start, end, dash):
+        draw.line(piece, fill=colour, width=width)
 
 
 def draw_costs(draw: ImageDraw.ImageDraw, layout: "Layout", plan: PlanOverlay) -> None:
