@@ -19,7 +19,8 @@ from learch.evaluation.episodes import evaluate
 from learch.learn.features import FEATURE_SETS, Featurizer, feature_names
 from learch.learn.graph import build_graph
 from learch.learn.learner import Learch, Plan, act_exhaustive
-from learch.learn.model import IterationRecord, LogCostmap, Round, make_adaboost, rounds_from_adaboost
+from learch.learn.model import (IterationRecord, LogCostmap, Round, exact_unit_weights, make_adaboost,
+                                rounds_from_adaboost)
 from learch.learn.model_file import ModelError
 from learch.learn.training_set import TrainingSet, demonstration_instances
 from learch.core.scenario import load_scenario, parse_scenario
@@ -97,6 +98,37 @@ def test_adaboost_decision_function_halved_is_the_round_in_minus_one_one():
     assert math.isclose(round_.weight.sum(), 1.0)
     scaled = LogCostmap(1, 12, (rounds_from_adaboost(ada, eta=0.5),)).log_cost(X)
     assert np.allclose(scaled, h * 0.5)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n_stumps=st.integers(1, 40))
+def test_a_round_is_in_minus_one_one_exactly_whatever_the_data(seed, n_stumps):
+    # The bound is a property of the conversion, not of one data set or library version: on a
+    # row where every stump votes alike, h is the running sum of all the weights.
+    rng = np.random.default_rng(seed)
+    X = rng.integers(-2, 3, size=(120, 6)).astype(np.float32)
+    y = np.where(X[:, 0] + rng.normal(0, 1.0, 120) > 0, 1, -1)
+    if len(set(y)) < 2:
+        y[0] = -y[0]
+    round_ = rounds_from_adaboost(make_adaboost(n_stumps, random_state=0).fit(X, y), eta=1.0)
+    assert np.cumsum(round_.weight)[-1] == 1.0
+    for sign in (-1.0, 1.0):
+        agree = Round(1.0, round_.feature, round_.threshold, np.full(len(round_.weight), sign),
+                      np.full(len(round_.weight), sign), round_.weight)
+        assert LogCostmap(1, 6, (agree,)).log_cost(X[:3]).tolist() == [sign] * 3
+    h = LogCostmap(1, 6, (round_,)).log_cost(X)
+    assert h.min() >= -1.0 and h.max() <= 1.0
+
+
+def test_exact_unit_weights_sum_to_one_on_the_grid_and_move_by_half_a_grid_step_at_most():
+    rng = np.random.default_rng(3)
+    raw = rng.exponential(size=37) * 1e-3
+    weights = exact_unit_weights(raw)
+    grid = weights * 2.0**52
+    assert np.array_equal(grid, np.round(grid)) and int(grid.sum()) == 2**52
+    assert np.abs(weights - raw / raw.sum()).max() <= 2.0**-52
+    with pytest.raises(ValueError, match="non-negative"):
+        exact_unit_weights([1.0, -1.0])
 
 
 # --------------------------------------------------------------------------------------------

@@ -42,8 +42,8 @@ LOSSES = ("manhattan", "zero_one")
 class Round:
     """One boosting round ``eta_t * h_t`` as plain data: ``h_t(F) = sum_k weight_k *
     (left_k if F[feature_k] <= threshold_k else right_k)``, outputs ``left, right`` in
-    {-1, +1}. A round of the step-indexed cost has weights summing to 1, so ``h_t`` lies in
-    [-1, 1]; a round of the step-shared cost is one per-step round replicated over the ``N``
+    {-1, +1}. A round of the step-indexed cost has weights summing to exactly 1 on a
+    ``2**-52`` grid (:func:`exact_unit_weights`), so ``h_t`` lies in [-1, 1] exactly; a round of the step-shared cost is one per-step round replicated over the ``N``
     steps (:func:`replicate_round`), its weights summing to ``N``. Nothing reads the sum."""
 
     eta: float
@@ -289,7 +289,6 @@ def make_adaboost(n_stumps: int, random_state: int | None) -> "AdaBoostClassifie
 def rounds_from_adaboost(ada: "AdaBoostClassifier", eta: float) -> Round:
     """A fitted binary SAMME AdaBoost over stumps as a plain :class:`Round` (``h = decision / 2``)."""
     classes = ada.classes_
-    total = float(np.sum(ada.estimator_weights_))
     features, thresholds, lefts, rights, weights = [], [], [], [], []
     for estimator, weight in zip(ada.estimators_, ada.estimator_weights_):
         tree = estimator.tree_
@@ -304,15 +303,47 @@ def rounds_from_adaboost(ada: "AdaBoostClassifier", eta: float) -> Round:
             thresholds.append(float(tree.threshold[0]))
             lefts.append(outputs[int(tree.children_left[0])])
             rights.append(outputs[int(tree.children_right[0])])
-        weights.append(float(weight) / total)
+        weights.append(float(weight))
     return Round(
         eta=float(eta),
         feature=np.asarray(features, dtype=np.int64),
         threshold=np.asarray(thresholds, dtype=np.float64),
         left=np.asarray(lefts, dtype=np.float64),
         right=np.asarray(rights, dtype=np.float64),
-        weight=np.asarray(weights, dtype=np.float64),
+        weight=exact_unit_weights(weights),
     )
+
+
+WEIGHT_GRID_BITS = 52
+"""Round weights are multiples of ``2**-52`` (:func:`exact_unit_weights`)."""
+
+
+def exact_unit_weights(raw) -> np.ndarray:
+    """Non-negative ``raw`` weights divided by their sum, as multiples of ``2**-52`` that sum to
+    exactly 1.
+
+    ``h_t`` is folded stump by stump in floating point (:meth:`LogCostmap._fold`). Plain division
+    by the sum leaves weights whose running sum can pass 1 by an ulp (``-1.0000000000000002``
+    with scikit-learn 1.9.1's weights on a round where every stump votes -1), so the documented
+    bound ``h_t in [-1, 1]`` held only by luck of the data. On the ``2**-52`` grid every partial
+    sum of +-weights is a multiple of ``2**-52`` of magnitude at most 1, exactly representable
+    in float64: the fold is exact, whatever the signs and the order, and ``|h_t| <= 1`` holds by
+    construction. Each weight moves by at most ``2**-53`` (largest-remainder rounding).
+    """
+    raw = np.asarray(raw, dtype=np.float64)
+    if raw.size == 0:
+        return raw.copy()
+    if not np.all(np.isfinite(raw)) or raw.min() < 0 or raw.sum() <= 0:
+        raise ValueError("round weights must be finite, non-negative and not all zero")
+    unit = 1 << WEIGHT_GRID_BITS
+    total = math.fsum(raw.tolist())
+    scaled = [w / total * unit for w in raw.tolist()]
+    units = [math.floor(v) for v in scaled]
+    short = unit - sum(units)  # 0 <= short <= len(raw): hand the units to the largest remainders
+    order = sorted(range(len(raw)), key=lambda k: (units[k] - scaled[k], k))
+    for k in order[:short]:
+        units[k] += 1
+    return np.asarray([u / unit for u in units], dtype=np.float64)
 
 
 def replicate_round(round_: Round, n_steps: int, step_dim: int) -> Round:
@@ -426,4 +457,5 @@ __all__ = [
     "LOSSES", "RECORD_FIELDS", "FittedState", "IterationRecord", "LogCostmap", "Round",
     "SharedStepScorer", "add_round", "make_adaboost", "replicate_round", "round_is_shared",
     "rounds_from_adaboost",
+    "exact_unit_weights",
 ]
