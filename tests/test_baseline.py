@@ -131,7 +131,7 @@ def test_unfitted_model_refuses_to_act(room):
 @pytest.mark.parametrize(
     ("content", "message"),
     [
-        ("not json {", "not valid JSON at line 1"),
+        ("not json {", "invalid JSON at line 1"),
         ("[1, 2]", "expected a JSON object"),
         ('{"format": "something-else"}', "format: expected 'learch-nav/behaviour-cloning'"),
         ({"version": 7}, "version: unsupported version 7"),
@@ -157,5 +157,5 @@ def test_bad_files_are_one_line_user_errors(tmp_path, fitted, content, message):
 
 
 def test_missing_file(tmp_path):
-    with pytest.raises(BaselineError, match="no such file"):
+    with pytest.raises(BaselineError, match="no such model file"):
         BehaviourCloning.load(tmp_path / "absent.json")

@@ -12,15 +12,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import logging
 import math
 import sys
 from pathlib import Path
 
 from learch.core.errors import UserError
 from learch.evaluation.episodes import DEFAULT_STUCK_TICKS, evaluate, first_command_agreement
-
-logger = logging.getLogger(__name__)
 
 
 def register(subparsers) -> None:
@@ -73,27 +70,22 @@ def parse_start(text: str) -> tuple[int, int]:
 
 
 def load_model(path: Path):
-    """A LEARCH or behaviour-cloning model from ``path`` (told apart by the file's content)."""
+    """A LEARCH or behaviour-cloning model from ``path`` (told apart by the file's content),
+    the file read and parsed once (:func:`learch.learn.model_file.read_document`)."""
     from learch.learn.baseline import BehaviourCloning, is_baseline_file
-
-    if not path.is_file():
-        raise UserError(f"{path}: --model: no such file")
-    data = None
-    if path.suffix.lower() == ".json":
-        from learch.core.parsing import Malformed, parse_json, read_limited
-        from learch.learn.model_file import MAX_MODEL_BYTES, ModelError
-
-        try:
-            data = parse_json(read_limited(path, ModelError, max_bytes=MAX_MODEL_BYTES)
-                              .decode("utf-8"))
-        except (UnicodeDecodeError, Malformed) as error:
-            logger.debug("%s: not JSON (%s); the model loader names the problem", path, error)
-            data = None
-    if is_baseline_file(data):
-        return BehaviourCloning.load(path)
     from learch.learn.learner import Learch
+    from learch.learn.model_file import read_document
 
-    return Learch.load(path)
+    try:
+        found = path.is_file()
+    except OSError:  # e.g. a name too long: the reader names the problem
+        found = True
+    if not found:
+        raise UserError(f"{path}: --model: no such file")
+    doc = read_document(path)
+    if is_baseline_file(doc):
+        return BehaviourCloning.from_dict(doc, source=str(path))
+    return Learch.from_document(doc, str(path))
 
 
 ADAPTIVE_RULES = {"adaptive": ("progress", "PROGRESS_PATIENCE"),

@@ -22,3 +22,28 @@ MAX_NAME = 100
 """Characters of a scenario's or an agent's name."""
 MAX_PATH = 1_024
 """Characters of a scenario path recorded in a demonstration (each part at most 255)."""
+
+# Model files (docs/models.md, "Limits"): the largest model training can make and a file may
+# hold. Training stops at them (``Learch`` refuses parameters beyond them and an iteration that
+# would pass them), so every model it makes loads again.
+
+MAX_ITERATIONS = 10_000
+"""Iterations of a model's history (over ``fit`` and every ``partial_fit``); its rounds, one
+per updating iteration, are at most as many. The app adds 10 per demonstration."""
+MAX_STUMPS = 1_000
+"""``n_stumps``: AdaBoost stumps per round (a step-shared round holds them once per step)."""
+MAX_TOTAL_STUMPS = 100_000
+"""Stumps of all rounds together (acting costs grow with them)."""
+MAX_STEP_SIZE = 1_000.0
+"""``step_size``, and so every round's ``eta``."""
+MAX_STEP_DIM = 1_000
+"""Features per step (the largest feature set of the largest scenario has about 100)."""
+MAX_LOG_COST = 700.0
+"""Largest ``|S|`` a model may reach for any features: ``exp(700)`` is about ``1e304``, inside
+float64 (which overflows past ``exp(709.78)``)."""
+MAX_THRESHOLD = 1e6
+"""Largest ``|threshold|`` of a stump (features are at most 10 in magnitude)."""
+MAX_COUNT = 10**12
+"""Largest count in a model file (instances, pairs, examples)."""
+MAX_MODEL_NODES = 1_200_000
+"""Values (keys included) of one model file, counted before it is parsed."""

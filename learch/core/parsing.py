@@ -288,11 +288,22 @@ def _depth_at_most(value: Any, limit: int) -> bool:
     return True
 
 
-def parse_json(text: str) -> Any:
-    """The plain value of a JSON document; :class:`Malformed` for anything refused.
+def json_items(text: str) -> int:
+    """An upper bound on the values (keys included) of a JSON text, counted without parsing
+    it: one plus its commas, colons and opening brackets (every value is the whole document
+    or follows one of them; an empty list or mapping counts twice, a mark inside a string
+    once). A few passes over the text in C, no allocation."""
+    return 1 + sum(text.count(mark) for mark in "[{,:")
+
+
+def parse_json(text: str, max_nodes: int | None = None) -> Any:
+    """The plain value of a JSON document; :class:`Malformed` for anything refused, and when
+    :func:`json_items` is more than ``max_nodes`` (checked before anything is built).
 
     ``NaN`` and ``Infinity`` are read (the field checks refuse non-finite numbers).
     """
+    if max_nodes is not None and json_items(text) > max_nodes:
+        raise Malformed(f"more than {max_nodes:,} values (counting commas, colons and brackets)")
     try:
         value = json.loads(text, parse_int=_bounded_int, object_pairs_hook=_no_duplicates)
     except json.JSONDecodeError as error:

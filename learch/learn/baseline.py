@@ -17,7 +17,6 @@ by this module with numpy from those arrays, so a loaded model acts exactly as t
 from __future__ import annotations
 
 import json
-import math
 from numbers import Real
 from pathlib import Path
 from typing import Iterable
@@ -27,7 +26,9 @@ from sklearn.base import BaseEstimator
 from sklearn.utils._param_validation import Interval
 
 from learch.core.errors import UserError, short
+from learch.core.fields import FieldReader
 from learch.core.fileio import write_atomic
+from learch.core.limits import MAX_COUNT, MAX_STEP_DIM
 from learch.core.world import World, step, valid_commands
 from learch.learn.features import FEATURE_SETS, Featurizer, default_feature_set
 from learch.learn.ordering import canonical_order
@@ -35,6 +36,12 @@ from learch.learn.validation import choices
 
 FORMAT = "learch-nav/behaviour-cloning"
 VERSION = 1
+
+MAX_VALUE = 1e12
+"""Largest ``|mean|``, ``|coef|``, ``|intercept|``, ``scale`` and ``C`` of a file; ``scale``
+is at least ``1 / MAX_VALUE``. With at most ``MAX_STEP_DIM`` features of magnitude up to
+``1e6`` (they are at most 10), every score is below ``1e3 * 1e12 * 2e12 * 1e12 = 2e39``:
+finite, whatever the numbers."""
 
 
 class BaselineError(UserError):
@@ -56,7 +63,7 @@ class BehaviourCloning(BaseEstimator):
 
     _parameter_constraints: dict = {
         "feature_set": [choices(FEATURE_SETS), None],
-        "C": [Interval(Real, 0, None, closed="right")],
+        "C": [Interval(Real, 0, MAX_VALUE, closed="right")],
         "random_state": ["random_state"],
     }
 
@@ -145,7 +152,7 @@ class BehaviourCloning(BaseEstimator):
         if X.shape[1] != len(self.coef_):
             raise BaselineError(
                 f"behaviour-cloning model: feature set {self.feature_set_!r} gives {X.shape[1]} "
-                f"features on scenario {world.scenario.name!r}, the model has {len(self.coef_)}"
+                f"features on scenario {short(world.scenario.name)}, the model has {len(self.coef_)}"
             )
         return dict(zip(valid, (float(s) for s in self._score_rows(X))))
 
@@ -182,69 +189,87 @@ class BehaviourCloning(BaseEstimator):
 
     @classmethod
     def load(cls, path: str | Path) -> "BehaviourCloning":
-        """Read a file written by :meth:`save`; :class:`BaselineError` if it is not one."""
-        path = Path(path)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise BaselineError(f"{path}: no such file") from None
-        except UnicodeDecodeError:
-            raise BaselineError(f"{path}: not a UTF-8 JSON file") from None
-        except OSError as error:
-            raise BaselineError(f"{path}: cannot read file: {error.strerror}") from None
-        from learch.core.parsing import Malformed, parse_json
+        """Read a file written by :meth:`save`; :class:`BaselineError` if it is not one (the
+        bounded reading of every model file, :func:`learch.learn.model_file.read_document`)."""
+        from learch.learn.model_file import read_document
 
-        try:
-            data = parse_json(text)
-        except Malformed as error:
-            raise BaselineError(f"{path}: not valid JSON{error.at}: {error.problem}") from None
-        return cls.from_dict(data, source=str(path))
+        return cls.from_dict(read_document(path, BaselineError), source=str(path))
 
     @classmethod
     def from_dict(cls, data: object, source: str = "<memory>") -> "BehaviourCloning":
-        def fail(field: str, message: str) -> BaselineError:
-            return BaselineError(f"{source}: {field}: {message}")
+        """The model of a parsed file; every field checked (:class:`_Reader`)."""
+        return _Reader(source).model(cls, data)
 
+
+_KEYS = ("format", "version", "feature_set", "C", "random_state", "n_examples",
+         "training_agreement", "mean", "scale", "coef", "intercept")
+
+
+class _Reader(FieldReader):
+    error = BaselineError
+
+    def get(self, data: dict, key: str):
+        if key not in data:
+            raise self.fail(key, "missing")
+        return data[key]
+
+    def bounded(self, data: dict, key: str, low: float, high: float) -> float:
+        value = self.number(self.get(data, key), key)
+        if not low <= value <= high:
+            raise self.fail(key, f"{short(data[key])} is outside {low:g}..{high:g}")
+        return value
+
+    def vector(self, data: dict, key: str, low: float, high: float) -> np.ndarray:
+        value = self.get(data, key)
+        if not isinstance(value, list) or not value:
+            raise self.fail(key, "expected a non-empty list of numbers")
+        if len(value) > MAX_STEP_DIM:
+            raise self.fail(key, f"{len(value):,} numbers, at most {MAX_STEP_DIM:,}")
+        for i, v in enumerate(value):
+            if not low <= self.number(v, f"{key}[{i}]") <= high:
+                raise self.fail(f"{key}[{i}]", f"{short(v)} is outside {low:g}..{high:g}")
+        return np.asarray(value, dtype=float)
+
+    def model(self, cls: type, data: object) -> "BehaviourCloning":
         if not isinstance(data, dict):
-            raise BaselineError(f"{source}: expected a JSON object at the top level")
+            raise BaselineError(f"{self.where}: expected a JSON object at the top level")
         if data.get("format") != FORMAT:
-            raise fail("format", f"expected {FORMAT!r}, got {data.get('format')!r} "
-                       "(not a behaviour-cloning model file)")
-        if data.get("version") != VERSION:
-            raise fail("version", f"unsupported version {data.get('version')!r} (expected {VERSION})")
+            raise self.fail("format", f"expected {FORMAT!r}, got {short(data.get('format'))} "
+                                      "(not a behaviour-cloning model file)")
+        if data.get("version") != VERSION or isinstance(data.get("version"), bool):
+            raise self.fail("version", f"unsupported version {short(data.get('version'))} "
+                                       f"(expected {VERSION})")
+        unknown = [key for key in data if key not in _KEYS]
+        if unknown:
+            raise self.fail(short(unknown[0], 40), f"unknown key (known: {', '.join(_KEYS)})")
         feature_set = data.get("feature_set")
         if not isinstance(feature_set, str) or feature_set not in FEATURE_SETS:
-            raise fail("feature_set", f"unknown feature set {short(feature_set)}")
-
-        def vector(field: str) -> np.ndarray:
-            value = data.get(field)
-            if (
-                not isinstance(value, list)
-                or not value
-                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
-            ):
-                raise fail(field, "expected a non-empty list of numbers")
-            array = np.asarray(value, dtype=float)
-            if not np.all(np.isfinite(array)):
-                raise fail(field, "expected finite numbers")
-            return array
-
-        mean, scale, coef = vector("mean"), vector("scale"), vector("coef")
+            raise self.fail("feature_set", f"unknown feature set {short(feature_set)}")
+        mean = self.vector(data, "mean", -MAX_VALUE, MAX_VALUE)
+        scale = self.vector(data, "scale", -MAX_VALUE, MAX_VALUE)
+        coef = self.vector(data, "coef", -MAX_VALUE, MAX_VALUE)
         if not (len(mean) == len(scale) == len(coef)):
-            raise fail("coef", f"lengths differ: mean {len(mean)}, scale {len(scale)}, coef {len(coef)}")
-        if np.any(scale <= 0):
-            raise fail("scale", "expected positive numbers")
-        intercept = data.get("intercept")
-        if isinstance(intercept, bool) or not isinstance(intercept, (int, float)) or not math.isfinite(intercept):
-            raise fail("intercept", f"expected a finite number, got {intercept!r}")
-        C = data.get("C", 1.0)
-        random_state = data.get("random_state", 0)
+            raise self.fail("coef", f"lengths differ: mean {len(mean)}, scale {len(scale)}, coef {len(coef)}")
+        low = np.flatnonzero(scale < 1 / MAX_VALUE)
+        if len(low):
+            raise self.fail(f"scale[{low[0]}]", f"expected a positive number of at least "
+                                                f"{1 / MAX_VALUE:g}, got {short(data['scale'][low[0]])}")
+        intercept = self.bounded(data, "intercept", -MAX_VALUE, MAX_VALUE)
+        C = self.bounded(data, "C", 0, MAX_VALUE)
+        if C == 0:
+            raise self.fail("C", "expected a positive number, got 0")
+        random_state = self.get(data, "random_state")
+        if random_state is not None:
+            random_state = self.integer(random_state, "random_state")
+        n_examples = self.integer(self.get(data, "n_examples"), "n_examples", minimum=1,
+                                  maximum=MAX_COUNT)
+        agreement = self.bounded(data, "training_agreement", 0, 1)
         model = cls(feature_set=feature_set, C=C, random_state=random_state)
         model.feature_set_ = feature_set
         model.mean_, model.scale_, model.coef_ = mean, scale, coef
         model.intercept_ = float(intercept)
-        model.n_examples_ = int(data.get("n_examples", 0))
-        model.training_agreement_ = float(data.get("training_agreement", math.nan))
+        model.n_examples_ = n_examples
+        model.training_agreement_ = agreement
         return model
 
 

@@ -67,6 +67,7 @@ demonstration in that order.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import inspect
 import math
 import time
@@ -78,18 +79,19 @@ import numpy as np
 from sklearn.base import BaseEstimator
 from sklearn.utils._param_validation import validate_parameter_constraints
 
-from learch.core.errors import short
+from learch.core.limits import MAX_ITERATIONS, MAX_STEP_SIZE, MAX_STUMPS
 from learch.core.world import World
 from learch.learn.acting import Plan, act_exhaustive, plan_from
 from learch.learn.boosting import COSTS, boost, example_pairs
 from learch.learn.features import FEATURE_SETS, Featurizer, default_feature_set
 from learch.learn.graph import build_graph
 from learch.learn.model import LOSSES, FittedState, IterationRecord, LogCostmap, Round
-from learch.learn.model_file import ModelError, read_model, write_model
+from learch.learn.model_file import ModelError, model_data, read_document, write_model
+from learch.learn.model_limits import check_room, check_round
 from learch.learn.ordering import canonical_order
 from learch.learn.search import SAFETIES, best_first_command, exhaustive_search, search_graph
 from learch.learn.training_set import TrainingSet, demonstration_instances
-from learch.learn.validation import StrictInterval, choices
+from learch.learn.validation import StrictInterval, choices, parameter_problem
 
 REFINE_MODES = ("never", "always", "auto")
 STEP_SCHEDULES = ("constant", "sqrt")
@@ -100,7 +102,7 @@ __all__ = ["COSTS", "IterationRecord", "Learch", "ModelError", "Plan", "REFINE_M
            "STEP_SCHEDULES", "TRAIN_SAFETIES", "act_exhaustive"]
 
 
-_N_ITER = [StrictInterval(Integral, 0, None, closed="left")]
+_N_ITER = [StrictInterval(Integral, 0, MAX_ITERATIONS, closed="both")]
 
 
 class NoTrainingInstances(ValueError):
@@ -136,8 +138,8 @@ class Learch(BaseEstimator):
         "n_steps": [StrictInterval(Integral, 1, None, closed="left")],
         "feature_set": [choices(FEATURE_SETS), None],
         "n_iter": _N_ITER,
-        "step_size": [StrictInterval(Real, 0, None, closed="neither")],
-        "n_stumps": [StrictInterval(Integral, 1, None, closed="left")],
+        "step_size": [StrictInterval(Real, 0, MAX_STEP_SIZE, closed="right")],
+        "n_stumps": [StrictInterval(Integral, 1, MAX_STUMPS, closed="both")],
         "refine": [choices(REFINE_MODES)],
         "loss": [choices(LOSSES)],
         "random_state": [StrictInterval(Integral, None, None, closed="neither"), None],
@@ -376,6 +378,7 @@ class Learch(BaseEstimator):
         state = self.state_
         iteration = len(state.history) + 1
         eta = self._eta(iteration)
+        check_room(state, self.n_stumps, self.cost)  # a model file's limits: stop before them
         a_star, _, _ = self._current
         refined = self.refine == "always" or (self.refine == "auto" and state.refine_active)
         positive, negative = example_pairs(data.sequence_features(a_star),
@@ -385,6 +388,7 @@ class Learch(BaseEstimator):
             positive, negative, n_stumps=self.n_stumps, seed=self._seed(iteration), eta=eta,
             n_steps=self.n_steps, cost=self.cost)
         if round_ is not None:
+            check_round(state, round_)
             data.add_round(round_)
             self._current = data.evaluate()
         _, with_loss, without_loss = self._current
@@ -477,14 +481,14 @@ class Learch(BaseEstimator):
         """Load a model saved by :meth:`save`; it acts exactly as the saved one. A parameter the
         file does not hold takes its default (files from before ``cost``, ``safety`` and
         ``train_safety``: ``indexed``, ``off``, ``off``)."""
-        data = read_model(path, param_names=cls._get_param_names())
-        for name, value in data.params.items():  # e.g. a bad ``safety``: one line naming it
-            try:
-                validate_parameter_constraints({name: cls._parameter_constraints[name]},
-                                               {name: value}, caller_name=cls.__name__)
-            except ValueError as error:
-                rule = str(error).split(". Got ", 1)[0]  # scikit-learn's rule, without the value
-                raise ModelError(f"{path}: params.{name}: {rule}; got {short(value)}") from None
+        return cls.from_document(read_document(path), str(path))
+
+    @classmethod
+    def from_document(cls, doc, source: str) -> "Learch":
+        """The model of a parsed model file (:func:`learch.learn.model_file.read_document`)
+        named ``source``; :class:`ModelError` with one line for any problem."""
+        data = model_data(doc, source, cls._get_param_names(),
+                          functools.partial(parameter_problem, cls))
         model = cls(**data.params)
         model._set_state(data.state)
         return model

@@ -20,9 +20,24 @@ class StrictInterval(Interval):
         return not isinstance(val, (bool, np.bool_)) and super().is_satisfied_by(val)
 
 
+def parameter_problem(estimator: type, name: str, value) -> str | None:
+    """What ``estimator``'s constraints say against ``name=value`` (scikit-learn's rule, the
+    value cut short), or ``None`` when they accept it (e.g. read from a model file)."""
+    from sklearn.utils._param_validation import validate_parameter_constraints
+
+    from learch.core.errors import short
+
+    try:
+        validate_parameter_constraints({name: estimator._parameter_constraints[name]},
+                                       {name: value}, caller_name=estimator.__name__)
+    except ValueError as error:
+        return f"{str(error).split('. Got ', 1)[0]}; got {short(value)}"
+    return None
+
+
 def choices(values: Iterable[str]) -> StrOptions:
     """``StrOptions`` over ``values`` listed in their order (an ordered set: stable messages)."""
     return StrOptions(dict.fromkeys(values).keys())
 
 
-__all__ = ["StrictInterval", "choices"]
+__all__ = ["StrictInterval", "choices", "parameter_problem"]
