@@ -328,13 +328,16 @@ def _must_be(name: str, what: str) -> str:
 @pytest.mark.parametrize("params, message", [
     ({"n_steps": 0}, _must_be("n_steps", "an int in the range [1, inf)") + r".*Got 0"),
     ({"n_steps": True}, _must_be("n_steps", "an int in the range [1, inf)") + r".*Got True"),
-    ({"n_iter": -1}, _must_be("n_iter", "an int in the range [0, inf)")),
-    ({"n_stumps": 0}, _must_be("n_stumps", "an int in the range [1, inf)")),
+    ({"n_iter": -1}, _must_be("n_iter", "an int in the range [0, 10000]")),
+    ({"n_stumps": 0}, _must_be("n_stumps", "an int in the range [1, 1000]")),
+    ({"n_stumps": 1001}, _must_be("n_stumps", "an int in the range [1, 1000]")),
+    ({"n_iter": 10**12}, _must_be("n_iter", "an int in the range [0, 10000]")),
     ({"refine": "sometimes"}, _must_be("refine", "a str among {'never', 'always', 'auto'}")),
     ({"loss": "l2"}, _must_be("loss", "a str among {'manhattan', 'zero_one'}")),
     ({"feature_set": "eyes"}, _must_be("feature_set", "a str among {'rays', ") + r".*\} or None\. Got 'eyes'"),
-    ({"step_size": 0}, _must_be("step_size", "a float in the range (0.0, inf)")),
-    ({"step_size": math.inf}, _must_be("step_size", "a float in the range (0.0, inf)")),
+    ({"step_size": 0}, _must_be("step_size", "a float in the range (0.0, 100.0]")),
+    ({"step_size": math.inf}, _must_be("step_size", "a float in the range (0.0, 100.0]")),
+    ({"step_size": 1e308}, _must_be("step_size", "a float in the range (0.0, 100.0]")),
     ({"step_schedule": "cosine"}, _must_be("step_schedule", "a str among {'constant', 'sqrt'}")),
     ({"refine_threshold": 2}, _must_be("refine_threshold", "a float in the range [0.0, 1.0]")),
     ({"random_state": "seven"}, _must_be("random_state", "an int") + r".* or None"),
@@ -353,7 +356,7 @@ def test_fit_validates_parameters(room, params, message):
 def test_partial_fit_validates_its_iteration_count(room):
     demo = Demonstration(room, room.starts[0], ("up", "up"))
     with pytest.raises(ValueError, match=re.escape(
-            "The 'n_iter' parameter of Learch.partial_fit must be an int in the range [0, inf). "
+            "The 'n_iter' parameter of Learch.partial_fit must be an int in the range [0, 10000]. "
             "Got -2 instead.")):
         Learch().partial_fit([demo], n_iter=-2)
 

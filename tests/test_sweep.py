@@ -117,7 +117,7 @@ def serial_out(serial_run) -> Path:
     ({"options": {"n_iters": 3}}, "options.n_iters", "unknown learner option"),
     ({"options": {"fast": {"n_steps": 3}}}, "options.fast.n_steps", "set by the spec's 'steps'"),
     ({"options": {"a": {"random_state": 3}}}, "options.a.random_state", "'seeds'"),
-    ({"options": {"fast": {"n_iter": -1}}}, "options.fast.n_iter", "n_iter must be an int in the range [0, inf)"),
+    ({"options": {"fast": {"n_iter": -1}}}, "options.fast.n_iter", "n_iter must be an int in the range [0, 10000]"),
     ({"options": {"f": {"feature_set": "colour"}}}, "options.f.feature_set", "feature_set must be"),
     ({"options": {"f": {"refine": "sometimes"}}}, "options.f.refine", "refine must be a str among"),
     ({"options": {"a": {}, "f": 3}}, "options.f", "expected a mapping of learner options"),

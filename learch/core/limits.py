@@ -34,8 +34,9 @@ MAX_STUMPS = 1_000
 """``n_stumps``: AdaBoost stumps per round (a step-shared round holds them once per step)."""
 MAX_TOTAL_STUMPS = 100_000
 """Stumps of all rounds together (acting costs grow with them)."""
-MAX_STEP_SIZE = 1_000.0
-"""``step_size``, and so every round's ``eta``."""
+MAX_STEP_SIZE = 100.0
+"""``step_size``, and so every round's ``eta``: one round moves ``S`` by at most ``eta`` per step
+(``N * eta`` for the step-shared cost), within ``MAX_LOG_COST`` at N = 5."""
 MAX_STEP_DIM = 1_000
 """Features per step (the largest feature set of the largest scenario has about 100)."""
 MAX_LOG_COST = 700.0

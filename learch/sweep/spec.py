@@ -17,11 +17,11 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from learch import Demonstrator, Learch, UserError, bundled_names, load_scenario, parse_scenario
 from learch import parallel
+from learch.core.errors import short
 from learch.core.fields import FieldReader
+from learch.core.parsing import load_yaml, read_limited
 
 MAX_STEPS = 5
 """The largest horizon N a spec may ask for (paper section 4.2 goes up to 5)."""
@@ -128,23 +128,18 @@ class SweepSpec:
 
 
 def load_spec(path: str | Path) -> SweepSpec:
-    """Read and check the spec file ``path``; scenario files are found relative to it."""
+    """Read and check the spec file ``path``; scenario files are found relative to it. The
+    file goes through the bounded YAML reader every user file goes through
+    (:mod:`learch.core.parsing`: size, nesting and value limits, no aliases or tags)."""
     path = Path(path)
     try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise SpecError(f"{path}: no such spec file") from None
-    except OSError as error:
-        raise SpecError(f"{path}: cannot read the spec file: {error.strerror}") from None
-    try:
-        data = yaml.safe_load(raw.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise SpecError(f"{path}: not a UTF-8 text file") from None
-    except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        problem = getattr(error, "problem", None) or "invalid YAML"
-        raise SpecError(f"{path}: not valid YAML{where}: {problem}") from None
+        missing = not path.exists()
+    except OSError:  # e.g. a name too long: reading it names the problem
+        missing = False
+    if missing:
+        raise SpecError(f"{path}: no such spec file")
+    raw = read_limited(path, SpecError)
+    data = load_yaml(raw, str(path), SpecError)
     return parse_spec(data, source=str(path), base=path.parent)
 
 
@@ -167,7 +162,7 @@ class _SpecReader(FieldReader):
                                   f"got {type(data).__name__}")
         for key in data:
             if key not in SPEC_KEYS:
-                raise self.fail(str(key), f"unknown key (known: {', '.join(SPEC_KEYS)})")
+                raise self.fail(_name(key), f"unknown key (known: {', '.join(SPEC_KEYS)})")
         for key in REQUIRED_KEYS:
             if key not in data:
                 raise self.fail(key, "missing key")
@@ -219,7 +214,7 @@ class _SpecReader(FieldReader):
             field = f"{key}[{i}]" if isinstance(value, list) else key
             label = self.string(item, field)
             if label in (ref.label for ref in refs):
-                raise self.fail(field, f"{label!r} is given twice")
+                raise self.fail(field, f"{short(label)} is given twice")
             refs.append(self.scenario(label, field))
         return tuple(refs)
 
@@ -229,17 +224,19 @@ class _SpecReader(FieldReader):
             return ScenarioRef(label=label, bundled=label, text=None, source=scenario.source,
                                content_hash=scenario.content_hash)
         path = Path(label) if Path(label).is_absolute() else self.base / label
-        if not path.is_file():
-            raise self.fail(field, f"unknown scenario {label!r} (bundled: "
+        try:
+            found = path.is_file()
+        except (OSError, ValueError):  # a name too long, a NUL
+            found = False
+        if not found:
+            raise self.fail(field, f"unknown scenario {short(label)} (bundled: "
                                    f"{', '.join(bundled_names())}; or a scenario file "
                                    "relative to the spec)")
         try:
-            text = path.read_bytes().decode("utf-8")
+            text = read_limited(path, SpecError).decode("utf-8")
             scenario = parse_scenario(text, source=str(path), default_name=path.stem)
         except UnicodeDecodeError:
             raise self.fail(field, f"{path}: not a UTF-8 text file") from None
-        except OSError as error:
-            raise self.fail(field, f"{path}: cannot read file: {error.strerror}") from None
         except UserError as error:
             raise self.fail(field, str(error)) from None
         return ScenarioRef(label=label, bundled=None, text=text, source=str(path),
@@ -251,19 +248,18 @@ class _SpecReader(FieldReader):
             return {DEFAULT_OPTIONS: {}}
         if not isinstance(value, dict):
             raise self.fail("options", "expected a mapping of option sets "
-                                       f"(name: {{keyword: value}}), got {value!r}")
+                                       f"(name: {{keyword: value}}), got {short(value)}")
         if not value:
             return {DEFAULT_OPTIONS: {}}
         if not any(isinstance(v, dict) for v in value.values()):
             return {DEFAULT_OPTIONS: self.option_set(value, "options")}
         sets: dict[str, dict[str, Any]] = {}
         for name, params in value.items():
+            field = f"options.{_name(name)}"
             if not isinstance(name, str) or not name.strip():
-                raise self.fail(f"options.{name}", "an option set's name must be a non-empty "
-                                                   "string")
-            field = f"options.{name}"
+                raise self.fail(field, "an option set's name must be a non-empty string")
             if params is not None and not isinstance(params, dict):
-                raise self.fail(field, f"expected a mapping of learner options, got {params!r}")
+                raise self.fail(field, f"expected a mapping of learner options, got {short(params)}")
             sets[name] = self.option_set(params or {}, field)
         return sets
 
@@ -271,7 +267,7 @@ class _SpecReader(FieldReader):
         known = [name for name in Learch().get_params() if name not in FIXED_BY_SPEC]
         checked: dict[str, Any] = {}
         for name, value in params.items():
-            key = f"{field}.{name}"
+            key = f"{field}.{_name(name)}"
             if name in FIXED_BY_SPEC:
                 raise self.fail(key, f"set by the spec's '{FIXED_BY_SPEC[name]}', not an option")
             if name not in known:
@@ -286,11 +282,15 @@ class _SpecReader(FieldReader):
         if value is None:
             return "smooth", 0.0
         if not isinstance(value, dict):
-            raise self.fail("expert", f"expected a mapping (style, noise), got {value!r}")
+            raise self.fail("expert", f"expected a mapping (style, noise), got {short(value)}")
         for key in value:
             if key not in ("style", "noise"):
-                raise self.fail(f"expert.{key}", "unknown key (known: style, noise)")
+                raise self.fail(f"expert.{_name(key)}", "unknown key (known: style, noise)")
         style, noise = value.get("style", "smooth"), value.get("noise", 0.0)
+        if not isinstance(style, str) or len(style) > 40:  # the demonstrator quotes it whole
+            raise self.fail("expert.style", f"unknown style {short(style)}")
+        if isinstance(noise, bool) or not isinstance(noise, (int, float)):
+            raise self.fail("expert.noise", f"must be a number in [0, 1], got {short(noise)}")
         try:
             expert = Demonstrator(style, noise)
         except UserError as error:  # "style: ..." or "noise: ..."
@@ -298,18 +298,20 @@ class _SpecReader(FieldReader):
         return expert.style, expert.noise
 
 
+def _name(key: Any) -> str:
+    """A key as a field name: as written when short and printable, else cut short."""
+    return key if isinstance(key, str) and len(key) <= 40 and key.isprintable() else short(key, 40)
+
+
 def _learner_value_problem(name: str, value: Any) -> str | None:
-    """The learner's own complaint about ``name=value``, or ``None`` when it accepts it.
+    """The learner's own complaint about ``name=value`` (the value cut short), or ``None``
+    when it accepts it: scikit-learn's parameter validation, which the learner runs when it
+    starts fitting ("The 'n_iter' parameter of Learch must be ..." becomes "n_iter must be
+    ...")."""
+    from learch.learn.validation import parameter_problem  # noqa: PLC0415
 
-    Asks scikit-learn's parameter validation, which the learner runs when it starts fitting:
-    "The 'n_iter' parameter of Learch must be ..." becomes "n_iter must be ...".
-    """
-    from sklearn.utils._param_validation import InvalidParameterError  # noqa: PLC0415
-
-    try:
-        Learch(**{name: value})._validate_params()
-    except InvalidParameterError as error:
-        message = str(error)
-        prefix = f"The '{name}' parameter of Learch "
-        return name + " " + message[len(prefix):] if message.startswith(prefix) else message
-    return None
+    problem = parameter_problem(Learch, name, value)
+    prefix = f"The '{name}' parameter of Learch "
+    if problem is not None and problem.startswith(prefix):
+        return name + " " + problem[len(prefix):]
+    return problem
