@@ -31,7 +31,8 @@ def test_malformed_files_give_one_line_errors_or_valid_objects(loader, tmp_path)
     counts = fuzzing.run(loader, COUNT, SEED, folder=tmp_path, on_result=note)
     assert not failures, f"{len(failures)} of {COUNT} {loader} files:\n" + "\n".join(failures[:20])
     assert sum(counts.values()) == COUNT and counts["one-line error"] > COUNT // 2
-    assert kinds == set(fuzzing.MUTATIONS)  # every kind of mutation was tried
+    # every kind of mutation was tried (and the loader's own, for model files the absurd ones)
+    assert kinds == set(fuzzing.MUTATIONS) | set(fuzzing.LOADERS[loader].extra)
 
 
 def test_cases_are_reproducible_from_their_seed(tmp_path):
