@@ -58,5 +58,6 @@ def endless_demonstration(scenario, ticks: int) -> bytes:
         world = step(world, "stop")
     doc.update(commands="S" * ticks, ticks=ticks, final={
         "robot": list(world.robot), "waypoint_index": world.waypoint_index,
-        "collisions": world.collisions})
+        "collisions": world.collisions}, teacher_ticks=ticks,
+        outcome="failure" if world.timed_out else "unfinished")
     return (json.dumps(doc) + "\n").encode("utf-8")

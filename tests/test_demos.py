@@ -231,3 +231,58 @@ def test_demonstrations_record_replayable_worlds(tmp_path, small_demo):
     assert re.fullmatch(r"simple-dynamic-expert-direct-20240506T070809Z-[0-9a-f]{8}\.yaml", path.name)
     assert path.name.split("-")[-1] == hashlib.sha256(path.read_bytes()).hexdigest()[:8] + ".yaml"
     assert [w.key() for w in load_demonstration(path).worlds()] == [w.key() for w in worlds]
+
+
+# --------------------------------------------------------------------------------------------
+# Version 2: who drove which ticks, why a correction started, how the episode ends, a label
+
+
+def version_one_text(demo: Demonstration) -> str:
+    """The file the previous format wrote for ``demo`` (version 1, no teacher fields)."""
+    doc = demonstration_to_dict(demo)
+    lines = [f"{key}: {json.dumps(value)}" for key, value in doc.items()
+             if key in demos_module.FIELDS_V1]
+    return "\n".join(lines).replace("version: 2", "version: 1") + "\n"
+
+
+def test_a_version_one_file_still_loads_with_the_teacher_fields_defaulted(tmp_path, complex_demo):
+    path = tmp_path / "old.yaml"
+    path.write_text(version_one_text(complex_demo))
+    loaded = load_demonstration(path)
+    assert loaded == complex_demo
+    assert loaded.teacher_ticks == len(complex_demo) and loaded.label is None
+
+
+def test_a_version_one_file_with_a_version_two_field_is_refused(tmp_path, complex_demo):
+    path = tmp_path / "mixed.yaml"
+    path.write_text(version_one_text(complex_demo) + "label: good\n")
+    with pytest.raises(DemonstrationError, match="label: unknown field"):
+        load_demonstration(path)
+
+
+def test_a_correction_records_its_take_over_hand_back_reason_and_outcome(tmp_path, complex_demo):
+    correction = Demonstration(complex_demo.scenario, complex_demo.start, complex_demo.commands[:30],
+                               source="correction", created=CREATED, instances_from=18,
+                               handback=30, takeover_reason="asked:no-safe-plan", label="review")
+    doc = yaml.safe_load(save_demonstration(correction, tmp_path).read_text())
+    assert (doc["handback"], doc["teacher_ticks"], doc["takeover_reason"]) == (30, 12, "asked:no-safe-plan")
+    assert doc["outcome"] == "unfinished" and doc["label"] == "review"
+    assert doc["version"] == 2 and list(doc)[-1] == "outcome"
+    assert loads(dumps(correction)) == correction
+    assert yaml.safe_load(save_demonstration(complex_demo, tmp_path).read_text())["outcome"] == "success"
+
+
+@pytest.mark.parametrize("field, value, match", [
+    ("teacher_ticks", "3", "teacher_ticks: 3 recorded but the teacher drove"),
+    ("handback", "9999", "handback: 9999 is beyond"),
+    ("takeover_reason", '"bored"', "takeover_reason: expected chosen or asked:<reason>"),
+    ("takeover_reason", '"asked:"', "takeover_reason: expected chosen or asked:<reason>"),
+    ("outcome", '"failure"', "outcome: the file says failure, the replay ends in success"),
+    ("outcome", '"won"', "outcome: expected one of success, failure, unfinished"),
+    ("label", '"great"', "label: expected one of good, bad, review or null"),
+])
+def test_bad_version_two_fields_name_file_and_field(tmp_path, complex_demo, field, value, match):
+    path = save_demonstration(complex_demo, tmp_path)
+    path.write_text(edit(path.read_text(), field, value))
+    with pytest.raises(DemonstrationError, match=rf"^{re.escape(str(path))}: {match}"):
+        load_demonstration(path)

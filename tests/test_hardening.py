@@ -71,6 +71,9 @@ def stops(scenario_name: str, count: int) -> bytes:
                          commands=("stop",) * min(count, 1), source="human", created=CREATED)
     text = dumps(demo).decode()
     text = re.sub(r'^commands: .*$', f'commands: "{"S" * count}"', text, flags=re.M)
+    text = re.sub(r"^teacher_ticks: .*$", f"teacher_ticks: {count}", text, flags=re.M)
+    outcome = "failure" if count >= demo.scenario.horizon else "unfinished"
+    text = re.sub(r"^outcome: .*$", f'outcome: "{outcome}"', text, flags=re.M)
     return re.sub(r"^ticks: .*$", f"ticks: {count}", text, flags=re.M).encode()
 
 

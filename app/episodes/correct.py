@@ -310,6 +310,8 @@ class CorrectEpisode(Timeline, Paced):
             source="correction",
             created=now_iso(),
             instances_from=self.takeover,
+            handback=self.takeover + taken,  # the model's extension is not the teacher's effort
+            takeover_reason="chosen",
         )
         human = self.commands[self.takeover]
         entry = self.state.save(demo, goal=Goal(n, self.worlds[self.takeover], human))

@@ -35,12 +35,24 @@ from learch.core.world import LETTERS, Position, initial_world, step, valid_comm
 from learch.demos.record import Demonstration
 
 FORMAT = "learch-nav-demonstration"
-VERSION = 1
-FIELDS = (
+VERSION = 2
+FIELDS_V1 = (
     "format", "version", "scenario", "scenario_path", "scenario_hash", "start", "seed", "source",
     "created", "instances_from", "commands", "ticks", "final",
 )
-"""Every field of a demonstration file, in the order they are written."""
+"""The fields of a version-1 file (still read: the teacher fields then take their defaults)."""
+FIELDS = FIELDS_V1 + ("handback", "teacher_ticks", "takeover_reason", "label", "outcome")
+"""Every field of a demonstration file, in the order they are written (version 2)."""
+FIELDS_OF_VERSION = {1: FIELDS_V1, 2: FIELDS}
+
+TAKEOVER_REASONS = ("chosen", "asked")
+"""Why a correction started: the person chose to take over, or the robot asked for help
+(``asked:<help reason>``, the reason the robot gave)."""
+OUTCOMES = ("success", "failure", "unfinished")
+"""How the recorded episode ends: the last waypoint reached, the horizon reached without it, or
+neither (stopped earlier: a correction handed back, a person who finished before the end)."""
+LABELS = ("good", "bad", "review")
+"""A person's label on a saved demonstration (``null``: none)."""
 
 ScenarioLookup = Mapping[str, Scenario] | Iterable[Scenario] | None
 """Scenarios a caller gives for resolving files: by name, or a collection named by their own."""
@@ -94,6 +106,11 @@ class _Record:
     instances_from: int
     final: tuple[Position, int, int]
     """Robot, waypoint index and collisions the file says the replay ends with."""
+    handback: int | None = None
+    takeover_reason: str | None = None
+    outcome: str | None = None
+    """The outcome the file says the replay has (``None``: a version-1 file, not recorded)."""
+    label: str | None = None
 
 
 def demonstration_from_dict(doc: Any, name: str = "<upload>", scenarios: ScenarioLookup = None,
@@ -118,6 +135,9 @@ def demonstration_from_dict(doc: Any, name: str = "<upload>", scenarios: Scenari
         seed=record.seed,
         created=record.created,
         instances_from=record.instances_from,
+        handback=record.handback,
+        takeover_reason=record.takeover_reason,
+        label=record.label,
     )
 
 
@@ -127,21 +147,26 @@ def _check_layout(check: _Check, doc: Any, ends_cleanly: bool) -> None:
         if doc is None:
             raise check.fail(None, "empty file (expected a demonstration mapping)")
         raise check.fail(None, "not a demonstration (expected a YAML/JSON mapping at the top)")
-    unknown = sorted(set(map(str, doc)) - set(FIELDS))
+    raw_version = doc.get("version")
+    fields = FIELDS_OF_VERSION.get(raw_version if type(raw_version) is int else None, FIELDS)
+    unknown = sorted(set(map(str, doc)) - set(fields))
     if unknown:
         field = unknown[0] if len(unknown[0]) <= 40 and unknown[0].isprintable() else short(unknown[0], 40)
-        raise check.fail(field, f"unknown field (fields: {', '.join(FIELDS)})")
-    missing = [field for field in FIELDS if field not in doc]
+        raise check.fail(field, f"unknown field (fields: {', '.join(fields)})")
+    missing = [field for field in fields if field not in doc]
     if missing:
-        first = FIELDS.index(missing[0])
-        if missing == list(FIELDS[first:]) and (len(missing) > 1 or not ends_cleanly):
+        first = fields.index(missing[0])
+        if missing == list(fields[first:]) and (len(missing) > 1 or not ends_cleanly):
             raise check.fail(None, f"file is truncated: it ends before field '{missing[0]}'")
         raise check.fail(missing[0], "missing")
+    if not ends_cleanly and doc[fields[-1]] is None:  # never null: the file was cut in it
+        raise check.fail(None, f"file is truncated: it ends in field '{fields[-1]}'")
     if doc["format"] != FORMAT:
         raise check.fail("format", f"expected {FORMAT!r}, got {short(doc['format'])}")
     version = check.integer(doc["version"], "version")
-    if version != VERSION:
-        raise check.fail("version", f"unsupported version {version} (this learch-nav reads {VERSION})")
+    if version not in FIELDS_OF_VERSION:
+        raise check.fail("version", f"unsupported version {version} (this learch-nav reads "
+                                    f"{', '.join(map(str, FIELDS_OF_VERSION))})")
 
 
 def _read_record(check: _Check, doc: dict) -> _Record:
@@ -171,11 +196,52 @@ def _read_record(check: _Check, doc: dict) -> _Record:
     instances_from = check.integer(doc["instances_from"], "instances_from", minimum=0)
     if instances_from > ticks:
         raise check.fail("instances_from", f"{instances_from} is beyond the {ticks} commands")
-    return _Record(
+    record = _Record(
         scenario_name=scenario_name, scenario_path=recorded_path, scenario_hash=recorded_hash,
         start=start, seed=seed, source=source, created=created, commands=commands,
         instances_from=instances_from, final=_read_final(check, doc["final"]),
     )
+    if doc["version"] == 1:
+        return record
+    return dataclasses.replace(record, **_read_teacher(check, doc, record))
+
+
+def _read_teacher(check: _Check, doc: dict, record: _Record) -> dict[str, Any]:
+    """The version-2 fields: who drove which ticks, why a correction started, how the episode
+    ends, the person's label."""
+    ticks = len(record.commands)
+    handback = doc["handback"]
+    if handback is not None:
+        handback = check.integer(handback, "handback", minimum=record.instances_from)
+        if handback > ticks:
+            raise check.fail("handback", f"{handback} is beyond the {ticks} commands")
+    driven = (ticks if handback is None else handback) - record.instances_from
+    teacher_ticks = check.integer(doc["teacher_ticks"], "teacher_ticks", minimum=0)
+    if teacher_ticks != driven:
+        raise check.fail("teacher_ticks", f"{teacher_ticks} recorded but the teacher drove "
+                                          f"ticks {record.instances_from}..{record.instances_from + driven}"
+                                          f" ({driven})")
+    reason = doc["takeover_reason"]
+    if reason is not None:
+        reason = check.string(reason, "takeover_reason", max_length=limits.MAX_NAME)
+        if reason.split(":", 1)[0] not in TAKEOVER_REASONS or reason == "asked:":
+            raise check.fail("takeover_reason", f"expected chosen or asked:<reason>, got {short(reason)}")
+    outcome = check.string(doc["outcome"], "outcome")
+    if outcome not in OUTCOMES:
+        raise check.fail("outcome", f"expected one of {', '.join(OUTCOMES)}, got {short(outcome)}")
+    label = doc["label"]
+    if label is not None:
+        label = check.string(label, "label")
+        if label not in LABELS:
+            raise check.fail("label", f"expected one of {', '.join(LABELS)} or null, got {short(label)}")
+    return {"handback": handback, "takeover_reason": reason, "outcome": outcome, "label": label}
+
+
+def episode_outcome(world) -> str:
+    """The :data:`OUTCOMES` word of an episode that ends in ``world``."""
+    if world.done:
+        return "success"
+    return "failure" if world.timed_out else "unfinished"
 
 
 def utc_time(text: str) -> _dt.datetime | None:
@@ -261,6 +327,9 @@ def _replay(check: _Check, scenario: Scenario, record: _Record) -> None:
             f"[{final_robot[0]}, {final_robot[1]}], waypoint_index {final_index}, "
             f"collisions {final_collisions}",
         )
+    if record.outcome is not None and record.outcome != episode_outcome(world):
+        raise check.fail("outcome", f"the file says {record.outcome}, the replay ends in "
+                                    f"{episode_outcome(world)}")
 
 
 _REFUSED = "\0refused"

@@ -5,7 +5,7 @@ The record itself is :class:`learch.demos.record.Demonstration`. Files
 temporary file in the same folder, fsync, ``os.replace``), with the fields, in this order::
 
     format: "learch-nav-demonstration"   # fixed
-    version: 1
+    version: 2
     scenario: "complex"                  # the scenario's name
     scenario_path: null                  # absolute path of a scenario file that is not bundled
     scenario_hash: "9f2c..."             # sha256 of the scenario file (Scenario.content_hash)
@@ -17,6 +17,14 @@ temporary file in the same folder, fsync, ``os.replace``), with the fields, in t
     commands: "UURRRRS"                  # one letter per tick: U L S R D
     ticks: 7                             # replay check: number of commands
     final: {robot: [3, 14], waypoint_index: 6, collisions: 0}   # replay check
+    handback: null                       # tick the teacher handed back (null: the end)
+    teacher_ticks: 7                     # commands the teacher drove (replay check)
+    takeover_reason: null                # corrections: chosen, or asked:<the robot's reason>
+    label: null                          # good, bad, review or null
+    outcome: "success"                   # success, failure (horizon) or unfinished (replay check)
+
+Version 1 files (without the last five fields) still load: the teacher drove every command from
+``instances_from`` to the end, no reason, no label.
 
 Loading reads the file with :mod:`learch.core.parsing` (bounded size, nesting and values; no
 aliases, tags or duplicate keys), resolves the scenario (a given mapping, the recorded path, or
@@ -42,6 +50,10 @@ from learch.core.scenario import Scenario, bundled_dir
 from learch.core.world import COMMAND_LETTER
 from learch.demos.checks import (
     FIELDS,
+    FIELDS_V1,
+    LABELS,
+    OUTCOMES,
+    TAKEOVER_REASONS,
     FORMAT,
     VERSION,
     REFUSED_PATH,
@@ -49,13 +61,15 @@ from learch.demos.checks import (
     ScenarioFolders,
     ScenarioLookup,
     demonstration_from_dict,
+    episode_outcome,
     fail,
     utc_time,
 )
 from learch.demos.record import Demonstration, now_iso
 
 __all__ = [
-    "FIELDS", "FORMAT", "REFUSED_PATH", "SUFFIXES", "VERSION", "Demonstration",
+    "FIELDS", "FIELDS_V1", "FORMAT", "LABELS", "OUTCOMES", "REFUSED_PATH", "SUFFIXES",
+    "TAKEOVER_REASONS", "VERSION", "Demonstration",
     "DemonstrationError", "ScenarioFolders",
     "demonstration_filename", "demonstration_files", "demonstration_from_dict",
     "demonstration_to_dict", "dumps", "load_demonstration", "load_folder", "loads", "now_iso",
@@ -104,6 +118,11 @@ def demonstration_to_dict(demo: Demonstration) -> dict[str, Any]:
             "waypoint_index": int(final.waypoint_index),
             "collisions": int(final.collisions),
         },
+        "handback": None if demo.handback is None else int(demo.handback),
+        "teacher_ticks": int(demo.teacher_ticks),
+        "takeover_reason": demo.takeover_reason,
+        "label": demo.label,
+        "outcome": episode_outcome(final),
     }
 
 

@@ -31,7 +31,15 @@ class Demonstration:
     created: str = ""
     """When it was made, ISO 8601 in UTC."""
     instances_from: int = 0
-    """Index of the first command that was demonstrated (0 except for corrections)."""
+    """Index of the first command that was demonstrated (0 except for corrections): for a
+    correction, the take-over tick."""
+    handback: int | None = None
+    """The tick where the teacher handed back (``None``: drove to the end of ``commands``)."""
+    takeover_reason: str | None = None
+    """Why a correction started: ``chosen`` (the person's choice) or ``asked:<reason>`` (the
+    robot asked for help, with its reason); ``None`` for whole demonstrations."""
+    label: str | None = None
+    """A person's label: ``good``, ``bad``, ``review`` or ``None``."""
 
     def __post_init__(self):
         for i, command in enumerate(self.commands):
@@ -41,6 +49,15 @@ class Demonstration:
             raise ValueError(
                 f"instances_from={self.instances_from} outside 0..{len(self.commands)}"
             )
+        if self.handback is not None and not self.instances_from <= self.handback <= len(self.commands):
+            raise ValueError(f"handback={self.handback} outside {self.instances_from}..{len(self.commands)}")
+
+    @property
+    def teacher_ticks(self) -> int:
+        """The commands the teacher drove (teacher effort, DESIGN §8): a whole demonstration's
+        length, a correction's take-over..hand-back ticks. Watching costs nothing."""
+        end = len(self.commands) if self.handback is None else self.handback
+        return end - self.instances_from
 
     def __len__(self) -> int:
         return len(self.commands)
@@ -61,6 +78,9 @@ class Demonstration:
             and self.seed == other.seed
             and self.created == other.created
             and self.instances_from == other.instances_from
+            and self.handback == other.handback
+            and self.takeover_reason == other.takeover_reason
+            and self.label == other.label
         )
 
     __hash__ = None  # type: ignore[assignment]
