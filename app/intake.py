@@ -2,20 +2,22 @@
 
 The loader (:mod:`learch.demos.files`) replays every command of a file, and resolves the
 scenario it names, by bundled name or by the path recorded in ``scenario_path``. An uploaded
-file comes from anyone who can reach the page, so before any of that the app reads the
-file's mapping and refuses:
+file comes from anyone who can reach the page, so before any of that the app reads the file
+**once, with the loader's own parser** (:func:`read`), and every gate below works on that one
+value, which the loader then checks and replays without parsing again. A file the parser
+cannot read is refused with the parser's words: no gate is ever skipped because another
+reading of the file failed (two YAML readers disagreeing about a value such as ``=`` or the
+date ``2024-02-30`` once let a file past the ``scenario_path`` gate). The gates refuse:
 
 * a scenario file (it has a ``map``, no ``format``): said in so many words;
 * a ``scenario_path`` that is not a file in the bundled scenarios' folder or in the data
   folder: one message, the same whatever the path names (whether it exists, what is in it);
+  the loader itself refuses such a path too, whoever calls it (its default);
 * more commands than the scenario's ``horizon``: no episode is longer, and the replay of an
   endless one took gigabytes. Saved files are held to the same limit at start;
 * more bytes than a demonstration can need (:func:`max_bytes`: its fields and one letter per
   tick of the horizon, with room to spare; :data:`UNKNOWN_BYTES` while the scenario is not
-  known): the loader's YAML parser is pure Python and took 25 s on a 900 kB list.
-
-This module reads with libyaml when PyYAML has it (a hundred times faster). A file that does
-not read as a mapping is left to the loader, which says what is wrong, if it is small.
+  known).
 """
 
 from __future__ import annotations
@@ -23,10 +25,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from app.errors import UploadError
+from learch.core.errors import UserError
 from learch.core.scenario import Scenario, bundled_dir
+from learch.demos import files as demos_io
 
 SCENARIO_KEYS = frozenset({"map", "waypoints", "agents", "robot", "starts", "horizon",
                            "open_edges"})
@@ -37,24 +39,15 @@ FIELD_BYTES = 4096
 ``scenario_path``, JSON indentation)."""
 UNKNOWN_BYTES = 65_536
 """At most this much reaches the loader while the file's scenario is not known."""
-_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
-def mapping(raw: bytes) -> dict | None:
-    """The file's top-level mapping, or ``None`` if it is not YAML/JSON holding one.
-
-    What libyaml cannot read is read again as the loader reads it (PyYAML's own safe loader),
-    if small enough to reach the loader: no file reaches it unchecked.
-    """
-    loaders = [_LOADER] + ([yaml.SafeLoader] if _LOADER is not yaml.SafeLoader
-                           and len(raw) <= UNKNOWN_BYTES else [])
-    for loader in loaders:
-        try:
-            doc = yaml.load(raw.decode("utf-8"), Loader=loader)
-        except Exception:  # any parse problem: the loader reports it in its own words
-            continue
-        return doc if isinstance(doc, dict) else None
-    return None
+def read(raw: bytes, where: str) -> tuple[Any, bool]:
+    """The file's value as the loader reads it (:func:`learch.demos.files.read_document`) and
+    whether it ends cleanly; a file the loader's parser refuses is refused here, in its words."""
+    try:
+        return demos_io.read_document(raw, where)
+    except UserError as error:
+        raise UploadError(str(error)) from None
 
 
 def refuse_scenario_file(doc: dict, where: str) -> None:

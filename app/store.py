@@ -22,13 +22,14 @@ import dataclasses
 import logging
 import threading
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from app import datadir, intake
 from app.locking import locked
 from app.errors import AppError, UploadError
 from app.policies import PolicyKey, PolicyKind, learned_keys, learned_policy
 from learch.core.errors import UserError
+from learch.core.parsing import read_limited
 from learch.core.scenario import Scenario, bundled_names, load_scenario
 from learch.demos import files as demos_io
 from learch.demos.files import Demonstration
@@ -120,8 +121,9 @@ class AppState:
                     files: dict[str, Scenario | None]) -> Demonstration | None:
         """One saved file, checked by :mod:`app.intake` before it is replayed."""
         try:
-            scenarios = self._check_saved(path, lookup, files)
-            return demos_io.load_demonstration(path, scenarios=scenarios)
+            doc, ends_cleanly, scenarios = self._check_saved(path, lookup, files)
+            return demos_io.from_document(doc, ends_cleanly, name=str(path), scenarios=scenarios,
+                                          scenario_folders=(self.data_dir,))
         except UploadError as refusal:  # over a limit: out of the way of every later start
             aside = datadir.set_aside(path)
             where = f"set aside as {aside.name}" if aside is not None else "not loaded"
@@ -135,32 +137,25 @@ class AppState:
         return None
 
     def _check_saved(self, path: Path, lookup: dict[str, Scenario],
-                     files: dict[str, Scenario | None]) -> dict[str, Scenario]:
-        """A saved file's size and length, refused (:class:`UploadError`) before the replay;
-        the scenarios to load it with."""
-        try:
-            size = path.stat().st_size
-        except OSError:
-            return lookup  # the loader says it cannot be read
-        if size > MAX_UPLOAD_BYTES:
-            raise UploadError(f"{path}: file too large ({size} bytes, at most "
-                              f"{MAX_UPLOAD_BYTES})")
-        try:
-            doc = intake.mapping(path.read_bytes())
-        except OSError:
-            return lookup
-        name = doc.get("scenario") if doc is not None else None
+                     files: dict[str, Scenario | None]) -> tuple[Any, bool, dict[str, Scenario]]:
+        """A saved file read once, its size and length refused (:class:`UploadError`) before
+        the replay: ``(value, ends cleanly, the scenarios to load it with)``."""
+        raw = read_limited(path, demos_io.DemonstrationError, max_bytes=MAX_UPLOAD_BYTES + 1)
+        if len(raw) > MAX_UPLOAD_BYTES:  # over the limit: set aside, out of every later start's way
+            raise UploadError(f"{path}: file too large (more than {MAX_UPLOAD_BYTES} bytes)")
+        doc, ends_cleanly = demos_io.read_document(raw, str(path))
+        name = doc.get("scenario") if isinstance(doc, dict) else None
         if not isinstance(name, str):
-            return lookup  # the loader says what is wrong
-        recorded = doc.get("scenario_path")
+            return doc, ends_cleanly, lookup  # the loader says what is wrong
         scenario = lookup.get(name)
-        if scenario is None and isinstance(recorded, str):
-            scenario = self._scenario_file(Path(recorded), files)
+        allowed = intake.allowed_scenario_path(doc.get("scenario_path"), self.data_dir)
+        if scenario is None and allowed is not None:
+            scenario = self._scenario_file(allowed, files)
             if scenario is not None:
                 lookup = {**lookup, name: scenario}
         if scenario is not None:
             intake.check_length(doc, str(path), scenario)
-        return lookup
+        return doc, ends_cleanly, lookup
 
     @staticmethod
     def _scenario_file(path: Path, cache: dict[str, Scenario | None] | None = None):
@@ -266,16 +261,16 @@ class AppState:
             raise UploadError(f"{safe}: not a demonstration file (expected "
                               f"{', '.join(demos_io.SUFFIXES)})")
         lookup = self._lookup()  # checks and replay run outside the lock: other tabs go on
-        doc = intake.mapping(content)
+        doc, ends_cleanly = intake.read(content, safe)  # one reading for every check
         scenario = None
-        if doc is not None:
+        if isinstance(doc, dict):
             intake.refuse_scenario_file(doc, safe)
             scenario = self._upload_scenario(doc, safe, lookup)
             if scenario is not None:
                 intake.check_length(doc, safe, scenario)
         intake.check_size(len(content), safe, scenario)
-        try:
-            demo = demos_io.loads(content, name=safe, scenarios=lookup)
+        try:  # no scenario folders: the loader opens no recorded path (lookup holds the one allowed)
+            demo = demos_io.from_document(doc, ends_cleanly, name=safe, scenarios=lookup)
         except UserError as error:
             raise UploadError(str(error)) from None
         return self.save(demo)

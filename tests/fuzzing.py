@@ -38,7 +38,7 @@ from learch.core.errors import UserError
 from learch.core.limits import MAX_AGENTS, MAX_HEIGHT, MAX_HORIZON, MAX_WIDTH
 from learch.core.scenario import Scenario, bundled_dir, bundled_names, load_scenario, parse_scenario
 from learch.core.world import initial_world
-from learch.demos.files import Demonstration, dumps, loads
+from learch.demos.files import ANYWHERE, Demonstration, dumps, loads
 
 CASE_SECONDS = 1.0
 """CPU seconds one file may take, at most."""
@@ -112,9 +112,10 @@ def _demonstration_valid(demo: Any) -> bool:
 
 
 def _load_demonstration(data: bytes, name: str) -> Demonstration:
-    # Half the files are read as uploads: a recorded path is then followed only into the
-    # bundled folder (one neutral error elsewhere); the other half as the user's own files.
-    folders = () if zlib.crc32(data) % 2 else None
+    # Half the files are read as the loader's default does (a recorded path is followed only
+    # into the bundled folder: one neutral error elsewhere); the other half as files a person
+    # named on their own command line (ANYWHERE).
+    folders = () if zlib.crc32(data) % 2 else ANYWHERE
     return loads(data, name=name, scenario_folders=folders)
 
 

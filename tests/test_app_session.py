@@ -762,9 +762,8 @@ def test_a_large_upload_reaches_no_loader(state, no_loader):
                                           r"scenario 'simple-dynamic' \(100\d+ bytes, at most "
                                           r"4126\)"):
         state.upload("big.yaml", padded)
-    junk = b"[" + b"1, " * 80_000 + b"\n"  # slow for the loader to parse, and not a mapping
-    with pytest.raises(UploadError, match=r"junk.yaml: file too large for a demonstration "
-                                          r"\(240002 bytes, at most 65536\)"):
+    junk = b"[" + b"1, " * 80_000 + b"\n"  # not a mapping: the one (bounded) reading refuses it
+    with pytest.raises(UploadError, match=r"junk.yaml: not valid YAML or JSON.*more than 10,000 values"):
         state.upload("junk.yaml", junk)
     with pytest.raises(UploadError, match=r"huge.yaml: file too large \(900002 bytes, at most "
                                           r"262144\)"):

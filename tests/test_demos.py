@@ -112,11 +112,11 @@ def test_scenario_file_outside_the_bundle(tmp_path):
     path = save_demonstration(demo, tmp_path / "demos")
     doc = yaml.safe_load(path.read_text())
     assert doc["scenario_path"] == str(scenario_file.resolve())
-    assert load_demonstration(path) == demo
+    assert load_demonstration(path, scenario_folders=[tmp_path]) == demo
     # Edit the scenario: the demonstration no longer matches it.
     scenario_file.write_text(scenario_file.read_text().replace("horizon: 10", "horizon: 11"))
     with pytest.raises(DemonstrationError, match=r"scenario_hash: scenario 'corridor' .*changed"):
-        load_demonstration(path)
+        load_demonstration(path, scenario_folders=[tmp_path])
 
 
 def test_scenarios_given_by_the_caller(small_demo):
@@ -145,7 +145,7 @@ def edit(text: str, field: str, value: str) -> str:
     (lambda t: edit(t, "scenario", '"no-such-scenario"'),
      "scenario: unknown scenario 'no-such-scenario'"),
     (lambda t: edit(t, "scenario_path", '"/nowhere/x.yaml"').replace(
-        '"simple-dynamic"', '"nowhere"'), "scenario_path: no such file '/nowhere/x.yaml'"),
+        '"simple-dynamic"', '"nowhere"'), "scenario_path: not a scenario this loader may read"),
     (lambda t: edit(t, "final", "{robot: [0, 0], waypoint_index: 1, collisions: 0}"),
      "final: replay ends with robot"),
     (lambda t: edit(t, "ticks", "3"), "ticks: 3 recorded but commands has"),

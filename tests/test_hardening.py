@@ -21,6 +21,7 @@ from learch.core.tracks import check_scripts
 from learch.core.world import DELTAS, LETTERS
 from learch.demos import checks as demo_checks
 from learch.demos.files import (
+    ANYWHERE,
     REFUSED_PATH,
     Demonstration,
     DemonstrationError,
@@ -402,7 +403,9 @@ def own(tmp_path):
 def test_a_path_inside_the_allowed_folders_loads(own):
     folder, path, text = own
     assert loads(text, name="d.yaml", scenario_folders=[folder]).scenario.source == str(path)
-    assert loads(text, name="d.yaml").commands == ("up", "right")  # no restriction: as before
+    assert loads(text, name="d.yaml", scenario_folders=ANYWHERE).commands == ("up", "right")
+    with pytest.raises(DemonstrationError, match=re.escape(f"scenario_path: {REFUSED_PATH}")):
+        loads(text, name="d.yaml")  # the default: no recorded path outside the bundled worlds
 
 
 @pytest.mark.parametrize("target", ["/etc/passwd", "/nowhere/x.yaml", "/etc", "/dev/zero",
@@ -431,7 +434,8 @@ def test_load_folder_passes_the_restriction_on(own, tmp_path):
     demos = tmp_path / "demos"
     demos.mkdir()
     (demos / "a.yaml").write_text(text)
-    assert len(load_folder(demos)[0]) == 1
+    assert len(load_folder(demos, scenario_folders=ANYWHERE)[0]) == 1
+    assert len(load_folder(demos, scenario_folders=[folder])[0]) == 1
     loaded, warnings = load_folder(demos, scenario_folders=[tmp_path / "elsewhere"])
     assert loaded == [] and warnings == [f"skipped {demos / 'a.yaml'}: scenario_path: {REFUSED_PATH}"]
 

@@ -78,11 +78,12 @@ def check_feature_set(name: str | None, option: str = "--feature-set") -> None:
 
 def load_demos(folder: Path) -> list:
     """The folder's demonstrations; warnings for skipped files go to stderr."""
-    from learch.demos.files import load_folder
+    from learch.demos.files import ANYWHERE, load_folder
 
     if not folder.is_dir():
         raise UserError(f"{folder}: --demos: no such folder")
-    demos, warnings = load_folder(folder)
+    # The person named this folder on their own command line: its scenario paths are theirs.
+    demos, warnings = load_folder(folder, scenario_folders=ANYWHERE)
     for warning in warnings:
         print(f"learch-nav: warning: {warning}", file=sys.stderr)
     if not demos:

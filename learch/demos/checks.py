@@ -5,8 +5,10 @@ edited scenario (hash mismatch), refuses more commands than the scenario's horiz
 ends at the last waypoint or at the horizon), replays every command through
 :func:`learch.core.world.step` and compares the final state. Every problem raises
 :class:`DemonstrationError` with one line naming the file and the field. A recorded
-``scenario_path`` is followed anywhere by default (files you made), or only into given folders
-(``scenario_folders``: uploads), with one neutral refusal outside them. The format itself is
+``scenario_path`` is followed only into given folders (``scenario_folders``, default none: the
+bundled scenarios and those the caller gives), with one neutral refusal outside them, for a
+missing file and for one that does not load; :data:`ANYWHERE` (a person's own command line)
+follows it anywhere. The format itself is
 described in :mod:`learch.demos.files`.
 """
 
@@ -57,10 +59,23 @@ LABELS = ("good", "bad", "review")
 ScenarioLookup = Mapping[str, Scenario] | Iterable[Scenario] | None
 """Scenarios a caller gives for resolving files: by name, or a collection named by their own."""
 
-ScenarioFolders = Iterable[str | Path] | None
-"""Where a recorded ``scenario_path`` may lead: ``None`` anywhere (files you made yourself);
-else only into these folders or the bundled one (uploads: ``()`` allows bundled scenarios and
-those the caller gives, nothing else)."""
+
+class _Anywhere:
+    """The :data:`ANYWHERE` sentinel."""
+
+    def __repr__(self) -> str:
+        return "ANYWHERE"
+
+
+ANYWHERE = _Anywhere()
+"""``scenario_folders=ANYWHERE``: a recorded ``scenario_path`` may lead anywhere. Only for files
+a person names on their own command line (``train --demos``); never the default."""
+
+ScenarioFolders = Iterable[str | Path] | _Anywhere
+"""Where a recorded ``scenario_path`` may lead: only into these folders or the bundled one. The
+default everywhere is ``()``: bundled scenarios and those the caller gives, nothing else, so no
+caller can forget the restriction (an upload naming a server file is refused whoever loads it);
+:data:`ANYWHERE` opts out."""
 
 REFUSED_PATH = ("not a scenario this loader may read (only bundled scenarios and those in its "
                 "scenario folders)")
@@ -115,15 +130,17 @@ class _Record:
 
 def demonstration_from_dict(doc: Any, name: str = "<upload>", scenarios: ScenarioLookup = None,
                             _cache: dict | None = None, _ends_cleanly: bool = True,
-                            scenario_folders: ScenarioFolders = None) -> Demonstration:
+                            scenario_folders: ScenarioFolders = ()) -> Demonstration:
     """The :class:`Demonstration` of a file's mapping, after every check of :func:`loads`."""
     check = _Check(name)
     _check_layout(check, doc, _ends_cleanly)
     record = _read_record(check, doc)
     path = record.scenario_path
-    if path is not None and scenario_folders is not None and not _inside(path, scenario_folders):
+    restricted = scenario_folders is not ANYWHERE
+    if path is not None and restricted and not _inside(path, scenario_folders):
         path = None if record.scenario_name in bundled_names() else _REFUSED
-    scenario = _resolve_scenario(check, record.scenario_name, path, _lookup(scenarios), _cache)
+    scenario = _resolve_scenario(check, record.scenario_name, path, _lookup(scenarios), _cache,
+                                 restricted)
     _check_hash(check, scenario, record)
     _check_length(check, scenario, record)
     _replay(check, scenario, record)
@@ -349,9 +366,11 @@ def _inside(path: str, folders: Iterable[str | Path]) -> bool:
     return any(real != base and real.is_relative_to(base) for base in bases)
 
 
-def _resolve_scenario(check: _Check, name: str, path: str | None,
-                      given: dict[str, Scenario], cache: dict | None) -> Scenario:
-    """A given scenario by name, else the recorded file, else the bundled scenario."""
+def _resolve_scenario(check: _Check, name: str, path: str | None, given: dict[str, Scenario],
+                      cache: dict | None, restricted: bool = True) -> Scenario:
+    """A given scenario by name, else the recorded file, else the bundled scenario. Restricted
+    (the default), a missing file, a refused one and one that does not load read the same: the
+    answer tells nothing about what is at the path."""
     if name in given:
         return given[name]
     if path == _REFUSED:
@@ -360,6 +379,8 @@ def _resolve_scenario(check: _Check, name: str, path: str | None,
         key, field = path, "scenario_path"
     elif name in bundled_names():
         key, field = name, "scenario"
+    elif path is not None and restricted:
+        raise check.fail("scenario_path", REFUSED_PATH)
     elif path is not None:
         raise check.fail(
             "scenario_path",
@@ -376,6 +397,8 @@ def _resolve_scenario(check: _Check, name: str, path: str | None,
     try:
         scenario = load_scenario(key)
     except ScenarioError as error:
+        if restricted and field == "scenario_path":
+            raise check.fail(field, REFUSED_PATH) from None
         raise check.fail(field, f"cannot load scenario: {error}") from None
     if cache is not None:
         cache[key] = scenario

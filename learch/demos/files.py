@@ -28,7 +28,8 @@ Version 1 files (without the last five fields) still load: the teacher drove eve
 
 Loading reads the file with :mod:`learch.core.parsing` (bounded size, nesting and values; no
 aliases, tags or duplicate keys), resolves the scenario (a given mapping, the recorded path, or
-the bundled name; ``scenario_folders`` restricts the path, for uploads), refuses an edited
+the bundled name; the recorded path only into ``scenario_folders``, default none, or anywhere
+with :data:`ANYWHERE`), refuses an edited
 scenario (hash mismatch) and more commands than its horizon, replays every command through
 :func:`learch.core.world.step` and compares the final state (:mod:`learch.demos.checks`). Every
 problem raises :class:`DemonstrationError` with one line naming the file and the field.
@@ -49,6 +50,7 @@ from learch.core.parsing import Malformed, decode, parse_yaml, read_limited
 from learch.core.scenario import Scenario, bundled_dir
 from learch.core.world import COMMAND_LETTER
 from learch.demos.checks import (
+    ANYWHERE,
     FIELDS,
     FIELDS_V1,
     LABELS,
@@ -68,11 +70,12 @@ from learch.demos.checks import (
 from learch.demos.record import Demonstration, now_iso
 
 __all__ = [
-    "FIELDS", "FIELDS_V1", "FORMAT", "LABELS", "OUTCOMES", "REFUSED_PATH", "SUFFIXES",
+    "ANYWHERE", "FIELDS", "FIELDS_V1", "FORMAT", "LABELS", "OUTCOMES", "REFUSED_PATH", "SUFFIXES",
     "TAKEOVER_REASONS", "VERSION", "Demonstration",
     "DemonstrationError", "ScenarioFolders",
     "demonstration_filename", "demonstration_files", "demonstration_from_dict",
-    "demonstration_to_dict", "dumps", "load_demonstration", "load_folder", "loads", "now_iso",
+    "demonstration_to_dict", "dumps", "from_document", "load_demonstration", "load_folder",
+    "loads", "now_iso", "read_document",
     "save_demonstration",
 ]
 
@@ -147,6 +150,20 @@ def dumps(demo: Demonstration, fmt: str = "yaml") -> bytes:
     return "".join(lines).encode("utf-8")
 
 
+def read_document(raw: bytes | str, where: str) -> tuple[Any, bool]:
+    """A file's parsed value and whether its text ends with a newline (a cut file does not):
+    the one reading every check of a file works on (:func:`from_document`)."""
+    return _parse(raw, where)
+
+
+def from_document(doc: Any, ends_cleanly: bool, name: str, scenarios: ScenarioLookup = None,
+                  scenario_folders: ScenarioFolders = ()) -> Demonstration:
+    """The demonstration of a value :func:`read_document` gave, after every check of
+    :func:`loads` (the file is not parsed again)."""
+    return demonstration_from_dict(doc, name=name, scenarios=scenarios, _ends_cleanly=ends_cleanly,
+                                   scenario_folders=scenario_folders)
+
+
 def _parse(raw: bytes | str, where: str) -> tuple[Any, bool]:
     text = decode(raw, where, DemonstrationError, not_text="not a text file (expected YAML or JSON)")
     ends_cleanly = text.endswith("\n")
@@ -160,10 +177,10 @@ def _parse(raw: bytes | str, where: str) -> tuple[Any, bool]:
 
 
 def loads(data: bytes | str, name: str = "<upload>", scenarios: ScenarioLookup = None,
-          scenario_folders: ScenarioFolders = None) -> Demonstration:
+          scenario_folders: ScenarioFolders = ()) -> Demonstration:
     """Parse, resolve, replay and check a demonstration file's bytes; ``name`` names it in
-    error messages. For an upload pass ``scenario_folders`` (``()``: bundled and given
-    scenarios only): a recorded ``scenario_path`` elsewhere gets one neutral refusal."""
+    error messages. A recorded ``scenario_path`` outside ``scenario_folders`` (default: none,
+    bundled and given scenarios only) gets one neutral refusal."""
     doc, ends_cleanly = _parse(data, name)
     return demonstration_from_dict(doc, name=name, scenarios=scenarios, _ends_cleanly=ends_cleanly,
                                    scenario_folders=scenario_folders)
@@ -171,7 +188,7 @@ def loads(data: bytes | str, name: str = "<upload>", scenarios: ScenarioLookup =
 
 def load_demonstration(path: str | Path, scenarios: ScenarioLookup = None,
                        _cache: dict | None = None,
-                       scenario_folders: ScenarioFolders = None) -> Demonstration:
+                       scenario_folders: ScenarioFolders = ()) -> Demonstration:
     """Load, replay and check one demonstration file (see the module docstring)."""
     path = Path(path)
     raw = read_limited(path, DemonstrationError)
@@ -237,7 +254,7 @@ def demonstration_files(folder: str | Path) -> list[Path]:
 
 
 def load_folder(folder: str | Path, scenarios: ScenarioLookup = None,
-                scenario_folders: ScenarioFolders = None) -> tuple[list[Demonstration], list[str]]:
+                scenario_folders: ScenarioFolders = ()) -> tuple[list[Demonstration], list[str]]:
     """Every good demonstration in ``folder`` and one warning line per file skipped.
 
     A missing folder holds no demonstrations; a path that is not a folder is an error.
