@@ -127,6 +127,18 @@ def test_results_page_links_every_figure_and_grades_every_claim(quick_run):
 
 
 @pytest.mark.slow
+def test_results_page_records_the_versions_it_ran_with(quick_run):
+    from importlib import metadata
+
+    out, _ = quick_run
+    lines = [line for line in (out / "RESULTS.md").read_text().splitlines()
+             if line.startswith("Versions: ")]
+    assert len(lines) == 1
+    for name in ("numpy", "scikit-learn", "learch-nav"):
+        assert f"{name} {metadata.version(name)}" in lines[0]
+
+
+@pytest.mark.slow
 def test_rerun_of_one_experiment_gives_the_same_numbers(quick_run):
     """Fixed seeds: Fig. 1 recomputed in-process matches the CSV the CLI wrote."""
     out, _ = quick_run

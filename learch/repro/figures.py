@@ -34,8 +34,8 @@ def _pyplot():
         import matplotlib
     except ModuleNotFoundError:
         raise PlotsUnavailable(
-            "matplotlib is not installed: install the 'plots' extra "
-            "(pip install 'learch-nav[plots]')"
+            "matplotlib is not installed (a dependency of learch-nav): "
+            "pip install 'matplotlib>=3.7'"
         ) from None
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import platform
+from importlib import metadata
 from typing import Sequence
 
 from learch.evaluation.episodes import DEFAULT_STUCK_TICKS
@@ -27,6 +28,8 @@ def results_markdown(results: Results, claims: Sequence[Claim]) -> str:
         f"({sizes.name} sizes) in {results.seconds:.0f} s on {os.cpu_count()} cores "
         f"(Python {platform.python_version()}). The scripted demonstrator stands in for the "
         "paper's human subject; every seed is fixed, so a rerun gives the same numbers.",
+        "",
+        f"Versions: {versions_line()}.",
         "",
         "## Claims",
         "",
@@ -47,6 +50,22 @@ def results_markdown(results: Results, claims: Sequence[Claim]) -> str:
               "Each figure's numbers are in the CSV of the same name; `test_behaviour.csv` "
               "holds the table above.", ""]
     return "\n".join(parts)
+
+
+VERSIONED = ("learch-nav", "numpy", "scikit-learn", "pyyaml", "matplotlib", "pillow", "dask")
+"""The distributions whose versions ``RESULTS.md`` records: the code, and what computes or draws
+its numbers."""
+
+
+def versions_line() -> str:
+    """``name version`` of each of :data:`VERSIONED` installed here, and Python's, for the page."""
+    found = []
+    for name in VERSIONED:
+        try:
+            found.append(f"{name} {metadata.version(name)}")
+        except metadata.PackageNotFoundError:
+            found.append(f"{name} not installed")
+    return ", ".join(found + [f"Python {platform.python_version()}"])
 
 
 def _setup(results: Results) -> list[str]:
