@@ -22,6 +22,7 @@ import tempfile
 from pathlib import Path
 
 from learch.core.errors import UserError
+from learch.core.fileio import os_problem, shown_path
 
 logger = logging.getLogger(__name__)
 
@@ -34,10 +35,10 @@ TEMPORARY = re.compile(r"\..+\.[a-z0-9_]{8}\.tmp")
 def prepare(data_dir: Path | str) -> Path:
     """The data folder, created if needed and checked writable; :class:`UserError` if not."""
     path = Path(data_dir)
-    where = f"data folder {path}"
-    if path.exists() and not path.is_dir():
-        raise UserError(f"{where}: not a folder")
+    where = f"data folder {shown_path(path)}"
     try:
+        if path.exists() and not path.is_dir():
+            raise UserError(f"{where}: not a folder")
         path.mkdir(parents=True, exist_ok=True)
         for name in SUBFOLDERS:
             (path / name).mkdir(exist_ok=True)
@@ -45,8 +46,8 @@ def prepare(data_dir: Path | str) -> Path:
             with tempfile.TemporaryFile(dir=folder, prefix=".learch-nav-probe."):
                 pass
     except OSError as error:
-        problem = error.strerror or type(error).__name__
-        culprit = f" ({error.filename})" if error.filename and str(error.filename) != str(
+        problem = os_problem(error)
+        culprit = f" ({shown_path(error.filename)})" if error.filename and str(error.filename) != str(
             path) else ""
         raise UserError(f"{where}: cannot be used: {problem}{culprit}") from None
     return path

@@ -273,7 +273,10 @@ class AppState:
             demo = demos_io.from_document(doc, ends_cleanly, name=safe, scenarios=lookup)
         except UserError as error:
             raise UploadError(str(error)) from None
-        return self.save(demo)
+        try:
+            return self.save(demo)
+        except UserError as error:  # a read-only or full data folder: one line, nothing saved
+            raise UploadError(str(error)) from None
 
     def _upload_scenario(self, doc: dict, where: str,
                          lookup: dict[str, Scenario]) -> Scenario | None:

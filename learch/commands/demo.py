@@ -14,6 +14,7 @@ from pathlib import Path
 from learch.expert.demonstrator import STYLES, Demonstrator
 from learch.demos.files import save_demonstration
 from learch.core.errors import UserError
+from learch.core.fileio import writable_folder
 from learch.core.scenario import load_scenario
 
 
@@ -64,6 +65,7 @@ def run(args: argparse.Namespace) -> int:
         raise DemoError(f"--noise: must be in [0, 1], got {args.noise}")
     if args.out.exists() and not args.out.is_dir():
         raise DemoError(f"--out: {args.out} is a file, not a folder")
+    writable_folder(args.out, "--out")
     scenario = load_scenario(args.scenario)
     demonstrator = Demonstrator(style=args.style, noise=args.noise)
     for i in range(args.count):

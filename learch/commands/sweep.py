@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 from learch.core.errors import UserError
+from learch.core.fileio import writable_folder
 
 
 def register(subparsers) -> None:
@@ -48,9 +49,8 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--jobs: must be at least 1, got {args.jobs}")
     if args.cluster is not None:
         parse_cluster(args.cluster)
-    if args.out.exists() and not args.out.is_dir():
-        raise UserError(f"{args.out}: --out: exists and is not a folder")
     spec = load_spec(args.spec)
+    writable_folder(args.out, "--out")  # before the sweep: a folder it cannot write loses nothing
     cells = spec.cells()
     print(f"{_count(len(cells), 'cell')} ({_count(len(spec.seeds), 'seed')} x "
           f"{_count(len(spec.options), 'option set')} x {len(spec.steps)} N), "

@@ -20,6 +20,7 @@ import sys
 from pathlib import Path
 
 from learch.core.errors import UserError
+from learch.core.fileio import os_problem, shown_path, writable_folder
 
 MAX_STEPS = 5
 
@@ -80,7 +81,12 @@ def load_demos(folder: Path) -> list:
     """The folder's demonstrations; warnings for skipped files go to stderr."""
     from learch.demos.files import ANYWHERE, load_folder
 
-    if not folder.is_dir():
+    try:
+        found = folder.is_dir()
+    except OSError as error:  # a name too long, a folder it may not read
+        raise UserError(f"{shown_path(folder)}: --demos: cannot read: {os_problem(error)}") \
+            from None
+    if not found:
         raise UserError(f"{folder}: --demos: no such folder")
     # The person named this folder on their own command line: its scenario paths are theirs.
     demos, warnings = load_folder(folder, scenario_folders=ANYWHERE)
@@ -103,11 +109,9 @@ def run(args: argparse.Namespace) -> int:
     if args.n_iter is not None and args.n_iter < 1:
         raise UserError(f"--n-iter: must be at least 1, got {args.n_iter}")
     check_feature_set(args.feature_set)
-    if args.out.exists() and not args.out.is_dir():
-        raise UserError(f"{args.out}: --out: exists and is not a folder")
     demos = load_demos(args.demos)
+    writable_folder(args.out, "--out")  # before training: a folder it cannot write loses nothing
     print(f"{len(demos)} demonstrations from {args.demos}")
-    args.out.mkdir(parents=True, exist_ok=True)
 
     written: list[Path] = []
     for n in steps:

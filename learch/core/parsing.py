@@ -38,6 +38,7 @@ from yaml.events import (
 from yaml.nodes import ScalarNode
 
 from learch.core.errors import UserError, short
+from learch.core.fileio import os_problem, shown_path
 
 try:  # libyaml's parser: the same events, far faster
     from yaml.cyaml import CParser as _EventParser
@@ -96,7 +97,7 @@ def read_limited(path: str | Path, error: type[UserError] = UserError,
         with open(path, "rb") as handle:
             data = handle.read(max_bytes + 1)
     except OSError as error_:
-        raise error(f"{source}: cannot read file: {error_.strerror or type(error_).__name__}") from None
+        raise error(f"{shown_path(source)}: cannot read file: {os_problem(error_)}") from None
     except ValueError:  # a NUL in the path
         raise error(f"{source}: cannot read file: not a valid path") from None
     if len(data) > max_bytes:

@@ -45,7 +45,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-from learch.core.fileio import write_atomic
+from learch.core.fileio import os_problem, shown_path, write_atomic
 from learch.core.parsing import Malformed, decode, parse_yaml, read_limited
 from learch.core.scenario import Scenario, bundled_dir
 from learch.core.world import COMMAND_LETTER
@@ -199,8 +199,13 @@ def load_demonstration(path: str | Path, scenarios: ScenarioLookup = None,
     )
 
 
+SLUG = 60
+"""Characters of the scenario's name and of the source in a file name: with the rest, a name
+of at most 150 bytes (file systems allow 255; a 300-letter ``source`` once made an OSError)."""
+
+
 def _slug(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.]+", "-", text).strip("-.") or "x"
+    return re.sub(r"[^A-Za-z0-9_.]+", "-", text).strip("-.")[:SLUG].strip("-.") or "x"
 
 
 def demonstration_filename(demo: Demonstration, data: bytes, fmt: str = "yaml") -> str:
@@ -221,25 +226,26 @@ def save_demonstration(demo: Demonstration, folder: str | Path, fmt: str = "yaml
     A demonstration without a ``created`` time is stamped now.
     """
     folder = Path(folder)
-    if folder.exists() and not folder.is_dir():
-        raise fail(str(folder), None, "not a folder")
     try:
+        if folder.exists() and not folder.is_dir():
+            raise fail(str(folder), None, "not a folder")
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as error:
-        raise fail(str(folder), None, f"cannot create folder: {error.strerror}") from None
+        raise fail(shown_path(folder), None, f"cannot create folder: {os_problem(error)}") \
+            from None
     if not demo.created:
         demo = dataclasses.replace(demo, created=now_iso())
     data = dumps(demo, fmt)
     name = demonstration_filename(demo, data, fmt)
     path = folder / name
     number = 2
-    while path.exists():  # the same demonstration saved twice in one second
-        path = folder / name.replace(f".{fmt}", f"-{number}.{fmt}")
-        number += 1
     try:
+        while path.exists():  # the same demonstration saved twice in one second
+            path = folder / name.replace(f".{fmt}", f"-{number}.{fmt}")
+            number += 1
         write_atomic(path, data)
-    except OSError as error:
-        raise fail(str(path), None, f"cannot write file: {error.strerror}") from None
+    except OSError as error:  # a read-only or full disk: the file is absent, nothing half-written
+        raise fail(shown_path(path), None, f"cannot write file: {os_problem(error)}") from None
     return path
 
 
