@@ -50,9 +50,15 @@ def record_dict(record) -> dict:
     return {name: _plain(getattr(record, name, None)) for name in HISTORY_FIELDS}
 
 
-def read_state(text: str) -> tuple[list[str], list[dict]]:
-    """``(seen, history)`` of a model's ``.state.json``; :class:`ValueError` naming the field
-    if it is not what the trainer writes."""
+MAX_BUDGET = 1_000_000
+"""The largest iteration budget a state file may hold."""
+
+
+def read_state(text: str) -> tuple[list[str], list[dict], int]:
+    """``(seen, history, budget)`` of a model's ``.state.json``: the demonstrations it has
+    trained on, its iterations, and the iterations of its budget still to run when it was
+    written (``0`` in files written before it was recorded); :class:`ValueError` naming the
+    field if it is not what the trainer writes."""
     try:
         doc = json.loads(text)
     except RecursionError:
@@ -71,7 +77,11 @@ def read_state(text: str) -> tuple[list[str], list[dict]]:
                 isinstance(value, bool) or math.isfinite(value))
             if value is not None and not number:
                 raise ValueError(f"history[{i}].{name}: expected a number")
-    return list(seen), [{name: h.get(name) for name in HISTORY_FIELDS} for h in history]
+    budget = doc.get("budget", 0)
+    if type(budget) is not int or not 0 <= budget <= MAX_BUDGET:
+        raise ValueError(f"budget: expected a whole number of iterations in 0..{MAX_BUDGET:,}")
+    return (list(seen), [{name: h.get(name) for name in HISTORY_FIELDS} for h in history],
+            budget)
 
 
 def _plain(value):

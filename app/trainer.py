@@ -11,8 +11,9 @@ curves. A new demonstration joins through ``partial_fit`` (training continues fr
 log-costmap) and adds ``settings.iter_per_demo`` iterations to the budget. Work runs in
 batches of ``settings.batch`` iterations, slots with new demonstrations first (oldest ticket
 first), then round robin; after each batch the model is saved (``Learch.save`` writes
-atomically) with a ``.state.json`` beside it (demonstrations seen, history), and loaded again
-at the next start.
+atomically) with a ``.state.json`` beside it (demonstrations seen, history, budget left), and
+loaded again at the next start: a model whose process was killed mid-budget (its first 60
+iterations, say) resumes from its last batch and finishes the budget.
 
 The behaviour-cloning baseline of a scenario is refitted on all its demonstrations after every
 batch that brought new ones.
@@ -242,7 +243,7 @@ class Trainer:
                     slot.budget = self.settings.initial_iter if slot.pending else 0
                 else:
                     slot.done_ticket = 0 if slot.pending else len(demos)
-                    slot.budget = self.settings.iter_per_demo * len(slot.pending)
+                    slot.budget += self.settings.iter_per_demo * len(slot.pending)
             self._changed()
 
     # ---------------------------------------------------------------- internals
@@ -279,8 +280,8 @@ class Trainer:
             logger.warning("%s: not loaded, training afresh (%s)", path, error)
             return False
         try:
-            seen, history = read_state(state_path.read_text(encoding="utf-8")) \
-                if state_path.is_file() else ([], [])
+            seen, history, budget = read_state(state_path.read_text(encoding="utf-8")) \
+                if state_path.is_file() else ([], [], 0)
         except (OSError, ValueError) as error:
             aside = datadir.set_aside(state_path)
             logger.warning("%s: not loaded, N=%d of %r trains afresh (%s)%s", state_path,
@@ -292,6 +293,7 @@ class Trainer:
         slot.reload_instances = True
         slot.seen = seen
         slot.history = history
+        slot.budget = budget  # a training cut short (a kill -9, a crash) finishes its budget
         return True
 
     def _pick(self) -> Slot | None:
@@ -419,10 +421,12 @@ class Trainer:
             return copy.deepcopy(model)
 
     def _save_state(self, slot: Slot) -> None:
-        """The ``.state.json`` beside a model: the demonstrations it has seen, its history."""
+        """The ``.state.json`` beside a model: the demonstrations it has seen, its history, the
+        iterations of its budget still to run (so that a restart after a kill finishes it)."""
         path = self._path(slot.scenario, slot.n).with_suffix(".state.json")
         with self._lock:
-            state = {"seen": list(slot.seen), "history": list(slot.history)}
+            state = {"seen": list(slot.seen), "history": list(slot.history),
+                     "budget": slot.budget}
         try:
             write_atomic(path, json.dumps(state))
         except OSError as error:
