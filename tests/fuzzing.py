@@ -308,12 +308,65 @@ def _absurd(rng: random.Random, data: bytes) -> bytes:
     return made if isinstance(made, bytes) else json.dumps(made).encode()
 
 
+# --------------------------------------------------------------------------------------------
+# Uploads through the app's gate (app.store.AppState.upload): parser differentials, server files
+
+SECRET_LINE = "TOP-SECRET first line of a server file"
+"""The first line of a file on the server that uploads name; no answer may quote it."""
+DIFFERENTIALS = {"created": "2024-02-30", "scenario_hash": "=", "seed": "1:40"}
+"""Values the loader's parser and PyYAML's SafeLoader read differently (an impossible date,
+YAML 1.1's value key, a sexagesimal number): the gate once ran on the other reading."""
+_UPLOAD: dict[str, Any] = {}
+
+
+def _upload_seeds(folder: Path) -> list[bytes]:
+    """Good uploads, and uploads naming a server file, a missing file and paths too long for a
+    file system as their ``scenario_path``, each with one value two YAML readings disagree
+    on (unquoted)."""
+    from app.store import AppState
+    from learch.demos.files import demonstration_to_dict
+    from learch.expert.demonstrator import Demonstrator
+
+    secret = folder / "secret.txt"
+    secret.write_text(SECRET_LINE + "\n")
+    _UPLOAD["state"] = AppState(folder / "upload-data")
+    demo = Demonstrator("direct").demonstrate(load_scenario("simple-dynamic"), seed=2,
+                                             created="2024-05-06T07:08:09+00:00")
+    files = _demonstration_seeds(folder)[:2]
+    paths = [secret, folder / "missing.yaml", folder / ("x" * 300) / "s.yaml",
+             "/" + "y" * 5000, folder / "upload-data" / ("z" * 256 + ".yaml")]
+    for index, path in enumerate(paths):
+        doc = dict(demonstration_to_dict(demo), scenario="not-bundled", scenario_path=str(path))
+        field = sorted(DIFFERENTIALS)[index % len(DIFFERENTIALS)]
+        files.append("".join(f"{key}: {DIFFERENTIALS[field] if key == field else json.dumps(v)}\n"
+                             for key, v in doc.items()).encode())
+    return files
+
+
+def _load_upload(data: bytes, name: str) -> Any:
+    from learch.core.errors import UserError as _UserError
+
+    try:
+        return _UPLOAD["state"].upload(name, data)
+    except _UserError as error:
+        if "TOP-SECRET" in str(error):
+            raise AssertionError(f"the answer quotes a server file: {str(error)[:200]}") from None
+        raise
+
+
+def _upload_valid(entry: Any) -> bool:
+    from app.store import DemoEntry
+
+    return isinstance(entry, DemoEntry) and entry.demo.scenario.name != "not-bundled"
+
+
 LOADERS: dict[str, Loader] = {
     "model": Loader("model", _model_seeds, _load_model, _model_valid, extra=("absurd",)),
     "scenario": Loader("scenario", _scenario_seeds,
                        lambda data, name: parse_scenario(data, source=name), _scenario_valid),
     "demonstration": Loader("demonstration", _demonstration_seeds, _load_demonstration,
                             _demonstration_valid),
+    "upload": Loader("upload", _upload_seeds, _load_upload, _upload_valid),
 }
 
 
@@ -386,7 +439,12 @@ def _structured(rng: random.Random, data: bytes) -> bytes:
     """Set fields to wrong-typed, huge or odd values (the file stays parseable, mostly)."""
     text = data.decode("utf-8")
     as_json = text.lstrip().startswith("{")
-    doc = yaml.load(text, Loader=_FAST)  # a good seed file: no aliases to expand
+    try:
+        doc = yaml.load(text, Loader=_FAST)  # a good seed file: no aliases to expand
+    except (yaml.YAMLError, ValueError):  # a parser differential of the upload seeds
+        from learch.core.parsing import parse_yaml
+
+        doc = parse_yaml(text)
     raw: dict[str, str] = {}
     for n in range(rng.choice([1, 1, 2, 3])):
         choice = rng.random()
