@@ -23,9 +23,10 @@ MAX_NAME = 100
 MAX_PATH = 1_024
 """Characters of a scenario path recorded in a demonstration (each part at most 255)."""
 
-# Model files (docs/models.md, "Limits"): the largest model training can make and a file may
-# hold. Training stops at them (``Learch`` refuses parameters beyond them and an iteration that
-# would pass them), so every model it makes loads again.
+# Model files (checked by learch.learn.model_file and learch.learn.model_limits): the largest
+# model training can make and a file may hold. Training stops at them (``Learch`` refuses
+# parameters beyond them and an iteration that would pass them), so every model it makes loads
+# again.
 
 MAX_ITERATIONS = 10_000
 """Iterations of a model's history (over ``fit`` and every ``partial_fit``); its rounds, one
