@@ -39,7 +39,6 @@ from typing import Any
 import gymnasium
 import numpy as np
 
-from learch import __version__
 from learch.core.errors import UserError, short
 from learch.core.scenario import bundled_names
 from learch.demos.checks import FIELDS, FORMAT, VERSION, demonstration_from_dict
@@ -164,7 +163,7 @@ def record_metadata(demo: Demonstration, where: str = "<demonstration>") -> dict
     return metadata
 
 
-def _dataset_metadata(dataset_id: str, demos: list[Demonstration]) -> dict[str, Any]:
+def _dataset_metadata(dataset_id: str, demos: list[Demonstration], exporter: str) -> dict[str, Any]:
     import minari
 
     sources = sorted({demo.source for demo in demos})
@@ -175,7 +174,7 @@ def _dataset_metadata(dataset_id: str, demos: list[Demonstration]) -> dict[str, 
         "description": (
             f"{len(demos)} demonstrations of the learch-nav scenario "
             f"{demos[0].scenario.name!r} (sources: {', '.join(sources)}), exported by "
-            f"learch-nav {__version__}. Each episode's metadata carry the demonstration's record "
+            f"{exporter}. Each episode's metadata carry the demonstration's record "
             f"under {RECORD}/ (learch-nav's docs/minari.md)."
         ),
         "requirements": ["learch-nav[gym]"],
@@ -184,12 +183,13 @@ def _dataset_metadata(dataset_id: str, demos: list[Demonstration]) -> dict[str, 
     }
 
 
-def export_dataset(demos: list[Demonstration], dataset_id: str,
-                   out: str | Path | None = None) -> Path:
+def export_dataset(demos: list[Demonstration], dataset_id: str, out: str | Path | None = None,
+                   exporter: str = "learch-nav") -> Path:
     """Write ``demos`` (all of the id's scenario) as the Minari dataset ``dataset_id``, in the
     folder ``out`` (default: :func:`default_path`, where ``minari.load_dataset`` finds it);
     the folder's path. The dataset is written beside it and renamed into place whole; an
-    existing folder is never overwritten."""
+    existing folder is never overwritten. ``exporter`` names the program in the dataset's
+    description."""
     minari_module()
     from minari.data_collector import EpisodeBuffer
     from minari.dataset.minari_storage import MinariStorage
@@ -215,7 +215,7 @@ def export_dataset(demos: list[Demonstration], dataset_id: str,
         storage = MinariStorage.new(staging / "data", observation_space=env.observation_space,
                                     action_space=env.action_space, env_spec=env.spec,
                                     data_format="hdf5", jpeg_encoding=False)
-        storage.update_metadata(_dataset_metadata(dataset_id, demos))
+        storage.update_metadata(_dataset_metadata(dataset_id, demos, exporter))
         storage.update_episodes(buffers)
         storage.update_episode_metadata(
             [record_metadata(demo, demo.scenario.name) for demo in demos])
