@@ -208,11 +208,15 @@ def test_export_takes_the_scenario_of_the_id_and_says_what_it_left_out(tmp_path,
     save_demonstration(_demos_of("trap")[0], folder)
     save_demonstration(_demos_of("smooth-turn")[0], folder)
     (folder / "broken.yaml").write_text("format: x\n")
+    trap = load_scenario("trap")
+    save_demonstration(Demonstration(trap, trap.starts[0], (), created=CREATED), folder)
     status, out, err = _run(capsys, "export", "--demos", str(folder), "--format", "minari",
                             "--dataset-id", "learch-nav/trap/t-v0", "--out", str(tmp_path / "d"))
     assert status == 0
     assert "exported 1 demonstrations of 'trap'" in out and "left out 1 of other scenarios" in out
-    assert err.count("\n") == 1 and "skipped" in err and "broken.yaml" in err
+    lines = err.splitlines()
+    assert len(lines) == 2 and "skipped" in lines[0] and "broken.yaml" in lines[0]
+    assert "with no commands" in lines[1] and CREATED in lines[1]
     assert minari.MinariDataset(tmp_path / "d" / "data").total_episodes == 1
 
 
@@ -325,6 +329,15 @@ def test_episodes_without_the_record_are_refused(exported, tmp_path, capsys):
             del attrs[key]
     err = _import_refused(capsys, exported, tmp_path / "back")
     assert "episode 0: no learch-nav record in the episode's metadata" in err
+
+
+def test_a_seed_beyond_64_bits_is_refused_before_anything_is_written(tmp_path):
+    demo = _demos_of("trap")[0]
+    huge = Demonstration(demo.scenario, demo.start, demo.commands, source=demo.source,
+                         seed=2**70, created=CREATED)
+    with pytest.raises(datasets.DatasetError, match=r"seed: .* does not fit in 64 bits"):
+        datasets.export_dataset([huge], "learch-nav/trap/t-v0", tmp_path / "d")
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_the_record_metadata_name_the_null_fields():

@@ -201,6 +201,8 @@ def export_dataset(demos: list[Demonstration], dataset_id: str, out: str | Path 
         if demo.scenario.name != scenario or demonstration_to_dict(demo)["scenario_path"]:
             raise DatasetError(f"{dataset_id}: a demonstration of {demo.scenario.name!r} "
                                f"({demo.scenario.source}) is not one of bundled {scenario!r}")
+    records = [record_metadata(demo, f"{dataset_id}: the demonstration created {demo.created}")
+               for demo in demos]
     target = Path(out) if out is not None else default_path(dataset_id)
     if target.exists():
         raise DatasetError(f"{target}: already exists (a dataset is never overwritten: delete "
@@ -217,8 +219,7 @@ def export_dataset(demos: list[Demonstration], dataset_id: str, out: str | Path 
                                     data_format="hdf5", jpeg_encoding=False)
         storage.update_metadata(_dataset_metadata(dataset_id, demos, exporter))
         storage.update_episodes(buffers)
-        storage.update_episode_metadata(
-            [record_metadata(demo, demo.scenario.name) for demo in demos])
+        storage.update_episode_metadata(records)
         _fsync_tree(staging)
         os.replace(staging, target)
     finally:
