@@ -299,6 +299,20 @@ def test_missing_and_unreadable_datasets_are_refused(tmp_path, datasets_root, ca
     assert "not a readable Minari dataset" in err
 
 
+def test_a_missing_or_broken_data_file_is_refused(exported, tmp_path, capsys):
+    data = exported / "data" / "main_data.hdf5"
+    content = data.read_bytes()
+    data.write_bytes(content[: len(content) // 2])
+    err = _import_refused(capsys, exported, tmp_path / "back")
+    assert "the episodes cannot be read" in err
+    data.write_bytes(b"not an HDF5 file")
+    err = _import_refused(capsys, exported, tmp_path / "back")
+    assert "the episodes cannot be read" in err
+    data.unlink()
+    err = _import_refused(capsys, exported, tmp_path / "back")
+    assert "not a readable Minari dataset" in err and "No data found" in err
+
+
 def test_a_dataset_whose_actions_differ_from_the_record_is_refused(exported, tmp_path, capsys):
     with h5py.File(exported / "data" / "main_data.hdf5", "a") as file:
         actions = file["episode_1/actions"]

@@ -41,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.out.exists() and not args.out.is_dir():
         raise ImportArgumentError(f"--out: {args.out} is a file, not a folder")
-    demos = list(datasets.read_dataset(args.dataset))  # every episode checked before any write
+    demos = datasets.read_dataset(args.dataset)  # every episode checked before any write
     written = already = 0
     for demo in demos:
         data = dumps(demo)

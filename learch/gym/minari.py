@@ -32,7 +32,6 @@ from __future__ import annotations
 import os
 import re
 import shutil
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -334,19 +333,35 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def read_dataset(source: str | Path) -> Iterator[Demonstration]:
+def read_dataset(source: str | Path) -> list[Demonstration]:
     """Every demonstration of the dataset at ``source``, each checked as a file is, then
     against its episode (same scenario as the environment, actions = commands)."""
     dataset, scenario = open_dataset(source)
-    metadatas = dataset.storage.get_episode_metadata(dataset.episode_indices)
-    for episode, metadata in zip(dataset.iterate_episodes(), metadatas):
+    demos = []
+    for episode, metadata in _episodes(dataset, source):
         where = f"{source}: episode {episode.id}"
         demo = demonstration_from_dict(record_document(metadata, where), name=where)
         if demo.scenario.name != scenario:
             raise DatasetError(f"{where}: scenario: {demo.scenario.name!r}, not the dataset "
                                f"environment's ({env_id(scenario)})")
         _check_actions(where, episode.actions, demo)
-        yield demo
+        demos.append(demo)
+    return demos
+
+
+def _episodes(dataset, source: str | Path) -> list[tuple[Any, dict[str, Any]]]:
+    """Every episode of ``dataset`` with its metadata; a data file that Minari cannot read
+    (missing, cut, not HDF5) is one line."""
+    try:
+        metadatas = list(dataset.storage.get_episode_metadata(dataset.episode_indices))
+        episodes = list(dataset.iterate_episodes())
+    except UserError:
+        raise
+    except (ValueError, KeyError, TypeError, AssertionError, OSError) as error:
+        raise DatasetError(f"{source}: the episodes cannot be read: {short(str(error))}") from None
+    if len(metadatas) != len(episodes):  # pragma: no cover - Minari reads both from one file
+        raise DatasetError(f"{source}: {len(episodes)} episodes but {len(metadatas)} metadata")
+    return list(zip(episodes, metadatas))
 
 
 def _check_actions(where: str, actions: Any, demo: Demonstration) -> None:
