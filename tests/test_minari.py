@@ -8,6 +8,7 @@ These tests need the extra ``learch-nav[minari]``. Without it they are skipped (
 
 from __future__ import annotations
 
+import json
 import os
 import random
 from pathlib import Path
@@ -280,6 +281,20 @@ def test_a_dataset_of_another_environment_is_refused(tmp_path, capsys, monkeypat
                                        description="a dataset of another environment")
     err = _import_refused(capsys, tmp_path / "root" / "cartpole" / "test-v0", tmp_path / "back")
     assert "env_spec: 'CartPole-v1' is not a learch-nav environment" in err
+
+
+@pytest.mark.parametrize("other, message", [
+    ("complex", "episode 0: scenario: 'trap', not the dataset environment's (learch-nav/complex-v0)"),
+    ("simple-dynamic", "observation_space: not learch-nav/simple-dynamic-v0's"),
+])
+def test_a_dataset_claiming_another_learch_nav_environment_is_refused(other, message, exported,
+                                                                     tmp_path, capsys):
+    path = exported / "data" / "metadata.json"
+    metadata = json.loads(path.read_text())
+    metadata["env_spec"] = metadata["env_spec"].replace("trap", other)
+    path.write_text(json.dumps(metadata))
+    err = _import_refused(capsys, exported, tmp_path / "back")
+    assert message in err
 
 
 def test_missing_and_unreadable_datasets_are_refused(tmp_path, datasets_root, capsys):

@@ -292,8 +292,8 @@ def open_dataset(source: str | Path):
         for name, space in (("observation_space", env.observation_space),
                             ("action_space", env.action_space)):
             if getattr(dataset, name) != space:
-                raise DatasetError(f"{source}: {name}: not {spec.id}'s (a dataset of another "
-                                   "version of the environment?)")
+                raise DatasetError(f"{source}: {name}: not {spec.id}'s (the dataset's episodes "
+                                   "are of another environment, or of another version of it)")
     finally:
         env.close()
     return dataset, found["scenario"]
