@@ -11,6 +11,21 @@ import pytest
 from learch.core.scenario import Scenario, parse_scenario
 
 
+@pytest.fixture(autouse=True)
+def app_logger_restored():
+    """``serve`` (run in-process by some tests) sends the ``app`` loggers to stderr and stops
+    their propagation for the process; put them back after every test, so that a later test's
+    ``caplog`` sees their records whatever ran before it."""
+    import logging
+
+    logger = logging.getLogger("app")
+    handlers, level, propagate = list(logger.handlers), logger.level, logger.propagate
+    yield
+    logger.handlers[:] = handlers
+    logger.setLevel(level)
+    logger.propagate = propagate
+
+
 def make_scenario(text: str, source: str = "test.yaml") -> Scenario:
     """A scenario from (indented) YAML text; errors name ``source``."""
     return parse_scenario(textwrap.dedent(text), source=source)

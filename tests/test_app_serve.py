@@ -46,18 +46,7 @@ def test_serve_prints_the_url_seeds_demonstrations_and_answers(tmp_path):
         process.wait(10)
 
 
-@pytest.fixture
-def console_logging():
-    """``configure_logging`` changes the ``app`` logger for the process: restore it after."""
-    import logging
-
-    logger = logging.getLogger("app")
-    saved = (list(logger.handlers), logger.level, logger.propagate)
-    yield
-    logger.handlers[:], logger.level, logger.propagate = saved[0], saved[1], saved[2]
-
-
-def test_serve_logs_to_the_console_one_line_each(console_logging, capsys):
+def test_serve_logs_to_the_console_one_line_each(capsys):
     import logging
 
     from app.server import configure_logging
@@ -207,7 +196,7 @@ def test_an_upload_failing_unexpectedly_is_refused_on_the_page(page, monkeypatch
     def crash(*args, **kwargs):
         raise OverflowError("date value out of range")
 
-    monkeypatch.setattr(demos_io, "loads", crash)
+    monkeypatch.setattr(demos_io, "read_document", crash)
     assert page.attempt(page.state.upload, "x.yaml", b"a: 1\n", title="Upload refused") is None
     ((title, body, colour),) = page.client.notes
     assert (title, colour) == ("Upload refused", "red") and "OverflowError" in body
