@@ -10,15 +10,13 @@ import json
 import math
 
 from learch.demos.files import Demonstration
+from learch.policies import PRESETS
 
 DEFAULT_STEPS = (1, 5)
-LEARNERS: dict[str, dict] = {
-    "paper": {},
-    "safe": {"cost": "shared", "feature_set": "window+control+goal-route+turn",
-             "safety": "shield"},
-}
-"""``serve --learner``: the options of every model the app trains. ``paper``: the paper's
-method (Learch's defaults); ``safe``: the configuration chosen on validation data for
+LEARNERS: dict[str, dict] = {name: PRESETS[name].learner_params() for name in ("paper", "safe")}
+"""``serve --learner``: the options of every model the app trains, from the presets of
+:mod:`learch.policies`. ``paper``: the paper's method (Learch's defaults, acting by the plain
+argmin); ``safe``: :data:`learch.policies.SAFE`, the configuration chosen on validation data for
 collision- and freezing-free navigation (docs/results/RESULTS.md, "Beyond the paper"): the
 step-shared cost, the route-aware goal sign and the turn feature, acting under the shield."""
 HISTORY_FIELDS = ("classifier_error", "error_with_loss", "error_without_loss", "refined",

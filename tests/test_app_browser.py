@@ -211,7 +211,7 @@ def test_compare_and_correct_offer_the_shield_and_the_adaptive_policy(app, conte
     """The policies beyond the paper (issue: safe and adaptive navigation) are chosen from
     the page's dropdowns and drive: their plans are drawn and the figures count avoidable
     collisions."""
-    from app.policies import Adaptive, Shielded
+    from learch.policies import Adaptive, LearchPolicy
 
     models_ready(app)
     page, view = open_page(context, app)
@@ -220,7 +220,8 @@ def test_compare_and_correct_offer_the_shield_and_the_adaptive_policy(app, conte
     select(page, "Left", "Adaptive N=1/5 + shield")
     select(page, "Right", "LEARCH N=5 + shield")
     wait_for(lambda: isinstance(compare.sides[0].policy, Adaptive)
-             and isinstance(compare.sides[1].policy, Shielded), 20, "the new policies")
+             and isinstance(compare.sides[1].policy, LearchPolicy)
+             and compare.sides[1].policy.safety == "shield", 20, "the new policies")
     button(page, "Step").click()
     wait_for(lambda: all(len(side.worlds) == 2 for side in compare.sides), 10, "one step")
     assert all(side.plans[0] is not None for side in compare.sides)

@@ -5,6 +5,7 @@ correction of an adaptive policy going to the model that acted."""
 
 from __future__ import annotations
 
+import dataclasses
 import types
 
 import pytest
@@ -15,14 +16,15 @@ from app import text
 from app.episodes.compare import CompareEpisode
 from app.episodes.correct import CorrectEpisode, CorrectPhase
 from app.errors import AppError
-from app.policies import (Adaptive, PolicyKey, PolicyKind, Shielded, adaptive_key,
-                          learch_key, learned_keys, learned_policy)
+from app.policies import (PolicyKey, PolicyKind, adaptive_key, learch_key, learned_keys,
+                          learned_policy, offered_keys)
 from app.store import AppState
 from learch import load_scenario
 from learch.evaluation.episodes import rollout_policy
 from learch.learn.learner import Learch
 from learch.learn.model import LogCostmap
 from learch.learn.features import Featurizer
+from learch.policies import Adaptive, LearchPolicy, Planner, PolicySpec
 
 SCENARIO = "simple-dynamic"
 
@@ -47,6 +49,10 @@ def test_labels_read_back_and_the_offer_follows_the_trained_horizons():
                                        "LEARCH N=3 + shield", "Adaptive N=1/3 + shield"]
     for key in keys + [PolicyKey(PolicyKind.BASELINE), PolicyKey(PolicyKind.DEMONSTRATOR)]:
         assert PolicyKey.parse(key.label) == key
+        spec = PolicySpec(**{f.name: getattr(key, f.name) for f in dataclasses.fields(key)})
+        assert PolicySpec.parse(spec.label) == spec  # the library's name of the same policy
+    labels = [key.label for key in offered_keys()]
+    assert len(labels) == len(set(labels)) == 5 + 5 + 10 + 2
     assert all(k.kind is not PolicyKind.ADAPTIVE for k in learned_keys((5,)))
     assert adaptive_key(1, 3).horizons == (1, 3) and adaptive_key(1, 3).learned
     for bad in ("Adaptive N=3/1 + shield", "LEARCH N=6", "LEARCH N=2 + shields", "Adaptive"):
@@ -58,13 +64,18 @@ def test_policies_are_built_from_snapshots_and_equal_when_the_snapshots_are():
     one, three, newer = cost_free(1), cost_free(3), cost_free(3)
     models = {1: one, 3: three}
     snapshot = models.get
-    assert learned_policy(learch_key(3), snapshot) is three
+    trained = learned_policy(learch_key(3), snapshot)
+    assert trained is three  # as trained: the model itself, acting with its own safety
     shielded = learned_policy(learch_key(3, "shield"), snapshot)
-    assert isinstance(shielded, Shielded) and shielded.model is three
+    assert isinstance(shielded, LearchPolicy) and shielded.model is three
+    assert shielded.safety == "shield" and three.safety == "off"  # the snapshot is untouched
     assert shielded == learned_policy(learch_key(3, "shield"), snapshot)
-    assert shielded != Shielded(newer)
+    assert shielded != trained
+    assert shielded != LearchPolicy(newer, "shield", 3)
+    assert all(isinstance(p, Planner) for p in (trained, shielded))
     adaptive = learned_policy(adaptive_key(1, 3), snapshot)
     assert isinstance(adaptive, Adaptive) and (adaptive.low, adaptive.high) == (1, 3)
+    assert (adaptive.escape, adaptive.patience, adaptive.safety) == ("progress", 2, "shield")
     assert adaptive == learned_policy(adaptive_key(1, 3), snapshot)
     assert adaptive != learned_policy(adaptive_key(1, 3), {1: one, 3: newer}.get)
     assert learned_policy(adaptive_key(1, 3), {3: three}.get) is None  # N=1 not trained yet

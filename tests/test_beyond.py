@@ -10,11 +10,11 @@ from pathlib import Path
 
 import pytest
 
-import learch.learn
 from learch.core.scenario import load_scenario
 from learch.core.world import initial_world
 from learch.repro import beyond
-from learch.repro.beyond_policies import ConfigError, check_config, config_steps, make_policy
+from learch.policies import Adaptive, PolicyKind, PolicySpec
+from learch.repro.beyond_policies import ConfigError, as_spec, config_steps, make_policy
 from learch.repro.beyond_worlds import (
     HELDOUT_WORLD_SEED,
     expert_solves,
@@ -26,8 +26,8 @@ from learch.repro.beyond_worlds import (
 from learch.repro.families import FAMILIES
 
 ROOT = Path(__file__).resolve().parent.parent
-TINY = {"n_iter": 3}
-CANDIDATES = {"tiny": TINY, "tiny-geodesic": {**TINY, "feature_set": "window+control+goal-geodesic"}}
+TINY = "learch:1,n_iter=3"
+CANDIDATES = {"tiny": TINY, "tiny-geodesic": TINY + ",feature_set=window+control+goal-geodesic"}
 METRIC_KEYS = {column for column, _ in beyond.METRICS}
 
 
@@ -94,48 +94,41 @@ def test_heldout_worlds_are_bundled_from_their_own_seed():
 
 
 def test_unknown_config_key_is_a_clear_error():
-    with pytest.raises(ConfigError, match=r"bad: n_itr: not a keyword of the installed Learch"):
-        beyond.validation_candidates({"ok": TINY, "bad": {"n_itr": 3}}, beyond.QUICK)
-    with pytest.raises(ConfigError, match="policy: unknown kind 'oracle'"):
-        check_config({"policy": "oracle"}, "x")
-    with pytest.raises(ConfigError, match="n_steps: unknown key of a demonstrator config"):
-        check_config({"policy": "demonstrator", "style": "smooth", "n_steps": 1}, "x")
-    check_config({"policy": "demonstrator", "style": "lining"}, "x")
+    with pytest.raises(ConfigError, match=r"bad: policy 'learch:1,n_itr=3': learch: n_itr: "
+                       "not a learner option"):
+        beyond.validation_candidates({"ok": TINY, "bad": "learch:1,n_itr=3"}, beyond.QUICK)
+    with pytest.raises(ConfigError, match="unknown kind 'oracle'"):
+        as_spec("oracle", "x")
+    with pytest.raises(ConfigError, match="x: expected a policy spec or its label, got dict"):
+        as_spec({"policy": "demonstrator"}, "x")
+    assert as_spec("demonstrator:lining", "x") == PolicySpec(PolicyKind.DEMONSTRATOR,
+                                                             style="lining")
 
 
 def test_config_steps_and_buildable():
-    assert config_steps({}) == 1 and config_steps({"n_steps": 5}) == 5
-    assert config_steps({"policy": "adaptive"}) == "adaptive"
-    assert config_steps({"policy": "demonstrator"}) is None
-    ok, skipped = beyond.buildable({"tiny": TINY, "typo": {"n_stepz": 2}})
+    assert config_steps(as_spec("learch:1")) == 1 and config_steps(as_spec("learch:5")) == 5
+    assert config_steps(as_spec("adaptive:1/5")) == "adaptive"
+    assert config_steps(as_spec("demonstrator")) is None
+    ok, skipped = beyond.buildable({"tiny": TINY, "typo": "learch:2,n_stepz=2"})
     assert list(ok) == ["tiny"] and "n_stepz" in skipped["typo"]
+    assert set(beyond.buildable(beyond.POLICIES)[0]) == set(beyond.POLICIES)
 
 
-def test_adaptive_config_builds_one_model_per_step_count(monkeypatch):
-    class FakeAdaptive:
-        def __init__(self, models, **rule):
-            self.models, self.rule = models, rule
-
-        def act(self, world):
-            return self.models[1].act(world)
-
-    monkeypatch.setattr(learch.learn, "AdaptivePolicy", FakeAdaptive, raising=False)
+def test_adaptive_config_builds_one_model_per_step_count():
     world = training_worlds(1, ("traps",))[0]
     demos = beyond.expert_demos(world.scenario, 2)
-    policy = make_policy({"policy": "adaptive", "steps": [1, 2], "rule": {"patience": 3},
-                          "n_iter": 2}, demos, "adaptive")
-    assert sorted(policy.models) == [1, 2] and policy.rule == {"patience": 3}
+    policy = make_policy("adaptive:1/2,patience=3,n_iter=2", demos, "adaptive")
+    assert isinstance(policy, Adaptive) and sorted(policy.models) == [1, 2]
+    assert (policy.escape, policy.patience, policy.safety) == ("progress", 3, None)
     assert [m.n_steps for m in policy.models.values()] == [1, 2]
     assert all(m.n_iter == 2 for m in policy.models.values())
     assert policy.act(initial_world(world.scenario)) in world.scenario.commands
-    with pytest.raises(ConfigError, match="n_steps: an adaptive config"):
-        check_config({"policy": "adaptive", "n_steps": 5}, "a")
 
 
 def test_heldout_table_has_every_test_and_the_reference():
     sizes = dataclasses.replace(beyond.QUICK, heldout_worlds=0, families=("traps",), demos=2,
                                 heldout_starts=1, max_ticks=40)
-    rows = beyond.heldout_table({"tiny": {"n_iter": 1}}, sizes)
+    rows = beyond.heldout_table({"tiny": "learch:1,n_iter=1"}, sizes)
     assert [(r["policy"], r["test"], r["family"]) for r in rows] == [
         (p, t, f) for p in ("tiny", beyond.REFERENCE) for t in beyond.TESTS
         for f in ("traps", beyond.ALL)]
@@ -148,7 +141,7 @@ def test_heldout_table_has_every_test_and_the_reference():
 
 def test_trap_verdict_reads_its_numbers():
     sizes = dataclasses.replace(beyond.QUICK, heldout_worlds=0, trap_few_demos=1, max_ticks=30)
-    verdict = beyond.trap_verdict("few", sizes, learner={"n_iter": 1})
+    verdict = beyond.trap_verdict("few", sizes, learner=as_spec("learch:1,off,n_iter=1"))
     one, five = verdict.rows
     assert (one["N"], five["N"]) == (1, 5) and one["episodes"] == five["episodes"] > 0
     assert verdict.holds == (five["stuck_rate"] < one["stuck_rate"])
@@ -194,7 +187,7 @@ def test_validation_waypoints_are_variants_of_training_worlds_of_their_own_seeds
 def test_validation_tables_score_starts_and_waypoints_with_the_reference_last():
     sizes = dataclasses.replace(beyond.QUICK, families=("traps",), demos=2, validation_starts=1,
                                 validation_variants=1, max_ticks=40)
-    configs = {"tiny": {"n_iter": 1}}
+    configs = {"tiny": "learch:1,n_iter=1"}
     starts, waypoints = beyond.validation_tables(configs, sizes)
     expected = [(c, f) for c in ("tiny", beyond.REFERENCE) for f in ("traps", beyond.ALL)]
     assert [(r["candidate"], r["family"]) for r in starts] == expected
@@ -223,7 +216,9 @@ def test_write_beyond_writes_every_table(tmp_path):
 def test_the_progress_candidate_is_validated_and_held_out():
     from learch.repro.beyond_run import CANDIDATES, HELDOUT_POLICIES, PROGRESS
 
-    config = CANDIDATES[PROGRESS]
-    assert config["rule"] == {"escape": "progress", "patience": 2}
-    assert config in HELDOUT_POLICIES.values()
-    check_config(config, PROGRESS)
+    from learch.policies import SAFE, SAFE_ADAPTIVE
+
+    spec = CANDIDATES[PROGRESS]
+    assert (spec.rule, spec.patience, spec.horizons) == ("progress", 2, (1, 5))
+    assert spec == SAFE_ADAPTIVE and spec in HELDOUT_POLICIES.values()
+    assert SAFE in CANDIDATES.values() and SAFE in HELDOUT_POLICIES.values()

@@ -221,14 +221,13 @@ class Timeline:
 
 
 def plan_of(policy, world: World) -> "PlanOverlay | None":
-    """The N-step plan a learned policy chooses at ``world`` (``Learch.plan``, under the shield
-    for a shielded or adaptive one), ready to draw; ``None`` for other policies, at the end of
-    an episode, or if planning failed."""
-    from app.policies import Adaptive, Shielded
-    from learch.learn.learner import Learch
+    """The N-step plan a learned policy chooses at ``world`` (a
+    :class:`learch.policies.Planner`: its ``plan`` under its safety), ready to draw; ``None``
+    for other policies, at the end of an episode, or if planning failed."""
+    from learch.policies import Planner
     from learch.render.overlays import plan_overlay
 
-    if not isinstance(policy, (Learch, Shielded, Adaptive)) or world.over:
+    if not isinstance(policy, Planner) or world.over:
         return None
     try:
         plan = policy.plan(world)

@@ -1,8 +1,9 @@
 """``learch-nav eval``: roll policies out on scenarios and report the metrics of DESIGN §5.
 
 Policies: LEARCH model files and behaviour-cloning files (``--model``, told apart by their
-content), and the scripted demonstrator as a reference row (``--policy demonstrator`` or
-``demonstrator:<style>``). One result per policy and scenario: per-episode means of success,
+content), and named policies (``--policy``, a :class:`learch.policies.PolicySpec` label: the
+scripted demonstrator as a reference row, ``demonstrator:<style>``, the adaptive policy over the
+given models, or a given model under other settings). One result per policy and scenario: per-episode means of success,
 collisions, avoidable collisions (those some valid command would have escaped at their tick),
 direction changes, stuck and ticks (see :mod:`learch.evaluation.episodes`); with ``--demos``
 also the first-command agreement with those demonstrations of the same scenario.
@@ -33,11 +34,13 @@ def register(subparsers) -> None:
     parser.add_argument("--model", nargs="+", default=[], type=Path, metavar="FILE",
                         help="LEARCH or behaviour-cloning model files")
     parser.add_argument("--policy", action="append", default=[], metavar="NAME",
-                        help="a built-in policy: demonstrator, demonstrator:<style>, adaptive "
-                        "(N chosen online from the given LEARCH models, with the rule chosen on "
-                        "validation data: the progress escape after 2 ticks without progress) "
-                        "or adaptive:low (the N=1 model after 8 ticks without progress); "
-                        "repeatable")
+                        help="a named policy (learch.policies): demonstrator, "
+                        "demonstrator:<style>, adaptive (N chosen online from the lowest and "
+                        "highest N of the given LEARCH models, with the rule chosen on "
+                        "validation data: the progress escape after 2 ticks without progress), "
+                        "adaptive:low (the N=1 model after 8 ticks without progress), or a "
+                        "given model under other settings, e.g. learch:5,shield or "
+                        "adaptive:1/5,shield,patience=8; repeatable")
     parser.add_argument("--safety", choices=("shield", "off"), default=None,
                         help="how LEARCH models act: shield (the cheapest plan among the "
                         "fewest-collision ones) or off (the paper's plain argmin); default: "
@@ -74,7 +77,14 @@ def parse_start(text: str) -> tuple[int, int]:
 
 def load_model(path: Path):
     """A LEARCH or behaviour-cloning model from ``path`` (told apart by the file's content)."""
+    return load_policy_model(path)[1]
+
+
+def load_policy_model(path: Path, safety: str | None = None):
+    """``(spec, model)``: the model in ``path`` (:func:`load_model`) and its spec
+    (:mod:`learch.policies`; a LEARCH one acting with ``safety``)."""
     from learch.learn.baseline import BehaviourCloning, is_baseline_file
+    from learch.policies import PolicyKind, PolicySpec
 
     if not path.is_file():
         raise UserError(f"{path}: --model: no such file")
@@ -90,58 +100,65 @@ def load_model(path: Path):
             logger.debug("%s: not JSON (%s); the model loader names the problem", path, error)
             data = None
     if is_baseline_file(data):
-        return BehaviourCloning.load(path)
+        return PolicySpec(PolicyKind.BASELINE), BehaviourCloning.load(path)
     from learch.learn.learner import Learch
 
-    return Learch.load(path)
+    model = Learch.load(path)
+    return PolicySpec(PolicyKind.LEARCH, n=int(model.n_steps), safety=safety), model
 
 
-ADAPTIVE_RULES = {"adaptive": ("progress", "PROGRESS_PATIENCE"),
-                  "adaptive:low": ("low", "DEFAULT_PATIENCE")}
-"""``--policy`` name -> (escape, patience) of :class:`learch.learn.adaptive.AdaptivePolicy`."""
+def policy_spec(name: str, option: str = "--policy"):
+    """The spec ``name`` (learch.policies), one line naming ``option`` if it is not one."""
+    from learch.policies import PolicySpec, SpecError
+
+    try:
+        return PolicySpec.parse(name)
+    except SpecError as error:
+        raise UserError(f"{option}: {error} (e.g. demonstrator, demonstrator:<style>, adaptive, "
+                        "adaptive:low, learch:5,shield)") from None
 
 
-def make_adaptive(name: str, models: list, safety: str | None):
-    """The adaptive policy ``name`` over the LEARCH models given with ``--model`` (lowest and
-    highest N)."""
-    from learch.learn import Learch, adaptive
+def build_named(spec, name: str, loaded: list, safety: str | None):
+    """The policy of ``--policy name`` over the ``(spec, model)`` pairs given with ``--model``:
+    a LEARCH or adaptive spec takes the LEARCH models by N (acting with ``--safety`` when the
+    name sets no safety), the baseline the behaviour-cloning file."""
+    import dataclasses
 
-    by_n = {int(m.n_steps): m for m in models if isinstance(m, Learch)}
-    if len(by_n) < 2:
+    from learch.policies import MissingModel, PolicyKind, build
+
+    by_kind: dict = {}
+    for model_spec, model in loaded:
+        by_kind.setdefault(model_spec.kind, {})[model_spec.n or 1] = model
+    if spec.learned and spec.safety is None:
+        spec = dataclasses.replace(spec, safety=safety)
+    learned = by_kind.get(PolicyKind.LEARCH, {})
+    if spec.kind is PolicyKind.ADAPTIVE and not spec.horizons and len(learned) < 2:
         raise UserError(f"--policy {name}: give --model files of LEARCH models for at least two "
-                        f"values of N (got N={sorted(by_n) or 'none'})")
-    escape, patience = ADAPTIVE_RULES[name]
-    return adaptive.AdaptivePolicy(by_n, low=min(by_n), high=max(by_n), safety=safety,
-                                   escape=escape, patience=getattr(adaptive, patience))
+                        f"values of N (got N={sorted(learned) or 'none'})")
+    kind = PolicyKind.LEARCH if spec.learned else spec.kind
+    try:
+        return build(spec, models=by_kind.get(kind, {}))
+    except MissingModel as error:
+        raise UserError(f"--policy {name}: {error} (give it with --model)") from None
 
 
-def make_policy(name: str):
-    from learch.expert.demonstrator import STYLES, Demonstrator
+def describe(spec, policy, label: str, model=None) -> dict:
+    """The row's description of ``policy`` built from ``spec`` (over ``model``, if one file's)."""
+    from learch.policies import PolicyKind
 
-    kind, _, style = name.partition(":")
-    if kind != "demonstrator":
-        raise UserError(f"--policy: unknown policy {name!r} (use demonstrator, "
-                        "demonstrator:<style>, adaptive or adaptive:low)")
-    if style and style not in STYLES:
-        raise UserError(f"--policy: unknown demonstrator style {style!r} (styles: {', '.join(STYLES)})")
-    return Demonstrator(style) if style else Demonstrator()
-
-
-def describe(policy, label: str) -> dict:
-    from learch.learn.baseline import BehaviourCloning
-
-    if isinstance(policy, BehaviourCloning):
+    if spec.kind is PolicyKind.BASELINE:
         return {"model": label, "kind": "behaviour-cloning", "n_steps": 1,
                 "feature_set": policy.feature_set_}
-    if type(policy).__name__ == "Demonstrator":
+    if spec.kind is PolicyKind.DEMONSTRATOR:
         return {"model": label, "kind": "demonstrator", "n_steps": None, "feature_set": None}
-    if type(policy).__name__ == "AdaptivePolicy":
+    if spec.kind is PolicyKind.ADAPTIVE:
         return {"model": label, "kind": "adaptive", "n_steps": "auto", "feature_set": None,
                 "safety": policy.safety, "steps": sorted(policy.models),
                 "escape": policy.escape, "patience": policy.patience}
-    return {"model": label, "kind": "learch", "n_steps": int(policy.n_steps),
-            "feature_set": getattr(policy, "feature_set_", None) or policy.feature_set,
-            "safety": policy.safety}
+    model = policy if model is None else model
+    return {"model": label, "kind": "learch", "n_steps": int(model.n_steps),
+            "feature_set": getattr(model, "feature_set_", None) or model.feature_set,
+            "safety": policy.safety or model.safety}
 
 
 def _finite(value):
@@ -169,14 +186,15 @@ def run(args: argparse.Namespace) -> int:
             if not scenario.is_free(start):
                 raise UserError(f"--starts: cell {list(start)} is not a free cell of scenario "
                                 f"{scenario.name!r}")
-    policies = [(str(path), load_model(path)) for path in args.model]
-    if args.safety is not None:
-        for _, model in policies:
-            if hasattr(model, "safety"):
-                model.set_params(safety=args.safety)
-    models = [model for _, model in policies]
-    policies += [(name, make_adaptive(name, models, args.safety) if name in ADAPTIVE_RULES
-                  else make_policy(name)) for name in args.policy]
+    from learch.policies import build
+
+    loaded = [load_policy_model(path, args.safety) for path in args.model]
+    policies = [(str(path), spec, build(spec, models={spec.n or 1: model}), model)
+                for path, (spec, model) in zip(args.model, loaded)]
+    for name in args.policy:
+        spec = policy_spec(name)
+        policy = build_named(spec, name, loaded, args.safety)
+        policies.append((name, spec, policy, getattr(policy, "model", None)))
     demos = []
     if args.demos is not None:
         from learch.commands.train import load_demos
@@ -184,12 +202,12 @@ def run(args: argparse.Namespace) -> int:
         demos = load_demos(args.demos)
 
     results = []
-    for label, policy in policies:
+    for label, spec, policy, model in policies:
         for scenario in scenarios:
             summary = evaluate(policy, scenario, starts=starts, episodes=args.episodes,
                                seed=args.seed, max_ticks=args.max_ticks,
                                stuck_ticks=args.stuck_ticks)
-            entry = describe(policy, label)
+            entry = describe(spec, policy, label, model)
             entry.update(summary.to_dict())
             if args.demos is not None:
                 own = [d for d in demos if d.scenario.content_hash == scenario.content_hash]

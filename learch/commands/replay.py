@@ -2,8 +2,9 @@
 as an animated GIF or an MP4 video (DESIGN §6, Compare; :mod:`learch.render.movie`).
 
 Each side is a model file (LEARCH or behaviour cloning, told apart by content as in
-``learch-nav eval``), ``demonstrator`` (or ``demonstrator:<style>``), or ``baseline`` (the
-behaviour-cloning baseline fitted on ``--demos``). Both sides start from the same world and
+``learch-nav eval``) or a named policy (:class:`learch.policies.PolicySpec`):
+``demonstrator`` (or ``demonstrator:<style>``), ``baseline`` (the behaviour-cloning baseline
+fitted on ``--demos``), or a learned one trained on ``--demos`` (``learch:3,shield``). Both sides start from the same world and
 step together until both have ended (last waypoint, horizon or ``--max-ticks``). Frame ``k``
 shows both at tick ``k``: one frame per tick played, after the start's. A LEARCH side shows
 the N-step plan it chose at each tick (``--no-plan`` hides it).
@@ -28,7 +29,8 @@ def register(subparsers) -> None:
     )
     for side in ("left", "right"):
         parser.add_argument(f"--{side}", required=True, metavar="MODEL",
-                            help="a model file, 'demonstrator[:style]' or 'baseline'")
+                            help="a model file, 'demonstrator[:style]', 'baseline' or another "
+                            "named policy such as 'learch:3,shield' (trained on --demos)")
     parser.add_argument("--scenario", required=True, metavar="NAME_OR_PATH",
                         help="a bundled scenario's name or a YAML file")
     parser.add_argument("--start", default=None, metavar="X,Y",
@@ -46,40 +48,42 @@ def register(subparsers) -> None:
     parser.set_defaults(func=run)
 
 
-def side_policy(spec: str, option: str, scenario, demos_dir: Path | None):
-    """The policy of one side and its label."""
-    from learch.commands.eval import load_model, make_policy
+def side_policy(text: str, option: str, scenario, demos_dir: Path | None):
+    """The policy of one side and its label: a model file, or a named policy
+    (:mod:`learch.policies`; ``baseline`` is fitted on this scenario's ``--demos``)."""
+    from learch.commands.eval import load_policy_model, policy_spec
+    from learch.policies import MissingModel, PolicyKind, build
 
-    if spec.split(":", 1)[0] == "demonstrator":
-        return make_policy(spec), spec
-    if spec == "baseline":
+    if text.split(":", 1)[0].split(",", 1)[0] not in {kind.value for kind in PolicyKind}:
+        spec, model = load_policy_model(Path(text))
+        label = f"LEARCH N={spec.n}" if spec.kind is PolicyKind.LEARCH else Path(text).stem
+        return build(spec, models={spec.n or 1: model}), label
+    spec = policy_spec(text, option)
+    demos = None
+    if spec.kind is not PolicyKind.DEMONSTRATOR:
         if demos_dir is None:
-            raise UserError(f"{option} baseline: give --demos DIR to fit the baseline on")
+            raise UserError(f"{option} {text}: give --demos DIR to fit the {spec.kind.value} on")
         from learch.commands.train import load_demos
-        from learch.learn.baseline import BehaviourCloning
 
-        own = [d for d in load_demos(demos_dir)
-               if d.scenario.content_hash == scenario.content_hash]
-        if not own:
+        demos = [d for d in load_demos(demos_dir)
+                 if d.scenario.content_hash == scenario.content_hash]
+        if not demos:
             raise UserError(f"{demos_dir}: --demos: no demonstration of scenario "
-                            f"{scenario.name!r} to fit the baseline on")
-        return BehaviourCloning().fit(own), "baseline"
-    policy = load_model(Path(spec))
-    n = getattr(policy, "n_steps", None)
-    from learch.learn.learner import Learch
-
-    label = f"LEARCH N={n}" if isinstance(policy, Learch) else Path(spec).stem
-    return policy, label
+                            f"{scenario.name!r} to fit the {spec.kind.value} on")
+    try:
+        policy = build(spec, demos=demos)
+    except MissingModel as error:
+        raise UserError(f"{option}: {error}") from None
+    return policy, text
 
 
 def drive(policy, world, limit: int, with_plan: bool):
     """The worlds of ``policy`` driving from ``world`` and, for a planner, its plan at each."""
     from learch.core.world import step, valid_commands
+    from learch.policies import Planner
     from learch.render.overlays import plan_overlay
 
-    from learch.learn.learner import Learch
-
-    with_plan = with_plan and isinstance(policy, Learch)
+    with_plan = with_plan and isinstance(policy, Planner)
     worlds, plans = [world], []
     while not world.over and world.tick < limit:
         if with_plan:

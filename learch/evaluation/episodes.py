@@ -48,7 +48,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Iterable, Protocol, Sequence
+from typing import Iterable, Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
@@ -60,7 +60,10 @@ DEFAULT_STUCK_TICKS = 10
 """Ticks without progress after which an episode counts as stuck."""
 
 
+@runtime_checkable
 class Policy(Protocol):
+    """What drives: ``act(world) -> str`` (:mod:`learch.policies` names and builds them)."""
+
     def act(self, world: World) -> str: ...
 
 

@@ -4,8 +4,8 @@ The paper leaves collision-free acting and an online choice of N open. This expe
 measures candidate learners on the three world families of :mod:`learch.repro.families`
 (random blocks, narrow corridors with crossing traffic, traps), with the figures of
 :mod:`learch.evaluation` and the avoidable collisions among them (those some valid command
-would have escaped at their tick). Policies are named plain configs
-(:mod:`learch.repro.beyond_policies`); worlds and starts come from
+would have escaped at their tick). Policies are named specs
+(:class:`learch.policies.PolicySpec`, :mod:`learch.repro.beyond_policies`); worlds and starts come from
 :mod:`learch.repro.beyond_worlds`, whose seeds keep training, validation and held-out apart.
 
 * :func:`validation_candidates`: train each candidate on each *training* world (8 expert
@@ -36,7 +36,8 @@ from typing import Any, Mapping, Sequence
 from learch.core.scenario import Scenario
 from learch.core.world import Position
 from learch.evaluation.episodes import evaluate
-from learch.repro.beyond_policies import check_config, config_steps, make_policy
+from learch.policies import PAPER, PolicyKind, PolicySpec, build
+from learch.repro.beyond_policies import ConfigError, as_spec, config_steps
 from learch.repro.beyond_worlds import (
     FamilyWorld,
     heldout_worlds,
@@ -73,16 +74,17 @@ TESTS = ("starts", "held-out starts", "held-out waypoints")
 """The test sets of a held-out world (:func:`heldout_table`)."""
 REGIMES = ("few", "pooled")
 """The data regimes of :func:`trap_verdict`."""
-POLICIES: dict[str, dict[str, Any]] = {
-    "N=1": {"n_steps": 1},
-    "N=5": {"n_steps": 5},
-    "N=5 shield": {"n_steps": 5, "safety": "shield"},
-    "N=5 shared cost": {"n_steps": 5, "cost": "shared"},
-    "adaptive": {"policy": "adaptive", "steps": [1, 5]},
+POLICIES: dict[str, str] = {
+    "N=1": "learch:1",
+    "N=5": "learch:5",
+    "N=5 shield": "learch:5,shield",
+    "N=5 shared cost": "learch:5,cost=shared",
+    "adaptive": "adaptive:1/5,rule=low",
 }
 """The held-out table's policies once the learner has the shield, the shared cost and the
 adaptive policy (:func:`buildable` leaves out those the installed learner lacks)."""
 REFERENCE = "demonstrator"
+REFERENCE_SPEC = PolicySpec(PolicyKind.DEMONSTRATOR)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -173,31 +175,32 @@ def _rows(episodes: dict[tuple, list], families: Sequence[str], key_names: Seque
     return rows
 
 
-def _check(configs: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
+Specs = Mapping[str, "PolicySpec | str"]
+"""Named policies: specs or their labels."""
+
+
+def _check(configs: Specs, reference: bool = False) -> dict[str, PolicySpec]:
+    """``configs`` as specs (and the demonstrator last with ``reference``)."""
     if not configs:
         raise ValueError("give at least one named config")
-    for label, config in configs.items():
-        check_config(config, label)
-    return {label: config_steps(config) for label, config in configs.items()}
+    specs = {label: as_spec(config, label) for label, config in configs.items()}
+    if reference:
+        specs.setdefault(REFERENCE, REFERENCE_SPEC)
+    return specs
 
 
-def buildable(configs: Mapping[str, Mapping[str, Any]]) -> tuple[dict, dict[str, str]]:
-    """The configs the installed learner can build, and the others with the reason."""
-    from learch.repro.beyond_policies import ConfigError
+def _steps(specs: Mapping[str, PolicySpec]) -> dict[str, Any]:
+    return {label: config_steps(spec) for label, spec in specs.items()}
 
+
+def buildable(configs: Specs) -> tuple[dict[str, PolicySpec], dict[str, str]]:
+    """The specs the installed learner can build, and the others with the reason."""
     ok, skipped = {}, {}
     for label, config in configs.items():
         try:
-            check_config(config, label)
-            if config.get("policy") == "adaptive":
-                import learch.learn
-
-                if not hasattr(learch.learn, "AdaptivePolicy"):
-                    raise ConfigError(f"{label}: learch.learn has no AdaptivePolicy")
+            ok[label] = as_spec(config, label)
         except ConfigError as error:
             skipped[label] = str(error)
-            continue
-        ok[label] = config
     return ok, skipped
 
 
@@ -205,30 +208,27 @@ def buildable(configs: Mapping[str, Mapping[str, Any]]) -> tuple[dict, dict[str,
 # The experiments
 
 
-def validation_candidates(configs: Mapping[str, Mapping[str, Any]],
-                          sizes: BeyondSizes = QUICK, progress: Progress = quiet) -> list[dict]:
+def validation_candidates(configs: Specs, sizes: BeyondSizes = QUICK,
+                          progress: Progress = quiet) -> list[dict]:
     """Each candidate trained on each training world, scored from its validation starts.
 
     Rows: ``candidate, N, family, episodes`` and the per-episode means of :data:`METRICS`,
     one per family and one pooled (``family = "all"``), candidates in the order given.
     """
-    steps = _check(configs)
-    episodes = _validation_episodes(configs, sizes, progress, variants=0)
-    return _rows(episodes["starts"], sizes.families, ("candidate",), steps)
+    specs = _check(configs)
+    episodes = _validation_episodes(specs, sizes, progress, variants=0)
+    return _rows(episodes["starts"], sizes.families, ("candidate",), _steps(specs))
 
 
-def validation_tables(configs: Mapping[str, Mapping[str, Any]], sizes: BeyondSizes = QUICK,
+def validation_tables(configs: Specs, sizes: BeyondSizes = QUICK,
                       progress: Progress = quiet, reference: bool = True
                       ) -> tuple[list[dict], list[dict]]:
     """The rows of :func:`validation_candidates` and the same candidates' rows on validation
     waypoints (``sizes.validation_variants`` variants per training world, from its starts),
     each model trained once; with ``reference`` the demonstrator's rows come last in both."""
-    configs = dict(configs)
-    if reference:
-        configs.setdefault(REFERENCE, {"policy": "demonstrator"})
-    steps = _check(configs)
-    episodes = _validation_episodes(configs, sizes, progress, sizes.validation_variants)
-    return tuple(_rows(episodes[test], sizes.families, ("candidate",), steps)
+    specs = _check(configs, reference)
+    episodes = _validation_episodes(specs, sizes, progress, sizes.validation_variants)
+    return tuple(_rows(episodes[test], sizes.families, ("candidate",), _steps(specs))
                  for test in ("starts", "waypoints"))
 
 
@@ -238,7 +238,7 @@ def validation_variants(world: FamilyWorld, count: int) -> list[Scenario]:
     return [waypoint_variant(world, VALIDATION_VARIANT_SEED + j) for j in range(count)]
 
 
-def _validation_episodes(configs: Mapping[str, Mapping[str, Any]], sizes: BeyondSizes,
+def _validation_episodes(configs: Mapping[str, PolicySpec], sizes: BeyondSizes,
                          progress: Progress, variants: int) -> dict[str, dict[tuple, list]]:
     """Episodes keyed ``(label, family)`` per test (``starts``, ``waypoints``)."""
     episodes: dict[str, dict[tuple, list]] = {
@@ -252,7 +252,7 @@ def _validation_episodes(configs: Mapping[str, Mapping[str, Any]], sizes: Beyond
         tests += [("waypoints", v, list(v.starts)) for v in validation_variants(world, variants)]
         for label, config in configs.items():
             progress(f"validation: {label} on {world.name}")
-            policy = make_policy(config, demos, label)
+            policy = build(config, demos=demos)
             for test, scenario, test_starts in tests:
                 summary = evaluate(policy, scenario, starts=test_starts,
                                    max_ticks=sizes.max_ticks)
@@ -273,17 +273,14 @@ def heldout_tests(world: FamilyWorld, sizes: BeyondSizes
     ]
 
 
-def heldout_table(configs: Mapping[str, Mapping[str, Any]], sizes: BeyondSizes = QUICK,
+def heldout_table(configs: Specs, sizes: BeyondSizes = QUICK,
                   progress: Progress = quiet, reference: bool = True) -> list[dict]:
     """Each policy trained on each held-out world's demonstrations, on its three test sets.
 
     Rows: ``policy, test, N, family, episodes`` and the means of :data:`METRICS`, per family and
     pooled; with ``reference`` the demonstrator (``policy = "demonstrator"``) comes last.
     """
-    configs = dict(configs)
-    if reference:
-        configs.setdefault(REFERENCE, {"policy": "demonstrator"})
-    steps = _check(configs)
+    configs = _check(configs, reference)
     episodes: dict[tuple, list] = {(label, test, f): [] for label in configs for test in TESTS
                                    for f in sizes.families}
     for world in heldout_worlds(sizes.heldout_worlds, sizes.families):
@@ -292,22 +289,21 @@ def heldout_table(configs: Mapping[str, Mapping[str, Any]], sizes: BeyondSizes =
         tests = heldout_tests(world, sizes)
         for label, config in configs.items():
             progress(f"held out: {label} on {world.name}")
-            policy = make_policy(config, demos, label)
+            policy = build(config, demos=demos)
             for test, scenario, starts in tests:
                 summary = evaluate(policy, scenario, starts=starts, max_ticks=sizes.max_ticks)
                 episodes[(label, test, world.family)] += summary.episodes
-    return _rows(episodes, sizes.families, ("policy", "test"), steps)
+    return _rows(episodes, sizes.families, ("policy", "test"), _steps(configs))
 
 
 def trap_verdict(regime: str, sizes: BeyondSizes = QUICK,
-                 learner: Mapping[str, Any] | None = None,
-                 progress: Progress = quiet) -> TrapVerdict:
+                 learner: PolicySpec = PAPER, progress: Progress = quiet) -> TrapVerdict:
     """Fig. 11 (N = 5 is trapped less than N = 1) in one data ``regime``, on held-out traps.
 
     ``few``: ``sizes.trap_few_demos`` demonstrations of the first training traps world;
     ``pooled``: ``sizes.demos`` demonstrations of each of ``sizes.trap_pooled_worlds``
-    training traps worlds, pooled into one model. ``learner`` holds Learch keywords shared by
-    both models (default: none). Tested from the starts of every held-out traps world.
+    training traps worlds, pooled into one model. ``learner`` is the LEARCH spec both models
+    follow but for their N (default: the paper's method). Tested from the starts of every held-out traps world.
     """
     if regime not in REGIMES:
         raise ValueError(f"unknown regime {regime!r} (choose from {', '.join(REGIMES)})")
@@ -323,8 +319,7 @@ def trap_verdict(regime: str, sizes: BeyondSizes = QUICK,
     rows = []
     for n in (1, 5):
         progress(f"traps ({regime}): N={n}")
-        config = {**(learner or {}), "n_steps": n}
-        policy = make_policy(config, demos, f"N={n}")
+        policy = build(dataclasses.replace(learner, n=n), demos=demos)
         runs = [e for world in tests
                 for e in evaluate(policy, world.scenario, max_ticks=sizes.max_ticks).episodes]
         rows.append(metric_row(runs, regime=regime, policy=f"N={n}", N=n, worlds=len(tests)))

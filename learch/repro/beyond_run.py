@@ -19,54 +19,48 @@ from __future__ import annotations
 import csv
 import io
 from pathlib import Path
-from typing import Any, Callable
+from typing import Callable
+
+from dataclasses import replace
 
 from learch.core.fileio import write_atomic
+from learch.policies import PAPER, ROUTE_TURN, SAFE, SAFE_ADAPTIVE, PolicyKind, PolicySpec
 from learch.repro import beyond
-
-ROUTE_TURN = "window+control+goal-route+turn"
-"""The feature set with the route-aware goal sign and the turn group (DESIGN §7)."""
 
 PROGRESS = "adaptive N (1/5, progress escape, patience 2), shield, shared cost, route goal + turn"
 """The adaptive policy whose stalls end in a committed plan that progresses
 (:class:`learch.learn.adaptive.AdaptivePolicy`, ``escape="progress"``; patience chosen on
-validation waypoints and starts of the training worlds)."""
+validation waypoints and starts of the training worlds): :data:`learch.policies.SAFE_ADAPTIVE`."""
 
-CANDIDATES: dict[str, dict[str, Any]] = {
-    "paper (indexed cost, geodesic goal, no shield)": {"n_steps": 5, "safety": "off"},
-    "+ shield": {"n_steps": 5, "safety": "shield"},
-    "+ shield, shared cost": {"n_steps": 5, "safety": "shield", "cost": "shared"},
-    "+ shield, shared cost, route goal + turn": {"n_steps": 5, "safety": "shield",
-                                                 "cost": "shared", "feature_set": ROUTE_TURN},
-    "+ shield, shared cost, route goal + turn + collision": {
-        "n_steps": 5, "safety": "shield", "cost": "shared", "feature_set": ROUTE_TURN + "+collision"},
-    "+ shield, shared cost, route goal + turn, collision-free training": {
-        "n_steps": 5, "safety": "shield", "cost": "shared", "feature_set": ROUTE_TURN,
-        "train_safety": "filter"},
-    "adaptive N (1/5, patience 8), shield, shared cost, route goal + turn": {
-        "policy": "adaptive", "steps": [1, 5], "safety": "shield", "cost": "shared",
-        "feature_set": ROUTE_TURN},
-    "adaptive N (1/5, progress escape, patience 8), shield, shared cost, route goal + turn": {
-        "policy": "adaptive", "steps": [1, 5], "rule": {"escape": "progress", "patience": 8},
-        "safety": "shield", "cost": "shared", "feature_set": ROUTE_TURN},
-    PROGRESS: {
-        "policy": "adaptive", "steps": [1, 5], "rule": {"escape": "progress", "patience": 2},
-        "safety": "shield", "cost": "shared", "feature_set": ROUTE_TURN},
+_SHIELD = PolicySpec(PolicyKind.LEARCH, n=5, safety="shield")
+_ROUTE_TURN_ADAPTIVE = replace(SAFE_ADAPTIVE, rule="low")
+
+CANDIDATES: dict[str, PolicySpec] = {
+    "paper (indexed cost, geodesic goal, no shield)": PAPER,
+    "+ shield": _SHIELD,
+    "+ shield, shared cost": replace(_SHIELD, options={"cost": "shared"}),
+    "+ shield, shared cost, route goal + turn": SAFE,
+    "+ shield, shared cost, route goal + turn + collision": replace(
+        SAFE, options={**dict(SAFE.options), "feature_set": ROUTE_TURN + "+collision"}),
+    "+ shield, shared cost, route goal + turn, collision-free training": replace(
+        SAFE, options={**dict(SAFE.options), "train_safety": "filter"}),
+    "adaptive N (1/5, patience 8), shield, shared cost, route goal + turn": _ROUTE_TURN_ADAPTIVE,
+    "adaptive N (1/5, progress escape, patience 8), shield, shared cost, route goal + turn":
+        replace(SAFE_ADAPTIVE, patience=8),
+    PROGRESS: SAFE_ADAPTIVE,
 }
-"""Options compared on validation starts (all at N=5 unless adaptive)."""
+"""Options compared on validation starts (all at N=5 unless adaptive); the one chosen is
+:data:`learch.policies.SAFE` (and :data:`~learch.policies.SAFE_ADAPTIVE` over N = 1 and 5)."""
 
-HELDOUT_POLICIES: dict[str, dict[str, Any]] = {
-    "N=1 (paper)": {"n_steps": 1, "safety": "off"},
-    "N=5 (paper)": {"n_steps": 5, "safety": "off"},
-    "N=5 shield": {"n_steps": 5, "safety": "shield"},
-    "N=5 shield, shared cost": {"n_steps": 5, "safety": "shield", "cost": "shared"},
-    "N=5 shield, shared cost, route goal + turn": CANDIDATES[
-        "+ shield, shared cost, route goal + turn"],
-    "adaptive, shield, shared cost, route goal + turn": CANDIDATES[
-        "adaptive N (1/5, patience 8), shield, shared cost, route goal + turn"],
-    "N=1 shield, shared cost, route goal + turn": {
-        **CANDIDATES["+ shield, shared cost, route goal + turn"], "n_steps": 1},
-    "adaptive, progress escape, shield, shared cost, route goal + turn": CANDIDATES[PROGRESS],
+HELDOUT_POLICIES: dict[str, PolicySpec] = {
+    "N=1 (paper)": replace(PAPER, n=1),
+    "N=5 (paper)": PAPER,
+    "N=5 shield": _SHIELD,
+    "N=5 shield, shared cost": replace(_SHIELD, options={"cost": "shared"}),
+    "N=5 shield, shared cost, route goal + turn": SAFE,
+    "adaptive, shield, shared cost, route goal + turn": _ROUTE_TURN_ADAPTIVE,
+    "N=1 shield, shared cost, route goal + turn": replace(SAFE, n=1),
+    "adaptive, progress escape, shield, shared cost, route goal + turn": SAFE_ADAPTIVE,
 }
 """The held-out table's rows."""
 
@@ -83,7 +77,7 @@ def run_beyond(quick: bool, progress: Callable[[str], None] = beyond.quiet) -> d
     sizes = beyond.QUICK if quick else REPORTED
     validation, waypoints = beyond.validation_tables(CANDIDATES, sizes, progress)
     heldout = beyond.heldout_table(HELDOUT_POLICIES, sizes, progress)
-    verdicts = [beyond.trap_verdict(regime, sizes, learner={"safety": "off"}, progress=progress)
+    verdicts = [beyond.trap_verdict(regime, sizes, learner=PAPER, progress=progress)
                 for regime in beyond.REGIMES]
     section = beyond.markdown(validation, heldout, verdicts, sizes,
                               validation_waypoints=waypoints)

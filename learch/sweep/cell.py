@@ -5,7 +5,8 @@ a cell key ``(seed, option-set name, N)`` and returns plain rows: strings, integ
 It first checks that the versions of learch-nav, numpy and scikit-learn here are those the
 sweep started with, rebuilds the scenarios (by bundled name or from a file's text), makes the
 demonstrations with the scripted :class:`learch.Demonstrator` from seeds, trains
-:class:`learch.Learch` and evaluates it with :func:`learch.evaluate`. Nothing depends on the
+:class:`learch.Learch` (the LEARCH spec of :mod:`learch.policies` for the cell's N and option
+set, its ``safety`` acting as the spec's) and evaluates it with :func:`learch.evaluate`. Nothing depends on the
 process, the machine or the order cells run in, so a serial run, local processes and a Dask
 cluster give the same numbers bit for bit.
 
@@ -22,7 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from learch import Demonstrator, Learch, evaluate
+from learch import Demonstrator, evaluate
+from learch.policies import PolicyKind, PolicySpec, build
 from learch.sweep.spec import DATA_FORMAT, ScenarioRef, check_environment
 
 METRICS = ("success_rate", "collisions", "avoidable_collisions", "direction_changes", "stuck_rate",
@@ -67,8 +69,11 @@ def run_cell(job: dict, cell) -> list[dict]:
                          "(install the same learch-nav on every worker)")
     check_environment(job["environment"])
     seed, name, n = int(cell[0]), str(cell[1]), int(cell[2])
-    model = Learch(n_steps=n, random_state=seed, **job["options"][name])
-    model.fit(demonstrations(job, seed))
+    options = dict(job["options"][name])
+    safety = options.pop("safety", None)
+    spec = PolicySpec(PolicyKind.LEARCH, n=n, safety=safety,
+                      options={**options, "random_state": seed})
+    model = build(spec, demos=demonstrations(job, seed))
     rows = []
     for ref in job["test"]:
         scenario = ScenarioRef.from_data(ref).load()
