@@ -339,10 +339,10 @@ def test_figures_of_an_expert_episode(state):
     scenario = state.scenario(SCENARIO)
     demo = Demonstrator().demonstrate(scenario, seed=0)
     worlds = demo.worlds()
-    fig = figures(worlds, demo.commands)
+    fig = figures(worlds)
     assert fig.done and fig.waypoints == fig.n_waypoints == len(scenario.waypoints)
     assert fig.tick == len(demo.commands)
-    stuck = figures(*_stops(scenario, 12))
+    stuck = figures(_stops(scenario, 12)[0])
     assert stuck.stuck and stuck.longest_stall == 12 and not stuck.done
 
 
@@ -423,7 +423,7 @@ def test_header_and_figures_use_the_same_waypoint_words(state):
     demo = Demonstrator().demonstrate(scenario)
     worlds = demo.worlds()
     first = next(i for i, w in enumerate(worlds) if w.waypoint_index == 1)
-    fig = figures(worlds[: first + 1], demo.commands[:first])
+    fig = figures(worlds[: first + 1])
     assert waypoints_text(fig.waypoints, fig.n_waypoints) == f"reached 1/{n} waypoints, next 2"
     compare = CompareEpisode(state, "complex")
     compare.sides[0].worlds = worlds[: first + 1]
@@ -609,7 +609,7 @@ def test_live_figures_match_the_evaluation_of_the_same_episode():
 
     episode = rollout_policy(Zigzag(), load_scenario("trap"), max_ticks=30)
     worlds = episode.worlds()
-    live = figures(worlds, episode.commands)
+    live = figures(worlds)
     assert (live.tick, live.collisions, live.direction_changes, live.longest_stall, live.stuck) == (
         episode.ticks, episode.collisions, episode.direction_changes, episode.longest_stall,
         episode.stuck,

@@ -401,3 +401,38 @@ def test_summary_reports_mean_avoidable_collisions():
     assert data["avoidable_collisions"] == 1.0 and data["collisions"] == 1.0
     assert "(1.00 avoidable)" in repr(summary)
     assert rollout_policy(Script(["right"] * 4), crossing).to_dict()["avoidable_collisions"] == 1
+
+
+def test_one_metric_list_feeds_the_summary_its_dict_and_every_table(room):
+    """The figures are declared once, in :class:`Summary` (METRICS): each is the mean of its
+    Episode field; ``to_dict``, ``eval``'s table, the sweep's and the beyond tables' columns
+    are that list, so a figure added there reaches all of them."""
+    import dataclasses
+
+    from learch.commands import eval as eval_command
+    from learch.evaluation.episodes import METRICS, REPORTED, Summary
+    from learch.repro import beyond
+    from learch.sweep import cell
+
+    summary = Summary(room, (rollout_policy(Greedy(), room, start=(0, 0)),
+                             rollout_policy(AlwaysStop(), room, start=(5, 0))))
+    fields = {f.name for f in dataclasses.fields(Episode)}
+    figures = fields - {"scenario", "start", "commands", "longest_stall"}
+    assert {metric.field for metric in METRICS} == figures  # every figure has one metric
+    for metric in METRICS:
+        values = [float(getattr(e, metric.field)) for e in summary.episodes]
+        assert getattr(summary, metric.name) == pytest.approx(sum(values) / len(values))
+    assert summary.success_rate == 0.5 and summary.stuck_rate == 0.5
+    assert list(summary.to_dict()) == ["scenario", "episodes"] + [m.name for m in METRICS]
+    assert cell.METRICS == tuple(m.name for m in REPORTED)
+    assert beyond.METRICS == tuple((m.name, m.field) for m in REPORTED)
+    assert [key for _, key in beyond._COLUMNS][:-1] == [m.name for m in REPORTED]
+    assert math.isnan(Summary(room, ()).ticks)
+
+    import contextlib
+    import io
+
+    row = {"model": "m", "n_steps": 1, "scenario": "room", "episodes": 2, **summary.to_dict()}
+    with contextlib.redirect_stdout(io.StringIO()) as out:
+        eval_command.print_table([row])
+    assert out.getvalue().splitlines()[0].split()[4:] == [m.title for m in METRICS]

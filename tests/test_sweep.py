@@ -251,7 +251,7 @@ def test_results_csv_has_the_columns_and_the_canonical_row_order(serial_out):
     text = (serial_out / "results.csv").read_text()
     assert text.splitlines()[0] == ",".join(COLUMNS)
     assert COLUMNS == ("seed", "options", "N", "test", "episodes", "success_rate", "collisions",
-                       "avoidable_collisions", "direction_changes", "stuck_rate", "ticks")
+                       "avoidable_collisions", "stuck_rate", "direction_changes", "ticks")
     rows = read_rows(serial_out / "results.csv")
     keys = [(r["seed"], r["options"], r["N"], r["test"]) for r in rows]
     expected = [(str(seed), option, str(n), test) for seed in (0, 1)

@@ -14,8 +14,7 @@ from app.errors import RefusedCommand
 from app.locking import locked
 from learch.core.scenario import Scenario
 from learch.core.world import COMMANDS, Position, World, valid_commands
-from learch.evaluation.episodes import (DEFAULT_STUCK_TICKS, avoidable_collisions,
-                                        count_direction_changes, longest_stall)
+from learch.evaluation.episodes import DEFAULT_STUCK_TICKS, episode_of
 
 if TYPE_CHECKING:  # pragma: no cover
     from app.store import AppState
@@ -69,22 +68,20 @@ class Figures:
         return Outcome.RUNNING
 
 
-def figures(worlds: Sequence[World], commands: Sequence[str],
-            stuck_ticks: int = DEFAULT_STUCK_TICKS) -> Figures:
-    """Figures of an episode so far, with ``stuck`` as in
-    :func:`learch.evaluation.episodes.rollout_policy`."""
-    scenario = worlds[0].scenario
-    longest = longest_stall(worlds)
+def figures(worlds: Sequence[World], stuck_ticks: int = DEFAULT_STUCK_TICKS) -> Figures:
+    """Figures of an episode so far (consecutive ``worlds`` from its start): those of its
+    :func:`learch.evaluation.episodes.episode_of`, the evaluation's own."""
+    episode = episode_of(worlds, stuck_ticks)
     last = worlds[-1]
     return Figures(
-        tick=last.tick,
-        waypoints=last.waypoint_index,
-        n_waypoints=len(scenario.waypoints),
-        collisions=last.collisions,
-        avoidable_collisions=avoidable_collisions(worlds),
-        direction_changes=count_direction_changes(commands),
-        stuck=longest >= stuck_ticks,
-        longest_stall=longest,
+        tick=episode.ticks,
+        waypoints=episode.waypoints_reached,
+        n_waypoints=len(last.scenario.waypoints),
+        collisions=episode.collisions,
+        avoidable_collisions=episode.avoidable_collisions,
+        direction_changes=episode.direction_changes,
+        stuck=episode.stuck,
+        longest_stall=episode.longest_stall,
         done=last.done,
         timed_out=last.timed_out,
     )

@@ -50,7 +50,7 @@ class SideView:
         return self.worlds[-1].over or not self.has_policy or bool(self.error)
 
     def figures(self) -> Figures:
-        return figures(self.worlds, self.commands)
+        return figures(self.worlds)
 
     def at(self, index: int) -> "SideView":
         """This side as it was at world ``index`` (its last world once it has ended); an
@@ -111,7 +111,7 @@ class Side:
                         tuple(self.commands), self.error, tuple(self.plans), self.provenance)
 
     def figures(self) -> Figures:
-        return figures(self.worlds, self.commands)
+        return figures(self.worlds)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -226,11 +226,10 @@ def run(args: argparse.Namespace) -> int:
 
 
 def print_table(results: list[dict], with_agreement: bool = False) -> None:
+    from learch.evaluation.episodes import METRICS
+
     columns = [("model", "model"), ("N", "n_steps"), ("scenario", "scenario"),
-               ("episodes", "episodes"), ("success", "success_rate"),
-               ("collisions", "collisions"), ("avoidable", "avoidable_collisions"),
-               ("turns", "direction_changes"),
-               ("stuck", "stuck_rate"), ("ticks", "ticks"), ("waypoints", "waypoints")]
+               ("episodes", "episodes")] + [(metric.title, metric.name) for metric in METRICS]
     if with_agreement:
         columns.append(("agreement", "agreement"))
 

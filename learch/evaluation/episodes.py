@@ -96,20 +96,36 @@ class Episode:
         return rollout(initial_world(self.scenario, self.start), self.commands)
 
     def to_dict(self) -> dict:
-        return {
-            "scenario": self.scenario.name,
-            "start": list(self.start),
-            "commands": list(self.commands),
-            "success": self.success,
-            "ticks": self.ticks,
-            "collisions": self.collisions,
-            "avoidable_collisions": self.avoidable_collisions,
-            "stuck": self.stuck,
-            "longest_stall": self.longest_stall,
-            "direction_changes": self.direction_changes,
-            "stops": self.stops,
-            "waypoints_reached": self.waypoints_reached,
-        }
+        """Every field, JSON-ready (the scenario by name)."""
+        out = {field.name: getattr(self, field.name) for field in dataclasses.fields(self)}
+        out.update(scenario=self.scenario.name, start=list(self.start),
+                   commands=list(self.commands))
+        return out
+
+
+class Metric:
+    """One figure of :class:`Summary`, declared in its body: the per-episode mean (or rate) of
+    an :class:`Episode` field. As a class attribute it reads that mean off a summary."""
+
+    def __init__(self, field: str, title: str, reported: bool = True):
+        self.field = field
+        """The :class:`Episode` field it is the mean of."""
+        self.title = title
+        """The column title of printed tables."""
+        self.reported = reported
+        """In the experiments' tables (``reproduce``'s "Beyond the paper", ``sweep``)."""
+        self.name = ""
+        """The :class:`Summary` attribute, and the column of every table and CSV."""
+        self.__doc__ = f"Per-episode mean of ``Episode.{field}``."
+
+    def __set_name__(self, owner, name: str) -> None:
+        self.name = name
+
+    def __get__(self, summary, owner=None):
+        return self if summary is None else summary._mean(self.field)
+
+    def __repr__(self) -> str:
+        return f"Metric({self.name!r}, field={self.field!r})"
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -119,6 +135,19 @@ class Summary:
     scenario: Scenario = dataclasses.field(repr=False)
     episodes: tuple[Episode, ...]
 
+    # The figures, in column order: declaring one here is all it takes (METRICS below; to_dict,
+    # ``eval``'s table, the experiments' CSVs and tables and the page follow).
+    success_rate = Metric("success", "success")
+    collisions = Metric("collisions", "collisions")
+    avoidable_collisions = Metric("avoidable_collisions", "avoidable")
+    """Mean avoidable collisions per episode (module docstring)."""
+    stuck_rate = Metric("stuck", "stuck")
+    direction_changes = Metric("direction_changes", "turns")
+    ticks = Metric("ticks", "ticks")
+    waypoints = Metric("waypoints_reached", "waypoints", reported=False)
+    """Mean number of waypoints reached."""
+    stops = Metric("stops", "stops", reported=False)
+
     def _mean(self, field: str) -> float:
         if not self.episodes:
             return math.nan
@@ -127,40 +156,6 @@ class Summary:
     @property
     def n_episodes(self) -> int:
         return len(self.episodes)
-
-    @property
-    def success_rate(self) -> float:
-        return self._mean("success")
-
-    @property
-    def stuck_rate(self) -> float:
-        return self._mean("stuck")
-
-    @property
-    def collisions(self) -> float:
-        return self._mean("collisions")
-
-    @property
-    def avoidable_collisions(self) -> float:
-        """Mean avoidable collisions per episode (module docstring)."""
-        return self._mean("avoidable_collisions")
-
-    @property
-    def direction_changes(self) -> float:
-        return self._mean("direction_changes")
-
-    @property
-    def stops(self) -> float:
-        return self._mean("stops")
-
-    @property
-    def ticks(self) -> float:
-        return self._mean("ticks")
-
-    @property
-    def waypoints(self) -> float:
-        """Mean number of waypoints reached."""
-        return self._mean("waypoints_reached")
 
     def __repr__(self) -> str:
         """The aggregate figures on one line (the episodes are in ``.episodes``)."""
@@ -173,19 +168,16 @@ class Summary:
         )
 
     def to_dict(self) -> dict:
-        """The aggregate figures, JSON-ready (the episodes themselves are left out)."""
-        return {
-            "scenario": self.scenario.name,
-            "episodes": self.n_episodes,
-            "success_rate": self.success_rate,
-            "collisions": self.collisions,
-            "avoidable_collisions": self.avoidable_collisions,
-            "direction_changes": self.direction_changes,
-            "stuck_rate": self.stuck_rate,
-            "ticks": self.ticks,
-            "waypoints": self.waypoints,
-            "stops": self.stops,
-        }
+        """The aggregate figures (:data:`METRICS`), JSON-ready (the episodes are left out)."""
+        return {"scenario": self.scenario.name, "episodes": self.n_episodes,
+                **{metric.name: getattr(self, metric.name) for metric in METRICS}}
+
+
+METRICS: tuple[Metric, ...] = tuple(value for value in vars(Summary).values()
+                                    if isinstance(value, Metric))
+"""The evaluation's figures, in column order: those declared in :class:`Summary`."""
+REPORTED: tuple[Metric, ...] = tuple(metric for metric in METRICS if metric.reported)
+"""The figures of the experiments' tables."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -274,10 +266,16 @@ def rollout_policy(policy: Policy, scenario: Scenario, start: Position | None = 
             )
         world = step(world, command)
         worlds.append(world)
+    return episode_of(worlds, stuck_ticks)
+
+
+def episode_of(worlds: Sequence[World], stuck_ticks: int = DEFAULT_STUCK_TICKS) -> Episode:
+    """The :class:`Episode` of consecutive ``worlds`` from a start (an episode so far, too)."""
     commands = [w.last_command for w in worlds[1:]]
     longest = longest_stall(worlds)
+    world = worlds[-1]
     return Episode(
-        scenario=scenario,
+        scenario=world.scenario,
         start=worlds[0].robot,
         commands=tuple(commands),
         success=world.done,
@@ -338,7 +336,8 @@ def first_command_agreement(policy: Policy, demonstrations: Iterable) -> Agreeme
 
 
 __all__ = [
-    "Agreement", "DEFAULT_STUCK_TICKS", "Episode", "PolicyError", "Summary", "avoidable_at",
+    "Agreement", "DEFAULT_STUCK_TICKS", "METRICS", "REPORTED", "Episode", "Metric", "PolicyError",
+    "Summary", "avoidable_at", "episode_of",
     "avoidable_collisions", "count_direction_changes", "episode_starts", "evaluate",
     "first_command_agreement", "longest_stall", "policy_name", "rollout_policy",
 ]

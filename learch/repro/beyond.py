@@ -35,7 +35,7 @@ from typing import Any, Mapping, Sequence
 
 from learch.core.scenario import Scenario
 from learch.core.world import Position
-from learch.evaluation.episodes import evaluate
+from learch.evaluation.episodes import REPORTED, evaluate
 from learch.policies import PAPER, PolicyKind, PolicySpec, build
 from learch.repro.beyond_policies import ConfigError, as_spec, config_steps
 from learch.repro.beyond_worlds import (
@@ -61,15 +61,9 @@ VALIDATION_VARIANT_SEED = 4
 ``VALIDATION_VARIANT_SEED + j``."""
 ALL = "all"
 """The ``family`` of a row pooled over every family."""
-METRICS = (
-    ("success_rate", "success"),
-    ("collisions", "collisions"),
-    ("avoidable_collisions", "avoidable_collisions"),
-    ("stuck_rate", "stuck"),
-    ("direction_changes", "direction_changes"),
-    ("ticks", "ticks"),
-)
-"""Row column and the :class:`learch.evaluation.Episode` field it is the per-episode mean of."""
+METRICS = tuple((metric.name, metric.field) for metric in REPORTED)
+"""Row column and the :class:`learch.evaluation.Episode` field it is the per-episode mean of
+(:data:`learch.evaluation.episodes.REPORTED`)."""
 TESTS = ("starts", "held-out starts", "held-out waypoints")
 """The test sets of a held-out world (:func:`heldout_table`)."""
 REGIMES = ("few", "pooled")
@@ -349,11 +343,7 @@ def _trap_words(regime: str, data: str, rows: Sequence[dict]) -> tuple[bool, str
 # --------------------------------------------------------------------------------------------
 # Tables
 
-_COLUMNS = (
-    ("success", "success_rate"), ("collisions", "collisions"),
-    ("avoidable", "avoidable_collisions"), ("stuck", "stuck_rate"),
-    ("turns", "direction_changes"), ("ticks", "ticks"), ("episodes", "episodes"),
-)
+_COLUMNS = tuple((metric.title, metric.name) for metric in REPORTED) + (("episodes", "episodes"),)
 
 
 def table(rows: Sequence[Mapping[str, Any]], keys: Sequence[tuple[str, str]]) -> str:

@@ -24,13 +24,13 @@ from __future__ import annotations
 import numpy as np
 
 from learch import Demonstrator, evaluate
+from learch.evaluation.episodes import REPORTED
 from learch.policies import PolicyKind, PolicySpec, build
 from learch.sweep.spec import DATA_FORMAT, ScenarioRef, check_environment
 
-METRICS = ("success_rate", "collisions", "avoidable_collisions", "direction_changes", "stuck_rate",
-           "ticks")
+METRICS = tuple(metric.name for metric in REPORTED)
 """Per-episode means of :class:`learch.evaluation.Summary` reported per row, in column order
-(the one place to add a metric)."""
+(:data:`learch.evaluation.episodes.REPORTED`, the evaluation's one list)."""
 
 KEY_COLUMNS = ("seed", "options", "N", "test", "episodes")
 """The columns that say which run a row is; the canonical row order sorts by the first four."""
