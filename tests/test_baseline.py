@@ -119,7 +119,8 @@ def test_explicit_feature_set_is_kept(room):
     assert model.feature_set_ == "window+control"
     with pytest.raises(ValueError, match=re.escape(
             "The 'feature_set' parameter of BehaviourCloning must be a str among {'rays', ")
-            + r".*\} or None\. Got 'nonsense' instead"):
+            + r".*\} or another '\+'-joined combination of feature groups or None\. "
+                "Got 'nonsense' instead"):
         BehaviourCloning(feature_set="nonsense").fit(demos)
 
 

@@ -86,6 +86,34 @@ def test_dimensions_and_names_agree():
 def test_unknown_feature_set_is_refused():
     with pytest.raises(ValueError, match="unknown feature set 'nope'"):
         Featurizer(load_scenario("complex"), "nope")
+    for name, problem in (("window+nope", "'nope' is not a feature group"),
+                          ("window+window", "named twice"), ("window+done", "leave it out"),
+                          ("", "expected group names"), ("window+", "'' is not")):
+        with pytest.raises(ValueError, match=problem):
+            Featurizer(load_scenario("complex"), name)
+        assert name not in FEATURE_SETS
+
+
+def test_feature_sets_are_read_from_their_names():
+    """Every documented set is its groups joined by '+', and any other combination of
+    registered groups is a feature set too, for the learners as for the featurizer."""
+    for name, groups in FEATURE_SETS.items():
+        assert groups == (*name.split("+"), "done")
+    assert len(FEATURE_SETS) == len(set(FEATURE_SETS)) >= 16
+    name = "control+window+turn"  # not documented, in an order of its own
+    assert name in FEATURE_SETS and name not in list(FEATURE_SETS)
+    scenario = load_scenario("complex")
+    featurizer = Featurizer(scenario, name)
+    assert featurizer.groups == ("control", "window", "turn", "done")
+    assert featurizer.names[0] == "control.up" and featurizer.names[-1] == "done"
+    from learch import Demonstrator, Learch
+    from learch.learn.baseline import BehaviourCloning
+
+    demos = [Demonstrator().demonstrate(load_scenario("simple-dynamic"), seed=0)]
+    assert Learch(feature_set="rays+turn", n_iter=1).fit(demos).feature_set_ == "rays+turn"
+    assert BehaviourCloning(feature_set="rays+turn").fit(demos).feature_set_ == "rays+turn"
+    with pytest.raises(ValueError, match="feature_set"):
+        Learch(feature_set="rays+nope", n_iter=1).fit(demos)
 
 
 # --------------------------------------------------------------------------------------------
@@ -347,9 +375,12 @@ def test_a_registered_group_is_one_class():
     try:
         with pytest.raises(ValueError, match="registered twice"):
             register(Column)
+        with pytest.raises(ValueError, match="without '\\+'"):  # it would split a set's name
+            register(type("Plus", (Column,), {"name": "column+parity"}))
         scenario = load_scenario("complex")
-        FEATURE_SETS["test-column"] = ("column-parity", "control", "done")
-        featurizer = Featurizer(scenario, "test-column")
+        assert "column-parity+control" in FEATURE_SETS  # a set is named by its groups
+        assert "column-parity" not in list(FEATURE_SETS)  # not documented
+        featurizer = Featurizer(scenario, "column-parity+control")
         assert featurizer.names[:2] == ["column-parity", "control.up"] and featurizer.dim == 7
         world = initial_world(scenario)
         commands = valid_commands(world)
@@ -363,8 +394,8 @@ def test_a_registered_group_is_one_class():
         assert np.array_equal(got.astype(np.float32), np.array(expected))
         assert {row[0] for row in expected} == {0.0, 1.0}
     finally:
-        FEATURE_SETS.pop("test-column", None)
         FEATURE_GROUPS.pop("column-parity")
+    assert "column-parity+control" not in FEATURE_SETS
 
 
 def test_agents_sharing_a_cell_are_seen_alike_by_both_paths(scenario_from):

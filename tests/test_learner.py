@@ -332,7 +332,8 @@ def _must_be(name: str, what: str) -> str:
     ({"n_stumps": 0}, _must_be("n_stumps", "an int in the range [1, inf)")),
     ({"refine": "sometimes"}, _must_be("refine", "a str among {'never', 'always', 'auto'}")),
     ({"loss": "l2"}, _must_be("loss", "a str among {'manhattan', 'zero_one'}")),
-    ({"feature_set": "eyes"}, _must_be("feature_set", "a str among {'rays', ") + r".*\} or None\. Got 'eyes'"),
+    ({"feature_set": "eyes"}, _must_be("feature_set", "a str among {'rays', ")
+     + r".*\} or another '\+'-joined combination of feature groups or None\. Got 'eyes'"),
     ({"step_size": 0}, _must_be("step_size", "a float in the range (0.0, inf)")),
     ({"step_size": math.inf}, _must_be("step_size", "a float in the range (0.0, inf)")),
     ({"step_schedule": "cosine"}, _must_be("step_schedule", "a str among {'constant', 'sqrt'}")),

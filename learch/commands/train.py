@@ -69,11 +69,12 @@ def _feature_sets() -> list[str]:
 def check_feature_set(name: str | None, option: str = "--feature-set") -> None:
     if name is None:
         return
-    from learch.learn.features import FEATURE_SETS
+    from learch.learn.features import feature_groups
 
-    if name not in FEATURE_SETS:
-        raise UserError(f"{option}: unknown feature set {name!r} "
-                        f"(known: {', '.join(sorted(FEATURE_SETS))})")
+    try:
+        feature_groups(name)
+    except ValueError as error:  # says what is wrong with the name, and lists the groups
+        raise UserError(f"{option}: {error}") from None
 
 
 def load_demos(folder: Path) -> list:

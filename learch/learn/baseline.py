@@ -31,7 +31,7 @@ from learch.core.fileio import write_atomic
 from learch.core.world import World, step, valid_commands
 from learch.learn.features import FEATURE_SETS, Featurizer, default_feature_set
 from learch.learn.ordering import canonical_order
-from learch.learn.validation import choices
+from learch.learn.validation import members
 
 FORMAT = "learch-nav/behaviour-cloning"
 VERSION = 1
@@ -55,7 +55,8 @@ class BehaviourCloning(BaseEstimator):
     name = "behaviour-cloning"
 
     _parameter_constraints: dict = {
-        "feature_set": [choices(FEATURE_SETS), None],
+        "feature_set": [members(FEATURE_SETS, "another '+'-joined combination of feature groups"),
+                        None],
         "C": [Interval(Real, 0, None, closed="right")],
         "random_state": ["random_state"],
     }

@@ -167,7 +167,10 @@ FEATURE_GROUPS: dict[str, type[FeatureGroup]] = {}
 
 
 def register(cls: type[FeatureGroup]) -> type[FeatureGroup]:
-    """Class decorator: add a group to :data:`FEATURE_GROUPS`."""
+    """Class decorator: add a group to :data:`FEATURE_GROUPS` (a feature set names its groups
+    joined by ``+``, so a group's name holds no ``+``)."""
+    if not cls.name or "+" in cls.name:
+        raise ValueError(f"feature group name {cls.name!r}: expected a non-empty name without '+'")
     if cls.name in FEATURE_GROUPS:
         raise ValueError(f"feature group {cls.name!r} is registered twice")
     FEATURE_GROUPS[cls.name] = cls

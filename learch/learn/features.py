@@ -56,7 +56,7 @@ commands are :data:`learch.core.world.COMMANDS` indices (:mod:`learch.learn.comm
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -73,30 +73,54 @@ from learch.learn.feature_groups import (
 )
 from learch.learn.route import GoalRoute  # noqa: F401 - registers the goal-route group
 
-FEATURE_SETS: dict[str, tuple[str, ...]] = {
-    "rays": ("rays", "done"),
-    "rays+control": ("rays", "control", "done"),
-    "rays+control+goal": ("rays", "control", "goal", "done"),
-    "window": ("window", "done"),
-    "window+control": ("window", "control", "done"),
-    "window+control+goal": ("window", "control", "goal", "done"),
-    "window+control+goal-geodesic": ("window", "control", "goal-geodesic", "done"),
-    "rays+control+turn": ("rays", "control", "turn", "done"),
-    "window+control+goal+turn": ("window", "control", "goal", "turn", "done"),
-    "window+control+goal-geodesic+turn": ("window", "control", "goal-geodesic", "turn", "done"),
-    "window+control+goal-geodesic+collision": ("window", "control", "goal-geodesic", "collision",
-                                               "done"),
-    "window+control+goal-geodesic+turn+collision": ("window", "control", "goal-geodesic", "turn",
-                                                    "collision", "done"),
-    "window+control+goal-route": ("window", "control", "goal-route", "done"),
-    "window+control+goal-route+collision": ("window", "control", "goal-route", "collision", "done"),
-    "window+control+goal-route+turn": ("window", "control", "goal-route", "turn", "done"),
-    "window+control+goal-route+turn+collision": ("window", "control", "goal-route", "turn",
-                                                 "collision", "done"),
-}
-"""Named feature sets: name -> groups (of :data:`learch.learn.feature_groups.FEATURE_GROUPS`).
-``rays`` and ``rays+control`` are the paper's Fig. 2c-e settings; ``window``,
-``window+control`` and ``window+control+goal`` are Fig. 7's three. The ``+turn``,
+class FeatureSets(Mapping):
+    """Feature set name -> its groups. A name is registered groups
+    (:data:`learch.learn.feature_groups.FEATURE_GROUPS`) joined by ``+``, each once, ``done``
+    implied last: any such combination is a key (``"window+turn" in FEATURE_SETS``), read from
+    the name itself; iterating lists the documented ones."""
+
+    def __init__(self, documented: Sequence[str]):
+        self._documented = tuple(documented)
+
+    def __getitem__(self, name) -> tuple[str, ...]:
+        problem = _problem(name)
+        if problem:
+            raise KeyError(name)
+        return (*name.split("+"), "done")
+
+    def __iter__(self):
+        return iter(self._documented)
+
+    def __len__(self) -> int:
+        return len(self._documented)
+
+
+def _problem(name) -> str:
+    """Why ``name`` is not a feature set (``""`` when it is one)."""
+    if not isinstance(name, str) or not name:
+        return "expected group names joined by '+'"
+    groups = name.split("+")
+    for group in groups:
+        if group == "done":
+            return "'done' is in every feature set: leave it out"
+        if group not in FEATURE_GROUPS:
+            return f"{group!r} is not a feature group"
+    if len(set(groups)) < len(groups):
+        return "a group is named twice"
+    return ""
+
+
+FEATURE_SETS = FeatureSets((
+    "rays", "rays+control", "rays+control+goal", "window", "window+control",
+    "window+control+goal", "window+control+goal-geodesic", "rays+control+turn",
+    "window+control+goal+turn", "window+control+goal-geodesic+turn",
+    "window+control+goal-geodesic+collision", "window+control+goal-geodesic+turn+collision",
+    "window+control+goal-route", "window+control+goal-route+collision",
+    "window+control+goal-route+turn", "window+control+goal-route+turn+collision",
+))
+"""Feature sets: name -> groups, the groups read from the name (:class:`FeatureSets`); the
+ones listed are documented. ``rays`` and ``rays+control`` are the paper's Fig. 2c-e settings;
+``window``, ``window+control`` and ``window+control+goal`` are Fig. 7's three. The ``+turn``,
 ``+collision`` and ``goal-route`` sets add the (non-paper) groups of DESIGN §7."""
 
 PAPER_FEATURE_SET = "window+control+goal"
@@ -115,13 +139,15 @@ def default_feature_set(scenario) -> str:
 
 
 def feature_groups(feature_set: str) -> tuple[str, ...]:
-    """The groups of a named feature set; ``KeyError``-free: a ``ValueError`` naming the choices."""
-    try:
-        return FEATURE_SETS[feature_set]
-    except (KeyError, TypeError):
+    """The groups of a feature set; ``KeyError``-free: a ``ValueError`` saying what is wrong."""
+    problem = _problem(feature_set)
+    if problem:
         raise ValueError(
-            f"unknown feature set {feature_set!r} (choose from {', '.join(FEATURE_SETS)})"
-        ) from None
+            f"unknown feature set {feature_set!r}: {problem} (groups: "
+            f"{', '.join(g for g in FEATURE_GROUPS if g != 'done')}; e.g. "
+            f"{', '.join(FEATURE_SETS)})"
+        )
+    return FEATURE_SETS[feature_set]
 
 
 def feature_names(feature_set: str, scenario) -> list[str]:
@@ -238,6 +264,7 @@ class Featurizer:
 
 
 __all__ = [
-    "FEATURE_SETS", "PAPER_FEATURE_SET", "AgentLayer", "Featurizer", "default_feature_set",
+    "FEATURE_SETS", "PAPER_FEATURE_SET", "AgentLayer", "FeatureSets", "Featurizer",
+    "default_feature_set",
     "feature_groups", "feature_names", "phi", "step_dim",
 ]

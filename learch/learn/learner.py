@@ -89,7 +89,7 @@ from learch.learn.model_file import ModelError, read_model, write_model
 from learch.learn.ordering import canonical_order
 from learch.learn.search import SAFETIES, best_first_command, exhaustive_search, search_graph
 from learch.learn.training_set import TrainingSet, demonstration_instances
-from learch.learn.validation import StrictInterval, choices
+from learch.learn.validation import StrictInterval, choices, members
 
 REFINE_MODES = ("never", "always", "auto")
 STEP_SCHEDULES = ("constant", "sqrt")
@@ -134,7 +134,8 @@ class Learch(BaseEstimator):
 
     _parameter_constraints: dict = {
         "n_steps": [StrictInterval(Integral, 1, None, closed="left")],
-        "feature_set": [choices(FEATURE_SETS), None],
+        "feature_set": [members(FEATURE_SETS, "another '+'-joined combination of feature groups"),
+                        None],
         "n_iter": _N_ITER,
         "step_size": [StrictInterval(Real, 0, None, closed="neither")],
         "n_stumps": [StrictInterval(Integral, 1, None, closed="left")],

@@ -25,4 +25,26 @@ def choices(values: Iterable[str]) -> StrOptions:
     return StrOptions(dict.fromkeys(values).keys())
 
 
-__all__ = ["StrictInterval", "choices"]
+class Members(StrOptions):
+    """``StrOptions`` over a collection that decides membership itself (a feature set is any
+    valid combination of groups, :data:`learch.learn.features.FEATURE_SETS`); the message lists
+    the collection's documented values."""
+
+    def __init__(self, collection, others: str):
+        super().__init__(dict.fromkeys(collection).keys())
+        self.collection = collection
+        self.others = others
+
+    def is_satisfied_by(self, val):
+        return isinstance(val, str) and val in self.collection
+
+    def __str__(self):
+        return f"{super().__str__()} or {self.others}"
+
+
+def members(collection, others: str = "another valid name") -> Members:
+    """:class:`Members` of ``collection``; ``others`` says in the message what else is in it."""
+    return Members(collection, others)
+
+
+__all__ = ["Members", "StrictInterval", "choices", "members"]
