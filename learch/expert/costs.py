@@ -29,8 +29,6 @@ import dataclasses
 from learch.core.scenario import Scenario
 from learch.core.world import COMMANDS, DELTAS, DIRECTION_OF, Position
 
-STYLES: tuple[str, ...] = ("smooth", "direct", "lining")
-
 STOP = COMMANDS.index("stop")
 NO_DIRECTION = STOP
 """As a *last direction*, the index of ``stop`` means "no move yet"."""
@@ -71,6 +69,7 @@ STYLE_COSTS: dict[str, StyleCosts] = {
     "direct": StyleCosts(tick=1, stop=0, turn=0, reverse=0),
     "lining": StyleCosts(tick=1, stop=1, turn=6, reverse=10, beside=2, overtake=6),
 }
+STYLES: tuple[str, ...] = tuple(STYLE_COSTS)
 
 
 @dataclasses.dataclass(frozen=True)
