@@ -405,7 +405,7 @@ def test_cached_training_set_evaluation_equals_per_instance_search(scenario_name
     assert sum(r.updated for r in model.history_) >= 2
     featurizer = Featurizer(scenario, feature_set)
     instances = [i for demo in demos for i in demonstration_instances(demo, n_steps)]
-    training = TrainingSet(n_steps, featurizer.dim, loss, featurizer.path_dims)
+    training = TrainingSet(n_steps, featurizer.dim, loss, featurizer.path)
     training.add([build_graph(w, n_steps, featurizer) for w, _ in instances],
                  [commands for _, commands in instances], model.rounds_)
     a_star, with_loss, without_loss = training.evaluate()

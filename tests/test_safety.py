@@ -218,7 +218,7 @@ def test_the_training_filter_keeps_each_search_to_the_fewest_collisions(scenario
     model = Learch(n_steps=n_steps, n_iter=3, train_safety="filter").fit(demos)
     featurizer = Featurizer(scenario, model.feature_set_)
     instances = [i for demo in demos for i in demonstration_instances(demo, n_steps)]
-    training = TrainingSet(n_steps, featurizer.dim, "manhattan", featurizer.path_dims, "filter")
+    training = TrainingSet(n_steps, featurizer.dim, "manhattan", featurizer.path, "filter")
     training.add([build_graph(w, n_steps, featurizer) for w, _ in instances],
                  [c for _, c in instances], model.rounds_)
     a_star, with_loss, without_loss = training.evaluate()

@@ -218,7 +218,7 @@ def test_a_shared_training_set_evaluates_as_searching_each_instance(complex_demo
     model = Learch(n_steps=n_steps, n_iter=3, cost="shared", feature_set=feature_set).fit(demos)
     featurizer = Featurizer(demos[0].scenario, feature_set)
     instances = [i for demo in demos for i in demonstration_instances(demo, n_steps)]
-    training = TrainingSet(n_steps, featurizer.dim, "manhattan", featurizer.path_dims)
+    training = TrainingSet(n_steps, featurizer.dim, "manhattan", featurizer.path)
     graphs = [build_graph(w, n_steps, featurizer) for w, _ in instances]
     training.add(graphs[:9], [c for _, c in instances[:9]], model.rounds_[:1])
     for round_ in model.rounds_[1:]:

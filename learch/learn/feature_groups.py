@@ -138,7 +138,8 @@ class FeatureGroup:
     integral: ClassVar[bool] = True
     """All its values are integers (caches may then be int8)."""
     path: ClassVar[bool] = False
-    """It depends on the previous step's command: the fast search scores it per path."""
+    """It depends on the previous step's command (a :class:`PathGroup`): the fast search
+    scores it per path."""
 
     def __init__(self, perception: Perception):
         self.perception = perception
@@ -160,6 +161,33 @@ class FeatureGroup:
     def layer_table(self, types: np.ndarray, agents: Sequence[Agent]) -> np.ndarray | None:
         """A table to precompute per agent layer (``AgentLayer.tables[name]``), or None."""
         return None
+
+
+class PathGroup(FeatureGroup):
+    """A *path* group: its values depend on the step's command and the previous step's
+    (``world_before.last_command``), nothing else, so within a sequence they follow the
+    candidate's path rather than the step's state. A subclass gives :meth:`path_table`; its
+    reference and vectorised parts read that table, and the fast search scores the group per
+    candidate path from the same table (:class:`learch.learn.features.PathFeatures`)."""
+
+    path = True
+
+    @classmethod
+    def path_table(cls) -> np.ndarray:
+        """(NO_COMMAND + 1, len(COMMANDS), len(names)): ``table[p, c]`` is the group's values
+        for command ``c`` after previous command ``p`` (COMMANDS indices; NO_COMMAND: none).
+        The same on every scenario: one training set spans scenarios."""
+        raise NotImplementedError
+
+    def reference(self, before, command, after) -> list[float]:
+        return [float(v) for v in self.path_table()[index_of(before.last_command), INDEX[command]]]
+
+    def vectorised(self, steps: Steps) -> np.ndarray:
+        table = self.path_table()
+        if steps.previous_command is None:  # the fast search fills these dimensions per path
+            return np.zeros((len(steps.command), table.shape[2]), dtype=table.dtype)
+        return table[np.asarray(steps.previous_command, dtype=np.intp),
+                     np.asarray(steps.command, dtype=np.intp)]
 
 
 FEATURE_GROUPS: dict[str, type[FeatureGroup]] = {}
@@ -375,41 +403,21 @@ def _turn_table() -> np.ndarray:
 
 
 TURN_TABLE = _turn_table()
-TURN_VECTORS = np.array([[-1, -1], [1, -1], [-1, 1], [0, 0]], dtype=np.int8)
-"""The distinct values of the ``turn`` group: code -> vector (code :data:`TURN_DONE`: a done step)."""
-TURN_DONE = 3
-_TURN_CODE = {tuple(v): i for i, v in enumerate(TURN_VECTORS.tolist())}
-_TURN_CODE_TABLE = np.array([[_TURN_CODE[tuple(TURN_TABLE[p, c].tolist())]
-                              for c in range(len(COMMANDS))] for p in range(NO_COMMAND + 1)],
-                            dtype=np.int8)
 
 
 @register
-class Turn(FeatureGroup):
+class Turn(PathGroup):
     """Change of moving direction and start/stop against the previous command (a path group)."""
 
     name = "turn"
-    path = True
 
     @classmethod
     def names(cls, scenario) -> list[str]:
         return ["turn.change", "turn.startstop"]
 
-    def reference(self, before, command, after) -> list[float]:
-        return [float(v) for v in TURN_TABLE[index_of(before.last_command), INDEX[command]]]
-
-    def vectorised(self, steps: Steps) -> np.ndarray:
-        if steps.previous_command is None:
-            return np.zeros((len(steps.command), 2), dtype=np.int8)
-        return TURN_TABLE[np.asarray(steps.previous_command, dtype=np.intp),
-                          np.asarray(steps.command, dtype=np.intp)]
-
-    @staticmethod
-    def codes(previous_command: np.ndarray, command: np.ndarray, done: np.ndarray) -> np.ndarray:
-        """int8 codes into :data:`TURN_VECTORS` of many steps (``done``: the world before is)."""
-        codes = _TURN_CODE_TABLE[np.asarray(previous_command, dtype=np.intp),
-                                 np.asarray(command, dtype=np.intp)]
-        return np.where(done, np.int8(TURN_DONE), codes).astype(np.int8)
+    @classmethod
+    def path_table(cls) -> np.ndarray:
+        return TURN_TABLE
 
 
 @register
@@ -430,6 +438,6 @@ class Done(FeatureGroup):
 
 
 __all__ = [
-    "FEATURE_GROUPS", "PAD", "RAY_RANGE", "TURN_DONE", "TURN_TABLE", "TURN_VECTORS",
-    "WINDOW_RADIUS", "AgentLayer", "FeatureGroup", "Perception", "Steps", "register",
+    "FEATURE_GROUPS", "PAD", "RAY_RANGE", "TURN_TABLE", "WINDOW_RADIUS", "AgentLayer",
+    "FeatureGroup", "PathGroup", "Perception", "Steps", "register",
 ]

@@ -37,7 +37,7 @@ concatenation of groups, in the order the feature set names them:
     ``turn.startstop`` +1 when exactly one of the two is ``stop`` (starting or stopping). It is a
     *path* feature: within a sequence it depends on the previous step's command, not only on
     the step's state, so the fast search scores it per candidate path
-    (:attr:`Featurizer.path_dims`, :meth:`Featurizer.turn_codes`).
+    (:class:`learch.learn.feature_groups.PathGroup`, :class:`PathFeatures`).
 ``done`` (1 number, in every feature set)
     1 when ``world_before`` is already done: a padding step after the last waypoint
     (DESIGN §3, "The episode can end inside the horizon").
@@ -58,6 +58,8 @@ from __future__ import annotations
 
 from typing import Mapping, Sequence
 
+import dataclasses
+
 import numpy as np
 
 from learch.core.world import DELTAS, Agent, World
@@ -67,9 +69,9 @@ from learch.learn.feature_groups import (
     PAD,
     AgentLayer,
     FeatureGroup,
+    PathGroup,
     Perception,
     Steps,
-    Turn,
 )
 from learch.learn.route import GoalRoute  # noqa: F401 - registers the goal-route group
 
@@ -171,6 +173,48 @@ def phi(world_before: World, command: str, world_after: World,
     return Featurizer(scenario, name).phi(world_before, command, world_after)
 
 
+@dataclasses.dataclass(frozen=True, eq=False)
+class PathFeatures:
+    """The path dimensions of a featurizer, as the fast search scores them: every path group
+    (:class:`learch.learn.feature_groups.PathGroup`) is a table over (previous command,
+    command), so their values together take a few distinct vectors; a step is one *code*
+    into :attr:`vectors`. The candidate graph stores a code per prefix
+    (:class:`learch.learn.graph.CandidateGraph`) and scores each code once."""
+
+    dims: tuple[int, ...]
+    """The step-feature dimensions of the path groups, in order."""
+    vectors: np.ndarray
+    """(K, len(dims)), the featurizer's dtype: code -> the values in :attr:`dims`."""
+    code_table: np.ndarray
+    """int8 (NO_COMMAND + 1, len(COMMANDS)): the code of (previous command, command)."""
+    done_code: int
+    """The code of a step from a done world (0 in every path dimension)."""
+
+    @classmethod
+    def of(cls, tables: Sequence[np.ndarray], dims: Sequence[int], dtype) -> "PathFeatures":
+        """From the path groups' tables (:meth:`PathGroup.path_table`, in dimension order);
+        codes number the distinct vectors in order of first appearance, done last."""
+        joined = np.concatenate(tables, axis=2)
+        flat = joined.reshape(-1, joined.shape[2])
+        distinct, first, inverse = np.unique(flat, axis=0, return_index=True, return_inverse=True)
+        order = np.argsort(first, kind="stable")
+        rank = np.empty(len(order), dtype=np.int64)
+        rank[order] = np.arange(len(order))
+        vectors = np.concatenate([distinct[order], np.zeros((1, flat.shape[1]))]).astype(dtype)
+        if len(vectors) > np.iinfo(np.int8).max:
+            raise ValueError(f"path groups take {len(vectors)} distinct values: at most 127")
+        code_table = rank[np.asarray(inverse).reshape(-1)].reshape(joined.shape[:2]).astype(np.int8)
+        return cls(tuple(int(d) for d in dims), vectors, code_table, len(vectors) - 1)
+
+    def codes(self, previous_command: np.ndarray, command: np.ndarray,
+              done: np.ndarray) -> np.ndarray:
+        """int8 codes of many steps: ``previous_command`` and ``command`` are COMMANDS indices
+        (previous NO_COMMAND for none), ``done`` whether the world before is done."""
+        codes = self.code_table[np.asarray(previous_command, dtype=np.intp),
+                                np.asarray(command, dtype=np.intp)]
+        return np.where(done, np.int8(self.done_code), codes).astype(np.int8)
+
+
 class Featurizer:
     """Step features of one feature set on one scenario: a reference and a vectorised path.
 
@@ -195,9 +239,14 @@ class Featurizer:
         self.dtype = np.int8 if self.integral else np.float32
         self.done_dim = self.names.index("done")
         starts = np.cumsum((0,) + self._widths)
-        self.path_dims = tuple(int(i) for part, start, width in zip(self._parts, starts, self._widths)
-                               if part.path for i in range(start, start + width))
+        on_path = [(part, start, width) for part, start, width
+                   in zip(self._parts, starts, self._widths) if isinstance(part, PathGroup)]
+        self.path_dims = tuple(int(i) for _, start, width in on_path
+                               for i in range(start, start + width))
         """Dimensions of path groups (``turn``): the fast search scores them per path."""
+        self.path = PathFeatures.of([part.path_table() for part, _, _ in on_path],
+                                    self.path_dims, self.dtype) if on_path else None
+        """The path groups' values by code (:class:`PathFeatures`); ``None`` without any."""
 
     def phi(self, before: World, command: str, after: World) -> np.ndarray:
         """phi for one step (the reference implementation, written for reading)."""
@@ -255,16 +304,9 @@ class Featurizer:
             out[done, self.done_dim] = 1
         return out
 
-    def turn_codes(self, previous_command: np.ndarray, command: np.ndarray,
-                   done: np.ndarray) -> np.ndarray:
-        """int8 codes into :data:`learch.learn.feature_groups.TURN_VECTORS` of the ``turn`` group
-        of many steps: ``previous_command`` and ``command`` are COMMANDS indices (previous
-        NO_COMMAND for none), ``done`` whether the world before is done."""
-        return Turn.codes(previous_command, command, done)
-
 
 __all__ = [
-    "FEATURE_SETS", "PAPER_FEATURE_SET", "AgentLayer", "FeatureSets", "Featurizer",
+    "FEATURE_SETS", "PAPER_FEATURE_SET", "AgentLayer", "FeatureSets", "Featurizer", "PathFeatures",
     "default_feature_set",
     "feature_groups", "feature_names", "phi", "step_dim",
 ]

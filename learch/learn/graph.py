@@ -28,8 +28,8 @@ import numpy as np
 from learch.core.world import DELTAS, World, agents_depend_on_robot, step, valid_commands
 from learch.learn.collision import collision_counts
 from learch.learn.command_index import INDEX, STOP, index_of, indices
-from learch.learn.feature_groups import TURN_VECTORS, AgentLayer
-from learch.learn.features import Featurizer
+from learch.learn.feature_groups import AgentLayer
+from learch.learn.features import Featurizer, PathFeatures
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -53,12 +53,12 @@ class CandidateGraph:
     """Per level: int32 (P_n,) index of the prefix one level up (zeros at level 0)."""
     edges: tuple[np.ndarray, ...]
     """Per level: int32 (P_n,) index of the prefix's last edge in the depth-``n`` arrays."""
-    turn: tuple[np.ndarray, ...] | None = None
-    """Per level: int8 (P_n,) code into :data:`learch.learn.feature_groups.TURN_VECTORS` of the prefix's
-    last step (the ``turn`` group, a path feature); ``None`` without path features. The
-    edges' ``features`` hold 0 in those dimensions."""
-    path_dims: tuple[int, ...] = ()
-    """The featurizer's path dimensions (where ``turn`` lives in a step feature)."""
+    path_codes: tuple[np.ndarray, ...] | None = None
+    """Per level: int8 (P_n,) code into ``path.vectors`` of the prefix's last step (the path
+    groups' values, e.g. ``turn``); ``None`` without path groups. The edges' ``features``
+    hold 0 in those dimensions."""
+    path: PathFeatures | None = None
+    """The featurizer's path dimensions and their values by code."""
     collisions: tuple[np.ndarray, ...] | None = None
     """Per depth: int16 (E_n,) collisions of the edge's step (0 from a done world);
     :func:`build_graph` always fills it."""
@@ -66,6 +66,10 @@ class CandidateGraph:
     @property
     def n_steps(self) -> int:
         return len(self.edges)
+
+    @property
+    def path_dims(self) -> tuple[int, ...]:
+        return () if self.path is None else self.path.dims
 
     @property
     def n_candidates(self) -> int:
@@ -104,19 +108,20 @@ def prefix_table(parents: Sequence[np.ndarray], rows: np.ndarray) -> np.ndarray:
     return table
 
 
-def sequence_features(parents, edges, features, rows: np.ndarray, turn=None,
-                      path_dims: tuple = (), row_of=None) -> np.ndarray:
+def sequence_features(parents, edges, features, rows: np.ndarray, path_codes=None,
+                      path: PathFeatures | None = None, row_of=None) -> np.ndarray:
     """Sequence features (len(rows), N * d) of last-level prefixes ``rows``; the path
-    dimensions are filled from the per-level ``turn`` codes. With ``row_of`` (per depth, each
-    edge's row in ``features``, one table for every depth) the edges' features are looked up."""
+    dimensions are filled from the per-level ``path_codes`` (into ``path.vectors``). With
+    ``row_of`` (per depth, each edge's row in ``features``, one table for every depth) the
+    edges' features are looked up."""
     prefixes = prefix_table(parents, rows)
     blocks = []
     for n in range(len(edges)):
         index = edges[n][prefixes[:, n]]
         block = features[n][index] if row_of is None else features[row_of[n][index]]
-        if turn is not None and path_dims:
+        if path_codes is not None and path is not None:
             block = block.copy()
-            block[:, list(path_dims)] = TURN_VECTORS[turn[n][prefixes[:, n]]].astype(block.dtype)
+            block[:, list(path.dims)] = path.vectors[path_codes[n][prefixes[:, n]]].astype(block.dtype)
         blocks.append(block)
     return np.concatenate(blocks, axis=1)
 
@@ -192,14 +197,14 @@ def build_graph(world: World, n_steps: int, featurizer: Featurizer,
         graph = _build_graph_worlds(world, n_steps, featurizer)
     else:
         graph = _build_graph_fixed_agents(world, n_steps, featurizer, layer_cache)
-    if featurizer.path_dims:
-        graph = dataclasses.replace(graph, turn=_turn_codes(world, graph, featurizer),
-                                    path_dims=featurizer.path_dims)
+    if featurizer.path is not None:
+        graph = dataclasses.replace(graph, path_codes=_path_codes(world, graph, featurizer),
+                                    path=featurizer.path)
     return graph
 
 
-def _turn_codes(world: World, graph: CandidateGraph, featurizer: Featurizer) -> tuple:
-    """Per level, the ``turn`` code of every prefix's last step (its previous command is the
+def _path_codes(world: World, graph: CandidateGraph, featurizer: Featurizer) -> tuple:
+    """Per level, the path code of every prefix's last step (its previous command is the
     parent prefix's, or ``world.last_command`` at level 0)."""
     codes = []
     previous = np.full(len(graph.edges[0]), index_of(world.last_command))
@@ -210,7 +215,7 @@ def _turn_codes(world: World, graph: CandidateGraph, featurizer: Featurizer) -> 
         edge = graph.edges[n]
         command = graph.commands[n][edge].astype(np.intp)
         done = graph.features[n][edge, featurizer.done_dim] == 1
-        codes.append(featurizer.turn_codes(previous, command, done))
+        codes.append(featurizer.path.codes(previous, command, done))
     return tuple(codes)
 
 

@@ -326,8 +326,8 @@ class Learch(BaseEstimator):
             return
         training = self.__dict__.get("_training")
         if training is None:
-            path_dims = self._featurizer(demos[0].scenario).path_dims
-            training = self._training = TrainingSet(self.n_steps, self.step_dim_, self.loss, path_dims,
+            path = self._featurizer(demos[0].scenario).path  # a path table is scenario-free
+            training = self._training = TrainingSet(self.n_steps, self.step_dim_, self.loss, path,
                                                     self.train_safety)
         graphs, sequences = [], []
         for demo in demos:

@@ -46,8 +46,7 @@ import numpy as np
 
 from learch.core.world import COMMANDS, World, step, valid_commands
 from learch.learn.command_index import INDEX, names
-from learch.learn.feature_groups import TURN_VECTORS
-from learch.learn.features import Featurizer
+from learch.learn.features import Featurizer, PathFeatures
 from learch.learn.graph import CandidateGraph, build_graph, prefix_sums
 from learch.learn.model import LOSSES, LogCostmap
 
@@ -222,12 +221,11 @@ def exhaustive_search(world: World, model: LogCostmap, featurizer: Featurizer,
 # Fast exact search
 
 
-def turn_level_values(model: LogCostmap, step_dim: int, path_dims: tuple,
-                      step_index: int) -> np.ndarray:
-    """The path part of step ``step_index``'s term for each ``TURN_VECTORS`` code."""
-    X = np.zeros((len(TURN_VECTORS), step_dim), dtype=np.float32)
-    X[:, list(path_dims)] = TURN_VECTORS
-    return model.step_log_cost_parts(X, step_index, path_dims)[1]
+def path_level_values(model: LogCostmap, path: PathFeatures, step_index: int) -> np.ndarray:
+    """The path part of step ``step_index``'s term for each code of ``path``."""
+    X = np.zeros((len(path.vectors), model.step_dim), dtype=np.float32)
+    X[:, list(path.dims)] = path.vectors
+    return model.step_log_cost_parts(X, step_index, path.dims)[1]
 
 
 def graph_log_costs(graph: CandidateGraph, model: LogCostmap) -> np.ndarray:
@@ -236,12 +234,12 @@ def graph_log_costs(graph: CandidateGraph, model: LogCostmap) -> np.ndarray:
         raise ValueError(f"model has n_steps={model.n_steps}, graph {graph.n_steps}")
     if model.step_shared:
         return _shared_graph_log_costs(graph, model)
-    if graph.turn is None:
+    if graph.path_codes is None:
         edge = [model.step_log_costs(graph.features[n], n) for n in range(graph.n_steps)]
         return prefix_sums(graph.parents, graph.edges, edge)
     dims = graph.path_dims
     edge = [model.step_log_cost_parts(graph.features[n], n, dims)[0] for n in range(graph.n_steps)]
-    level = [turn_level_values(model, model.step_dim, dims, n)[graph.turn[n]]
+    level = [path_level_values(model, graph.path, n)[graph.path_codes[n]]
              for n in range(graph.n_steps)]
     return prefix_sums(graph.parents, graph.edges, edge, level)
 
@@ -250,13 +248,13 @@ def _shared_graph_log_costs(graph: CandidateGraph, model: LogCostmap) -> np.ndar
     """:func:`graph_log_costs` of a step-shared model: the step term is one function at every
     depth, so every depth's edges are scored at once by its memoised scorer
     (:class:`learch.learn.model.SharedStepScorer`, the same values bit for bit)."""
-    dims = graph.path_dims if graph.turn is not None else ()
+    dims = graph.path_dims if graph.path_codes is not None else ()
     values = model.shared_scorer(dims)(np.concatenate(graph.features))
     edge = np.split(values, np.cumsum([len(f) for f in graph.features])[:-1])
-    if graph.turn is None:
+    if graph.path_codes is None:
         return prefix_sums(graph.parents, graph.edges, edge)
-    turn = turn_level_values(model, model.step_dim, dims, 0)  # the same at every step
-    return prefix_sums(graph.parents, graph.edges, edge, [turn[code] for code in graph.turn])
+    path = path_level_values(model, graph.path, 0)  # the same at every step
+    return prefix_sums(graph.parents, graph.edges, edge, [path[code] for code in graph.path_codes])
 
 
 def search_graph(graph: CandidateGraph, model: LogCostmap, demo: Sequence[str] | None = None,

@@ -32,7 +32,7 @@ import numpy as np
 
 from learch.core.world import World
 from learch.learn.command_index import INDEX
-from learch.learn.feature_groups import TURN_VECTORS
+from learch.learn.features import PathFeatures
 from learch.learn.graph import (
     CandidateGraph,
     child_counts,
@@ -61,23 +61,29 @@ class TrainingSet:
     """Every instance's candidate DAG and prefix tree, concatenated; edge scores cached per
     depth and updated one round at a time (DESIGN §3, last paragraph)."""
 
-    def __init__(self, n_steps: int, step_dim: int, loss: str, path_dims: tuple = (),
+    def __init__(self, n_steps: int, step_dim: int, loss: str, path: PathFeatures | None = None,
                  train_safety: str = "off"):
         self.n_steps = n_steps
         self.loss = loss
         self.train_safety = train_safety
         """``"filter"``: the searches keep to each instance's fewest-collision candidates."""
-        self.path_dims = tuple(path_dims)
+        self.path = path
+        """The featurizer's path groups (:class:`learch.learn.features.PathFeatures`), or None."""
+        self.path_dims = () if path is None else path.dims
         """Dimensions scored per prefix (``turn``): edge scores leave their stumps out."""
         self._off_path = tuple(j for j in range(step_dim) if j not in self.path_dims)
-        self.turn = [np.zeros(0, dtype=np.int8) for _ in range(n_steps)] if path_dims else None
-        """Per level: ``turn`` code of every prefix (see :class:`CandidateGraph`)."""
-        self._turn_X = np.zeros((len(TURN_VECTORS), step_dim), dtype=np.float32)
-        self._turn_X[:, list(self.path_dims)] = TURN_VECTORS[:, :len(self.path_dims)]
-        self.turn_values = [np.zeros(len(TURN_VECTORS)) for _ in range(n_steps)]
-        """Per step: the path part of the step term for each ``turn`` code, cached like ``row_scores``."""
-        self._turn_rounds = 0
-        """Rounds folded into ``turn_values`` so far."""
+        self.path_codes = None if path is None else [np.zeros(0, dtype=np.int8)
+                                                     for _ in range(n_steps)]
+        """Per level: the path code of every prefix (see :class:`CandidateGraph`)."""
+        n_codes = 0 if path is None else len(path.vectors)
+        self._path_X = np.zeros((n_codes, step_dim), dtype=np.float32)
+        if path is not None:
+            self._path_X[:, list(path.dims)] = path.vectors
+        self.path_values = [np.zeros(n_codes) for _ in range(n_steps)]
+        """Per step: the path part of the step term for each path code, cached like
+        ``row_scores``."""
+        self._path_rounds = 0
+        """Rounds folded into ``path_values`` so far."""
         self.step_dim = step_dim
         self.rows = np.zeros((0, step_dim), dtype=np.int8)
         """(U, d): the distinct step-feature rows of the edges (see :func:`distinct_rows`)."""
@@ -142,11 +148,11 @@ class TrainingSet:
         """Append instances; their edge scores get every existing round, in order.
 
         ``rounds`` are the model's rounds so far (those this set has not seen yet, e.g. a loaded
-        model's, also go into the per-path ``turn`` values). Consumes ``graphs``: their index
+        model's, also go into the per-path values (``turn``)). Consumes ``graphs``: their index
         arrays are shifted in place.
         """
-        for round_ in rounds[self._turn_rounds:]:
-            self._add_turn_round(round_)
+        for round_ in rounds[self._path_rounds:]:
+            self._add_path_round(round_)
         if not graphs:
             return
         n = self.n_steps
@@ -177,8 +183,9 @@ class TrainingSet:
         for k in range(n):
             self.parents[k] = np.concatenate([self.parents[k]] + new_parents[k])
             self.edges[k] = np.concatenate([self.edges[k]] + new_edges[k])
-            if self.turn is not None:
-                self.turn[k] = np.concatenate([self.turn[k]] + [g.turn[k] for g in graphs])
+            if self.path_codes is not None:
+                self.path_codes[k] = np.concatenate([self.path_codes[k]]
+                                                    + [g.path_codes[k] for g in graphs])
         self.first = np.concatenate([self.first] + firsts)
         self.collisions = np.concatenate([self.collisions] + hits)
         self.loss_numerator = np.concatenate([self.loss_numerator] + numerators)
@@ -224,13 +231,13 @@ class TrainingSet:
             self._unshare()
         for k in [0] if self._shared else range(self.n_steps):
             add_round(self.row_scores[k], self.rows, k, round_, self.path_dims)
-        self._add_turn_round(round_)
+        self._add_path_round(round_)
 
-    def _add_turn_round(self, round_: Round) -> None:
-        if self.turn is not None:
+    def _add_path_round(self, round_: Round) -> None:
+        if self.path_codes is not None:
             for k in range(self.n_steps):
-                add_round(self.turn_values[k], self._turn_X, k, round_, self._off_path)
-        self._turn_rounds += 1
+                add_round(self.path_values[k], self._path_X, k, round_, self._off_path)
+        self._path_rounds += 1
 
     def losses(self) -> np.ndarray:
         """``l(a, demo)`` of every candidate (as :func:`learch.learn.search.sequence_losses`)."""
@@ -241,8 +248,8 @@ class TrainingSet:
     def evaluate(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(a* rows, mismatch with loss, mismatch without loss)`` under the cached scores."""
         layout = self._tree_layout()
-        levels = None if self.turn is None else [
-            self.turn_values[k][self.turn[k]] for k in range(self.n_steps)]
+        levels = None if self.path_codes is None else [
+            self.path_values[k][self.path_codes[k]] for k in range(self.n_steps)]
         edge_scores = [np.take(self.row_scores[k], self.row_of[k]) for k in range(self.n_steps)]
         costs = prefix_sums(self.parents, self.edges, edge_scores, levels,
                             children=layout["children"])
@@ -287,8 +294,8 @@ class TrainingSet:
         return self.collisions > fewest[self.segment]
 
     def sequence_features(self, rows: np.ndarray) -> np.ndarray:
-        return sequence_features(self.parents, self.edges, self.rows, rows, self.turn,
-                                 self.path_dims, row_of=self.row_of)
+        return sequence_features(self.parents, self.edges, self.rows, rows, self.path_codes,
+                                 self.path, row_of=self.row_of)
 
 
 def distinct_rows(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
