@@ -1,8 +1,9 @@
 """What the scene shows of each activity (DESIGN §6): the episodes' frozen views as
 :class:`~learch.render.movie.Track` pictures at the tick shown, with the cell size that fills
 the browser's canvas, as layers (:func:`render_marks`, :mod:`learch.render.marks`) that the
-scene updates piece by piece, or as whole pictures (:func:`render_picture`, what an export
-draws). No viser here: :mod:`app.scene` puts the layers in the 3-D scene.
+scene updates piece by piece (an export draws the same tracks whole, with
+:func:`learch.render.movie.track_image`). No viser here: :mod:`app.scene` puts the layers in the
+3-D scene.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from app.episodes.correct import CorrectPhase
 from app.episodes.demonstrate import DemoPhase
 from learch.render.image import MIN_WIDTH, layout_for
 from learch.render.marks import Marks, world_marks
-from learch.render.movie import Track, track_image
+from learch.render.movie import Track
 
 if TYPE_CHECKING:  # pragma: no cover
     from app.episodes.compare import CompareView
@@ -119,14 +120,8 @@ def arrange(scenario: "Scenario", count: int, width: int, height: int) -> tuple[
     return (down, True) if down >= 1.2 * across else (across, False)
 
 
-def render_picture(picture: Picture, cell: int, show_plan: bool = True) -> list[np.ndarray]:
-    """The pictures of the tracks at the tick shown, one array each."""
-    return [track_image(t, picture.index, cell=cell, show_plan=show_plan, min_width=MIN_WIDTH)
-            for t in picture.tracks]
-
-
 def render_marks(picture: Picture, cell: int, show_plan: bool = True) -> list[Marks]:
-    """The layers of :func:`render_picture`'s pictures, one :class:`Marks` per track."""
+    """The layers of the tracks at the tick shown, one :class:`Marks` per track."""
     return [track_marks(t, picture.index, cell=cell, show_plan=show_plan)
             for t in picture.tracks]
 

@@ -8,8 +8,13 @@ The library is layered, lowest first (``tests/test_layers.py`` checks it):
 * :mod:`learch.render` and :mod:`learch.demos`: pictures of a world; demonstration files;
 * :mod:`learch.expert` and :mod:`learch.learn`: the scripted demonstrator; features, search and
   the learner;
+* :mod:`learch.gym`: a Gymnasium environment per bundled world (the optional ``gym`` extra), and
+  Minari datasets of demonstrations (the optional ``minari`` extra);
 * :mod:`learch.evaluation`: rollouts and their figures;
-* :mod:`learch.repro`: the paper's experiments, figures and the benchmark;
+* :mod:`learch.policies`: policies named by a ``PolicySpec`` and built in one place;
+* :mod:`learch.parallel`: one runner for many units of work (serial, processes, a Dask cluster);
+* :mod:`learch.repro` and :mod:`learch.sweep`: the paper's experiments, figures and the
+  benchmark; experiment grids;
 * :mod:`learch.cli` and :mod:`learch.commands`: the ``learch-nav`` command.
 
 It never imports viser: the browser app is the separate ``app`` package. The names below are

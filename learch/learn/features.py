@@ -133,8 +133,8 @@ def default_feature_set(scenario) -> str:
     """``rays+control`` for the 3-wide worlds without ``down`` (paper 3.2), else the window
     world's set with the *geodesic* goal sign (paper 3.5; the paper's human was told the way to
     the next waypoint, which around walls is the geodesic one; the Manhattan sign of
-    :data:`PAPER_FEATURE_SET` misleads around walls: trained on 10 expert demonstrations of
-    ``complex`` it got stuck after 2 of 6 waypoints at N=1 and N=5)."""
+    :data:`PAPER_FEATURE_SET` misleads around walls: on the README's training of ``complex``
+    N=5 still finishes every tour with it, but N=1 reaches 1.6 of 6 waypoints on average)."""
     if scenario.width == 3 and "down" not in scenario.commands:
         return "rays+control"
     return "window+control+goal-geodesic"
