@@ -7,7 +7,7 @@ import re
 
 import pytest
 from sklearn.base import clone
-from sklearn.utils._param_validation import InvalidParameterError
+from learch.learn.validation import InvalidParameterError
 
 from learch.core.scenario import load_scenario
 from learch.expert.demonstrator import Demonstrator
@@ -94,3 +94,79 @@ def test_the_fitted_state_is_one_frozen_record(demos):
     assert model.state_ is not state and len(state.history) == 3 and len(model.history_) == 4
     with pytest.raises(AttributeError, match="model_: the model is not fitted"):
         Learch().model_  # noqa: B018
+
+
+# ------------------------------------------------- scikit-learn's private checks, or ours
+
+_VERDICTS = """
+import json, sys
+if sys.argv[1] == "fallback":  # as if a release had moved the private module: scikit-learn
+    import sklearn.base, sklearn.ensemble, sklearn.linear_model, sklearn.tree  # loads, ours fails
+    sys.modules["sklearn.utils._param_validation"] = None
+from learch.learn import validation
+from learch.learn.baseline import BehaviourCloning
+from learch.learn.learner import Learch
+probes = [0, 1, 2, 5, -1, 0.0, 0.4, 1.0, 1.5, -0.1, float("inf"), float("nan"), True, False,
+          None, "x", "auto", "manhattan", "window+control", "sqrt", "shield", 2**40, [1]]
+out = {"sklearn": validation.SKLEARN_CHECKS, "verdicts": []}
+for estimator in (Learch, BehaviourCloning):
+    for name, constraints in estimator._parameter_constraints.items():
+        for value in probes:
+            try:
+                validation.validate_parameter_constraints(
+                    {name: constraints}, {name: value}, caller_name=estimator.__name__)
+                message = None
+            except validation.InvalidParameterError as error:
+                message = str(error)
+            out["verdicts"].append([estimator.__name__, name, repr(value), message])
+print(json.dumps(out))
+"""
+
+
+def _verdicts(mode: str) -> dict:
+    import json
+    import subprocess
+    import sys
+
+    result = subprocess.run([sys.executable, "-c", _VERDICTS, mode], capture_output=True,
+                            text=True, timeout=120)
+    assert result.returncode == 0, result.stderr[-2000:]
+    return json.loads(result.stdout)
+
+
+def test_the_fallback_checks_agree_with_scikit_learns():
+    """Every constraint of both estimators probed with numbers, strings, booleans and None,
+    with scikit-learn's private checks and with :mod:`learch.learn.param_checks` (a process
+    where importing the private module fails): the same verdicts, and the same words (the
+    ``random_state`` constraint's aside)."""
+    theirs, ours = _verdicts("sklearn"), _verdicts("fallback")
+    assert theirs["sklearn"] and not ours["sklearn"]
+    assert len(theirs["verdicts"]) == len(ours["verdicts"]) == 23 * (
+        len(Learch._parameter_constraints) + len(BehaviourCloning._parameter_constraints))
+    refused = 0
+    for mine, their in zip(ours["verdicts"], theirs["verdicts"]):
+        assert mine[:3] == their[:3]
+        assert (mine[3] is None) == (their[3] is None), (mine, their)
+        if their[3] is not None:
+            refused += 1
+            if mine[1] != "random_state":
+                assert mine[3] == their[3]
+    assert refused > len(theirs["verdicts"]) // 2  # the probes do reach the refusals
+
+
+def test_without_scikit_learns_private_module_a_bad_parameter_is_refused_at_fit(demos):
+    """The fallback in use end to end: ``fit`` refuses ``n_stumps=0`` in scikit-learn's words."""
+    import subprocess
+    import sys
+
+    code = ("import sys, sklearn.base, sklearn.ensemble, sklearn.linear_model, sklearn.tree\n"
+            "sys.modules['sklearn.utils._param_validation'] = None\n"
+            "from learch import Demonstrator, Learch, load_scenario\n"
+            "demos = [Demonstrator().demonstrate(load_scenario('simple-static'), seed=0)]\n"
+            "try:\n    Learch(n_stumps=0).fit(demos)\n"
+            "except ValueError as error:\n    print(type(error).__name__, error)\n")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert result.stdout.strip() == ("InvalidParameterError The 'n_stumps' parameter of Learch "
+                                     "must be an int in the range [1, inf). Got 0 instead.")

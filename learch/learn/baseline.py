@@ -24,14 +24,13 @@ from typing import Iterable
 
 import numpy as np
 from sklearn.base import BaseEstimator
-from sklearn.utils._param_validation import Interval
 
 from learch.core.errors import UserError, short
 from learch.core.fileio import write_atomic
 from learch.core.world import World, step, valid_commands
 from learch.learn.features import FEATURE_SETS, Featurizer, default_feature_set
 from learch.learn.ordering import canonical_order
-from learch.learn.validation import members
+from learch.learn.validation import Interval, members, validate_params
 
 FORMAT = "learch-nav/behaviour-cloning"
 VERSION = 1
@@ -82,7 +81,7 @@ class BehaviourCloning(BaseEstimator):
         """Learn from demonstrations (their demonstrated stretch); returns ``self``."""
         from sklearn.linear_model import LogisticRegression
 
-        self._validate_params()
+        validate_params(self)
         demos = canonical_order(demos)  # the same set gives the same model, whatever its order
         if not demos:
             raise ValueError("no demonstrations to learn from")

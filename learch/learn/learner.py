@@ -76,7 +76,6 @@ from typing import Callable, Iterable, Iterator, Sequence
 
 import numpy as np
 from sklearn.base import BaseEstimator
-from sklearn.utils._param_validation import validate_parameter_constraints
 
 from learch.core.errors import short
 from learch.core.world import World
@@ -89,7 +88,8 @@ from learch.learn.model_file import ModelError, read_model, write_model
 from learch.learn.ordering import canonical_order
 from learch.learn.search import SAFETIES, best_first_command, exhaustive_search, search_graph
 from learch.learn.training_set import TrainingSet, demonstration_instances
-from learch.learn.validation import StrictInterval, choices, members
+from learch.learn.validation import (StrictInterval, choices, members,
+                                     validate_parameter_constraints, validate_params)
 
 REFINE_MODES = ("never", "always", "auto")
 STEP_SCHEDULES = ("constant", "sqrt")
@@ -286,7 +286,7 @@ class Learch(BaseEstimator):
 
     def fit(self, demos: Iterable, callback: Callable[[IterationRecord], None] | None = None) -> "Learch":
         """Train from scratch on ``demos`` for ``n_iter`` iterations; returns ``self``."""
-        self._validate_params()
+        validate_params(self)
         demos = self._check_demos(demos)
         self._reset()
         self._set_state(self._initial_state(demos))
@@ -298,7 +298,7 @@ class Learch(BaseEstimator):
                     callback: Callable[[IterationRecord], None] | None = None) -> "Learch":
         """Add the instances of ``new_demos`` and continue from the current log-costmap for
         ``n_iter`` iterations (default ``self.n_iter``); on an unfitted model, like ``fit``."""
-        self._validate_params()
+        validate_params(self)
         demos = self._check_demos(new_demos, allow_empty=self.is_fitted)
         if n_iter is None:
             n_iter = self.n_iter

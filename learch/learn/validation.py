@@ -1,8 +1,10 @@
 """Parameter constraints of the learners, in scikit-learn's validation terms.
 
 :class:`learch.learn.learner.Learch` and :class:`learch.learn.baseline.BehaviourCloning` declare
-``_parameter_constraints`` and call ``self._validate_params()`` in ``fit``, as scikit-learn's own
-estimators do (``sklearn.utils._param_validation``); these two helpers fill the gaps.
+``_parameter_constraints`` and call :func:`validate_params` in ``fit``, as scikit-learn's own
+estimators do. This is the one module that imports scikit-learn's private
+``sklearn.utils._param_validation``; should a release move it, :mod:`learch.learn.param_checks`
+stands in with the same verdicts and wording (:data:`SKLEARN_CHECKS` says which is in use).
 """
 
 from __future__ import annotations
@@ -10,7 +12,23 @@ from __future__ import annotations
 from typing import Iterable
 
 import numpy as np
-from sklearn.utils._param_validation import Interval, StrOptions
+
+try:
+    from sklearn.utils._param_validation import (Interval, InvalidParameterError, StrOptions,
+                                                 validate_parameter_constraints)
+    SKLEARN_CHECKS = True
+except ImportError:  # pragma: no cover - depends on the installed scikit-learn
+    from learch.learn.param_checks import (Interval, InvalidParameterError, StrOptions,
+                                           validate_parameter_constraints)
+    SKLEARN_CHECKS = False
+
+
+def validate_params(estimator) -> None:
+    """Check ``estimator``'s parameters against its ``_parameter_constraints`` (scikit-learn's
+    ``BaseEstimator._validate_params``, without relying on that private method)."""
+    validate_parameter_constraints(estimator._parameter_constraints,
+                                   estimator.get_params(deep=False),
+                                   caller_name=type(estimator).__name__)
 
 
 class StrictInterval(Interval):
@@ -47,4 +65,6 @@ def members(collection, others: str = "another valid name") -> Members:
     return Members(collection, others)
 
 
-__all__ = ["Members", "StrictInterval", "choices", "members"]
+__all__ = ["Interval", "InvalidParameterError", "Members", "SKLEARN_CHECKS", "StrOptions",
+           "StrictInterval", "choices", "members", "validate_parameter_constraints",
+           "validate_params"]

@@ -301,13 +301,13 @@ class _SpecReader(FieldReader):
 def _learner_value_problem(name: str, value: Any) -> str | None:
     """The learner's own complaint about ``name=value``, or ``None`` when it accepts it.
 
-    Asks scikit-learn's parameter validation, which the learner runs when it starts fitting:
+    Asks the learner's parameter validation (scikit-learn's), which it runs when it starts fitting:
     "The 'n_iter' parameter of Learch must be ..." becomes "n_iter must be ...".
     """
-    from sklearn.utils._param_validation import InvalidParameterError  # noqa: PLC0415
+    from learch.learn.validation import InvalidParameterError, validate_params  # noqa: PLC0415
 
     try:
-        Learch(**{name: value})._validate_params()
+        validate_params(Learch(**{name: value}))
     except InvalidParameterError as error:
         message = str(error)
         prefix = f"The '{name}' parameter of Learch "
