@@ -308,25 +308,22 @@ def test_vectorised_features_equal_the_reference(scenario_name):
             world = step(world, commands[rng.integers(len(commands))])
 
 
-def test_turn_group_marks_changes_of_direction_and_starts_and_stops():
-    scenario = load_scenario("complex")
-    featurizer = Featurizer(scenario, "window+control+goal-geodesic+turn")
+def test_turn_group_marks_changes_of_direction_and_starts_and_stops(open_room):
+    """In an open room the robot at (1, 0) may go on, turn or stop, so every case is asserted."""
+    featurizer = Featurizer(open_room, "window+control+goal-geodesic+turn")
     names = featurizer.names
-    world = initial_world(scenario)
-    commands = valid_commands(world)
-    first, second = commands[0], next(c for c in commands if c not in ("stop", commands[0]))
+    world = initial_world(open_room)
 
     def turn(before, command):
         out = featurizer.phi(before, command, step(before, command))
         return value(out, names, "turn.change"), value(out, names, "turn.startstop")
 
     assert turn(world, "stop") == (-1.0, -1.0)  # standing at the start, staying
-    assert turn(world, first) == (-1.0, 1.0)  # starting to move
-    moving = step(world, first)
-    if first in valid_commands(moving):
-        assert turn(moving, first) == (-1.0, -1.0)  # keeping the direction
-    if second in valid_commands(moving):
-        assert turn(moving, second) == (1.0, -1.0)  # a change of moving direction
+    assert turn(world, "right") == (-1.0, 1.0)  # starting to move
+    moving = step(world, "right")
+    assert {"right", "up", "stop"} <= set(valid_commands(moving))
+    assert turn(moving, "right") == (-1.0, -1.0)  # keeping the direction
+    assert turn(moving, "up") == (1.0, -1.0)  # a change of moving direction
     assert turn(moving, "stop") == (-1.0, 1.0)  # stopping
 
 
