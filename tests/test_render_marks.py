@@ -98,6 +98,7 @@ def test_layers_laid_over_each_other_show_the_rendered_world(cell):
 def test_every_mark_of_render_world_has_its_layer():
     worlds = episode("complex", 60)
     collided = [w for w in worlds if w.collided]
+    assert collided  # the episode collides, so the crosses are checked below
     world = worlds[-1]
     plan = plan_overlay(world, ["up", "up"], {"up": 1.0, "down": 3.0})
     marks = mk.world_marks(world, cell=30, path=worlds[:-1], plan=plan)
@@ -110,8 +111,7 @@ def test_every_mark_of_render_world_has_its_layer():
         assert f"cross{w.robot[0]}_{w.robot[1]}" in names
     layered = compose(marks)
     assert colour_count(layered, PLAN_ROBOT) > 30
-    if collided:
-        assert colour_count(layered, CROSS) > 0
+    assert colour_count(layered, CROSS) > 0
 
 
 def test_a_tick_keeps_the_map_and_moves_the_robot():
