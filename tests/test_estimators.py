@@ -67,9 +67,10 @@ def test_params_are_the_constructor_arguments_in_order():
 
 
 @pytest.mark.parametrize("estimator, message", [
-    (Learch(n_stumps=0), r"The 'n_stumps' parameter of Learch must be an int in the range \[1, inf\)"),
+    (Learch(n_stumps=0), r"The 'n_stumps' parameter of Learch must be an int in the range \[1, 1000\]"),
     (Learch(refine_threshold=-0.1), r"The 'refine_threshold' parameter of Learch must be a float"),
-    (BehaviourCloning(C=0), r"The 'C' parameter of BehaviourCloning must be a float in the range \(0\.0, inf\]"),
+    (BehaviourCloning(C=0),
+     r"The 'C' parameter of BehaviourCloning must be a float in the range \(0\.0, 1000000000000\.0\]"),
     (BehaviourCloning(random_state="x"), r"The 'random_state' parameter of BehaviourCloning must be"),
 ])
 def test_an_invalid_parameter_raises_at_fit_not_at_construction(estimator, message, demos):
@@ -169,4 +170,4 @@ def test_without_scikit_learns_private_module_a_bad_parameter_is_refused_at_fit(
                             timeout=120)
     assert result.returncode == 0, result.stderr[-2000:]
     assert result.stdout.strip() == ("InvalidParameterError The 'n_stumps' parameter of Learch "
-                                     "must be an int in the range [1, inf). Got 0 instead.")
+                                     "must be an int in the range [1, 1000]. Got 0 instead.")
