@@ -25,12 +25,19 @@ and the environment's episodes are the library's (``learch.evaluation.rollout_po
   :class:`gymnasium.error.ResetNeeded`.
 * **Reset**: ``reset(seed=..., options={"start": (x, y)})``; without a start the start is drawn
   from ``scenario.starts`` with ``self.np_random``, so a seed fixes it.
+* **Speed** (docs/gym.md): when no agent yields to the robot, the agents at every tick are
+  fixed by the scenario, and ``step`` reads them from tables computed once from the world
+  model (:mod:`learch.gym.tables`) instead of calling :func:`learch.core.world.step`; the
+  world is then built on demand (``env.unwrapped.world``, from ``step`` of the world one tick
+  earlier). Transitions are the same either way (``precompute=False`` steps the world model
+  every tick: the reference path, which scenarios with yielding agents always take).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import logging
+import operator
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +51,7 @@ from learch.core.world import InvalidCommand, InvalidStart, Position, World, ini
 from learch.core.world import step as world_step
 from learch.core.world import valid_commands
 from learch.gym.perception import WINDOW_CHANNELS, WINDOW_SIZE, Perception
+from learch.gym.tables import timeline_for
 from learch.render.ascii import world_to_ascii
 from learch.render.image import render_world
 
@@ -67,18 +75,27 @@ class Rewards:
     invalid: float = -0.1
     """An invalid action (executed as ``stop``)."""
 
+    def of(self, waypoints: Any, collisions: Any, invalid: Any) -> Any:
+        """The reward of a tick that reached ``waypoints`` and ``collisions``: Python numbers,
+        or NumPy arrays over copies (the same operations in the same order, so the same bits)."""
+        penalty = np.where(invalid, self.invalid, 0.0) if isinstance(invalid, np.ndarray) else (
+            self.invalid if invalid else 0.0)
+        return self.tick + self.waypoint * waypoints + self.collision * collisions + penalty
+
 
 class LearchNavEnv(gymnasium.Env):
     """One scenario as a Gymnasium environment (module docstring).
 
     ``scenario`` is a bundled scenario's name, a path to a scenario file, or a
-    :class:`~learch.core.scenario.Scenario`.
+    :class:`~learch.core.scenario.Scenario`. ``precompute=False`` steps the world model on
+    every tick (the reference path) even where tables could.
     """
 
     metadata = {"render_modes": ["rgb_array", "ansi"], "render_fps": 4}
 
     def __init__(self, scenario: str | Path | Scenario, render_mode: str | None = None,
-                 rewards: Rewards | None = None, invalid_action: str = "stop"):
+                 rewards: Rewards | None = None, invalid_action: str = "stop",
+                 precompute: bool = True):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode must be one of {', '.join(self.metadata['render_modes'])} or None, "
@@ -95,10 +112,23 @@ class LearchNavEnv(gymnasium.Env):
         self.commands: tuple[str, ...] = self.scenario.commands
         """The command of each action: action ``i`` is ``commands[i]``."""
         self._perception = Perception(self.scenario)
+        self.cells = self._perception.cells
+        """The scenario's per-cell tables (:class:`learch.gym.tables.CellTables`)."""
+        self.timeline = timeline_for(self.scenario, self.cells) if precompute else None
+        """The agents at every tick (:class:`learch.gym.tables.AgentTimeline`), or ``None``
+        on the reference path."""
+        self._valid = self.cells.valid.tolist()
+        self._next = self.cells.next_cell.tolist()
         self.action_space = spaces.Discrete(len(self.commands))
         self.observation_space = observation_space(self.scenario)
         self._world: World | None = None
         self._trail: list[Position] = []
+        # The fast path's state: cell, tick, waypoint index, collisions, whether it is over,
+        # and (cell, waypoint index, command, collisions) of the last step (for the world).
+        self._cell = -1
+        self._tick = self._wi = self._collisions = 0
+        self._over = True
+        self._back: tuple[int, int, str, int] | None = None
 
     # ---------------------------------------------------------------------------------------
     # The world and its commands
@@ -107,7 +137,9 @@ class LearchNavEnv(gymnasium.Env):
     def world(self) -> World:
         """The current world (a frozen snapshot; a new one after every step)."""
         if self._world is None:
-            raise ResetNeeded("call reset() before using the environment's world")
+            if self._cell < 0:
+                raise ResetNeeded("call reset() before using the environment's world")
+            self._world = self._rebuilt_world()
         return self._world
 
     def command(self, action: Any) -> str:
@@ -131,8 +163,11 @@ class LearchNavEnv(gymnasium.Env):
 
     def action_mask(self) -> np.ndarray:
         """int8 over the actions, 1 where the command is valid now (``info["action_mask"]``)."""
-        valid = valid_commands(self.world)
-        return np.array([command in valid for command in self.commands], dtype=np.int8)
+        if self._cell < 0:
+            raise ResetNeeded("call reset() before using the environment's world")
+        if self._wi == len(self.scenario.waypoints):
+            return self.cells.done_mask.copy()
+        return self.cells.valid[self._cell].copy()
 
     def action_masks(self) -> np.ndarray:
         """bool over the actions, ``True`` where valid: the method ``MaskablePPO`` calls."""
@@ -160,39 +195,41 @@ class LearchNavEnv(gymnasium.Env):
                 f"{self.scenario.source}: start: cell [{world.robot[0]}, {world.robot[1]}] "
                 "is the last waypoint: the episode would be over before it starts"
             )
-        self._world = world
+        self._set_world(world)
+        self._back = None
         self._trail = [world.robot]
         logger.debug("reset %s at %s", self.scenario.name, world.robot)
-        return self._perception.observe(world), self._info(world)
+        return self._observe(), self._info()
 
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict]:
-        before = self.world
-        if before.over:
-            raise ResetNeeded(
-                f"the episode is over ({'terminated' if before.done else 'truncated'} "
-                f"at tick {before.tick}): call reset()"
-            )
-        command = self.command(action)
-        invalid = command not in valid_commands(before)
+        if self._over:
+            self._refuse_step()
+        try:
+            index = operator.index(action)
+        except TypeError:
+            index = -1
+        if not 0 <= index < len(self._valid[0]):
+            index = self.commands.index(self.command(action))  # a 0-d array, or ValueError
+        invalid = not self._valid[self._cell][index]
         if invalid:
             if self.invalid_action == "raise":
-                raise InvalidCommand(
-                    f"action {int(action)} ({command!r}) is not valid at tick {before.tick} "
-                    f"(robot at {before.robot}; valid: {', '.join(valid_commands(before))})"
-                )
-            command = "stop"
-        after = world_step(before, command)
-        self._world = after
-        self._trail.append(after.robot)
-        rewards = self.rewards
-        reward = (
-            rewards.tick
-            + rewards.waypoint * (after.waypoint_index - before.waypoint_index)
-            + rewards.collision * len(after.collided)
-            + (rewards.invalid if invalid else 0.0)
-        )
-        info = self._info(after, invalid_action=invalid, command=command)
-        return self._perception.observe(after), float(reward), after.done, after.timed_out, info
+                self._refuse_invalid(index)
+            index = self.cells.stop
+        command = self.commands[index]
+        if self.timeline is None:
+            before = self._world
+            self._set_world(world_step(before, command))
+            hits = len(self._world.collided)
+            reached = self._wi - before.waypoint_index
+        else:
+            hits, reached = self._step_tables(index, command)
+        self._trail.append(self.cells.xy[self._cell])
+        reward = float(self.rewards.of(reached, hits, invalid))
+        terminated = self._wi == len(self.scenario.waypoints)
+        truncated = not terminated and self._tick >= self.scenario.horizon
+        self._over = terminated or truncated
+        return (self._observe(), reward, terminated, truncated,
+                self._info(command=command, invalid_action=invalid))
 
     def render(self):
         """``rgb_array``: :func:`learch.render.image.render_world` of the current world, with
@@ -203,19 +240,69 @@ class LearchNavEnv(gymnasium.Env):
             return world_to_ascii(self.world) + "\n"
         return render_world(self.world, trail=self._trail[:-1])
 
-    def _info(self, world: World, invalid_action: bool = False,
-              command: str | None = None) -> dict[str, Any]:
-        info: dict[str, Any] = {
-            "action_mask": self.action_mask(),
-            "tick": world.tick,
-            "robot": world.robot,
-            "waypoint_index": world.waypoint_index,
-            "collisions": world.collisions,
-        }
-        if command is not None:
-            info["command"] = command
-            info["invalid_action"] = invalid_action
-        return info
+    # ---------------------------------------------------------------------------------------
+    # The two paths
+
+    def _set_world(self, world: World) -> None:
+        self._world = world
+        self._cell = world.robot[1] * self.cells.width + world.robot[0]
+        self._tick, self._wi, self._collisions = world.tick, world.waypoint_index, world.collisions
+        self._over = world.over
+
+    def _step_tables(self, index: int, command: str) -> tuple[int, int]:
+        """The fast path's tick: ``(collisions, waypoints reached)`` (AgentTimeline)."""
+        timeline, before, tick, wi = self.timeline, self._cell, self._tick, self._wi
+        cell = self._next[before][index]
+        hits = timeline.arrive[tick].get(cell, 0)
+        if cell != before:
+            hits += timeline.swap[tick].get(cell * len(self._next) + before, 0)
+        reached = 1 if cell == self.cells.waypoint_cell[wi] else 0
+        self._back = (before, wi, command, hits)
+        self._cell, self._tick, self._wi = cell, tick + 1, wi + reached
+        self._collisions += hits
+        self._world = None
+        return hits, reached
+
+    def _rebuilt_world(self) -> World:
+        """The fast path's world now: :func:`learch.core.world.step` of the world a tick
+        earlier (whose agents are the timeline's), so the world model builds it."""
+        before, wi, command, hits = self._back
+        tick = self._tick - 1
+        earlier = World(scenario=self.scenario, tick=tick, robot=self.cells.xy[before],
+                        agents=self.timeline.agents[tick], waypoint_index=wi,
+                        collisions=self._collisions - hits)
+        return world_step(earlier, command)
+
+    def _observe(self) -> dict[str, np.ndarray]:
+        cell, wi, cells = self._cell, self._wi, self.cells
+        if self.timeline is None:
+            window = self._perception.window(self._world)
+        else:
+            row, col = self.timeline.corner[cell]
+            window = self.timeline.scene[self._tick, :, row:row + WINDOW_SIZE,
+                                         col:col + WINDOW_SIZE].copy()
+        return {"window": window, "goal": cells.goal[wi, cell].copy(),
+                "approach": cells.approach[wi, cell].copy()}
+
+    def _info(self, **last_step: Any) -> dict[str, Any]:
+        return {"action_mask": self.action_mask(), "tick": self._tick,
+                "robot": self.cells.xy[self._cell], "waypoint_index": self._wi,
+                "collisions": self._collisions, **last_step}
+
+    def _refuse_step(self) -> None:
+        if self._cell < 0:
+            raise ResetNeeded("call reset() before using the environment's world")
+        raise ResetNeeded(
+            f"the episode is over ({'terminated' if self.world.done else 'truncated'} "
+            f"at tick {self._tick}): call reset()"
+        )
+
+    def _refuse_invalid(self, index: int) -> None:
+        world = self.world
+        raise InvalidCommand(
+            f"action {index} ({self.commands[index]!r}) is not valid at tick {world.tick} "
+            f"(robot at {world.robot}; valid: {', '.join(valid_commands(world))})"
+        )
 
 
 def observation_space(scenario: Scenario) -> spaces.Dict:

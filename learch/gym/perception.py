@@ -32,12 +32,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from learch.core.grid import geodesic_distances
 from learch.core.scenario import Scenario
-from learch.core.world import DELTAS, World, moved
+from learch.core.world import DELTAS, World
+from learch.gym.tables import WINDOW_RADIUS, WINDOW_SIZE, CellTables, padded_static
 
-WINDOW_RADIUS = 2
-WINDOW_SIZE = 2 * WINDOW_RADIUS + 1
 WINDOW_CHANNELS = ("type", "dx", "dy")
 """The window's channels, in order."""
 
@@ -45,15 +43,17 @@ WINDOW_CHANNELS = ("type", "dx", "dy")
 class Perception:
     """The observation arrays of one scenario's worlds.
 
-    Holds only what follows from the scenario (the padded static map, one BFS distance map per
-    waypoint); immutable after construction.
+    Holds only what follows from the scenario (the padded static map, the ``goal`` and
+    ``approach`` of every cell, :class:`~learch.gym.tables.CellTables`); immutable after
+    construction. The window is computed from the world's agents here; the fast path of
+    :class:`~learch.gym.env.LearchNavEnv` reads it from a precomputed picture instead, and
+    a test checks the two agree.
     """
 
-    def __init__(self, scenario: Scenario):
+    def __init__(self, scenario: Scenario, cells: CellTables | None = None):
         self.scenario = scenario
-        self._static = _padded_static(scenario, WINDOW_RADIUS)
-        self._distances = [geodesic_distances(scenario, w) for w in scenario.waypoints]
-        self._scale = (max(scenario.width - 1, 1), max(scenario.height - 1, 1))
+        self.cells = CellTables(scenario) if cells is None else cells
+        self._static = padded_static(scenario, WINDOW_RADIUS)
 
     def observe(self, world: World) -> dict[str, np.ndarray]:
         """The observation of ``world``: fresh arrays keyed ``window``, ``goal``, ``approach``."""
@@ -83,44 +83,14 @@ class Perception:
 
     def goal(self, world: World) -> np.ndarray:
         """The ``(2,)`` float32 offset to the active waypoint, scaled into ``[-1, 1]``."""
-        target = world.active_waypoint
-        if target is None:
-            return np.zeros(2, dtype=np.float32)
-        return np.array(
-            [(target[0] - world.robot[0]) / self._scale[0],
-             (target[1] - world.robot[1]) / self._scale[1]],
-            dtype=np.float32,
-        )
+        return self.cells.goal[world.waypoint_index, self._cell(world)].copy()
 
     def approach(self, world: World) -> np.ndarray:
         """Per command, the sign of the change of geodesic distance it would bring."""
-        scenario = self.scenario
-        out = np.zeros(len(scenario.commands), dtype=np.int8)
-        if world.done:
-            return out
-        distances = self._distances[world.waypoint_index]
-        here = int(distances[world.robot[1], world.robot[0]])
-        for i, command in enumerate(scenario.commands):
-            target = moved(world.robot, command)
-            if command != "stop" and scenario.is_free(target):
-                out[i] = np.sign(here - int(distances[target[1], target[0]]))
-        return out
+        return self.cells.approach[world.waypoint_index, self._cell(world)].copy()
 
-
-def _padded_static(scenario: Scenario, pad: int) -> np.ndarray:
-    """int8 ``(H + 2 pad, W + 2 pad)`` indexed ``[y + pad, x + pad]``: -1 for static obstacles
-    and for off-map cells beyond closed edges, 0 otherwise."""
-    height, width = scenario.height, scenario.width
-    ys = np.arange(-pad, height + pad)[:, None]
-    xs = np.arange(-pad, width + pad)[None, :]
-    closed = np.zeros((height + 2 * pad, width + 2 * pad), dtype=bool)
-    for edge, beyond in (("left", xs < 0), ("right", xs >= width),
-                         ("bottom", ys < 0), ("top", ys >= height)):
-        if edge not in scenario.open_edges:
-            closed |= np.broadcast_to(beyond, closed.shape)
-    grid = np.where(closed, -1, 0).astype(np.int8)
-    grid[pad:pad + height, pad:pad + width] = np.where(scenario.obstacles, -1, 0)
-    return grid
+    def _cell(self, world: World) -> int:
+        return world.robot[1] * self.cells.width + world.robot[0]
 
 
 __all__ = ["WINDOW_CHANNELS", "WINDOW_RADIUS", "WINDOW_SIZE", "Perception"]

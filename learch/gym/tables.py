@@ -1,0 +1,168 @@
+"""Lookup tables behind the fast environments (docs/gym.md, "Speed").
+
+Everything a step needs that does not depend on the robot is computed once per scenario:
+
+:class:`CellTables`
+    Per robot cell ``c = y * W + x``: the cell each action leads to, the action mask, and per
+    active waypoint the ``goal`` and ``approach`` observations (:mod:`learch.gym.perception`).
+:class:`AgentTimeline`
+    When no agent's motion depends on the robot (:func:`learch.core.world.agents_depend_on_robot`
+    is ``False``: scripted agents and ``ahead`` agents that do not yield), the agents at every
+    tick ``0 .. horizon`` are fixed by the scenario. They are read off one
+    :func:`learch.core.world.rollout` of the world model (the robot standing still: it does
+    not matter), so the tables hold the world model's own agents. From them: the window's
+    picture of the agents at every tick and the counts that decide collisions.
+
+A scenario whose agents yield to the robot has no timeline: its environments step
+:func:`learch.core.world.step` (the slower, reference path).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+
+from learch.core.grid import geodesic_distances
+from learch.core.scenario import Scenario
+from learch.core.world import (
+    DELTAS, World, agents_depend_on_robot, initial_world, moved, rollout, valid_commands,
+)
+
+WINDOW_RADIUS = 2
+WINDOW_SIZE = 2 * WINDOW_RADIUS + 1
+SCENE_BYTES = 64 * 2 ** 20
+"""The largest agent picture (:attr:`AgentTimeline.scene`) a fast environment keeps; a scenario
+whose picture would be larger (a huge map with a long horizon) takes the reference path."""
+
+
+class CellTables:
+    """Per robot cell, what follows from the scenario alone (module docstring)."""
+
+    def __init__(self, scenario: Scenario):
+        height, width = scenario.height, scenario.width
+        commands = scenario.commands
+        n_cells, n_actions = height * width, len(commands)
+        self.width = width
+        self.stop = commands.index("stop")
+        self.xy: list[tuple[int, int]] = [(c % width, c // width) for c in range(n_cells)]
+        """The ``(x, y)`` of each cell."""
+        self.valid = np.zeros((n_cells, n_actions), dtype=np.int8)
+        """int8 ``(cells, actions)``: 1 where the command is valid (``valid_commands``)."""
+        self.next_cell = np.tile(np.arange(n_cells)[:, None], (1, n_actions))
+        """``(cells, actions)``: the cell each valid action leads to (the cell itself else)."""
+        for c, xy in enumerate(self.xy):
+            valid = valid_commands(World(scenario=scenario, robot=xy))
+            for i, command in enumerate(commands):
+                if command in valid:
+                    tx, ty = moved(xy, command)
+                    self.valid[c, i] = 1
+                    self.next_cell[c, i] = ty * width + tx
+        self.done_mask = np.zeros(n_actions, dtype=np.int8)
+        """The mask once the last waypoint is reached: only ``stop``."""
+        self.done_mask[self.stop] = 1
+        self.waypoint_cell = [y * width + x for x, y in scenario.waypoints] + [-1]
+        """The cell of waypoint ``i``; ``-1`` past the last (no cell reaches it)."""
+        self.goal, self.approach = _goal_and_approach(scenario, self)
+
+
+def _goal_and_approach(scenario: Scenario, cells: CellTables) -> tuple[np.ndarray, np.ndarray]:
+    """float32 ``(K + 1, cells, 2)`` and int8 ``(K + 1, cells, actions)``; row ``K`` (every
+    waypoint reached) is zero."""
+    n_cells, n_actions = cells.valid.shape
+    count = len(scenario.waypoints)
+    xs = np.array([xy[0] for xy in cells.xy])
+    ys = np.array([xy[1] for xy in cells.xy])
+    scale = (max(scenario.width - 1, 1), max(scenario.height - 1, 1))
+    goal = np.zeros((count + 1, n_cells, 2), dtype=np.float32)
+    approach = np.zeros((count + 1, n_cells, n_actions), dtype=np.int8)
+    for index, (wx, wy) in enumerate(scenario.waypoints):
+        goal[index, :, 0] = (wx - xs) / scale[0]
+        goal[index, :, 1] = (wy - ys) / scale[1]
+        here = geodesic_distances(scenario, (wx, wy)).reshape(-1)
+        for i, command in enumerate(scenario.commands):
+            if command != "stop":
+                change = np.sign(here - here[cells.next_cell[:, i]])
+                approach[index, :, i] = np.where(cells.valid[:, i] == 1, change, 0)
+    return goal, approach
+
+
+def padded_static(scenario: Scenario, pad: int) -> np.ndarray:
+    """int8 ``(H + 2 pad, W + 2 pad)`` indexed ``[y + pad, x + pad]``: -1 for static obstacles
+    and for off-map cells beyond closed edges, 0 otherwise."""
+    height, width = scenario.height, scenario.width
+    ys = np.arange(-pad, height + pad)[:, None]
+    xs = np.arange(-pad, width + pad)[None, :]
+    closed = np.zeros((height + 2 * pad, width + 2 * pad), dtype=bool)
+    for edge, beyond in (("left", xs < 0), ("right", xs >= width),
+                         ("bottom", ys < 0), ("top", ys >= height)):
+        if edge not in scenario.open_edges:
+            closed |= np.broadcast_to(beyond, closed.shape)
+    grid = np.where(closed, -1, 0).astype(np.int8)
+    grid[pad:pad + height, pad:pad + width] = np.where(scenario.obstacles, -1, 0)
+    return grid
+
+
+class AgentTimeline:
+    """The agents at every tick of a scenario whose agents ignore the robot (module docstring).
+
+    ``scene[t]`` is the window's three channels over the padded map at tick ``t``, rows
+    flipped so that the robot at ``(x, y)`` sees ``scene[t, :, H-1-y : H-1-y+5, x : x+5]``
+    (:attr:`corner`). A tick from ``t`` to ``t + 1`` with the robot moving from cell ``b`` to
+    cell ``c`` collides with ``arrive[t][c]`` agents, plus ``swap[t][c * cells + b]`` when
+    ``b != c`` (agents going from ``c`` to ``b``: DESIGN §1).
+    """
+
+    def __init__(self, scenario: Scenario, cells: CellTables):
+        if agents_depend_on_robot(scenario):
+            raise ValueError(f"{scenario.source}: agents yield to the robot: no fixed timeline")
+        worlds = rollout(initial_world(scenario), ["stop"] * scenario.horizon)
+        self.agents = [world.agents for world in worlds]
+        """The agents (with their displayed moves) at every tick: the world model's own."""
+        width, n_cells = scenario.width, len(cells.xy)
+        self.positions = np.array(
+            [[a.position[1] * width + a.position[0] for a in agents] for agents in self.agents],
+            dtype=np.int64).reshape(len(worlds), len(scenario.agents))
+        """``(ticks, agents)``: every agent's cell at every tick."""
+        self.arrive: list[dict[int, int]] = []
+        self.swap: list[dict[int, int]] = []
+        for old, new in zip(self.positions[:-1].tolist(), self.positions[1:].tolist()):
+            self.arrive.append(dict(Counter(new)))
+            self.swap.append(dict(Counter(o * n_cells + n for o, n in zip(old, new) if o != n)))
+        self.corner = [(scenario.height - 1 - y, x) for x, y in cells.xy]
+        self.scene = _scene(scenario, self.agents)
+
+
+def scene_bytes(scenario: Scenario) -> int:
+    """The size of a scenario's :attr:`AgentTimeline.scene`."""
+    pad = 2 * WINDOW_RADIUS
+    return (scenario.horizon + 1) * 3 * (scenario.height + pad) * (scenario.width + pad)
+
+
+def timeline_for(scenario: Scenario, cells: CellTables) -> AgentTimeline | None:
+    """The scenario's timeline, or ``None`` when its agents yield or the picture is too big."""
+    if agents_depend_on_robot(scenario) or scene_bytes(scenario) > SCENE_BYTES:
+        return None
+    return AgentTimeline(scenario, cells)
+
+
+def _scene(scenario: Scenario, agents_by_tick: list) -> np.ndarray:
+    """int8 ``(ticks, 3, H + 4, W + 4)``: the window's channels at every tick, rows flipped."""
+    static = padded_static(scenario, WINDOW_RADIUS)[::-1]
+    ticks = len(agents_by_tick)
+    scene = np.zeros((ticks, 3) + static.shape, dtype=np.int8)
+    scene[:, 0] = static
+    top = scenario.height - 1 + WINDOW_RADIUS
+    for t, agents in enumerate(agents_by_tick):
+        types, dxs, dys = scene[t]
+        for agent in agents:
+            row, col = top - agent.position[1], agent.position[0] + WINDOW_RADIUS
+            if types[row, col] == 1:
+                continue  # two agents on one cell: the first in scenario order is seen
+            types[row, col] = 1
+            dxs[row, col], dys[row, col] = DELTAS[agent.next_move]
+    return scene
+
+
+__all__ = ["SCENE_BYTES", "AgentTimeline", "CellTables", "padded_static", "scene_bytes",
+           "timeline_for"]
