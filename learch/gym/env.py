@@ -251,11 +251,9 @@ class LearchNavEnv(gymnasium.Env):
 
     def _step_tables(self, index: int, command: str) -> tuple[int, int]:
         """The fast path's tick: ``(collisions, waypoints reached)`` (AgentTimeline)."""
-        timeline, before, tick, wi = self.timeline, self._cell, self._tick, self._wi
+        before, tick, wi = self._cell, self._tick, self._wi
         cell = self._next[before][index]
-        hits = timeline.arrive[tick].get(cell, 0)
-        if cell != before:
-            hits += timeline.swap[tick].get(cell * len(self._next) + before, 0)
+        hits = int(self.timeline.hits[tick, before, index])
         reached = 1 if cell == self.cells.waypoint_cell[wi] else 0
         self._back = (before, wi, command, hits)
         self._cell, self._tick, self._wi = cell, tick + 1, wi + reached

@@ -22,6 +22,8 @@ logger = logging.getLogger(__name__)
 NAMESPACE = "learch-nav"
 VERSION = 0
 ENTRY_POINT = "learch.gym.env:LearchNavEnv"
+VECTOR_ENTRY_POINT = "learch.gym.vector:make_vector_env"
+"""What ``gymnasium.make_vec`` builds: many copies in NumPy arrays (:mod:`learch.gym.vector`)."""
 SCENARIO_ID = f"{NAMESPACE}/Scenario-v{VERSION}"
 """The id that takes any scenario: ``gymnasium.make(SCENARIO_ID, scenario="my.yaml")``."""
 
@@ -47,7 +49,8 @@ def register_envs() -> list[str]:
 def _register(id_: str, kwargs: dict[str, Any]) -> None:
     if id_ in gymnasium.registry:
         return
-    gymnasium.register(id=id_, entry_point=ENTRY_POINT, kwargs=kwargs)
+    gymnasium.register(id=id_, entry_point=ENTRY_POINT, vector_entry_point=VECTOR_ENTRY_POINT,
+                       kwargs=kwargs)
     logger.debug("registered %s", id_)
 
 
@@ -65,4 +68,5 @@ def make_env(scenario: str | Path | Scenario, **kwargs: Any) -> gymnasium.Env:
     return gymnasium.make(SCENARIO_ID, scenario=scenario, **kwargs)
 
 
-__all__ = ["ENTRY_POINT", "NAMESPACE", "SCENARIO_ID", "env_id", "make_env", "register_envs"]
+__all__ = ["ENTRY_POINT", "NAMESPACE", "SCENARIO_ID", "VECTOR_ENTRY_POINT", "env_id", "make_env",
+           "register_envs"]

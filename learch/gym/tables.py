@@ -11,15 +11,13 @@ Everything a step needs that does not depend on the robot is computed once per s
     tick ``0 .. horizon`` are fixed by the scenario. They are read off one
     :func:`learch.core.world.rollout` of the world model (the robot standing still: it does
     not matter), so the tables hold the world model's own agents. From them: the window's
-    picture of the agents at every tick and the counts that decide collisions.
+    picture of the agents at every tick and the collisions of every move at every tick.
 
 A scenario whose agents yield to the robot has no timeline: its environments step
 :func:`learch.core.world.step` (the slower, reference path).
 """
 
 from __future__ import annotations
-
-from collections import Counter
 
 import numpy as np
 
@@ -31,9 +29,9 @@ from learch.core.world import (
 
 WINDOW_RADIUS = 2
 WINDOW_SIZE = 2 * WINDOW_RADIUS + 1
-SCENE_BYTES = 64 * 2 ** 20
-"""The largest agent picture (:attr:`AgentTimeline.scene`) a fast environment keeps; a scenario
-whose picture would be larger (a huge map with a long horizon) takes the reference path."""
+TIMELINE_BYTES = 64 * 2 ** 20
+"""The largest :class:`AgentTimeline` a fast environment keeps; a scenario whose timeline would
+be larger (a huge map with a long horizon) takes the reference path."""
 
 
 class CellTables:
@@ -108,9 +106,9 @@ class AgentTimeline:
 
     ``scene[t]`` is the window's three channels over the padded map at tick ``t``, rows
     flipped so that the robot at ``(x, y)`` sees ``scene[t, :, H-1-y : H-1-y+5, x : x+5]``
-    (:attr:`corner`). A tick from ``t`` to ``t + 1`` with the robot moving from cell ``b`` to
-    cell ``c`` collides with ``arrive[t][c]`` agents, plus ``swap[t][c * cells + b]`` when
-    ``b != c`` (agents going from ``c`` to ``b``: DESIGN §1).
+    (:attr:`corner`). ``hits[t, c, a]`` is the number of agents the robot collides with from
+    tick ``t`` to ``t + 1`` when it takes the valid action ``a`` in cell ``c`` (DESIGN §1:
+    the agents ending the tick in its new cell, and those swapping cells with it).
     """
 
     def __init__(self, scenario: Scenario, cells: CellTables):
@@ -119,31 +117,49 @@ class AgentTimeline:
         worlds = rollout(initial_world(scenario), ["stop"] * scenario.horizon)
         self.agents = [world.agents for world in worlds]
         """The agents (with their displayed moves) at every tick: the world model's own."""
-        width, n_cells = scenario.width, len(cells.xy)
+        width = scenario.width
         self.positions = np.array(
             [[a.position[1] * width + a.position[0] for a in agents] for agents in self.agents],
             dtype=np.int64).reshape(len(worlds), len(scenario.agents))
         """``(ticks, agents)``: every agent's cell at every tick."""
-        self.arrive: list[dict[int, int]] = []
-        self.swap: list[dict[int, int]] = []
-        for old, new in zip(self.positions[:-1].tolist(), self.positions[1:].tolist()):
-            self.arrive.append(dict(Counter(new)))
-            self.swap.append(dict(Counter(o * n_cells + n for o, n in zip(old, new) if o != n)))
         self.corner = [(scenario.height - 1 - y, x) for x, y in cells.xy]
         self.scene = _scene(scenario, self.agents)
+        self.hits = _hits(self.positions, cells)
 
 
-def scene_bytes(scenario: Scenario) -> int:
-    """The size of a scenario's :attr:`AgentTimeline.scene`."""
+def _hits(positions: np.ndarray, cells: CellTables) -> np.ndarray:
+    """int8 ``(ticks - 1, cells, actions)``: :attr:`AgentTimeline.hits`."""
+    n_cells, n_actions = cells.next_cell.shape
+    ticks = len(positions) - 1
+    steps = np.arange(ticks)
+    arriving = np.zeros((ticks, n_cells), dtype=np.int8)
+    for new in positions[1:].T:  # one agent at a time
+        np.add.at(arriving, (steps, new), 1)
+    hits = arriving[:, cells.next_cell]  # ending the tick in the robot's new cell
+    for old, new in zip(positions[:-1].T, positions[1:].T):
+        # Swapping: the agent goes from the robot's new cell to the robot's old cell.
+        for a in range(n_actions):
+            swapping = (old != new) & (cells.next_cell[new, a] == old)
+            np.add.at(hits, (steps[swapping], new[swapping], a), 1)
+    return hits
+
+
+def timeline_bytes(scenario: Scenario) -> int:
+    """The size of a scenario's :class:`AgentTimeline` arrays (the scene and the hits)."""
     pad = 2 * WINDOW_RADIUS
-    return (scenario.horizon + 1) * 3 * (scenario.height + pad) * (scenario.width + pad)
+    cells = scenario.height * scenario.width
+    return (scenario.horizon + 1) * 3 * (scenario.height + pad) * (scenario.width + pad) + (
+        scenario.horizon * cells * len(scenario.commands))
+
+
+def tabulable(scenario: Scenario) -> bool:
+    """Whether the scenario has a timeline: no agent yields, its arrays are not too big."""
+    return not agents_depend_on_robot(scenario) and timeline_bytes(scenario) <= TIMELINE_BYTES
 
 
 def timeline_for(scenario: Scenario, cells: CellTables) -> AgentTimeline | None:
-    """The scenario's timeline, or ``None`` when its agents yield or the picture is too big."""
-    if agents_depend_on_robot(scenario) or scene_bytes(scenario) > SCENE_BYTES:
-        return None
-    return AgentTimeline(scenario, cells)
+    """The scenario's timeline, or ``None`` when it is not :func:`tabulable`."""
+    return AgentTimeline(scenario, cells) if tabulable(scenario) else None
 
 
 def _scene(scenario: Scenario, agents_by_tick: list) -> np.ndarray:
@@ -164,5 +180,5 @@ def _scene(scenario: Scenario, agents_by_tick: list) -> np.ndarray:
     return scene
 
 
-__all__ = ["SCENE_BYTES", "AgentTimeline", "CellTables", "padded_static", "scene_bytes",
-           "timeline_for"]
+__all__ = ["TIMELINE_BYTES", "AgentTimeline", "CellTables", "padded_static", "tabulable",
+           "timeline_bytes", "timeline_for"]
