@@ -51,7 +51,7 @@ from learch.core.world import InvalidCommand, InvalidStart, Position, World, ini
 from learch.core.world import step as world_step
 from learch.core.world import valid_commands
 from learch.gym.perception import WINDOW_CHANNELS, WINDOW_SIZE, Perception
-from learch.gym.tables import timeline_for
+from learch.gym.tables import tables_for
 from learch.render.ascii import world_to_ascii
 from learch.render.image import render_world
 
@@ -111,14 +111,18 @@ class LearchNavEnv(gymnasium.Env):
         self.invalid_action = invalid_action
         self.commands: tuple[str, ...] = self.scenario.commands
         """The command of each action: action ``i`` is ``commands[i]``."""
-        self._perception = Perception(self.scenario)
-        self.cells = self._perception.cells
+        cells, timeline = tables_for(self.scenario)
+        self._perception = Perception(self.scenario, cells)
+        self.cells = cells
         """The scenario's per-cell tables (:class:`learch.gym.tables.CellTables`)."""
-        self.timeline = timeline_for(self.scenario, self.cells) if precompute else None
+        self.timeline = timeline if precompute else None
         """The agents at every tick (:class:`learch.gym.tables.AgentTimeline`), or ``None``
         on the reference path."""
-        self._valid = self.cells.valid.tolist()
-        self._next = self.cells.next_cell.tolist()
+        self._valid, self._next = cells.valid_rows, cells.next_rows
+        self._n_cells, self._goals = len(cells.xy), len(self.scenario.waypoints)
+        self._goal_rows = cells.goal.reshape(-1, 2)  # row wi * cells + cell
+        self._approach_rows = cells.approach.reshape(-1, len(self.commands))
+        self._windows = None if self.timeline is None else self.timeline.windows
         self.action_space = spaces.Discrete(len(self.commands))
         self.observation_space = observation_space(self.scenario)
         self._world: World | None = None
@@ -165,9 +169,7 @@ class LearchNavEnv(gymnasium.Env):
         """int8 over the actions, 1 where the command is valid now (``info["action_mask"]``)."""
         if self._cell < 0:
             raise ResetNeeded("call reset() before using the environment's world")
-        if self._wi == len(self.scenario.waypoints):
-            return self.cells.done_mask.copy()
-        return self.cells.valid[self._cell].copy()
+        return self.cells.masks[self._n_cells if self._wi == self._goals else self._cell].copy()
 
     def action_masks(self) -> np.ndarray:
         """bool over the actions, ``True`` where valid: the method ``MaskablePPO`` calls."""
@@ -208,7 +210,7 @@ class LearchNavEnv(gymnasium.Env):
             index = operator.index(action)
         except TypeError:
             index = -1
-        if not 0 <= index < len(self._valid[0]):
+        if not 0 <= index < len(self.commands):
             index = self.commands.index(self.command(action))  # a 0-d array, or ValueError
         invalid = not self._valid[self._cell][index]
         if invalid:
@@ -217,19 +219,17 @@ class LearchNavEnv(gymnasium.Env):
             index = self.cells.stop
         command = self.commands[index]
         if self.timeline is None:
-            before = self._world
-            self._set_world(world_step(before, command))
-            hits = len(self._world.collided)
-            reached = self._wi - before.waypoint_index
+            hits, reached = self._step_world(command)
         else:
             hits, reached = self._step_tables(index, command)
         self._trail.append(self.cells.xy[self._cell])
         reward = float(self.rewards.of(reached, hits, invalid))
-        terminated = self._wi == len(self.scenario.waypoints)
+        terminated = self._wi == self._goals
         truncated = not terminated and self._tick >= self.scenario.horizon
         self._over = terminated or truncated
-        return (self._observe(), reward, terminated, truncated,
-                self._info(command=command, invalid_action=invalid))
+        info = self._info()
+        info["command"], info["invalid_action"] = command, invalid
+        return self._observe(), reward, terminated, truncated, info
 
     def render(self):
         """``rgb_array``: :func:`learch.render.image.render_world` of the current world, with
@@ -248,6 +248,12 @@ class LearchNavEnv(gymnasium.Env):
         self._cell = world.robot[1] * self.cells.width + world.robot[0]
         self._tick, self._wi, self._collisions = world.tick, world.waypoint_index, world.collisions
         self._over = world.over
+
+    def _step_world(self, command: str) -> tuple[int, int]:
+        """The reference path's tick: :func:`learch.core.world.step`."""
+        before = self._world
+        self._set_world(world_step(before, command))
+        return len(self._world.collided), self._wi - before.waypoint_index
 
     def _step_tables(self, index: int, command: str) -> tuple[int, int]:
         """The fast path's tick: ``(collisions, waypoints reached)`` (AgentTimeline)."""
@@ -272,20 +278,24 @@ class LearchNavEnv(gymnasium.Env):
         return world_step(earlier, command)
 
     def _observe(self) -> dict[str, np.ndarray]:
-        cell, wi, cells = self._cell, self._wi, self.cells
+        cell, tick = self._cell, self._tick
         if self.timeline is None:
             window = self._perception.window(self._world)
+        elif self._windows is not None:
+            window = self._windows[tick * self._n_cells + cell].copy()
         else:
             row, col = self.timeline.corner[cell]
-            window = self.timeline.scene[self._tick, :, row:row + WINDOW_SIZE,
+            window = self.timeline.scene[tick, :, row:row + WINDOW_SIZE,
                                          col:col + WINDOW_SIZE].copy()
-        return {"window": window, "goal": cells.goal[wi, cell].copy(),
-                "approach": cells.approach[wi, cell].copy()}
+        row = self._wi * self._n_cells + cell
+        return {"window": window, "goal": self._goal_rows[row].copy(),
+                "approach": self._approach_rows[row].copy()}
 
-    def _info(self, **last_step: Any) -> dict[str, Any]:
-        return {"action_mask": self.action_mask(), "tick": self._tick,
-                "robot": self.cells.xy[self._cell], "waypoint_index": self._wi,
-                "collisions": self._collisions, **last_step}
+    def _info(self) -> dict[str, Any]:
+        return {"action_mask": self.cells.masks[self._n_cells if self._wi == self._goals
+                                                else self._cell].copy(),
+                "tick": self._tick, "robot": self.cells.xy[self._cell],
+                "waypoint_index": self._wi, "collisions": self._collisions}
 
     def _refuse_step(self) -> None:
         if self._cell < 0:

@@ -29,6 +29,9 @@ from learch.core.world import (
 
 WINDOW_RADIUS = 2
 WINDOW_SIZE = 2 * WINDOW_RADIUS + 1
+WINDOWS_BYTES = 128 * 2 ** 20
+"""The largest table of every (tick, cell)'s window (:attr:`AgentTimeline.windows`) kept;
+beyond it, each step cuts the window out of the timeline's picture (slower, the same values)."""
 TIMELINE_BYTES = 64 * 2 ** 20
 """The largest :class:`AgentTimeline` a fast environment keeps; a scenario whose timeline would
 be larger (a huge map with a long horizon) takes the reference path."""
@@ -62,6 +65,13 @@ class CellTables:
         self.waypoint_cell = [y * width + x for x, y in scenario.waypoints] + [-1]
         """The cell of waypoint ``i``; ``-1`` past the last (no cell reaches it)."""
         self.goal, self.approach = _goal_and_approach(scenario, self)
+        self.masks = np.concatenate([self.valid, self.done_mask[None, :]])
+        """``(cells + 1, actions)``: the mask in cell ``c`` at row ``c``, once done at the last."""
+        self.valid_rows: list[list[int]] = self.valid.tolist()
+        self.next_rows: list[list[int]] = self.next_cell.tolist()
+        for array in (self.valid, self.next_cell, self.done_mask, self.goal, self.approach,
+                      self.masks):
+            array.flags.writeable = False  # shared by every environment of the scenario
 
 
 def _goal_and_approach(scenario: Scenario, cells: CellTables) -> tuple[np.ndarray, np.ndarray]:
@@ -125,6 +135,26 @@ class AgentTimeline:
         self.corner = [(scenario.height - 1 - y, x) for x, y in cells.xy]
         self.scene = _scene(scenario, self.agents)
         self.hits = _hits(self.positions, cells)
+        self.window_index = _window_index(self.scene.shape, self.corner)
+        """``(cells, 75)``: where each cell's window lies in one tick's flattened scene."""
+        self.windows = None
+        """``(ticks * cells, 3, 5, 5)``: the window of tick ``t`` in cell ``c`` at row
+        ``t * cells + c``, when it fits in :data:`WINDOWS_BYTES` (else ``None``: read the
+        scene)."""
+        if self.scene.shape[0] * self.window_index.size <= WINDOWS_BYTES:
+            flat = self.scene.reshape(len(self.scene), -1)
+            self.windows = flat[:, self.window_index].reshape(-1, 3, WINDOW_SIZE, WINDOW_SIZE)
+        for array in (self.positions, self.scene, self.hits, self.windows):
+            if array is not None:
+                array.flags.writeable = False  # shared by every environment of the scenario
+
+
+def _window_index(shape: tuple[int, ...], corner: list[tuple[int, int]]) -> np.ndarray:
+    _, channels, rows, cols = shape
+    offsets = (np.arange(channels)[:, None, None] * rows * cols
+               + np.arange(WINDOW_SIZE)[None, :, None] * cols
+               + np.arange(WINDOW_SIZE)[None, None, :]).reshape(-1)
+    return np.array([r * cols + c for r, c in corner], dtype=np.int64)[:, None] + offsets
 
 
 def _hits(positions: np.ndarray, cells: CellTables) -> np.ndarray:
@@ -162,6 +192,24 @@ def timeline_for(scenario: Scenario, cells: CellTables) -> AgentTimeline | None:
     return AgentTimeline(scenario, cells) if tabulable(scenario) else None
 
 
+def tables_for(scenario: Scenario) -> tuple[CellTables, AgentTimeline | None]:
+    """The scenario's tables, shared by every environment of a scenario with the same map,
+    waypoints, agents, commands and horizon (so that 1,000 copies hold one set)."""
+    key = (scenario.obstacles.shape, scenario.obstacles.tobytes(), scenario.waypoints,
+           scenario.agents, scenario.commands, scenario.open_edges, scenario.horizon)
+    tables = _TABLES.get(key)
+    if tables is None:
+        cells = CellTables(scenario)
+        tables = _TABLES[key] = (cells, timeline_for(scenario, cells))
+        while len(_TABLES) > _TABLES_KEPT:
+            _TABLES.pop(next(iter(_TABLES)))
+    return tables
+
+
+_TABLES: dict[tuple, tuple[CellTables, AgentTimeline | None]] = {}
+_TABLES_KEPT = 8
+
+
 def _scene(scenario: Scenario, agents_by_tick: list) -> np.ndarray:
     """int8 ``(ticks, 3, H + 4, W + 4)``: the window's channels at every tick, rows flipped."""
     static = padded_static(scenario, WINDOW_RADIUS)[::-1]
@@ -180,5 +228,5 @@ def _scene(scenario: Scenario, agents_by_tick: list) -> np.ndarray:
     return scene
 
 
-__all__ = ["TIMELINE_BYTES", "AgentTimeline", "CellTables", "padded_static", "tabulable",
-           "timeline_bytes", "timeline_for"]
+__all__ = ["TIMELINE_BYTES", "WINDOWS_BYTES", "AgentTimeline", "CellTables", "padded_static",
+           "tables_for", "tabulable", "timeline_bytes", "timeline_for"]

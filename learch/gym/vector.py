@@ -32,11 +32,8 @@ from learch.core.scenario import Scenario, load_scenario
 from learch.core.world import InvalidCommand, InvalidStart, initial_world
 from learch.gym.env import INVALID_ACTIONS, RESET_OPTIONS, LearchNavEnv, Rewards
 from learch.gym.env import observation_space as single_observation_space
-from learch.gym.tables import WINDOW_SIZE, CellTables, tabulable, timeline_for
+from learch.gym.tables import WINDOW_SIZE, tables_for, tabulable
 
-WINDOWS_BYTES = 128 * 2 ** 20
-"""The largest table of every (tick, cell)'s window the batched environment keeps; beyond it,
-each step gathers the windows from the timeline's picture (slower, the same values)."""
 
 
 def make_vector_env(num_envs: int, scenario: str | Path | Scenario,
@@ -75,8 +72,7 @@ class LearchNavVectorEnv(VectorEnv):
         if not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-        self.cells = CellTables(self.scenario)
-        self.timeline = timeline_for(self.scenario, self.cells)
+        self.cells, self.timeline = tables_for(self.scenario)
         if self.timeline is None:
             raise ValueError(f"{self.scenario.source}: agents yield to the robot (or the world "
                              "is too large to tabulate): use make_vector_env")
@@ -105,24 +101,14 @@ class LearchNavVectorEnv(VectorEnv):
         self._xy = np.empty(n_cells, dtype=object)
         self._xy[:] = cells.xy
         self._command_names = np.array(self.commands, dtype=object)
-        # The mask of (done, cell) at row done * cells + cell; hits of (tick, cell, action) and
-        # cells after (cell, action) flat, so each is one gather per step.
-        self._masks = np.concatenate([cells.valid, np.tile(cells.done_mask, (n_cells, 1))])
+        self._masks = cells.masks
+        # Hits of (tick, cell, action) and cells after (cell, action) flat: one gather each.
         self._hits = timeline.hits.reshape(-1)
         self._next = cells.next_cell.reshape(-1)
         self._valid = cells.valid.reshape(-1)
-        ticks, channels, rows, cols = timeline.scene.shape
-        corner = np.array([r * cols + c for r, c in timeline.corner], dtype=np.int64)
-        offsets = (np.arange(channels)[:, None, None] * rows * cols
-                   + np.arange(WINDOW_SIZE)[None, :, None] * cols
-                   + np.arange(WINDOW_SIZE)[None, None, :]).reshape(-1)
-        self._window_index = corner[:, None] + offsets  # (cells, 75) into one tick's scene
-        self._windows = None
-        if ticks * n_cells * offsets.size <= WINDOWS_BYTES:
-            # Every (tick, cell)'s window as a row: a step gathers rows.
-            self._windows = timeline.scene.reshape(ticks, -1)[:, self._window_index].reshape(
-                ticks * n_cells, offsets.size)
-        self._scene = timeline.scene.reshape(ticks, -1)
+        self._scene = timeline.scene.reshape(len(timeline.scene), -1)
+        self._windows = None if timeline.windows is None else timeline.windows.reshape(
+            len(timeline.windows), -1)
         self._goal = cells.goal.reshape(-1, 2)
         self._approach = cells.approach.reshape(-1, n_actions)
         self._starts = []
@@ -231,14 +217,14 @@ class LearchNavVectorEnv(VectorEnv):
         if self._windows is not None:
             window = self._windows.take(self._tick * n_cells + cell, axis=0)
         else:
-            window = self._scene[self._tick[:, None], self._window_index[cell]]
+            window = self._scene[self._tick[:, None], self.timeline.window_index[cell]]
         row = self._wi * n_cells + cell  # NumPy's take is much faster than [] on rows
         return {"window": window.reshape(self.num_envs, 3, WINDOW_SIZE, WINDOW_SIZE),
                 "goal": self._goal.take(row, axis=0), "approach": self._approach.take(row, axis=0)}
 
     def _info(self) -> dict[str, Any]:
         done = self._wi == self._goals
-        info = {"action_mask": self._masks.take(done * len(self._xy) + self._cell, axis=0),
+        info = {"action_mask": self._masks.take(np.where(done, len(self._xy), self._cell), axis=0),
                 "tick": self._tick.copy(), "robot": self._xy.take(self._cell),
                 "waypoint_index": self._wi.copy(), "collisions": self._collisions.copy()}
         every = np.ones(self.num_envs, dtype=bool)
