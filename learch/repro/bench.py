@@ -33,6 +33,9 @@ keys stay ``"500"`` and ``"2000"``, ``train_instances`` gives the real counts), 
 iterations; its figures are not judged against the targets. ``train_large`` then holds 200
 instances (the key stays ``"20000"``).
 
+``gym``: the Gymnasium environments' steps/s beside a do-nothing environment and the
+reference path, and the batched environment's (:mod:`learch.repro.bench_gym`).
+
 ``learch-nav bench --scale`` runs :func:`learch.repro.scale.run_scale` instead.
 """
 
@@ -48,6 +51,7 @@ import time
 from typing import Callable
 
 from learch.demos.files import Demonstration
+from learch.repro.bench_gym import format_gym, gym_section
 
 SCENARIO = "complex"
 NOISE = 0.1
@@ -211,6 +215,7 @@ def run_benchmark(quick: bool = False, seed: int = 0,
     }
     result["targets"] = _targets(result, quick)
     result["train_large"] = _train_large(quick, seed, progress)
+    result["gym"] = gym_section(quick, seed, progress)
     result["seconds"] = time.perf_counter() - began
     return result
 
@@ -425,9 +430,13 @@ def format_table(result: dict) -> str:
                      f"{len(large['iterations_s'])}, cache build {large['cache_build_s']:.1f} s "
                      f"({large['cache_build_cpu_s']:.1f} s CPU), "
                      f"peak RSS {large['peak_rss_mb']:.0f} MB")
+    gym = result.get("gym", {})
+    if gym:
+        lines.extend([""] + format_gym(gym))
     lines.append("")
     lines.append("targets")
-    for target in result["targets"] + (large["targets"] if large is not None else []):
+    for target in (result["targets"] + (large["targets"] if large is not None else [])
+                   + gym.get("targets", [])):
         met = {True: "met", False: "MISSED", None: "not judged"}[target["met"]]
         lines.append(f"  {target['what']:<50} {target['target']:>6}  "
                      f"measured {target['measured']:.3g}  {met}")

@@ -16,12 +16,16 @@ In one run, each environment made as users make it (``gymnasium.make``, with its
 The masked random policy is the same for every single environment: a uniform choice among the
 mask's valid actions, from a block of pre-drawn uniforms and a table of the valid actions of
 each mask seen (``env.action_space.sample(mask=...)`` alone costs more than the do-nothing
-environment's whole step: it is reported once, ``sample_mask_per_s``, for comparison).
-Everything runs in this one process, on one core.
+environment's whole step: it is reported once, ``sample_mask``, for comparison).
+Everything runs in this one process, on one core. Each figure is given per second of this
+process's CPU time (``time.process_time``: what one core does, whatever else the machine runs)
+and per wall-clock second; the targets are judged on the first, and ``load_average`` records
+the machine's load at the end of the run.
 """
 
 from __future__ import annotations
 
+import os
 import statistics
 import time
 from typing import Callable
@@ -93,22 +97,46 @@ def _do_nothing_env():
     return gymnasium.make("learch-nav-bench/DoNothing-v0")
 
 
-def _steps_per_s(env, steps: int, policy: Callable, seed: int) -> float:
+def _rates(steps: int, began: tuple[float, float]) -> dict[str, float]:
+    """Steps per wall-clock second and per CPU second of this process since ``began``."""
+    wall, cpu = time.perf_counter() - began[0], time.process_time() - began[1]
+    return {"wall": steps / wall, "cpu": steps / max(cpu, 1e-9)}
+
+
+def _clocks() -> tuple[float, float]:
+    return time.perf_counter(), time.process_time()
+
+
+def _steps_per_s(env, steps: int, policy: Callable, seed: int) -> dict[str, float]:
     obs, info = env.reset(seed=seed)
-    began = time.perf_counter()
+    began = _clocks()
     for _ in range(steps):
         obs, reward, terminated, truncated, info = env.step(policy(info["action_mask"]))
         if terminated or truncated:
             obs, info = env.reset()
-    return steps / (time.perf_counter() - began)
+    return _rates(steps, began)
 
 
-def _vector_steps_per_s(env, steps: int, policy: MaskedRandom, seed: int) -> float:
+def _vector_steps_per_s(env, steps: int, policy: MaskedRandom, seed: int) -> dict[str, float]:
     obs, info = env.reset(seed=seed)
-    began = time.perf_counter()
+    began = _clocks()
     for _ in range(steps):
         obs, reward, terminated, truncated, info = env.step(policy.batch(info["action_mask"]))
-    return steps * env.num_envs / (time.perf_counter() - began)
+    return _rates(steps * env.num_envs, began)
+
+
+def _medians(rounds: list[dict[str, float]]) -> dict[str, float]:
+    return {clock: statistics.median(r[clock] for r in rounds) for clock in ("wall", "cpu")}
+
+
+def gym_section(quick: bool = False, seed: int = 0,
+                progress: Callable[[str], None] = lambda message: None) -> dict:
+    """:func:`run_gym_benchmark`, or why it was skipped (gymnasium is an optional extra)."""
+    try:
+        import gymnasium  # noqa: F401
+    except ImportError:
+        return {"skipped": "gymnasium is not installed (pip install 'learch-nav[gym]')"}
+    return run_gym_benchmark(quick, seed, progress)
 
 
 def run_gym_benchmark(quick: bool = False, seed: int = 0,
@@ -122,36 +150,35 @@ def run_gym_benchmark(quick: bool = False, seed: int = 0,
     env_id = f"learch-nav/{SCENARIO}-v0"
     envs = {"single": gymnasium.make(env_id), "do_nothing": _do_nothing_env(),
             "reference": gymnasium.make(env_id, precompute=False)}
-    rounds: dict[str, list[float]] = {name: [] for name in envs}
+    rounds: dict[str, list[dict[str, float]]] = {name: [] for name in envs}
     progress(f"Gymnasium: {env_id}, the reference path and a do-nothing env, "
              f"{settings['rounds']} alternating rounds")
     for index in range(settings["rounds"]):
         for name, env in envs.items():
             steps = settings["reference_steps" if name == "reference" else "steps"]
             rounds[name].append(_steps_per_s(env, steps, MaskedRandom(seed + index), seed + index))
-    single = {name: statistics.median(values) for name, values in rounds.items()}
+    single = {name: _medians(values) for name, values in rounds.items()}
     sample_env = envs["single"]
     sample_env.action_space.seed(seed)
-    single["sample_mask_per_s"] = _steps_per_s(
+    single["sample_mask"] = _steps_per_s(
         sample_env, settings["reference_steps"],
         lambda mask: sample_env.action_space.sample(mask=mask), seed)
     progress(f"Gymnasium: make_vec over {COPIES} copies, vector entry point and sync")
-    vector = {
-        "copies": COPIES,
-        "vector_entry_point": _vector_steps_per_s(
-            gymnasium.make_vec(env_id, num_envs=COPIES, vectorization_mode="vector_entry_point"),
-            settings["vector_steps"], MaskedRandom(seed), seed),
-        "sync": _vector_steps_per_s(
-            gymnasium.make_vec(env_id, num_envs=COPIES, vectorization_mode="sync"),
-            settings["sync_steps"], MaskedRandom(seed), seed),
+    vector = {"copies": COPIES}
+    for mode, steps in (("vector_entry_point", "vector_steps"), ("sync", "sync_steps")):
+        env = gymnasium.make_vec(env_id, num_envs=COPIES, vectorization_mode=mode)
+        vector[mode] = _vector_steps_per_s(env, settings[steps], MaskedRandom(seed), seed)
+    result = {
+        "scenario": SCENARIO, "rounds": settings["rounds"], "single": single,
+        "single_rounds": rounds, "vector": vector, "load_average": list(os.getloadavg()),
+        "ratios": {clock: {
+            "single_over_do_nothing": single["single"][clock] / single["do_nothing"][clock],
+            "single_over_reference": single["single"][clock] / single["reference"][clock],
+            "vector_over_sync": vector["vector_entry_point"][clock] / vector["sync"][clock],
+        } for clock in ("wall", "cpu")},
     }
-    result = {"scenario": SCENARIO, "rounds": settings["rounds"], "single": single,
-              "single_rounds": rounds, "vector": vector,
-              "ratios": {"single_over_do_nothing": single["single"] / single["do_nothing"],
-                         "single_over_reference": single["single"] / single["reference"],
-                         "vector_over_sync": vector["vector_entry_point"] / vector["sync"]}}
-    measured = {"single_steps_per_s": single["single"],
-                "vector_steps_per_s": vector["vector_entry_point"]}
+    measured = {"single_steps_per_s": single["single"]["cpu"],
+                "vector_steps_per_s": vector["vector_entry_point"]["cpu"]}
     result["targets"] = [
         {"name": name, "what": what, "target": f"{op} {bound:g}", "measured": measured[name],
          "met": None if quick else bool(measured[name] >= bound)}
@@ -162,20 +189,27 @@ def run_gym_benchmark(quick: bool = False, seed: int = 0,
 
 def format_gym(gym: dict) -> list[str]:
     """The Gymnasium lines of the bench table."""
-    single, vector, ratios = gym["single"], gym["vector"], gym["ratios"]
-    return [
-        f"Gymnasium on {gym['scenario']}, masked random actions, median steps/s of "
-        f"{gym['rounds']} rounds",
-        f"  learch-nav/{gym['scenario']}-v0 {single['single']:,.0f}; do-nothing env "
-        f"{single['do_nothing']:,.0f} (ratio {ratios['single_over_do_nothing']:.2f}); "
-        f"reference path (world.step) {single['reference']:,.0f} "
-        f"({ratios['single_over_reference']:.1f}x faster)",
-        f"  with env.action_space.sample(mask=...) as the policy: "
-        f"{single['sample_mask_per_s']:,.0f}",
-        f"  make_vec over {vector['copies']:,} copies: vector entry point "
-        f"{vector['vector_entry_point']:,.0f}, sync {vector['sync']:,.0f} "
-        f"({ratios['vector_over_sync']:.0f}x)",
-    ]
+    if "skipped" in gym:
+        return [f"Gymnasium: skipped: {gym['skipped']}"]
+    single, vector = gym["single"], gym["vector"]
+    load = ", ".join(f"{value:.2f}" for value in gym["load_average"])
+    lines = [f"Gymnasium on {gym['scenario']}, masked random actions, median of {gym['rounds']} "
+             f"rounds, steps per CPU second (per wall-clock second); load average {load}"]
+
+    def pair(figure: dict) -> str:
+        return f"{figure['cpu']:,.0f} ({figure['wall']:,.0f})"
+
+    ratios = gym["ratios"]["cpu"]
+    lines.append(f"  learch-nav/{gym['scenario']}-v0 {pair(single['single'])}; do-nothing env "
+                 f"{pair(single['do_nothing'])}, ratio {ratios['single_over_do_nothing']:.2f}; "
+                 f"reference path (world.step every tick) {pair(single['reference'])}, "
+                 f"fast / reference {ratios['single_over_reference']:.1f}")
+    lines.append(f"  the same with env.action_space.sample(mask=...) as the policy: "
+                 f"{pair(single['sample_mask'])}")
+    lines.append(f"  make_vec over {vector['copies']:,} copies: vector entry point "
+                 f"{pair(vector['vector_entry_point'])}, sync {pair(vector['sync'])}, "
+                 f"entry point / sync {ratios['vector_over_sync']:.0f}")
+    return lines
 
 
-__all__ = ["MaskedRandom", "TARGETS", "format_gym", "run_gym_benchmark"]
+__all__ = ["MaskedRandom", "TARGETS", "format_gym", "gym_section", "run_gym_benchmark"]
