@@ -453,13 +453,15 @@ def _python_blocks(path: Path) -> list[str]:
     return re.findall(r"```python\n(.*?)```", path.read_text(), flags=re.S)
 
 
-@pytest.mark.parametrize("index", [0, 1])
+@pytest.mark.parametrize("index", [0, 1, 2])
 def test_the_docs_loops_run(index, capsys):
     blocks = _python_blocks(ROOT / "docs" / "gym.md")
-    assert len(blocks) == 2
+    assert len(blocks) == 3
     exec(compile(textwrap.dedent(blocks[index]), f"docs/gym.md[{index}]", "exec"), {})
     printed = capsys.readouterr().out.split()
     if index == 1:
         assert printed[0] == "True"  # the model finishes complex
+    elif index == 2:
+        assert printed[:5] == ["(1024,", "3,", "5,", "5)", "float64"]  # windows, rewards
     else:
         assert printed[-1] == "3)"  # an RGB frame

@@ -29,7 +29,7 @@ from learch.core.world import (
 
 WINDOW_RADIUS = 2
 WINDOW_SIZE = 2 * WINDOW_RADIUS + 1
-WINDOWS_BYTES = 128 * 2 ** 20
+WINDOWS_BYTES = 32 * 2 ** 20
 """The largest table of every (tick, cell)'s window (:attr:`AgentTimeline.windows`) kept;
 beyond it, each step cuts the window out of the timeline's picture (slower, the same values)."""
 TIMELINE_BYTES = 64 * 2 ** 20

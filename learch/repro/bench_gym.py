@@ -10,8 +10,8 @@ In one run, each environment made as users make it (``gymnasium.make``, with its
   alternate; each figure is the median steps/s over the rounds, and the ratios are of medians.
 * ``vector``: ``gymnasium.make_vec("learch-nav/complex-v0", num_envs=1024)`` (the vector entry
   point, :mod:`learch.gym.vector`) with masked random actions drawn in arrays, beside
-  ``vectorization_mode="sync"`` (a ``SyncVectorEnv`` of single environments) in the same run;
-  steps/s counts every copy's step.
+  ``vectorization_mode="sync"`` (a ``SyncVectorEnv`` of :data:`SYNC_COPIES` single
+  environments) in the same run; steps/s counts every copy's step.
 
 The masked random policy is the same for every single environment: a uniform choice among the
 mask's valid actions, from a block of pre-drawn uniforms and a table of the valid actions of
@@ -34,9 +34,11 @@ import numpy as np
 
 SCENARIO = "complex"
 COPIES = 1024
-FULL = {"steps": 40_000, "rounds": 5, "vector_steps": 300, "sync_steps": 20,
+SYNC_COPIES = 64
+"""Copies of the sync reference: its cost per copy-step does not fall with more copies."""
+FULL = {"steps": 40_000, "rounds": 5, "vector_steps": 300, "sync_steps": 100,
         "reference_steps": 5_000}
-QUICK = {"steps": 500, "rounds": 1, "vector_steps": 5, "sync_steps": 2, "reference_steps": 200}
+QUICK = {"steps": 500, "rounds": 1, "vector_steps": 5, "sync_steps": 3, "reference_steps": 200}
 TARGETS = (
     ("single_steps_per_s", "learch-nav/complex-v0, masked random (steps/s)", ">=", 50_000.0),
     ("vector_steps_per_s", f"make_vec, {COPIES:,} copies (steps/s)", ">=", 1_000_000.0),
@@ -164,9 +166,10 @@ def run_gym_benchmark(quick: bool = False, seed: int = 0,
         sample_env, settings["reference_steps"],
         lambda mask: sample_env.action_space.sample(mask=mask), seed)
     progress(f"Gymnasium: make_vec over {COPIES} copies, vector entry point and sync")
-    vector = {"copies": COPIES}
-    for mode, steps in (("vector_entry_point", "vector_steps"), ("sync", "sync_steps")):
-        env = gymnasium.make_vec(env_id, num_envs=COPIES, vectorization_mode=mode)
+    vector = {"copies": COPIES, "sync_copies": SYNC_COPIES}
+    for mode, steps, copies in (("vector_entry_point", "vector_steps", COPIES),
+                                ("sync", "sync_steps", SYNC_COPIES)):
+        env = gymnasium.make_vec(env_id, num_envs=copies, vectorization_mode=mode)
         vector[mode] = _vector_steps_per_s(env, settings[steps], MaskedRandom(seed), seed)
     result = {
         "scenario": SCENARIO, "rounds": settings["rounds"], "single": single,
@@ -207,7 +210,8 @@ def format_gym(gym: dict) -> list[str]:
     lines.append(f"  the same with env.action_space.sample(mask=...) as the policy: "
                  f"{pair(single['sample_mask'])}")
     lines.append(f"  make_vec over {vector['copies']:,} copies: vector entry point "
-                 f"{pair(vector['vector_entry_point'])}, sync {pair(vector['sync'])}, "
+                 f"{pair(vector['vector_entry_point'])}, sync ({vector['sync_copies']} copies) "
+                 f"{pair(vector['sync'])}, "
                  f"entry point / sync {ratios['vector_over_sync']:.0f}")
     return lines
 
