@@ -101,14 +101,10 @@ class LearchNavEnv(gymnasium.Env):
                 f"render_mode must be one of {', '.join(self.metadata['render_modes'])} or None, "
                 f"got {render_mode!r}"
             )
-        if invalid_action not in INVALID_ACTIONS:
-            raise ValueError(
-                f"invalid_action must be one of {', '.join(INVALID_ACTIONS)}, got {invalid_action!r}"
-            )
+        self.invalid_action = checked_invalid_action(invalid_action)
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
         self.render_mode = render_mode
         self.rewards = Rewards() if rewards is None else rewards
-        self.invalid_action = invalid_action
         self.commands: tuple[str, ...] = self.scenario.commands
         """The command of each action: action ``i`` is ``commands[i]``."""
         cells, timeline = tables_for(self.scenario)
@@ -181,13 +177,7 @@ class LearchNavEnv(gymnasium.Env):
     def reset(self, *, seed: int | None = None,
               options: dict[str, Any] | None = None) -> tuple[dict[str, np.ndarray], dict]:
         super().reset(seed=seed)
-        options = {} if options is None else dict(options)
-        unknown = sorted(set(options) - set(RESET_OPTIONS))
-        if unknown:
-            raise ValueError(
-                f"unknown reset option {unknown[0]!r} (allowed: {', '.join(RESET_OPTIONS)})"
-            )
-        start = options.get("start")
+        start = checked_reset_options(options).get("start")
         if start is None:
             starts = self.scenario.starts
             start = starts[int(self.np_random.integers(len(starts)))]
@@ -311,6 +301,24 @@ class LearchNavEnv(gymnasium.Env):
             f"action {index} ({self.commands[index]!r}) is not valid at tick {world.tick} "
             f"(robot at {world.robot}; valid: {', '.join(valid_commands(world))})"
         )
+
+
+def checked_invalid_action(value: str) -> str:
+    """``value`` if it is one of :data:`INVALID_ACTIONS`, else ``ValueError``."""
+    if value not in INVALID_ACTIONS:
+        raise ValueError(
+            f"invalid_action must be one of {', '.join(INVALID_ACTIONS)}, got {value!r}")
+    return value
+
+
+def checked_reset_options(options: dict[str, Any] | None) -> dict[str, Any]:
+    """``reset``'s options as a dict, ``ValueError`` for an unknown one."""
+    options = {} if options is None else dict(options)
+    unknown = sorted(set(options) - set(RESET_OPTIONS))
+    if unknown:
+        raise ValueError(
+            f"unknown reset option {unknown[0]!r} (allowed: {', '.join(RESET_OPTIONS)})")
+    return options
 
 
 def observation_space(scenario: Scenario) -> spaces.Dict:

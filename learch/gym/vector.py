@@ -30,7 +30,7 @@ from gymnasium.wrappers import TimeLimit
 
 from learch.core.scenario import Scenario, load_scenario
 from learch.core.world import InvalidCommand, InvalidStart, initial_world
-from learch.gym.env import INVALID_ACTIONS, RESET_OPTIONS, LearchNavEnv, Rewards
+from learch.gym.env import LearchNavEnv, Rewards, checked_invalid_action, checked_reset_options
 from learch.gym.env import observation_space as single_observation_space
 from learch.gym.tables import WINDOW_SIZE, tables_for, tabulable
 
@@ -65,10 +65,6 @@ class LearchNavVectorEnv(VectorEnv):
         if render_mode is not None:
             raise ValueError("the batched environment does not render: "
                              "use gymnasium.make_vec(..., vectorization_mode='sync')")
-        if invalid_action not in INVALID_ACTIONS:
-            raise ValueError(
-                f"invalid_action must be one of {', '.join(INVALID_ACTIONS)}, got {invalid_action!r}"
-            )
         if not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
@@ -78,7 +74,7 @@ class LearchNavVectorEnv(VectorEnv):
                              "is too large to tabulate): use make_vector_env")
         self.num_envs, self.render_mode = num_envs, None
         self.rewards = Rewards() if rewards is None else rewards
-        self.invalid_action = invalid_action
+        self.invalid_action = checked_invalid_action(invalid_action)
         self.max_episode_steps = max_episode_steps
         self.commands = self.scenario.commands
         self.single_observation_space = single_observation_space(self.scenario)
@@ -129,11 +125,7 @@ class LearchNavVectorEnv(VectorEnv):
         if len(seed) != self.num_envs:
             raise ValueError(f"If seeds are passed as a list the length must match "
                              f"num_envs={self.num_envs} but got length={len(seed)}.")
-        options = {} if options is None else dict(options)
-        unknown = sorted(set(options) - set(RESET_OPTIONS))
-        if unknown:
-            raise ValueError(
-                f"unknown reset option {unknown[0]!r} (allowed: {', '.join(RESET_OPTIONS)})")
+        options = checked_reset_options(options)
         for i, single_seed in enumerate(seed):
             if single_seed is not None:
                 self._rngs[i] = seeding.np_random(single_seed)[0]
