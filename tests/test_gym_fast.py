@@ -224,6 +224,27 @@ def test_the_batched_env_resets_at_a_given_start_and_with_seed_lists():
     assert_identical((obs, info), sync.reset(seed=[5, None, 7], options={"start": (3, 5)}))
 
 
+def test_the_batched_env_resets_some_copies_as_sync_does():
+    batched = make_vector_env(4, "complex")
+    sync = gymnasium.make_vec(env_id("complex"), num_envs=4, vectorization_mode="sync")
+    out = sync.reset(seed=8)
+    assert_identical(batched.reset(seed=8), out)
+    rng = np.random.default_rng(8)
+    mask = np.array([True, False, True, False])
+    for round_ in range(3):
+        for _ in range(30):
+            actions = policy_actions(rng, out[-1]["action_mask"])
+            out = sync.step(actions)
+            assert_identical(batched.step(actions), out)
+        seeds = [round_, None, 10 + round_, None]
+        out = sync.reset(seed=seeds, options={"reset_mask": mask.copy()})
+        assert_identical(batched.reset(seed=seeds, options={"reset_mask": mask.copy()}), out)
+        assert out[1]["_robot"].tolist() == mask.tolist()
+        mask = ~mask
+    with pytest.raises(ValueError, match="at least one True value"):
+        batched.reset(options={"reset_mask": np.zeros(4, dtype=bool)})
+
+
 def test_the_batched_env_refuses_bad_input():
     batched = make_vector_env(2, "complex", invalid_action="raise")
     with pytest.raises(gymnasium.error.ResetNeeded):

@@ -125,13 +125,21 @@ class LearchNavVectorEnv(VectorEnv):
         if len(seed) != self.num_envs:
             raise ValueError(f"If seeds are passed as a list the length must match "
                              f"num_envs={self.num_envs} but got length={len(seed)}.")
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
         options = checked_reset_options(options)
-        for i, single_seed in enumerate(seed):
-            if single_seed is not None:
-                self._rngs[i] = seeding.np_random(single_seed)[0]
-        self._restart(np.arange(self.num_envs), options.get("start"))
-        self._autoreset[:] = False
-        return self._observe(), self._info()
+        copies = np.arange(self.num_envs) if mask is None else self._checked_reset_mask(mask)
+        for i in copies.tolist():
+            if seed[i] is not None:
+                self._rngs[i] = seeding.np_random(seed[i])[0]
+        self._restart(copies, options.get("start"))
+        self._autoreset[copies] = False
+        info = self._info()
+        if mask is not None:  # as SyncVectorEnv: the info of the copies reset only
+            for key in [key for key in info if not key.startswith("_")]:
+                info[key][~mask] = None if info[key].dtype == object else 0
+                info[f"_{key}"] = mask.copy()
+        return self._observe(), info
 
     def step(self, actions: Any) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray,
                                           np.ndarray, dict]:
@@ -180,6 +188,17 @@ class LearchNavVectorEnv(VectorEnv):
                 or array.min() < 0 or array.max() >= len(self.commands)):
             raise ValueError(f"actions {actions!r} are not in {self.action_space}")
         return array.astype(np.int64, copy=False)
+
+    def _checked_reset_mask(self, mask: Any) -> np.ndarray:
+        """The copies ``options["reset_mask"]`` resets (SyncVectorEnv's checks and words)."""
+        if not isinstance(mask, np.ndarray):
+            raise TypeError(f"`options['reset_mask']` must be a numpy array, got {type(mask)}")
+        if mask.shape != (self.num_envs,) or mask.dtype != np.bool_ or not mask.any():
+            raise ValueError(f"`options['reset_mask']` must be a boolean array of shape "
+                             f"({self.num_envs},) with at least one True value, got {mask!r}")
+        if (self._cell[~mask] < 0).any():
+            raise gymnasium.error.ResetNeeded("reset every copy before resetting some")
+        return np.flatnonzero(mask)
 
     def _restart(self, copies: np.ndarray, start: Any) -> None:
         """Copies ``copies`` at tick 0: at ``start``, or each at a start drawn from its own
