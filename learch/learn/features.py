@@ -37,7 +37,7 @@ concatenation of groups, in the order the feature set names them:
     ``turn.startstop`` +1 when exactly one of the two is ``stop`` (starting or stopping). It is a
     *path* feature: within a sequence it depends on the previous step's command, not only on
     the step's state, so the fast search scores it per candidate path
-    (:attr:`Featurizer.path_dims`, :meth:`Featurizer.turn_codes`).
+    (:class:`learch.learn.feature_groups.PathGroup`, :class:`PathFeatures`).
 ``done`` (1 number, in every feature set)
     1 when ``world_before`` is already done: a padding step after the last waypoint
     (DESIGN §3, "The episode can end inside the horizon").
@@ -56,7 +56,9 @@ commands are :data:`learch.core.world.COMMANDS` indices (:mod:`learch.learn.comm
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Mapping, Sequence
+
+import dataclasses
 
 import numpy as np
 
@@ -67,36 +69,60 @@ from learch.learn.feature_groups import (
     PAD,
     AgentLayer,
     FeatureGroup,
+    PathGroup,
     Perception,
     Steps,
-    Turn,
 )
 from learch.learn.route import GoalRoute  # noqa: F401 - registers the goal-route group
 
-FEATURE_SETS: dict[str, tuple[str, ...]] = {
-    "rays": ("rays", "done"),
-    "rays+control": ("rays", "control", "done"),
-    "rays+control+goal": ("rays", "control", "goal", "done"),
-    "window": ("window", "done"),
-    "window+control": ("window", "control", "done"),
-    "window+control+goal": ("window", "control", "goal", "done"),
-    "window+control+goal-geodesic": ("window", "control", "goal-geodesic", "done"),
-    "rays+control+turn": ("rays", "control", "turn", "done"),
-    "window+control+goal+turn": ("window", "control", "goal", "turn", "done"),
-    "window+control+goal-geodesic+turn": ("window", "control", "goal-geodesic", "turn", "done"),
-    "window+control+goal-geodesic+collision": ("window", "control", "goal-geodesic", "collision",
-                                               "done"),
-    "window+control+goal-geodesic+turn+collision": ("window", "control", "goal-geodesic", "turn",
-                                                    "collision", "done"),
-    "window+control+goal-route": ("window", "control", "goal-route", "done"),
-    "window+control+goal-route+collision": ("window", "control", "goal-route", "collision", "done"),
-    "window+control+goal-route+turn": ("window", "control", "goal-route", "turn", "done"),
-    "window+control+goal-route+turn+collision": ("window", "control", "goal-route", "turn",
-                                                 "collision", "done"),
-}
-"""Named feature sets: name -> groups (of :data:`learch.learn.feature_groups.FEATURE_GROUPS`).
-``rays`` and ``rays+control`` are the paper's Fig. 2c-e settings; ``window``,
-``window+control`` and ``window+control+goal`` are Fig. 7's three. The ``+turn``,
+class FeatureSets(Mapping):
+    """Feature set name -> its groups. A name is registered groups
+    (:data:`learch.learn.feature_groups.FEATURE_GROUPS`) joined by ``+``, each once, ``done``
+    implied last: any such combination is a key (``"window+turn" in FEATURE_SETS``), read from
+    the name itself; iterating lists the documented ones."""
+
+    def __init__(self, documented: Sequence[str]):
+        self._documented = tuple(documented)
+
+    def __getitem__(self, name) -> tuple[str, ...]:
+        problem = _problem(name)
+        if problem:
+            raise KeyError(name)
+        return (*name.split("+"), "done")
+
+    def __iter__(self):
+        return iter(self._documented)
+
+    def __len__(self) -> int:
+        return len(self._documented)
+
+
+def _problem(name) -> str:
+    """Why ``name`` is not a feature set (``""`` when it is one)."""
+    if not isinstance(name, str) or not name:
+        return "expected group names joined by '+'"
+    groups = name.split("+")
+    for group in groups:
+        if group == "done":
+            return "'done' is in every feature set: leave it out"
+        if group not in FEATURE_GROUPS:
+            return f"{group!r} is not a feature group"
+    if len(set(groups)) < len(groups):
+        return "a group is named twice"
+    return ""
+
+
+FEATURE_SETS = FeatureSets((
+    "rays", "rays+control", "rays+control+goal", "window", "window+control",
+    "window+control+goal", "window+control+goal-geodesic", "rays+control+turn",
+    "window+control+goal+turn", "window+control+goal-geodesic+turn",
+    "window+control+goal-geodesic+collision", "window+control+goal-geodesic+turn+collision",
+    "window+control+goal-route", "window+control+goal-route+collision",
+    "window+control+goal-route+turn", "window+control+goal-route+turn+collision",
+))
+"""Feature sets: name -> groups, the groups read from the name (:class:`FeatureSets`); the
+ones listed are documented. ``rays`` and ``rays+control`` are the paper's Fig. 2c-e settings;
+``window``, ``window+control`` and ``window+control+goal`` are Fig. 7's three. The ``+turn``,
 ``+collision`` and ``goal-route`` sets add the (non-paper) groups of DESIGN §7."""
 
 PAPER_FEATURE_SET = "window+control+goal"
@@ -115,13 +141,15 @@ def default_feature_set(scenario) -> str:
 
 
 def feature_groups(feature_set: str) -> tuple[str, ...]:
-    """The groups of a named feature set; ``KeyError``-free: a ``ValueError`` naming the choices."""
-    try:
-        return FEATURE_SETS[feature_set]
-    except (KeyError, TypeError):
+    """The groups of a feature set; ``KeyError``-free: a ``ValueError`` saying what is wrong."""
+    problem = _problem(feature_set)
+    if problem:
         raise ValueError(
-            f"unknown feature set {feature_set!r} (choose from {', '.join(FEATURE_SETS)})"
-        ) from None
+            f"unknown feature set {feature_set!r}: {problem} (groups: "
+            f"{', '.join(g for g in FEATURE_GROUPS if g != 'done')}; e.g. "
+            f"{', '.join(FEATURE_SETS)})"
+        )
+    return FEATURE_SETS[feature_set]
 
 
 def feature_names(feature_set: str, scenario) -> list[str]:
@@ -143,6 +171,48 @@ def phi(world_before: World, command: str, world_after: World,
     scenario = world_before.scenario
     name = default_feature_set(scenario) if feature_set is None else feature_set
     return Featurizer(scenario, name).phi(world_before, command, world_after)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class PathFeatures:
+    """The path dimensions of a featurizer, as the fast search scores them: every path group
+    (:class:`learch.learn.feature_groups.PathGroup`) is a table over (previous command,
+    command), so their values together take a few distinct vectors; a step is one *code*
+    into :attr:`vectors`. The candidate graph stores a code per prefix
+    (:class:`learch.learn.graph.CandidateGraph`) and scores each code once."""
+
+    dims: tuple[int, ...]
+    """The step-feature dimensions of the path groups, in order."""
+    vectors: np.ndarray
+    """(K, len(dims)), the featurizer's dtype: code -> the values in :attr:`dims`."""
+    code_table: np.ndarray
+    """int8 (NO_COMMAND + 1, len(COMMANDS)): the code of (previous command, command)."""
+    done_code: int
+    """The code of a step from a done world (0 in every path dimension)."""
+
+    @classmethod
+    def of(cls, tables: Sequence[np.ndarray], dims: Sequence[int], dtype) -> "PathFeatures":
+        """From the path groups' tables (:meth:`PathGroup.path_table`, in dimension order);
+        codes number the distinct vectors in order of first appearance, done last."""
+        joined = np.concatenate(tables, axis=2)
+        flat = joined.reshape(-1, joined.shape[2])
+        distinct, first, inverse = np.unique(flat, axis=0, return_index=True, return_inverse=True)
+        order = np.argsort(first, kind="stable")
+        rank = np.empty(len(order), dtype=np.int64)
+        rank[order] = np.arange(len(order))
+        vectors = np.concatenate([distinct[order], np.zeros((1, flat.shape[1]))]).astype(dtype)
+        if len(vectors) > np.iinfo(np.int8).max:
+            raise ValueError(f"path groups take {len(vectors)} distinct values: at most 127")
+        code_table = rank[np.asarray(inverse).reshape(-1)].reshape(joined.shape[:2]).astype(np.int8)
+        return cls(tuple(int(d) for d in dims), vectors, code_table, len(vectors) - 1)
+
+    def codes(self, previous_command: np.ndarray, command: np.ndarray,
+              done: np.ndarray) -> np.ndarray:
+        """int8 codes of many steps: ``previous_command`` and ``command`` are COMMANDS indices
+        (previous NO_COMMAND for none), ``done`` whether the world before is done."""
+        codes = self.code_table[np.asarray(previous_command, dtype=np.intp),
+                                np.asarray(command, dtype=np.intp)]
+        return np.where(done, np.int8(self.done_code), codes).astype(np.int8)
 
 
 class Featurizer:
@@ -169,9 +239,14 @@ class Featurizer:
         self.dtype = np.int8 if self.integral else np.float32
         self.done_dim = self.names.index("done")
         starts = np.cumsum((0,) + self._widths)
-        self.path_dims = tuple(int(i) for part, start, width in zip(self._parts, starts, self._widths)
-                               if part.path for i in range(start, start + width))
+        on_path = [(part, start, width) for part, start, width
+                   in zip(self._parts, starts, self._widths) if isinstance(part, PathGroup)]
+        self.path_dims = tuple(int(i) for _, start, width in on_path
+                               for i in range(start, start + width))
         """Dimensions of path groups (``turn``): the fast search scores them per path."""
+        self.path = PathFeatures.of([part.path_table() for part, _, _ in on_path],
+                                    self.path_dims, self.dtype) if on_path else None
+        """The path groups' values by code (:class:`PathFeatures`); ``None`` without any."""
 
     def phi(self, before: World, command: str, after: World) -> np.ndarray:
         """phi for one step (the reference implementation, written for reading)."""
@@ -229,15 +304,9 @@ class Featurizer:
             out[done, self.done_dim] = 1
         return out
 
-    def turn_codes(self, previous_command: np.ndarray, command: np.ndarray,
-                   done: np.ndarray) -> np.ndarray:
-        """int8 codes into :data:`learch.learn.feature_groups.TURN_VECTORS` of the ``turn`` group
-        of many steps: ``previous_command`` and ``command`` are COMMANDS indices (previous
-        NO_COMMAND for none), ``done`` whether the world before is done."""
-        return Turn.codes(previous_command, command, done)
-
 
 __all__ = [
-    "FEATURE_SETS", "PAPER_FEATURE_SET", "AgentLayer", "Featurizer", "default_feature_set",
+    "FEATURE_SETS", "PAPER_FEATURE_SET", "AgentLayer", "FeatureSets", "Featurizer", "PathFeatures",
+    "default_feature_set",
     "feature_groups", "feature_names", "phi", "step_dim",
 ]
