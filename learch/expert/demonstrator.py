@@ -42,6 +42,7 @@ from learch.core.scenario import Scenario
 from learch.core.world import COMMANDS, Position, World, initial_world, step, valid_commands
 from learch.demos.files import Demonstration, now_iso
 from learch.expert.astar import search_worlds
+from learch.expert.forward import search_tracks
 from learch.expert.costs import (
     COLLISION_COST,
     NO_DIRECTION,
@@ -166,8 +167,10 @@ class Demonstrator:
         if world.tick >= world.scenario.horizon:
             return None
         tables, last = self._tables_for(world.scenario), self._last_index(last_direction)
-        if tables.independent:
+        if tables.independent and tables.full:
             return read_plan(tables, world, last)
+        if tables.independent:
+            return search_tracks(tables, world, last)
         return search_worlds(tables, world, last)
 
     def _steps(self, world: World, last_direction: str | None
@@ -177,10 +180,10 @@ class Demonstrator:
             plan = self.plan(world, last_direction)
             return None if plan is None else (plan.collisions, iter(plan.commands))
         tables, last = self._tables_for(world.scenario), self._last_index(last_direction)
-        if tables.independent:
+        if tables.independent and tables.full:
             steps = plan_steps(tables, world, last)
             return None if steps is None else (steps[0] // COLLISION_COST, steps[1])
-        plan = search_worlds(tables, world, last)
+        plan = (search_tracks if tables.independent else search_worlds)(tables, world, last)
         return None if plan is None else (plan.collisions, iter(plan.commands))
 
     def _last_index(self, last_direction: str | None) -> int:

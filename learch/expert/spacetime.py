@@ -31,7 +31,9 @@ import numpy as np
 
 from learch.core.grid import UNREACHABLE, geodesic_distances
 from learch.core.scenario import Scenario
-from learch.core.world import COMMANDS, DELTAS, DIRECTION_OF, Position, initial_world, step
+from learch.core.tracks import _track
+from learch.core.world import COMMANDS, DELTAS, DIRECTION_OF, Position, initial_world
+from learch.core.world import _intended_move as intended_move
 from learch.expert.costs import (
     COLLISION_COST,
     INF,
@@ -40,9 +42,15 @@ from learch.expert.costs import (
     StyleCosts,
     headings,
     pair_penalty,
+    tick_cost,
 )
 
 _REVERSE = {"up": "down", "down": "up", "left": "right", "right": "left", "stop": "stop"}
+
+
+def _never(field: str, message: str) -> Exception:  # pragma: no cover
+    """The replay's error callback: a loaded scenario's scripts were checked already."""
+    raise AssertionError(f"{field}: {message}")
 
 
 class AgentTracks:
@@ -57,13 +65,13 @@ class AgentTracks:
         self.swaps: list[dict[tuple[Position, Position], int]] = []
         self.headings: list[tuple[int | None, ...]] = []
         self._lining: dict[int, tuple[list, list]] = {}
+        self._scripts: dict[int, list[Position]] = {}
 
     def extend(self, end: int) -> None:
         """Know the agents up to tick ``end`` (at most the horizon)."""
         while len(self.positions) <= end:
-            # A robot that stays never finishes (a start is never the first waypoint).
-            self._world = step(self._world, "stop")
-            before, after = self.positions[-1], tuple(a.position for a in self._world.agents)
+            before = self.positions[-1]
+            after = self._next_positions(len(self.positions) - 1, before)
             self.positions.append(after)
             count: dict[Position, int] = {}
             swaps: dict[tuple[Position, Position], int] = {}
@@ -73,7 +81,33 @@ class AgentTracks:
                     swaps[(p, q)] = swaps.get((p, q), 0) + 1
             self.after_count.append(count)
             self.swaps.append(swaps)
-            self.headings.append(headings(self.scenario, before, after))
+            # Headings only matter to ``lining`` (tick_cost reads them for its agent terms).
+            self.headings.append(headings(self.scenario, before, after)
+                                 if self.costs.agent_terms else ())
+
+    def _next_positions(self, tick: int, before: tuple[Position, ...]) -> tuple[Position, ...]:
+        """The agents' cells after tick ``tick``, as :func:`learch.core.world.step` moves them
+        (the robot never matters here): a script's cells come from its replay
+        (``learch.core.tracks._track``), an ``ahead`` agent's move from
+        ``learch.core.world._intended_move`` against the cells taken so far this tick."""
+        scenario = self.scenario
+        if not self._scripts and any(a.motion.kind == "script" for a in scenario.agents):
+            self._scripts = {i: [tuple(cell) for cell in _track(scenario, i, _never).tolist()]
+                             for i, a in enumerate(scenario.agents) if a.motion.kind == "script"}
+        scripts, robot = self._scripts, (-1, -1)
+        occupied = set(before)
+        after = list(before)
+        for i, (p, spec) in enumerate(zip(before, scenario.agents)):
+            occupied.discard(p)
+            if i in scripts:
+                target = scripts[i][tick + 1]
+            elif (tick + spec.motion.phase) % spec.motion.period:
+                target = p  # an ``ahead`` agent between its moves
+            else:
+                target = intended_move(scenario, i, tick, p, occupied, robot)[1]
+            occupied.add(target)
+            after[i] = target
+        return tuple(after)
 
     def collisions(self, t: int, robot: Position, robot_after: Position) -> int:
         """Collisions of the robot going ``robot -> robot_after`` during tick ``t``."""
@@ -81,6 +115,12 @@ class AgentTracks:
         if robot_after != robot:
             count += self.swaps[t].get((robot_after, robot), 0)
         return count
+
+    def step_cost(self, t: int, last: int, move: int, robot: Position,
+                  robot_after: Position) -> int:
+        """Style cost of ``move`` during tick ``t`` (:func:`learch.expert.costs.tick_cost`)."""
+        return tick_cost(self.costs, last, move, robot, robot_after, self.positions[t],
+                         self.positions[t + 1], self.headings[t])
 
     def lining_entries(self, t: int) -> tuple[list, list]:
         """``lining`` terms of tick ``t``: ``(move, x, y, penalty)`` by the robot's cell before

@@ -95,6 +95,13 @@ class ScenarioTables:
         """A*'s heuristic: the relaxed cost-to-go ``value[k][y][x][d]``."""
         return relaxed_cost_to_go(self.scenario, self.costs, self.free)
 
+    @functools.cached_property
+    def heuristic(self):
+        """The forward search's heuristic (:class:`learch.expert.forward.Heuristic`)."""
+        from learch.expert.forward import Heuristic
+
+        return Heuristic(self)
+
     def forward_from(self, cell: Position) -> np.ndarray:
         """Fewest moves from ``cell`` to every cell (:func:`forward_distances`), cached."""
         if cell not in self._forward:

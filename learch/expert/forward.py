@@ -1,0 +1,152 @@
+"""A* forward over space-time for robot-independent agents: the demonstrator's plans on big
+worlds (DESIGN §4).
+
+When no agent depends on the robot (:func:`learch.core.world.agents_depend_on_robot` is
+``False``) the agents' cells at every tick are known (:class:`learch.expert.spacetime.AgentTracks`),
+and a plan is a path over states ``(tick, waypoint index, cell, last moving direction)``.
+:func:`search_tracks` searches that graph forward from the world asked about, expanding only
+the states a plan can still need, instead of the backward programme over every state of a
+window (:mod:`learch.expert.spacetime`), which small worlds keep: there one table answers every
+replanning question.
+
+The value is the demonstrator's: ``collisions * COLLISION_COST + style cost``, ordered
+lexicographically as ``(collisions, style cost)``; ties go to the plan whose first differing
+command comes first in :data:`learch.core.world.COMMANDS`, which is the plan the space-time
+table's read-out gives (:func:`learch.expert.tables.read_plan`): in space-time every path to a
+state has the same length, so keying the heap on ``(collisions, cost + heuristic, commands)``
+pops the optimal plan that is first in that order (the argument of :mod:`learch.expert.astar`).
+The cost of one tick is :func:`learch.expert.costs.tick_cost`'s, read from the agents' tracks
+(:meth:`AgentTracks.step_cost`).
+
+The heuristic is consistent and admissible: the breadth-first ticks left
+(:func:`learch.expert.tables.tick_bounds`), plus the fewest turn costs any path to the active
+waypoint pays from the last direction (it must move once in every direction the waypoint lies
+in: :func:`turn_bounds`), plus for each later waypoint the fewest turn costs its leg pays
+whatever the direction it starts with.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+
+from learch.core.world import COMMANDS, World
+from learch.expert.costs import INF, NO_DIRECTION, STOP, Plan, StyleCosts, turn_extra
+
+_SIGNS = ((-1, 0), (1, 0), (0, -1), (0, 1))
+"""Directions a waypoint can lie in, as ``(sign of dx, sign of dy)``: left, right, down, up."""
+_DIRECTION = {(-1, 0): COMMANDS.index("left"), (1, 0): COMMANDS.index("right"),
+              (0, -1): COMMANDS.index("down"), (0, 1): COMMANDS.index("up")}
+
+
+def turn_bounds(costs: StyleCosts, moves: list[int]) -> list:
+    """``bound[d][sx + 1][sy + 1][e]``: the fewest turn costs
+    (:func:`~learch.expert.costs.turn_extra`) of a sequence of ``moves`` after last direction
+    ``d`` that moves in every direction of ``(sx, sy)`` (the signs of a target's offset) and
+    ends with ``e``; :data:`INF` when none does. Three moves suffice: dropping a move from a
+    sequence never adds turn cost."""
+    bound = [[[[INF] * 5 for _ in range(3)] for _ in range(3)] for _ in range(5)]
+    sequences = [s for length in (1, 2, 3) for s in itertools.product(moves, repeat=length)]
+    for d in range(5):
+        for sx in (-1, 0, 1):
+            for sy in (-1, 0, 1):
+                needed = {_DIRECTION[s] for s in ((sx, 0), (0, sy)) if s != (0, 0)}
+                cell = bound[d][sx + 1][sy + 1]
+                for sequence in sequences:
+                    if needed <= set(sequence):
+                        cost = sum(turn_extra(costs, a, b)
+                                   for a, b in zip((d,) + sequence, sequence))
+                        cell[sequence[-1]] = min(cell[sequence[-1]], cost)
+    return bound
+
+
+def _sign(value: int) -> int:
+    return (value > 0) - (value < 0)
+
+
+class Heuristic:
+    """The search's heuristic (see the module docstring), per scenario and style:
+    ``ticks[k][y][x] + turns[k][d][sx + 1][sy + 1]`` with ``(sx, sy)`` the signs of the offset
+    to waypoint ``k``."""
+
+    def __init__(self, tables):
+        scenario, costs = tables.scenario, tables.costs
+        moves = [ci for ci, _, _ in tables.moves if ci != STOP]
+        self.ticks, self.waypoints = tables.ticks, scenario.waypoints
+        n = len(self.waypoints)
+        zero = [[[0] * 3 for _ in range(3)] for _ in range(5)]
+        self.turns = [zero] * (n + 1)
+        if not costs.tracks_direction or not moves:
+            return
+        bound = turn_bounds(costs, moves)
+        after = [0] * 5  # turn costs of the legs after waypoint k, by the direction entering it
+        for k in reversed(range(n)):
+            self.turns[k] = [[[min(bound[d][sx][sy][e] + after[e] for e in moves)
+                               for sy in range(3)] for sx in range(3)] for d in range(5)]
+            if k:
+                (ax, ay), (bx, by) = self.waypoints[k - 1], self.waypoints[k]
+                leg = self.turns[k]
+                after = [leg[e][_sign(bx - ax) + 1][_sign(by - ay) + 1] for e in range(5)]
+
+    def __call__(self, k: int, x: int, y: int, d: int) -> int:
+        if k >= len(self.waypoints):
+            return 0
+        ticks = self.ticks[k][y][x]
+        if ticks >= INF:
+            return INF
+        tx, ty = self.waypoints[k]
+        return ticks + self.turns[k][d][(tx > x) - (tx < x) + 1][(ty > y) - (ty < y) + 1]
+
+
+def search_tracks(tables, world: World, last: int) -> Plan | None:
+    """The demonstrator's plan from ``world`` (see the module docstring), or ``None`` when none
+    reaches every waypoint within the horizon."""
+    scenario, costs, agents = tables.scenario, tables.costs, tables.agents
+    waypoints, horizon, free = scenario.waypoints, scenario.horizon, tables.free
+    n, ticks, moves = len(waypoints), tables.ticks, tables.moves
+    heuristic = tables.heuristic
+    track = costs.tracks_direction
+    t0, (x0, y0), k0 = world.tick, world.robot, world.waypoint_index
+    h0 = heuristic(k0, x0, y0, last)
+    if h0 >= INF or t0 + ticks[k0][y0][x0] > horizon:
+        return None
+    heap: list = [(0, h0, b"", 0, t0, k0, x0, y0, last)]
+    best: dict[tuple, tuple] = {(t0, k0, x0, y0, last): (0, h0, b"")}
+    closed: set[tuple] = set()
+    expanded = 0
+    while heap:
+        c, _, path, g, t, k, x, y, d = heapq.heappop(heap)
+        node = (t, k, x, y, d)
+        if node in closed:
+            continue
+        closed.add(node)
+        expanded += 1
+        if k >= n:
+            return Plan(tuple(COMMANDS[i] for i in path), c, g, expanded)
+        if t >= horizon:
+            continue
+        agents.extend(t + 1)
+        target = waypoints[k]
+        for ci, dx, dy in moves:
+            cell = (x + dx, y + dy)
+            if cell not in free:
+                continue
+            nk = k + 1 if cell == target else k
+            nx, ny = cell
+            if nk < n and t + 1 + ticks[nk][ny][nx] > horizon:
+                continue
+            nd = d if ci == STOP else (ci if track else NO_DIRECTION)
+            child = (t + 1, nk, nx, ny, nd)
+            if child in closed:
+                continue
+            h = heuristic(nk, nx, ny, nd)
+            if h >= INF:
+                continue
+            ng = g + agents.step_cost(t, d, ci, (x, y), cell)
+            key = (c + agents.collisions(t, (x, y), cell), ng + h, path + bytes((ci,)))
+            old = best.get(child)
+            if old is not None and old <= key:
+                continue
+            best[child] = key
+            heapq.heappush(heap, (key[0], key[1], key[2], ng, t + 1, nk, nx, ny, nd))
+    return None
