@@ -39,7 +39,8 @@ import numpy as np
 
 from learch.core.errors import UserError
 from learch.core.scenario import Scenario
-from learch.core.world import COMMANDS, Position, World, initial_world, step, valid_commands
+from learch.core.world import COMMANDS, Position, World, initial_world, moved, step, valid_commands
+from learch.core.world import _advance_waypoints as advance_waypoints
 from learch.demos.files import Demonstration, now_iso
 from learch.expert.astar import search_worlds
 from learch.expert.forward import search_tracks
@@ -103,6 +104,8 @@ class Demonstrator:
             start = scenario.starts[int(rng.integers(len(scenario.starts)))]
         world = initial_world(scenario, start)
         start_cell = world.robot
+        if self._tables_for(scenario).independent:  # the agents are known: follow the robot only
+            world = World(scenario=scenario, robot=world.robot, waypoint_index=world.waypoint_index)
         last: str | None = None
         steps = self._steps(world, last)
         if steps is None:
@@ -121,7 +124,7 @@ class Demonstrator:
                 if alternative is not None:
                     command, (remaining_collisions, remaining) = alternative
             before = world.collisions
-            world = step(world, command)
+            world = self._advance(world, command)
             remaining_collisions -= world.collisions - before
             commands.append(command)
             if command != "stop":
@@ -207,13 +210,29 @@ class Demonstrator:
         candidates = [c for c in valid_commands(world) if c != planned]
         for index in rng.permutation(len(candidates)):
             command = candidates[int(index)]
-            after = step(world, command)
+            after = self._advance(world, command)
             if after.collisions > world.collisions:
                 continue
             steps = self._steps(after, last if command == "stop" else command)
             if steps is not None and steps[0] <= remaining_collisions:
                 return command, steps
         return None
+
+    def _advance(self, world: World, command: str) -> World:
+        """:func:`learch.core.world.step`; a world without agents (``agents == ()``) is one
+        whose agents the tables know (robot-independent): only its robot, tick, waypoint index
+        and collisions move on."""
+        if world.agents or not world.scenario.agents:
+            return step(world, command)
+        if command not in valid_commands(world):
+            raise RuntimeError(f"demonstrator: command {command!r} is not valid")
+        tables = self._tables_for(world.scenario)
+        tables.agents.extend(world.tick + 1)
+        robot = moved(world.robot, command)
+        return World(scenario=world.scenario, tick=world.tick + 1, robot=robot,
+                     waypoint_index=advance_waypoints(world.scenario, robot, world.waypoint_index),
+                     collisions=world.collisions + tables.collisions(world.tick, world.robot, robot),
+                     last_command=command)
 
     def _fallback(self, world: World) -> str:
         tables = self._tables_for(world.scenario)

@@ -31,7 +31,7 @@ import heapq
 import itertools
 
 from learch.core.world import COMMANDS, World
-from learch.expert.costs import INF, NO_DIRECTION, STOP, Plan, StyleCosts, turn_extra
+from learch.expert.costs import INF, NO_DIRECTION, STOP, Plan, StyleCosts, tick_cost, turn_extra
 
 _SIGNS = ((-1, 0), (1, 0), (0, -1), (0, 1))
 """Directions a waypoint can lie in, as ``(sign of dx, sign of dy)``: left, right, down, up."""
@@ -100,18 +100,27 @@ class Heuristic:
 
 def search_tracks(tables, world: World, last: int) -> Plan | None:
     """The demonstrator's plan from ``world`` (see the module docstring), or ``None`` when none
-    reaches every waypoint within the horizon."""
+    reaches every waypoint within the horizon.
+
+    A state is ``(t, k, x, y, d)``; the heap holds ``(collisions, cost + heuristic, commands,
+    cost, state)``. The loop is written for speed: the heuristic and, except for ``lining``,
+    the cost of a tick come from tables (:attr:`Heuristic.turns`, :func:`_tick_costs`)."""
     scenario, costs, agents = tables.scenario, tables.costs, tables.agents
-    waypoints, horizon, free = scenario.waypoints, scenario.horizon, tables.free
+    waypoints, horizon = scenario.waypoints, scenario.horizon
+    width, height = scenario.width, scenario.height
+    blocked = tables.blocked
     n, ticks, moves = len(waypoints), tables.ticks, tables.moves
     heuristic = tables.heuristic
+    turns = heuristic.turns
+    tick_costs = None if costs.agent_terms else _tick_costs(costs)
     track = costs.tracks_direction
+    positions, after_count, swaps = agents.positions, agents.after_count, agents.swaps
     t0, (x0, y0), k0 = world.tick, world.robot, world.waypoint_index
     h0 = heuristic(k0, x0, y0, last)
     if h0 >= INF or t0 + ticks[k0][y0][x0] > horizon:
         return None
     heap: list = [(0, h0, b"", 0, t0, k0, x0, y0, last)]
-    best: dict[tuple, tuple] = {(t0, k0, x0, y0, last): (0, h0, b"")}
+    best: dict[tuple, tuple] = {}
     closed: set[tuple] = set()
     expanded = 0
     while heap:
@@ -125,28 +134,52 @@ def search_tracks(tables, world: World, last: int) -> Plan | None:
             return Plan(tuple(COMMANDS[i] for i in path), c, g, expanded)
         if t >= horizon:
             continue
-        agents.extend(t + 1)
-        target = waypoints[k]
+        if len(positions) <= t + 1:
+            agents.extend(t + 1)
+        count, swap = after_count[t], swaps[t]
+        tx, ty = waypoints[k]
+        here = (x, y)
         for ci, dx, dy in moves:
-            cell = (x + dx, y + dy)
-            if cell not in free:
+            nx, ny = x + dx, y + dy
+            if not (0 <= nx < width and 0 <= ny < height) or blocked[ny][nx]:
                 continue
-            nk = k + 1 if cell == target else k
-            nx, ny = cell
-            if nk < n and t + 1 + ticks[nk][ny][nx] > horizon:
+            cell = (nx, ny)
+            if nx == tx and ny == ty:
+                nk = k + 1
+                if nk < n:
+                    ax, ay = waypoints[nk]
+                    rest = ticks[nk][ny][nx]
+                else:
+                    rest = 0
+            else:
+                nk, ax, ay, rest = k, tx, ty, ticks[k][ny][nx]
+            if t + 1 + rest > horizon:
                 continue
             nd = d if ci == STOP else (ci if track else NO_DIRECTION)
             child = (t + 1, nk, nx, ny, nd)
             if child in closed:
                 continue
-            h = heuristic(nk, nx, ny, nd)
+            h = 0 if nk >= n else rest + turns[nk][nd][(ax > nx) - (ax < nx) + 1][(ay > ny) - (ay < ny) + 1]
             if h >= INF:
                 continue
-            ng = g + agents.step_cost(t, d, ci, (x, y), cell)
-            key = (c + agents.collisions(t, (x, y), cell), ng + h, path + bytes((ci,)))
+            hits = count.get(cell, 0)
+            if ci != STOP:
+                hits += swap.get((cell, here), 0)
+            ng = g + (tick_costs[d][ci] if tick_costs else agents.step_cost(t, d, ci, here, cell))
+            key = (c + hits, ng + h, path + _BYTES[ci])
             old = best.get(child)
             if old is not None and old <= key:
                 continue
             best[child] = key
             heapq.heappush(heap, (key[0], key[1], key[2], ng, t + 1, nk, nx, ny, nd))
     return None
+
+
+_BYTES = [bytes((i,)) for i in range(len(COMMANDS))]
+
+
+def _tick_costs(costs: StyleCosts) -> list[list[int]]:
+    """``cost[last][move]``: :func:`~learch.expert.costs.tick_cost` of a style without agent
+    terms (it depends on the last direction and the command only)."""
+    return [[tick_cost(costs, last, move, (0, 0), (0, 0), (), (), ()) for move in range(5)]
+            for last in range(5)]

@@ -92,7 +92,7 @@ class AgentTracks:
         ``learch.core.world._intended_move`` against the cells taken so far this tick."""
         scenario = self.scenario
         if not self._scripts and any(a.motion.kind == "script" for a in scenario.agents):
-            self._scripts = {i: [tuple(cell) for cell in _track(scenario, i, _never).tolist()]
+            self._scripts = {i: _track(scenario, i, _never).tolist()
                              for i, a in enumerate(scenario.agents) if a.motion.kind == "script"}
         scripts, robot = self._scripts, (-1, -1)
         occupied = set(before)
@@ -100,7 +100,7 @@ class AgentTracks:
         for i, (p, spec) in enumerate(zip(before, scenario.agents)):
             occupied.discard(p)
             if i in scripts:
-                target = scripts[i][tick + 1]
+                target = tuple(scripts[i][tick + 1])
             elif (tick + spec.motion.phase) % spec.motion.period:
                 target = p  # an ``ahead`` agent between its moves
             else:

@@ -76,6 +76,8 @@ class ScenarioTables:
         ]
         self.ticks = tick_bounds(scenario)
         """Lower bound on the ticks to finish, ``ticks[k][y][x]`` with waypoint index ``k``."""
+        self.blocked = scenario.obstacles.tolist()
+        """``blocked[y][x]``: a static obstacle (lists: the forward search's hot path)."""
         self.ticks_array = [np.array(level, np.int64) for level in self.ticks]
         self.independent = not agents_depend_on_robot(scenario)
         self.table: SpaceTimeTable | None = None
