@@ -104,8 +104,7 @@ class Demonstrator:
             start = scenario.starts[int(rng.integers(len(scenario.starts)))]
         world = initial_world(scenario, start)
         start_cell = world.robot
-        if self._tables_for(scenario).independent:  # the agents are known: follow the robot only
-            world = World(scenario=scenario, robot=world.robot, waypoint_index=world.waypoint_index)
+        world = self._robot_only(world)
         last: str | None = None
         steps = self._steps(world, last)
         if steps is None:
@@ -170,11 +169,9 @@ class Demonstrator:
         if world.tick >= world.scenario.horizon:
             return None
         tables, last = self._tables_for(world.scenario), self._last_index(last_direction)
-        if tables.independent and tables.full:
+        if self._reads_table(tables):
             return read_plan(tables, world, last)
-        if tables.independent:
-            return search_tracks(tables, world, last)
-        return search_worlds(tables, world, last)
+        return (search_tracks if tables.independent else search_worlds)(tables, world, last)
 
     def _steps(self, world: World, last_direction: str | None
                ) -> tuple[int, Iterator[str]] | None:
@@ -183,11 +180,16 @@ class Demonstrator:
             plan = self.plan(world, last_direction)
             return None if plan is None else (plan.collisions, iter(plan.commands))
         tables, last = self._tables_for(world.scenario), self._last_index(last_direction)
-        if tables.independent and tables.full:
+        if self._reads_table(tables):
             steps = plan_steps(tables, world, last)
             return None if steps is None else (steps[0] // COLLISION_COST, steps[1])
         plan = (search_tracks if tables.independent else search_worlds)(tables, world, last)
         return None if plan is None else (plan.collisions, iter(plan.commands))
+
+    def _reads_table(self, tables: ScenarioTables) -> bool:
+        """Plans are read off the space-time table: robot-independent agents on a small world
+        (one table over every state answers every question); big worlds search forward."""
+        return tables.independent and tables.full
 
     def _last_index(self, last_direction: str | None) -> int:
         if last_direction not in (None, "stop") and self.costs.tracks_direction:
@@ -217,6 +219,14 @@ class Demonstrator:
             if steps is not None and steps[0] <= remaining_collisions:
                 return command, steps
         return None
+
+    def _robot_only(self, world: World) -> World:
+        """``world`` without its agents when the tables know them (robot-independent agents),
+        so a demonstration follows the robot only (:meth:`_advance`)."""
+        if not world.agents or not self._tables_for(world.scenario).independent:
+            return world
+        return World(scenario=world.scenario, tick=world.tick, robot=world.robot,
+                     waypoint_index=world.waypoint_index, collisions=world.collisions)
 
     def _advance(self, world: World, command: str) -> World:
         """:func:`learch.core.world.step`; a world without agents (``agents == ()``) is one

@@ -65,7 +65,9 @@ class AgentTracks:
         self.swaps: list[dict[tuple[Position, Position], int]] = []
         self.headings: list[tuple[int | None, ...]] = []
         self._lining: dict[int, tuple[list, list]] = {}
-        self._scripts: dict[int, list[Position]] = {}
+        self._scripts: dict[int, list] | None = None
+        self._unblocked: dict[int, dict[Position, Position]] = {
+            i: {} for i, a in enumerate(scenario.agents) if a.motion.kind == "ahead"}
 
     def extend(self, end: int) -> None:
         """Know the agents up to tick ``end`` (at most the horizon)."""
@@ -89,24 +91,35 @@ class AgentTracks:
         """The agents' cells after tick ``tick``, as :func:`learch.core.world.step` moves them
         (the robot never matters here): a script's cells come from its replay
         (``learch.core.tracks._track``), an ``ahead`` agent's move from
-        ``learch.core.world._intended_move`` against the cells taken so far this tick."""
+        ``learch.core.world._intended_move`` against the cells taken so far this tick, in
+        agent order (the same set operations as ``learch.core.world._move_agents``)."""
         scenario = self.scenario
-        if not self._scripts and any(a.motion.kind == "script" for a in scenario.agents):
+        if self._scripts is None:
             self._scripts = {i: _track(scenario, i, _never).tolist()
                              for i, a in enumerate(scenario.agents) if a.motion.kind == "script"}
-        scripts, robot = self._scripts, (-1, -1)
+        scripts, unblocked = self._scripts, self._unblocked
         occupied = set(before)
         after = list(before)
         for i, (p, spec) in enumerate(zip(before, scenario.agents)):
-            occupied.discard(p)
             if i in scripts:
                 target = tuple(scripts[i][tick + 1])
             elif (tick + spec.motion.phase) % spec.motion.period:
                 target = p  # an ``ahead`` agent between its moves
             else:
-                target = intended_move(scenario, i, tick, p, occupied, robot)[1]
-            occupied.add(target)
-            after[i] = target
+                # Its move with nothing in the way (cached by cell), stopped by a taken cell.
+                target = unblocked[i].get(p)
+                if target is None:
+                    target = unblocked[i][p] = intended_move(scenario, i, tick, p, set(), None)[1]
+                occupied.discard(p)
+                if target in occupied:
+                    target = p
+                occupied.add(target)
+                after[i] = target
+                continue
+            if target != p:
+                occupied.discard(p)
+                after[i] = target
+            occupied.add(target)  # discarding then adding the same cell is adding it
         return tuple(after)
 
     def collisions(self, t: int, robot: Position, robot_after: Position) -> int:

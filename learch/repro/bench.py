@@ -225,7 +225,7 @@ def _train_large(quick: bool, seed: int, progress) -> dict:
                          "instances": instances, "seed": seed,
                          "timed_iterations": 1 if quick else LARGE_ITERATIONS})
     run["label"] = str(LARGE)
-    run["memory"] = "peak RSS of its own subprocess (ru_maxrss)"
+    run["memory"] = "peak RSS of its own subprocess (VmHWM)"
     run["targets"] = [
         {"name": name, "what": what, "target": f"{op} {bound:g}", "measured": run[name],
          "met": None if quick else bool(run[name] <= bound)}

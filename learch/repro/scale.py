@@ -14,74 +14,93 @@ No agent depends on the robot, so the demonstrator plans over space-time
 ``S / 2`` apart (Manhattan), horizon ``8 S``. The same ``(size, seed)`` gives the same YAML
 text.
 
-:func:`run_scale` (``learch-nav bench --scale``) measures, at S = 25, 50 and 100 (world seed 0):
+:func:`run_scale` (``learch-nav bench --scale``) measures (world seed 0):
 
-* the demonstrator (``smooth``): seconds per demonstration, *cold* (a fresh
+* the demonstrator (``smooth``) on the worlds of :data:`CASES` (S = 25 to 200 with S/2
+  agents, then 25 to 100 agents at S = 100): seconds per demonstration, *cold* (a fresh
   :class:`~learch.expert.Demonstrator` per demonstration, so its tables are built inside the
-  time), one demonstration from each start, at noise 0 and at noise 0.1; the median;
-* the learner (N = 5) on those noise-0.1 demonstrations: ``act()`` median ms over the
-  demonstrations' worlds, the median of a few training iterations after the caches are built
-  (the build is timed separately), and the number of instances.
+  time), one demonstration from each start, at noise 0 and at noise 0.1; the median; beside
+  it, in the same run, the previous demonstrator (:data:`REFERENCE`, the space-time table on
+  every world), the ratio of the two and whether their demonstrations are the same;
+* the learner (N = 5) on the noise-0.1 demonstrations of S = 25, 50 and 100: ``act()``
+  median ms over the demonstrations' worlds, the median of a few training iterations after
+  the caches are built (the build is timed separately), and the number of instances.
 
 Each measurement runs in its own subprocess (:func:`child_main`) and reports that process's
-peak resident memory (``ru_maxrss``), so one measurement's peak does not hide in another's;
-``baseline_rss_mb`` is the peak of a subprocess that only imports the library. The learner's
-subprocess gets the demonstrations' commands, not the demonstrator.
+peak resident memory (:func:`peak_rss_mb`), so one measurement's peak does not hide in
+another's; ``baseline_rss_mb`` is the peak of a subprocess that only imports the library. The
+learner's subprocess gets the demonstrations' commands, not the demonstrator.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import resource
 import statistics
 import subprocess
 import sys
 import time
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
+from learch.core.limits import MAX_AGENTS, MAX_HORIZON
 from learch.core.scenario import Scenario, parse_scenario
 
 HORIZON_PER_CELL = 8
-"""The horizon is this many ticks per cell of the side."""
+"""The horizon is this many ticks per cell of the side (at most the scenario limit,
+:data:`learch.core.limits.MAX_HORIZON`: 1,000 ticks from S = 125 on)."""
 DIRECTIONS = ("up", "left", "right", "down")
 
 
-def scale_world(size: int, seed: int = 0) -> str:
-    """Scenario YAML of the open ``size x size`` world ``seed`` (see the module docstring)."""
+def scale_world(size: int, seed: int = 0, agents: int | None = None) -> str:
+    """Scenario YAML of the open ``size x size`` world ``seed`` with ``agents`` agents (default
+    ``size // 2``; see the module docstring)."""
     if size < 8:
         raise ValueError(f"size must be at least 8, got {size}")
+    count = size // 2 if agents is None else agents
+    if not 0 <= count <= MAX_AGENTS:
+        raise ValueError(f"agents must be in 0..{MAX_AGENTS}, got {count}")
     rng = np.random.default_rng([size, seed, 25])
     starts = [(1, 1), (2, 1), (1, 2)]
     taken: set[tuple[int, int]] = set(starts)
-    agents: list[str] = []
-    for i in range(size // 2):
+    specs: list[str] = []
+    for i in range(count):
         if i % 2 == 0:
-            agents.append(_pacer(size, rng, taken))
+            specs.append(_pacer(size, rng, taken))
         else:
-            agents.append(_ahead(size, rng, taken))
+            specs.append(_ahead(size, rng, taken))
     waypoints: list[tuple[int, int]] = []
     while len(waypoints) < 3:
         cell = (int(rng.integers(0, size)), int(rng.integers(0, size)))
         previous = waypoints[-1] if waypoints else starts[0]
         if cell not in taken and abs(cell[0] - previous[0]) + abs(cell[1] - previous[1]) >= size // 2:
             waypoints.append(cell)
-    lines = [f"name: open-{size}-{seed}",
-             f'description: "Open {size}x{size} world, {len(agents)} agents (seed {seed})."',
+    name = f"open-{size}-{seed}" if agents is None else f"open-{size}-{seed}-{count}agents"
+    lines = [f"name: {name}",
+             f'description: "Open {size}x{size} world, {count} agents (seed {seed})."',
              "map: |"]
     lines += ["  " + "." * size for _ in range(size)]
     lines.append("starts: [" + ", ".join(f"[{x}, {y}]" for x, y in starts) + "]")
     lines.append("waypoints: [" + ", ".join(f"[{x}, {y}]" for x, y in waypoints) + "]")
-    lines.append(f"horizon: {HORIZON_PER_CELL * size}")
-    lines.append("agents:")
-    lines += agents
-    return "\n".join(lines) + "\n"
+    lines.append(f"horizon: {min(HORIZON_PER_CELL * size, MAX_HORIZON)}")
+    lines.append("agents:" if specs else "agents: []")
+    lines += specs
+    return "\n".join(lines)
 
 
-def load_scale_world(size: int, seed: int = 0) -> Scenario:
+def _run_cell(run: dict | None) -> str:
+    if run is None:
+        return "-"
+    return f"{run['seconds']:.3f} / {run['cpu_seconds']:.3f} ({run['peak_rss_mb']:.0f})" + "\n"
+
+
+def load_scale_world(size: int, seed: int = 0, agents: int | None = None) -> Scenario:
     """:func:`scale_world` parsed."""
-    return parse_scenario(scale_world(size, seed), source=f"open-{size}-{seed}")
+    text = scale_world(size, seed, agents)
+    return parse_scenario(text, source=text.split("\n", 1)[0].split(": ", 1)[1])
 
 
 def _pacer(size: int, rng: np.random.Generator, taken: set) -> str:
@@ -124,11 +143,21 @@ def _ahead(size: int, rng: np.random.Generator, taken: set) -> str:
 SIZES = (25, 50, 100)
 QUICK_SIZES = (10, 12, 14)
 """A quick run's sides (the keys stay ``"25"``, ``"50"``, ``"100"``; ``side`` says the real one)."""
+CASES = ((25, 12), (50, 25), (100, 50), (200, 100), (100, 25), (100, 100))
+"""The demonstrator's worlds, ``(S, agents)``: the side grows with S/2 agents, then the agents
+grow at S = 100 (100 agents is the scenario limit, :data:`learch.core.limits.MAX_AGENTS`)."""
+QUICK_CASES = ((10, 5), (12, 6), (14, 7), (16, 8), (14, 3), (14, 14))
+"""A quick run's worlds (the keys stay those of :data:`CASES`)."""
 STYLE = "smooth"
 NOISES = (0.0, 0.1)
 LEARNER_NOISE = 0.1
 SETTINGS = {"act_calls": 100, "act_model_iterations": 10, "timed_iterations": 3}
 QUICK_SETTINGS = {"act_calls": 10, "act_model_iterations": 2, "timed_iterations": 1}
+TARGET_CASE = "100x50"
+TARGETS = (("seconds", "demonstration at S=100, 50 agents (median s)", 0.1),
+           ("peak_rss_mb", "its peak memory (MB)", 150.0))
+REFERENCE = Path(__file__).resolve().parents[2] / "benchmarks" / "reference_demonstrator.py"
+"""The previous demonstrator, timed beside the current one (a source checkout only)."""
 
 
 def _quiet(message: str) -> None:
@@ -140,30 +169,52 @@ def run_scale(quick: bool = False, seed: int = 0,
     """Every scale measurement once (see the module docstring); the JSON-ready result."""
     began = time.perf_counter()
     settings = QUICK_SETTINGS if quick else SETTINGS
-    sides = QUICK_SIZES if quick else SIZES
     result: dict = {
         "quick": quick, "style": STYLE,
-        "memory": "peak RSS of one subprocess per measurement (ru_maxrss)",
+        "memory": "peak RSS of one subprocess per measurement (VmHWM)",
         "baseline_rss_mb": {kind: in_subprocess({"task": "idle", "imports": kind})["peak_rss_mb"]
                             for kind in ("demonstrator", "learner")},
-        "demonstrator": {}, "learner": {},
+        "reference": str(REFERENCE) if REFERENCE.exists() else None,
+        "demonstrator": _demonstrator_cases(quick, progress), "learner": {},
     }
-    for label, side in zip(SIZES, sides):
-        entry: dict = {"side": side}
-        for noise in NOISES:
-            progress(f"scale {side}: demonstrations at noise {noise:g}")
-            run = in_subprocess({"task": "demonstrate", "side": side, "noise": noise})
-            entry[f"noise_{noise:g}"] = {key: run[key] for key in (
-                "seconds", "cpu_seconds", "seconds_each", "ticks_each", "peak_rss_mb")}
-            if noise == LEARNER_NOISE:
-                demos = run["demonstrations"]
-        result["demonstrator"][str(label)] = entry
+    for label, side in zip(SIZES, QUICK_SIZES if quick else SIZES):
+        case = next(c for c in result["demonstrator"].values()
+                    if c["side"] == side and c["agents"] == side // 2)
         progress(f"scale {side}: learner (N=5)")
-        learner = in_subprocess({"task": "learn", "side": side, "demonstrations": demos,
-                                 "seed": seed, **settings})
+        learner = in_subprocess({"task": "learn", "side": side, "seed": seed, **settings,
+                                 "demonstrations": case["new"][f"noise_{LEARNER_NOISE:g}"]
+                                 ["demonstrations"]})
         result["learner"][str(label)] = {"side": side, **learner}
+    target = result["demonstrator"][TARGET_CASE]["new"]
+    result["targets"] = [
+        {"name": name, "what": what, "target": f"<= {bound:g}", "noise": noise,
+         "measured": target[f"noise_{noise:g}"][name],
+         "met": None if quick else bool(target[f"noise_{noise:g}"][name] <= bound)}
+        for name, what, bound in TARGETS for noise in NOISES]
     result["seconds"] = time.perf_counter() - began
     return result
+
+
+def _demonstrator_cases(quick: bool, progress) -> dict:
+    """Per world of :data:`CASES`: the demonstrator and, in the same run, the reference."""
+    cases = {}
+    for (side, agents), (real_side, real_agents) in zip(CASES, QUICK_CASES if quick else CASES):
+        entry: dict = {"side": real_side, "agents": real_agents, "new": {}, "reference": {}}
+        for kind in ("new", "reference") if REFERENCE.exists() else ("new",):
+            for noise in NOISES:
+                progress(f"scale {real_side}, {real_agents} agents: {kind} demonstrator, "
+                         f"noise {noise:g}")
+                run = in_subprocess({"task": "demonstrate", "side": real_side,
+                                     "agents": real_agents, "noise": noise,
+                                     "reference": kind == "reference"})
+                entry[kind][f"noise_{noise:g}"] = run
+        entry["same_plans"] = {key: entry["reference"][key]["demonstrations"]
+                               == entry["new"][key]["demonstrations"] for key in entry["reference"]}
+        entry["ratio"] = {f"noise_{noise:g}": {
+            key: entry["reference"][f"noise_{noise:g}"][key] / entry["new"][f"noise_{noise:g}"][key]
+            for key in ("seconds", "cpu_seconds")} for noise in NOISES} if entry["reference"] else {}
+        cases[f"{side}x{agents}"] = entry
+    return cases
 
 
 def in_subprocess(task: dict) -> dict:
@@ -181,9 +232,23 @@ def child_main() -> None:
     """A measurement subprocess: a task as JSON on stdin, its result as JSON on stdout."""
     task = json.loads(sys.stdin.read())
     result = _TASKS[task["task"]](task)
-    result["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / (
-        1024 * 1024 if sys.platform == "darwin" else 1024)
+    result["peak_rss_mb"] = peak_rss_mb()
     json.dump(result, sys.stdout)
+
+
+def peak_rss_mb() -> float:
+    """This process's peak resident memory: ``VmHWM`` of ``/proc/self/status`` where there is
+    one (Linux keeps ``ru_maxrss`` across ``exec``, so a subprocess would report its parent's
+    peak), else ``ru_maxrss``."""
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / (
+        1024 * 1024 if sys.platform == "darwin" else 1024)
 
 
 def _idle(task: dict) -> dict:
@@ -198,10 +263,17 @@ def _idle(task: dict) -> dict:
 
 
 def _demonstrate(task: dict) -> dict:
-    """One cold demonstration from each start (a fresh demonstrator each time)."""
+    """One cold demonstration from each start (a fresh demonstrator each time); with
+    ``reference``, the previous demonstrator's (:data:`REFERENCE`)."""
     from learch.expert import Demonstrator
 
-    scenario = load_scale_world(task["side"])
+    if task.get("reference"):
+        spec = importlib.util.spec_from_file_location("reference_demonstrator", REFERENCE)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        Demonstrator = module.ReferenceDemonstrator  # noqa: N806
+    side, agents = task["side"], task.get("agents")
+    scenario = load_scale_world(side, 0, None if agents == side // 2 else agents)
     seconds, cpu, ticks, demos = [], [], [], []
     for i, start in enumerate(scenario.starts):
         expert = Demonstrator(STYLE, noise=task["noise"])
@@ -297,15 +369,24 @@ def format_scale(result: dict) -> str:
              f"{result['baseline_rss_mb']['learner']:.0f} MB (learner)",
              "",
              f"demonstrator ({result['style']}, cold), median per demonstration: "
-             "wall s / CPU s (peak MB)",
-             f"{'S':>5}  {'noise 0':>22}  {'noise 0.1':>22}"]
-    for entry in result["demonstrator"].values():
-        cells = []
-        for noise in NOISES:
-            run = entry[f"noise_{noise:g}"]
-            cells.append(f"{run['seconds']:.3f} / {run['cpu_seconds']:.3f} "
-                         f"({run['peak_rss_mb']:.0f})")
-        lines.append(f"{entry['side']:>5}  " + "  ".join(f"{c:>22}" for c in cells))
+             "wall s / CPU s (peak MB); the previous one (reference) in the same run, "
+             "and reference / new (wall, CPU)"]
+    for noise in NOISES:
+        lines += ["", f"noise {noise:g}",
+                  f"{'S':>5} {'agents':>6}  {'new':>21}  {'reference':>21}  {'ratio':>13}  same plans"]
+        for entry in result["demonstrator"].values():
+            key = f"noise_{noise:g}"
+            cells = [_run_cell(entry[kind].get(key)) for kind in ("new", "reference")]
+            ratio = entry["ratio"].get(key)
+            cells.append(f"{ratio['seconds']:.1f}x / {ratio['cpu_seconds']:.1f}x" if ratio else "-")
+            same = entry.get("same_plans", {}).get(key)
+            lines.append(f"{entry['side']:>5} {entry['agents']:>6}  {cells[0]:>21}  {cells[1]:>21}  "
+                         f"{cells[2]:>13}  {'-' if same is None else 'yes' if same else 'NO'}")
+    lines += ["", "targets (" + TARGET_CASE.replace("x", " x, ") + " agents, new demonstrator)"]
+    for target in result["targets"]:
+        met = {True: "met", False: "MISSED", None: "not judged"}[target["met"]]
+        lines.append(f"  {target['what']}, noise {target['noise']:g}  {target['target']}  "
+                     f"measured {target['measured']:.3g}  {met}")
     lines += ["", "learner, N=5 on the noise-0.1 demonstrations",
               f"{'S':>5}  {'instances':>9}  {'act() ms':>9}  {'iteration s':>11}  "
               f"{'cache build s':>13}  {'peak MB':>7}"]
@@ -314,3 +395,9 @@ def format_scale(result: dict) -> str:
                      f"{entry['train_iteration_s']:>11.3f}  {entry['cache_build_s']:>13.2f}  "
                      f"{entry['peak_rss_mb']:>7.0f}")
     return "\n".join(lines)
+
+
+def _run_cell(run: dict | None) -> str:
+    if run is None:
+        return "-"
+    return f"{run['seconds']:.3f} / {run['cpu_seconds']:.3f} ({run['peak_rss_mb']:.0f})"
