@@ -124,32 +124,41 @@ def scale_result():
 
 
 def test_scale_quick_run_reports_every_size(scale_result):
-    from learch.repro.scale import QUICK_SIZES
+    from learch.repro.scale import CASES, QUICK_CASES, QUICK_SIZES
 
     r = scale_result
-    assert r["quick"] is True
-    assert sorted(r["demonstrator"], key=int) == ["25", "50", "100"] == sorted(r["learner"], key=int)
+    assert r["quick"] is True and r["reference"] is not None
+    assert list(r["demonstrator"]) == [f"{s}x{a}" for s, a in CASES]
+    for (side, agents), entry in zip(QUICK_CASES, r["demonstrator"].values()):
+        assert (entry["side"], entry["agents"]) == (side, agents)
+        for kind in ("new", "reference"):
+            for noise in ("noise_0", "noise_0.1"):
+                run = entry[kind][noise]
+                assert positive(run["seconds"]) and positive(run["peak_rss_mb"])
+                assert len(run["ticks_each"]) == 3  # one demonstration per start
+        # The previous demonstrator, run beside the new one, demonstrates the same commands.
+        assert entry["same_plans"] == {"noise_0": True, "noise_0.1": True}
+        assert all(positive(v) for ratio in entry["ratio"].values() for v in ratio.values())
+    assert sorted(r["learner"], key=int) == ["25", "50", "100"]
     for label, side in zip(("25", "50", "100"), QUICK_SIZES):
-        entry = r["demonstrator"][label]
-        assert entry["side"] == side
-        for noise in ("noise_0", "noise_0.1"):
-            assert positive(entry[noise]["seconds"]) and positive(entry[noise]["peak_rss_mb"])
-            assert len(entry[noise]["ticks_each"]) == 3  # one demonstration per start
         learner = r["learner"][label]
         assert learner["side"] == side and learner["instances"] > 0
         assert positive(learner["act_ms"]) and positive(learner["train_iteration_s"])
         assert positive(learner["peak_rss_mb"])
     assert all(positive(v) for v in r["baseline_rss_mb"].values())
+    assert {t["name"] for t in r["targets"]} == {"seconds", "peak_rss_mb"}
+    assert all(t["met"] is None for t in r["targets"])
 
 
 def test_scale_table_names_each_size(scale_result):
     from learch.repro.scale import format_scale
 
     text = format_scale(scale_result)
-    assert "demonstrator" in text and "learner" in text
-    for label in ("25", "50", "100"):
-        side = scale_result["demonstrator"][label]["side"]
-        assert any(line.split()[:1] == [str(side)] for line in text.splitlines())
+    assert "demonstrator" in text and "learner" in text and "reference" in text
+    rows = {tuple(line.split()[:2]) for line in text.splitlines()}
+    for entry in scale_result["demonstrator"].values():
+        assert (str(entry["side"]), str(entry["agents"])) in rows
+    assert " NO" not in text
 
 
 def test_scale_worlds_are_deterministic_and_open():
@@ -163,3 +172,6 @@ def test_scale_worlds_are_deterministic_and_open():
     assert {a.motion.kind for a in world.agents} == {"script", "ahead"}
     demo = Demonstrator().demonstrate(world, start=world.starts[0])
     assert demo.worlds()[-1].done
+    crowded = load_scale_world(20, 3, agents=14)
+    assert len(crowded.agents) == 14 and crowded.name != world.name
+    assert load_scale_world(200, 0, agents=0).horizon == 1000  # the scenario limit

@@ -3,7 +3,8 @@
 Stands in for the human in tests, experiments and the app's default data. May import
 :mod:`learch.core` and :mod:`learch.demos`; never the learner. Modules: ``costs`` (styles, the
 cost of one tick), ``spacetime`` (the space-time dynamic programme over the states a plan
-needs), ``tables`` (per-scenario tables, bounds, the read-out of a plan), ``astar`` (the
+needs, and the agents' tracks), ``tables`` (per-scenario tables, bounds, the read-out of a
+plan), ``forward`` (the forward search over the agents' tracks on big worlds), ``astar`` (the
 search over worlds when agents yield), ``demonstrator`` (:class:`Demonstrator`).
 """
 

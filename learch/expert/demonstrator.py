@@ -14,15 +14,18 @@ The plan, and the episode, end at the tick the last waypoint is reached.
 
 Search, exact in both cases:
 
-* When :func:`learch.core.world.agents_depend_on_robot` is ``False`` the plan is read off a
-  backward dynamic programme over ``(tick, robot cell, waypoint index, last moving direction)``
-  (:mod:`learch.expert.spacetime`): on small worlds once over every state, per scenario and
-  style, which makes replanning (noise, :meth:`Demonstrator.act` on arbitrary worlds) free; on
-  big worlds over the states reachable from the world asked about within a window of ticks
-  just long enough to be exact, recomputed only when a later question falls outside it
-  (:meth:`learch.expert.tables.ScenarioTables.table_for`). While demonstrating, a plan's
-  commands are read one tick at a time, so replanning after a noisy command reads only what
-  is executed.
+* When :func:`learch.core.world.agents_depend_on_robot` is ``False`` the agents' cells at
+  every tick are known (:class:`learch.expert.spacetime.AgentTracks`). On small worlds the plan
+  is read off a backward dynamic programme over ``(tick, robot cell, waypoint index, last
+  moving direction)`` (:mod:`learch.expert.spacetime`), once over every state, per scenario
+  and style, which makes replanning (noise, :meth:`Demonstrator.act` on arbitrary worlds) free.
+  On big worlds (more than :data:`learch.expert.tables.FULL_TABLE_STATES` states) an A* search
+  forward over the same states from the world asked about (:mod:`learch.expert.forward`)
+  expands little more than the plan's own states; past :data:`SEARCH_LIMIT` states (no plan,
+  or every collision-free plan blocked) the programme runs over a window of ticks from that
+  world instead (:meth:`learch.expert.tables.ScenarioTables.table_for`). A demonstration on
+  such a scenario follows the robot alone (the tracks give its collisions), without stepping
+  whole worlds.
 * Otherwise (agents that yield to the robot) A* over full worlds (:mod:`learch.expert.astar`).
 
 ``noise`` stands in for a person's inconsistency: at each tick, with that probability, the
@@ -43,7 +46,7 @@ from learch.core.world import COMMANDS, Position, World, initial_world, moved, s
 from learch.core.world import _advance_waypoints as advance_waypoints
 from learch.demos.files import Demonstration, now_iso
 from learch.expert.astar import search_worlds
-from learch.expert.forward import search_tracks
+from learch.expert.forward import TooManyStates, search_tracks
 from learch.expert.costs import (
     COLLISION_COST,
     NO_DIRECTION,
@@ -53,6 +56,10 @@ from learch.expert.costs import (
     StyleCosts,
 )
 from learch.expert.tables import ScenarioTables, plan_steps, read_plan
+
+SEARCH_LIMIT = 20_000
+"""States the forward search may expand before the space-time table answers instead (a plan
+on the biggest generated worlds expands a few thousand)."""
 
 __all__ = ["STYLES", "STYLE_COSTS", "Demonstrator", "DemonstratorError", "Plan", "StyleCosts"]
 
@@ -171,7 +178,9 @@ class Demonstrator:
         tables, last = self._tables_for(world.scenario), self._last_index(last_direction)
         if self._reads_table(tables):
             return read_plan(tables, world, last)
-        return (search_tracks if tables.independent else search_worlds)(tables, world, last)
+        if tables.independent:
+            return self._forward(tables, world, last)
+        return search_worlds(tables, world, last)
 
     def _steps(self, world: World, last_direction: str | None
                ) -> tuple[int, Iterator[str]] | None:
@@ -183,8 +192,16 @@ class Demonstrator:
         if self._reads_table(tables):
             steps = plan_steps(tables, world, last)
             return None if steps is None else (steps[0] // COLLISION_COST, steps[1])
-        plan = (search_tracks if tables.independent else search_worlds)(tables, world, last)
+        plan = (self._forward if tables.independent else search_worlds)(tables, world, last)
         return None if plan is None else (plan.collisions, iter(plan.commands))
+
+    def _forward(self, tables: ScenarioTables, world: World, last: int) -> Plan | None:
+        """The forward search (:func:`learch.expert.forward.search_tracks`); past
+        :data:`SEARCH_LIMIT` states the space-time table's plan (the same, by another road)."""
+        try:
+            return search_tracks(tables, world, last, limit=SEARCH_LIMIT)
+        except TooManyStates:
+            return read_plan(tables, world, last)
 
     def _reads_table(self, tables: ScenarioTables) -> bool:
         """Plans are read off the space-time table: robot-independent agents on a small world

@@ -98,9 +98,15 @@ class Heuristic:
         return ticks + self.turns[k][d][(tx > x) - (tx < x) + 1][(ty > y) - (ty < y) + 1]
 
 
-def search_tracks(tables, world: World, last: int) -> Plan | None:
+class TooManyStates(Exception):
+    """The search expanded more states than its limit (then the space-time table answers)."""
+
+
+def search_tracks(tables, world: World, last: int, limit: int | None = None) -> Plan | None:
     """The demonstrator's plan from ``world`` (see the module docstring), or ``None`` when none
-    reaches every waypoint within the horizon.
+    reaches every waypoint within the horizon. Raises :class:`TooManyStates` after expanding
+    ``limit`` states: a search whose collision-free plans are all blocked, or that has no plan,
+    expands every state it can still reach.
 
     A state is ``(t, k, x, y, d)``; the heap holds ``(collisions, cost + heuristic, commands,
     cost, state)``. The loop is written for speed: the heuristic and, except for ``lining``,
@@ -130,6 +136,8 @@ def search_tracks(tables, world: World, last: int) -> Plan | None:
             continue
         closed.add(node)
         expanded += 1
+        if expanded == limit:
+            raise TooManyStates(expanded)
         if k >= n:
             return Plan(tuple(COMMANDS[i] for i in path), c, g, expanded)
         if t >= horizon:

@@ -86,8 +86,9 @@ def scale_world(size: int, seed: int = 0, agents: int | None = None) -> str:
     lines.append("starts: [" + ", ".join(f"[{x}, {y}]" for x, y in starts) + "]")
     lines.append("waypoints: [" + ", ".join(f"[{x}, {y}]" for x, y in waypoints) + "]")
     lines.append(f"horizon: {min(HORIZON_PER_CELL * size, MAX_HORIZON)}")
-    lines.append("agents:" if specs else "agents: []")
-    lines += specs
+    if specs:
+        lines.append("agents:")
+        lines += specs
     return "\n".join(lines)
 
 
