@@ -89,13 +89,7 @@ def scale_world(size: int, seed: int = 0, agents: int | None = None) -> str:
     if specs:
         lines.append("agents:")
         lines += specs
-    return "\n".join(lines)
-
-
-def _run_cell(run: dict | None) -> str:
-    if run is None:
-        return "-"
-    return f"{run['seconds']:.3f} / {run['cpu_seconds']:.3f} ({run['peak_rss_mb']:.0f})" + "\n"
+    return "\n".join(lines) + "\n"
 
 
 def load_scale_world(size: int, seed: int = 0, agents: int | None = None) -> Scenario:
