@@ -1,8 +1,12 @@
-"""Shortest paths over the static map: the one breadth-first search of the library.
+"""Shortest paths over the map: the one breadth-first search of the library (DESIGN §2).
 
-Used by the geodesic goal feature (DESIGN §2, "a geodesic option is welcome"), the scripted
-demonstrator's bound on the ticks left (:mod:`learch.expert.tables`) and the experiments.
-Moving agents are ignored: distances are over free cells, 4-neighbour moves.
+:func:`bfs_distances` runs over any boolean grid of open cells; :func:`geodesic_distances` is
+it over a scenario's free cells (the static map). Used by the geodesic goal feature (DESIGN §2,
+"a geodesic option is welcome"), the ``goal-route`` feature (:mod:`learch.learn.route`: free
+cells less the cells of standing agents), the scripted demonstrator's bound on the ticks left
+(:mod:`learch.expert.tables`), the Gymnasium environment's ``approach`` observation and the
+experiments. Moving agents are ignored unless the caller closes their cells: distances are over
+open cells, 4-neighbour moves.
 """
 
 from __future__ import annotations
@@ -18,7 +22,42 @@ from learch.core.world import DELTAS, Position
 UNREACHABLE = np.iinfo(np.int32).max
 """Distance of a cell from which the target cannot be reached."""
 
-_NEIGHBOURS = ((0, 1), (-1, 0), (1, 0), (0, -1))
+NEIGHBOURS = ((0, 1), (-1, 0), (1, 0), (0, -1))
+"""The four moves as ``(dx, dy)``: up, left, right, down."""
+
+
+def backward_moves(commands: Iterable[str] | None) -> tuple[tuple[int, int], ...]:
+    """The ``(dx, dy)`` steps a breadth-first search from a target takes when the robot may use
+    ``commands`` (``None``: all four): a cell reaches ``here`` by a command when it lies one
+    step against that command."""
+    if commands is None:
+        return NEIGHBOURS  # symmetric: every move has its reverse
+    return tuple((-DELTAS[c][0], -DELTAS[c][1]) for c in commands if c != "stop")
+
+
+def bfs_distances(open_cells: np.ndarray, target: Position,
+                  moves: Iterable[tuple[int, int]] = NEIGHBOURS) -> np.ndarray:
+    """Steps from every cell to ``target``, int64 shape (H, W) indexed [y, x], over the cells
+    where the boolean (H, W) grid ``open_cells`` is true, searching from ``target`` by
+    ``moves`` (:func:`backward_moves`). ``target`` is at 0 even if it is not open; every cell
+    not reached (closed cells included) holds :data:`UNREACHABLE`."""
+    height, width = open_cells.shape
+    open_ = open_cells.tolist()  # lists: the loop reads them cell by cell
+    distances = [[UNREACHABLE] * width for _ in range(height)]
+    tx, ty = target
+    distances[ty][tx] = 0
+    moves = tuple(moves)
+    queue = deque([target])
+    while queue:
+        x, y = queue.popleft()
+        step = distances[y][x] + 1
+        for dx, dy in moves:
+            nx, ny = x + dx, y + dy
+            if 0 <= nx < width and 0 <= ny < height and open_[ny][nx] \
+                    and distances[ny][nx] == UNREACHABLE:
+                distances[ny][nx] = step
+                queue.append((nx, ny))
+    return np.array(distances, dtype=np.int64).reshape(height, width)
 
 
 def geodesic_distances(scenario: Scenario, target: Position,
@@ -29,20 +68,4 @@ def geodesic_distances(scenario: Scenario, target: Position,
     ``down``, so a cell above ``target`` may be unreachable from it); ``None`` allows all four.
     Cells that cannot reach ``target`` (and static obstacles) hold :data:`UNREACHABLE`.
     """
-    if commands is None:
-        backwards = _NEIGHBOURS  # symmetric: every move has its reverse
-    else:
-        # A cell reaches ``here`` by ``command`` when it lies one step against that command.
-        backwards = tuple((-DELTAS[c][0], -DELTAS[c][1]) for c in commands if c != "stop")
-    distances = np.full((scenario.height, scenario.width), UNREACHABLE, dtype=np.int64)
-    distances[target[1], target[0]] = 0
-    queue = deque([target])
-    while queue:
-        x, y = queue.popleft()
-        here = distances[y, x]
-        for dx, dy in backwards:
-            nx, ny = x + dx, y + dy
-            if scenario.is_free((nx, ny)) and distances[ny, nx] == UNREACHABLE:
-                distances[ny, nx] = here + 1
-                queue.append((nx, ny))
-    return distances
+    return bfs_distances(~scenario.obstacles, target, backward_moves(commands))

@@ -18,38 +18,26 @@ bounded cache owned by the group.
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 
+from learch.core.grid import UNREACHABLE, bfs_distances
 from learch.learn.feature_groups import PAD, Goal, Perception, Steps, register
 
-_NEIGHBOURS = ((0, 1), (-1, 0), (1, 0), (0, -1))
 ROUTE_CACHE_LIMIT = 4096
 """Distance maps kept per group; the cache starts afresh when it is full."""
 
 
 def route_distances(free: np.ndarray, target: tuple[int, int], blocked: frozenset,
                     static: np.ndarray) -> np.ndarray:
-    """int64 (H, W): BFS steps to ``target`` over ``free`` cells not in ``blocked`` (the target
-    never is); every other cell gets ``static + W * H`` (``static``: the plain geodesic map)."""
+    """int64 (H, W): steps to ``target`` over ``free`` cells not in ``blocked`` (the target
+    never is; :func:`learch.core.grid.bfs_distances`); every other cell gets ``static + W * H``
+    (``static``: the plain geodesic map)."""
     height, width = free.shape
     open_ = free.copy()
     for x, y in blocked:
         open_[y, x] = False
-    open_[target[1], target[0]] = True
-    distances = np.full((height, width), -1, dtype=np.int64)
-    distances[target[1], target[0]] = 0
-    queue = deque([target])
-    while queue:
-        x, y = queue.popleft()
-        here = distances[y, x] + 1
-        for dx, dy in _NEIGHBOURS:
-            nx, ny = x + dx, y + dy
-            if 0 <= nx < width and 0 <= ny < height and open_[ny, nx] and distances[ny, nx] < 0:
-                distances[ny, nx] = here
-                queue.append((nx, ny))
-    return np.where(distances >= 0, distances, static + height * width)
+    distances = bfs_distances(open_, target)
+    return np.where(distances != UNREACHABLE, distances, static + height * width)
 
 
 @register
