@@ -584,11 +584,15 @@ WINDOWED_WORLDS = ["complex", "trap", "smooth-turn", "gateway-cut-in", "open-25-
 
 @pytest.mark.parametrize("name", WINDOWED_WORLDS)
 def test_windowed_tables_give_the_pinned_plans(pinned, name, monkeypatch):
-    """The tables big worlds use (from the world asked about, over a short window) give the
-    same demonstrations and plans as the whole table on small worlds."""
+    """The tables big worlds fall back on (from the world asked about, over a short window)
+    give the same demonstrations and plans as the whole table on small worlds. The forward
+    search big worlds try first is given no states (it stops at once, and the windowed table
+    answers every question); tests/test_forward_search.py checks the forward search itself."""
+    import learch.expert.demonstrator as demonstrator_module
     import learch.expert.tables as tables_module
 
     monkeypatch.setattr(tables_module, "FULL_TABLE_STATES", 0)
+    monkeypatch.setattr(demonstrator_module, "SEARCH_LIMIT", 1)
     fixture, scenarios = pinned
     wrong = [key for key, thunk in pinned_cases({name: scenarios[name]})
              if _digest(thunk()) != fixture["cases"][key]]
