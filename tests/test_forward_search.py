@@ -9,11 +9,11 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from learch.core.scenario import bundled_names, load_scenario
-from learch.core.world import COMMANDS, agents_depend_on_robot, initial_world, step
+from learch.core.world import COMMANDS, agents_depend_on_robot, initial_world, step, valid_commands
 from learch.expert.astar import search_worlds
 from learch.expert.costs import INF, NO_DIRECTION, STYLE_COSTS
 from learch.expert.demonstrator import STYLES, Demonstrator
-from learch.expert.forward import search_tracks
+from learch.expert.forward import KnownPlans, search_tracks
 from learch.expert.tables import ScenarioTables, read_plan, relaxed_cost_to_go
 from learch.repro.scale import load_scale_world
 from learn_strategies import random_worlds
@@ -110,3 +110,30 @@ def test_big_worlds_search_forward_and_small_ones_read_the_table():
     assert not expert._reads_table(expert._tables_for(big))
     plan = expert.plan(initial_world(big, big.starts[0]))
     assert plan.expanded > 0 and plan.collisions == 0  # found by the forward search
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(world=random_worlds(), style=st.sampled_from(STYLES), data=st.data())
+def test_known_plans_leave_the_plan_unchanged(world, style, data):
+    """With the states of earlier optimal plans known (KnownPlans), the search from the same
+    world and from the worlds after each other command still gives the table's plan, and the
+    known states are reused (the replan from the same world pops the start and then the plan)."""
+    assume(not agents_depend_on_robot(world.scenario) and not world.done)
+    tables = ScenarioTables(world.scenario, STYLE_COSTS[style])
+    last = data.draw(st.sampled_from(_lasts(world, style)))
+    first = search_tracks(tables, world, last)
+    assume(first is not None)
+    known = KnownPlans()
+    known.add(tables, world, last, first)
+    again = search_tracks(tables, world, last, known=known)
+    assert _outcome(again) == _outcome(first) and again.expanded == 2  # the start, the plan
+    track = STYLE_COSTS[style].tracks_direction
+    for command in valid_commands(world):
+        after = step(world, command)
+        if after.done:
+            continue
+        nd = last if command == "stop" else (COMMANDS.index(command) if track else NO_DIRECTION)
+        plan = search_tracks(tables, after, nd, known=known)
+        assert _outcome(plan) == _outcome(read_plan(tables, after, nd))
+        if plan is not None:
+            known.add(tables, after, nd, plan)

@@ -197,11 +197,17 @@ class Demonstrator:
 
     def _forward(self, tables: ScenarioTables, world: World, last: int) -> Plan | None:
         """The forward search (:func:`learch.expert.forward.search_tracks`); past
-        :data:`SEARCH_LIMIT` states the space-time table's plan (the same, by another road)."""
+        :data:`SEARCH_LIMIT` states the space-time table's plan (the same, by another road).
+        Every plan's states are remembered (:attr:`ScenarioTables.known_plans`), so replanning
+        after a deviation stops once it rejoins a plan found before."""
+        known = tables.known_plans
         try:
-            return search_tracks(tables, world, last, limit=SEARCH_LIMIT)
+            plan = search_tracks(tables, world, last, limit=SEARCH_LIMIT, known=known)
         except TooManyStates:
-            return read_plan(tables, world, last)
+            plan = read_plan(tables, world, last)
+        if plan is not None:
+            known.add(tables, world, last, plan)
+        return plan
 
     def _reads_table(self, tables: ScenarioTables) -> bool:
         """Plans are read off the space-time table: robot-independent agents on a small world

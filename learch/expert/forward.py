@@ -102,11 +102,20 @@ class TooManyStates(Exception):
     """The search expanded more states than its limit (then the space-time table answers)."""
 
 
-def search_tracks(tables, world: World, last: int, limit: int | None = None) -> Plan | None:
+def search_tracks(tables, world: World, last: int, limit: int | None = None,
+                  known: "KnownPlans | None" = None) -> Plan | None:
     """The demonstrator's plan from ``world`` (see the module docstring), or ``None`` when none
     reaches every waypoint within the horizon. Raises :class:`TooManyStates` after expanding
     ``limit`` states: a search whose collision-free plans are all blocked, or that has no plan,
     expands every state it can still reach.
+
+    ``known`` (:class:`KnownPlans`): states whose best way on is known (they lie on optimal
+    plans found before, and a suffix of the plan that is first in command order among the
+    optimal ones is first among the optimal ones from its own first state). A popped known
+    state is not expanded: the whole plan through it goes on the heap with its exact value, and
+    every other plan through that state with this prefix would come after it in the heap's
+    order; so the plan is the same, and a replanning search after a deviation (noise) ends
+    soon after it rejoins a known plan instead of searching to the last waypoint.
 
     A state is ``(t, k, x, y, d)``; the heap holds ``(collisions, cost + heuristic, commands,
     cost, state)``. The loop is written for speed: the heuristic and, except for ``lining``,
@@ -126,6 +135,8 @@ def search_tracks(tables, world: World, last: int, limit: int | None = None) -> 
     if h0 >= INF or t0 + ticks[k0][y0][x0] > horizon:
         return None
     heap: list = [(0, h0, b"", 0, t0, k0, x0, y0, last)]
+    rest_of = None if known is None else known.states.get
+    done = (horizon + 1, n, -1, -1, 0)  # the node of a known plan's entry (never expanded)
     best: dict[tuple, tuple] = {}
     closed: set[tuple] = set()
     expanded = 0
@@ -142,6 +153,12 @@ def search_tracks(tables, world: World, last: int, limit: int | None = None) -> 
             return Plan(tuple(COMMANDS[i] for i in path), c, g, expanded)
         if t >= horizon:
             continue
+        if rest_of is not None:
+            rest = rest_of(node)
+            if rest is not None:  # the best way on from here is known: the whole plan instead
+                dc, dg, suffix = rest
+                heapq.heappush(heap, (c + dc, g + dg, path + suffix, g + dg) + done)
+                continue
         if len(positions) <= t + 1:
             agents.extend(t + 1)
         count, swap = after_count[t], swaps[t]
@@ -181,6 +198,66 @@ def search_tracks(tables, world: World, last: int, limit: int | None = None) -> 
             best[child] = key
             heapq.heappush(heap, (key[0], key[1], key[2], ng, t + 1, nk, nx, ny, nd))
     return None
+
+
+class KnownPlans:
+    """The exact rest of the way from states on optimal plans: ``states[(t, k, x, y, d)] =
+    (collisions, cost, commands as bytes)`` to the last waypoint. A suffix of an optimal plan is
+    an optimal plan from its first state (the value is additive and ordered lexicographically),
+    whichever world the plan was searched from. At most :attr:`LIMIT` states (then it starts
+    afresh)."""
+
+    LIMIT = 200_000
+
+    def __init__(self):
+        self.states: dict[tuple, tuple[int, int, bytes]] = {}
+
+    def add(self, tables, world: World, last: int, plan: Plan) -> None:
+        """Record the states of ``plan``, an optimal plan from ``world`` with last direction
+        ``last``, replayed over the agents' tracks as :func:`search_tracks` steps; nothing is
+        recorded unless the replay gives the plan's collisions and cost."""
+        along = _replay(tables, world, last, plan.commands)
+        if along is None or along[-1][1:3] != (plan.collisions, plan.cost):
+            return
+        if len(self.states) + len(along) > self.LIMIT:
+            self.states = {}
+        path = bytes(COMMANDS.index(c) for c in plan.commands)
+        total_c, total_g = plan.collisions, plan.cost
+        for i, (state, c, g) in enumerate(along):
+            self.states.setdefault(state, (total_c - c, total_g - g, path[i:]))
+
+
+def _replay(tables, world: World, last: int, commands) -> list | None:
+    """``[(state, collisions so far, cost so far)]`` along ``commands`` from ``world``, with
+    :func:`search_tracks`'s transitions; ``None`` if a command leaves the map or an obstacle."""
+    scenario, costs, agents = tables.scenario, tables.costs, tables.agents
+    waypoints, n = scenario.waypoints, len(scenario.waypoints)
+    deltas = {ci: (dx, dy) for ci, dx, dy in tables.moves}
+    tick_costs = None if costs.agent_terms else _tick_costs(costs)
+    t, (x, y), k, d = world.tick, world.robot, world.waypoint_index, last
+    c = g = 0
+    along = [((t, k, x, y, d), 0, 0)]
+    for command in commands:
+        ci = COMMANDS.index(command)
+        if ci not in deltas or k >= n:
+            return None
+        dx, dy = deltas[ci]
+        nx, ny = x + dx, y + dy
+        if not (0 <= nx < scenario.width and 0 <= ny < scenario.height) or tables.blocked[ny][nx]:
+            return None
+        agents.extend(t + 1)
+        cell, here = (nx, ny), (x, y)
+        c += agents.after_count[t].get(cell, 0)
+        if ci != STOP:
+            c += agents.swaps[t].get((cell, here), 0)
+        g += tick_costs[d][ci] if tick_costs else agents.step_cost(t, d, ci, here, cell)
+        tx, ty = waypoints[k]
+        if nx == tx and ny == ty:
+            k += 1
+        d = d if ci == STOP else (ci if costs.tracks_direction else NO_DIRECTION)
+        t, x, y = t + 1, nx, ny
+        along.append(((t, k, x, y, d), c, g))
+    return along if k >= n else None
 
 
 _BYTES = [bytes((i,)) for i in range(len(COMMANDS))]

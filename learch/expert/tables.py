@@ -104,6 +104,13 @@ class ScenarioTables:
 
         return Heuristic(self)
 
+    @functools.cached_property
+    def known_plans(self):
+        """States on the optimal plans found so far (:class:`learch.expert.forward.KnownPlans`)."""
+        from learch.expert.forward import KnownPlans
+
+        return KnownPlans()
+
     def forward_from(self, cell: Position) -> np.ndarray:
         """Fewest moves from ``cell`` to every cell (:func:`forward_distances`), cached."""
         if cell not in self._forward:
