@@ -107,26 +107,17 @@ def search_tracks(tables, world: World, last: int, limit: int | None = None,
     """The demonstrator's plan from ``world`` (see the module docstring), or ``None`` when none
     reaches every waypoint within the horizon. Raises :class:`TooManyStates` after expanding
     ``limit`` states: a search whose collision-free plans are all blocked, or that has no plan,
-    expands every state it can still reach.
-
-    ``known`` (:class:`KnownPlans`): states whose best way on is known (they lie on optimal
-    plans found before, and a suffix of the plan that is first in command order among the
-    optimal ones is first among the optimal ones from its own first state). A popped known
-    state is not expanded: the whole plan through it goes on the heap with its exact value, and
-    every other plan through that state with this prefix would come after it in the heap's
-    order; so the plan is the same, and a replanning search after a deviation (noise) ends
-    soon after it rejoins a known plan instead of searching to the last waypoint.
+    expands every state it can still reach. ``known``: states whose best way on is known
+    (:class:`KnownPlans`), never expanded.
 
     A state is ``(t, k, x, y, d)``; the heap holds ``(collisions, cost + heuristic, commands,
     cost, state)``. The loop is written for speed: the heuristic and, except for ``lining``,
     the cost of a tick come from tables (:attr:`Heuristic.turns`, :func:`_tick_costs`)."""
     scenario, costs, agents = tables.scenario, tables.costs, tables.agents
     waypoints, horizon = scenario.waypoints, scenario.horizon
-    width, height = scenario.width, scenario.height
-    blocked = tables.blocked
+    width, height, blocked = scenario.width, scenario.height, tables.blocked
     n, ticks, moves = len(waypoints), tables.ticks, tables.moves
-    heuristic = tables.heuristic
-    turns = heuristic.turns
+    heuristic, turns = tables.heuristic, tables.heuristic.turns
     tick_costs = None if costs.agent_terms else _tick_costs(costs)
     track = costs.tracks_direction
     positions, after_count, swaps = agents.positions, agents.after_count, agents.swaps
@@ -135,8 +126,7 @@ def search_tracks(tables, world: World, last: int, limit: int | None = None,
     if h0 >= INF or t0 + ticks[k0][y0][x0] > horizon:
         return None
     heap: list = [(0, h0, b"", 0, t0, k0, x0, y0, last)]
-    rest_of = None if known is None else known.states.get
-    done = (horizon + 1, n, -1, -1, 0)  # the node of a known plan's entry (never expanded)
+    rest_of, done = ({} if known is None else known.states).get, (horizon + 1, n, -1, -1, 0)
     best: dict[tuple, tuple] = {}
     closed: set[tuple] = set()
     expanded = 0
@@ -153,17 +143,14 @@ def search_tracks(tables, world: World, last: int, limit: int | None = None,
             return Plan(tuple(COMMANDS[i] for i in path), c, g, expanded)
         if t >= horizon:
             continue
-        if rest_of is not None:
-            rest = rest_of(node)
-            if rest is not None:  # the best way on from here is known: the whole plan instead
-                dc, dg, suffix = rest
-                heapq.heappush(heap, (c + dc, g + dg, path + suffix, g + dg) + done)
-                continue
+        on = rest_of(node)
+        if on is not None:  # the best way on is known: the whole plan instead (KnownPlans)
+            heapq.heappush(heap, (c + on[0], g + on[1], path + on[2], g + on[1]) + done)
+            continue
         if len(positions) <= t + 1:
             agents.extend(t + 1)
         count, swap = after_count[t], swaps[t]
-        tx, ty = waypoints[k]
-        here = (x, y)
+        (tx, ty), here = waypoints[k], (x, y)
         for ci, dx, dy in moves:
             nx, ny = x + dx, y + dy
             if not (0 <= nx < width and 0 <= ny < height) or blocked[ny][nx]:
@@ -171,11 +158,7 @@ def search_tracks(tables, world: World, last: int, limit: int | None = None,
             cell = (nx, ny)
             if nx == tx and ny == ty:
                 nk = k + 1
-                if nk < n:
-                    ax, ay = waypoints[nk]
-                    rest = ticks[nk][ny][nx]
-                else:
-                    rest = 0
+                (ax, ay), rest = (waypoints[nk], ticks[nk][ny][nx]) if nk < n else ((0, 0), 0)
             else:
                 nk, ax, ay, rest = k, tx, ty, ticks[k][ny][nx]
             if t + 1 + rest > horizon:
@@ -202,10 +185,17 @@ def search_tracks(tables, world: World, last: int, limit: int | None = None,
 
 class KnownPlans:
     """The exact rest of the way from states on optimal plans: ``states[(t, k, x, y, d)] =
-    (collisions, cost, commands as bytes)`` to the last waypoint. A suffix of an optimal plan is
-    an optimal plan from its first state (the value is additive and ordered lexicographically),
-    whichever world the plan was searched from. At most :attr:`LIMIT` states (then it starts
-    afresh)."""
+    (collisions, cost, commands as bytes)`` to the last waypoint. At most :attr:`LIMIT` states
+    (then it starts afresh).
+
+    A suffix of the plan first in command order among the optimal ones is the first optimal
+    plan from its own first state (the value is additive and ordered lexicographically),
+    whichever world the plan was searched from. So :func:`search_tracks` does not expand a
+    popped known state: it puts the whole plan through it on the heap with its exact value;
+    every other plan through that state with this prefix comes after it in the heap's order, so
+    the plan found is the same, and a replanning search after a deviation (noise) ends soon
+    after it rejoins a known plan (at the same tick) instead of searching to the last
+    waypoint."""
 
     LIMIT = 200_000
 
