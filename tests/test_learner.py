@@ -332,7 +332,8 @@ def _must_be(name: str, what: str) -> str:
     ({"n_stumps": 0}, _must_be("n_stumps", "an int in the range [1, inf)")),
     ({"refine": "sometimes"}, _must_be("refine", "a str among {'never', 'always', 'auto'}")),
     ({"loss": "l2"}, _must_be("loss", "a str among {'manhattan', 'zero_one'}")),
-    ({"feature_set": "eyes"}, _must_be("feature_set", "a str among {'rays', ") + r".*\} or None\. Got 'eyes'"),
+    ({"feature_set": "eyes"}, _must_be("feature_set", "a str among {'rays', ")
+     + r".*\} or another '\+'-joined combination of feature groups or None\. Got 'eyes'"),
     ({"step_size": 0}, _must_be("step_size", "a float in the range (0.0, inf)")),
     ({"step_size": math.inf}, _must_be("step_size", "a float in the range (0.0, inf)")),
     ({"step_schedule": "cosine"}, _must_be("step_schedule", "a str among {'constant', 'sqrt'}")),
@@ -404,7 +405,7 @@ def test_cached_training_set_evaluation_equals_per_instance_search(scenario_name
     assert sum(r.updated for r in model.history_) >= 2
     featurizer = Featurizer(scenario, feature_set)
     instances = [i for demo in demos for i in demonstration_instances(demo, n_steps)]
-    training = TrainingSet(n_steps, featurizer.dim, loss, featurizer.path_dims)
+    training = TrainingSet(n_steps, featurizer.dim, loss, featurizer.path)
     training.add([build_graph(w, n_steps, featurizer) for w, _ in instances],
                  [commands for _, commands in instances], model.rounds_)
     a_star, with_loss, without_loss = training.evaluate()
