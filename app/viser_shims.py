@@ -30,6 +30,16 @@ of viser's ``FileTransferStartUpload`` message), and :func:`hide_upload_notice` 
 notice of a client's last upload of a button (viser's ``RemoveNotificationMessage``) before
 the app shows its own verdict.
 
+**A tab id kept by the page** (DESIGN §6: drafts per tab). viser 1.1.1 opens its websocket
+on ``/`` whatever the page's own address, and gives the server no way to tell a reloaded tab
+from a new one. :func:`_tab_page` serves viser's ``index.html`` with a small script in front
+of viser's own: it keeps a random id in the tab's ``sessionStorage`` (one per browser tab,
+kept across reloads, never shared with another tab) and adds it to the websocket's address
+as ``?tab=<id>`` (viser's page opens its websocket in a worker, told the address by a
+``{"type": "set_server", "server": ...}`` message: the script rewrites that message); :func:`tab_id` reads it back from the handshake of a client. A page without
+the script (or a hand-made client) has no id: :func:`tab_id` returns ``None`` and the app
+gives that client a fresh one.
+
 ``tests/test_app_security.py`` checks the first two against the installed viser, and that it is the
 version checked here.
 """
@@ -38,12 +48,17 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import gzip
 import http
 import logging
+import re
 import threading
+import urllib.parse
 
 import viser
 import websockets.asyncio.server as ws_server
+import websockets.datastructures
+import websockets.http11
 
 from app.origins import OriginPolicy
 from learch.core.errors import UserError
@@ -81,7 +96,7 @@ def _wrapped_serve(policy: OriginPolicy, engaged: list):
 
     def serve(*args, process_request=None, **kwargs):
         engaged.append(True)
-        return original(*args, process_request=_guard(process_request, policy),
+        return original(*args, process_request=_guard(_tab_page(process_request), policy),
                         **kwargs)
 
     ws_server.serve = serve
@@ -107,6 +122,67 @@ def guarded_server(host: str, port: int) -> viser.ViserServer:
     wake_on_loop(server._websock_server.get_message_buffer())
     track_uploads(server)
     return server
+
+
+TAB_PARAMETER = "tab"
+TAB_ID = re.compile(r"[0-9a-f]{8,64}")
+"""What :func:`tab_id` accepts; anything else is no id."""
+TAB_SCRIPT = (
+    "<script>(function(){var k='learch-nav-tab',s=window.sessionStorage,id=null;"
+    "try{id=s.getItem(k);}catch(e){}"
+    "if(!id||!/^[0-9a-f]{8,64}$/.test(id)){var b=new Uint8Array(16);"
+    "window.crypto.getRandomValues(b);id=Array.from(b,function(v){"
+    "return(v+256).toString(16).slice(1);}).join('');try{s.setItem(k,id);}catch(e){}}"
+    "function tag(u){var a=new URL(u,window.location.href);"
+    "a.searchParams.set('" + TAB_PARAMETER + "',id);return a.toString();}"
+    "var post=Worker.prototype.postMessage;Worker.prototype.postMessage=function(d){"
+    "if(d&&d.type==='set_server'&&typeof d.server==='string'){"
+    "arguments[0]=Object.assign({},d,{server:tag(d.server)});}"
+    "return post.apply(this,arguments);};})();</script>")
+"""Run before viser's code: the tab's id (``sessionStorage``), added to every websocket."""
+
+
+def _tab_page(process_request):
+    """viser's ``process_request`` whose ``index.html`` starts with :data:`TAB_SCRIPT`."""
+
+    def tabbed(connection, request):
+        response = None if process_request is None else process_request(connection, request)
+        path = request.path.partition("?")[0]
+        if (response is None or path not in ("/", "/index.html")
+                or response.status_code != http.HTTPStatus.OK):
+            return response
+        body = response.body
+        if response.headers.get("Content-Encoding") == "gzip":
+            body = gzip.decompress(body)
+        head = body.find(b"<head>")
+        if head < 0:
+            logger.warning("viser %s: index.html without <head>; tabs get no id (drafts "
+                           "are then kept per connection)", viser.__version__)
+            return response
+        at = head + len(b"<head>")
+        body = body[:at] + TAB_SCRIPT.encode("ascii") + body[at:]
+        headers = websockets.datastructures.Headers(response.headers)
+        del headers["Content-Length"], headers["Content-Encoding"]
+        headers["Content-Length"] = str(len(body))
+        headers["Content-Encoding"] = "identity"
+        headers["Cache-Control"] = "no-store"
+        return websockets.http11.Response(response.status_code, response.reason_phrase,
+                                          headers, body)
+
+    return tabbed
+
+
+def tab_id(server: viser.ViserServer, client: viser.ClientHandle) -> str | None:
+    """The id the page of ``client`` keeps for its browser tab, or ``None`` (no such id in
+    its websocket's address, or not one of :data:`TAB_ID`)."""
+    connection = getattr(server._websock_server, "_live_connections", {}).get(
+        client.client_id)
+    request = getattr(connection, "request", None)
+    if request is None:
+        return None
+    query = urllib.parse.parse_qs(request.path.partition("?")[2])
+    values = query.get(TAB_PARAMETER, [])
+    return values[0] if len(values) == 1 and TAB_ID.fullmatch(values[0]) else None
 
 
 _uploads: dict[tuple[int, str], str] = {}
