@@ -25,7 +25,7 @@ from pathlib import Path
 
 import viser
 
-from app import datadir, viser_shims
+from app import datadir, drafts, viser_shims
 from app.gui import ClientView
 from app.session import Session
 from app.slots import LEARNERS
@@ -95,6 +95,10 @@ class App:
             raise UserError(f"--scenario: unknown scenario {scenario!r} "
                             f"(bundled: {', '.join(bundled_names())})")
         self.state.resume()
+        legacy = drafts.legacy_draft(self.settings.data_dir)
+        if legacy is not None:
+            logger.warning("%s: a draft of an earlier version (one per data folder); drafts "
+                           "are now kept per browser tab, so it is not offered", legacy)
         seeded = self.seed_demonstrations()
         if seeded:
             logger.info("saved %d expert demonstrations of %r in %s", seeded, scenario,
@@ -119,6 +123,7 @@ class App:
             views, self.views = list(self.views.values()), {}
         for view in views:
             view.close()
+            view.session.close()
 
     @property
     def port(self) -> int:
@@ -159,7 +164,12 @@ class App:
 
     def _connect(self, client: viser.ClientHandle) -> None:
         viser_shims.wake_client_on_loop(client)
-        session = Session(self.state, scenario=self.settings.scenario, seed=client.client_id)
+        tab = viser_shims.tab_id(self.server, client)
+        with self._views_lock:
+            if tab is not None and any(v.session.tab == tab for v in self.views.values()):
+                tab = None  # a duplicated browser tab: its drafts are the first view's
+        session = Session(self.state, scenario=self.settings.scenario, seed=client.client_id,
+                          tab=tab)
         view = ClientView(client, session)
         with self._views_lock:
             self.views[client.client_id] = view
@@ -169,6 +179,7 @@ class App:
             view = self.views.pop(client.client_id, None)
         if view is not None:
             view.close()
+            view.session.close()
 
     def _tick_loop(self) -> None:
         while not self._stop.wait(TICK_SECONDS):

@@ -12,6 +12,7 @@ from __future__ import annotations
 import enum
 import time
 
+from app.drafts import new_tab_id
 from app.episodes.compare import CompareEpisode
 from app.episodes.correct import CorrectEpisode, CorrectPhase
 from app.episodes.demonstrate import DemonstrateEpisode
@@ -31,16 +32,24 @@ class Activity(enum.Enum):
 class Session:
     """Everything one browser tab has in progress; knows nothing of viser."""
 
-    def __init__(self, state: AppState, scenario: str | None = None, seed: int = 0):
+    def __init__(self, state: AppState, scenario: str | None = None, seed: int = 0,
+                 tab: str | None = None):
+        """``tab``: the browser tab's id, which its drafts are kept under (:mod:`app.drafts`);
+        a fresh one if not given."""
         names = state.scenario_names()
         if scenario is None:
             scenario = DEFAULT_SCENARIO if DEFAULT_SCENARIO in names else names[0]
         self.state = state
-        self.demonstrate = DemonstrateEpisode(state, scenario, seed)
+        self.tab = tab or new_tab_id()
+        self.demonstrate = DemonstrateEpisode(state, scenario, seed, tab=self.tab)
         self.compare = CompareEpisode(state, scenario, seed + 1)
         self.correct = CorrectEpisode(state, scenario, seed + 2)
         self.visible = Activity.DEMONSTRATE
         """The activity the page shows; the keyboard drives it and nothing else."""
+
+    def close(self) -> None:
+        """The tab has gone: a recording in progress stays a draft of the tab."""
+        self.demonstrate.close()
 
     def show(self, activity: Activity) -> None:
         self.visible = activity

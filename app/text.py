@@ -94,10 +94,22 @@ def demo_status(view: "DemonstrateView") -> str:
             f"{world.tick}, {len(view.commands)} command(s). {view.scenario.description}")
 
 
-def draft_offer(draft: "Draft") -> str:
+def draft_offer(draft: "Draft", waiting: int = 1) -> str:
+    more = f" ({waiting - 1} older draft(s) of this tab after it)" if waiting > 1 else ""
     return (f"**A recording was left unfinished**: {len(draft.commands)} command(s) on "
-            f"**{draft.scenario}** from {list(draft.start)} (last change {draft.updated}). "
-            f"**Resume draft** picks it up where it stopped.")
+            f"**{draft.scenario}** from {list(draft.start)} (last change {draft.updated})"
+            f"{more}. **Resume draft** picks it up where it stopped; a recording in progress "
+            f"is kept as a draft.")
+
+
+def drop_draft_body(draft: "Draft") -> str:
+    return (f"The draft of {len(draft.commands)} command(s) on **{draft.scenario}** from "
+            f"{list(draft.start)} is deleted for good.")
+
+
+def change_keeps_draft_body(what: str, commands: int) -> str:
+    return (f"Changing {what} starts a new recording. The {commands} command(s) recorded "
+            f"so far are kept as a draft of this tab: **Resume draft** brings them back.")
 
 
 def discard_body(commands: int) -> str:

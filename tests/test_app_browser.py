@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from app import drafts
 from app.gui import HOTKEYS, PANEL_WIDTH
 from app.screenshots import button, open_page, select, shoot, show_activity, wait_for
 from app.server import App, AppSettings
@@ -453,6 +454,68 @@ def test_a_reload_resumes_the_draft(app, context):
     button(page, "Discard").click()
     button(page, "Discard for good").click()
     wait_for(lambda: fresh.session.demonstrate.commands == [], 10, "the discard")
+
+
+def test_a_draft_survives_a_key_after_reload_and_no_other_tab_sees_it(app, context):
+    """Issue 18: record, reload, press a key: the draft is still offered and on disk; another
+    tab of the browser is not offered it; Drop draft asks first."""
+    page, view = open_page(context, app)
+    tab = view.session.tab
+    page.mouse.click(PANEL_WIDTH + 300, 400)
+    for key in "ilil":
+        page.keyboard.press(key)
+    wait_for(lambda: len(view.session.demonstrate.commands) == 4, 10, "four keys")
+    before = set(app.views)
+    page.reload()
+    (client_id,) = wait_for(lambda: tuple(set(app.views) - before)[:1], 30, "the reload")
+    fresh = app.views[client_id]
+    assert fresh.session.tab == tab  # the page kept its tab id across the reload
+    button(page, "Resume draft").wait_for()
+    page.mouse.click(PANEL_WIDTH + 300, 400)
+    page.keyboard.press("i")
+    wait_for(lambda: fresh.session.demonstrate.commands == ["up"], 10, "the key")
+    store = fresh.session.demonstrate.drafts
+    lengths = sorted(len(drafts.read_draft(p).commands) for p in store.paths())
+    assert lengths == [1, 4]
+    assert len(fresh.session.demonstrate.view().draft.commands) == 4
+    other_page, other = open_page(context, app)  # another tab of the same browser
+    assert other.session.tab != tab and other.session.demonstrate.view().draft is None
+    assert not button(other_page, "Resume draft").is_visible()
+    other_page.close()
+    button(page, "Drop draft").click()
+    button(page, "Cancel").click()
+    assert len(store.paths()) == 2
+    button(page, "Resume draft").click()
+    wait_for(lambda: len(fresh.session.demonstrate.commands) == 4, 10, "the resume")
+    button(page, "Drop draft").click()  # now the 1-command recording is the draft offered
+    button(page, "Drop for good").click()
+    wait_for(lambda: len(store.paths()) == 1, 10, "the drop")
+    button(page, "Discard").click()
+    button(page, "Discard for good").click()
+    wait_for(lambda: store.paths() == [], 10, "the discard")
+
+
+def test_a_scenario_change_during_a_recording_asks_first(app, context):
+    page, view = open_page(context, app)
+    demo = view.session.demonstrate
+    page.mouse.click(PANEL_WIDTH + 300, 400)
+    for key in "ikik":
+        page.keyboard.press(key)
+    wait_for(lambda: len(demo.commands) == 4, 10, "four keys")
+    select(page, "Scenario", "trap")
+    button(page, "Cancel").click()
+    wait_for(lambda: view.demonstrate.gui_scenario.value == SCENARIO, 10, "the dropdown back")
+    assert len(demo.commands) == 4 and demo.view().scenario.name == SCENARIO
+    select(page, "Scenario", "trap")
+    button(page, "Change Scenario, keep the draft").click()
+    wait_for(lambda: demo.view().scenario.name == "trap", 10, "the scenario change")
+    assert demo.commands == [] and len(demo.view().draft.commands) == 4
+    button(page, "Resume draft").click()
+    wait_for(lambda: len(demo.commands) == 4, 10, "the resume")
+    assert demo.view().scenario.name == SCENARIO
+    button(page, "Discard").click()
+    button(page, "Discard for good").click()
+    wait_for(lambda: demo.commands == [] and demo.drafts.paths() == [], 10, "the discard")
 
 
 def test_watch_a_saved_demonstration_on_the_timeline(app, context):

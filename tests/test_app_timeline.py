@@ -1,7 +1,7 @@
 """The episodes behind the scene, without a browser: timelines (step back, scrub), plans of
-LEARCH policies, drafts kept across reloads, watching saved demonstrations, model provenance,
+LEARCH policies, watching saved demonstrations, model provenance,
 refusals while taken over, what Compare says without models, and the pictures' sizes
-(app.episodes, app.drafts, app.provenance, app.frames, app.store)."""
+(app.episodes, app.provenance, app.frames, app.store)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,6 @@ import pytest
 from app_stubs import StubTrainer
 
 from app import text
-from app.drafts import DraftStore
 from app.episodes.compare import CompareEpisode
 from app.episodes.correct import CorrectEpisode, CorrectPhase
 from app.episodes.demonstrate import DemonstrateEpisode
@@ -166,40 +165,6 @@ def test_changing_model_or_scenario_while_taken_over_is_refused(tmp_path, model)
 
 
 # ------------------------------------------------------------------------------ Demonstrate
-
-
-def test_a_new_page_offers_the_draft_and_resumes_it(state):
-    first = DemonstrateEpisode(state, SCENARIO, seed=1)
-    for command in ("down", "down", "stop"):
-        first.command(command)
-    draft = json.loads(DraftStore(state.data_dir).path.read_text())
-    assert draft["commands"] == ["down", "down", "stop"] and draft["scenario"] == SCENARIO
-    second = DemonstrateEpisode(state, "complex", seed=2)  # a reload: a new episode
-    assert second.view().draft.commands == ("down", "down", "stop")
-    assert second.resume_draft() == 3
-    view = second.view()
-    assert view.draft is None and view.scenario.name == SCENARIO
-    assert view.commands == ("down", "down", "stop") and view.start == first.start
-    assert view.worlds == tuple(first.worlds)
-
-
-@pytest.mark.parametrize("end", ["finish", "discard", "undo"])
-def test_the_draft_goes_when_the_recording_does(state, end):
-    episode = DemonstrateEpisode(state, SCENARIO)
-    episode.command("down")
-    store = DraftStore(state.data_dir)
-    assert store.load() is not None
-    getattr(episode, end)()
-    assert store.load() is None
-    assert DemonstrateEpisode(state, SCENARIO).view().draft is None
-
-
-def test_a_broken_draft_is_ignored(state, caplog):
-    store = DraftStore(state.data_dir)
-    store.path.parent.mkdir(parents=True, exist_ok=True)
-    store.path.write_text('{"scenario": "trap", "start": [3], "seed": 1, "commands": []}')
-    assert DemonstrateEpisode(state, SCENARIO).view().draft is None
-    assert "start: expected [x, y]" in caplog.text
 
 
 def test_watching_a_saved_demonstration_on_a_timeline(state):

@@ -2,8 +2,10 @@
 ``human`` demonstration. It ends by itself at the last waypoint or the horizon, then waits for
 Finish (save) or Discard.
 
-The recording in progress is kept on disk as a draft (:mod:`app.drafts`) after every command,
-so a reload does not lose it: a new page offers to resume the draft it finds. A saved
+The recording in progress is kept on disk as a draft of its browser tab (:mod:`app.drafts`)
+after every command, so a reload does not lose it: the reloaded tab offers to resume it, and
+a recording started meanwhile has a draft of its own. Changing Scenario or Start keeps the
+recording as a draft. A saved
 demonstration can be watched on a timeline (step, step back, scrub, play) without touching the
 recording in progress.
 """
@@ -16,6 +18,7 @@ import logging
 import random
 from typing import TYPE_CHECKING
 
+from app import drafts as _drafts
 from app.drafts import Draft, DraftStore
 from app.episodes.common import (Paced, Play, StartMode, Timeline, check_command,
                                  choose_start)
@@ -65,8 +68,10 @@ class DemonstrateView:
     phase: DemoPhase
     watching: Watched | None = None
     draft: Draft | None = None
-    """A draft found on disk and not resumed yet (offered to the person)."""
+    """The newest draft of this tab not resumed yet (offered to the person)."""
     play: Play = Play.PAUSED
+    drafts_waiting: int = 0
+    """How many drafts of this tab are waiting (``draft`` is the newest)."""
 
     @property
     def world(self) -> World:
@@ -76,14 +81,16 @@ class DemonstrateView:
 class DemonstrateEpisode(Timeline, Paced):
     """A person drives the robot tick by tick; the episode is saved as a ``human`` demonstration."""
 
-    def __init__(self, state: "AppState", scenario: str, seed: int = 0):
+    def __init__(self, state: "AppState", scenario: str, seed: int = 0,
+                 tab: str | None = None):
+        """``tab``: the browser tab's id (:mod:`app.drafts`); a fresh one if not given."""
         self._episode_init(state, scenario, seed)
         self.seed = seed
-        self.drafts = DraftStore(state.data_dir)
-        self._owns_draft = False
-        """Whether the draft on disk is this episode's recording."""
-        found = self.drafts.load()
-        self.offer = found if found is not None and found.commands else None
+        self.drafts = DraftStore(state.data_dir, tab or _drafts.new_tab_id())
+        self._draft_path = None
+        """The draft file of the recording in progress (claimed), once it has a command."""
+        self._closed = False
+        self.offers: list = []
         self.watched: Watched | None = None
         self.restart()
 
@@ -94,26 +101,39 @@ class DemonstrateEpisode(Timeline, Paced):
             watching = dataclasses.replace(self.watched, cursor=self.cursor)
         return DemonstrateView(self.scenario, self.start, self.start_mode, tuple(self.worlds),
                                tuple(self.commands), self.phase, watching, self.offer,
-                               self.play)
+                               self.play, len(self.offers))
+
+    @property
+    def offer(self) -> Draft | None:
+        """The newest draft of the tab waiting to be resumed."""
+        return self.offers[0][1] if self.offers else None
 
     @locked
-    def restart(self) -> None:
+    def restart(self, keep: bool = False) -> None:
+        """A new recording; the one in progress is kept as a draft if ``keep``, else its
+        draft goes."""
+        if keep:
+            self._release_own_draft()
+        else:
+            self._drop_own_draft()
         self.seed = self.rng.randrange(2**31)
         self.start = choose_start(self.scenario, self.start_mode, random.Random(self.seed))
         self.worlds: list[World] = [initial_world(self.scenario, self.start)]
         self.commands: list[str] = []
         self.phase = DemoPhase.RECORDING
-        self._drop_own_draft()
+        self.refresh_drafts()
 
     @locked
     def set_scenario(self, name: str) -> None:
+        """Another scenario; the recording in progress stays a draft of the tab."""
         self.scenario = self.state.scenario(name)
-        self.restart()
+        self.restart(keep=True)
 
     @locked
     def set_start_mode(self, mode: StartMode) -> None:
+        """Another start; the recording in progress stays a draft of the tab."""
         self.start_mode = mode
-        self.restart()
+        self.restart(keep=True)
 
     @property
     def world(self) -> World:
@@ -177,30 +197,62 @@ class DemonstrateEpisode(Timeline, Paced):
 
     # ------------------------------------------------------------------ the draft
 
+    @locked
+    def refresh_drafts(self) -> None:
+        """Read the tab's drafts waiting to be resumed (those no live episode records into)."""
+        self.offers = self.drafts.offers()
+
     def _keep_draft(self) -> None:
-        """The recording as the data folder's draft (none at tick 0)."""
+        """The recording as its own draft file (none at tick 0)."""
         if not self.commands:
             self._drop_own_draft()
             return
-        self._owns_draft, self.offer = True, None
-        self.drafts.save(Draft(self.scenario.name, self.start, self.seed, self.start_mode.value,
-                               tuple(self.commands), now_iso()))
+        if self._draft_path is None:
+            path = self.drafts.new_path()
+            while not _drafts.claim(path):
+                path = self.drafts.new_path()
+            self._draft_path = path
+        self.drafts.save(self._draft_path, Draft(
+            self.scenario.name, self.start, self.seed, self.start_mode.value,
+            tuple(self.commands), now_iso()))
+        if self._closed:  # a command queued before the tab went: the draft waits for it
+            self._release_own_draft()
 
     def _drop_own_draft(self) -> None:
-        if self._owns_draft:
-            self.drafts.clear()
-            self._owns_draft = False
+        if self._draft_path is not None:
+            self.drafts.remove(self._draft_path)
+            _drafts.release(self._draft_path)
+            self._draft_path = None
+
+    def _release_own_draft(self) -> None:
+        """The recording's draft stays on disk, waiting for the tab to resume it."""
+        if self._draft_path is not None:
+            _drafts.release(self._draft_path)
+            self._draft_path = None
+
+    @locked
+    def close(self) -> None:
+        """The tab has gone: its recording stays a draft for the tab to resume."""
+        self._closed = True
+        self._release_own_draft()
 
     @locked
     def resume_draft(self) -> int:
-        """Replace the recording with the offered draft; returns the commands replayed."""
-        draft = self.offer
-        if draft is None:
+        """Record on from the newest draft offered; returns the commands replayed. A
+        recording in progress is kept as a draft."""
+        self.refresh_drafts()
+        if not self.offers:
             raise RefusedCommand("no draft to resume")
         self._check_recording()
+        path, draft = self.offers[0]
         if draft.scenario not in self.state.scenario_names():
-            self.offer = None
-            raise AppError(f"the draft is of scenario {draft.scenario!r}, which is not bundled")
+            raise AppError(f"the draft is of scenario {draft.scenario!r}, which is not "
+                           f"bundled; it is kept in {path}")
+        if not _drafts.claim(path):
+            self.refresh_drafts()
+            raise RefusedCommand("that draft is being recorded in another view of this tab")
+        self._release_own_draft()
+        self._draft_path = path
         self.scenario = self.state.scenario(draft.scenario)
         self.start_mode = StartMode(draft.start_mode) if draft.start_mode in \
             {m.value for m in StartMode} else StartMode.DEFAULT
@@ -213,17 +265,26 @@ class DemonstrateEpisode(Timeline, Paced):
             except AppError as error:  # a draft written for another version of a scenario
                 logger.warning("the draft stops at tick %d: %s", len(self.commands), error)
                 break
-        self.offer = None
-        self._keep_draft()
+        self.refresh_drafts()  # the file keeps every command until the person records on
         return len(self.commands)
 
     @locked
-    def drop_draft(self) -> None:
-        """Forget the offered draft (its file too)."""
-        if self.offer is None:
+    def drop_draft(self, expected: Draft | None = None) -> Draft:
+        """Delete the newest draft offered (its file); returns it. With ``expected`` (the
+        draft the person was asked about), refused if the newest is another."""
+        self.refresh_drafts()
+        if not self.offers:
             raise RefusedCommand("no draft to drop")
-        self.offer = None
-        self.drafts.clear()
+        path, draft = self.offers[0]
+        if expected is not None and draft != expected:
+            raise RefusedCommand("the draft offered has changed: nothing dropped")
+        if not _drafts.claim(path):
+            self.refresh_drafts()
+            raise RefusedCommand("that draft is being recorded in another view of this tab")
+        self.drafts.remove(path)
+        _drafts.release(path)
+        self.refresh_drafts()
+        return draft
 
     # ------------------------------------------------------------------ watching
 

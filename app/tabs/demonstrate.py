@@ -35,7 +35,7 @@ class DemonstrateTab:
         with section:
             self.gui_draft = gui.add_markdown("", visible=False)
             self.gui_draft_row = ButtonRow(gui, "Draft", {RESUME: episode.resume_draft,
-                                                          DROP: episode.drop_draft})
+                                                          DROP: self._ask_drop})
             self.gui_commands = command_row(gui, "Command")
             self.gui_undo = gui.add_button("Undo", icon=viser.Icon.ARROW_BACK_UP)
             self.gui_finish = gui.add_button("Finish", color="green",
@@ -71,8 +71,14 @@ class DemonstrateTab:
             page.attempt(action)
             self.draw()
 
+        def draft_button(action) -> None:
+            if action == self._ask_drop:
+                self._ask_drop()
+            else:
+                run(action)
+
         self.gui_commands.on_click(page, give)
-        self.gui_draft_row.on_click(page, run)
+        self.gui_draft_row.on_click(page, draft_button)
         self.gui_watch.on_click(page, run)
 
         @self.gui_undo.on_click
@@ -111,19 +117,46 @@ class DemonstrateTab:
         def _(_) -> None:
             run(lambda: episode.watch(self.saved.gui_pick.value))
 
+        def change(what: str, action, value) -> None:
+            """A Scenario or Start change: asks first during a recording, which is kept as a
+            draft of the tab."""
+            view = episode.view()
+            if not view.commands or view.watching is not None:
+                run(lambda: action(value))
+                return
+            confirm(page, f"Change {what} during a recording?",
+                    text.change_keeps_draft_body(what, len(view.commands)),
+                    f"Change {what}, keep the draft", lambda: run(lambda: action(value)),
+                    on_cancel=self.draw, color="blue", icon=viser.Icon.DEVICE_FLOPPY)
+
         @self.gui_scenario.on_update
         @page.ordered
         def _(event) -> None:
             if event.client is not None:  # not a redraw showing a resumed draft's scenario
-                page.attempt(episode.set_scenario, self.gui_scenario.value)
-                self.draw()
+                if self.gui_scenario.value != episode.view().scenario.name:
+                    change("Scenario", episode.set_scenario, self.gui_scenario.value)
 
         @self.gui_start.on_update
         @page.ordered
         def _(event) -> None:
             if event.client is not None:
-                page.attempt(episode.set_start_mode, StartMode(self.gui_start.value))
-                self.draw()
+                if self.gui_start.value != episode.view().start_mode.value:
+                    change("Start", episode.set_start_mode, StartMode(self.gui_start.value))
+
+    def _ask_drop(self) -> None:
+        """Drop draft: asks first (the draft is deleted for good)."""
+        draft = self.episode.view().draft
+        if draft is None:
+            self.page.attempt(self.episode.drop_draft)  # says there is none
+            self.draw()
+            return
+
+        def drop() -> None:
+            self.page.attempt(self.episode.drop_draft, draft)
+            self.draw()
+
+        confirm(self.page, "Drop the draft?", text.drop_draft_body(draft), "Drop for good",
+                drop)
 
     def announce_end(self) -> None:
         """Once per episode, when it has ended by itself: ask to save or discard."""
@@ -149,7 +182,7 @@ class DemonstrateTab:
             self.gui_draft.visible = view.draft is not None and not watching
             self.gui_draft_row.handle.visible = self.gui_draft.visible
             if view.draft is not None:
-                self.gui_draft.content = text.draft_offer(view.draft)
+                self.gui_draft.content = text.draft_offer(view.draft, view.drafts_waiting)
             self.gui_watch.handle.visible = watching
             self.gui_tick.visible = watching
             if watching:
