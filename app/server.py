@@ -27,6 +27,7 @@ import viser
 
 from app import datadir, drafts, viser_shims
 from app.gui import ClientView
+from app.serverlock import ServerLock
 from app.session import Session
 from app.slots import LEARNERS
 from app.store import DEFAULT_SCENARIO, AppState
@@ -58,6 +59,8 @@ class AppSettings:
     expert_demos: int = 4
     """Expert demonstrations saved on a data folder that has none of ``scenario``."""
     expert_style: str = "smooth"
+    port_given: bool = False
+    """``--port`` was given: a port in use is refused instead of viser moving to the next."""
     learner: str = "paper"
     """Which models the app trains (:data:`app.slots.LEARNERS`); ``safe`` keeps its models in
     ``models-safe`` so the two never mix."""
@@ -69,11 +72,13 @@ class App:
     def __init__(self, settings: AppSettings):
         """Checks the data folder (:class:`UserError` if unusable) and cleans it."""
         self.settings = settings
-        datadir.prepare(settings.data_dir)
-        datadir.clean_temporaries(settings.data_dir)
         if settings.learner not in LEARNERS:
             raise UserError(f"--learner: unknown learner {settings.learner!r} (choose from "
                             f"{', '.join(LEARNERS)})")
+        datadir.prepare(settings.data_dir)
+        self.lock = ServerLock(settings.data_dir).acquire()
+        """One server per data folder (:mod:`app.serverlock`), held until :meth:`stop`."""
+        datadir.clean_temporaries(settings.data_dir)
         models = Path(settings.data_dir) / models_folder(settings.learner)
         train = dataclasses.replace(settings.train, learner_options={
             **LEARNERS[settings.learner], **settings.train.learner_options})
@@ -104,6 +109,14 @@ class App:
             logger.info("saved %d expert demonstrations of %r in %s", seeded, scenario,
                         self.state.demos_dir)
         self.server = viser_shims.guarded_server(self.settings.host, self.settings.port)
+        asked, bound = self.settings.port, self.server.get_port()
+        if asked != 0 and bound != asked:
+            if self.settings.port_given:
+                self.server.stop()
+                self.lock.release()
+                raise UserError(f"--port {asked}: in use by another program; give a free "
+                                f"port, or leave --port out to take the next free one")
+            logger.info("port %d is in use: serving on port %d", asked, bound)
         self.trainer.start()
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
@@ -124,6 +137,7 @@ class App:
         for view in views:
             view.close()
             view.session.close()
+        self.lock.release()
 
     @property
     def port(self) -> int:
@@ -221,15 +235,21 @@ def models_folder(learner: str) -> str:
     return "models" if learner == "paper" else f"models-{learner}"
 
 
-def serve(host: str = LOCALHOST, port: int = 8080, data: str | Path | None = None,
+DEFAULT_PORT = 8080
+
+
+def serve(host: str = LOCALHOST, port: int | None = None, data: str | Path | None = None,
           scenario: str | None = None, learner: str = "paper") -> int:
-    """Run the app until interrupted (``learch-nav serve``)."""
+    """Run the app until interrupted (``learch-nav serve``). ``port=None``: 8080, or the
+    next free port (said on the console); a port given that is in use is refused."""
+    port_given = port is not None
+    port = DEFAULT_PORT if port is None else port
     configure_logging()
     data_dir = Path(data).expanduser() if data else default_data_dir()
     if host not in LOOPBACK_HOSTS:
         logger.warning("binding %s: anyone who can reach this machine on port %s can use the "
                        "app and write to %s", host, port, data_dir)
-    settings = AppSettings(data_dir=data_dir, host=host, port=port,
+    settings = AppSettings(data_dir=data_dir, host=host, port=port, port_given=port_given,
                            scenario=scenario or DEFAULT_SCENARIO, learner=learner)
     print(f"learch-nav: data folder {data_dir}")
     app = App(settings).start()

@@ -71,14 +71,8 @@ class DemonstrateTab:
             page.attempt(action)
             self.draw()
 
-        def draft_button(action) -> None:
-            if action == self._ask_drop:
-                self._ask_drop()
-            else:
-                run(action)
-
         self.gui_commands.on_click(page, give)
-        self.gui_draft_row.on_click(page, draft_button)
+        self.gui_draft_row.on_click(page, self._draft_button)
         self.gui_watch.on_click(page, run)
 
         @self.gui_undo.on_click
@@ -117,31 +111,43 @@ class DemonstrateTab:
         def _(_) -> None:
             run(lambda: episode.watch(self.saved.gui_pick.value))
 
-        def change(what: str, action, value) -> None:
-            """A Scenario or Start change: asks first during a recording, which is kept as a
-            draft of the tab."""
-            view = episode.view()
-            if not view.commands or view.watching is not None:
-                run(lambda: action(value))
-                return
-            confirm(page, f"Change {what} during a recording?",
-                    text.change_keeps_draft_body(what, len(view.commands)),
-                    f"Change {what}, keep the draft", lambda: run(lambda: action(value)),
-                    on_cancel=self.draw, color="blue", icon=viser.Icon.DEVICE_FLOPPY)
-
         @self.gui_scenario.on_update
         @page.ordered
         def _(event) -> None:
             if event.client is not None:  # not a redraw showing a resumed draft's scenario
                 if self.gui_scenario.value != episode.view().scenario.name:
-                    change("Scenario", episode.set_scenario, self.gui_scenario.value)
+                    self._change("Scenario", episode.set_scenario, self.gui_scenario.value)
 
         @self.gui_start.on_update
         @page.ordered
         def _(event) -> None:
             if event.client is not None:
                 if self.gui_start.value != episode.view().start_mode.value:
-                    change("Start", episode.set_start_mode, StartMode(self.gui_start.value))
+                    self._change("Start", episode.set_start_mode, StartMode(self.gui_start.value))
+
+    def _draft_button(self, action) -> None:
+        if action == self._ask_drop:
+            self._ask_drop()
+        else:
+            self.page.attempt(action)
+            self.draw()
+
+    def _change(self, what: str, action, value) -> None:
+        """A Scenario or Start change: asks first during a recording, which is kept as a
+        draft of the tab."""
+        view = self.episode.view()
+
+        def run() -> None:
+            self.page.attempt(action, value)
+            self.draw()
+
+        if not view.commands or view.watching is not None:
+            run()
+            return
+        confirm(self.page, f"Change {what} during a recording?",
+                text.change_keeps_draft_body(what, len(view.commands)),
+                f"Change {what}, keep the draft", run, on_cancel=self.draw, color="blue",
+                icon=viser.Icon.DEVICE_FLOPPY)
 
     def _ask_drop(self) -> None:
         """Drop draft: asks first (the draft is deleted for good)."""

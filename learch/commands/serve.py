@@ -17,7 +17,9 @@ def register(subparsers) -> None:
     )
     parser.add_argument("--host", default="127.0.0.1",
                         help="address to bind (default 127.0.0.1: this machine only)")
-    parser.add_argument("--port", type=int, default=8080, help="port (default 8080; 0: any)")
+    parser.add_argument("--port", type=int, default=None,
+                        help="port; refused if in use (default 8080, or the next free one, "
+                             "which is printed; 0: any)")
     parser.add_argument("--data", default=None, metavar="DIR",
                         help="data folder for demonstrations and models "
                              "(default: the user's data directory for learch-nav)")
