@@ -140,6 +140,9 @@ class Slot:
     reload_instances: bool = False
     """A model loaded from disk has no training instances: the demonstrations it has seen
     are given to it again (without extra iterations) with the next batch."""
+    rebase: bool = False
+    """A demonstration the model has seen was deleted: the next batch goes on from the saved
+    model with the instances of the demonstrations still saved (as after a restart)."""
 
     @property
     def iterations(self) -> int:
@@ -148,7 +151,10 @@ class Slot:
     def has_pending(self, name: str) -> bool:
         return any(q.name == name for q in self.pending)
 
-    def status(self) -> "SlotStatus":
+    def status(self, saved: "set[str] | None" = None) -> "SlotStatus":
+        """``saved``: the names of the scenario's saved demonstrations (what the model should
+        have seen); without it, every name seen counts."""
+        seen = [name for name in self.seen if saved is None or name in saved]
         recent = [h["seconds"] for h in self.history[-5:] if h.get("seconds") is not None]
         return SlotStatus(
             scenario=self.scenario,
@@ -158,10 +164,13 @@ class Slot:
             seconds_per_iteration=sum(recent) / len(recent) if recent else None,
             budget=self.budget,
             busy=self.busy,
-            demonstrations=len(self.seen),
+            demonstrations=len(seen),
             pending=len(self.pending),
             history=tuple(dict(h) for h in self.history),
             error=self.error,
+            saved=len(saved) if saved is not None else len(seen),
+            behind=len(saved - set(seen)) if saved is not None else len(self.pending),
+            seen=tuple(seen),
         )
 
 
@@ -177,9 +186,16 @@ class SlotStatus:
     budget: int
     busy: bool
     demonstrations: int
+    """How many of the saved demonstrations the model has trained on."""
     pending: int
     history: tuple[dict, ...]
     error: str
+    saved: int = 0
+    """How many demonstrations of the scenario are saved."""
+    behind: int = 0
+    """Saved demonstrations the model has not trained on yet (it is catching up)."""
+    seen: tuple[str, ...] = ()
+    """The names of the saved demonstrations the model has trained on, in order."""
 
     @property
     def state(self) -> SlotState:

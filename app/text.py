@@ -150,10 +150,11 @@ def train_status(scenario: str, statuses: Sequence["SlotStatus"], paused: bool) 
     rows = []
     for s in statuses:
         per = f"{s.seconds_per_iteration:.2f}" if s.seconds_per_iteration is not None else "-"
-        rows.append((s.n, s.iterations, s.instances, per, s.demonstrations, s.pending,
-                     s.error or s.state.value))
-    table = markdown_table(["N", "iterations", "instances", "s / iteration", "demos",
-                            "waiting", "state"], rows)
+        behind = f"behind by {s.behind}" if s.behind else "up to date"
+        rows.append((s.n, s.iterations, s.instances, per, f"{s.demonstrations} of {s.saved}",
+                     behind, s.error or s.state.value))
+    table = markdown_table(["N", "iterations", "instances", "s / iteration",
+                            "trained on (of saved)", "saved set", "state"], rows)
     return "\n".join([head, "", table])
 
 

@@ -46,6 +46,8 @@ class Batch:
     model: object | None
     new: tuple[Queued, ...]
     iterations: int
+    rebase: bool = False
+    """Go on from the saved model, with the instances of the demonstrations still saved."""
 
 
 def _acts(model, world) -> str | None:
@@ -126,7 +128,7 @@ class Trainer:
             self._steps = chosen
             for scenario in list(self._demos):
                 for n in chosen:
-                    self._slot(scenario, n)
+                    self._catch_up(self._slot(scenario, n))
             self._changed()
 
     def paused(self) -> bool:
@@ -172,14 +174,21 @@ class Trainer:
             return ticket
 
     def forget(self, scenario: str, name: str) -> None:
-        """A deleted demonstration: it will not join models that have not seen it yet."""
-        with self._lock:
+        """A deleted demonstration: it will not join models that have not seen it yet, and
+        models that have go on without its instances (their next batch starts from the saved
+        model, as after a restart: what it taught the costmap so far stays). A file saved
+        again under that name later joins every model."""
+        with self._wake:
             self._demos.get(scenario, {}).pop(name, None)
             for slot in self._slots.values():
                 if slot.scenario == scenario:
                     slot.pending = [q for q in slot.pending if q.name != name]
+                    if name in slot.seen:
+                        slot.seen.remove(name)
+                        slot.rebase = True
+                        slot.budget += self.settings.iter_per_demo
             self._baseline_stale.add(scenario)
-            self._wake.notify_all()
+            self._changed()
 
     def done(self, scenario: str, n: int, ticket: int | None) -> bool:
         """Whether the model (scenario, n) has trained on every demonstration up to ``ticket``."""
@@ -206,8 +215,10 @@ class Trainer:
             return self._baselines.get(scenario)
 
     def status(self, scenario: str) -> list[SlotStatus]:
+        """Per N ticked: what it has trained on, against the saved demonstrations."""
         with self._lock:
-            return [self._slots.get((scenario, n), Slot(scenario, n)).status()
+            saved = set(self._demos.get(scenario, {}))
+            return [self._slots.get((scenario, n), Slot(scenario, n)).status(saved)
                     for n in self._steps]
 
     def idle(self) -> bool:
@@ -235,6 +246,8 @@ class Trainer:
             for n in self._steps:
                 slot = self._slot(scenario, n, fresh_budget=False)
                 loaded = self._load_slot(slot)
+                # deleted while no server ran: their instances are not reloaded either
+                slot.seen = [name for name in slot.seen if name in demos]
                 for ticket, (name, demo) in enumerate(demos.items(), start=1):
                     if name not in slot.seen:
                         slot.pending.append(Queued(name, demo, ticket))
@@ -254,6 +267,16 @@ class Trainer:
 
     def _path(self, scenario: str, n: int) -> Path:
         return self.models_dir / scenario / f"learch-n{n}.json"
+
+    def _catch_up(self, slot: Slot) -> None:
+        """Under the lock: every saved demonstration the slot has not seen nor queued joins
+        it (a model ticked again after demonstrations came while it was not)."""
+        ticket = self._tickets.get(slot.scenario, 0)
+        for name, demo in self._demos.get(slot.scenario, {}).items():
+            if name not in slot.seen and not slot.has_pending(name):
+                slot.pending.append(Queued(name, demo, ticket))
+                if slot.seen or slot.iterations:
+                    slot.budget += self.settings.iter_per_demo
 
     def _slot(self, scenario: str, n: int, fresh_budget: bool = True) -> Slot:
         key = (scenario, n)
@@ -354,7 +377,8 @@ class Trainer:
             # a batch with new demonstrations always runs, even on an empty budget
             iterations = min(self.settings.batch, slot.budget) if slot.budget > 0 \
                 else self.settings.batch
-            batch = Batch(slot, slot.model, new, iterations)
+            batch = Batch(slot, slot.model, new, iterations, rebase=slot.rebase)
+            slot.rebase = False
         self._changed()
         return stale, batch
 
@@ -369,7 +393,10 @@ class Trainer:
             return
         slot.model = model
         slot.published = published
-        slot.seen.extend(q.name for q in batch.new)
+        known = self._demos.get(slot.scenario, {})
+        slot.seen.extend(q.name for q in batch.new if q.name in known)
+        if any(q.name not in known for q in batch.new):  # deleted during the batch
+            slot.rebase = True
         slot.budget = max(0, slot.budget - batch.iterations)
         done = max((q.ticket for q in batch.new), default=slot.done_ticket)
         if slot.goal is not None:
@@ -389,7 +416,9 @@ class Trainer:
         """One batch of iterations; runs on the trainer thread only, no lock held."""
         slot, model = batch.slot, batch.model
         demos = [q.demo for q in batch.new for _ in range(self.weight(q.demo))]
-        if slot.reload_instances and model is not None:
+        if batch.rebase and model is not None:
+            model = self._rebased(slot)
+        if (slot.reload_instances or batch.rebase) and model is not None:
             with self._lock:
                 known = self._demos.get(slot.scenario, {})
                 seen = [known[name] for name in slot.seen if name in known]
@@ -405,6 +434,18 @@ class Trainer:
             model = self._make_learner(slot.n, self.settings)
         model.partial_fit(demos, n_iter=batch.iterations, callback=callback)
         return model
+
+    def _rebased(self, slot: Slot):
+        """The model as last saved (no instances), to go on without a deleted
+        demonstration's; the published snapshot's copy if the file does not load."""
+        path = self._path(slot.scenario, slot.n)
+        try:
+            return self._load_learner(path)
+        except Exception as error:
+            logger.warning("%s: not reloaded (%s); going on from the last snapshot", path,
+                           error)
+            with self._lock:
+                return copy.deepcopy(slot.published)
 
     def _publish(self, slot: Slot, model):
         """Save the model (atomically) and return a snapshot to act with: the saved file loaded
