@@ -7,7 +7,14 @@ of the saved data so that pages know to refresh. Models live in the
 Data folder layout (everything the app writes lives under it)::
 
     <data>/demonstrations/   one file per demonstration (learch.demos.files)
+    <data>/trash/            demonstrations deleted on the page (Undo moves them back)
     <data>/models/<scenario>/  learch-n<N>.json + its .state.json, baseline.json
+    <data>/drafts/<tab id>/  recordings in progress (app.drafts)
+    <data>/server.lock       the pid of the server using the folder (app.serverlock)
+
+An upload with the content of a saved demonstration (the same record: scenario content,
+start, commands, source, seed, creation time; the label aside) is not saved again: it would
+train twice.
 
 Every demonstration file passes :mod:`app.intake` before the loader replays it: an upload may
 name only a bundled scenario or a scenario file in the data folder, and no file may hold
@@ -41,9 +48,17 @@ if TYPE_CHECKING:  # pragma: no cover
 logger = logging.getLogger(__name__)
 
 DEFAULT_SCENARIO = "complex"
+TRASH = "trash"
 MAX_UPLOAD_BYTES = 262_144
 """Bytes of an uploaded (or, at start, a saved) demonstration file, before it is read: room
 for a horizon of 250,000 ticks (:func:`app.intake.max_bytes` then holds it to its scenario)."""
+
+
+def _record(demo: Demonstration) -> tuple:
+    """What makes two demonstrations the same (the label aside): the scenario's content and
+    every recorded field, wherever the scenario file was read from."""
+    return (demo.scenario.content_hash, tuple(demo.start), tuple(demo.commands), demo.source,
+            demo.seed, demo.created, demo.instances_from, demo.handback, demo.takeover_reason)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -223,15 +238,67 @@ class AppState:
         self.version += 1
         return entry
 
+    @property
+    def trash_dir(self) -> Path:
+        return self.data_dir / TRASH
+
     @locked
-    def delete(self, name: str) -> None:
-        """Delete a saved demonstration file (models already trained on it keep what they learnt)."""
+    def delete(self, name: str) -> Path:
+        """Move a saved demonstration to the trash folder (:meth:`restore` brings it back);
+        the models go on without it (:meth:`app.trainer.Trainer.forget`). Its path there."""
         entry = self._entry(name)
-        (self.demos_dir / entry.name).unlink(missing_ok=True)
+        target = self.trash_dir / entry.name
+        number = 2
+        while target.exists():
+            target = self.trash_dir / f"{Path(entry.name).stem}-{number}{Path(entry.name).suffix}"
+            number += 1
+        try:
+            self.trash_dir.mkdir(exist_ok=True)
+            (self.demos_dir / entry.name).rename(target)
+        except FileNotFoundError:
+            target = None  # gone already: nothing to undo
+        except OSError as error:
+            raise AppError(f"{self.demos_dir / entry.name}: cannot be moved to the trash "
+                           f"({error.strerror or error})") from None
         del self._entries[entry.name]
         self.version += 1
         if self.trainer is not None:
             self.trainer.forget(entry.scenario, entry.name)
+        return target
+
+    @locked
+    def restore(self, trashed: Path, name: str) -> DemoEntry:
+        """Undo a delete: the file in the trash goes back as ``name`` and joins training."""
+        path = self.demos_dir / name
+        if trashed is None or not Path(trashed).is_file():
+            raise AppError(f"{name}: no longer in the trash folder")
+        if path.exists():
+            raise AppError(f"{path}: a file of that name is saved again; {trashed} stays in "
+                           f"the trash")
+        lookup = self._lookup()
+        demo = self._load_saved(Path(trashed), lookup, {})
+        if demo is None:
+            raise AppError(f"{trashed}: does not load any more; left in the trash")
+        try:
+            Path(trashed).rename(path)
+        except OSError as error:
+            raise AppError(f"{trashed}: cannot be moved back ({error.strerror or error})") \
+                from None
+        ticket = None
+        if self.trainer is not None:
+            ticket = self.trainer.add(demo.scenario.name, [(name, demo)])
+        entry = DemoEntry(name, demo, ticket)
+        self._entries[name] = entry
+        self.version += 1
+        return entry
+
+    @locked
+    def duplicate_of(self, demo: Demonstration) -> DemoEntry | None:
+        """A saved demonstration with the same record as ``demo`` (see the module
+        docstring), or ``None``."""
+        record = _record(demo)
+        return next((e for e in self._entries.values()
+                     if e.scenario == demo.scenario.name and _record(e.demo) == record), None)
 
     @locked
     def read(self, name: str) -> bytes:
@@ -273,7 +340,12 @@ class AppState:
             demo = demos_io.from_document(doc, ends_cleanly, name=safe, scenarios=lookup)
         except UserError as error:
             raise UploadError(str(error)) from None
-        return self.save(demo)
+        with self._lock:  # no second copy can slip in between the check and the save
+            same = self.duplicate_of(demo)
+            if same is not None:
+                raise UploadError(f"{safe}: already saved as {same.name} (same content); "
+                                  f"not saved again, so it is not trained twice")
+            return self.save(demo)
 
     def _upload_scenario(self, doc: dict, where: str,
                          lookup: dict[str, Scenario]) -> Scenario | None:

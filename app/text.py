@@ -39,7 +39,8 @@ KEYS_HELP = ("Keys: **I** up, **J** left, **K** down, **L** right, **Space** sto
              "They drive the activity shown: Demonstrate, or Correct once you have taken "
              "over. After choosing from a list, click the world first: until then the list "
              "keeps the keyboard and the keys type into it.")
-DELETE_BODY = "The file is removed from the data folder. Models trained on it keep what they learnt."
+DELETE_BODY = ("The file moves to the data folder's trash folder (**Undo delete** brings it "
+               "back). The models go on without it.")
 PLAN_HELP = ("**Show plans**: the N-step plan each LEARCH policy chooses at the tick shown "
              "(its predicted cells 1..N, the agents' predicted cells, a predicted collision "
              "ringed red) and, around the robot, the cost of each first command (green: "
@@ -124,6 +125,11 @@ def demo_end_notice(world: "World") -> tuple[str, str, str]:
 
 def saved_notice(entry: "DemoEntry") -> str:
     return f"{entry.name} ({len(entry.demo)} commands) joins training."
+
+
+def deleted_notice(name: str, trashed) -> str:
+    where = f"moved to {trashed}" if trashed is not None else "it was gone already"
+    return f"{name}: {where}. **Undo delete** in Saved demonstrations brings it back."
 
 
 def uploaded_notice(filename: str, entry: "DemoEntry") -> str:

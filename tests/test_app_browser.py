@@ -159,10 +159,27 @@ def test_download_upload_delete(app, context, tmp_path):
     button(page, "Cancel").click()  # the first click only asks
     page.wait_for_timeout(300)
     assert (state.demos_dir / uploaded.name).exists()
+    # the same file again: "already saved as ...", not saved, not trained twice
+    with page.expect_file_chooser() as chooser:
+        button(page, "Upload demonstration").click()
+    chooser.value.set_files(str(path))
+    page.get_by_text(f"already saved as {uploaded.name}").first.wait_for(timeout=10_000)
+    assert len(state.entries()) == count + 1
+    content = state.read(uploaded.name)
     button(page, "Delete").click()
-    button(page, "Delete for good").click()
+    button(page, "Move to trash").click()
     wait_for(lambda: not (state.demos_dir / uploaded.name).exists(), 10, "the deletion")
     assert len(state.entries()) == count
+    assert (state.trash_dir / uploaded.name).read_bytes() == content
+    button(page, "Undo delete").click()
+    wait_for(lambda: (state.demos_dir / uploaded.name).exists(), 10, "the undo")
+    assert len(state.entries()) == count + 1 and state.read(uploaded.name) == content
+    assert not (state.trash_dir / uploaded.name).exists()
+    button(page, "Undo delete").wait_for(state="hidden")  # one delete, one undo
+    wait_for(lambda: view.saved.gui_pick.value == uploaded.name, 10, "the pick")
+    button(page, "Delete").click()
+    button(page, "Move to trash").click()
+    wait_for(lambda: len(state.entries()) == count, 10, "the deletion")
 
 
 def test_train_tab(app, context):

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import json
 
-from test_app_session import SCENARIO, fake_trainer, wait_until
-
 import pytest
+
+from test_app_session import SCENARIO, fake_trainer, wait_until
 
 from app import text
 from app.store import AppState

@@ -1,4 +1,5 @@
-"""The Saved demonstrations folder of the Demonstrate tab: counts, download, delete, upload.
+"""The Saved demonstrations folder of the Demonstrate tab: counts, download, delete (to the
+trash folder, with Undo), upload (a file already saved is refused, "already saved as ...").
 
 viser's page says "File uploaded successfully" once the bytes have arrived, whatever the app
 makes of them; the app removes that notice (:func:`app.viser_shims.hide_upload_notice`) and
@@ -30,10 +31,14 @@ class SavedPanel:
             self.gui_pick = gui.add_dropdown("Saved file", [NONE])
             self.gui_download = gui.add_button("Download", icon=viser.Icon.DOWNLOAD)
             self.gui_delete = gui.add_button("Delete", color="red", icon=viser.Icon.TRASH)
+            self.gui_undo_delete = gui.add_button("Undo delete", icon=viser.Icon.ARROW_BACK_UP,
+                                                  visible=False)
             self.gui_upload = gui.add_upload_button(
                 "Upload demonstration", icon=viser.Icon.UPLOAD, mime_type="*/*")
         self.version = -1
         """The data version last drawn."""
+        self.deleted: list[tuple[str, object]] = []
+        """``(name, path in the trash)`` of this tab's deletes, last one last (Undo)."""
         self._wire()
 
     def _wire(self) -> None:
@@ -53,8 +58,21 @@ class SavedPanel:
             name = self.gui_pick.value
             if name == NONE:
                 return
-            confirm(page, f"Delete {name}?", text.DELETE_BODY, "Delete for good",
-                    lambda: (page.attempt(state.delete, name), self.draw()))
+            confirm(page, f"Delete {name}?", text.DELETE_BODY, "Move to trash",
+                    lambda: self._delete(name))
+
+        @self.gui_undo_delete.on_click
+        @page.ordered
+        def _(_) -> None:
+            if not self.deleted:
+                return
+            name, trashed = self.deleted.pop()
+            entry = page.attempt(state.restore, trashed, name, title="Undo refused")
+            if entry is not None:
+                page.notify("Restored", text.uploaded_notice(name, entry))
+                self.gui_pick.options = [e.name for e in state.entries()]
+                self.gui_pick.value = name
+            self.draw()
 
         @self.gui_upload.on_upload
         @page.ordered
@@ -67,9 +85,18 @@ class SavedPanel:
                 page.notify("Uploaded", text.uploaded_notice(upload.name, entry))
             self.draw()
 
+    def _delete(self, name: str) -> None:
+        trashed = self.page.attempt(self.page.state.delete, name)
+        if name not in {e.name for e in self.page.state.entries()}:
+            if trashed is not None:
+                self.deleted.append((name, trashed))
+            self.page.notify("Deleted", text.deleted_notice(name, trashed))
+        self.draw()
+
     def draw(self) -> None:
         state = self.page.state
         with self.page.drawing():
+            self.gui_undo_delete.visible = bool(self.deleted)
             self.version = state.version
             self.gui_counts.content = text.saved_counts(state.counts(), state.warnings)
             names = [e.name for e in state.entries()] or [NONE]
