@@ -103,6 +103,11 @@ def draft_offer(draft: "Draft", waiting: int = 1) -> str:
             f"is kept as a draft.")
 
 
+def listed_start(index: int, position) -> str:
+    """A listed start of the scenario in the Start dropdown (``default`` is the first)."""
+    return f"start {index + 1} ({position[0]}, {position[1]})"
+
+
 def drop_draft_body(draft: "Draft") -> str:
     return (f"The draft of {len(draft.commands)} command(s) on **{draft.scenario}** from "
             f"{list(draft.start)} is deleted for good.")

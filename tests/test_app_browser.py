@@ -533,6 +533,11 @@ def test_a_scenario_change_during_a_recording_asks_first(app, context):
     button(page, "Discard").click()
     button(page, "Discard for good").click()
     wait_for(lambda: demo.commands == [] and demo.drafts.paths() == [], 10, "the discard")
+    starts = demo.scenario.starts  # Start offers the scenario's listed starts
+    select(page, "Start", f"start 3 ({starts[2][0]}, {starts[2][1]})")
+    wait_for(lambda: demo.view().start == starts[2], 10, "the listed start")
+    select(page, "Start", "default")
+    wait_for(lambda: demo.view().start == starts[0], 10, "the default start")
 
 
 def test_watch_a_saved_demonstration_on_the_timeline(app, context):

@@ -154,3 +154,39 @@ def test_a_session_without_a_tab_gets_its_own(state):
     a, b = Session(state, SCENARIO), Session(state, SCENARIO)
     a.demonstrate.command("down")
     assert a.tab != b.tab and b.demonstrate.view().draft is None
+
+
+# ------------------------------------------------------------------------------ Start
+
+
+def test_start_offers_the_scenarios_listed_starts(state):
+    from app.tabs.demonstrate import DemonstrateTab
+
+    episode = DemonstrateEpisode(state, SCENARIO, seed=1, tab=TAB_A)
+    starts = episode.scenario.starts
+    options = DemonstrateTab._start_options(episode.view())
+    assert options[:2] == ["default", "random"] and len(options) == 1 + len(starts)
+    assert options[2] == f"start 2 ({starts[1][0]}, {starts[1][1]})"
+    episode.set_listed_start(2)
+    view = episode.view()
+    assert view.start == starts[2] and view.worlds[0].robot == starts[2]
+    assert DemonstrateTab._start_value(view) == options[3]
+    episode.command("stop")
+    entry = episode.finish()
+    assert entry.demo.start == starts[2]
+    assert episode.view().start == starts[2]  # the next recording starts there too
+    with pytest.raises(RefusedCommand, match="lists"):
+        episode.set_listed_start(len(starts))
+    episode.set_scenario("complex")
+    assert episode.view().listed_start is None
+    assert episode.view().start == episode.scenario.starts[0]
+
+
+def test_a_draft_from_a_listed_start_resumes_there(state):
+    first = DemonstrateEpisode(state, SCENARIO, seed=1, tab=TAB_A)
+    first.set_listed_start(3)
+    first.command("stop")
+    second = reload(state, first, TAB_A)
+    second.resume_draft()
+    view = second.view()
+    assert view.start == view.scenario.starts[3] and view.listed_start == 3

@@ -70,6 +70,9 @@ class DemonstrateView:
     draft: Draft | None = None
     """The newest draft of this tab not resumed yet (offered to the person)."""
     play: Play = Play.PAUSED
+    listed_start: int | None = None
+    """The index in ``scenario.starts`` chosen in Start, if one of its listed starts was
+    (``None``: ``start_mode`` decides)."""
     drafts_waiting: int = 0
     """How many drafts of this tab are waiting (``draft`` is the newest)."""
 
@@ -90,6 +93,7 @@ class DemonstrateEpisode(Timeline, Paced):
         self._draft_path = None
         """The draft file of the recording in progress (claimed), once it has a command."""
         self._closed = False
+        self.listed_start: int | None = None
         self.offers: list = []
         self.watched: Watched | None = None
         self.restart()
@@ -101,7 +105,7 @@ class DemonstrateEpisode(Timeline, Paced):
             watching = dataclasses.replace(self.watched, cursor=self.cursor)
         return DemonstrateView(self.scenario, self.start, self.start_mode, tuple(self.worlds),
                                tuple(self.commands), self.phase, watching, self.offer,
-                               self.play, len(self.offers))
+                               self.play, self.listed_start, len(self.offers))
 
     @property
     def offer(self) -> Draft | None:
@@ -118,6 +122,11 @@ class DemonstrateEpisode(Timeline, Paced):
             self._drop_own_draft()
         self.seed = self.rng.randrange(2**31)
         self.start = choose_start(self.scenario, self.start_mode, random.Random(self.seed))
+        listed = self.listed_start
+        if listed is not None and listed < len(self.scenario.starts):
+            self.start = self.scenario.starts[listed]
+        else:
+            self.listed_start = None
         self.worlds: list[World] = [initial_world(self.scenario, self.start)]
         self.commands: list[str] = []
         self.phase = DemoPhase.RECORDING
@@ -125,14 +134,25 @@ class DemonstrateEpisode(Timeline, Paced):
 
     @locked
     def set_scenario(self, name: str) -> None:
-        """Another scenario; the recording in progress stays a draft of the tab."""
+        """Another scenario (from its first start, or random starts if chosen); the recording
+        in progress stays a draft of the tab."""
         self.scenario = self.state.scenario(name)
+        self.listed_start = None
         self.restart(keep=True)
 
     @locked
     def set_start_mode(self, mode: StartMode) -> None:
         """Another start; the recording in progress stays a draft of the tab."""
-        self.start_mode = mode
+        self.start_mode, self.listed_start = mode, None
+        self.restart(keep=True)
+
+    @locked
+    def set_listed_start(self, index: int) -> None:
+        """Start at the scenario's listed start ``index`` (0 is the default start)."""
+        if not 0 <= index < len(self.scenario.starts):
+            raise RefusedCommand(f"{self.scenario.name} lists {len(self.scenario.starts)} "
+                                 f"starts, not a start {index + 1}")
+        self.start_mode, self.listed_start = StartMode.DEFAULT, index
         self.restart(keep=True)
 
     @property
@@ -257,6 +277,9 @@ class DemonstrateEpisode(Timeline, Paced):
         self.start_mode = StartMode(draft.start_mode) if draft.start_mode in \
             {m.value for m in StartMode} else StartMode.DEFAULT
         self.start, self.seed = draft.start, draft.seed
+        self.listed_start = next((i for i, p in enumerate(self.scenario.starts)
+                                  if tuple(p) == tuple(draft.start) and i > 0
+                                  and self.start_mode is StartMode.DEFAULT), None)
         self.worlds, self.commands = [initial_world(self.scenario, self.start)], []
         self.phase = DemoPhase.RECORDING
         for command in draft.commands:

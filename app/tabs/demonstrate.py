@@ -12,7 +12,7 @@ from app import text
 from app.episodes.common import Play, StartMode
 from app.episodes.demonstrate import DemoPhase
 from app.frames import Picture, demonstrate_picture
-from app.tabs.base import ButtonRow, Page, command_row, show_commands
+from app.tabs.base import ButtonRow, Page, command_row, set_options, show_commands
 from app.tabs.confirm import confirm
 from app.tabs.saved import SavedPanel
 
@@ -50,8 +50,8 @@ class DemonstrateTab:
             self.gui_status = gui.add_markdown("")
             self.gui_scenario = gui.add_dropdown("Scenario", page.state.scenario_names(),
                                                  initial_value=view.scenario.name)
-            self.gui_start = gui.add_dropdown("Start", [m.value for m in StartMode],
-                                              initial_value=view.start_mode.value)
+            self.gui_start = gui.add_dropdown("Start", self._start_options(view),
+                                              initial_value=self._start_value(view))
             self.gui_keys_help = gui.add_markdown(text.KEYS_HELP)
             self.saved = SavedPanel(page)
             self.gui_watch_saved = gui.add_button("Watch the saved file picked",
@@ -122,8 +122,26 @@ class DemonstrateTab:
         @page.ordered
         def _(event) -> None:
             if event.client is not None:
-                if self.gui_start.value != episode.view().start_mode.value:
-                    self._change("Start", episode.set_start_mode, StartMode(self.gui_start.value))
+                view, value = episode.view(), self.gui_start.value
+                if value != self._start_value(view):
+                    listed = self._start_options(view)
+                    if value in {m.value for m in StartMode}:
+                        self._change("Start", episode.set_start_mode, StartMode(value))
+                    elif value in listed:
+                        self._change("Start", episode.set_listed_start,
+                                     listed.index(value) - len(StartMode) + 1)
+
+    @staticmethod
+    def _start_options(view) -> list[str]:
+        """``default``, ``random``, then the scenario's other listed starts."""
+        return [m.value for m in StartMode] + [
+            text.listed_start(i, p) for i, p in enumerate(view.scenario.starts) if i > 0]
+
+    @staticmethod
+    def _start_value(view) -> str:
+        if view.listed_start:
+            return text.listed_start(view.listed_start, view.scenario.starts[view.listed_start])
+        return view.start_mode.value
 
     def _draft_button(self, action) -> None:
         if action == self._ask_drop:
@@ -198,6 +216,7 @@ class DemonstrateTab:
                 self.gui_tick.max = max(1, len(w.worlds) - 1)
                 self.gui_tick.value = w.shown_index
             self.gui_scenario.value = view.scenario.name
-            self.gui_start.value = view.start_mode.value
+            set_options(self.gui_start, tuple(self._start_options(view)))
+            self.gui_start.value = self._start_value(view)
             self.gui_status.content = text.demo_status(view)
         self.on_picture()
