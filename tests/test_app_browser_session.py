@@ -1,0 +1,136 @@
+"""A scripted browser session that tries to lose demonstrations (issue 18, "done when"):
+reloads with a recording in progress, a key after a reload, a Scenario change during a
+recording, two tabs, an upload made twice, a delete and its undo, a second server on the
+data folder. At the end every demonstration it made is saved and loads, and the drafts are
+gone. Trim is not part of it (not built on this branch).
+
+Prints ``made N, saved M`` for the report. Chromium as in test_app_browser.py.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from app.gui import PANEL_WIDTH
+from app.screenshots import activity_button, button, open_page, select, wait_for
+from app.server import App, AppSettings
+from app.trainer import TrainSettings
+from learch.core.errors import UserError
+from learch.demos import files as demos_io
+from learch.expert.demonstrator import Demonstrator
+
+pytestmark = pytest.mark.browser
+
+SCENARIO = "complex"
+TRAIN = TrainSettings(steps=(1,), initial_iter=2, iter_per_demo=1, batch=2)
+
+
+@pytest.fixture(scope="module")
+def app(browser, tmp_path_factory):
+    app = App(AppSettings(data_dir=tmp_path_factory.mktemp("data"), port=0, scenario=SCENARIO,
+                          train=TRAIN, expert_demos=2)).start()
+    yield app
+    app.stop()
+
+
+def keys(page, episode, pressed: str) -> None:
+    before = len(episode.commands)
+    page.mouse.click(PANEL_WIDTH + 300, 400)
+    for key in pressed:
+        page.keyboard.press(key)
+    wait_for(lambda: len(episode.commands) == before + len(pressed), 10, f"keys {pressed}")
+
+
+def finish(page, app, episode, made: list) -> None:
+    commands, start = tuple(episode.commands), episode.start
+    count = len(app.state.entries())
+    button(page, "Finish").click()
+    wait_for(lambda: len(app.state.entries()) == count + 1, 10, "the save")
+    made.append((episode.scenario.name, start, commands))
+
+
+def reload(page, app):
+    before = set(app.views)
+    page.reload()
+    (client_id,) = wait_for(lambda: tuple(set(app.views) - before)[:1], 30, "the reload")
+    view = app.views[client_id]
+    activity_button(page, "Demonstrate").wait_for()
+    return view
+
+
+def test_a_session_that_tries_to_lose_demonstrations_loses_none(app, browser, tmp_path):
+    made: list = []
+    context = browser.new_context(viewport={"width": 1280, "height": 800})
+    try:
+        page, view = open_page(context, app)
+        demo = view.session.demonstrate
+        keys(page, demo, "ili")
+        finish(page, app, demo, made)  # 1
+
+        keys(page, demo, "ili")  # reload during a recording, then a key before resuming
+        view = reload(page, app)
+        demo = view.session.demonstrate
+        button(page, "Resume draft").wait_for()
+        keys(page, demo, "l")
+        button(page, "Resume draft").click()  # the 1-key recording stays a draft
+        wait_for(lambda: len(demo.commands) == 3, 10, "the resume")
+        finish(page, app, demo, made)  # 2
+        wait_for(lambda: demo.view().draft is not None, 10, "the other draft offered")
+        button(page, "Resume draft").click()
+        wait_for(lambda: len(demo.commands) == 1, 10, "the second resume")
+        finish(page, app, demo, made)  # 3
+
+        keys(page, demo, "il")  # a Scenario change during a recording
+        select(page, "Scenario", "trap")
+        button(page, "Change Scenario, keep the draft").click()
+        wait_for(lambda: demo.view().scenario.name == "trap", 10, "the scenario change")
+        keys(page, demo, "kk")
+        finish(page, app, demo, made)  # 4
+        button(page, "Resume draft").click()
+        wait_for(lambda: demo.view().scenario.name == SCENARIO and len(demo.commands) == 2,
+                 10, "the draft of complex")
+        finish(page, app, demo, made)  # 5
+
+        other_page, other = open_page(context, app)  # a second tab
+        assert other.session.demonstrate.view().draft is None
+        keys(page, demo, "i")  # tab A records, tab B finishes its own
+        keys(other_page, other.session.demonstrate, "li")
+        finish(other_page, app, other.session.demonstrate, made)  # 6
+        finish(page, app, demo, made)  # 7
+        other_page.close()
+
+        expert = Demonstrator(style="lining").demonstrate(app.state.scenario(SCENARIO),
+                                                          seed=9)
+        path = demos_io.save_demonstration(expert, tmp_path)
+        for attempt in range(2):  # the same file twice: saved once
+            count = len(app.state.entries())
+            with page.expect_file_chooser() as chooser:
+                button(page, "Upload demonstration").click()
+            chooser.value.set_files(str(path))
+            if attempt == 0:
+                wait_for(lambda: len(app.state.entries()) == count + 1, 10, "the upload")
+                made.append((SCENARIO, expert.start, tuple(expert.commands)))  # 8
+            else:
+                page.get_by_text("already saved as").first.wait_for(timeout=10_000)
+                assert len(app.state.entries()) == count
+
+        count = len(app.state.entries())  # delete and undo
+        button(page, "Delete").click()
+        button(page, "Move to trash").click()
+        wait_for(lambda: len(app.state.entries()) == count - 1, 10, "the delete")
+        button(page, "Undo delete").click()
+        wait_for(lambda: len(app.state.entries()) == count, 10, "the undo")
+
+        with pytest.raises(UserError, match="already served by process"):
+            App(AppSettings(data_dir=app.settings.data_dir, port=0))  # a second server
+    finally:
+        context.close()
+
+    files = demos_io.demonstration_files(app.state.demos_dir)
+    loaded = [demos_io.load_demonstration(p) for p in files]  # every file loads
+    saved = [(d.scenario.name, d.start, tuple(d.commands)) for d in loaded
+             if not d.source.startswith("expert:smooth")]
+    print(f"\nmade {len(made)} demonstrations, {len(saved)} saved "
+          f"(+{len(loaded) - len(saved)} seeded expert ones)")
+    assert sorted(saved) == sorted(made) and len(made) == 8
+    assert not any(app.state.data_dir.glob("drafts/*/*.json"))  # no recording left behind
