@@ -161,11 +161,11 @@ def train_status(scenario: str, statuses: Sequence["SlotStatus"], paused: bool) 
     rows = []
     for s in statuses:
         per = f"{s.seconds_per_iteration:.2f}" if s.seconds_per_iteration is not None else "-"
-        behind = f"behind by {s.behind}" if s.behind else "up to date"
-        rows.append((s.n, s.iterations, s.instances, per, f"{s.demonstrations} of {s.saved}",
-                     behind, s.error or s.state.value))
+        seen = f"{s.demonstrations} of {s.saved}" + (f", behind by {s.behind}" if s.behind
+                                                      else "")
+        rows.append((s.n, s.iterations, s.instances, per, seen, s.error or s.state.value))
     table = markdown_table(["N", "iterations", "instances", "s / iteration",
-                            "trained on (of saved)", "saved set", "state"], rows)
+                            "trained on (of saved)", "state"], rows)
     return "\n".join([head, "", table])
 
 
