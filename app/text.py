@@ -39,7 +39,8 @@ KEYS_HELP = ("Keys: **I** up, **J** left, **K** down, **L** right, **Space** sto
              "They drive the activity shown: Demonstrate, or Correct once you have taken "
              "over. After choosing from a list, click the world first: until then the list "
              "keeps the keyboard and the keys type into it.")
-DELETE_BODY = "The file is removed from the data folder. Models trained on it keep what they learnt."
+DELETE_BODY = ("The file moves to the data folder's trash folder (**Undo delete** brings it "
+               "back). The models go on without it.")
 PLAN_HELP = ("**Show plans**: the N-step plan each LEARCH policy chooses at the tick shown "
              "(its predicted cells 1..N, the agents' predicted cells, a predicted collision "
              "ringed red) and, around the robot, the cost of each first command (green: "
@@ -94,10 +95,27 @@ def demo_status(view: "DemonstrateView") -> str:
             f"{world.tick}, {len(view.commands)} command(s). {view.scenario.description}")
 
 
-def draft_offer(draft: "Draft") -> str:
+def draft_offer(draft: "Draft", waiting: int = 1) -> str:
+    more = f" ({waiting - 1} older draft(s) of this tab after it)" if waiting > 1 else ""
     return (f"**A recording was left unfinished**: {len(draft.commands)} command(s) on "
-            f"**{draft.scenario}** from {list(draft.start)} (last change {draft.updated}). "
-            f"**Resume draft** picks it up where it stopped.")
+            f"**{draft.scenario}** from {list(draft.start)} (last change {draft.updated})"
+            f"{more}. **Resume draft** picks it up where it stopped; a recording in progress "
+            f"is kept as a draft.")
+
+
+def listed_start(index: int, position) -> str:
+    """A listed start of the scenario in the Start dropdown (``default`` is the first)."""
+    return f"start {index + 1} ({position[0]}, {position[1]})"
+
+
+def drop_draft_body(draft: "Draft") -> str:
+    return (f"The draft of {len(draft.commands)} command(s) on **{draft.scenario}** from "
+            f"{list(draft.start)} is deleted for good.")
+
+
+def change_keeps_draft_body(what: str, commands: int) -> str:
+    return (f"Changing {what} starts a new recording. The {commands} command(s) recorded "
+            f"so far are kept as a draft of this tab: **Resume draft** brings them back.")
 
 
 def discard_body(commands: int) -> str:
@@ -112,6 +130,11 @@ def demo_end_notice(world: "World") -> tuple[str, str, str]:
 
 def saved_notice(entry: "DemoEntry") -> str:
     return f"{entry.name} ({len(entry.demo)} commands) joins training."
+
+
+def deleted_notice(name: str, trashed) -> str:
+    where = f"moved to {trashed}" if trashed is not None else "it was gone already"
+    return f"{name}: {where}. **Undo delete** in Saved demonstrations brings it back."
 
 
 def uploaded_notice(filename: str, entry: "DemoEntry") -> str:
@@ -138,10 +161,11 @@ def train_status(scenario: str, statuses: Sequence["SlotStatus"], paused: bool) 
     rows = []
     for s in statuses:
         per = f"{s.seconds_per_iteration:.2f}" if s.seconds_per_iteration is not None else "-"
-        rows.append((s.n, s.iterations, s.instances, per, s.demonstrations, s.pending,
-                     s.error or s.state.value))
-    table = markdown_table(["N", "iterations", "instances", "s / iteration", "demos",
-                            "waiting", "state"], rows)
+        seen = f"{s.demonstrations} of {s.saved}" + (f", behind by {s.behind}" if s.behind
+                                                      else "")
+        rows.append((s.n, s.iterations, s.instances, per, seen, s.error or s.state.value))
+    table = markdown_table(["N", "iterations", "instances", "s / iteration",
+                            "trained on (of saved)", "state"], rows)
     return "\n".join([head, "", table])
 
 

@@ -12,7 +12,7 @@ from app import text
 from app.episodes.common import Play, StartMode
 from app.episodes.demonstrate import DemoPhase
 from app.frames import Picture, demonstrate_picture
-from app.tabs.base import ButtonRow, Page, command_row, show_commands
+from app.tabs.base import ButtonRow, Page, command_row, set_options, show_commands
 from app.tabs.confirm import confirm
 from app.tabs.saved import SavedPanel
 
@@ -35,7 +35,7 @@ class DemonstrateTab:
         with section:
             self.gui_draft = gui.add_markdown("", visible=False)
             self.gui_draft_row = ButtonRow(gui, "Draft", {RESUME: episode.resume_draft,
-                                                          DROP: episode.drop_draft})
+                                                          DROP: self._ask_drop})
             self.gui_commands = command_row(gui, "Command")
             self.gui_undo = gui.add_button("Undo", icon=viser.Icon.ARROW_BACK_UP)
             self.gui_finish = gui.add_button("Finish", color="green",
@@ -50,8 +50,8 @@ class DemonstrateTab:
             self.gui_status = gui.add_markdown("")
             self.gui_scenario = gui.add_dropdown("Scenario", page.state.scenario_names(),
                                                  initial_value=view.scenario.name)
-            self.gui_start = gui.add_dropdown("Start", [m.value for m in StartMode],
-                                              initial_value=view.start_mode.value)
+            self.gui_start = gui.add_dropdown("Start", self._start_options(view),
+                                              initial_value=self._start_value(view))
             self.gui_keys_help = gui.add_markdown(text.KEYS_HELP)
             self.saved = SavedPanel(page)
             self.gui_watch_saved = gui.add_button("Watch the saved file picked",
@@ -72,7 +72,7 @@ class DemonstrateTab:
             self.draw()
 
         self.gui_commands.on_click(page, give)
-        self.gui_draft_row.on_click(page, run)
+        self.gui_draft_row.on_click(page, self._draft_button)
         self.gui_watch.on_click(page, run)
 
         @self.gui_undo.on_click
@@ -115,15 +115,72 @@ class DemonstrateTab:
         @page.ordered
         def _(event) -> None:
             if event.client is not None:  # not a redraw showing a resumed draft's scenario
-                page.attempt(episode.set_scenario, self.gui_scenario.value)
-                self.draw()
+                if self.gui_scenario.value != episode.view().scenario.name:
+                    self._change("Scenario", episode.set_scenario, self.gui_scenario.value)
 
         @self.gui_start.on_update
         @page.ordered
         def _(event) -> None:
             if event.client is not None:
-                page.attempt(episode.set_start_mode, StartMode(self.gui_start.value))
-                self.draw()
+                view, value = episode.view(), self.gui_start.value
+                if value != self._start_value(view):
+                    listed = self._start_options(view)
+                    if value in {m.value for m in StartMode}:
+                        self._change("Start", episode.set_start_mode, StartMode(value))
+                    elif value in listed:
+                        self._change("Start", episode.set_listed_start,
+                                     listed.index(value) - len(StartMode) + 1)
+
+    @staticmethod
+    def _start_options(view) -> list[str]:
+        """``default``, ``random``, then the scenario's other listed starts."""
+        return [m.value for m in StartMode] + [
+            text.listed_start(i, p) for i, p in enumerate(view.scenario.starts) if i > 0]
+
+    @staticmethod
+    def _start_value(view) -> str:
+        if view.listed_start:
+            return text.listed_start(view.listed_start, view.scenario.starts[view.listed_start])
+        return view.start_mode.value
+
+    def _draft_button(self, action) -> None:
+        if action == self._ask_drop:
+            self._ask_drop()
+        else:
+            self.page.attempt(action)
+            self.draw()
+
+    def _change(self, what: str, action, value) -> None:
+        """A Scenario or Start change: asks first during a recording, which is kept as a
+        draft of the tab."""
+        view = self.episode.view()
+
+        def run() -> None:
+            self.page.attempt(action, value)
+            self.draw()
+
+        if not view.commands or view.watching is not None:
+            run()
+            return
+        confirm(self.page, f"Change {what} during a recording?",
+                text.change_keeps_draft_body(what, len(view.commands)),
+                f"Change {what}, keep the draft", run, on_cancel=self.draw, color="blue",
+                icon=viser.Icon.DEVICE_FLOPPY)
+
+    def _ask_drop(self) -> None:
+        """Drop draft: asks first (the draft is deleted for good)."""
+        draft = self.episode.view().draft
+        if draft is None:
+            self.page.attempt(self.episode.drop_draft)  # says there is none
+            self.draw()
+            return
+
+        def drop() -> None:
+            self.page.attempt(self.episode.drop_draft, draft)
+            self.draw()
+
+        confirm(self.page, "Drop the draft?", text.drop_draft_body(draft), "Drop for good",
+                drop)
 
     def announce_end(self) -> None:
         """Once per episode, when it has ended by itself: ask to save or discard."""
@@ -149,7 +206,7 @@ class DemonstrateTab:
             self.gui_draft.visible = view.draft is not None and not watching
             self.gui_draft_row.handle.visible = self.gui_draft.visible
             if view.draft is not None:
-                self.gui_draft.content = text.draft_offer(view.draft)
+                self.gui_draft.content = text.draft_offer(view.draft, view.drafts_waiting)
             self.gui_watch.handle.visible = watching
             self.gui_tick.visible = watching
             if watching:
@@ -159,6 +216,7 @@ class DemonstrateTab:
                 self.gui_tick.max = max(1, len(w.worlds) - 1)
                 self.gui_tick.value = w.shown_index
             self.gui_scenario.value = view.scenario.name
-            self.gui_start.value = view.start_mode.value
+            set_options(self.gui_start, tuple(self._start_options(view)))
+            self.gui_start.value = self._start_value(view)
             self.gui_status.content = text.demo_status(view)
         self.on_picture()
