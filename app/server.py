@@ -7,8 +7,11 @@ scripted demonstrator takes well under a second each), so the trainer has N=1 an
 to show in Compare within a minute.
 
 At start the data folder is checked (:mod:`app.datadir`: usable, or one line and exit status
-2; temporary files of interrupted writes removed) and the websocket accepts only this app's
-own page (:mod:`app.origins`, applied to viser by :mod:`app.viser_shims`).
+2; temporary files of interrupted writes removed). Every request passes the app's gate
+(:mod:`app.access`, :mod:`app.origins`, applied to viser by :mod:`app.viser_shims`): a
+``Host`` naming this machine, the launch's token when one is asked (``serve`` asks for one
+beyond loopback), the page's own ``Origin`` for the websocket, uploads refused as soon as
+their announced size is over :data:`app.store.MAX_UPLOAD_BYTES`.
 
 The app reports through :mod:`logging` (loggers under ``app``); :func:`serve` sends those
 records to the console as ``learch-nav: ...`` lines.
@@ -18,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import secrets
 import sys
 import threading
 import time
@@ -26,10 +30,12 @@ from pathlib import Path
 import viser
 
 from app import datadir, viser_shims
+from app.access import Access
 from app.gui import ClientView
+from app.origins import OriginPolicy, WILDCARD_HOSTS, host_name, is_loopback, machine_names
 from app.session import Session
 from app.slots import LEARNERS
-from app.store import DEFAULT_SCENARIO, AppState
+from app.store import DEFAULT_SCENARIO, MAX_UPLOAD_BYTES, AppState
 from app.trainer import TrainSettings, Trainer
 from learch.core.errors import UserError
 from learch.core.scenario import bundled_names
@@ -37,7 +43,6 @@ from learch.core.scenario import bundled_names
 logger = logging.getLogger(__name__)
 
 LOCALHOST = "127.0.0.1"
-LOOPBACK_HOSTS = (LOCALHOST, "localhost", "::1")
 TICK_SECONDS = 0.04
 """The replay ticker's period; replays are paced by each episode's speed on top of it."""
 
@@ -61,6 +66,15 @@ class AppSettings:
     learner: str = "paper"
     """Which models the app trains (:data:`app.slots.LEARNERS`); ``safe`` keeps its models in
     ``models-safe`` so the two never mix."""
+    token: str | None = None
+    """The launch's token every request must carry (:mod:`app.access`); ``None``: none."""
+    allow_hosts: tuple[str, ...] = ()
+    """Names the server answers to besides the machine's own (``--allow-host``)."""
+
+    def access(self) -> Access:
+        """The app's gate for these settings."""
+        names = machine_names() | {host_name(n) for n in self.allow_hosts}
+        return Access(OriginPolicy(self.host, frozenset(names)), token=self.token)
 
 
 class App:
@@ -99,7 +113,9 @@ class App:
         if seeded:
             logger.info("saved %d expert demonstrations of %r in %s", seeded, scenario,
                         self.state.demos_dir)
-        self.server = viser_shims.guarded_server(self.settings.host, self.settings.port)
+        self.server = viser_shims.guarded_server(
+            self.settings.host, self.settings.port, self.settings.access(),
+            upload_limit=MAX_UPLOAD_BYTES, on_upload_refused=self._upload_refused)
         self.trainer.start()
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
@@ -126,12 +142,18 @@ class App:
 
     @property
     def url(self) -> str:
+        """The address to open on this machine (with the token, if one is asked)."""
         host = self.settings.host
-        if host in (LOCALHOST, "localhost"):
+        if host in (LOCALHOST, "localhost") or host.strip("[]") in WILDCARD_HOSTS:
             host = "localhost"
-        elif ":" in host:
+        return self.url_for(host)
+
+    def url_for(self, host: str) -> str:
+        """The app's address by the name ``host`` (with the token, if one is asked)."""
+        if ":" in host and not host.startswith("["):
             host = f"[{host}]"
-        return f"http://{host}:{self.port}"
+        token = self.settings.token
+        return f"http://{host}:{self.port}" + (f"/?token={token}" if token else "")
 
     def seed_demonstrations(self) -> int:
         """Expert demonstrations of the opening scenario if the data folder has none of it."""
@@ -163,6 +185,13 @@ class App:
         view = ClientView(client, session)
         with self._views_lock:
             self.views[client.client_id] = view
+
+    def _upload_refused(self, client: viser.ClientHandle, name: str, reason: str) -> None:
+        """An upload the gate refused at its announcement (too large): tell its page."""
+        with self._views_lock:
+            view = self.views.get(client.client_id)
+        if view is not None:
+            view.page.notify("Upload refused", f"{name}: {reason}", color="red")
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._views_lock:
@@ -211,18 +240,33 @@ def models_folder(learner: str) -> str:
 
 
 def serve(host: str = LOCALHOST, port: int = 8080, data: str | Path | None = None,
-          scenario: str | None = None, learner: str = "paper") -> int:
-    """Run the app until interrupted (``learch-nav serve``)."""
+          scenario: str | None = None, learner: str = "paper", token: bool | None = None,
+          allow_hosts: tuple[str, ...] = ()) -> int:
+    """Run the app until interrupted (``learch-nav serve``). ``token``: ask every request
+    for the launch's token (default: beyond loopback only)."""
     configure_logging()
     data_dir = Path(data).expanduser() if data else default_data_dir()
-    if host not in LOOPBACK_HOSTS:
-        logger.warning("binding %s: anyone who can reach this machine on port %s can use the "
-                       "app and write to %s", host, port, data_dir)
+    allow_hosts = tuple(host_name(name) for name in allow_hosts)
+    local = is_loopback(host)
+    if token is None:
+        token = not local
+    if not local and not token:
+        logger.warning("binding %s without a token (--no-token): anyone who can reach this "
+                       "machine on port %s can use the app and write to %s", host, port,
+                       data_dir)
+    elif not local:
+        logger.info("binding %s: other machines can reach the app; it asks for the token "
+                    "in the address below", host)
     settings = AppSettings(data_dir=data_dir, host=host, port=port,
-                           scenario=scenario or DEFAULT_SCENARIO, learner=learner)
+                           scenario=scenario or DEFAULT_SCENARIO, learner=learner,
+                           token=secrets.token_urlsafe(32) if token else None,
+                           allow_hosts=allow_hosts)
     print(f"learch-nav: data folder {data_dir}")
     app = App(settings).start()
     print(f"learch-nav: open {app.url}  (Ctrl+C to stop)", flush=True)
+    if not local:
+        name = host if host.strip("[]") not in WILDCARD_HOSTS else max(machine_names(), key=len)
+        print(f"learch-nav: from another machine: {app.url_for(name)}", flush=True)
     try:
         while True:
             time.sleep(1)

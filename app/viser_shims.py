@@ -1,15 +1,23 @@
-"""Two changes the app makes to viser 1.1.1 from outside, each checked when it is applied.
+"""The changes the app makes to viser 1.1.1 from outside, each checked when it is applied.
 
-**The websocket's Origin check** (:mod:`app.origins`). viser serves its page and its
+**Every request passes the app's gate** (:mod:`app.access`, :mod:`app.origins`): one
+``Host``, ``Origin``... each, a ``Host`` naming this machine, the launch's token when one is
+asked, and the page's own ``Origin`` for the websocket. viser serves its page and its
 websocket with ``websockets.asyncio.server.serve(..., process_request=...)`` on its own
 thread, while ``viser.ViserServer()`` is constructed, and offers no hook into the handshake.
 :func:`guarded_server` replaces that function for the duration of the construction (under a
-lock, so one server at a time) by a wrapper that puts the Origin check in front of viser's
-``process_request``; a foreign origin gets ``403 Forbidden`` before viser sees the
-connection. The wrapper records that it ran: if viser did not call it (a viser that serves
-differently), the server is stopped and :func:`guarded_server` raises a
-:class:`~learch.core.errors.UserError`: the app does not run without the check. A viser other
-than :data:`VISER_CHECKED` gets a warning and the same check.
+lock, so one server at a time) by a wrapper that puts the gate in front of viser's
+``process_request`` (a refused request gets its ``400``/``403`` before viser sees it), lowers
+the largest message accepted from 50 MB to :data:`app.access.MAX_MESSAGE_BYTES` (a larger one
+closes the connection, code 1009), and makes each connection a :class:`GatedConnection`
+(websockets' ``create_connection``), whose ``recv`` hands viser only the messages the
+connection's :class:`~app.access.UploadGate` lets through: an upload announced over the limit
+is refused at once (its parts are dropped as they arrive, nothing is kept), and the page is
+told (``on_upload_refused``). A message that is not a viser message closes the connection
+(code 1007) instead of a traceback in viser's reader. The wrapper records that it ran: if
+viser did not call it (a viser that serves differently), the server is stopped and
+:func:`guarded_server` raises a :class:`~learch.core.errors.UserError`: the app does not run
+without the gate. A viser other than :data:`VISER_CHECKED` gets a warning and the same gate.
 
 **Waking a client's sender on its own thread.** viser's message buffer calls
 ``asyncio.Event.set()`` on the thread that changed a handle (``AsyncMessageBuffer.push``).
@@ -28,24 +36,30 @@ beside the app's "Upload refused". The page names that notice ``upload-<transfer
 :func:`track_uploads` records the transfer uuid of each upload as it starts (a second handler
 of viser's ``FileTransferStartUpload`` message), and :func:`hide_upload_notice` removes the
 notice of a client's last upload of a button (viser's ``RemoveNotificationMessage``) before
-the app shows its own verdict.
+the app shows its own verdict. An upload the gate refuses at its announcement is answered as
+finished (so the page's button is enabled again) and its notice removed the same way.
 
-``tests/test_app_security.py`` checks the first two against the installed viser, and that it is the
-version checked here.
+``tests/test_app_security.py`` and ``tests/test_app_access.py`` check these against the
+installed viser, and that it is the version checked here.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
-import http
+import functools
 import logging
+import sys
 import threading
+from typing import Callable
 
 import viser
 import websockets.asyncio.server as ws_server
+from viser._messages import (FileTransferPart, FileTransferPartAck, FileTransferStartUpload,
+                             Message, RemoveNotificationMessage)
 
-from app.origins import OriginPolicy
+from app.access import MAX_MESSAGE_BYTES, Access, UploadGate
+from app.origins import OriginPolicy, machine_names
 from learch.core.errors import UserError
 
 logger = logging.getLogger(__name__)
@@ -53,36 +67,74 @@ logger = logging.getLogger(__name__)
 VISER_CHECKED = "1.1.1"
 """The viser version these shims were written against and tested with."""
 _construct_lock = threading.Lock()
-_ORIGIN_SHOWN = 80
-"""Characters of a refused Origin header quoted in the log."""
+_NAME_SHOWN = 80
+"""Characters of a refused upload's file name shown on the page and in the log."""
+UploadRefused = Callable[[viser.ClientHandle, str, str], None]
+"""``(client, file name, reason)``: told on a thread of its own."""
 
 
-def _guard(process_request, policy: OriginPolicy):
-    """viser's ``process_request`` with the Origin check of a websocket handshake in front."""
+def _guard(process_request, access: Access):
+    """viser's ``process_request`` with the app's gate in front (:meth:`Access.judge`)."""
 
     def guarded(connection, request):
-        headers = request.headers
-        if headers.get("Upgrade", "").lower() == "websocket":
-            origin = headers.get("Origin")
-            port = connection.local_address[1]
-            if not policy.allows(origin, port, headers.get("Host")):
-                logger.warning("refused a websocket from origin %r: not this app's page",
-                               str(origin)[:_ORIGIN_SHOWN])
-                return connection.respond(http.HTTPStatus.FORBIDDEN,
-                                          "Forbidden: this origin may not use the app.\n")
-        return None if process_request is None else process_request(connection, request)
+        verdict = access.judge(request.path, request.headers.raw_items(),
+                               connection.local_address[1])
+        if verdict.status is None:
+            return None if process_request is None else process_request(connection, request)
+        if verdict.log:
+            logger.warning("%s", verdict.log)
+        response = connection.respond(verdict.status, verdict.body)
+        for name, value in verdict.headers:
+            response.headers[name] = value
+        return response
 
     return guarded
 
 
+class GatedConnection(ws_server.ServerConnection):
+    """A websocket connection whose :meth:`recv` gives viser only the messages its
+    :class:`UploadGate` lets through (see the module docstring)."""
+
+    def __init__(self, *args, upload_limit: int, refuse: Callable, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.uploads = UploadGate(upload_limit)
+        self._refuse = refuse
+        """``refuse(connection, announcement, reason)``, on the event loop's thread."""
+
+    async def recv(self, decode: bool | None = None):
+        while True:
+            data = await super().recv(decode)
+            if not isinstance(data, bytes):
+                logger.warning("closed a websocket that sent text: viser's page sends binary")
+                await self.close(1003, "binary messages only")
+                continue
+            try:
+                message = Message.deserialize(data)
+            except Exception as error:  # noqa: BLE001 - anything a hostile client can send
+                logger.warning("closed a websocket that sent a message viser cannot read "
+                               "(%s)", type(error).__name__)
+                await self.close(1007, "not a viser message")
+                continue
+            if isinstance(message, FileTransferStartUpload):
+                reason = self.uploads.start(message.transfer_uuid, message.size_bytes,
+                                            message.part_count)
+                if reason is not None:
+                    self._refuse(self, message, reason)
+                    continue
+            elif isinstance(message, FileTransferPart):
+                if not self.uploads.part(message.transfer_uuid, len(message.content)):
+                    continue
+            return data
+
+
 @contextlib.contextmanager
-def _wrapped_serve(policy: OriginPolicy, engaged: list):
+def _wrapped_serve(access: Access, engaged: list, create_connection: Callable):
     original = ws_server.serve
 
     def serve(*args, process_request=None, **kwargs):
         engaged.append(True)
-        return original(*args, process_request=_guard(process_request, policy),
-                        **kwargs)
+        kwargs.update(max_size=MAX_MESSAGE_BYTES, create_connection=create_connection)
+        return original(*args, process_request=_guard(process_request, access), **kwargs)
 
     ws_server.serve = serve
     try:
@@ -91,22 +143,64 @@ def _wrapped_serve(policy: OriginPolicy, engaged: list):
         ws_server.serve = original
 
 
-def guarded_server(host: str, port: int) -> viser.ViserServer:
-    """A started viser server whose websocket only accepts this app's page (see above)."""
+def guarded_server(host: str, port: int, access: Access | None = None,
+                   upload_limit: int | None = None,
+                   on_upload_refused: UploadRefused | None = None) -> viser.ViserServer:
+    """A started viser server behind the app's gate (see above): ``access`` (default: no
+    token, this machine's names), uploads of at most ``upload_limit`` bytes (default: no
+    limit but the announced size), ``on_upload_refused`` told of each refused one."""
     if viser.__version__ != VISER_CHECKED:
-        logger.warning("viser %s: the websocket Origin check was written for viser %s; "
-                       "it is applied and checked", viser.__version__, VISER_CHECKED)
+        logger.warning("viser %s: the app's request gate was written for viser %s; it is "
+                       "applied and checked", viser.__version__, VISER_CHECKED)
+    if access is None:
+        access = Access(OriginPolicy(host, machine_names()))
     engaged: list = []
-    with _construct_lock, _wrapped_serve(OriginPolicy(host), engaged):
+    servers: list[viser.ViserServer] = []
+    refuse = functools.partial(_refuse_upload, servers, on_upload_refused)
+    create_connection = functools.partial(
+        GatedConnection, refuse=refuse,
+        upload_limit=sys.maxsize if upload_limit is None else upload_limit)
+    with _construct_lock, _wrapped_serve(access, engaged, create_connection):
         server = viser.ViserServer(host=host, port=port, verbose=False)
     if not engaged:
         server.stop()
-        raise UserError(f"viser {viser.__version__}: cannot install the websocket Origin "
-                        f"check (written for viser {VISER_CHECKED}); install viser=="
+        raise UserError(f"viser {viser.__version__}: cannot install the app's request gate "
+                        f"(written for viser {VISER_CHECKED}); install viser=="
                         f"{VISER_CHECKED}")
+    servers.append(server)
     wake_on_loop(server._websock_server.get_message_buffer())
     track_uploads(server)
     return server
+
+
+def _refuse_upload(servers: list, told: UploadRefused | None, connection, announcement,
+                   reason: str) -> None:
+    """An upload refused at its announcement: log it and, off the event loop, answer it as
+    finished, remove its notice and tell ``told``."""
+    name = announcement.filename if isinstance(announcement.filename, str) else "upload"
+    name = name.replace("\\", "/").rsplit("/", 1)[-1] or "upload"
+    if len(name) > _NAME_SHOWN:
+        name = name[:_NAME_SHOWN - 1] + "…"
+    server = servers[0] if servers else None
+    client_id = None if server is None else next(
+        (i for i, c in server._websock_server._live_connections.items() if c is connection),
+        None)
+    logger.warning("client %s: refused the upload of %r: %s", client_id, name, reason)
+    if client_id is None:
+        return
+
+    def answer() -> None:
+        client = server.get_clients().get(client_id)
+        if client is None:
+            return
+        size = announcement.size_bytes if type(announcement.size_bytes) is int else 0
+        client._websock_connection.queue_message(FileTransferPartAck(
+            announcement.source_component_uuid, str(announcement.transfer_uuid), size, size))
+        _remove_notice(client, str(announcement.transfer_uuid))
+        if told is not None:
+            told(client, name, reason)
+
+    asyncio.get_running_loop().run_in_executor(None, answer)
 
 
 _uploads: dict[tuple[int, str], str] = {}
@@ -117,8 +211,6 @@ HIDE_AGAIN_SECONDS = 0.5
 
 def track_uploads(server: viser.ViserServer) -> None:
     """Record the transfer uuid of every upload as it starts (see the module docstring)."""
-    from viser._messages import FileTransferStartUpload
-
     def started(client_id: int, message) -> None:
         with _uploads_lock:
             _uploads[(client_id, message.source_component_uuid)] = message.transfer_uuid
@@ -129,12 +221,17 @@ def track_uploads(server: viser.ViserServer) -> None:
 def hide_upload_notice(client: viser.ClientHandle, button) -> bool:
     """Remove viser's "File uploaded successfully" of the last upload of ``button`` on
     ``client``'s page; ``False`` if no upload of it was recorded."""
-    from viser._messages import RemoveNotificationMessage
-
     with _uploads_lock:
         transfer = _uploads.pop((client.client_id, button._impl.uuid), None)
     if transfer is None:
         return False
+    _remove_notice(client, transfer)
+    return True
+
+
+def _remove_notice(client: viser.ClientHandle, transfer: str) -> None:
+    """Remove the upload notice of ``transfer`` from ``client``'s page, now and once more a
+    little later."""
     message = RemoveNotificationMessage(f"upload-{transfer}")
     client._websock_connection.queue_message(message)
     # The page may show the notice only after this first removal arrives (both can come in
@@ -143,7 +240,6 @@ def hide_upload_notice(client: viser.ClientHandle, button) -> bool:
                             (message,))
     timer.daemon = True
     timer.start()
-    return True
 
 
 class LoopEvent(asyncio.Event):

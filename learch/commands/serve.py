@@ -18,6 +18,19 @@ def register(subparsers) -> None:
     parser.add_argument("--host", default="127.0.0.1",
                         help="address to bind (default 127.0.0.1: this machine only)")
     parser.add_argument("--port", type=int, default=8080, help="port (default 8080; 0: any)")
+    token = parser.add_mutually_exclusive_group()
+    token.add_argument("--token", dest="token", action="store_true", default=None,
+                       help="ask every request for this launch's token (printed in the "
+                            "address) on a loopback host too; beyond loopback it is asked "
+                            "anyway")
+    token.add_argument("--no-token", dest="token", action="store_false",
+                       help="do not ask for a token beyond loopback (a warning says who can "
+                            "then use the app)")
+    parser.add_argument("--allow-host", action="append", default=[], metavar="NAME",
+                        help="a name this machine is reached by (a DNS entry, a proxy), "
+                             "answered besides localhost, 127.0.0.1, ::1, --host and the "
+                             "machine's own name; requests for any other name are refused "
+                             "(DNS rebinding); may be repeated")
     parser.add_argument("--data", default=None, metavar="DIR",
                         help="data folder for demonstrations and models "
                              "(default: the user's data directory for learch-nav)")
@@ -37,4 +50,4 @@ def run(args: argparse.Namespace) -> int:
     from app.server import serve
 
     return serve(host=args.host, port=args.port, data=args.data, scenario=args.scenario,
-                 learner=args.learner)
+                 learner=args.learner, token=args.token, allow_hosts=tuple(args.allow_host))
