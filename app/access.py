@@ -191,10 +191,11 @@ class UploadGate:
             return f"file too large ({size} bytes, at most {self.limit})"
         if parts > size or (parts == 0) != (size == 0) or transfer in self._left:
             return "not an upload viser's page would send"
+        if size == 0:  # nothing to wait for
+            return None
         if len(self._left) >= self.at_once:
             return f"more than {self.at_once} uploads at once"
-        if size:
-            self._left[transfer] = size
+        self._left[transfer] = size
         return None
 
     def part(self, transfer: object, size: int) -> bool:

@@ -239,13 +239,12 @@ def models_folder(learner: str) -> str:
     return "models" if learner == "paper" else f"models-{learner}"
 
 
-def serve(host: str = LOCALHOST, port: int = 8080, data: str | Path | None = None,
-          scenario: str | None = None, learner: str = "paper", token: bool | None = None,
-          allow_hosts: tuple[str, ...] = ()) -> int:
-    """Run the app until interrupted (``learch-nav serve``). ``token``: ask every request
-    for the launch's token (default: beyond loopback only)."""
-    configure_logging()
-    data_dir = Path(data).expanduser() if data else default_data_dir()
+def launch_settings(host: str, port: int, data_dir: Path, scenario: str | None,
+                    learner: str, token: bool | None,
+                    allow_hosts: tuple[str, ...]) -> AppSettings:
+    """The settings of one ``serve``: a new token (:func:`secrets.token_urlsafe`) when
+    ``token`` asks for one, or by default beyond loopback; a warning beyond loopback without
+    one. :class:`UserError` for a bad ``--allow-host``."""
     allow_hosts = tuple(host_name(name) for name in allow_hosts)
     local = is_loopback(host)
     if token is None:
@@ -257,14 +256,24 @@ def serve(host: str = LOCALHOST, port: int = 8080, data: str | Path | None = Non
     elif not local:
         logger.info("binding %s: other machines can reach the app; it asks for the token "
                     "in the address below", host)
-    settings = AppSettings(data_dir=data_dir, host=host, port=port,
-                           scenario=scenario or DEFAULT_SCENARIO, learner=learner,
-                           token=secrets.token_urlsafe(32) if token else None,
-                           allow_hosts=allow_hosts)
+    return AppSettings(data_dir=data_dir, host=host, port=port,
+                       scenario=scenario or DEFAULT_SCENARIO, learner=learner,
+                       token=secrets.token_urlsafe(32) if token else None,
+                       allow_hosts=allow_hosts)
+
+
+def serve(host: str = LOCALHOST, port: int = 8080, data: str | Path | None = None,
+          scenario: str | None = None, learner: str = "paper", token: bool | None = None,
+          allow_hosts: tuple[str, ...] = ()) -> int:
+    """Run the app until interrupted (``learch-nav serve``). ``token``: ask every request
+    for the launch's token (default: beyond loopback only)."""
+    configure_logging()
+    data_dir = Path(data).expanduser() if data else default_data_dir()
+    settings = launch_settings(host, port, data_dir, scenario, learner, token, allow_hosts)
     print(f"learch-nav: data folder {data_dir}")
     app = App(settings).start()
     print(f"learch-nav: open {app.url}  (Ctrl+C to stop)", flush=True)
-    if not local:
+    if not is_loopback(host):
         name = host if host.strip("[]") not in WILDCARD_HOSTS else max(machine_names(), key=len)
         print(f"learch-nav: from another machine: {app.url_for(name)}", flush=True)
     try:

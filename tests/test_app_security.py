@@ -9,13 +9,11 @@ import threading
 import time
 import urllib.request
 
-import msgspec
 import pytest
 import viser
 import websockets.exceptions
-import zstandard
-from viser._messages import ViewerCameraMessage
-from websockets.sync.client import connect
+
+from raw_clients import SUBPROTOCOL, RawClient, handshake
 
 from app import viser_shims
 from app.origins import OriginPolicy
@@ -23,8 +21,6 @@ from app.screenshots import wait_for
 from app.server import App, AppSettings
 from app.trainer import TrainSettings
 from learch.core.errors import UserError
-
-SUBPROTOCOL = f"viser-v{viser.__version__}"
 
 
 # ------------------------------------------------------------------------------ the policy
@@ -54,10 +50,13 @@ def test_with_a_host_the_served_host_may_connect_and_no_other():
     assert policy.allows("http://192.168.1.5:8080", 8080)
     assert policy.allows("http://localhost:8080", 8080)
     assert not policy.allows("http://192.168.1.6:8080", 8080)
-    wildcard = OriginPolicy("0.0.0.0")
+    wildcard = OriginPolicy("0.0.0.0", names=frozenset({"myhost.lan"}))
     assert wildcard.allows("http://myhost.lan:8080", 8080, host_header="myhost.lan:8080")
     assert not wildcard.allows("http://evil.example:8080", 8080, host_header="myhost.lan:8080")
     assert not wildcard.allows("http://evil.example:8080", 8080, host_header=None)
+    # a name the machine does not go by is refused even as its own page's origin
+    assert not OriginPolicy("0.0.0.0").allows("http://myhost.lan:8080", 8080,
+                                              host_header="myhost.lan:8080")
 
 
 # ------------------------------------------------------------------------------ the server
@@ -71,11 +70,6 @@ def app(tmp_path_factory):
     app = App(settings).start()
     yield app
     app.stop()
-
-
-def handshake(port: int, origin: str | None):
-    return connect(f"ws://127.0.0.1:{port}", origin=origin, subprotocols=[SUBPROTOCOL],
-                   open_timeout=10)
 
 
 @pytest.mark.parametrize("origin", ["http://evil.example", "null", "http://evil.example:{port}",
@@ -112,46 +106,12 @@ def test_a_viser_that_serves_otherwise_does_not_start(monkeypatch):
     import contextlib
 
     monkeypatch.setattr(viser_shims, "_wrapped_serve",
-                        lambda policy, engaged: contextlib.nullcontext())
-    with pytest.raises(UserError, match="cannot install the websocket Origin check"):
+                        lambda access, engaged, create: contextlib.nullcontext())
+    with pytest.raises(UserError, match="cannot install the app's request gate"):
         viser_shims.guarded_server("127.0.0.1", 0)
 
 
 # ------------------------------------------------------------------------------ threads
-
-
-class RawClient:
-    """A viser client without a browser: connects, reports a camera (viser's sign that a
-    client has arrived) and keeps the messages it receives (each frame's msgpack part,
-    decompressed)."""
-
-    def __init__(self, port: int):
-        self.port = port
-        self.received = bytearray()
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-
-    def __enter__(self) -> "RawClient":
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self._stop.set()
-        self._thread.join(10)
-
-    def _run(self) -> None:
-        camera = ViewerCameraMessage((1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 5.0), 1.0, 0.01, 100.0,
-                                     600, 800, (0.0, 0.0, 0.0), (0.0, 1.0, 0.0))
-        with handshake(self.port, f"http://localhost:{self.port}") as websocket:
-            websocket.send(msgspec.msgpack.encode(camera.as_serializable_dict()))
-            while not self._stop.is_set():
-                try:
-                    frame = websocket.recv(timeout=0.1)
-                except TimeoutError:
-                    continue
-                size, packed = (int.from_bytes(frame[i:i + 8], "little") for i in (0, 8))
-                self.received += zstandard.ZstdDecompressor().decompress(
-                    frame[16:16 + packed], max_output_size=size)
 
 
 def _set_debug(loop: asyncio.AbstractEventLoop, on: bool) -> None:
