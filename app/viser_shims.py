@@ -122,7 +122,9 @@ class GatedConnection(ws_server.ServerConnection):
                     self._refuse(self, message, reason)
                     continue
             elif isinstance(message, FileTransferPart):
-                if not self.uploads.part(message.transfer_uuid, len(message.content)):
+                content = message.content
+                if not isinstance(content, bytes) or not self.uploads.part(
+                        message.transfer_uuid, len(content)):
                     continue
             return data
 
@@ -194,11 +196,15 @@ def _refuse_upload(servers: list, told: UploadRefused | None, connection, announ
         if client is None:
             return
         size = announcement.size_bytes if type(announcement.size_bytes) is int else 0
-        client._websock_connection.queue_message(FileTransferPartAck(
-            announcement.source_component_uuid, str(announcement.transfer_uuid), size, size))
-        _remove_notice(client, str(announcement.transfer_uuid))
-        if told is not None:
-            told(client, name, reason)
+        try:
+            client._websock_connection.queue_message(FileTransferPartAck(
+                announcement.source_component_uuid, str(announcement.transfer_uuid), size,
+                size))
+            _remove_notice(client, str(announcement.transfer_uuid))
+            if told is not None:
+                told(client, name, reason)
+        except Exception:  # the refusal stands; the page was not told (the log says why)
+            logger.exception("client %s: the refused upload could not be shown", client_id)
 
     asyncio.get_running_loop().run_in_executor(None, answer)
 

@@ -382,3 +382,62 @@ def test_token_and_no_token_exclude_each_other(capsys):
     with pytest.raises(SystemExit) as stopped:
         main(["serve", "--token", "--no-token"])
     assert stopped.value.code == 2
+
+
+@pytest.mark.slow
+def test_serve_token_prints_an_address_with_the_token(tmp_path):
+    import http.cookiejar
+    import subprocess
+    import sys
+    import time
+
+    process = subprocess.Popen(
+        [sys.executable, "-m", "learch", "serve", "--token", "--port", "0", "--data",
+         str(tmp_path), "--scenario", "simple-dynamic"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        url, lines, deadline = None, [], time.monotonic() + 60
+        while url is None and time.monotonic() < deadline:
+            line = process.stdout.readline()
+            if not line:
+                break
+            lines.append(line)
+            if line.startswith("learch-nav: open "):
+                url = line.split()[2]
+        assert url is not None, "".join(lines) + process.stderr.read()
+        base, _, token = url.partition("/?token=")
+        assert base.startswith("http://localhost:") and len(token) >= 40
+        with pytest.raises(urllib.error.HTTPError) as refused:
+            urllib.request.urlopen(base, timeout=10)
+        assert refused.value.code == 403
+        opener = urllib.request.build_opener(
+            urllib.request.HTTPCookieProcessor(http.cookiejar.CookieJar()))
+        with opener.open(url, timeout=10) as response:
+            assert response.status == 200 and token not in response.url
+        with opener.open(base, timeout=10) as response:  # the cookie, without the token
+            assert response.status == 200
+    finally:
+        process.terminate()
+        process.wait(10)
+
+
+def test_a_part_that_is_not_bytes_is_dropped_without_a_traceback(app, caplog):
+    import msgspec
+
+    before = set(app.views)
+    with caplog.at_level(logging.WARNING), RawClient(app.port, f"/?token={TOKEN}") as client:
+        (client_id,) = wait_for(lambda: tuple(set(app.views) - before)[:1], 30, "the client")
+        view = app.views[client_id]
+        button = view.saved.gui_upload._impl.uuid
+        odd, start = _upload(button, "odd.yaml", 4, 1)
+        client.send(start)
+        client.send(msgspec.msgpack.encode({
+            "type": "FileTransferPart", "source_component_uuid": button,
+            "transfer_uuid": odd, "part_index": 0, "content": "text"}))
+        barrier, start = _upload(button, "barrier.yaml", 19, 1)  # arrives after the others
+        client.send(start)
+        client.send(_part(button, barrier, 0, b"scenario: [unclosed"))
+        wait_for(lambda: any(k[1].startswith("barrier.yaml") for k in view.page._notices), 30,
+                 "the barrier's refusal")
+        assert view.client.gui._current_file_upload_states[odd]["parts"] == {}
+    assert not [r for r in caplog.records if r.levelno >= logging.ERROR or r.exc_info]
