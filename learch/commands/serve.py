@@ -16,7 +16,8 @@ def register(subparsers) -> None:
         ),
     )
     parser.add_argument("--host", default="127.0.0.1",
-                        help="address to bind (default 127.0.0.1: this machine only)")
+                        help="address to bind (default 127.0.0.1: this machine only; beyond "
+                             "loopback the app asks for the token printed in its address)")
     parser.add_argument("--port", type=int, default=8080, help="port (default 8080; 0: any)")
     token = parser.add_mutually_exclusive_group()
     token.add_argument("--token", dest="token", action="store_true", default=None,
@@ -28,9 +29,9 @@ def register(subparsers) -> None:
                             "then use the app)")
     parser.add_argument("--allow-host", action="append", default=[], metavar="NAME",
                         help="a name this machine is reached by (a DNS entry, a proxy), "
-                             "answered besides localhost, 127.0.0.1, ::1, --host and the "
-                             "machine's own name; requests for any other name are refused "
-                             "(DNS rebinding); may be repeated")
+                             "answered besides localhost, 127.0.0.1, ::1, --host, the "
+                             "machine's own name and IP addresses; requests for any other "
+                             "name are refused (DNS rebinding); may be repeated")
     parser.add_argument("--data", default=None, metavar="DIR",
                         help="data folder for demonstrations and models "
                              "(default: the user's data directory for learch-nav)")
