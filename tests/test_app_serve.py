@@ -207,7 +207,7 @@ def test_an_upload_failing_unexpectedly_is_refused_on_the_page(page, monkeypatch
     def crash(*args, **kwargs):
         raise OverflowError("date value out of range")
 
-    monkeypatch.setattr(demos_io, "loads", crash)
+    monkeypatch.setattr(demos_io, "from_document", crash)  # what store.upload calls last
     assert page.attempt(page.state.upload, "x.yaml", b"a: 1\n", title="Upload refused") is None
     ((title, body, colour),) = page.client.notes
     assert (title, colour) == ("Upload refused", "red") and "OverflowError" in body
