@@ -5,6 +5,8 @@ resolves to 127.0.0.1, so nothing leaves the machine."""
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from raw_clients import raw_request
@@ -109,3 +111,31 @@ def test_an_upload_over_the_limit_is_refused_on_the_page(app, context, tmp_path)
     assert len(app.state.entries()) == count
     button(page, "Upload demonstration").wait_for()
     assert button(page, "Upload demonstration").is_enabled()
+
+
+def test_an_upload_naming_a_server_file_is_refused_revealing_nothing(app, context, tmp_path):
+    """A demonstration naming a file on the server (with a value PyYAML's reading refuses, the
+    differential of issue 17's item 1) and one naming a missing file, uploaded through the
+    page: both refused with the same words, neither quoting the file, nothing saved."""
+    from test_upload_gate import NEUTRAL, naming
+
+    secret = tmp_path / "secret.txt"
+    secret.write_text("TOP-SECRET first line\n")
+    page, view = open_page(context, app)
+    count = len(app.state.entries())
+    answers = []
+    for name, target in (("names-a-file.yaml", secret), ("names-nothing.yaml",
+                                                          tmp_path / "missing.yaml")):
+        upload = tmp_path / name
+        upload.write_bytes(naming(app.state, target, "scenario_hash"))
+        with page.expect_file_chooser() as chooser:
+            button(page, "Upload demonstration").click()
+        chooser.value.set_files(str(upload))
+        shown = page.get_by_text(f"{name}: scenario_path: refused")
+        shown.first.wait_for(timeout=20_000)
+        text = shown.first.inner_text()
+        assert re.search(NEUTRAL, text) and "TOP-SECRET" not in text
+        answers.append(text.replace(name, "FILE"))
+    assert answers[0] == answers[1]  # a file and no file read the same
+    assert "TOP-SECRET" not in page.content()
+    assert len(app.state.entries()) == count
