@@ -405,19 +405,23 @@ def test_cached_training_set_evaluation_equals_per_instance_search(scenario_name
     featurizer = Featurizer(scenario, feature_set)
     instances = [i for demo in demos for i in demonstration_instances(demo, n_steps)]
     training = TrainingSet(n_steps, featurizer.dim, loss, featurizer.path_dims)
-    training.add([build_graph(w, n_steps, featurizer) for w, _ in instances],
-                 [commands for _, commands in instances], model.rounds_)
+    twice = instances + instances  # every instance repeated: one distinct instance, weight 2
+    training.add([w for w, _ in twice], [commands for _, commands in twice],
+                 model.rounds_, lambda w: build_graph(w, n_steps, featurizer))
     a_star, with_loss, without_loss = training.evaluate()
-    for i, (world, demo) in enumerate(instances):
+    for k, (world, demo) in enumerate(instances):
+        i = training.instance_index[k]  # the distinct instance (state, demonstration) it is
         plain = search_graph(build_graph(world, n_steps, featurizer), model.model_)
         augmented = search_graph(build_graph(world, n_steps, featurizer), model.model_,
                                  demo=demo, loss=loss)
-        assert a_star[i] - training.starts[i] == augmented.best
+        assert a_star[i] - training.starts[training.instance_state[i]] == augmented.best
         assert bool(with_loss[i]) == (augmented.best_sequence[0] != demo[0])
         assert bool(without_loss[i]) == (plain.argmin_first_commands() != {demo[0]})
     last = model.history_[-1]
-    assert (int(with_loss.sum()), int(without_loss.sum())) == \
-        (last.mismatches_with_loss, last.mismatches_without_loss)
+    weights = training.weights
+    assert weights.sum() == len(twice) and np.all(weights % 2 == 0)  # repeats merged
+    assert (int(weights[with_loss].sum()), int(weights[without_loss].sum())) == \
+        (2 * last.mismatches_with_loss, 2 * last.mismatches_without_loss)
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])

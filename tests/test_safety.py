@@ -219,14 +219,15 @@ def test_the_training_filter_keeps_each_search_to_the_fewest_collisions(scenario
     featurizer = Featurizer(scenario, model.feature_set_)
     instances = [i for demo in demos for i in demonstration_instances(demo, n_steps)]
     training = TrainingSet(n_steps, featurizer.dim, "manhattan", featurizer.path_dims, "filter")
-    training.add([build_graph(w, n_steps, featurizer) for w, _ in instances],
-                 [c for _, c in instances], model.rounds_)
+    training.add([w for w, _ in instances], [c for _, c in instances], model.rounds_,
+                 lambda w: build_graph(w, n_steps, featurizer))
     a_star, with_loss, without_loss = training.evaluate()
     filtered = 0
-    for i, (world, demo) in enumerate(instances):
+    for k, (world, demo) in enumerate(instances):
+        i = training.instance_index[k]
         augmented = search_graph(build_graph(world, n_steps, featurizer), model.model_, demo=demo)
         plain = search_graph(build_graph(world, n_steps, featurizer), model.model_)
-        assert a_star[i] - training.starts[i] == augmented.choice("shield")
+        assert a_star[i] - training.starts[training.instance_state[i]] == augmented.choice("shield")
         filtered += augmented.choice("shield") != augmented.best
         allowed = plain.collisions == plain.collisions.min()
         best = plain.costs[allowed].min()
@@ -234,7 +235,7 @@ def test_the_training_filter_keeps_each_search_to_the_fewest_collisions(scenario
         assert bool(without_loss[i]) == (firsts != {int(training.demo_first[i])})
         assert bool(with_loss[i]) == (augmented.sequence(augmented.choice("shield"))[0] != demo[0])
     assert filtered > 0  # the filter changed some a*
-    assert model.history_[-1].mismatches_without_loss == int(without_loss.sum())
+    assert model.history_[-1].mismatches_without_loss == int(training.weights[without_loss].sum())
 
 
 def test_agents_sharing_a_cell_give_equal_route_and_collision_terms(scenario_from):

@@ -51,12 +51,15 @@ def test_replicate_round_scores_every_step_alike():
 def test_shared_pairs_are_step_pairs_and_refinement_drops_identical_steps():
     positive = np.array([[1, 2, 3, 4], [5, 6, 7, 8]])  # two sequences of 2 steps of d = 2
     negative = np.array([[1, 2, 0, 0], [5, 6, 7, 8]])
-    plus, minus = example_pairs(positive, negative, 2, "shared", refined=False)
+    plus, minus, weights = example_pairs(positive, negative, 2, "shared", refined=False,
+                                         weights=np.array([2, 5]))
     assert plus.shape == minus.shape == (4, 2)
-    plus, minus = example_pairs(positive, negative, 2, "shared", refined=True)
-    assert plus.tolist() == [[3, 4]] and minus.tolist() == [[0, 0]]
-    plus, minus = example_pairs(positive, negative, 2, "indexed", refined=True)
-    assert plus.tolist() == [[1, 2, 3, 4]]
+    assert weights.tolist() == [2, 2, 5, 5]  # a step pair carries its sequence pair's weight
+    plus, minus, weights = example_pairs(positive, negative, 2, "shared", refined=True,
+                                         weights=np.array([2, 5]))
+    assert plus.tolist() == [[3, 4]] and minus.tolist() == [[0, 0]] and weights.tolist() == [2]
+    plus, minus, weights = example_pairs(positive, negative, 2, "indexed", refined=True)
+    assert plus.tolist() == [[1, 2, 3, 4]] and weights.tolist() == [1]
     with pytest.raises(ValueError, match="unknown cost"):
         example_pairs(positive, negative, 2, "mixed", refined=True)
 
@@ -219,11 +222,12 @@ def test_a_shared_training_set_evaluates_as_searching_each_instance(complex_demo
     featurizer = Featurizer(demos[0].scenario, feature_set)
     instances = [i for demo in demos for i in demonstration_instances(demo, n_steps)]
     training = TrainingSet(n_steps, featurizer.dim, "manhattan", featurizer.path_dims)
-    graphs = [build_graph(w, n_steps, featurizer) for w, _ in instances]
-    training.add(graphs[:9], [c for _, c in instances[:9]], model.rounds_[:1])
+    worlds = [w for w, _ in instances]
+    build = lambda w: build_graph(w, n_steps, featurizer)  # noqa: E731
+    training.add(worlds[:9], [c for _, c in instances[:9]], model.rounds_[:1], build)
     for round_ in model.rounds_[1:]:
         training.add_round(round_)
-    training.add(graphs[9:], [c for _, c in instances[9:]], model.rounds_)
+    training.add(worlds[9:], [c for _, c in instances[9:]], model.rounds_, build)
     assert training._shared and len(training.rows) < sum(len(r) for r in training.row_of)
     indexed = Round(eta=0.5, feature=np.array([featurizer.dim + 3]), threshold=np.array([0.5]),
                     left=np.array([1.0]), right=np.array([-1.0]), weight=np.array([1.0]))
@@ -232,10 +236,11 @@ def test_a_shared_training_set_evaluates_as_searching_each_instance(complex_demo
             training.add_round(indexed)
             assert not training._shared
         a_star, with_loss, without_loss = training.evaluate()
-        for i, (world, demo) in enumerate(instances):
+        for k, (world, demo) in enumerate(instances):
+            i = training.instance_index[k]
             plain = search_graph(build_graph(world, n_steps, featurizer), costmap)
             augmented = search_graph(build_graph(world, n_steps, featurizer), costmap, demo=demo)
-            assert a_star[i] - training.starts[i] == augmented.best
+            assert a_star[i] - training.starts[training.instance_state[i]] == augmented.best
             assert bool(with_loss[i]) == (augmented.best_sequence[0] != demo[0])
             assert bool(without_loss[i]) == (plain.argmin_first_commands() != {demo[0]})
             features = training.sequence_features(np.array([a_star[i]]))

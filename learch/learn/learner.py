@@ -328,15 +328,18 @@ class Learch(BaseEstimator):
             path_dims = self._featurizer(demos[0].scenario).path_dims
             training = self._training = TrainingSet(self.n_steps, self.step_dim_, self.loss, path_dims,
                                                     self.train_safety)
-        graphs, sequences = [], []
+        worlds, sequences = [], []
         for demo in demos:
-            featurizer = self._featurizer(demo.scenario)
-            cache = self._layer_cache(featurizer)
             for world, commands in demonstration_instances(demo, self.n_steps):
-                graphs.append(build_graph(world, self.n_steps, featurizer, layer_cache=cache))
+                worlds.append(world)
                 sequences.append(commands)
+
+        def build(world: World):
+            featurizer = self._featurizer(world.scenario)
+            return build_graph(world, self.n_steps, featurizer, layer_cache=self._layer_cache(featurizer))
+
         state = self.state_
-        training.add(graphs, sequences, state.rounds)
+        training.add(worlds, sequences, state.rounds, build)
         self._set_state(dataclasses.replace(state, n_instances=training.n_instances))
         self._current = None
 
@@ -378,28 +381,30 @@ class Learch(BaseEstimator):
         eta = self._eta(iteration)
         a_star, _, _ = self._current
         refined = self.refine == "always" or (self.refine == "auto" and state.refine_active)
-        positive, negative = example_pairs(data.sequence_features(a_star),
-                                           data.sequence_features(data.demo_row),
-                                           self.n_steps, self.cost, refined)
+        positive, negative, weights = example_pairs(
+            data.sequence_features(a_star), data.sequence_features(data.demo_row), self.n_steps,
+            self.cost, refined, data.weights)
         round_, classifier_error, refused = boost(
-            positive, negative, n_stumps=self.n_stumps, seed=self._seed(iteration), eta=eta,
-            n_steps=self.n_steps, cost=self.cost)
+            positive, negative, weights, n_stumps=self.n_stumps, seed=self._seed(iteration),
+            eta=eta, n_steps=self.n_steps, cost=self.cost)
         if round_ is not None:
             data.add_round(round_)
             self._current = data.evaluate()
         _, with_loss, without_loss = self._current
         n = data.n_instances
+        mismatches_with = int(data.weights[with_loss].sum())  # each distinct instance by its count
+        mismatches_without = int(data.weights[without_loss].sum())
         record = IterationRecord(
             iteration=iteration,
             classifier_error=classifier_error,
-            error_with_loss=float(with_loss.sum()) / n,
-            error_without_loss=float(without_loss.sum()) / n,
-            mismatches_with_loss=int(with_loss.sum()),
-            mismatches_without_loss=int(without_loss.sum()),
+            error_with_loss=mismatches_with / n,
+            error_without_loss=mismatches_without / n,
+            mismatches_with_loss=mismatches_with,
+            mismatches_without_loss=mismatches_without,
             refined=bool(refined),
             updated=round_ is not None,
             n_instances=n,
-            n_pairs=int(len(positive)),
+            n_pairs=int(weights.sum()),
             eta=eta,
             seconds=time.perf_counter() - began,
         )

@@ -320,9 +320,9 @@ def _shared_parts(model, repeats: int) -> dict[str, float]:
 
     data, a_star = model._training, model._current[0]
     refined = model.refine == "always" or (model.refine == "auto" and model.refine_active_)
-    positive, negative = example_pairs(data.sequence_features(a_star),
-                                       data.sequence_features(data.demo_row), model.n_steps,
-                                       model.cost, refined)
+    positive, negative, weights = example_pairs(data.sequence_features(a_star),
+                                                data.sequence_features(data.demo_row),
+                                                model.n_steps, model.cost, refined, data.weights)
 
     def median_s(function: Callable) -> float:
         times = []
@@ -333,10 +333,10 @@ def _shared_parts(model, repeats: int) -> dict[str, float]:
         return statistics.median(times)
 
     return {
-        "boost_s": median_s(lambda: boost(positive, negative, n_stumps=model.n_stumps, seed=0,
+        "boost_s": median_s(lambda: boost(positive, negative, weights, n_stumps=model.n_stumps, seed=0,
                                           eta=1.0, n_steps=model.n_steps, cost=model.cost)),
         "search_s": median_s(data.evaluate),
-        "pairs": int(len(positive)),
+        "pairs": int(weights.sum()),
     }
 
 
