@@ -156,13 +156,28 @@ def test_the_shared_scorer_is_every_steps_term_and_survives_a_full_memo(n_steps,
         return
     scorer = costmap.shared_scorer()
     scorer.MEMO_LIMIT = 3  # forces clearing mid-way
-    for _ in range(2):
-        values = scorer(rows)
+    for half in (rows[:15], rows, rows):  # memo cold, partly warm, warm
+        values = scorer(half)
         for n in range(costmap.n_steps):
-            assert np.array_equal(values, costmap.step_log_costs(rows, n))
+            assert np.array_equal(values, costmap.step_log_costs(half, n))
     path = (1, 4)
     off = costmap.shared_scorer(path)(rows.astype(np.float32))
     assert np.array_equal(off, costmap.step_log_cost_parts(rows, 1, path)[0])
+
+
+def test_the_shared_scorer_with_more_tests_than_one_machine_word_holds_is_the_fold():
+    """Over 64 distinct (dimension, threshold) tests: outcome patterns span two 64-bit words."""
+    rng = np.random.default_rng(2)
+    k = 200
+    round_ = Round(eta=0.7, feature=rng.integers(0, 7, k), threshold=rng.integers(0, 20, k) + 0.5,
+                   left=rng.choice([-1.0, 1.0], k), right=rng.choice([-1.0, 1.0], k),
+                   weight=rng.random(k) / k)
+    costmap = LogCostmap(2, 7, (replicate_round(round_, 2, 7),))
+    scorer = costmap.shared_scorer()
+    assert len(scorer._dims) > 64
+    rows = rng.integers(0, 21, size=(200, 7)).astype(np.int8)
+    rows[100:] = rows[:100]  # repeated rows share their pattern
+    assert np.array_equal(scorer(rows), costmap.step_log_costs(rows, 1))
 
 
 def test_step_shared_and_round_is_shared_tell_a_replicated_round_from_an_indexed_one():

@@ -255,16 +255,17 @@ class Window(FeatureGroup):
         return types + dxs + dys
 
     def vectorised(self, steps: Steps) -> np.ndarray:
-        cells = len(_WINDOW_OFFSETS)
+        # One gather from the layers' three grids, flattened: (3, layer, y, x) -> (3, E, cells).
+        height, width = steps.layers[0].types.shape
+        grids = np.array([[getattr(layer, grid) for layer in steps.layers]
+                          for grid in ("types", "dx", "dy")], dtype=np.int8)
         offsets = np.asarray(_WINDOW_OFFSETS, dtype=np.intp)
-        wy = steps.robot_after[:, 1].astype(np.intp)[:, None] + PAD + offsets[None, :, 1]
-        wx = steps.robot_after[:, 0].astype(np.intp)[:, None] + PAD + offsets[None, :, 0]
-        li = np.asarray(steps.layer_index, dtype=np.intp)[:, None]
-        out = np.empty((len(li), 3 * cells), dtype=np.int8)
-        for part, grid in enumerate(("types", "dx", "dy")):
-            stacked = np.stack([getattr(layer, grid) for layer in steps.layers])
-            out[:, part * cells:(part + 1) * cells] = stacked[li, wy, wx]
-        return out
+        after = steps.robot_after.astype(np.intp)
+        base = (np.asarray(steps.layer_index, dtype=np.intp) * height + after[:, 1] + PAD) * width \
+            + after[:, 0] + PAD
+        flat = base[:, None] + (offsets[:, 1] * width + offsets[:, 0])[None, :]
+        picked = grids.reshape(3, -1)[:, flat]
+        return picked.transpose(1, 0, 2).reshape(len(base), 3 * len(_WINDOW_OFFSETS))
 
 
 @register

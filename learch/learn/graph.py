@@ -237,8 +237,45 @@ def _fixed_layers(world: World, n_steps: int, featurizer: Featurizer,
     return layers
 
 
-def _build_graph_fixed_agents(world: World, n_steps: int, featurizer: Featurizer,
-                              layer_cache: dict | None) -> CandidateGraph:
+@dataclasses.dataclass(frozen=True, eq=False)
+class _Topology:
+    """The agent-free part of a fixed-agents graph: its prefix tree and edges. It depends on the
+    robot's cell and waypoint only (validity and waypoints are static), so it is memoised per
+    ``(robot, waypoint index, N)`` (:func:`_topology`); its arrays are read-only."""
+
+    steps: tuple
+    """(before, after, command, waypoint before, waypoint after) of every edge, depth after depth."""
+    depth_of: np.ndarray
+    done: np.ndarray
+    """Per edge: the world before it is done (its step has no collisions)."""
+    parents: tuple
+    edges: tuple
+    commands: tuple
+    positions: tuple
+    bounds: np.ndarray
+
+
+_TOPOLOGY_KEY = "graph topologies"
+"""The entry of a ``layer_cache`` that holds the memoised :class:`_Topology` of each robot state."""
+TOPOLOGY_LIMIT = 4096
+"""Topologies memoised per cache at most (then the memo starts afresh)."""
+
+
+def _topology(world: World, n_steps: int, layer_cache: dict | None) -> _Topology:
+    """The memoised :class:`_Topology` of ``world`` (built by :func:`_build_topology`)."""
+    memo = None if layer_cache is None else layer_cache.setdefault(_TOPOLOGY_KEY, {})
+    key = (world.robot, world.waypoint_index, n_steps)
+    topology = None if memo is None else memo.get(key)
+    if topology is None:
+        topology = _build_topology(world, n_steps)
+        if memo is not None:
+            if len(memo) >= TOPOLOGY_LIMIT:
+                memo.clear()
+            memo[key] = topology
+    return topology
+
+
+def _build_topology(world: World, n_steps: int) -> _Topology:
     scenario = world.scenario
     height, width = scenario.height, scenario.width
     n_waypoints = len(scenario.waypoints)
@@ -248,7 +285,6 @@ def _build_graph_fixed_agents(world: World, n_steps: int, featurizer: Featurizer
     cmd_ids = indices(scenario.commands)  # the scenario's commands' COMMANDS indices
     deltas = np.array([DELTAS[c] for c in scenario.commands], dtype=np.int64)
     is_stop = cmd_ids == STOP
-    layers = _fixed_layers(world, n_steps, featurizer, layer_cache)
 
     node_pos = np.array([world.robot], dtype=np.int64)
     node_wp = np.array([world.waypoint_index], dtype=np.int64)
@@ -279,19 +315,35 @@ def _build_graph_fixed_agents(world: World, n_steps: int, featurizer: Featurizer
             node_wp = wp_after[first]
             prefix_end = edge_node.reshape(-1)[edge]
     sizes = [len(p[0]) for p in parts]
-    joined = [np.concatenate([p[i] for p in parts]) for i in range(5)]
-    depth_of = np.repeat(np.arange(n_steps, dtype=np.intp), sizes)
-    feats = featurizer.edge_features(layers, depth_of, *joined)
-    collisions = collision_counts(layers, depth_of, joined[0], joined[1], joined[2])
-    collisions[joined[3] >= n_waypoints] = 0  # a step from a done world: the episode is over
+    joined = tuple(np.concatenate([p[i] for p in parts]) for i in range(5))
     bounds = np.cumsum([0] + sizes)
+    split = lambda a: tuple(a[bounds[n]:bounds[n + 1]] for n in range(n_steps))  # noqa: E731
+    topology = _Topology(
+        steps=joined, depth_of=np.repeat(np.arange(n_steps, dtype=np.intp), sizes),
+        done=joined[3] >= n_waypoints, parents=tuple(parents), edges=tuple(edges),
+        commands=split(joined[2]), positions=split(joined[1].astype(np.int16)), bounds=bounds)
+    for array in (*joined, topology.depth_of, topology.done, *topology.parents, *topology.edges,
+                  *topology.commands, *topology.positions, bounds):
+        array.flags.writeable = False  # shared by every graph of this robot state
+    return topology
+
+
+def _build_graph_fixed_agents(world: World, n_steps: int, featurizer: Featurizer,
+                              layer_cache: dict | None) -> CandidateGraph:
+    topology = _topology(world, n_steps, layer_cache)
+    layers = _fixed_layers(world, n_steps, featurizer, layer_cache)
+    steps = topology.steps
+    feats = featurizer.edge_features(layers, topology.depth_of, *steps)
+    collisions = collision_counts(layers, topology.depth_of, steps[0], steps[1], steps[2])
+    collisions[topology.done] = 0  # a step from a done world: the episode is over
+    bounds = topology.bounds
     split = lambda a: tuple(a[bounds[n]:bounds[n + 1]] for n in range(n_steps))  # noqa: E731
     return CandidateGraph(
         features=split(feats),
-        commands=split(joined[2]),
-        positions=split(joined[1].astype(np.int16)),
-        parents=tuple(parents),
-        edges=tuple(edges),
+        commands=topology.commands,
+        positions=topology.positions,
+        parents=topology.parents,
+        edges=topology.edges,
         collisions=split(collisions),
     )
 

@@ -125,8 +125,8 @@ class LogCostmap:
         dims, thresholds, lefts, rights = entry
         if len(dims) == 0:
             return np.zeros(len(X))
-        values = np.where(X[:, dims] <= thresholds, lefts, rights)
-        return np.cumsum(values, axis=1)[:, -1]
+        return sequential_sum(np.where(X.T[dims] <= thresholds[:, None], lefts[:, None],
+                                       rights[:, None]))
 
     def step_log_costs(self, X: np.ndarray, step_index: int, path_dims: tuple = ()) -> np.ndarray:
         """The step-``step_index`` term of ``S`` for rows ``X`` of step features (M, d).
@@ -186,6 +186,13 @@ class LogCostmap:
         return total
 
 
+def sequential_sum(values: np.ndarray) -> np.ndarray:
+    """``values`` (K, M) summed over ``K`` strictly in order, from 0: ``((v_0 + v_1) + v_2) ...``
+    per column (a cumulative sum, never pairwise), so every fold of the same values in the same
+    order gives the same bits. Stumps along axis 0 keep each addition one vector operation."""
+    return np.cumsum(values, axis=0)[-1]
+
+
 class SharedStepScorer:
     """The step term of a step-shared model, memoised by the outcomes of its distinct tests.
 
@@ -194,7 +201,10 @@ class SharedStepScorer:
     ``(dimension, threshold)`` tests among the stumps (few: AdaBoost picks the same tests over
     and over). Rows with the same outcomes get the same value, so the fold runs once per new
     outcome pattern, from the pattern itself, with the same arithmetic: the values are those
-    of :meth:`LogCostmap.step_log_costs`, bit for bit. The memo lives as long as the model.
+    of :meth:`LogCostmap.step_log_costs`, bit for bit. With at most 64 tests a pattern is one
+    64-bit key and the memo (sorted keys and their values, looked up by binary search for
+    every row at once) lives as long as the model; with more, the fold runs once per distinct
+    pattern of each call.
     """
 
     MEMO_LIMIT = 50_000
@@ -207,27 +217,42 @@ class SharedStepScorer:
         self._dims = tests[:, 0].astype(np.intp)
         self._thresholds = tests[:, 1]
         self._lefts, self._rights = lefts, rights
-        self._memo: dict[bytes, float] = {}
+        self._memo = (np.zeros(0, dtype=np.uint64), np.zeros(0))
+        """(sorted keys, values): replaced whole, never changed (threads may share it)."""
+
+    def _fold(self, outcomes: np.ndarray) -> np.ndarray:
+        return sequential_sum(np.where(outcomes.T[self._test_of], self._lefts[:, None],
+                                       self._rights[:, None]))
 
     def __call__(self, X: np.ndarray) -> np.ndarray:
         """The step term of every row of ``X`` (M, d)."""
         if len(self._lefts) == 0:
             return np.zeros(len(X))
         outcomes = X[:, self._dims] <= self._thresholds  # (M, T), as the fold compares
-        packed = np.ascontiguousarray(np.packbits(outcomes, axis=1))
-        keys = packed.view(np.dtype((np.void, packed.shape[1]))).reshape(-1).tolist()
-        memo = self._memo  # read and written by whole-key operations only (threads may share it)
-        values = [memo.get(key) for key in keys]
-        missing = {key: row for row, (key, value) in enumerate(zip(keys, values)) if value is None}
-        if missing:  # equal keys, equal outcomes: any row of a key will do
-            rows = np.fromiter(missing.values(), dtype=np.intp, count=len(missing))
-            folded = np.where(outcomes[rows][:, self._test_of], self._lefts, self._rights)
-            new = dict(zip(missing, np.cumsum(folded, axis=1)[:, -1].tolist()))
-            if len(memo) + len(new) > self.MEMO_LIMIT:
-                memo.clear()
-            memo.update(new)
-            values = [new[key] if value is None else value for key, value in zip(keys, values)]
-        return np.asarray(values, dtype=np.float64).reshape(len(keys))
+        packed = np.packbits(outcomes, axis=1)
+        if packed.shape[1] > 8:  # more than 64 tests: the distinct patterns of this call
+            _, first, inverse = np.unique(packed, axis=0, return_index=True, return_inverse=True)
+            return self._fold(outcomes[first])[inverse.reshape(-1)]
+        lanes = np.zeros((len(X), 8), dtype=np.uint8)
+        lanes[:, :packed.shape[1]] = packed
+        keys = lanes.view(np.uint64)[:, 0]  # equal keys, equal outcomes
+        memo_keys, memo_values = self._memo
+        at = np.minimum(np.searchsorted(memo_keys, keys), max(len(memo_keys) - 1, 0))
+        known = memo_keys[at] == keys if len(memo_keys) else np.zeros(len(keys), dtype=bool)
+        if known.all():
+            return memo_values[at]
+        missing = np.flatnonzero(~known)
+        new_keys, first = np.unique(keys[missing], return_index=True)
+        new_values = self._fold(outcomes[missing[first]])
+        values = np.empty(len(keys))
+        values[known] = memo_values[at[known]]
+        values[missing] = new_values[np.searchsorted(new_keys, keys[missing])]
+        if len(memo_keys) + len(new_keys) > self.MEMO_LIMIT:
+            memo_keys, memo_values = memo_keys[:0], memo_values[:0]
+        merged = np.concatenate([memo_keys, new_keys])
+        order = np.argsort(merged, kind="stable")
+        self._memo = (merged[order], np.concatenate([memo_values, new_values])[order])
+        return values
 
 
 def round_is_shared(round_: Round, n_steps: int, step_dim: int) -> bool:

@@ -201,7 +201,7 @@ class TrainingSet:
         self._layout = None
 
     def _add_states(self, graphs: Sequence[CandidateGraph], rounds: Sequence[Round]) -> None:
-        """Append the states' graphs. Consumes ``graphs``: their index arrays are shifted in place."""
+        """Append the states' graphs, their indices shifted to the concatenated arrays."""
         n = self.n_steps
         bounds = [self._bounds[-1]]
         firsts, hits, starts = [], [], []
@@ -214,12 +214,12 @@ class TrainingSet:
             for k in range(1, n):
                 first = first[graph.parents[k]]
             firsts.append(first.astype(np.int8))
-            for k in range(n):  # shifted in place: the graphs are this call's own temporaries
-                graph.edges[k][...] += np.int32(edge[k])
-                if k:
-                    graph.parents[k][...] += np.int32(level[k - 1])
-                for name in new:
-                    new[name][k].append(getattr(graph, name)[k])
+            for k in range(n):  # the graph's own arrays are left alone (they may be shared)
+                new["edges"][k].append(graph.edges[k] + np.int32(edge[k]))
+                new["parents"][k].append(graph.parents[k] + np.int32(level[k - 1]) if k
+                                         else graph.parents[k])
+                new["commands"][k].append(graph.commands[k])
+                new["positions"][k].append(graph.positions[k])
             bounds.append(np.stack([level + [len(graph.edges[k]) for k in range(n)],
                                     edge + [len(graph.features[k]) for k in range(n)]]))
         self._add_rows(graphs, rounds)
