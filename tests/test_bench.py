@@ -46,8 +46,8 @@ def test_quick_run_is_not_judged_and_searches_agree(quick_result):
     assert quick_result["quick"] is True
     names = {t["name"] for t in quick_result["targets"]}
     assert names == {"act_ms_fast_5", "act_speedup_5", "train_iteration_s_5_2000",
-                     "train_ratio_5_1_2000", "act_ms_shield_5", "act_shield_ratio_5",
-                     "train_ratio_shared_5_1"}
+                     "train_ratio_5_1_2000", "act_ms_shield_5", "act_ms_shared_5",
+                     "act_shield_ratio_5", "train_ratio_shared_5_1"}
     beyond = quick_result["beyond"]
     assert set(beyond) == {"off", "shield", "shared", "iteration_1_s", "shared_iteration_s",
                            "indexed_iteration_s"}
@@ -109,6 +109,66 @@ def test_quick_run_reports_the_large_training_iteration(quick_result):
     assert positive(large["peak_rss_mb"])
     assert {t["name"] for t in large["targets"]} == {"train_iteration_s", "peak_rss_mb"}
     assert all(t["met"] is None for t in large["targets"])
+
+
+def test_quick_run_measures_the_reference_implementation_in_the_same_run(quick_result):
+    from learch.repro.reference import REFERENCE_COMMIT
+
+    reference = quick_result["reference"]
+    if reference["commit"] is None:
+        pytest.skip(f"not a git checkout with the reference commit: {reference['implementation']}")
+    assert reference["commit"] == REFERENCE_COMMIT
+    large = quick_result["train_large"]
+    assert large["reference"]["instances"] == large["instances"] == 200
+    assert large["reference"]["library"] != large["library"]  # each imported its own tree
+    assert set(large["ratio"]) == {"train_iteration_s", "cache_build_s", "peak_rss_mb",
+                                   "kb_per_instance"}
+    assert all(positive(v) for v in large["ratio"].values())
+    assert large["ratio"]["peak_rss_mb"] == pytest.approx(
+        large["peak_rss_mb"] / large["reference"]["peak_rss_mb"])
+    assert 0 < large["commands_agree"]["checked"] and large["commands_agree"]["same"] >= 0
+    act = reference["act"]
+    assert set(act["ms"]) == set(act["reference_ms"]) == set(act["ratio"]) == {"off", "shield", "shared"}
+    assert all(positive(v) for v in (*act["ms"].values(), *act["reference_ms"].values()))
+    assert all(c["checked"] == act["calls"] for c in act["commands_agree"].values())
+    load = quick_result["load_average"]
+    assert len(load["start"]) == len(load["end"]) == 3
+
+
+def test_table_prints_the_reference_ratios_and_the_load():
+    from learch.repro.bench import format_table
+
+    result = {
+        "scenario": "complex", "quick": False, "seconds": 1.0, "machine": {"cpus": 2},
+        "act_ms": {"fast": {}, "exhaustive": {}}, "act_calls": {"fast": {}, "exhaustive": {}},
+        "act_speedup": {}, "act_searches_agree": True, "train_iteration_s": {},
+        "cache_build_s": {}, "train_instances": {}, "peak_rss_mb": 100.0,
+        "beyond": {"off": 2.0, "shield": 2.5, "shared": 4.0, "iteration_1_s": 0.1,
+                   "shared_iteration_s": 0.3, "indexed_iteration_s": 0.4},
+        "targets": [],
+        "reference": {"implementation": "the library at commit f57834b85d", "commit": "f57834b",
+                      "act": {"calls": 10, "ms": {"off": 0.5, "shield": 0.6, "shared": 0.8},
+                              "reference_ms": {"off": 1.0, "shield": 2.4, "shared": 4.0},
+                              "ratio": {"off": 0.5, "shield": 0.25, "shared": 0.2},
+                              "commands_agree": {k: {"same": 9, "checked": 10}
+                                                 for k in ("off", "shield", "shared")}}},
+        "train_large": {"instances": 20000, "demonstrations": 235, "train_iteration_s": 1.5,
+                        "train_iteration_cpu_s": 1.4, "iterations_s": [1.5] * 3,
+                        "cache_build_s": 10.0, "cache_build_cpu_s": 9.0, "peak_rss_mb": 900.0,
+                        "kb_per_instance": 40.0, "targets": [],
+                        "reference": {"train_iteration_s": 6.0, "cache_build_s": 20.0,
+                                      "peak_rss_mb": 3000.0, "kb_per_instance": 150.0},
+                        "ratio": {"train_iteration_s": 0.25, "cache_build_s": 0.5,
+                                  "peak_rss_mb": 0.3, "kb_per_instance": 0.27},
+                        "commands_agree": {"same": 290, "checked": 300}},
+        "load_average": {"start": [1.5, 1.0, 0.5], "end": [2.0, 1.25, 0.75]},
+    }
+    text = format_table(result)
+    assert "new / reference: iteration 0.25x, cache build 0.50x, peak RSS 0.30x" in text
+    assert "equal on 290 of 300 held-out worlds" in text
+    assert "40.0 KB per instance" in text
+    assert "reference   2.400   new / reference 0.25x   same command 9/10" in text
+    assert "at the start 1.50, 1.00, 0.50; at the end 2.00, 1.25, 0.75" in text
 
 
 @pytest.fixture(scope="module")

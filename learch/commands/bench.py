@@ -15,8 +15,9 @@ def register(subparsers) -> None:
         help="benchmark act() latency, training iterations and memory on 'complex'",
         description="Benchmark on the bundled 'complex' scenario: act() latency for N = 1..5 "
         "(fast and exhaustive search), one training iteration at N = 1 and 5 for 500 and 2,000 "
-        "instances, one N=5 iteration on 20,000 instances, peak memory; reports whether each "
-        "target is met. With --scale: the demonstrator and the learner on generated open worlds "
+        "instances, one N=5 iteration on 20,000 instances, peak memory; the 20,000-instance "
+        "iteration and act() at N=5 also on the previous implementation in the same run, as "
+        "ratios; the load average; reports whether each target is met. With --scale: the demonstrator and the learner on generated open worlds "
         "of side 25, 50 and 100 instead.",
     )
     parser.add_argument("--json", action="store_true", help="print the result as JSON")

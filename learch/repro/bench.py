@@ -20,13 +20,23 @@ noise 0.1, seeds 0, 1, ...), in one run:
 * Peak memory: ``resource.getrusage(RUSAGE_SELF).ru_maxrss`` of the whole process.
 * ``train_large``: one N = 5 training iteration on 20,000 instances (the smooth demonstrator
   with noise 0.1, seeds 0, 1, ...), the median of ``LARGE_ITERATIONS`` iterations after the
-  caches are built (timed separately), in its own subprocess
-  (:func:`learch.repro.scale.in_subprocess`), whose peak RSS is the figure's memory. Its
+  caches are built (timed separately), in its own subprocess (:mod:`learch.repro.probe`),
+  whose peak RSS is the figure's memory (also per instance, above the imports' peak). Its
   targets (at most 2 s, at most 2 GB) are reported in that section.
+* ``reference``: the same probes run against the previous implementation
+  (:mod:`learch.repro.reference`, the library at an earlier commit) in the same run, on the
+  same demonstrations: the 20,000-instance iteration and its memory, and ``act()`` at N=5 with
+  the shield and with the shared cost (models of 500 instances, ``ACT_MODEL_ITERATIONS``
+  iterations); each figure beside its reference as ``new / reference``, and how many of
+  ``act()``'s commands the two implementations' models share (held-out worlds for the large
+  model: the smooth demonstrator with noise 0.3, seeds 101-103).
+* ``load_average``: ``os.getloadavg()`` at the start and the end of the run (the machine is
+  shared: a busy machine's figures are slower, the same-run ratios less so).
 
 Targets (a 2-core machine): ``act()`` at N=5 at most 5 ms median and at least 50x faster than
-exhaustive; one N=5 iteration on 2,000 instances at most 2 s; an N=5 iteration at most 3x the
-cost of an N=1 iteration (2,000 instances).
+exhaustive; with the shield, and with the shared cost (and the shield), at most 1 ms median;
+one N=5 iteration on 2,000 instances at most 2 s; an N=5 iteration at most 3x the cost of an
+N=1 iteration (2,000 instances).
 
 ``quick=True`` is a smoke run for tests: the training sets hold a tenth of the instances (the
 keys stay ``"500"`` and ``"2000"``, ``train_instances`` gives the real counts), few calls and
@@ -48,6 +58,7 @@ import time
 from typing import Callable
 
 from learch.demos.files import Demonstration
+from learch.repro.reference import HERE, REFERENCE_COMMIT, reference_tree, remove_tree, run_probe
 
 SCENARIO = "complex"
 NOISE = 0.1
@@ -75,6 +86,11 @@ QUICK = {
 
 LARGE = 20_000
 LARGE_ITERATIONS = 3
+RATIO_KEYS = ("train_iteration_s", "cache_build_s", "peak_rss_mb", "kb_per_instance")
+"""The large run's figures given as ``this implementation / reference``."""
+CHECK_NOISE = 0.3
+CHECK_SEEDS = (101, 102, 103)
+"""Held-out demonstrations whose worlds the large models' ``act()`` commands are compared on."""
 LARGE_TARGETS = (
     ("train_iteration_s", "one N=5 iteration, 20,000 instances (s)", "<=", 2.0),
     ("peak_rss_mb", "peak memory of that training run (MB)", "<=", 2048.0),
@@ -85,7 +101,8 @@ TARGETS = (
     ("act_speedup_5", "act() at N=5, exhaustive / fast", ">=", 50.0),
     ("train_iteration_s_5_2000", "one N=5 iteration, 2,000 instances (s)", "<=", 2.0),
     ("train_ratio_5_1_2000", "N=5 iteration / N=1 iteration, 2,000 instances", "<=", 3.0),
-    ("act_ms_shield_5", "act() at N=5 with the shield (median ms)", "<=", 3.0),
+    ("act_ms_shield_5", "act() at N=5 with the shield (median ms)", "<=", 1.0),
+    ("act_ms_shared_5", "act() at N=5, shared cost + shield (median ms)", "<=", 1.0),
     ("act_shield_ratio_5", "act() at N=5, shield / off, same run", "<=", 1.5),
     ("train_ratio_shared_5_1", "shared-cost N=5 iteration / N=1 iteration", "<=", 2.0),
 )
@@ -180,6 +197,7 @@ def run_benchmark(quick: bool = False, seed: int = 0,
 
     settings = QUICK if quick else FULL
     began = time.perf_counter()
+    load_start = os.getloadavg()
     scenario = load_scenario(SCENARIO)
     sizes = {str(size): size // settings["size_divisor"] for size in SIZES}
     progress(f"demonstrations of {SCENARIO} (noise {settings['noise']})")
@@ -210,28 +228,85 @@ def run_benchmark(quick: bool = False, seed: int = 0,
         "seconds": time.perf_counter() - began,
     }
     result["targets"] = _targets(result, quick)
-    result["train_large"] = _train_large(quick, seed, progress)
+    tree, implementation = reference_tree()
+    try:
+        result["reference"] = {"implementation": implementation,
+                               "commit": REFERENCE_COMMIT if tree is not None else None}
+        result["train_large"] = _train_large(quick, seed, progress, tree)
+        result["reference"]["act"] = _act_reference(pool, sizes, settings, seed, progress, tree)
+    finally:
+        remove_tree(tree)
+    result["load_average"] = {"start": list(load_start), "end": list(os.getloadavg())}
     result["seconds"] = time.perf_counter() - began
     return result
 
 
-def _train_large(quick: bool, seed: int, progress) -> dict:
-    """One N=5 iteration on :data:`LARGE` instances, in a subprocess (its peak RSS)."""
-    from learch.repro.scale import in_subprocess
+def _encoded(demos) -> list[dict]:
+    """Demonstrations as the probe reads them (start, seed, command letters)."""
+    from learch.core.world import COMMAND_LETTER
+
+    return [{"start": list(d.start), "seed": d.seed,
+             "commands": "".join(COMMAND_LETTER[c] for c in d.commands)} for d in demos]
+
+
+def _same(a: list, b: list) -> dict:
+    return {"same": sum(x == y for x, y in zip(a, b)), "checked": len(a)}
+
+
+def _train_large(quick: bool, seed: int, progress, tree) -> dict:
+    """One N=5 iteration on :data:`LARGE` instances, in a subprocess (its peak RSS), and the
+    same run of the reference implementation in ``tree`` (``None``: none)."""
+    from learch.core.scenario import load_scenario
+    from learch.expert.demonstrator import Demonstrator
 
     instances = LARGE // 100 if quick else LARGE
+    scenario = load_scenario(SCENARIO)
+    progress(f"demonstrations for {instances} instances at N=5")
+    demos = training_set(_demonstration_pool(scenario, instances, NOISE), 5, instances)
+    held_out = Demonstrator("smooth", noise=CHECK_NOISE)
+    check = [held_out.demonstrate(scenario, seed=s, created="1970-01-01T00:00:00+00:00")
+             for s in (CHECK_SEEDS[:1] if quick else CHECK_SEEDS)]
+    task = {"task": "train", "scenario": SCENARIO, "n_steps": 5, "cost": "indexed", "seed": seed,
+            "timed_iterations": 1 if quick else LARGE_ITERATIONS,
+            "demonstrations": _encoded(demos), "check": _encoded(check)}
     progress(f"N=5: training iterations on {instances} instances (own process)")
-    run = in_subprocess({"task": "train_large", "scenario": SCENARIO, "noise": NOISE,
-                         "instances": instances, "seed": seed,
-                         "timed_iterations": 1 if quick else LARGE_ITERATIONS})
+    run = run_probe(task, HERE)
+    commands = run.pop("commands")
     run["label"] = str(LARGE)
+    run["demonstrations"] = len(demos)
     run["memory"] = "peak RSS of its own subprocess (ru_maxrss)"
     run["targets"] = [
         {"name": name, "what": what, "target": f"{op} {bound:g}", "measured": run[name],
          "met": None if quick else bool(run[name] <= bound)}
         for name, what, op, bound in LARGE_TARGETS
     ]
+    if tree is not None:
+        progress("N=5: the same on the reference implementation (own process)")
+        reference = run_probe(task, tree)
+        run["reference"] = reference
+        run["ratio"] = {key: run[key] / reference[key] for key in RATIO_KEYS}
+        run["commands_agree"] = _same(commands, reference.pop("commands"))
     return run
+
+
+def _act_reference(pool, sizes: dict, settings: dict, seed: int, progress, tree) -> dict:
+    """``act()`` at N=5 (shield off, shield, shared cost + shield) measured by the probe in a
+    subprocess of this implementation and of the reference, on the same 500-instance set."""
+    demos = training_set(pool, 5, sizes[str(SIZES[0])])
+    task = {"task": "act", "scenario": SCENARIO, "n_steps": 5, "seed": seed,
+            "iterations": settings["act_model_iterations"], "calls": settings["fast_calls"],
+            "demonstrations": _encoded(demos)}
+    progress("N=5: act() in a subprocess, this implementation")
+    new = run_probe(task, HERE)
+    out = {"calls": settings["fast_calls"], "ms": new["ms"]}
+    if tree is not None:
+        progress("N=5: act() in a subprocess, the reference implementation")
+        reference = run_probe(task, tree)
+        out["reference_ms"] = reference["ms"]
+        out["ratio"] = {name: new["ms"][name] / reference["ms"][name] for name in new["ms"]}
+        out["commands_agree"] = {name: _same(new["commands"][name], reference["commands"][name])
+                                 for name in new["commands"]}
+    return out
 
 
 @dataclasses.dataclass
@@ -363,6 +438,7 @@ def _targets(result: dict, quick: bool) -> list[dict]:
         "train_iteration_s_5_2000": result["train_iteration_s"]["5"][big],
         "train_ratio_5_1_2000": result["train_ratio_5_1"][big],
         "act_ms_shield_5": result["beyond"]["shield"],
+        "act_ms_shared_5": result["beyond"]["shared"],
         "act_shield_ratio_5": result["beyond"]["shield"] / result["beyond"]["off"],
         "train_ratio_shared_5_1": (result["beyond"]["shared_iteration_s"]
                                    / result["beyond"]["iteration_1_s"]),
@@ -424,7 +500,40 @@ def format_table(result: dict) -> str:
                      f"({large['train_iteration_cpu_s']:.2f} s CPU) of "
                      f"{len(large['iterations_s'])}, cache build {large['cache_build_s']:.1f} s "
                      f"({large['cache_build_cpu_s']:.1f} s CPU), "
-                     f"peak RSS {large['peak_rss_mb']:.0f} MB")
+                     f"peak RSS {large['peak_rss_mb']:.0f} MB "
+                     f"({large['kb_per_instance']:.1f} KB per instance above the imports)")
+        reference = large.get("reference")
+        if reference is not None:
+            ratio = large["ratio"]
+            agree = large["commands_agree"]
+            lines.append(f"  reference ({result['reference']['implementation']}), same run: "
+                         f"median {reference['train_iteration_s']:.2f} s, cache build "
+                         f"{reference['cache_build_s']:.1f} s, peak RSS "
+                         f"{reference['peak_rss_mb']:.0f} MB "
+                         f"({reference['kb_per_instance']:.1f} KB per instance)")
+            lines.append(f"  new / reference: iteration {ratio['train_iteration_s']:.2f}x, cache "
+                         f"build {ratio['cache_build_s']:.2f}x, peak RSS "
+                         f"{ratio['peak_rss_mb']:.2f}x; act() commands equal on "
+                         f"{agree['same']} of {agree['checked']} held-out worlds")
+    act = result.get("reference", {}).get("act")
+    if act is not None:
+        lines.append("")
+        lines.append(f"act() at N=5 in a subprocess, median ms of {act['calls']} calls"
+                     + ("" if "reference_ms" in act else " (no reference)"))
+        for name, label in (("off", "shield off"), ("shield", "shield"),
+                            ("shared", "shared cost + shield")):
+            line = f"  {label:<22} {act['ms'][name]:>7.3f}"
+            if "reference_ms" in act:
+                agree = act["commands_agree"][name]
+                line += (f"   reference {act['reference_ms'][name]:>7.3f}   new / reference "
+                         f"{act['ratio'][name]:.2f}x   same command {agree['same']}/{agree['checked']}")
+            lines.append(line)
+    load = result.get("load_average")
+    if load is not None:
+        lines.append("")
+        lines.append("load average (1, 5, 15 min) at the start "
+                     + ", ".join(f"{v:.2f}" for v in load["start"]) + "; at the end "
+                     + ", ".join(f"{v:.2f}" for v in load["end"]))
     lines.append("")
     lines.append("targets")
     for target in result["targets"] + (large["targets"] if large is not None else []):

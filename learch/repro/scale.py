@@ -246,45 +246,7 @@ def _learn(task: dict) -> dict:
             "act_ms": 1000.0 * statistics.median(times), "act_calls": task["act_calls"]}
 
 
-def _train_large(task: dict) -> dict:
-    """N = 5 iterations on ``instances`` instances of expert demonstrations (``scenario``,
-    smooth, noise ``noise``, seeds 0, 1, ...): cache build and the median iteration."""
-    from learch.core.scenario import load_scenario
-    from learch.expert import Demonstrator
-    from learch.learn.learner import Learch, demonstration_instances
-    from learch.repro.bench import training_set
-
-    scenario = load_scenario(task["scenario"])
-    expert = Demonstrator("smooth", noise=task["noise"])
-    pool, total, seed = [], 0, 0
-    began = time.perf_counter()
-    while total < task["instances"]:
-        demo = expert.demonstrate(scenario, seed=seed, created="1970-01-01T00:00:00+00:00")
-        pool.append(demo)
-        total += len(demonstration_instances(demo, 5))
-        seed += 1
-    demonstrate_s = time.perf_counter() - began
-    demos = training_set(pool, 5, task["instances"])
-    del pool, expert
-    model = Learch(n_steps=5, random_state=task["seed"])
-    began, began_cpu = time.perf_counter(), time.process_time()
-    model.partial_fit(demos, n_iter=0)
-    build, build_cpu = time.perf_counter() - began, time.process_time() - began_cpu
-    cpu = []
-    for _ in range(task["timed_iterations"]):
-        began_cpu = time.process_time()
-        model.partial_fit([], n_iter=1)
-        cpu.append(time.process_time() - began_cpu)
-    return {"instances": model.n_instances_, "demonstrations": len(demos),
-            "demonstrate_s": demonstrate_s, "cache_build_s": build,
-            "cache_build_cpu_s": build_cpu,
-            "train_iteration_s": statistics.median(r.seconds for r in model.history_),
-            "train_iteration_cpu_s": statistics.median(cpu),
-            "iterations_s": [r.seconds for r in model.history_]}
-
-
-_TASKS = {"idle": _idle, "demonstrate": _demonstrate, "learn": _learn,
-          "train_large": _train_large}
+_TASKS = {"idle": _idle, "demonstrate": _demonstrate, "learn": _learn}
 
 
 def format_scale(result: dict) -> str:
