@@ -123,7 +123,9 @@ def test_quick_run_measures_the_reference_implementation_in_the_same_run(quick_r
     assert large["reference"]["library"] != large["library"]  # each imported its own tree
     assert set(large["ratio"]) == {"train_iteration_s", "cache_build_s", "peak_rss_mb",
                                    "kb_per_instance"}
-    assert all(positive(v) for v in large["ratio"].values())
+    assert all(positive(large["ratio"][key]) for key in ("train_iteration_s", "cache_build_s",
+                                                          "peak_rss_mb"))
+    assert large["ratio"]["kb_per_instance"] is None or positive(large["ratio"]["kb_per_instance"])
     assert large["ratio"]["peak_rss_mb"] == pytest.approx(
         large["peak_rss_mb"] / large["reference"]["peak_rss_mb"])
     assert 0 < large["commands_agree"]["checked"] and large["commands_agree"]["same"] >= 0

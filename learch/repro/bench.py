@@ -249,6 +249,12 @@ def _encoded(demos) -> list[dict]:
              "commands": "".join(COMMAND_LETTER[c] for c in d.commands)} for d in demos]
 
 
+def _ratio(new: float, reference: float) -> float | None:
+    """``new / reference``; ``None`` when the reference is 0 (a small run's memory above the
+    imports' peak can be 0)."""
+    return new / reference if reference else None
+
+
 def _same(a: list, b: list) -> dict:
     return {"same": sum(x == y for x, y in zip(a, b)), "checked": len(a)}
 
@@ -284,7 +290,7 @@ def _train_large(quick: bool, seed: int, progress, tree) -> dict:
         progress("N=5: the same on the reference implementation (own process)")
         reference = run_probe(task, tree)
         run["reference"] = reference
-        run["ratio"] = {key: run[key] / reference[key] for key in RATIO_KEYS}
+        run["ratio"] = {key: _ratio(run[key], reference[key]) for key in RATIO_KEYS}
         run["commands_agree"] = _same(commands, reference.pop("commands"))
     return run
 
@@ -511,9 +517,10 @@ def format_table(result: dict) -> str:
                          f"{reference['cache_build_s']:.1f} s, peak RSS "
                          f"{reference['peak_rss_mb']:.0f} MB "
                          f"({reference['kb_per_instance']:.1f} KB per instance)")
-            lines.append(f"  new / reference: iteration {ratio['train_iteration_s']:.2f}x, cache "
-                         f"build {ratio['cache_build_s']:.2f}x, peak RSS "
-                         f"{ratio['peak_rss_mb']:.2f}x; act() commands equal on "
+            shown = {key: "n/a" if value is None else f"{value:.2f}x" for key, value in ratio.items()}
+            lines.append(f"  new / reference: iteration {shown['train_iteration_s']}, cache "
+                         f"build {shown['cache_build_s']}, peak RSS "
+                         f"{shown['peak_rss_mb']}; act() commands equal on "
                          f"{agree['same']} of {agree['checked']} held-out worlds")
     act = result.get("reference", {}).get("act")
     if act is not None:
