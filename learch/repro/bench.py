@@ -160,9 +160,10 @@ def _demonstration_pool(scenario, target: int, noise: float) -> list[Demonstrati
 
     expert = Demonstrator("smooth", noise=noise)
     pool: list[Demonstration] = []
-    seed = 0
-    while instance_count(pool, max(STEPS)) < target + len(scenario.starts) * 10:
+    seed, total = 0, 0
+    while total < target + len(scenario.starts) * 10:  # counted as they come, not recounted
         pool.append(expert.demonstrate(scenario, seed=seed, created="1970-01-01T00:00:00+00:00"))
+        total += instance_count(pool[-1:], max(STEPS))
         seed += 1
     return pool
 
