@@ -69,7 +69,7 @@ def test_adaboost_on_distinct_weighted_rows_gives_the_round_of_the_repeated_rows
     instances = [i for demo in model._check_demos(demos)
                  for i in demonstration_instances(demo, n_steps)]
     for k in range(len(model.rounds_)):
-        data = TrainingSet(n_steps, featurizer.dim, "manhattan", featurizer.path_dims)
+        data = TrainingSet(n_steps, featurizer.dim, "manhattan", featurizer.path)
         data.add([w for w, _ in instances], [c for _, c in instances], model.rounds_[:k],
                  lambda w: build_graph(w, n_steps, featurizer))
         a_star, _, _ = data.evaluate()
