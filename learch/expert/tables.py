@@ -76,6 +76,8 @@ class ScenarioTables:
         ]
         self.ticks = tick_bounds(scenario)
         """Lower bound on the ticks to finish, ``ticks[k][y][x]`` with waypoint index ``k``."""
+        self.blocked = scenario.obstacles.tolist()
+        """``blocked[y][x]``: a static obstacle (lists: the forward search's hot path)."""
         self.ticks_array = [np.array(level, np.int64) for level in self.ticks]
         self.independent = not agents_depend_on_robot(scenario)
         self.table: SpaceTimeTable | None = None
@@ -94,6 +96,20 @@ class ScenarioTables:
     def value(self) -> list:
         """A*'s heuristic: the relaxed cost-to-go ``value[k][y][x][d]``."""
         return relaxed_cost_to_go(self.scenario, self.costs, self.free)
+
+    @functools.cached_property
+    def heuristic(self):
+        """The forward search's heuristic (:class:`learch.expert.forward.Heuristic`)."""
+        from learch.expert.forward import Heuristic
+
+        return Heuristic(self)
+
+    @functools.cached_property
+    def known_plans(self):
+        """States on the optimal plans found so far (:class:`learch.expert.forward.KnownPlans`)."""
+        from learch.expert.forward import KnownPlans
+
+        return KnownPlans()
 
     def forward_from(self, cell: Position) -> np.ndarray:
         """Fewest moves from ``cell`` to every cell (:func:`forward_distances`), cached."""

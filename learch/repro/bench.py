@@ -43,6 +43,9 @@ keys stay ``"500"`` and ``"2000"``, ``train_instances`` gives the real counts), 
 iterations; its figures are not judged against the targets. ``train_large`` then holds 200
 instances (the key stays ``"20000"``).
 
+``gym``: the Gymnasium environments' steps/s beside a do-nothing environment and the
+reference path, and the batched environment's (:mod:`learch.repro.bench_gym`).
+
 ``learch-nav bench --scale`` runs :func:`learch.repro.scale.run_scale` instead.
 """
 
@@ -58,6 +61,7 @@ import time
 from typing import Callable
 
 from learch.demos.files import Demonstration
+from learch.repro.bench_gym import format_gym, gym_section
 from learch.repro.reference import HERE, REFERENCE_COMMIT, reference_tree, remove_tree, run_probe
 
 SCENARIO = "complex"
@@ -237,6 +241,7 @@ def run_benchmark(quick: bool = False, seed: int = 0,
         result["reference"]["act"] = _act_reference(pool, sizes, settings, seed, progress, tree)
     finally:
         remove_tree(tree)
+    result["gym"] = gym_section(quick, seed, progress)
     result["load_average"] = {"start": list(load_start), "end": list(os.getloadavg())}
     result["seconds"] = time.perf_counter() - began
     return result
@@ -281,7 +286,7 @@ def _train_large(quick: bool, seed: int, progress, tree) -> dict:
     commands = run.pop("commands")
     run["label"] = str(LARGE)
     run["demonstrations"] = len(demos)
-    run["memory"] = "peak RSS of its own subprocess (ru_maxrss)"
+    run["memory"] = "peak RSS of its own subprocess (VmHWM)"
     run["targets"] = [
         {"name": name, "what": what, "target": f"{op} {bound:g}", "measured": run[name],
          "met": None if quick else bool(run[name] <= bound)}
@@ -542,9 +547,13 @@ def format_table(result: dict) -> str:
         lines.append("load average (1, 5, 15 min) at the start "
                      + ", ".join(f"{v:.2f}" for v in load["start"]) + "; at the end "
                      + ", ".join(f"{v:.2f}" for v in load["end"]))
+    gym = result.get("gym", {})
+    if gym:
+        lines.extend([""] + format_gym(gym))
     lines.append("")
     lines.append("targets")
-    for target in result["targets"] + (large["targets"] if large is not None else []):
+    for target in (result["targets"] + (large["targets"] if large is not None else [])
+                   + gym.get("targets", [])):
         met = {True: "met", False: "MISSED", None: "not judged"}[target["met"]]
         lines.append(f"  {target['what']:<50} {target['target']:>6}  "
                      f"measured {target['measured']:.3g}  {met}")

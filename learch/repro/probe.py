@@ -13,7 +13,7 @@ A task arrives as JSON on stdin, its result leaves as JSON on stdout:
 * ``train``: ``Learch(n_steps, cost, random_state=seed)`` on the given demonstrations: the
   cache build (``partial_fit(demos, n_iter=0)``) timed apart, then ``timed_iterations``
   iterations, their seconds (the learner's own records) and CPU seconds; the peak resident
-  memory (``ru_maxrss``) after the imports and at the end, and per instance; ``act()``'s
+  memory (``VmHWM``) after the imports and at the end, and per instance; ``act()``'s
   commands on the ``check`` demonstrations' worlds.
 * ``act``: models trained for ``iterations`` iterations (step-indexed, and step-shared), then
   ``act()`` median ms over ``calls`` calls on the demonstrations' worlds (cycled): the indexed
@@ -30,6 +30,15 @@ import time
 
 
 def _peak_mb() -> float:
+    """Peak resident memory: ``VmHWM`` where Linux gives it (its ``ru_maxrss`` survives
+    ``exec``, so a subprocess would report its parent's peak), else ``ru_maxrss``."""
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return peak / (1024 * 1024) if sys.platform == "darwin" else peak / 1024
 
