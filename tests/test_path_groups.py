@@ -117,13 +117,14 @@ def test_the_training_sets_cached_searches_with_a_new_path_group_are_the_exhaust
     assert "repeat.kind" in used
     instances = [i for demo in demos for i in demonstration_instances(demo, 3)]
     training = TrainingSet(3, featurizer.dim, "manhattan", featurizer.path)
-    training.add([build_graph(w, 3, featurizer) for w, _ in instances],
-                 [commands for _, commands in instances], model.rounds_)
+    training.add([w for w, _ in instances], [commands for _, commands in instances],
+                 model.rounds_, lambda w: build_graph(w, 3, featurizer))
     a_star, with_loss, without_loss = training.evaluate()
-    for i, (world, demo) in enumerate(instances):
+    for k, (world, demo) in enumerate(instances):
+        i = training.instance_index[k]  # the distinct instance (state, demonstration) it is
         plain = exhaustive_search(world, costmap, featurizer)
         augmented = exhaustive_search(world, costmap, featurizer, demo=demo)
-        assert a_star[i] - training.starts[i] == augmented.best
+        assert a_star[i] - training.starts[training.instance_state[i]] == augmented.best
         assert bool(with_loss[i]) == (augmented.best_sequence[0] != demo[0])
         assert bool(without_loss[i]) == (plain.argmin_first_commands() != {demo[0]})
-    assert int(without_loss.sum()) == model.history_[-1].mismatches_without_loss
+    assert int(training.weights[without_loss].sum()) == model.history_[-1].mismatches_without_loss
