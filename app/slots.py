@@ -10,6 +10,7 @@ import json
 import math
 
 from learch.demos.files import Demonstration
+from learch.teach.corrections import Goal, GoalState  # noqa: F401 - the trainer's names
 
 DEFAULT_STEPS = (1, 5)
 LEARNERS: dict[str, dict] = {
@@ -80,24 +81,6 @@ def _plain(value):
     if isinstance(value, float) and value != value:  # NaN is not JSON
         return None
     return value
-
-
-@dataclasses.dataclass(frozen=True)
-class Goal:
-    """What a correction asks of model ``n``: ``command`` in ``world`` (the take-over tick)."""
-
-    n: int
-    world: object
-    command: str
-
-
-@dataclasses.dataclass(frozen=True)
-class GoalState:
-    """A correction's goal in training: the ticket of the correction, iterations left."""
-
-    goal: Goal
-    ticket: int
-    left: int
 
 
 @dataclasses.dataclass(frozen=True)

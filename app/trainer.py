@@ -33,6 +33,7 @@ from app.slots import (Goal, GoalState, Queued, Slot, SlotStatus, TrainSettings,
                        record_dict)
 from learch.core.fileio import write_atomic
 from learch.demos.files import Demonstration
+from learch.teach import corrections
 
 logger = logging.getLogger(__name__)
 
@@ -46,14 +47,6 @@ class Batch:
     model: object | None
     new: tuple[Queued, ...]
     iterations: int
-
-
-def _acts(model, world) -> str | None:
-    try:
-        return model.act(world)
-    except Exception:  # a model that cannot act there cannot meet the goal
-        logger.debug("model cannot act at a correction's world", exc_info=True)
-        return None
 
 
 def _default_make_learner(n: int, settings: TrainSettings):
@@ -139,7 +132,7 @@ class Trainer:
 
     def weight(self, demo: Demonstration) -> int:
         """How many copies of ``demo`` join training (see ``TrainSettings.correction_weight``)."""
-        return max(1, self.settings.correction_weight) if demo.source == "correction" else 1
+        return corrections.copies(demo, self.settings.correction_weight)
 
     def add(self, scenario: str, demos: Sequence[tuple[str, Demonstration]],
             goal: Goal | None = None) -> int:
@@ -373,13 +366,10 @@ class Trainer:
         slot.budget = max(0, slot.budget - batch.iterations)
         done = max((q.ticket for q in batch.new), default=slot.done_ticket)
         if slot.goal is not None:
-            goal = slot.goal
-            left = goal.left - batch.iterations
-            if left <= 0 or _acts(published, goal.goal.world) == goal.goal.command:
-                slot.goal = None
+            goal, slot.goal = slot.goal, slot.goal.after(published, batch.iterations)
+            if slot.goal is None:
                 done = max(done, goal.ticket)
             else:
-                slot.goal = dataclasses.replace(goal, left=left)
                 slot.budget = max(slot.budget, self.settings.batch)
                 done = min(done, goal.ticket - 1)
         slot.done_ticket = max(slot.done_ticket, done)
@@ -388,12 +378,11 @@ class Trainer:
     def _train(self, batch: Batch):
         """One batch of iterations; runs on the trainer thread only, no lock held."""
         slot, model = batch.slot, batch.model
-        demos = [q.demo for q in batch.new for _ in range(self.weight(q.demo))]
         if slot.reload_instances and model is not None:
             with self._lock:
                 known = self._demos.get(slot.scenario, {})
                 seen = [known[name] for name in slot.seen if name in known]
-            model.partial_fit([d for d in seen for _ in range(self.weight(d))], n_iter=0)
+            corrections.train_batch(model, seen, 0, self.settings.correction_weight)
             slot.reload_instances = False
 
         def callback(record) -> None:
@@ -403,8 +392,8 @@ class Trainer:
 
         if model is None:
             model = self._make_learner(slot.n, self.settings)
-        model.partial_fit(demos, n_iter=batch.iterations, callback=callback)
-        return model
+        return corrections.train_batch(model, [q.demo for q in batch.new], batch.iterations,
+                                       self.settings.correction_weight, callback)
 
     def _publish(self, slot: Slot, model):
         """Save the model (atomically) and return a snapshot to act with: the saved file loaded

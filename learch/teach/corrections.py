@@ -1,0 +1,197 @@
+"""How a correction joins a model (DESIGN §6 Correct, §8): one code path for the page's trainer
+and the headless teaching loop, so the loop measures the product, not a copy of it.
+
+A *correction* is a :class:`~learch.demos.record.Demonstration` with ``source="correction"``:
+the episode from tick 0, ``instances_from`` the take-over tick, ``handback`` where the teacher
+handed back (the model may have extended it to N commands). What happens to it:
+
+* **Weight.** It joins training as :func:`copies` copies (``CorrectionSettings.weight``): the
+  teacher pointed at one mistake, and a handful of instances among hundreds barely moves
+  AdaBoost's stumps.
+* **Goal.** The corrected model trains in batches until the :class:`Goal` holds
+  (:meth:`GoalState.after`), or ``goal_iter`` iterations have passed. The goal ``first``
+  (the page's first rule) asks for the teacher's first command at the take-over world;
+  ``stretch`` asks for the teacher's command at every world of the corrected stretch.
+* **Roll-back.** With a ``validate`` function (:func:`retrain`), the retrained model is kept
+  only if it does no worse there than the model before the correction (fewer successes or more
+  avoidable collisions on training starts is worse); otherwise the correction is rolled back.
+
+:func:`retrain` runs the trainer's schedule synchronously: the new demonstrations join with the
+first batch of ``batch`` iterations; the budget is ``initial_iter`` for a new model and
+``iter_per_demo`` per demonstration otherwise; a goal keeps adding batches while it does not
+hold. ``app.trainer`` runs the same steps (:func:`copies`, :func:`train_batch`,
+:meth:`GoalState.after`) on its thread, one batch at a time.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import logging
+import time
+from typing import Callable, Sequence
+
+logger = logging.getLogger(__name__)
+
+GOALS = ("first", "stretch")
+
+
+@dataclasses.dataclass(frozen=True)
+class CorrectionSettings:
+    """How corrections join a model; the page's defaults (``app.slots.TrainSettings`` holds
+    the same numbers for the trainer)."""
+
+    weight: int = 25
+    """A correction joins as this many copies of its demonstrated stretch."""
+    goal_iter: int = 60
+    """Iterations after which an unmet goal is given up."""
+    batch: int = 10
+    """Iterations between two goal checks (the trainer's batch)."""
+    iter_per_demo: int = 10
+    """Iterations each new demonstration adds to the budget."""
+    initial_iter: int = 60
+    """Iterations of a new model's first training."""
+    goal: str = "first"
+    """``first`` or ``stretch`` (module docstring)."""
+    rollback: bool = False
+    """Roll a correction back when the caller's validation gets worse (:func:`retrain`)."""
+
+    def __post_init__(self):
+        if self.goal not in GOALS:
+            raise ValueError(f"goal: expected one of {', '.join(GOALS)}, got {self.goal!r}")
+        for name in ("weight", "batch", "initial_iter"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name}: must be at least 1, got {getattr(self, name)}")
+
+
+@dataclasses.dataclass(frozen=True)
+class Goal:
+    """What a correction asks of model ``n``: ``command`` in ``world`` (the take-over tick),
+    and with the ``stretch`` goal also each of ``commands`` in the matching ``worlds``."""
+
+    n: int
+    world: object
+    command: str
+    worlds: tuple = ()
+    commands: tuple[str, ...] = ()
+
+    def pairs(self, goal: str = "first") -> list[tuple[object, str]]:
+        if goal == "stretch" and self.worlds:
+            return list(zip(self.worlds, self.commands))
+        return [(self.world, self.command)]
+
+
+def correction_goal(demo, n: int, worlds: Sequence | None = None) -> Goal:
+    """The goal of a correction record: the teacher's commands from the take-over tick to the
+    hand-back (``worlds``: the episode's worlds, replayed if not given)."""
+    worlds = demo.worlds() if worlds is None else worlds
+    start = demo.instances_from
+    end = len(demo.commands) if demo.handback is None else demo.handback
+    return Goal(n, worlds[start], demo.commands[start], tuple(worlds[start:end]),
+                tuple(demo.commands[start:end]))
+
+
+def _acts(model, world) -> str | None:
+    try:
+        return model.act(world)
+    except Exception:  # a model that cannot act there cannot meet the goal
+        logger.debug("model cannot act at a correction's world", exc_info=True)
+        return None
+
+
+def goal_holds(model, goal: Goal, mode: str = "first") -> bool:
+    """Whether ``model`` takes the teacher's command(s) of ``goal``."""
+    return all(_acts(model, world) == command for world, command in goal.pairs(mode))
+
+
+@dataclasses.dataclass(frozen=True)
+class GoalState:
+    """A correction's goal in training: the ticket of the correction, iterations left."""
+
+    goal: Goal
+    ticket: int
+    left: int
+    mode: str = "first"
+
+    def after(self, model, iterations: int) -> "GoalState | None":
+        """After a batch of ``iterations``: ``None`` once done (the goal holds or no
+        iterations are left), else the state with fewer iterations left."""
+        left = self.left - iterations
+        if left <= 0 or goal_holds(model, self.goal, self.mode):
+            return None
+        return dataclasses.replace(self, left=left)
+
+
+def copies(demo, weight: int) -> int:
+    """How many copies of ``demo`` join training: ``weight`` for a correction, else 1."""
+    return max(1, int(weight)) if demo.source == "correction" else 1
+
+
+def weighted(demos: Sequence, weight: int) -> list:
+    return [d for d in demos for _ in range(copies(d, weight))]
+
+
+def train_batch(model, demos: Sequence, iterations: int, weight: int,
+                callback: Callable | None = None):
+    """One batch: ``demos`` (weighted) join ``model`` and it trains ``iterations`` more."""
+    model.partial_fit(weighted(demos, weight), n_iter=iterations, callback=callback)
+    return model
+
+
+def fork(model):
+    """A copy of a fitted model that trains on without changing ``model`` (its training set is
+    copied; its pure caches are shared)."""
+    twin = copy.copy(model)
+    twin.__dict__ = dict(model.__dict__)
+    if model.__dict__.get("_training") is not None:
+        twin._training = copy.deepcopy(model._training)
+    return twin
+
+
+@dataclasses.dataclass(frozen=True)
+class Retrained:
+    """The outcome of :func:`retrain`."""
+
+    model: object
+    iterations: int
+    seconds: float
+    held: bool | None
+    """Whether the goal held at the end (``None``: no goal)."""
+    rolled_back: bool = False
+
+
+def retrain(model, new: Sequence, settings: CorrectionSettings = CorrectionSettings(), *,
+            goal: Goal | None = None, make: Callable[[], object] | None = None,
+            validate: Callable[[object], tuple] | None = None,
+            callback: Callable | None = None) -> Retrained:
+    """Add ``new`` to ``model`` (``None``: ``make()``) on the trainer's schedule (module
+    docstring). ``validate(model)`` returns a score tuple, larger is better; with
+    ``settings.rollback`` a correction whose model scores lower is rolled back."""
+    began = time.perf_counter()
+    fresh = model is None or not getattr(model, "is_fitted", False)
+    if model is None:
+        model = make()
+    guard = validate is not None and settings.rollback and not fresh and goal is not None
+    before = validate(model) if guard else None
+    previous = model
+    if guard:
+        model = fork(model)
+    budget = settings.initial_iter if fresh else settings.iter_per_demo * len(new)
+    state = None if goal is None else GoalState(goal, 0, settings.goal_iter, settings.goal)
+    iterations, first = 0, True
+    while first or budget > 0:
+        n_iter = min(settings.batch, budget) if budget > 0 else settings.batch
+        train_batch(model, new if first else (), n_iter, settings.weight, callback)
+        first, iterations, budget = False, iterations + n_iter, max(0, budget - n_iter)
+        if state is not None:
+            state = state.after(model, n_iter)
+            if state is not None:
+                budget = max(budget, settings.batch)
+    held = None if goal is None else goal_holds(model, goal, settings.goal)
+    if guard and validate(model) < before:
+        return Retrained(previous, iterations, time.perf_counter() - began, held, True)
+    return Retrained(model, iterations, time.perf_counter() - began, held)
+
+
+__all__ = ["GOALS", "CorrectionSettings", "Goal", "GoalState", "Retrained", "copies",
+           "correction_goal", "fork", "goal_holds", "retrain", "train_batch", "weighted"]
