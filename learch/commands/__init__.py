@@ -5,4 +5,4 @@ function ``run(args) -> int``. Raise :class:`learch.core.errors.UserError` for u
 """
 
 MODULES = ("scenarios", "show", "demo", "train", "eval", "replay", "bench", "reproduce", "sweep",
-           "serve")
+           "teach", "serve")

@@ -142,6 +142,12 @@ def waypoint_variant(world: FamilyWorld, seed: int, attempts: int = 20) -> Scena
     the starts and the agents' start cells, lie :data:`WAYPOINT_APART` apart and from every
     start, and the demonstrator finishes the variant from every start without a collision.
     """
+    return parse_scenario(waypoint_variant_text(world, seed, attempts),
+                          source=f"{world.name}-waypoints")
+
+
+def waypoint_variant_text(world: FamilyWorld, seed: int, attempts: int = 20) -> str:
+    """The YAML text of :func:`waypoint_variant` (plain data for a worker)."""
     scenario = world.scenario
     old = set(scenario.waypoints)
     pool = [c for c in free_cells(scenario, exclude=scenario.starts) if c not in old]
@@ -151,10 +157,9 @@ def waypoint_variant(world: FamilyWorld, seed: int, attempts: int = 20) -> Scena
         waypoints = _spread(pool, len(scenario.waypoints), scenario.starts)
         if len(waypoints) < len(scenario.waypoints):
             continue
-        variant = parse_scenario(_with_waypoints(world.text, waypoints, f"{world.name}-waypoints"),
-                                 source=f"{world.name}-waypoints")
-        if expert_solves(variant, variant.starts):
-            return variant
+        text = _with_waypoints(world.text, waypoints, f"{world.name}-waypoints")
+        if expert_solves(parse_scenario(text, source=f"{world.name}-waypoints"), scenario.starts):
+            return text
     raise RuntimeError(f"no solvable waypoint variant of {world.name} in {attempts} draws")
 
 
@@ -185,5 +190,5 @@ __all__ = [
     "HELDOUT_SEED", "HELDOUT_WORLD_SEED", "START_DISTANCE", "TRAINING_SEED", "WAYPOINT_APART",
     "FamilyWorld", "expert_solves", "generated_worlds", "heldout_world_name",
     "heldout_world_text", "heldout_worlds", "training_worlds", "validation_starts",
-    "waypoint_variant",
+    "waypoint_variant", "waypoint_variant_text",
 ]

@@ -68,6 +68,8 @@ CREATED = "1970-01-01T00:00:00+00:00"
 class TestSet:
     """Held-out episodes: ``scenario`` from each of ``starts``."""
 
+    __test__ = False  # not a pytest class
+
     label: str
     scenario: Scenario
     starts: tuple[Position, ...]
