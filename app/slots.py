@@ -42,6 +42,9 @@ class TrainSettings:
     correction_iter: int = 60
     """After a correction made on a model, that model trains in batches until it takes the
     corrected command at the take-over tick, or this many iterations have passed."""
+    correction_batch: int = 2
+    """While a correction's goal does not hold, batches are this short (the page waits for
+    it; ``learch.teach.corrections.CorrectionSettings.goal_batch``)."""
     learner_options: dict = dataclasses.field(default_factory=dict)
     """Extra keyword arguments of :class:`learch.learn.Learch` (e.g. ``n_stumps``)."""
 

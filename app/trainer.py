@@ -347,6 +347,8 @@ class Trainer:
             # a batch with new demonstrations always runs, even on an empty budget
             iterations = min(self.settings.batch, slot.budget) if slot.budget > 0 \
                 else self.settings.batch
+            if slot.goal is not None:  # the page waits for the goal: check it often
+                iterations = min(iterations, self.settings.correction_batch)
             batch = Batch(slot, slot.model, new, iterations)
         self._changed()
         return stale, batch

@@ -211,6 +211,9 @@ def run_benchmark(quick: bool = False, seed: int = 0,
     }
     result["targets"] = _targets(result, quick)
     result["train_large"] = _train_large(quick, seed, progress)
+    from learch.repro.bench_teach import run_teach_bench  # DESIGN §8: retraining to teach
+
+    result["teach"] = run_teach_bench(quick, seed, progress)
     result["seconds"] = time.perf_counter() - began
     return result
 
@@ -425,9 +428,15 @@ def format_table(result: dict) -> str:
                      f"{len(large['iterations_s'])}, cache build {large['cache_build_s']:.1f} s "
                      f"({large['cache_build_cpu_s']:.1f} s CPU), "
                      f"peak RSS {large['peak_rss_mb']:.0f} MB")
+    teach = result.get("teach")
+    if teach is not None:
+        from learch.repro.bench_teach import format_teach
+
+        lines += [""] + format_teach(teach)
     lines.append("")
     lines.append("targets")
-    for target in result["targets"] + (large["targets"] if large is not None else []):
+    for target in (result["targets"] + (large["targets"] if large is not None else [])
+                   + (teach["targets"] if teach is not None else [])):
         met = {True: "met", False: "MISSED", None: "not judged"}[target["met"]]
         lines.append(f"  {target['what']:<50} {target['target']:>6}  "
                      f"measured {target['measured']:.3g}  {met}")

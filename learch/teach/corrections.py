@@ -8,7 +8,8 @@ handed back (the model may have extended it to N commands). What happens to it:
 * **Weight.** It joins training as :func:`copies` copies (``CorrectionSettings.weight``): the
   teacher pointed at one mistake, and a handful of instances among hundreds barely moves
   AdaBoost's stumps.
-* **Goal.** The corrected model trains in batches until the :class:`Goal` holds
+* **Goal.** The corrected model trains in batches of ``goal_batch`` iterations until the
+  :class:`Goal` holds
   (:meth:`GoalState.after`), or ``goal_iter`` iterations have passed. The goal ``first``
   (the page's first rule) asks for the teacher's first command at the take-over world;
   ``stretch`` asks for the teacher's command at every world of the corrected stretch.
@@ -17,7 +18,7 @@ handed back (the model may have extended it to N commands). What happens to it:
   avoidable collisions on training starts is worse); otherwise the correction is rolled back.
 
 :func:`retrain` runs the trainer's schedule synchronously: the new demonstrations join with the
-first batch of ``batch`` iterations; the budget is ``initial_iter`` for a new model and
+first batch (``goal_batch`` iterations with a goal, else ``batch``); the budget is ``initial_iter`` for a new model and
 ``iter_per_demo`` per demonstration otherwise; a goal keeps adding batches while it does not
 hold. ``app.trainer`` runs the same steps (:func:`copies`, :func:`train_batch`,
 :meth:`GoalState.after`) on its thread, one batch at a time.
@@ -46,7 +47,10 @@ class CorrectionSettings:
     goal_iter: int = 60
     """Iterations after which an unmet goal is given up."""
     batch: int = 10
-    """Iterations between two goal checks (the trainer's batch)."""
+    """Iterations between two saves of the model (the trainer's batch)."""
+    goal_batch: int = 2
+    """Iterations between two goal checks while a goal does not hold yet: the page waits for
+    the goal, so it is checked often (each check is one ``act``)."""
     iter_per_demo: int = 10
     """Iterations each new demonstration adds to the budget."""
     initial_iter: int = 60
@@ -59,7 +63,7 @@ class CorrectionSettings:
     def __post_init__(self):
         if self.goal not in GOALS:
             raise ValueError(f"goal: expected one of {', '.join(GOALS)}, got {self.goal!r}")
-        for name in ("weight", "batch", "initial_iter"):
+        for name in ("weight", "batch", "goal_batch", "initial_iter"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name}: must be at least 1, got {getattr(self, name)}")
 
@@ -158,6 +162,11 @@ class Retrained:
     held: bool | None
     """Whether the goal held at the end (``None``: no goal)."""
     rolled_back: bool = False
+    handback_seconds: float | None = None
+    """From the start to the goal's end (it held or was given up): what the page waits for
+    after a hand-back (``None``: no goal)."""
+    handback_iterations: int | None = None
+    """The iterations run by then."""
 
 
 def retrain(model, new: Sequence, settings: CorrectionSettings = CorrectionSettings(), *,
@@ -178,19 +187,24 @@ def retrain(model, new: Sequence, settings: CorrectionSettings = CorrectionSetti
         model = fork(model)
     budget = settings.initial_iter if fresh else settings.iter_per_demo * len(new)
     state = None if goal is None else GoalState(goal, 0, settings.goal_iter, settings.goal)
-    iterations, first = 0, True
+    iterations, first, waited, waited_iterations = 0, True, None, None
     while first or budget > 0:
-        n_iter = min(settings.batch, budget) if budget > 0 else settings.batch
+        size = settings.batch if state is None else settings.goal_batch
+        n_iter = min(size, budget) if budget > 0 else size
         train_batch(model, new if first else (), n_iter, settings.weight, callback)
         first, iterations, budget = False, iterations + n_iter, max(0, budget - n_iter)
         if state is not None:
             state = state.after(model, n_iter)
             if state is not None:
-                budget = max(budget, settings.batch)
+                budget = max(budget, settings.goal_batch)
+            else:
+                waited, waited_iterations = time.perf_counter() - began, iterations
     held = None if goal is None else goal_holds(model, goal, settings.goal)
     if guard and validate(model) < before:
-        return Retrained(previous, iterations, time.perf_counter() - began, held, True)
-    return Retrained(model, iterations, time.perf_counter() - began, held)
+        return Retrained(previous, iterations, time.perf_counter() - began, held, True, waited,
+                         waited_iterations)
+    return Retrained(model, iterations, time.perf_counter() - began, held, False, waited,
+                     waited_iterations)
 
 
 __all__ = ["GOALS", "CorrectionSettings", "Goal", "GoalState", "Retrained", "copies",
