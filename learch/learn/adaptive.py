@@ -154,6 +154,13 @@ class AdaptivePolicy:
             self.stall += 1
         self._previous = world
 
+    def observe(self, world: World) -> int:
+        """Record ``world`` in the episode's history as :meth:`act` does, and return the ticks
+        without progress up to it (for a caller that only counts progress: a policy with no
+        models to act, ``AdaptivePolicy({1: None})``, is the one progress counter)."""
+        self._observe(world)
+        return self.stall
+
     # ---------------------------------------------------------------------------------------
     # Acting
 
