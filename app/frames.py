@@ -17,7 +17,7 @@ from app import text
 from app.episodes.correct import CorrectPhase
 from app.episodes.demonstrate import DemoPhase
 from learch.render.image import MIN_WIDTH, layout_for
-from learch.render.marks import Marks, world_marks
+from learch.render.marks import Marks, with_help_mark, world_marks
 from learch.render.movie import Track, track_image
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -40,6 +40,8 @@ class Picture:
     tracks: tuple[Track, ...]
     index: int
     """The index of the world shown in each track (a track that ended stays on its last)."""
+    asking: tuple[int, ...] = ()
+    """The tracks whose robot asks for help at the tick shown (ringed: a help marker)."""
 
     @property
     def scenario(self) -> "Scenario":
@@ -73,7 +75,11 @@ def correct_picture(view: "CorrectView") -> Picture:
     note = view.phase.value
     if view.phase is CorrectPhase.DRIVING and view.cursor is not None:
         note = "stepped back"
-    return Picture((Track(f"Correct {view.key.label}", view.worlds, plans, note),), index)
+    asking = view.asking is not None and index == len(view.worlds) - 1
+    if asking:
+        note = f"asks for help: {view.asking.reason}"
+    return Picture((Track(f"Correct {view.key.label}", view.worlds, plans, note),), index,
+                   asking=(0,) if asking else ())
 
 
 def train_picture(scenario: "Scenario", models: Sequence[tuple[str, object]]) -> Picture:
@@ -127,8 +133,13 @@ def render_picture(picture: Picture, cell: int, show_plan: bool = True) -> list[
 
 def render_marks(picture: Picture, cell: int, show_plan: bool = True) -> list[Marks]:
     """The layers of :func:`render_picture`'s pictures, one :class:`Marks` per track."""
-    return [track_marks(t, picture.index, cell=cell, show_plan=show_plan)
-            for t in picture.tracks]
+    marks = [track_marks(t, picture.index, cell=cell, show_plan=show_plan)
+             for t in picture.tracks]
+    for k in picture.asking:
+        track = picture.tracks[k]
+        world = track.worlds[min(picture.index, len(track.worlds) - 1)]
+        marks[k] = with_help_mark(marks[k], world, cell=cell, min_width=MIN_WIDTH)
+    return marks
 
 
 def track_marks(track: Track, tick: int, *, cell: int, show_plan: bool = True) -> Marks:

@@ -180,6 +180,7 @@ def compare_summary(view: "CompareView") -> str:
         ("collisions (avoidable)", [f"{f.collisions} ({f.avoidable_collisions})" for f in figs]),
         ("direction changes", [str(f.direction_changes) for f in figs]),
         ("stuck", ["yes" if f.stuck else "no" for f in figs]),
+        ("asked for help", [asked_cell(s) for s in shown]),
     ]
     rows = markdown_table(["", *(s.key.label for s in view.sides)],
                           [[name, *values] for name, values in table])
@@ -193,6 +194,17 @@ def compare_summary(view: "CompareView") -> str:
         notes = [verdict(s.key.label, f) for s, f in zip(shown, figs)
                  if not (s.error or not s.has_policy)] + notes
     return "\n".join([title, "", rows, *(["", *notes] if notes else [])])
+
+
+def asked_cell(side: "SideView") -> str:
+    """How often a side's robot asked for help, by reason (``-``: a policy not watched)."""
+    if side.asks is None:
+        return "-"
+    reasons: dict[str, int] = {}
+    for request in side.asks:
+        reasons[request.reason] = reasons.get(request.reason, 0) + 1
+    detail = ", ".join(f"{reason} {count}" for reason, count in reasons.items())
+    return f"{len(side.asks)}" + (f" ({detail})" if detail else "")
 
 
 def when(seconds: float | None) -> str:
@@ -245,9 +257,48 @@ def verdict(label: str, f: "Figures") -> str:
 # ---------------------------------------------------------------------------- Correct
 
 
-def takeover_message(tick: int, before: str) -> str:
-    return (f"You drive from tick {tick} (the model would go {before}). Give commands, then "
-            f"Hand back.")
+def takeover_message(tick: int, before: str, reason: str = "chosen") -> str:
+    why = ""
+    if reason.startswith("asked:"):
+        asked = reason[len("asked:"):]
+        why = f" The robot asked for help here: {HELP_REASON_WORDS.get(asked, asked)}."
+    return (f"You drive from tick {tick} (the model would go {before}).{why} Give commands, "
+            f"then Hand back.")
+
+
+HELP_REASON_WORDS = {
+    "no-safe-plan": "no collision-free move",
+    "predicted-collision": "its plan runs into an agent it could avoid",
+    "stall": "no progress",
+    "small-margin": "two moves look almost as good",
+    "novel": "a situation unlike its demonstrations",
+}
+
+
+def asking_message(request) -> str:
+    """The panel's line when the robot asks for help (play has paused)."""
+    return (f"**The robot asks for help at tick {request.tick}:** {request.detail} "
+            f"**Take over** to drive from here, or **Go on** to let it carry on.")
+
+
+def declined_message(request, declined: int) -> str:
+    return (f"You let the robot go on at tick {request.tick} ({request.reason}); "
+            f"{declined} request(s) declined in this episode.")
+
+
+def fix_line(fix) -> str:
+    """Whether a correction's fix held (:class:`app.episodes.fix.FixCheck`), and the retrain
+    time."""
+    timing = f"Retrained in {fix.seconds:.1f} s."
+    if fix.trouble is None:
+        return (f"{timing} Before your correction the model had no avoidable collision or "
+                f"stall ahead of tick {fix.takeover}: nothing to check.")
+    if fix.recurred is None:
+        return (f"{timing} **The fix held:** {fix.trouble.words} is gone (the retrained model "
+                f"replayed from the start, to tick {fix.replayed_to}).")
+    return (f"{timing} **The fix did not hold:** {fix.recurred.words} (replayed from the "
+            f"start; the model had been heading for {fix.trouble.words}). Take over again to "
+            f"repeat the correction.")
 
 
 def handback_message(name: str, tick: int, taken: int, n: int, extended: int) -> str:
@@ -282,10 +333,13 @@ def correct_status(view: "CorrectView") -> str:
 
     played = view.worlds[: view.shown_index + 1]
     lines = [f"**{view.phase.value.capitalize()}** at {where}: {shown.collisions} "
-             f"collision(s), {avoidable_collisions(played)} of them avoidable.",
+             f"collision(s), {avoidable_collisions(played)} of them avoidable. The robot "
+             f"asked for help {view.asked} time(s), {view.declined} declined.",
              provenance_line(view.provenance, view.key.label)]
     if view.message:
         lines.append(view.message)
+    if view.fix is not None:
+        lines.append(fix_line(view.fix))
     if view.retrained is not None:
         r = view.retrained
         after = r.after if r.after is not None else "(retraining...)"

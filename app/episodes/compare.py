@@ -5,7 +5,9 @@ Each side keeps every world it has played and, for a LEARCH policy, the N-step p
 at each (:func:`~app.episodes.common.plan_of`). A timeline (:class:`~app.episodes.common.Timeline`)
 steps back and scrubs over the ticks played; stepping forward from an earlier tick replays
 the recorded ticks before new ones are played. Each side also says which model version plays
-(:mod:`app.provenance`).
+(:mod:`app.provenance`), and how often a learned policy asked for help
+(:class:`learch.teach.help.HelpMonitor`, checked before each of its ticks; Compare does not
+pause for it).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from app.policies import PolicyKey, PolicyKind, learch_key
 from app.provenance import Provenance, provenance
 from learch.core.scenario import Scenario
 from learch.core.world import World, initial_world, step
+from learch.teach.help import HelpMonitor, HelpRequest
 
 if TYPE_CHECKING:  # pragma: no cover
     from app.store import AppState
@@ -44,6 +47,8 @@ class SideView:
     plans: tuple["PlanOverlay | None", ...] = ()
     """``plans[k]``: the plan chosen at ``worlds[k]`` (``None`` for other policies)."""
     provenance: Provenance | None = None
+    asks: tuple[HelpRequest, ...] | None = None
+    """The robot's requests for help so far (``None``: a policy that is not watched)."""
 
     @property
     def over(self) -> bool:
@@ -57,9 +62,10 @@ class SideView:
         error shows only from the tick it happened."""
         k = max(0, min(index, len(self.worlds) - 1))
         error = self.error if k == len(self.worlds) - 1 else ""
+        asks = None if self.asks is None else tuple(r for r in self.asks if r.tick < k)
         return dataclasses.replace(self, worlds=self.worlds[: k + 1],
                                    commands=self.commands[:k], error=error,
-                                   plans=self.plans[: k + 1])
+                                   plans=self.plans[: k + 1], asks=asks)
 
     @property
     def plan(self) -> "PlanOverlay | None":
@@ -79,9 +85,16 @@ class Side:
     error: str = ""
     plans: list = dataclasses.field(default_factory=list)
     provenance: Provenance | None = None
+    asks: list = dataclasses.field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.replan()
+        self.watch()
+
+    def watch(self) -> None:
+        """A help monitor for a learned policy (after a new snapshot of it)."""
+        self.monitor = HelpMonitor(self.policy) if (
+            self.key.learned and self.policy is not None) else None
 
     def replan(self) -> None:
         """The plans of every world so far (after a new snapshot of the policy)."""
@@ -96,6 +109,9 @@ class Side:
             return
         world = self.worlds[-1]
         try:
+            request = self.monitor.check(world) if self.monitor is not None else None
+            if request is not None:
+                self.asks.append(request)
             command = self.policy.act(world)
             after = step(world, command)
         except Exception as error:  # a policy bug must not kill the replay; show it
@@ -108,7 +124,8 @@ class Side:
 
     def view(self) -> SideView:
         return SideView(self.key, self.policy is not None, tuple(self.worlds),
-                        tuple(self.commands), self.error, tuple(self.plans), self.provenance)
+                        tuple(self.commands), self.error, tuple(self.plans), self.provenance,
+                        tuple(self.asks) if self.monitor is not None else None)
 
     def figures(self) -> Figures:
         return figures(self.worlds, self.commands)
@@ -228,6 +245,7 @@ class CompareEpisode(Timeline, Paced):
                     side.provenance = provenance(self.state, self.scenario.name, side.key,
                                                  policy)
                     side.replan()
+                    side.watch()
         return changed
 
     def summary(self) -> str:

@@ -14,18 +14,29 @@ correction is retraining: that would drop the correction silently, so it is refu
 The trainer weighs a correction as ``TrainSettings.correction_weight`` copies and trains the
 corrected model until it takes the person's command at the take-over tick (or
 ``correction_iter`` iterations pass); :meth:`CorrectEpisode.poll` then shows the old and the
-new command.
+new command, how long the retrain took, and whether the fix held (:mod:`app.episodes.fix`:
+the retrained model replayed from the start no longer runs into the trouble the old one was
+heading for at the take-over).
+
+**The robot asks for help** (DESIGN §8, :mod:`learch.teach.help`): before each tick the model
+drives, a :class:`~learch.teach.help.HelpMonitor` looks at what it is about to do; when a
+reason fires, play pauses at that tick and the page says why (``asking``). ``Take over``
+there saves the correction with ``takeover_reason`` ``asked:<reason>`` (a take-over the
+person chose is ``chosen``); ``Go on`` (or Step, or Play) declines, and the decline is
+counted. The monitor starts afresh at each reset and after each retrain.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import enum
+import time
 from typing import TYPE_CHECKING
 
 from app import text
 from app.episodes.common import (Paced, Play, StartMode, Timeline, check_command, choose_start,
                                  plan_of)
+from app.episodes.fix import FixCheck, Trouble, check_fix, trouble_ahead
 from app.errors import AppError, RefusedCommand
 from app.locking import locked
 from app.policies import PolicyKey, acting_horizon, command_of, learch_key
@@ -34,6 +45,7 @@ from app.slots import Goal
 from learch.core.scenario import Scenario
 from learch.core.world import World, initial_world, step
 from learch.demos.files import Demonstration, now_iso
+from learch.teach.help import HelpMonitor, HelpRequest
 
 if TYPE_CHECKING:  # pragma: no cover
     from app.store import AppState, DemoEntry
@@ -89,6 +101,14 @@ class CorrectView:
     plan: "PlanOverlay | None" = None
     """The model's plan at the world shown (while the model drives)."""
     provenance: Provenance | None = None
+    asking: HelpRequest | None = None
+    """The robot asks for help at the latest tick (play paused there)."""
+    asked: int = 0
+    """How often the robot asked in this episode."""
+    declined: int = 0
+    """How often the person answered ``Go on``."""
+    fix: FixCheck | None = None
+    """After a retrain: whether the fix held, and how long the retrain took."""
 
     @property
     def world(self) -> World:
@@ -124,6 +144,7 @@ class CorrectEpisode(Timeline, Paced):
             commands=tuple(self.commands), takeover=self.takeover, before=self.before,
             message=self.message, retrained=self.retrained, has_policy=self.policy is not None,
             cursor=self.cursor, plan=self._plan(), provenance=self.provenance,
+            asking=self.asking, asked=self.asked, declined=self.declined, fix=self.fix,
         )
 
     def _plan(self) -> "PlanOverlay | None":
@@ -181,12 +202,18 @@ class CorrectEpisode(Timeline, Paced):
         self.play = Play.PAUSED
         self.retrained = None
         self.ticket = None
+        self.asking: HelpRequest | None = None
+        self.asked = self.declined = 0
+        self.takeover_reason = "chosen"
+        self.trouble: Trouble | None = None
+        self.fix: FixCheck | None = None
         self.message = "" if self.policy is not None else text.no_model(self.key.label)
 
     def _take_policy(self) -> None:
-        """The latest snapshot of the model, and its provenance."""
+        """The latest snapshot of the model, its provenance, and a help monitor for it."""
         self.policy = self.state.policy(self.scenario.name, self.key)
         self.provenance = provenance(self.state, self.scenario.name, self.key, self.policy)
+        self.monitor = HelpMonitor(self.policy) if self.policy is not None else None
 
     @locked
     def set_model(self, key: PolicyKey) -> None:
@@ -216,9 +243,40 @@ class CorrectEpisode(Timeline, Paced):
         if self.world.over:
             self.play = Play.PAUSED
             return
+        if self.asking is not None:  # Step (or Play) while the robot asks: declined
+            self._decline()
+        elif self._asks():
+            return
         self._model_tick()
         if self.world.over:
             self.play = Play.PAUSED
+
+    def _asks(self) -> bool:
+        """Whether the robot asks for help at the latest world (play pauses there)."""
+        request = self.monitor.check(self.world) if self.monitor is not None else None
+        if request is None:
+            return False
+        self.asking = request
+        self.asked += 1
+        self._resume = self.play is Play.PLAYING
+        self.play = Play.PAUSED
+        self.message = text.asking_message(request)
+        return True
+
+    def _decline(self) -> None:
+        self.declined += 1
+        self.message = text.declined_message(self.asking, self.declined)
+        self.asking = None
+
+    @locked
+    def go_on(self) -> None:
+        """Decline the robot's request: it drives on (and plays on if it was playing)."""
+        if self.asking is None:
+            raise RefusedCommand("the robot has not asked for help")
+        resume = self._resume
+        self.step()
+        if resume and not self.world.over:
+            self.play = Play.PLAYING
 
     def _model_tick(self) -> None:
         command = self.policy.act(self.world)
@@ -264,6 +322,12 @@ class CorrectEpisode(Timeline, Paced):
         shown = self.shown_index()
         if self.worlds[shown].over:
             raise RefusedCommand("the episode is over: Reset to start again")
+        asked = self.asking is not None and self.asking.tick == self.worlds[shown].tick
+        self.takeover_reason = f"asked:{self.asking.reason}" if asked else "chosen"
+        self.asking = None
+        self.trouble = trouble_ahead(self._fresh_policy() or self.policy,
+                                     self.worlds[:shown + 1])
+        self.fix = None
         del self.worlds[shown + 1:]  # taking over at an earlier tick rewrites what follows
         del self.commands[shown:]
         self.cursor = None
@@ -273,7 +337,11 @@ class CorrectEpisode(Timeline, Paced):
         self.before = self.policy.act(self.world)
         self.corrected_n = acting_horizon(self.policy, self.key)
         self.retrained = None
-        self.message = text.takeover_message(self.takeover, self.before)
+        self.message = text.takeover_message(self.takeover, self.before, self.takeover_reason)
+
+    def _fresh_policy(self):
+        """Another copy of the policy driving (one whose history a replay may change)."""
+        return self.state.policy(self.scenario.name, self.key)
 
     @locked
     def command(self, command: str) -> None:
@@ -311,13 +379,14 @@ class CorrectEpisode(Timeline, Paced):
             created=now_iso(),
             instances_from=self.takeover,
             handback=self.takeover + taken,  # the model's extension is not the teacher's effort
-            takeover_reason="chosen",
+            takeover_reason=self.takeover_reason,
         )
         human = self.commands[self.takeover]
         entry = self.state.save(demo, goal=Goal(n, self.worlds[self.takeover], human))
         self.ticket = entry.ticket
         self.retrained = Retrained(tick=self.takeover, human=human, before=self.before)
         self.phase = CorrectPhase.RETRAINING
+        self._handed = time.monotonic()
         self.message = text.handback_message(entry.name, self.takeover, taken, n, extended)
         return entry
 
@@ -334,12 +403,16 @@ class CorrectEpisode(Timeline, Paced):
         policy = self.state.policy(self.scenario.name, self.key)
         if policy is None:
             return False
+        seconds = time.monotonic() - self._handed
         self._take_policy()
         after = command_of(policy, self.worlds[self.takeover], self.corrected_n)
         self.retrained = dataclasses.replace(self.retrained, after=after)
+        self.fix = check_fix(self._fresh_policy() or policy, self.scenario, self.start,
+                             self.takeover, self.trouble, seconds)
         self.message = text.retrained_message(self.retrained)
         # Back to the take-over tick: the retrained model drives from the same world.
         del self.worlds[self.takeover + 1:]
         del self.commands[self.takeover:]
+        self.monitor.reset(self.world)
         self.phase = CorrectPhase.RETRAINED
         return True

@@ -1,6 +1,7 @@
 """The Correct tab: a LEARCH model drives (its plan shown), the person steps back or takes
-over and hands back, and the page shows the retrained model's command at the take-over tick
-and which model version drives (DESIGN §6)."""
+over and hands back, and the page shows the retrained model's command at the take-over tick,
+whether the fix held, and which model version drives (DESIGN §6). When the robot asks for
+help, play pauses and the panel says why: **Take over** or **Go on** (DESIGN §8)."""
 
 from __future__ import annotations
 
@@ -47,6 +48,8 @@ class CorrectTab:
                                            disabled=True)
             self.gui_take = gui.add_button("Take over", color="orange",
                                            icon=viser.Icon.HAND_STOP)
+            self.gui_go_on = gui.add_button("Go on", icon=viser.Icon.PLAYER_TRACK_NEXT,
+                                            disabled=True)
             self.gui_commands = command_row(gui, "Command ")
             self.gui_yours = ButtonRow(gui, "Yours", {UNDO: episode.undo,
                                                       HAND_BACK: episode.hand_back})
@@ -93,6 +96,12 @@ class CorrectTab:
             page.attempt(episode.take_over)
             self.draw()
 
+        @self.gui_go_on.on_click
+        @page.ordered
+        def _(_) -> None:
+            page.attempt(episode.go_on)
+            self.draw()
+
         self._wire_choices()
 
     def _wire_choices(self) -> None:
@@ -128,6 +137,7 @@ class CorrectTab:
             self.gui_tick.disabled = last == 0 or not driving
             show_commands(self.gui_commands, view.scenario.commands)
             self.gui_take.disabled = not driving
+            self.gui_go_on.disabled = view.asking is None
             if view.key.label in self.gui_model.options:
                 self.gui_model.value = view.key.label
             self.gui_scenario.value = view.scenario.name

@@ -37,7 +37,7 @@ Box = tuple[int, int, int, int]
 """``(x0, y0, x1, y1)`` in picture pixels, ``x1``/``y1`` exclusive."""
 
 LAYERS = ("map", "path", "dots", "visits", "plan-agents", "agents", "crosses", "plan-path",
-          "plan-steps", "robot", "window", "arrow", "numbers", "costs", "header")
+          "plan-steps", "robot", "help", "window", "arrow", "numbers", "costs", "header")
 """Drawing order, bottom first (the order of :func:`render_world`)."""
 TURNS = {"up": 0, "left": 1, "down": 2, "right": 3}
 """Quarter turns (counter-clockwise on screen) of the agent triangle drawn pointing up."""
@@ -209,6 +209,31 @@ def world_marks(world: World, *, cell: int | None = None, title: str = "", note:
             paint=lambda: _paint(layout, around, lambda d, s: ov.draw_costs(d, s, plan)))))
     return Marks((layout.image_width, layout.image_height), tuple(sprites), tuple(lines),
                  tuple(dots))
+
+
+HELP_COLOUR = (255, 140, 0)
+"""The ring around a robot that asks for help (DESIGN §8)."""
+
+
+def with_help_mark(marks: Marks, world: World, *, cell: int | None = None,
+                   min_width: int = img.MIN_WIDTH) -> Marks:
+    """``marks`` (of ``world`` at ``cell``) with the robot ringed in orange and a ``?`` above
+    it: the robot asks for help (:mod:`learch.teach.help`). A marker only: not part of
+    :func:`learch.render.image.render_world`'s picture."""
+    layout = img.layout_for(world.scenario.width, world.scenario.height, cell, min_width)
+    x0, y0, x1, y1 = layout.cell_box(world.robot)
+    pad = max(3, layout.cell // 3)
+    box = (x0 - pad, y0 - pad, x1 + pad, y1 + pad)
+    width = max(2, layout.cell // 8)
+
+    def ring(draw, _layout) -> None:
+        w, h = box[2] - box[0], box[3] - box[1]
+        draw.ellipse((width // 2, width // 2, w - 1 - width // 2, h - 1 - width // 2),
+                     outline=HELP_COLOUR + (255,), width=width)
+        draw.text((w // 2, 0), "?", fill=HELP_COLOUR + (255,), anchor="mt")
+
+    sprite = Sprite(("help", layout.cell), box, "help", paint=lambda: _paint(layout, box, ring))
+    return dataclasses.replace(marks, sprites=marks.sprites + (("help", sprite),))
 
 
 def _path_marks(layout, path: Sequence[World], lines, dots, sprites) -> None:

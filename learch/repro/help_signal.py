@@ -1,0 +1,92 @@
+"""The help signal on the generated families: thresholds chosen on validation starts of the
+training worlds, precision and recall reported on held-out tests (DESIGN §8; issue 16, item 3).
+
+The worlds and seeds are those of "Beyond the paper" (:mod:`learch.repro.beyond`): training
+worlds are seeds ``0 .. K-1`` of each family, each with ``demos`` demonstrations by the scripted
+demonstrator (``Demonstrator("smooth", noise=0.1)``, standing in for a person), validated from
+their validation starts and validation waypoints; held-out worlds (the bundled
+``<family>-heldout`` and seeds ``100 ..``) are trained on their own demonstrations and tested
+from held-out starts and with held-out waypoints, never their listed starts. The policies are
+those the page offers (:data:`POLICIES`). Novelty is measured against the training steps of the
+policy's own demonstrations (:func:`learch.teach.help.training_features`).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+from learch.repro.beyond import (HELDOUT_STARTS_SEED, QUICK, VALIDATION_SEED, BeyondSizes,
+                                 expert_demos, validation_variants)
+from learch.repro.beyond_policies import make_policy
+from learch.repro.beyond_worlds import (heldout_worlds, training_worlds, validation_starts,
+                                        waypoint_variant)
+from learch.repro.beyond import VARIANT_SEED
+from learch.repro.settings import Progress, quiet
+from learch.teach.help import training_features
+from learch.teach.help_scores import choose_thresholds, markdown, traces
+
+POLICIES: dict[str, dict[str, Any]] = {
+    "N=1": {"n_steps": 1},
+    "N=5": {"n_steps": 5},
+    "N=5 shield": {"n_steps": 5, "safety": "shield"},
+    "adaptive": {"policy": "adaptive", "steps": [1, 5],
+                 "rule": {"patience": 2, "safety": "shield", "escape": "progress"}},
+}
+"""The policies of the page: LEARCH as trained and under the shield, and the adaptive policy
+with the rule the page uses (``app.policies.Adaptive``)."""
+
+
+def _features(policy, demos):
+    model = policy.models[max(policy.models)] if hasattr(policy, "models") else policy
+    return training_features(model, demos)
+
+
+def _world_traces(world, tests, configs, sizes, progress, out):
+    demos = expert_demos(world.scenario, sizes.demos)
+    for label, config in configs.items():
+        progress(f"help signal: {label} on {world.name}")
+        policy = make_policy(config, demos, label)
+        features = _features(policy, demos)
+        for scenario, starts in tests:
+            out.setdefault(label, []).extend(
+                traces(policy, scenario, starts, features, sizes.max_ticks, label))
+
+
+def validation_traces(configs: Mapping[str, Mapping[str, Any]] = POLICIES,
+                      sizes: BeyondSizes = QUICK, progress: Progress = quiet) -> dict:
+    """label -> traces from the validation starts and waypoints of the training worlds."""
+    out: dict = {}
+    for world in training_worlds(sizes.worlds, sizes.families):
+        tests = [(world.scenario, validation_starts(world.scenario, sizes.validation_starts,
+                                                    VALIDATION_SEED))]
+        tests += [(v, list(v.starts)) for v in validation_variants(world,
+                                                                   sizes.validation_variants)]
+        _world_traces(world, tests, configs, sizes, progress, out)
+    return out
+
+
+def heldout_traces(configs: Mapping[str, Mapping[str, Any]] = POLICIES,
+                   sizes: BeyondSizes = QUICK, progress: Progress = quiet) -> dict:
+    """label -> traces from held-out starts and held-out waypoints of the held-out worlds."""
+    out: dict = {}
+    for world in heldout_worlds(sizes.heldout_worlds, sizes.families):
+        variant = waypoint_variant(world, VARIANT_SEED)
+        tests = [(world.scenario, validation_starts(world.scenario, sizes.heldout_starts,
+                                                    HELDOUT_STARTS_SEED)),
+                 (variant, list(variant.starts))]
+        _world_traces(world, tests, configs, sizes, progress, out)
+    return out
+
+
+def help_signal_report(configs: Mapping[str, Mapping[str, Any]] = POLICIES,
+                       sizes: BeyondSizes = QUICK, progress: Progress = quiet) -> str:
+    """Choose the thresholds on validation traces (pooled over the policies) and report them
+    on held-out traces: the markdown of :func:`learch.teach.help_scores.markdown`."""
+    validation = validation_traces(configs, sizes, progress)
+    pooled = [t for label in validation for t in validation[label]]
+    chosen, ranked = choose_thresholds(pooled)
+    heldout = heldout_traces(configs, sizes, progress)
+    return markdown(chosen, ranked, heldout)
+
+
+__all__ = ["POLICIES", "heldout_traces", "help_signal_report", "validation_traces"]
