@@ -1,0 +1,123 @@
+"""The robot asks for help in the page (DESIGN §8; issue 16, items 3-4), without a browser: in
+Correct play pauses at the tick it asks, the robot is ringed and the panel says why; Take over
+there records ``asked:<reason>``, Go on declines (counted); after a retrain the page says
+whether the fix held; Compare counts each policy's requests.
+
+The model is a real LEARCH model (N=1, as trained, no shield) from two expert demonstrations of
+``simple-dynamic``: it plans into an agent at tick 2 though waiting is safe, so it asks
+``predicted-collision`` there (a reason with no threshold)."""
+
+from __future__ import annotations
+
+import pytest
+
+from app.episodes.common import Play
+from app.episodes.compare import CompareEpisode
+from app.episodes.correct import CorrectEpisode, CorrectPhase
+from app.frames import correct_picture, render_marks
+from app.policies import SHIELD, learch_key
+from app.store import AppState
+from app_stubs import StubTrainer
+from learch.demos import files as demos_io
+from learch.expert.demonstrator import Demonstrator
+from learch.learn.learner import Learch
+
+SCENARIO = "simple-dynamic"
+
+
+@pytest.fixture(scope="module")
+def models(tmp_path_factory):
+    scenario = AppState(tmp_path_factory.mktemp("probe")).scenario(SCENARIO)
+    demos = [Demonstrator().demonstrate(scenario, seed=s) for s in range(2)]
+    plain = Learch(n_steps=1, n_iter=10, random_state=0).fit(demos)
+    careful = Learch.from_costmap(plain.model_, plain.feature_set_, safety=SHIELD)
+    return plain, careful
+
+
+@pytest.fixture
+def state(tmp_path, models):
+    return AppState(tmp_path / "data", trainer=StubTrainer({1: models[0]}))
+
+
+def play_until_asked(correct, limit: int = 30):
+    correct.toggle_play()
+    now = 0.0
+    while correct.asking is None and not correct.world.over and now < limit:
+        now += 1.0
+        correct.advance(now)
+    return correct.asking
+
+
+def test_play_pauses_where_the_robot_asks_and_the_page_says_why(state):
+    correct = CorrectEpisode(state, SCENARIO, key=learch_key(1))
+    request = play_until_asked(correct)
+    assert request is not None and request.reason == "predicted-collision"
+    view = correct.view()
+    assert view.play is Play.PAUSED and view.world.tick == request.tick and view.asked == 1
+    assert request.detail in correct.message and "Take over" in correct.message
+    marks = render_marks(correct_picture(view), cell=24)[0]
+    assert "help" in dict(marks.sprites)
+    correct.back()  # stepped back: the marker is for the tick asked only
+    assert "help" not in dict(render_marks(correct_picture(correct.view()), cell=24)[0].sprites)
+
+
+def test_take_over_where_asked_records_the_reason_and_the_fix_holds(state, models):
+    correct = CorrectEpisode(state, SCENARIO, key=learch_key(1))
+    request = play_until_asked(correct)
+    correct.take_over()
+    assert correct.takeover == request.tick and "asked for help here" in correct.message
+    assert correct.trouble is not None and correct.trouble.kind == "collision"
+    assert correct.trouble.tick >= request.tick
+    correct.command("stop")
+    entry = correct.hand_back()
+    demo = demos_io.load_demonstration(state.demos_dir / entry.name)
+    assert demo.takeover_reason == "asked:predicted-collision"
+    assert (demo.instances_from, demo.handback, demo.teacher_ticks) == (request.tick,
+                                                                        request.tick + 1, 1)
+    state.trainer.models[1] = models[1]  # the retrained model: it no longer walks into it
+    assert correct.poll()
+    fix = correct.view().fix
+    assert fix.held is True and fix.recurred is None and fix.seconds >= 0
+    status = correct.view()
+    from app import text
+    line = text.correct_status(status)
+    assert "The fix held" in line and f"collision at tick {correct.trouble.tick} is gone" in line
+    assert "Retrained in" in line
+
+
+def test_the_page_says_when_the_fix_did_not_hold(state):
+    correct = CorrectEpisode(state, SCENARIO, key=learch_key(1))
+    play_until_asked(correct)
+    correct.take_over()
+    correct.command("stop")
+    correct.hand_back()
+    assert correct.poll()  # the same model again: the collision comes back
+    fix = correct.view().fix
+    assert fix.held is False and fix.recurred.kind == "collision"
+    from app import text
+    assert "did not hold" in text.correct_status(correct.view())
+
+
+def test_go_on_declines_is_counted_and_a_later_take_over_is_chosen(state):
+    correct = CorrectEpisode(state, SCENARIO, key=learch_key(1))
+    request = play_until_asked(correct)
+    correct.go_on()
+    view = correct.view()
+    assert view.asking is None and view.declined == 1 and view.world.tick == request.tick + 1
+    correct.take_over()
+    correct.command("stop")
+    entry = correct.hand_back()
+    assert demos_io.load_demonstration(state.demos_dir / entry.name).takeover_reason == "chosen"
+
+
+def test_compare_counts_how_often_each_policy_asked(tmp_path, models):
+    state = AppState(tmp_path / "data", trainer=StubTrainer({1: models[0]}))
+    compare = CompareEpisode(state, SCENARIO, left=learch_key(1), right=learch_key(1, SHIELD))
+    while not compare.over:
+        compare.step()
+    plain, shielded = compare.view().sides
+    assert [r.reason for r in plain.asks][:1] == ["predicted-collision"]
+    assert "predicted-collision" not in [r.reason for r in shielded.asks]
+    summary = compare.summary()
+    row = next(line for line in summary.splitlines() if line.startswith("| asked for help"))
+    assert f"| {len(plain.asks)} (predicted-collision" in row
