@@ -133,15 +133,19 @@ def saved_counts(counts: dict[tuple[str, str], int], warnings: Sequence[str]) ->
 # ---------------------------------------------------------------------------- Train
 
 
-def train_status(scenario: str, statuses: Sequence["SlotStatus"], paused: bool) -> str:
+def train_status(scenario: str, statuses: Sequence["SlotStatus"], paused: bool,
+                 teacher: dict[int, int] | None = None) -> str:
+    """The models' table; ``teacher``: each N's teacher ticks (the commands a teacher drove in
+    the demonstrations it learned from, DESIGN §8)."""
     head = f"**Models of {scenario}**" + (" — training paused" if paused else "")
+    teacher = teacher or {}
     rows = []
     for s in statuses:
         per = f"{s.seconds_per_iteration:.2f}" if s.seconds_per_iteration is not None else "-"
-        rows.append((s.n, s.iterations, s.instances, per, s.demonstrations, s.pending,
-                     s.error or s.state.value))
+        rows.append((s.n, s.iterations, s.instances, per, s.demonstrations,
+                     teacher.get(s.n, "-"), s.pending, s.error or s.state.value))
     table = markdown_table(["N", "iterations", "instances", "s / iteration", "demos",
-                            "waiting", "state"], rows)
+                            "teacher ticks", "waiting", "state"], rows)
     return "\n".join([head, "", table])
 
 

@@ -8,6 +8,7 @@ Without Chromium or playwright the tests skip, except under ``CI=true``, where t
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
@@ -22,6 +23,7 @@ from app.trainer import TrainSettings
 from learch.demos import files as demos_io
 from learch.expert.demonstrator import Demonstrator
 from learch.core.world import valid_commands
+from learch.teach.help import HelpMonitor, HelpThresholds
 
 pytestmark = pytest.mark.browser
 
@@ -233,7 +235,25 @@ def test_compare_and_correct_offer_the_shield_and_the_adaptive_policy(app, conte
     wait_for(lambda: len(correct.worlds) == 2, 10, "the model's step")
 
 
-def test_correct_tab(app, context):
+class Quiet:
+    """A help monitor that never asks (for the tests of a take-over the person chooses)."""
+
+    def __init__(self, policy, *args, **kwargs):
+        pass
+
+    def check(self, world):
+        return None
+
+    def reset(self, world):
+        pass
+
+
+EAGER = HelpThresholds(margin=math.inf, novelty=math.inf, stall_ticks=10 ** 6)
+"""Thresholds at which the robot asks at every tick with two first commands to choose from."""
+
+
+def test_correct_tab(app, context, monkeypatch):
+    monkeypatch.setattr("app.episodes.correct.HelpMonitor", Quiet)
     models_ready(app)
     page, view = open_page(context, app)
     correct = view.session.correct
@@ -268,6 +288,49 @@ def test_correct_tab(app, context):
     wait_for(lambda: len(correct.commands) == 3, 10, "the retrained model's tick")
     assert correct.commands[2] == other
     check_png(shoot(page, ARTIFACTS / "correct.png"))
+
+
+def test_correct_takes_over_where_the_robot_asked(app, context, monkeypatch):
+    """The robot asks (play pauses, the panel says why), Go on declines, Take over at the tick
+    asked saves ``asked:<reason>``, and after the retrain the page says whether the fix held.
+    The monitor asks at every tick here (``EAGER``, ``repeat``) so the ticks are known;
+    which reason fires where is tested on worlds made for each (tests/test_help.py)."""
+    monkeypatch.setattr("app.episodes.correct.HelpMonitor",
+                        lambda policy: HelpMonitor(policy, EAGER, repeat=True))
+    models_ready(app)
+    page, view = open_page(context, app)
+    correct = view.session.correct
+    show_activity(page, view, "Correct")
+    wait_for(lambda: correct.policy is not None, 30, "the N=5 model")
+    button(page, "Play model").click()
+    wait_for(lambda: correct.asking is not None, 10, "the robot to ask")
+    assert correct.play is Play.PAUSED and correct.world.tick == 0
+    page.get_by_text("The robot asks for help at tick 0").first.wait_for(timeout=10_000)
+    for tick in (1, 2):  # Go on, twice: the robot drives on and asks again
+        button(page, "Go on").click()
+        wait_for(lambda: correct.asking is not None and correct.asking.tick == tick, 10,
+                 f"the request at tick {tick}")
+    assert correct.view().declined == 2 and len(correct.commands) == 2
+    reason = correct.asking.reason
+    check_png(shoot(page, ARTIFACTS / "correct-asks.png"))
+    button(page, "Take over").click()
+    wait_for(lambda: correct.phase is CorrectPhase.TAKEN_OVER, 10, "the take-over")
+    page.get_by_text("The robot asked for help here").first.wait_for(timeout=10_000)
+    other = next(c for c in valid_commands(correct.world) if c != correct.before)
+    button(page, other.capitalize()).click()
+    wait_for(lambda: len(correct.commands) == 3, 10, "the person's command")
+    before = set(files(app))
+    button(page, "Hand back").click()
+    wait_for(lambda: len(set(files(app)) - before) == 1, 10, "the correction file")
+    (new,) = set(files(app)) - before
+    demo = demos_io.load_demonstration(app.state.demos_dir / new)
+    assert demo.takeover_reason == f"asked:{reason}"
+    assert (demo.instances_from, demo.handback, demo.teacher_ticks) == (2, 3, 1)
+    wait_for(lambda: correct.phase is CorrectPhase.RETRAINED, MODELS_TIMEOUT, "retraining")
+    page.get_by_text("Retrained in").first.wait_for(timeout=10_000)
+    fix = correct.view().fix
+    assert fix is not None and fix.takeover == 2
+    check_png(shoot(page, ARTIFACTS / "correct-fix.png"))
 
 
 def test_readable_at_1280x800(app, browser):

@@ -121,3 +121,25 @@ def test_compare_counts_how_often_each_policy_asked(tmp_path, models):
     summary = compare.summary()
     row = next(line for line in summary.splitlines() if line.startswith("| asked for help"))
     assert f"| {len(plain.asks)} (predicted-collision" in row
+
+
+def test_the_train_tab_counts_teacher_ticks_and_draws_the_curve_against_them():
+    import types
+
+    import numpy as np
+
+    from app.tabs.train import joined_ticks, teacher_curve
+
+    demo = lambda ticks: types.SimpleNamespace(teacher_ticks=ticks, n=ticks)  # noqa: E731
+    entries = [types.SimpleNamespace(demo=demo(t)) for t in (10, 4, 6)]
+    weight = lambda d: 2 if d.n == 4 else 1  # noqa: E731  (a correction counts twice)
+    instances = lambda d: d.n  # noqa: E731
+    records = [{"n_instances": i, "error_without_loss": e}
+               for i, e in ((10, 0.5), (10, 0.4), (18, 0.3), (24, 0.2), (24, None))]
+    status = types.SimpleNamespace(n=5, history=records)
+    assert joined_ticks(status, entries, weight, instances) == [10, 10, 14, 20, 20]
+    other = types.SimpleNamespace(n=1, history=[{"n_instances": 18, "error_without_loss": 0.9}])
+    x, five, one = teacher_curve([status, other],
+                                 lambda s: joined_ticks(s, entries, weight, instances))
+    assert list(x) == [10, 14, 20] and list(five) == [0.4, 0.3, 0.2]
+    assert np.isnan(one[0]) and one[1] == 0.9

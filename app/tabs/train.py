@@ -1,5 +1,7 @@
 """The Train tab: which N are trained, pause, train more, and the paper's three error curves
-per iteration for each model (DESIGN §3, §6), redrawn as the trainer publishes.
+per iteration for each model (DESIGN §3, §6), redrawn as the trainer publishes; each model's
+teacher ticks (the commands a teacher drove in the demonstrations it learned from, DESIGN §8)
+and its learning curve against them (:func:`teacher_curve`).
 
 A plot is created the first time its N is trained, not hidden from the start: a uPlot chart
 created hidden has no size, and stayed empty when shown until the page was reloaded."""
@@ -24,6 +26,47 @@ CURVES = (
     ("error without loss", "#2ca02c"),
 )
 CURVE_FIELDS = ("classifier_error", "error_with_loss", "error_without_loss")
+TEACHER_COLOURS = ("#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf")
+"""The colour of each N's line in the plot against teacher ticks."""
+
+
+def joined_ticks(status: SlotStatus, entries, weight, instances) -> list[int]:
+    """The teacher ticks the model had learned from at each record of its history.
+
+    The trainer gives a model the scenario's demonstrations in the order they were saved
+    (``entries``, oldest first), a correction as ``weight(demo)`` copies, and each record
+    holds the model's instance count: a record's teacher ticks are those of the longest run
+    of first demonstrations whose instances (``instances(demo)`` per copy) it holds."""
+    bounds, ticks, total_i, total_t = [0], [0], 0, 0
+    for entry in entries:
+        total_i += weight(entry.demo) * instances(entry.demo)
+        total_t += entry.demo.teacher_ticks
+        bounds.append(total_i)
+        ticks.append(total_t)
+    out = []
+    for record in status.history:
+        held = int(record.get("n_instances") or 0)
+        k = max(i for i, b in enumerate(bounds) if b <= held)
+        out.append(ticks[k])
+    return out
+
+
+def teacher_curve(statuses, ticks_of) -> tuple[np.ndarray, ...]:
+    """The plot against teacher ticks: x = teacher ticks learned from, one column per model:
+    its error without loss (the paper's policy-vs-demonstration error) after the last
+    iteration at that many ticks (NaN before its first)."""
+    per = []
+    for status in statuses:
+        ticks = ticks_of(status)
+        last: dict[int, float] = {}
+        for t, record in zip(ticks, status.history):
+            value = record.get("error_without_loss")
+            if value is not None:
+                last[t] = float(value)
+        per.append(last)
+    xs = sorted({t for last in per for t in last})
+    x = np.asarray(xs, dtype=float)
+    return (x, *(np.asarray([last.get(t, np.nan) for t in xs], dtype=float) for last in per))
 
 
 def curves(status: SlotStatus) -> tuple[np.ndarray, ...]:
@@ -81,6 +124,9 @@ class TrainTab:
             self.gui_status = gui.add_markdown("")
         self.gui_plots: dict[int, object] = {}
         """The plot of each N trained so far on this page, created when first needed."""
+        self.gui_teacher = None
+        """The plot against teacher ticks (one line per N), created with the first model."""
+        self._instances: dict[tuple, int] = {}
         self.version = -1
         """The trainer version last drawn."""
         self.on_picture = lambda: None
@@ -127,6 +173,50 @@ class TrainTab:
             self.gui_plots[n] = plot
         return plot
 
+    def _ticks_of(self, scenario: str):
+        """``status -> teacher ticks at each of its records`` (instances cached per file)."""
+        entries = self.page.state.entries(scenario)
+        from learch.learn.training_set import demonstration_instances
+
+        def ticks(status: SlotStatus) -> list[int]:
+            def instances(demo, n=status.n) -> int:
+                key = (id(demo), n)
+                if key not in self._instances:
+                    self._instances[key] = len(demonstration_instances(demo, n))
+                return self._instances[key]
+            return joined_ticks(status, entries, self.trainer.weight, instances)
+        return ticks
+
+    def _draw_teacher(self, shown: list[SlotStatus], ticks_of) -> dict[int, int]:
+        """The plot against teacher ticks; returns each model's teacher ticks."""
+        learned = {s.n: (ticks_of(s) or [0])[-1] for s in shown}
+        if not shown:
+            if self.gui_teacher is not None:
+                self.gui_teacher.visible = False
+            return learned
+        data = teacher_curve(shown, ticks_of)
+        series = (viser.uplot.Series(label="teacher ticks"),
+                  *(viser.uplot.Series(label=f"N={s.n}", stroke=TEACHER_COLOURS[(s.n - 1) % 5],
+                                       width=2) for s in shown))
+        if self.gui_teacher is not None and self._teacher_lines != len(series):
+            self.gui_teacher.remove()  # another set of N: a plot with other lines
+            self.gui_teacher = None
+        if self.gui_teacher is None:
+            self._teacher_lines = len(series)
+            with self.section:
+                self.gui_teacher = self.page.client.gui.add_uplot(
+                    data=data, series=series,
+                    title="error without loss against the teacher's ticks learned from",
+                    scales={"x": viser.uplot.Scale(time=False, auto=True),
+                            "y": viser.uplot.Scale(range=(0.0, 1.0))},
+                    axes=(viser.uplot.Axis(label="teacher ticks", size=36, labelSize=18),
+                          viser.uplot.Axis(label="error", size=44, labelSize=18)),
+                    legend=viser.uplot.Legend(show=True), aspect=2.0,
+                    padding=(14, 12, 0, 0), order=float(self.gui_status.order) + 0.05)
+        self.gui_teacher.visible = True
+        self.gui_teacher.data = data
+        return learned
+
     def picture(self) -> Picture | None:
         """The plan of every trained model at the start of the scenario picked (``None``
         before the first model)."""
@@ -151,6 +241,8 @@ class TrainTab:
                 box.value = n in steps
             self.gui_pause.value = trainer.paused()
             by_n = {s.n: s for s in statuses}
+            shown = [by_n[n] for n in STEPS if n in steps and n in by_n and by_n[n].history]
+            learned = self._draw_teacher(shown, self._ticks_of(scenario))
             for n in STEPS:
                 if n in steps and n in by_n:
                     data = curves(by_n[n])
@@ -159,7 +251,8 @@ class TrainTab:
                     plot.data = data
                 elif n in self.gui_plots:
                     self.gui_plots[n].visible = False
-            self.gui_status.content = text.train_status(scenario, statuses, trainer.paused())
+            self.gui_status.content = text.train_status(scenario, statuses, trainer.paused(),
+                                                        learned)
         shown = (scenario, tuple(id(self.page.state.policy(scenario, learch_key(n)))
                                  for n in steps))
         if shown != self._pictured:  # a new snapshot, not every iteration's curve point
