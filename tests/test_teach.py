@@ -144,7 +144,7 @@ def test_same_seeds_same_csv():
 
     def run():
         rows = []
-        for protocol in ("demos", "corrections"):
+        for protocol in ("demos", "corrections", "asked"):
             rows += run_session([BLOCKED], tests, TeacherSpec("smooth", 0.2), protocol,
                                 "paper", 1, settings).rows
         return csv_text(rows)

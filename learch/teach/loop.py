@@ -79,6 +79,9 @@ class TestSet:
 class TeachSettings:
     budget: int
     """Teacher ticks, the seed demonstrations' included."""
+    budget_demos: int | None = None
+    """If given, the budget is instead the ticks of the session's first ``budget_demos`` whole
+    demonstrations per scenario (the ``demos`` protocol's, so it spends it exactly)."""
     seed_demos: int = 2
     steps: int = 5
     takeover_ticks: int = 12
@@ -96,6 +99,9 @@ class SessionResult:
     corrections: list[dict]
     """One per correction: round, take-over, hand-back, reason, fixed, regressed, held,
     rolled_back, retrain seconds and iterations."""
+    help: dict | None = None
+    """``asked``: the help signal of the last model scored on the held-out tests (requests,
+    true requests, trouble events, events caught, ticks; :mod:`learch.teach.help_scores`)."""
 
 
 def make_model(learner: str, n: int, seed: int):
@@ -152,14 +158,12 @@ def seen_trouble(stall_ticks: int):
     return stop
 
 
-def asked_for_help(policy, model):
-    """The ``asked`` rule: the first tick the robot asks (:mod:`learch.teach.help`)."""
-    try:
-        from learch.teach.help import HelpMonitor
-    except ImportError:
-        raise UserError("--protocol asked: this install has no help signal "
-                        "(learch.teach.help)") from None
-    monitor = HelpMonitor(policy, training=model)
+def asked_for_help(policy, training):
+    """The ``asked`` rule: the first tick the robot asks (:mod:`learch.teach.help`, its
+    thresholds chosen on validation data; ``training``: the rows novelty is measured against)."""
+    from learch.teach.help import HelpMonitor
+
+    monitor = HelpMonitor(policy, training=training)
     state = {"reset": False}
 
     def stop(worlds):
@@ -226,30 +230,52 @@ class _Session:
         self.corrections: list[dict] = []
         self.cursor = 0
         self.scores: dict[int, tuple] = {}
+        self.demos: list = []
+        self.budget = settings.budget
 
     def policy(self):
         return self.model  # the model acts with its own safety (LEARNERS)
 
     def run(self) -> SessionResult:
+        if self.s.budget_demos is not None:
+            self.budget = sum(whole_demo(self.teacher, self.scenarios, self.seed, i).teacher_ticks
+                              for i in range(self.s.budget_demos * len(self.scenarios)))
         seeds = [whole_demo(self.teacher, self.scenarios, self.seed, i)
                  for i in range(self.s.seed_demos * len(self.scenarios))]
         self._retrain(seeds, None)
         self.ticks = sum(d.teacher_ticks for d in seeds)
         self._row()
         made = len(seeds)
-        while self.ticks < self.s.budget and (self.s.max_rounds is None
-                                              or len(self.rows) <= self.s.max_rounds):
+        while self.ticks < self.budget and (self.s.max_rounds is None
+                                            or len(self.rows) <= self.s.max_rounds):
             if self.protocol == "demos":
                 demo = whole_demo(self.teacher, self.scenarios, self.seed, made)
                 made += 1
-                if self.ticks + demo.teacher_ticks > self.s.budget:
+                if self.ticks + demo.teacher_ticks > self.budget:
                     break
                 self._retrain([demo], None)
                 self.ticks += demo.teacher_ticks
                 self._row()
             elif not self._correct():
                 break
-        return SessionResult(self.rows, self.corrections)
+        return SessionResult(self.rows, self.corrections,
+                             self._help_score() if self.protocol == "asked" else None)
+
+    def _training(self):
+        from learch.teach.help import training_features
+
+        return training_features(self.model, self.demos)
+
+    def _help_score(self) -> dict:
+        from learch.teach.help import DEFAULT_THRESHOLDS
+        from learch.teach.help_scores import score, traces
+
+        training = self._training()
+        found = score([t for test in self.tests for t in traces(
+            self.policy(), test.scenario, test.starts, training, self.s.max_ticks)],
+            DEFAULT_THRESHOLDS)
+        return {"requests": found.requests, "true_requests": found.true_requests,
+                "events": found.events, "caught": found.caught, "ticks": found.ticks}
 
     def _retrain(self, demos, goal):
         validate = None
@@ -261,6 +287,8 @@ class _Session:
                 return self.scores[key]
         done = retrain(self.model, demos, self.s.corrections, goal=goal, validate=validate,
                        make=lambda: make_model(self.learner, self.s.steps, self.seed))
+        if not done.rolled_back:
+            self.demos += list(demos)
         self.model = done.model
         return done
 
@@ -281,16 +309,17 @@ class _Session:
     def _correct(self) -> bool:
         """One correction round; ``False`` when no start needs one."""
         policy = self.policy()
+        training = self._training() if self.protocol == "asked" else None
         for scenario, start in self._starts():
             rule = seen_trouble(self.s.stall_ticks) if self.protocol == "corrections" \
-                else asked_for_help(policy, self.model)
+                else asked_for_help(policy, training)
             worlds, found = drive(policy, scenario, start, self.s.max_ticks, rule)
             if found is not None:
                 break
         else:
             return False
         tick, reason = found
-        ticks = min(self.s.takeover_ticks, self.s.budget - self.ticks)
+        ticks = min(self.s.takeover_ticks, self.budget - self.ticks)
         demo = correction_record(scenario, start, worlds, tick, reason, self.teacher, ticks,
                                  policy, self.s.steps)
         before = self.rows[-1]

@@ -52,7 +52,7 @@ def session_task(job: dict, key: tuple) -> dict:
     plain["corrections"] = CorrectionSettings(**plain["corrections"])
     result = run_session(scenarios, tests, TeacherSpec(**job["teacher"]), protocol, learner,
                          int(seed), TeachSettings(**plain))
-    return {"rows": result.rows, "corrections": result.corrections}
+    return {"rows": result.rows, "corrections": result.corrections, "help": result.help}
 
 
 def run_teach(job: dict, keys: Sequence[tuple], *, jobs: int | None = None,
