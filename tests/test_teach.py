@@ -179,3 +179,46 @@ def test_bad_arguments_are_one_line_and_exit_2(tmp_path, argv, words):
     done = subprocess.run(command, capture_output=True, text=True, timeout=120)
     assert done.returncode == 2
     assert len(done.stderr.strip().splitlines()) == 1 and words in done.stderr
+
+
+class Breaks(Memorising):
+    """Does worse on its validation after any correction (``broken``)."""
+
+    broken = False
+
+    def partial_fit(self, demos, n_iter=1, callback=None):
+        super().partial_fit(demos, n_iter, callback)
+        self.broken = self.broken or any(d.source == "correction" for d in demos)
+        return self
+
+
+@pytest.mark.parametrize("rollback", [True, False])
+def test_a_correction_that_breaks_validation_is_rolled_back(rollback):
+    from learch.demos.record import Demonstration
+
+    model = Breaks().partial_fit([_short_demo()])
+    demo = Demonstration(scenario=BLOCKED, start=(0, 0), commands=("right", "right", "up"),
+                         source="correction", instances_from=2, handback=3)
+    done = retrain(model, [demo], CorrectionSettings(weight=1, rollback=rollback),
+                   goal=Goal(1, demo.worlds()[2], "up"),
+                   validate=lambda m: (0,) if m.broken else (1,))
+    assert done.rolled_back is rollback
+    assert done.model.broken is not rollback
+    assert model.broken is False or not rollback  # the model before is never changed
+
+
+def test_a_session_rolls_back_the_correction_that_breaks_training_starts(monkeypatch):
+    # The forgetting learner regresses on the held-out world after its correction; a
+    # validation on the training starts that sees it (here: a corrected model scores worse)
+    # rolls the correction back, and the held-out row does not fall.
+    monkeypatch.setattr(loop, "validation_score",
+                        lambda model, scenarios, max_ticks: (0,) if model.corrected else (1,))
+    monkeypatch.setattr(loop, "make_model", lambda learner, n, seed: Memorising(True))
+    monkeypatch.setattr(loop, "whole_demo", lambda teacher, scenarios, seed, i: _short_demo())
+    settings = TeachSettings(budget=40, seed_demos=1, steps=1, takeover_ticks=10, max_rounds=1,
+                             corrections=CorrectionSettings(rollback=True))
+    result = run_session([BLOCKED], [TestSet("open", OPEN, OPEN.starts)], TeacherSpec(),
+                         "corrections", "paper", 0, settings)
+    (correction,) = result.corrections
+    assert correction["rolled_back"] and not correction["regressed"]
+    assert result.rows[1]["success_rate"] == result.rows[0]["success_rate"]
