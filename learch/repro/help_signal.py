@@ -89,4 +89,48 @@ def help_signal_report(configs: Mapping[str, Mapping[str, Any]] = POLICIES,
     return markdown(chosen, ranked, heldout)
 
 
-__all__ = ["POLICIES", "heldout_traces", "help_signal_report", "validation_traces"]
+def main(argv=None) -> int:
+    """``python -m learch.repro.help_signal --out DIR [--policy LABEL ...]``: writes
+    ``DIR/help_signal.md`` (the validation candidates' table, the chosen thresholds, their
+    held-out precision and recall) with the QUICK sizes of "Beyond the paper"."""
+    import argparse
+    import dataclasses
+    import sys
+    from pathlib import Path
+
+    from learch.core.fileio import write_atomic
+
+    parser = argparse.ArgumentParser(prog="python -m learch.repro.help_signal")
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--policy", nargs="+", default=list(POLICIES), choices=list(POLICIES))
+    parser.add_argument("--families", nargs="+", default=None)
+    args = parser.parse_args(argv)
+    sizes = QUICK if args.families is None else dataclasses.replace(
+        QUICK, families=tuple(args.families))
+    configs = {label: POLICIES[label] for label in args.policy}
+
+    def progress(message: str) -> None:
+        print(message, file=sys.stderr, flush=True)
+
+    body = help_signal_report(configs, sizes, progress)
+    head = ["## The help signal: thresholds chosen on validation, scored on held-out tests", "",
+            "The scripted demonstrator (smooth, noise 0.1) stands in for the teacher who "
+            "demonstrated. Sizes: families " + ", ".join(sizes.families) + f"; {sizes.worlds} "
+            f"training world per family (seeds 0..{sizes.worlds - 1}) with {sizes.demos} "
+            f"demonstrations, validated from {sizes.validation_starts} validation starts and "
+            f"{sizes.validation_variants} validation waypoint variant; held-out: the bundled "
+            f"`<family>-heldout` worlds from {sizes.heldout_starts} held-out starts and their "
+            f"held-out waypoint variant; episodes cut at {sizes.max_ticks} ticks; policies "
+            + ", ".join(configs) + ". The thresholds are chosen on the validation traces "
+            "(pooled over the policies) only; the held-out rows only report.", ""]
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = write_atomic(args.out / "help_signal.md", "\n".join(head) + body)
+    print(path)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
+
+
+__all__ = ["POLICIES", "heldout_traces", "help_signal_report", "main", "validation_traces"]
