@@ -122,7 +122,7 @@ def main(argv=None) -> int:
             f"`<family>-heldout` worlds from {sizes.heldout_starts} held-out starts and their "
             f"held-out waypoint variant; episodes cut at {sizes.max_ticks} ticks; policies "
             + ", ".join(configs) + ". The thresholds are chosen on the validation traces "
-            "(pooled over the policies) only; the held-out rows only report.", ""]
+            "(pooled over the policies) only; the held-out rows only report.", "", ""]
     args.out.mkdir(parents=True, exist_ok=True)
     path = write_atomic(args.out / "help_signal.md", "\n".join(head) + body)
     print(path)

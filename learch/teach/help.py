@@ -75,8 +75,13 @@ class HelpThresholds:
     """``stall`` fires after this many ticks without progress."""
 
 
-DEFAULT_THRESHOLDS = HelpThresholds(margin=0.02, novelty=math.inf, stall_ticks=4)
-"""Chosen on validation starts of training worlds (:mod:`learch.teach.help_scores`)."""
+DEFAULT_THRESHOLDS = HelpThresholds(margin=0.0, novelty=math.inf, stall_ticks=8)
+"""Chosen on validation starts and validation waypoints of the training worlds of the traps and
+corridors families (``python -m learch.repro.help_signal``; the candidates' table is
+``docs/results/help_signal.md``): among the 252 candidates with at most one false request per
+50 ticks, the highest recall, then the fewest false requests. ``small-margin`` and ``novel``
+are off: the 12 best candidates all have ``small-margin`` off, and a novelty threshold tied
+with none (it asked nowhere the others did not)."""
 
 
 @dataclasses.dataclass(frozen=True)
