@@ -135,9 +135,12 @@ def demo_stop_share(family: str, seeds: int) -> float:
 
 
 def session_keys(sizes: TeachingSizes) -> list[tuple]:
-    return [(f, v.label, learner, s) for v in sizes.variants
+    """(family, variant, learner, seed), seed by seed: a run cut short has every family and
+    variant at its first seeds."""
+    keys = [(f, v.label, learner, s) for v in sizes.variants
             for f in (v.families or sizes.families) for learner in sizes.learners
             for s in range(v.seeds or sizes.seeds)]
+    return sorted(keys, key=lambda k: k[3])
 
 
 def _cache_path(cache: Path, key: tuple) -> Path:
@@ -329,6 +332,24 @@ def markdown(run: dict, corrections: Sequence[dict]) -> str:
                      f"{sum(bool(c['rolled_back']) for c in mine)} | "
                      f"{_cell(stop_share(mine))} | "
                      f"{_cell(seconds[len(seconds) // 2], 1)} |")
+    parts += ["", "Why corrections did not fix or did regress: the same corrections split by "
+              "whether the retrained model took the teacher's command(s) at the take-over "
+              "(the goal held) or the goal was given up after its iterations, and by the "
+              "teacher's first command:", "",
+              "| family | protocol | split | corrections | fix rate | regression rate |",
+              "|---|---|---|---|---|---|"]
+    for family, protocol, learner in groups:
+        mine = [c for c in corrections
+                if (c["family"], c["protocol"], c["learner"]) == (family, protocol, learner)]
+        splits = [("goal held", [c for c in mine if c["held"]]),
+                  ("goal given up", [c for c in mine if not c["held"]]),
+                  ("first command stop", [c for c in mine if c["first_command"] == "stop"]),
+                  ("first command a move", [c for c in mine if c["first_command"] != "stop"])]
+        for name, part in splits:
+            if part:
+                r = rates(part)
+                parts.append(f"| {family} | {protocol} | {name} | {r['corrections']} | "
+                             f"{_cell(r['fix_rate'])} | {_cell(r['regression_rate'])} |")
     total = rates([c for c in corrections if c["protocol"] in main])
     parts += ["", f"Main protocols, all corrections: {total['corrections']}, fix rate "
               f"{_cell(total['fix_rate'])} (target >= 0.9), regression rate "
