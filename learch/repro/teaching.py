@@ -151,7 +151,7 @@ def run_teaching(sizes: TeachingSizes = REPORTED, jobs: int | None = None,
                  cluster: str | None = None,
                  done: Callable[[tuple], None] | None = None,
                  cache: Path | None = None, only: Sequence[str] | None = None,
-                 kept_only: bool = False) -> dict:
+                 kept_only: bool = False, seeds: Sequence[int] | None = None) -> dict:
     """Every session of ``sizes`` (``only``: the variants of these labels). With ``cache``
     each session's result is kept there as JSON and a session already kept is not run again
     (a run cut short resumes; the cache belongs to one ``sizes``). With ``kept_only`` nothing
@@ -160,7 +160,8 @@ def run_teaching(sizes: TeachingSizes = REPORTED, jobs: int | None = None,
 
     from learch.parallel import run_tasks
 
-    keys = [k for k in session_keys(sizes) if only is None or k[1] in only]
+    keys = [k for k in session_keys(sizes) if (only is None or k[1] in only)
+            and (seeds is None or kept_only or k[3] in seeds)]
     job = {(f, v.label): {"job": family_job(f, sizes, v), "protocol": v.protocol}
            for v in sizes.variants for f in (v.families or sizes.families)}
     kept = {k: json.loads(_cache_path(cache, k).read_text(encoding="utf-8"))
@@ -394,6 +395,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="keep each session's result here; kept sessions are not rerun")
     parser.add_argument("--only", nargs="+", default=None, metavar="LABEL",
                         help="run only these protocols (labels of the variants)")
+    parser.add_argument("--seed", type=int, nargs="+", default=None,
+                        help="run only the sessions of these seeds (several processes can "
+                        "share one --cache)")
     parser.add_argument("--kept-only", action="store_true",
                         help="run nothing: write the outputs of the sessions kept in --cache")
     parser.add_argument("--no-write", action="store_true",
@@ -402,10 +406,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     from tqdm import tqdm
 
     sizes = QUICK if args.quick else REPORTED
-    total = len([k for k in session_keys(sizes) if args.only is None or k[1] in args.only])
+    total = len([k for k in session_keys(sizes) if (args.only is None or k[1] in args.only)
+                 and (args.seed is None or k[3] in args.seed)])
     with tqdm(total=total, desc="teaching", unit="session") as bar:
         run = run_teaching(sizes, jobs=args.jobs, done=lambda key: bar.update(1),
-                           cache=args.cache, only=args.only, kept_only=args.kept_only)
+                           cache=args.cache, only=args.only, kept_only=args.kept_only,
+                           seeds=args.seed)
     if args.no_write:
         return 0
     for path in write_teaching(run, args.out):
