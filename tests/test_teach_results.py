@@ -85,3 +85,9 @@ def test_every_session_key_is_a_reported_variant():
     keys = teaching.session_keys(teaching.REPORTED)
     assert {k[1] for k in keys} == {v.label for v in teaching.REPORTED.variants}
     assert all(k[0] == "traps" for k in keys if k[1].startswith("corrections "))
+
+
+def test_the_regression_rule_on_whole_demonstrations():
+    rows = _rows("demos", 0, [(80, 0.5, 1.0), (120, 0.0, 1.0), (160, 1.0, 0.0), (200, 1.0, 2.0)])
+    # round 1: success fell; round 2: better; round 3: collisions rose
+    assert teaching.demo_regressions(rows) == 2 / 3

@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import functools
 import io
 import math
 from pathlib import Path
@@ -116,21 +117,23 @@ def family_task(job: dict, key: tuple) -> dict:
     return result
 
 
-def budget_of(family: str, seed: int) -> int:
+@functools.lru_cache(maxsize=None)
+def _whole_demos(family: str, seed: int) -> tuple:
+    """The first :data:`BUDGET_DEMOS` whole demonstrations of a session of ``seed``."""
     from learch.repro.beyond_worlds import _bundled
 
     teacher = Teacher(TEACHER, seed)
     scenarios = [_bundled(family).scenario]
-    return sum(whole_demo(teacher, scenarios, seed, i).teacher_ticks for i in range(BUDGET_DEMOS))
+    return tuple(whole_demo(teacher, scenarios, seed, i) for i in range(BUDGET_DEMOS))
+
+
+def budget_of(family: str, seed: int) -> int:
+    return sum(d.teacher_ticks for d in _whole_demos(family, seed))
 
 
 def demo_stop_share(family: str, seeds: int) -> float:
     """The share of ``stop`` among the commands of the whole demonstrations of ``seeds``."""
-    from learch.repro.beyond_worlds import _bundled
-
-    scenarios = [_bundled(family).scenario]
-    commands = [c for s in range(seeds) for i in range(BUDGET_DEMOS)
-                for c in whole_demo(Teacher(TEACHER, s), scenarios, s, i).commands]
+    commands = [c for s in range(seeds) for d in _whole_demos(family, s) for c in d.commands]
     return sum(c == "stop" for c in commands) / len(commands) if commands else math.nan
 
 
@@ -276,6 +279,15 @@ def last_table(rows: Sequence[dict]) -> str:
     return "\n".join(lines)
 
 
+def demo_regressions(rows: Sequence[dict]) -> float:
+    """The share of rounds after the first whose held-out success fell or collisions rose
+    against the round before (the regression rule of a correction)."""
+    flags = [float(r["success_rate"]) < float(p["success_rate"])
+             or float(r["collisions"]) > float(p["collisions"])
+             for curve in report.sessions(rows).values() for p, r in zip(curve, curve[1:])]
+    return sum(flags) / len(flags) if flags else math.nan
+
+
 def stop_share(corrections: Sequence[dict]) -> float:
     """The share of ``stop`` among the teacher's commands of ``corrections``."""
     ticks = sum(int(c["teacher_ticks"]) for c in corrections)
@@ -362,6 +374,11 @@ def markdown(run: dict, corrections: Sequence[dict]) -> str:
                 r = rates(part)
                 parts.append(f"| {family} | {protocol} | {name} | {r['corrections']} | "
                              f"{_cell(r['fix_rate'])} | {_cell(r['regression_rate'])} |")
+    parts += ["", "For comparison, the same regression rule applied to the `demos` protocol: the "
+              "share of its rounds (one whole demonstration each) after which held-out success "
+              "fell or collisions rose against the round before: "
+              + ", ".join(f"{f} {_cell(demo_regressions(family_rows(results, f, ['demos'])))}"
+                          for f in sizes.families) + "."]
     total = rates([c for c in corrections if c["protocol"] in main])
     parts += ["", f"Main protocols, all corrections: {total['corrections']}, fix rate "
               f"{_cell(total['fix_rate'])} (target >= 0.9), regression rate "
