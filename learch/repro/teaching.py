@@ -10,7 +10,11 @@ seed (the ``demos`` protocol's). The scripted demonstrator stands in for the tea
 
 ``python -m learch.repro.teaching --out docs/results [--jobs K]`` writes ``teaching.md``,
 ``teaching_<family>.csv`` (the columns of ``teach.csv``), ``teaching_<family>.png`` and
-``teaching_corrections.csv``.
+``teaching_corrections.csv``. ``--cache DIR`` keeps each session's result (a run cut short
+resumes; ``--seed`` splits a run over processes sharing the cache); ``--kept-only`` writes the
+outputs of the sessions kept so far and lists the others as not run. The section's closing
+analysis ("Where corrections did not help, and why") is written by hand from the tables and
+appended to ``teaching.md`` after a run.
 """
 
 from __future__ import annotations
