@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from app import drafts
 from app.gui import HOTKEYS, PANEL_WIDTH
 from app.screenshots import button, open_page, select, shoot, show_activity, wait_for
 from app.server import App, AppSettings
@@ -160,10 +161,27 @@ def test_download_upload_delete(app, context, tmp_path):
     button(page, "Cancel").click()  # the first click only asks
     page.wait_for_timeout(300)
     assert (state.demos_dir / uploaded.name).exists()
+    # the same file again: "already saved as ...", not saved, not trained twice
+    with page.expect_file_chooser() as chooser:
+        button(page, "Upload demonstration").click()
+    chooser.value.set_files(str(path))
+    page.get_by_text(f"already saved as {uploaded.name}").first.wait_for(timeout=10_000)
+    assert len(state.entries()) == count + 1
+    content = state.read(uploaded.name)
     button(page, "Delete").click()
-    button(page, "Delete for good").click()
+    button(page, "Move to trash").click()
     wait_for(lambda: not (state.demos_dir / uploaded.name).exists(), 10, "the deletion")
     assert len(state.entries()) == count
+    assert (state.trash_dir / uploaded.name).read_bytes() == content
+    button(page, "Undo delete").click()
+    wait_for(lambda: (state.demos_dir / uploaded.name).exists(), 10, "the undo")
+    assert len(state.entries()) == count + 1 and state.read(uploaded.name) == content
+    assert not (state.trash_dir / uploaded.name).exists()
+    button(page, "Undo delete").wait_for(state="hidden")  # one delete, one undo
+    wait_for(lambda: view.saved.gui_pick.value == uploaded.name, 10, "the pick")
+    button(page, "Delete").click()
+    button(page, "Move to trash").click()
+    wait_for(lambda: len(state.entries()) == count, 10, "the deletion")
 
 
 def test_train_tab(app, context):
@@ -213,7 +231,7 @@ def test_compare_and_correct_offer_the_shield_and_the_adaptive_policy(app, conte
     """The policies beyond the paper (issue: safe and adaptive navigation) are chosen from
     the page's dropdowns and drive: their plans are drawn and the figures count avoidable
     collisions."""
-    from app.policies import Adaptive, Shielded
+    from learch.policies import Adaptive, LearchPolicy
 
     models_ready(app)
     page, view = open_page(context, app)
@@ -222,7 +240,8 @@ def test_compare_and_correct_offer_the_shield_and_the_adaptive_policy(app, conte
     select(page, "Left", "Adaptive N=1/5 + shield")
     select(page, "Right", "LEARCH N=5 + shield")
     wait_for(lambda: isinstance(compare.sides[0].policy, Adaptive)
-             and isinstance(compare.sides[1].policy, Shielded), 20, "the new policies")
+             and isinstance(compare.sides[1].policy, LearchPolicy)
+             and compare.sides[1].policy.safety == "shield", 20, "the new policies")
     button(page, "Step").click()
     wait_for(lambda: all(len(side.worlds) == 2 for side in compare.sides), 10, "one step")
     assert all(side.plans[0] is not None for side in compare.sides)
@@ -516,6 +535,73 @@ def test_a_reload_resumes_the_draft(app, context):
     button(page, "Discard").click()
     button(page, "Discard for good").click()
     wait_for(lambda: fresh.session.demonstrate.commands == [], 10, "the discard")
+
+
+def test_a_draft_survives_a_key_after_reload_and_no_other_tab_sees_it(app, context):
+    """Issue 18: record, reload, press a key: the draft is still offered and on disk; another
+    tab of the browser is not offered it; Drop draft asks first."""
+    page, view = open_page(context, app)
+    tab = view.session.tab
+    page.mouse.click(PANEL_WIDTH + 300, 400)
+    for key in "ilil":
+        page.keyboard.press(key)
+    wait_for(lambda: len(view.session.demonstrate.commands) == 4, 10, "four keys")
+    before = set(app.views)
+    page.reload()
+    (client_id,) = wait_for(lambda: tuple(set(app.views) - before)[:1], 30, "the reload")
+    fresh = app.views[client_id]
+    assert fresh.session.tab == tab  # the page kept its tab id across the reload
+    button(page, "Resume draft").wait_for()
+    page.mouse.click(PANEL_WIDTH + 300, 400)
+    page.keyboard.press("i")
+    wait_for(lambda: fresh.session.demonstrate.commands == ["up"], 10, "the key")
+    store = fresh.session.demonstrate.drafts
+    lengths = sorted(len(drafts.read_draft(p).commands) for p in store.paths())
+    assert lengths == [1, 4]
+    assert len(fresh.session.demonstrate.view().draft.commands) == 4
+    other_page, other = open_page(context, app)  # another tab of the same browser
+    assert other.session.tab != tab and other.session.demonstrate.view().draft is None
+    assert not button(other_page, "Resume draft").is_visible()
+    other_page.close()
+    button(page, "Drop draft").click()
+    button(page, "Cancel").click()
+    assert len(store.paths()) == 2
+    button(page, "Resume draft").click()
+    wait_for(lambda: len(fresh.session.demonstrate.commands) == 4, 10, "the resume")
+    button(page, "Drop draft").click()  # now the 1-command recording is the draft offered
+    button(page, "Drop for good").click()
+    wait_for(lambda: len(store.paths()) == 1, 10, "the drop")
+    button(page, "Discard").click()
+    button(page, "Discard for good").click()
+    wait_for(lambda: store.paths() == [], 10, "the discard")
+
+
+def test_a_scenario_change_during_a_recording_asks_first(app, context):
+    page, view = open_page(context, app)
+    demo = view.session.demonstrate
+    page.mouse.click(PANEL_WIDTH + 300, 400)
+    for key in "ikik":
+        page.keyboard.press(key)
+    wait_for(lambda: len(demo.commands) == 4, 10, "four keys")
+    select(page, "Scenario", "trap")
+    button(page, "Cancel").click()
+    wait_for(lambda: view.demonstrate.gui_scenario.value == SCENARIO, 10, "the dropdown back")
+    assert len(demo.commands) == 4 and demo.view().scenario.name == SCENARIO
+    select(page, "Scenario", "trap")
+    button(page, "Change Scenario, keep the draft").click()
+    wait_for(lambda: demo.view().scenario.name == "trap", 10, "the scenario change")
+    assert demo.commands == [] and len(demo.view().draft.commands) == 4
+    button(page, "Resume draft").click()
+    wait_for(lambda: len(demo.commands) == 4, 10, "the resume")
+    assert demo.view().scenario.name == SCENARIO
+    button(page, "Discard").click()
+    button(page, "Discard for good").click()
+    wait_for(lambda: demo.commands == [] and demo.drafts.paths() == [], 10, "the discard")
+    starts = demo.scenario.starts  # Start offers the scenario's listed starts
+    select(page, "Start", f"start 3 ({starts[2][0]}, {starts[2][1]})")
+    wait_for(lambda: demo.view().start == starts[2], 10, "the listed start")
+    select(page, "Start", "default")
+    wait_for(lambda: demo.view().start == starts[0], 10, "the default start")
 
 
 def test_watch_a_saved_demonstration_on_the_timeline(app, context):

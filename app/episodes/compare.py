@@ -55,7 +55,7 @@ class SideView:
         return self.worlds[-1].over or not self.has_policy or bool(self.error)
 
     def figures(self) -> Figures:
-        return figures(self.worlds, self.commands)
+        return figures(self.worlds)
 
     def at(self, index: int) -> "SideView":
         """This side as it was at world ``index`` (its last world once it has ended); an
@@ -128,7 +128,7 @@ class Side:
                         tuple(self.asks) if self.monitor is not None else None)
 
     def figures(self) -> Figures:
-        return figures(self.worlds, self.commands)
+        return figures(self.worlds)
 
 
 @dataclasses.dataclass(frozen=True)

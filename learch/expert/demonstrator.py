@@ -14,15 +14,18 @@ The plan, and the episode, end at the tick the last waypoint is reached.
 
 Search, exact in both cases:
 
-* When :func:`learch.core.world.agents_depend_on_robot` is ``False`` the plan is read off a
-  backward dynamic programme over ``(tick, robot cell, waypoint index, last moving direction)``
-  (:mod:`learch.expert.spacetime`): on small worlds once over every state, per scenario and
-  style, which makes replanning (noise, :meth:`Demonstrator.act` on arbitrary worlds) free; on
-  big worlds over the states reachable from the world asked about within a window of ticks
-  just long enough to be exact, recomputed only when a later question falls outside it
-  (:meth:`learch.expert.tables.ScenarioTables.table_for`). While demonstrating, a plan's
-  commands are read one tick at a time, so replanning after a noisy command reads only what
-  is executed.
+* When :func:`learch.core.world.agents_depend_on_robot` is ``False`` the agents' cells at
+  every tick are known (:class:`learch.expert.spacetime.AgentTracks`). On small worlds the plan
+  is read off a backward dynamic programme over ``(tick, robot cell, waypoint index, last
+  moving direction)`` (:mod:`learch.expert.spacetime`), once over every state, per scenario
+  and style, which makes replanning (noise, :meth:`Demonstrator.act` on arbitrary worlds) free.
+  On big worlds (more than :data:`learch.expert.tables.FULL_TABLE_STATES` states) an A* search
+  forward over the same states from the world asked about (:mod:`learch.expert.forward`)
+  expands little more than the plan's own states; past :data:`SEARCH_LIMIT` states (no plan,
+  or every collision-free plan blocked) the programme runs over a window of ticks from that
+  world instead (:meth:`learch.expert.tables.ScenarioTables.table_for`). A demonstration on
+  such a scenario follows the robot alone (the tracks give its collisions), without stepping
+  whole worlds.
 * Otherwise (agents that yield to the robot) A* over full worlds (:mod:`learch.expert.astar`).
 
 ``noise`` stands in for a person's inconsistency: at each tick, with that probability, the
@@ -39,9 +42,11 @@ import numpy as np
 
 from learch.core.errors import UserError
 from learch.core.scenario import Scenario
-from learch.core.world import COMMANDS, Position, World, initial_world, step, valid_commands
+from learch.core.world import COMMANDS, Position, World, initial_world, moved, step, valid_commands
+from learch.core.world import _advance_waypoints as advance_waypoints
 from learch.demos.files import Demonstration, now_iso
 from learch.expert.astar import search_worlds
+from learch.expert.forward import TooManyStates, search_tracks
 from learch.expert.costs import (
     COLLISION_COST,
     NO_DIRECTION,
@@ -51,6 +56,10 @@ from learch.expert.costs import (
     StyleCosts,
 )
 from learch.expert.tables import ScenarioTables, plan_steps, read_plan
+
+SEARCH_LIMIT = 20_000
+"""States the forward search may expand before the space-time table answers instead (a plan
+on the biggest generated worlds expands a few thousand)."""
 
 __all__ = ["STYLES", "STYLE_COSTS", "Demonstrator", "DemonstratorError", "Plan", "StyleCosts"]
 
@@ -102,6 +111,7 @@ class Demonstrator:
             start = scenario.starts[int(rng.integers(len(scenario.starts)))]
         world = initial_world(scenario, start)
         start_cell = world.robot
+        world = self._robot_only(world)
         last: str | None = None
         steps = self._steps(world, last)
         if steps is None:
@@ -120,7 +130,7 @@ class Demonstrator:
                 if alternative is not None:
                     command, (remaining_collisions, remaining) = alternative
             before = world.collisions
-            world = step(world, command)
+            world = self._advance(world, command)
             remaining_collisions -= world.collisions - before
             commands.append(command)
             if command != "stop":
@@ -166,8 +176,10 @@ class Demonstrator:
         if world.tick >= world.scenario.horizon:
             return None
         tables, last = self._tables_for(world.scenario), self._last_index(last_direction)
-        if tables.independent:
+        if self._reads_table(tables):
             return read_plan(tables, world, last)
+        if tables.independent:
+            return self._forward(tables, world, last)
         return search_worlds(tables, world, last)
 
     def _steps(self, world: World, last_direction: str | None
@@ -177,11 +189,30 @@ class Demonstrator:
             plan = self.plan(world, last_direction)
             return None if plan is None else (plan.collisions, iter(plan.commands))
         tables, last = self._tables_for(world.scenario), self._last_index(last_direction)
-        if tables.independent:
+        if self._reads_table(tables):
             steps = plan_steps(tables, world, last)
             return None if steps is None else (steps[0] // COLLISION_COST, steps[1])
-        plan = search_worlds(tables, world, last)
+        plan = (self._forward if tables.independent else search_worlds)(tables, world, last)
         return None if plan is None else (plan.collisions, iter(plan.commands))
+
+    def _forward(self, tables: ScenarioTables, world: World, last: int) -> Plan | None:
+        """The forward search (:func:`learch.expert.forward.search_tracks`); past
+        :data:`SEARCH_LIMIT` states the space-time table's plan (the same, by another road).
+        Every plan's states are remembered (:attr:`ScenarioTables.known_plans`), so replanning
+        after a deviation stops once it rejoins a plan found before."""
+        known = tables.known_plans
+        try:
+            plan = search_tracks(tables, world, last, limit=SEARCH_LIMIT, known=known)
+        except TooManyStates:
+            plan = read_plan(tables, world, last)
+        if plan is not None:
+            known.add(tables, world, last, plan)
+        return plan
+
+    def _reads_table(self, tables: ScenarioTables) -> bool:
+        """Plans are read off the space-time table: robot-independent agents on a small world
+        (one table over every state answers every question); big worlds search forward."""
+        return tables.independent and tables.full
 
     def _last_index(self, last_direction: str | None) -> int:
         if last_direction not in (None, "stop") and self.costs.tracks_direction:
@@ -204,13 +235,37 @@ class Demonstrator:
         candidates = [c for c in valid_commands(world) if c != planned]
         for index in rng.permutation(len(candidates)):
             command = candidates[int(index)]
-            after = step(world, command)
+            after = self._advance(world, command)
             if after.collisions > world.collisions:
                 continue
             steps = self._steps(after, last if command == "stop" else command)
             if steps is not None and steps[0] <= remaining_collisions:
                 return command, steps
         return None
+
+    def _robot_only(self, world: World) -> World:
+        """``world`` without its agents when the tables know them (robot-independent agents),
+        so a demonstration follows the robot only (:meth:`_advance`)."""
+        if not world.agents or not self._tables_for(world.scenario).independent:
+            return world
+        return World(scenario=world.scenario, tick=world.tick, robot=world.robot,
+                     waypoint_index=world.waypoint_index, collisions=world.collisions)
+
+    def _advance(self, world: World, command: str) -> World:
+        """:func:`learch.core.world.step`; a world without agents (``agents == ()``) is one
+        whose agents the tables know (robot-independent): only its robot, tick, waypoint index
+        and collisions move on."""
+        if world.agents or not world.scenario.agents:
+            return step(world, command)
+        if command not in valid_commands(world):
+            raise RuntimeError(f"demonstrator: command {command!r} is not valid")
+        tables = self._tables_for(world.scenario)
+        tables.agents.extend(world.tick + 1)
+        robot = moved(world.robot, command)
+        return World(scenario=world.scenario, tick=world.tick + 1, robot=robot,
+                     waypoint_index=advance_waypoints(world.scenario, robot, world.waypoint_index),
+                     collisions=world.collisions + tables.collisions(world.tick, world.robot, robot),
+                     last_command=command)
 
     def _fallback(self, world: World) -> str:
         tables = self._tables_for(world.scenario)
