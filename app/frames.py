@@ -18,7 +18,7 @@ from app import text
 from app.episodes.correct import CorrectPhase
 from app.episodes.demonstrate import DemoPhase
 from learch.render.image import MIN_WIDTH, layout_for
-from learch.render.marks import Marks, world_marks
+from learch.render.marks import Marks, with_help_mark, world_marks
 from learch.render.movie import Track
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -41,6 +41,8 @@ class Picture:
     tracks: tuple[Track, ...]
     index: int
     """The index of the world shown in each track (a track that ended stays on its last)."""
+    asking: tuple[int, ...] = ()
+    """The tracks whose robot asks for help at the tick shown (ringed: a help marker)."""
 
     @property
     def scenario(self) -> "Scenario":
@@ -74,7 +76,11 @@ def correct_picture(view: "CorrectView") -> Picture:
     note = view.phase.value
     if view.phase is CorrectPhase.DRIVING and view.cursor is not None:
         note = "stepped back"
-    return Picture((Track(f"Correct {view.key.label}", view.worlds, plans, note),), index)
+    asking = view.asking is not None and index == len(view.worlds) - 1
+    if asking:
+        note = f"asks for help: {view.asking.reason}"
+    return Picture((Track(f"Correct {view.key.label}", view.worlds, plans, note),), index,
+                   asking=(0,) if asking else ())
 
 
 def train_picture(scenario: "Scenario", models: Sequence[tuple[str, object]]) -> Picture:
@@ -121,9 +127,15 @@ def arrange(scenario: "Scenario", count: int, width: int, height: int) -> tuple[
 
 
 def render_marks(picture: Picture, cell: int, show_plan: bool = True) -> list[Marks]:
-    """The layers of the tracks at the tick shown, one :class:`Marks` per track."""
-    return [track_marks(t, picture.index, cell=cell, show_plan=show_plan)
-            for t in picture.tracks]
+    """The layers of the tracks at the tick shown, one :class:`Marks` per track (ringed where
+    the robot asks for help)."""
+    marks = [track_marks(t, picture.index, cell=cell, show_plan=show_plan)
+             for t in picture.tracks]
+    for k in picture.asking:
+        track = picture.tracks[k]
+        world = track.worlds[min(picture.index, len(track.worlds) - 1)]
+        marks[k] = with_help_mark(marks[k], world, cell=cell, min_width=MIN_WIDTH)
+    return marks
 
 
 def track_marks(track: Track, tick: int, *, cell: int, show_plan: bool = True) -> Marks:

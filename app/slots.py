@@ -10,6 +10,7 @@ import json
 import math
 
 from learch.demos.files import Demonstration
+from learch.teach.corrections import Goal, GoalState  # noqa: F401 - the trainer's names
 from learch.policies import PRESETS
 
 DEFAULT_STEPS = (1, 5)
@@ -39,6 +40,9 @@ class TrainSettings:
     correction_iter: int = 60
     """After a correction made on a model, that model trains in batches until it takes the
     corrected command at the take-over tick, or this many iterations have passed."""
+    correction_batch: int = 2
+    """While a correction's goal does not hold, batches are this short (the page waits for
+    it; ``learch.teach.corrections.CorrectionSettings.goal_batch``)."""
     learner_options: dict = dataclasses.field(default_factory=dict)
     """Extra keyword arguments of :class:`learch.learn.Learch` (e.g. ``n_stumps``)."""
 
@@ -88,24 +92,6 @@ def _plain(value):
     if isinstance(value, float) and value != value:  # NaN is not JSON
         return None
     return value
-
-
-@dataclasses.dataclass(frozen=True)
-class Goal:
-    """What a correction asks of model ``n``: ``command`` in ``world`` (the take-over tick)."""
-
-    n: int
-    world: object
-    command: str
-
-
-@dataclasses.dataclass(frozen=True)
-class GoalState:
-    """A correction's goal in training: the ticket of the correction, iterations left."""
-
-    goal: Goal
-    ticket: int
-    left: int
 
 
 @dataclasses.dataclass(frozen=True)

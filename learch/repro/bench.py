@@ -241,6 +241,9 @@ def run_benchmark(quick: bool = False, seed: int = 0,
         result["reference"]["act"] = _act_reference(pool, sizes, settings, seed, progress, tree)
     finally:
         remove_tree(tree)
+    from learch.repro.bench_teach import run_teach_bench  # DESIGN §8: retraining to teach
+
+    result["teach"] = run_teach_bench(quick, seed, progress)
     result["gym"] = gym_section(quick, seed, progress)
     result["load_average"] = {"start": list(load_start), "end": list(os.getloadavg())}
     result["seconds"] = time.perf_counter() - began
@@ -547,13 +550,18 @@ def format_table(result: dict) -> str:
         lines.append("load average (1, 5, 15 min) at the start "
                      + ", ".join(f"{v:.2f}" for v in load["start"]) + "; at the end "
                      + ", ".join(f"{v:.2f}" for v in load["end"]))
+    teach = result.get("teach")
+    if teach is not None:
+        from learch.repro.bench_teach import format_teach
+
+        lines += [""] + format_teach(teach)
     gym = result.get("gym", {})
     if gym:
         lines.extend([""] + format_gym(gym))
     lines.append("")
     lines.append("targets")
     for target in (result["targets"] + (large["targets"] if large is not None else [])
-                   + gym.get("targets", [])):
+                   + (teach["targets"] if teach is not None else []) + gym.get("targets", [])):
         met = {True: "met", False: "MISSED", None: "not judged"}[target["met"]]
         lines.append(f"  {target['what']:<50} {target['target']:>6}  "
                      f"measured {target['measured']:.3g}  {met}")
