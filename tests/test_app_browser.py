@@ -556,8 +556,9 @@ def test_a_draft_survives_a_key_after_reload_and_no_other_tab_sees_it(app, conte
     page.keyboard.press("i")
     wait_for(lambda: fresh.session.demonstrate.commands == ["up"], 10, "the key")
     store = fresh.session.demonstrate.drafts
-    lengths = sorted(len(drafts.read_draft(p).commands) for p in store.paths())
-    assert lengths == [1, 4]
+    # The key's draft is written after the command is played (under the episode's lock).
+    wait_for(lambda: sorted(len(drafts.read_draft(p).commands) for p in store.paths())
+             == [1, 4], 10, "the new draft beside the offered one")
     assert len(fresh.session.demonstrate.view().draft.commands) == 4
     other_page, other = open_page(context, app)  # another tab of the same browser
     assert other.session.tab != tab and other.session.demonstrate.view().draft is None
