@@ -1,4 +1,4 @@
-"""The learch-nav web app on viser (DESIGN §6): demonstrate, train, compare, correct.
+"""The learch-nav web app on viser (docs/design.md §6): demonstrate, train, compare, correct.
 
 No viser below the GUI layer:
 

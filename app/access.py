@@ -1,4 +1,4 @@
-"""Who may use the app, and what it accepts from them (DESIGN §6), as Jupyter does.
+"""Who may use the app, and what it accepts from them (docs/design.md §6), as Jupyter does.
 
 **The token.** Bound beyond loopback (``serve --host 0.0.0.0``), anyone who can reach the
 machine could drive the app and write to its data folder. ``serve`` then makes a token for

@@ -1,4 +1,4 @@
-"""The data folder at start (DESIGN §6): usable, clean, and bad files set aside.
+"""The data folder at start (docs/design.md §6): usable, clean, and bad files set aside.
 
 * :func:`prepare`: the folder (and its ``demonstrations/`` and ``models/``) exists or is
   created, and the app can write in it; otherwise one line (:class:`UserError`), no traceback.

@@ -1,4 +1,4 @@
-"""Recordings in progress, kept on disk so that a reload does not lose them (DESIGN §6).
+"""Recordings in progress, kept on disk so that a reload does not lose them (docs/design.md §6).
 
 **One folder per browser tab, one file per recording.** A tab is known by the id its page
 keeps in ``sessionStorage`` (:func:`app.viser_shims.tab_id`: the same across reloads of that

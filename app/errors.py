@@ -1,4 +1,4 @@
-"""The app's refusals: user mistakes shown on the page as a one-line notification (DESIGN §6).
+"""The app's refusals: user mistakes shown on the page as a one-line notification (docs/design.md §6).
 
 Each is a :class:`learch.core.errors.UserError`; a refused action changes nothing.
 """

@@ -1,4 +1,4 @@
-"""What the scene shows of each activity (DESIGN §6): the episodes' frozen views as
+"""What the scene shows of each activity (docs/design.md §6): the episodes' frozen views as
 :class:`~learch.render.movie.Track` pictures at the tick shown, with the cell size that fills
 the browser's canvas, as layers (:func:`render_marks`, :mod:`learch.render.marks`) that the
 scene updates piece by piece (an export draws the same tracks whole, with

@@ -1,7 +1,7 @@
 """The page of one browser tab: the worlds in viser's 3-D scene, the controls of the activity
 shown in the side panel, over one :class:`~app.session.Session`.
 
-Four activities, ``Demonstrate``, ``Train``, ``Compare``, ``Correct`` (DESIGN §6), one module
+Four activities, ``Demonstrate``, ``Train``, ``Compare``, ``Correct`` (docs/design.md §6), one module
 each in :mod:`app.tabs`. The row of activity buttons at the top of the panel shows one
 activity's controls at a time. The page (not only the browser) knows which one is shown:
 the scene draws that activity's worlds (:mod:`app.scene`) and the keys act on it and on

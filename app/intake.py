@@ -1,4 +1,4 @@
-"""What the app checks in a demonstration file before the loader replays it (DESIGN §4, §6).
+"""What the app checks in a demonstration file before the loader replays it (docs/design.md §4, §6).
 
 The loader (:mod:`learch.demos.files`) replays every command of a file, and resolves the
 scenario it names, by bundled name or by the path recorded in ``scenario_path``. An uploaded

@@ -1,4 +1,4 @@
-"""Which names the app answers to, and which pages may open its websocket (DESIGN §6).
+"""Which names the app answers to, and which pages may open its websocket (docs/design.md §6).
 
 **The Host allow-list (DNS rebinding).** A page on ``evil.example`` can make its own name
 resolve to ``127.0.0.1`` a moment after it loaded; from then on the browser counts the app as

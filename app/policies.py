@@ -1,4 +1,4 @@
-"""The policies the page can drive with (DESIGN §6, Compare and Correct; §7 beyond the paper):
+"""The policies the page can drive with (docs/design.md §6, Compare and Correct; §7 beyond the paper):
 a LEARCH model for N steps as trained or under the safety shield, the adaptive policy over two
 trained horizons, the behaviour-cloning baseline, the scripted demonstrator.
 

@@ -1,4 +1,4 @@
-"""Which model version plays (DESIGN §6, Compare and Correct): a policy snapshot's iterations,
+"""Which model version plays (docs/design.md §6, Compare and Correct): a policy snapshot's iterations,
 the demonstrations its model had been given, and when it was trained.
 
 Taken when a side takes its snapshot (:meth:`app.store.AppState.policy`): the iterations from

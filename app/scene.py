@@ -1,4 +1,4 @@
-"""The worlds in the browser tab's 3-D scene, seen from above (DESIGN §6).
+"""The worlds in the browser tab's 3-D scene, seen from above (docs/design.md §6).
 
 Each browser tab has its own episodes, so each has its own scene nodes (``client.scene``),
 one group per world, side by side in the plane ``z = 0``. A world is shown as the layers of

@@ -1,4 +1,4 @@
-"""One server per data folder (DESIGN §6; issue 18 item 2).
+"""One server per data folder (docs/design.md §6; issue 18 item 2).
 
 Two servers on one data folder trained into the same models and removed each other's
 temporary files. :class:`ServerLock` holds ``<data>/server.lock`` for as long as the app

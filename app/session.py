@@ -1,4 +1,4 @@
-"""One browser tab's episodes, without any viser (DESIGN §6).
+"""One browser tab's episodes, without any viser (docs/design.md §6).
 
 A :class:`Session` holds the three episodes of one tab (:mod:`app.episodes`) over the
 :class:`~app.store.AppState` every tab shares, knows which activity the page shows, routes the

@@ -1,4 +1,4 @@
-"""The data every browser tab shares (DESIGN §6): saved demonstrations, models, the trainer.
+"""The data every browser tab shares (docs/design.md §6): saved demonstrations, models, the trainer.
 
 :class:`AppState` is one per server. A lock guards it, and ``version`` grows at every change
 of the saved data so that pages know to refresh. Models live in the

@@ -1,4 +1,4 @@
-"""The words on the page (DESIGN §6): status lines, messages, help, Markdown tables.
+"""The words on the page (docs/design.md §6): status lines, messages, help, Markdown tables.
 
 Pure functions of the episodes' frozen views and the trainer's statuses, so that what the page
 says is tested without a browser. Refusals are not here: an :class:`~app.errors.AppError`
@@ -159,7 +159,7 @@ def saved_counts(counts: dict[tuple[str, str], int], warnings: Sequence[str]) ->
 def train_status(scenario: str, statuses: Sequence["SlotStatus"], paused: bool,
                  teacher: dict[int, int] | None = None) -> str:
     """The models' table; ``teacher``: each N's teacher ticks (the commands a teacher drove in
-    the demonstrations it learned from, DESIGN §8)."""
+    the demonstrations it learned from, docs/design.md §8)."""
     head = f"**Models of {scenario}**" + (" — training paused" if paused else "")
     teacher = teacher or {}
     rows = []

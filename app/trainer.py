@@ -1,4 +1,4 @@
-"""The background trainer: LEARCH models for several N, trained incrementally (DESIGN §3, §6).
+"""The background trainer: LEARCH models for several N, trained incrementally (docs/design.md §3, §6).
 
 One daemon thread owns every model while it trains; callers never wait on it. They enqueue
 work (:meth:`Trainer.add`: new demonstrations; :meth:`Trainer.train_more`) and read

@@ -39,7 +39,7 @@ notice of a client's last upload of a button (viser's ``RemoveNotificationMessag
 the app shows its own verdict. An upload the gate refuses at its announcement is answered as
 finished (so the page's button is enabled again) and its notice removed the same way.
 
-**A tab id kept by the page** (DESIGN §6: drafts per tab). viser 1.1.1 opens its websocket
+**A tab id kept by the page** (docs/design.md §6: drafts per tab). viser 1.1.1 opens its websocket
 on ``/`` whatever the page's own address, and gives the server no way to tell a reloaded tab
 from a new one. :func:`_tab_page` serves viser's ``index.html`` with a small script in front
 of viser's own: it keeps a random id in the tab's ``sessionStorage`` (one per browser tab,

@@ -13,6 +13,8 @@ The library is layered, lowest first (``tests/test_layers.py`` checks it):
 * :mod:`learch.evaluation`: rollouts and their figures;
 * :mod:`learch.policies`: policies named by a ``PolicySpec`` and built in one place;
 * :mod:`learch.parallel`: one runner for many units of work (serial, processes, a Dask cluster);
+* :mod:`learch.teach`: the teacher in the loop: corrections, the robot asking for help, the
+  headless teaching sessions (``learch-nav teach``);
 * :mod:`learch.repro` and :mod:`learch.sweep`: the paper's experiments, figures and the
   benchmark; experiment grids;
 * :mod:`learch.cli` and :mod:`learch.commands`: the ``learch-nav`` command.

@@ -1,5 +1,5 @@
 """Policies by name: one frozen :class:`PolicySpec` and one :func:`build` (as Gymnasium's
-``EnvSpec`` and ``make``). DESIGN §3-§7.
+``EnvSpec`` and ``make``). docs/design.md §3-§7.
 
 A spec says *which* policy drives; :func:`build` makes it from fitted models (``models``: N ->
 model, or a function of N) or by training on ``demos``. Kinds:
@@ -50,7 +50,7 @@ from learch.learn.adaptive import DEFAULT_PATIENCE, ESCAPES, PROGRESS_PATIENCE, 
 SAFETIES = ("shield", "off")
 """How learned models act (``None``: as each was trained)."""
 ROUTE_TURN = "window+control+goal-route+turn"
-"""The feature set with the route-aware goal sign and the turn group (DESIGN §7)."""
+"""The feature set with the route-aware goal sign and the turn group (docs/design.md §7)."""
 ADAPTIVE_STEPS = (1, 5)
 """The N of an adaptive policy's models when it is trained with none given."""
 

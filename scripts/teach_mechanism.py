@@ -1,6 +1,6 @@
 """Why corrections hurt, and which correction handling to keep: the ``corrections`` protocol
 on *training* worlds, tested on their validation starts and validation waypoints only
-(DESIGN §8: held-out tests never choose). One variant per run, written as JSON::
+(docs/design.md §8: held-out tests never choose). One variant per run, written as JSON::
 
     python scripts/teach_mechanism.py FAMILY VARIANT OUT.json [ROUNDS]
 

@@ -1,4 +1,4 @@
-"""N chosen online (DESIGN §7): AdaptivePolicy uses the high N while the robot progresses, the
+"""N chosen online (docs/design.md §7): AdaptivePolicy uses the high N while the robot progresses, the
 low N (or, with the ``progress`` escape, a committed plan that progresses) after ``patience``
 ticks without progress, and resets between episodes."""
 

@@ -1,4 +1,4 @@
-"""End-to-end tests of the app in headless Chromium (DESIGN §6; issue: browser tests).
+"""End-to-end tests of the app in headless Chromium (docs/design.md §6; issue: browser tests).
 
 The server runs in-process on a free port with a temporary data folder and small training
 settings; the page is driven by clicks and keys; effects are checked on the Python side (the

@@ -1,4 +1,4 @@
-"""The robot asks for help in the page (DESIGN §8; issue 16, items 3-4), without a browser: in
+"""The robot asks for help in the page (docs/design.md §8; issue 16, items 3-4), without a browser: in
 Correct play pauses at the tick it asks, the robot is ringed and the panel says why; Take over
 there records ``asked:<reason>``, Go on declines (counted); after a retrain the page says
 whether the fix held; Compare counts each policy's requests.

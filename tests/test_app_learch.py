@@ -1,5 +1,5 @@
 """The app's trainer with the real learner (learch.learn.Learch, not a fake): a restart
-resumes from the saved files, and a correction changes the model's command (DESIGN §3, §6).
+resumes from the saved files, and a correction changes the model's command (docs/design.md §3, §6).
 
 Small settings (batches of 2 iterations on the 3x8 world) keep each test to a few seconds.
 """

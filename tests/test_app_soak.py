@@ -1,4 +1,4 @@
-"""A soak of the server through real pages (DESIGN §6): five browser tabs at once, each
+"""A soak of the server through real pages (docs/design.md §6): five browser tabs at once, each
 giving 200 commands by key, then an upload that would take the server's memory.
 
 The server runs in-process (as in ``test_app_browser.py``); its log (the ``app``, ``learch``,

@@ -1,4 +1,4 @@
-"""The app's shape (STYLE.md, docs/architecture.md): small files and functions, no viser
+"""The app's shape (docs/architecture.md): small files and functions, no viser
 below the page, and a page that reads episodes through their frozen views only."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The "Beyond the paper" experiment (DESIGN §7): its worlds, configs, rows and verdicts."""
+"""The "Beyond the paper" experiment (docs/design.md §7): its worlds, configs, rows and verdicts."""
 
 from __future__ import annotations
 

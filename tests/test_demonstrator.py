@@ -1,4 +1,4 @@
-"""The scripted demonstrator (DESIGN §4): solves every bundled scenario, styles, noise, seeds."""
+"""The scripted demonstrator (docs/design.md §4): solves every bundled scenario, styles, noise, seeds."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Demonstration files (DESIGN §4): round trip, atomic writes, every corruption case."""
+"""Demonstration files (docs/design.md §4): round trip, atomic writes, every corruption case."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Evaluation metrics on hand-made worlds and policies whose answers are known (DESIGN §5)."""
+"""Evaluation metrics on hand-made worlds and policies whose answers are known (docs/design.md §5)."""
 
 from __future__ import annotations
 
@@ -319,7 +319,7 @@ def test_summary_prints_its_figures_on_one_line():
 
 
 # --------------------------------------------------------------------------------------------
-# Avoidable collisions (DESIGN §7): the excess over the fewest new collisions of any valid command
+# Avoidable collisions (docs/design.md §7): the excess over the fewest new collisions of any valid command
 
 
 # The robot in the corner of an L; agent A steps onto its cell, agent B onto A's old cell.

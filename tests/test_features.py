@@ -1,4 +1,4 @@
-"""Step features (DESIGN §2): each group's values, and the vectorised path against the reference."""
+"""Step features (docs/design.md §2): each group's values, and the vectorised path against the reference."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """The demonstrator's forward search over the agents' tracks (learch/expert/forward.py) against
 the space-time table and A* over whole worlds, its heuristic against the exact relaxed
-cost-to-go, and the agents' tracks against stepping whole worlds (DESIGN §4)."""
+cost-to-go, and the agents' tracks against stepping whole worlds (docs/design.md §4)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The one breadth-first search of the library (learch/core/grid.py, DESIGN §2) against a brute
+"""The one breadth-first search of the library (learch/core/grid.py, docs/design.md §2) against a brute
 force that shares none of its code: relax ``d(c) = 1 + min d(c moved by a command)`` over every
 cell until nothing changes."""
 

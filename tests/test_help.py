@@ -1,4 +1,4 @@
-"""The robot asks for help (DESIGN §8; issue 16, item 3): each reason fires on a small world
+"""The robot asks for help (docs/design.md §8; issue 16, item 3): each reason fires on a small world
 made for it, and on no other, with a hand-made cost (approach the waypoint; stop rather than
 turn away), at N=1 and N=3, with and without the shield, and inside the adaptive policy."""
 

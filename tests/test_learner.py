@@ -1,4 +1,4 @@
-"""The LEARCH learner (DESIGN §3, paper Algorithm 1): boosting rounds, refinement, learning checks."""
+"""The LEARCH learner (docs/design.md §3, paper Algorithm 1): boosting rounds, refinement, learning checks."""
 
 from __future__ import annotations
 
@@ -480,7 +480,7 @@ def test_the_learner_recovers_a_known_five_step_cost(room):
 
 @pytest.mark.slow
 def test_five_steps_change_direction_less_than_one_on_complex():
-    """Paper Fig. 8 / DESIGN §5: with the default settings of the paper's method (no shield),
+    """Paper Fig. 8 / docs/design.md §5: with the default settings of the paper's method (no shield),
     N=5 turns far less than N=1."""
     scenario = load_scenario("complex")
     demos = [Demonstrator().demonstrate(scenario, seed=seed) for seed in (1, 2, 3)]

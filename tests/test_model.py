@@ -1,4 +1,4 @@
-"""The model as data (DESIGN §3): stump rounds from scikit-learn's AdaBoost, iteration records."""
+"""The model as data (docs/design.md §3): stump rounds from scikit-learn's AdaBoost, iteration records."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Model files (DESIGN §3): JSON round trip bit for bit, one-line errors for bad files."""
+"""Model files (docs/design.md §3): JSON round trip bit for bit, one-line errors for bad files."""
 
 from __future__ import annotations
 

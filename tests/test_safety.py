@@ -1,4 +1,4 @@
-"""Collision-free acting and the features beyond the paper (DESIGN §7): the ``collision`` and
+"""Collision-free acting and the features beyond the paper (docs/design.md §7): the ``collision`` and
 ``goal-route`` groups, the safety shield (fast == exhaustive), the training-time filter."""
 
 from __future__ import annotations

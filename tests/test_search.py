@@ -1,4 +1,4 @@
-"""Sequence search (DESIGN §3): the loss of paper eq. 1, and fast == exhaustive on random worlds."""
+"""Sequence search (docs/design.md §3): the loss of paper eq. 1, and fast == exhaustive on random worlds."""
 
 from __future__ import annotations
 

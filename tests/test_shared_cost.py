@@ -1,4 +1,4 @@
-"""The step-shared cost (DESIGN §7): per-step examples, one round replicated over the N steps,
+"""The step-shared cost (docs/design.md §7): per-step examples, one round replicated over the N steps,
 fast == exhaustive for it, with the ``turn`` path dimensions too."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The grid world (DESIGN §1): invariants on random worlds, collisions, motion models."""
+"""The grid world (docs/design.md §1): invariants on random worlds, collisions, motion models."""
 
 from __future__ import annotations
 

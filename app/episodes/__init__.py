@@ -1,4 +1,4 @@
-"""The episodes a browser tab has in progress, one state machine per activity (DESIGN §6).
+"""The episodes a browser tab has in progress, one state machine per activity (docs/design.md §6).
 
 * :mod:`app.episodes.demonstrate`: a person drives; saved as a ``human`` demonstration.
 * :mod:`app.episodes.compare`: two policies replayed side by side.

@@ -44,7 +44,7 @@ class Outcome(enum.Enum):
 
 @dataclasses.dataclass(frozen=True)
 class Figures:
-    """Per-side figures shown live (DESIGN §5's definitions, from learch.evaluation.episodes)."""
+    """Per-side figures shown live (docs/design.md §5's definitions, from learch.evaluation.episodes)."""
 
     tick: int
     waypoints: int
@@ -170,7 +170,7 @@ class Paced:
 
 
 class Timeline:
-    """A cursor over the ticks played so far (DESIGN §6: step back, scrub). ``cursor`` is the
+    """A cursor over the ticks played so far (docs/design.md §6: step back, scrub). ``cursor`` is the
     index of the world shown, or ``None`` to follow the latest one. Subclasses hold ``play``
     and ``_lock`` and define ``_last_index()``; stepping forward over recorded ticks goes
     through :meth:`_forward_recorded` before anything new is played."""

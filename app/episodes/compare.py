@@ -1,5 +1,5 @@
 """Compare: two policies drive the same scenario from the same start, side by side, replayed
-at a chosen speed (DESIGN §6), with live figures and an end-of-episode verdict per side.
+at a chosen speed (docs/design.md §6), with live figures and an end-of-episode verdict per side.
 
 Each side keeps every world it has played and, for a LEARCH policy, the N-step plan it chose
 at each (:func:`~app.episodes.common.plan_of`). A timeline (:class:`~app.episodes.common.Timeline`)

@@ -1,5 +1,5 @@
 """Correct: a LEARCH model drives; the person takes over, drives, and hands back; the stretch
-is saved as a ``correction`` demonstration and the model retrains (DESIGN §6).
+is saved as a ``correction`` demonstration and the model retrains (docs/design.md §6).
 
 A correction shorter than the model's N: the trainer needs N demonstrated commands from the
 take-over tick to make even one instance, so at hand-back the model's own next commands are
@@ -18,7 +18,7 @@ new command, how long the retrain took, and whether the fix held (:mod:`app.epis
 the retrained model replayed from the start no longer runs into the trouble the old one was
 heading for at the take-over).
 
-**The robot asks for help** (DESIGN §8, :mod:`learch.teach.help`): before each tick the model
+**The robot asks for help** (docs/design.md §8, :mod:`learch.teach.help`): before each tick the model
 drives, a :class:`~learch.teach.help.HelpMonitor` looks at what it is about to do; when a
 reason fires, play pauses at that tick and the page says why (``asking``). ``Take over``
 there saves the correction with ``takeover_reason`` ``asked:<reason>`` (a take-over the

@@ -1,4 +1,4 @@
-"""Demonstrate: a person drives the robot tick by tick (DESIGN §6); the episode is saved as a
+"""Demonstrate: a person drives the robot tick by tick (docs/design.md §6); the episode is saved as a
 ``human`` demonstration. It ends by itself at the last waypoint or the horizon, then waits for
 Finish (save) or Discard.
 

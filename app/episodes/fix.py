@@ -1,4 +1,4 @@
-"""Did a correction's fix hold? (DESIGN §8, "Fix rate"; issue 16, item 4.)
+"""Did a correction's fix hold? (docs/design.md §8, "Fix rate"; issue 16, item 4.)
 
 At take-over the model that drove is played on from the take-over world (:func:`run_on`) to
 find the trouble it was heading for: the first avoidable collision or stall at or after the

@@ -1,5 +1,5 @@
 """What the tabs of one browser page share: the input thread, refusals as notifications,
-atomic redraws (DESIGN §6).
+atomic redraws (docs/design.md §6).
 
 viser runs plain callbacks in a thread pool, so two quick presses (a click, then a key) could
 run in either order and record the commands swapped. :meth:`Page.ordered` wraps a handler in

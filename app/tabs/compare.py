@@ -1,6 +1,6 @@
 """The Compare tab: two policies replayed side by side from the same start, with a timeline
 (step back, scrub), live figures, each side's model version, an end-of-episode verdict per
-side, and an export of the replay as GIF or MP4 (DESIGN §5, §6)."""
+side, and an export of the replay as GIF or MP4 (docs/design.md §5, §6)."""
 
 from __future__ import annotations
 

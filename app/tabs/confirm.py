@@ -1,5 +1,5 @@
 """A second click for actions that cannot be undone (Discard, Delete): a modal window with
-the action's consequence, a button that does it, and Cancel (DESIGN §6)."""
+the action's consequence, a button that does it, and Cancel (docs/design.md §6)."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """The Correct tab: a LEARCH model drives (its plan shown), the person steps back or takes
 over and hands back, and the page shows the retrained model's command at the take-over tick,
-whether the fix held, and which model version drives (DESIGN §6). When the robot asks for
-help, play pauses and the panel says why: **Take over** or **Go on** (DESIGN §8)."""
+whether the fix held, and which model version drives (docs/design.md §6). When the robot asks for
+help, play pauses and the panel says why: **Take over** or **Go on** (docs/design.md §8)."""
 
 from __future__ import annotations
 

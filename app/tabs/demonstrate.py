@@ -1,5 +1,5 @@
 """The Demonstrate tab: the person drives the robot with buttons or keys and saves the
-episode as a ``human`` demonstration (DESIGN §6); a draft left by a reload is offered back; a
+episode as a ``human`` demonstration (docs/design.md §6); a draft left by a reload is offered back; a
 saved demonstration can be watched on a timeline; the saved demonstrations below it."""
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The Train tab: which N are trained, pause, train more, and the paper's three error curves
-per iteration for each model (DESIGN §3, §6), redrawn as the trainer publishes; each model's
-teacher ticks (the commands a teacher drove in the demonstrations it learned from, DESIGN §8)
+per iteration for each model (docs/design.md §3, §6), redrawn as the trainer publishes; each model's
+teacher ticks (the commands a teacher drove in the demonstrations it learned from, docs/design.md §8)
 and its learning curve against them (:func:`teacher_curve`).
 
 A plot is created the first time its N is trained, not hidden from the start: a uPlot chart

@@ -1,4 +1,4 @@
-"""``learch-nav demo``: write scripted demonstrations of a scenario (DESIGN §4).
+"""``learch-nav demo``: write scripted demonstrations of a scenario (docs/design.md §4).
 
 ``--expert`` runs :class:`learch.expert.demonstrator.Demonstrator`; demonstration ``i`` of ``--count``
 uses seed ``--seed + i`` (which picks its start among the scenario's starts and drives the

@@ -1,4 +1,4 @@
-"""``learch-nav eval``: roll policies out on scenarios and report the metrics of DESIGN §5.
+"""``learch-nav eval``: roll policies out on scenarios and report the metrics of docs/design.md §5.
 
 Policies: LEARCH model files and behaviour-cloning files (``--model``, told apart by their
 content), and named policies (``--policy``, a :class:`learch.policies.PolicySpec` label: the

@@ -1,5 +1,5 @@
 """``learch-nav export``: a folder's demonstrations of one scenario as a Minari dataset
-(DESIGN §4; docs/minari.md).
+(docs/design.md §4; docs/minari.md).
 
 ``export --demos DIR --format minari --dataset-id learch-nav/<scenario>/<name>-v<N> [--out PATH]``
 writes the folder's demonstrations of that scenario as one dataset of the Gymnasium environment

@@ -1,4 +1,4 @@
-"""``learch-nav import``: a Minari dataset's episodes as demonstration files (DESIGN §4;
+"""``learch-nav import``: a Minari dataset's episodes as demonstration files (docs/design.md §4;
 docs/minari.md).
 
 ``import --dataset ID|PATH --out DIR`` writes every episode of a dataset that ``learch-nav

@@ -1,5 +1,5 @@
 """``learch-nav replay``: two policies drive one scenario from one start, side by side, written
-as an animated GIF or an MP4 video (DESIGN §6, Compare; :mod:`learch.render.movie`).
+as an animated GIF or an MP4 video (docs/design.md §6, Compare; :mod:`learch.render.movie`).
 
 Each side is a model file (LEARCH or behaviour cloning, told apart by content as in
 ``learch-nav eval``) or a named policy (:class:`learch.policies.PolicySpec`):

@@ -1,4 +1,4 @@
-"""``learch-nav serve``: the web app (DESIGN §6). Imports the app (and viser) only when run."""
+"""``learch-nav serve``: the web app (docs/design.md §6). Imports the app (and viser) only when run."""
 
 from __future__ import annotations
 

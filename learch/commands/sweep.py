@@ -1,7 +1,7 @@
 """``learch-nav sweep``: run an experiment grid from a spec file (docs/sweep.md).
 
 Every cell (seed x option set x N) demonstrates with the scripted expert, trains LEARCH and
-evaluates it on each test scenario (DESIGN §3-§5); ``--jobs K`` runs cells in K local
+evaluates it on each test scenario (docs/design.md §3-§5); ``--jobs K`` runs cells in K local
 processes, ``--cluster ADDRESS`` on a Dask cluster (``local:K`` starts one here), with the same
 results.csv and summary.md as a serial run. A progress bar over cells shows on a terminal.
 """

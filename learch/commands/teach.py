@@ -1,4 +1,4 @@
-"""``learch-nav teach``: a scripted teacher in the loop, headless (DESIGN §8; :mod:`learch.teach`).
+"""``learch-nav teach``: a scripted teacher in the loop, headless (docs/design.md §8; :mod:`learch.teach`).
 
 Every protocol starts from the same seed demonstrations; then whole demonstrations
 (``demos``), take-overs where the teacher sees trouble (``corrections``: the first avoidable

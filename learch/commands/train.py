@@ -1,6 +1,6 @@
 """``learch-nav train``: LEARCH models for several horizons N from a folder of demonstrations.
 
-One model per N (DESIGN §3, paper Algorithm 1), each written as ``learch-N<N>.json`` in the
+One model per N (docs/design.md §3, paper Algorithm 1), each written as ``learch-N<N>.json`` in the
 output folder; with ``--baseline`` also the behaviour-cloning baseline as ``baseline.json``.
 Skipped demonstration files are reported as warnings on stderr; a progress bar per N shows
 the iterations (on a terminal); the final three errors of the paper are printed per N.
@@ -10,7 +10,7 @@ The folder's files may be listed in any order: the learner sorts the demonstrati
 whatever the files are called. ``--cost`` picks the step-indexed (the paper's) or the
 step-shared cost, ``--safety`` how the models act on predicted collisions (stored in the model
 file as its acting default), ``--train-safety`` whether training keeps to collision-free
-candidates (DESIGN §7).
+candidates (docs/design.md §7).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The world and its files: grid world, scenarios, typed field checks, user errors, atomic writes.
 
-DESIGN §1. The bottom layer: imports nothing else of ``learch`` (only numpy, pyyaml and the
+docs/design.md §1. The bottom layer: imports nothing else of ``learch`` (only numpy, pyyaml and the
 standard library). ``world.step`` is pure; ``scenario`` reads and checks YAML worlds.
 """
 

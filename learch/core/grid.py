@@ -1,7 +1,7 @@
-"""Shortest paths over the map: the one breadth-first search of the library (DESIGN §2).
+"""Shortest paths over the map: the one breadth-first search of the library (docs/design.md §2).
 
 :func:`bfs_distances` runs over any boolean grid of open cells; :func:`geodesic_distances` is
-it over a scenario's free cells (the static map). Used by the geodesic goal feature (DESIGN §2,
+it over a scenario's free cells (the static map). Used by the geodesic goal feature (docs/design.md §2,
 "a geodesic option is welcome"), the ``goal-route`` feature (:mod:`learch.learn.route`: free
 cells less the cells of standing agents), the scripted demonstrator's bound on the ticks left
 (:mod:`learch.expert.tables`), the Gymnasium environment's ``approach`` observation and the

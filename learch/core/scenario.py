@@ -1,4 +1,4 @@
-"""Scenario files: YAML worlds with an ASCII map (DESIGN §1; format in docs/scenarios.md).
+"""Scenario files: YAML worlds with an ASCII map (docs/design.md §1; format in docs/scenarios.md).
 
 :func:`load_scenario` accepts a bundled scenario's name (``complex``) or a path to a YAML file.
 Every mistake in a file raises :class:`ScenarioError` with one line that names the file, the

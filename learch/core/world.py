@@ -1,4 +1,4 @@
-"""The turn-based grid world (DESIGN §1; paper sections 3.2 and 3.4).
+"""The turn-based grid world (docs/design.md §1; paper sections 3.2 and 3.4).
 
 Conventions, used everywhere in learch-nav:
 

@@ -1,6 +1,6 @@
 """Demonstrations: the record (scenario, start, commands, source) and its YAML/JSON files.
 
-DESIGN §4. May import :mod:`learch.core` only. Modules: ``record`` (:class:`Demonstration`),
+docs/design.md §4. May import :mod:`learch.core` only. Modules: ``record`` (:class:`Demonstration`),
 ``files`` (bytes, files and folders, written atomically), ``checks`` (every check on load,
 replay included).
 """

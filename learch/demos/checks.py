@@ -1,4 +1,4 @@
-"""Reading a demonstration file's mapping back: every check, in file order (DESIGN §4).
+"""Reading a demonstration file's mapping back: every check, in file order (docs/design.md §4).
 
 Resolves the scenario (a given mapping, the recorded path, or the bundled name), refuses an
 edited scenario (hash mismatch), refuses more commands than the scenario's horizon (an episode

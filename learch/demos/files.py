@@ -1,4 +1,4 @@
-"""Demonstration files: one per demonstration, written atomically, checked on load (DESIGN §4).
+"""Demonstration files: one per demonstration, written atomically, checked on load (docs/design.md §4).
 
 The record itself is :class:`learch.demos.record.Demonstration`. Files
 (docs/demonstrations.md): one YAML (or JSON) mapping per demonstration, written atomically (a

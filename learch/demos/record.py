@@ -1,6 +1,6 @@
 """The demonstration record: who drove the robot through which scenario, command by command.
 
-DESIGN §4. A :class:`Demonstration` holds enough to replay every world exactly: the scenario
+docs/design.md §4. A :class:`Demonstration` holds enough to replay every world exactly: the scenario
 (its name, source and content hash), the start cell and the commands from tick 0. A
 ``correction`` also holds the commands the learned policy took before the person took over;
 ``instances_from`` says where the demonstrated stretch begins, and only that stretch makes
@@ -54,7 +54,7 @@ class Demonstration:
 
     @property
     def teacher_ticks(self) -> int:
-        """The commands the teacher drove (teacher effort, DESIGN §8): a whole demonstration's
+        """The commands the teacher drove (teacher effort, docs/design.md §8): a whole demonstration's
         length, a correction's take-over..hand-back ticks. Watching costs nothing."""
         end = len(self.commands) if self.handback is None else self.handback
         return end - self.instances_from

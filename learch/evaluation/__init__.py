@@ -1,4 +1,4 @@
-"""Evaluation of a policy: rollouts and their per-episode figures (DESIGN §5).
+"""Evaluation of a policy: rollouts and their per-episode figures (docs/design.md §5).
 
 A policy is anything with ``act(world) -> str``. May import :mod:`learch.core` and
 :mod:`learch.demos`; it never needs to know which learner made a policy.

@@ -1,4 +1,4 @@
-"""Evaluation of a policy by rollouts (DESIGN §5; paper section 3.5, Figs. 8, 10, 11).
+"""Evaluation of a policy by rollouts (docs/design.md §5; paper section 3.5, Figs. 8, 10, 11).
 
 A *policy* is anything with ``act(world) -> str``: a :class:`learch.learn.learner.Learch` model, the
 behaviour-cloning baseline, the scripted demonstrator. Everything here is deterministic: the
@@ -11,13 +11,14 @@ Per episode (:class:`Episode`):
   horizon); ``ticks``: ticks taken (the tick of success, or ``max_ticks``).
 * ``collisions``: as counted by :func:`learch.core.world.step` (entering an agent's cell or swapping
   cells with it).
-* ``avoidable_collisions`` (DESIGN §7): collisions the robot could have avoided at the tick
+* ``avoidable_collisions`` (docs/design.md §7): collisions the robot could have avoided at the tick
   they happened, by the world model. At each tick the command taken brings ``k`` new
   collisions (``World.collisions`` after :func:`learch.core.world.step` minus before); every
   valid command of that world brings some number, the fewest being ``m``. The tick counts
   ``k - m`` avoidable collisions: the *excess* over the best the robot could do there.
-  When at most one collision is possible in a tick this is exactly DESIGN's reading (a
-  collision is avoidable when some valid command led to a world without it). The excess is
+  When at most one collision is possible in a tick this is exactly the reading of
+  docs/design.md §7 (a collision is avoidable when some valid command led to a world without
+  it). The excess is
   chosen over "count ``k`` when ``m == 0``, else nothing" because a tick with two collisions
   where one was forced would then count none, hiding a real mistake; the excess is never
   more than ``collisions``, adds up over ticks, and is 0 for a policy that takes a
@@ -40,7 +41,7 @@ Per episode (:class:`Episode`):
 
 :func:`evaluate` runs episodes over starts and aggregates them into a :class:`Summary` of
 per-episode means and rates. :func:`first_command_agreement` measures how often a policy's
-command equals a demonstration's on the demonstration's own worlds (DESIGN §5; the paper's
+command equals a demonstration's on the demonstration's own worlds (docs/design.md §5; the paper's
 "mismatches", e.g. 1 of 142).
 """
 

@@ -1,4 +1,4 @@
-"""The scripted demonstrator: a space-time planner with the paper's styles (DESIGN §4).
+"""The scripted demonstrator: a space-time planner with the paper's styles (docs/design.md §4).
 
 Stands in for the human in tests, experiments and the app's default data. May import
 :mod:`learch.core` and :mod:`learch.demos`; never the learner. Modules: ``costs`` (styles, the

@@ -1,4 +1,4 @@
-"""A* over whole worlds, for scenarios whose agents yield to the robot (DESIGN §4).
+"""A* over whole worlds, for scenarios whose agents yield to the robot (docs/design.md §4).
 
 The state is the full world key plus the last moving direction, expanded with
 :func:`learch.core.world.step`. The heuristic is the exact style cost-to-go of the problem

@@ -1,4 +1,4 @@
-"""The demonstrator's driving styles: integer costs of one tick (DESIGN §4; paper 3.4, Figs. 4-5).
+"""The demonstrator's driving styles: integer costs of one tick (docs/design.md §4; paper 3.4, Figs. 4-5).
 
 Styles (:data:`STYLES`; integer costs in :data:`STYLE_COSTS`):
 

@@ -1,4 +1,4 @@
-"""The scripted demonstrator: a space-time planner with a driving style (DESIGN §4).
+"""The scripted demonstrator: a space-time planner with a driving style (docs/design.md §4).
 
 It stands in for the person of the paper's experiments (paper 3.4 and 4.1: "complete the
 navigation with the same policy and not rapidly change the moving direction as a controlling

@@ -1,5 +1,5 @@
 """A* forward over space-time for robot-independent agents: the demonstrator's plans on big
-worlds (DESIGN §4).
+worlds (docs/design.md §4).
 
 When no agent depends on the robot (:func:`learch.core.world.agents_depend_on_robot` is
 ``False``) the agents' cells at every tick are known (:class:`learch.expert.spacetime.AgentTracks`),

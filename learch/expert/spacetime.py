@@ -1,6 +1,6 @@
 """The space-time dynamic programme of the demonstrator, over only the states a plan needs.
 
-DESIGN §4. When no agent depends on the robot, the agents' cells at every tick are fixed, and
+docs/design.md §4. When no agent depends on the robot, the agents' cells at every tick are fixed, and
 the state is ``(tick, waypoint index k, cell, last moving direction d)``. The value of a state
 is the exact best ``collisions * COLLISION_COST + style cost`` of finishing from it, ``INF``
 when no plan finishes in time; a plan is read off the values tick by tick

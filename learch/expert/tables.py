@@ -1,6 +1,6 @@
 """Per-scenario tables of the demonstrator: the space-time values, their bounds, the read-out.
 
-DESIGN §4. When :func:`learch.core.world.agents_depend_on_robot` is ``False`` the agents' cells
+docs/design.md §4. When :func:`learch.core.world.agents_depend_on_robot` is ``False`` the agents' cells
 at every tick are fixed by the scenario, and the state is ``(tick, robot cell, waypoint index,
 last moving direction)``. A backward dynamic programme (:mod:`learch.expert.spacetime`) gives
 the exact cost-to-go of such states; a plan is read off it in ``O(ticks)`` (:func:`read_plan`).

@@ -4,8 +4,8 @@ Importing this package registers ``learch-nav/<scenario>-v0`` for every bundled 
 ``learch-nav/Scenario-v0`` for any scenario file, so ``gymnasium.make("learch-nav/complex-v0")``
 works; :func:`make_env` builds one from a name, a path or a
 :class:`~learch.core.scenario.Scenario`. The environment (:class:`LearchNavEnv`) steps the pure
-world model of :mod:`learch.core.world` (DESIGN §1) and observes what the robot perceives
-(DESIGN §2, paper 3.5): actions are the scenario's commands, with a mask of the valid ones.
+world model of :mod:`learch.core.world` (docs/design.md §1) and observes what the robot perceives
+(docs/design.md §2, paper 3.5): actions are the scenario's commands, with a mask of the valid ones.
 ``gymnasium.make_vec`` builds :class:`LearchNavVectorEnv`, many copies stepped in NumPy arrays
 (:mod:`learch.gym.vector`).
 """

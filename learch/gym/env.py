@@ -1,4 +1,4 @@
-"""The Gymnasium environment over one scenario's world (DESIGN §1; docs/gym.md).
+"""The Gymnasium environment over one scenario's world (docs/design.md §1; docs/gym.md).
 
 :class:`LearchNavEnv` wraps the pure world model of :mod:`learch.core.world`: ``step`` calls
 :func:`learch.core.world.step` and keeps the new frozen :class:`~learch.core.world.World` in
@@ -8,7 +8,7 @@ and the environment's episodes are the library's (``learch.evaluation.rollout_po
 
 * **Actions**: ``Discrete(len(scenario.commands))``; action ``i`` is ``scenario.commands[i]``
   (in :data:`learch.core.world.COMMANDS` order). Commands into a static obstacle or off the map
-  are invalid (DESIGN §1); once the last waypoint is reached only ``stop`` is valid.
+  are invalid (docs/design.md §1); once the last waypoint is reached only ``stop`` is valid.
   ``info["action_mask"]`` (int8, 1 = valid, for ``action_space.sample(mask=...)``) and
   :meth:`LearchNavEnv.action_masks` (bool, sb3-contrib's ``MaskablePPO``) say which.
 * **An invalid action** (``invalid_action="stop"``, the default) is executed as ``stop`` and
@@ -18,7 +18,7 @@ and the environment's episodes are the library's (``learch.evaluation.rollout_po
   :class:`~learch.core.world.InvalidCommand` instead (for debugging a masking policy).
 * **Observations**: :mod:`learch.gym.perception` (``window``, ``goal``, ``approach``).
 * **Reward** per tick (:class:`Rewards`): ``tick`` always, ``waypoint`` per waypoint reached
-  (the last included), ``collision`` per agent collided with (DESIGN §1: collisions do not
+  (the last included), ``collision`` per agent collided with (docs/design.md §1: collisions do not
   end the episode), ``invalid`` for an invalid action.
 * **Episode end**: ``terminated`` when the last waypoint is reached, ``truncated`` when the
   scenario's horizon passes first (``World.timed_out``). Stepping past either raises

@@ -1,4 +1,4 @@
-"""Demonstrations as Minari datasets, and back (DESIGN §4; docs/minari.md).
+"""Demonstrations as Minari datasets, and back (docs/design.md §4; docs/minari.md).
 
 A Minari dataset (Farama's format for offline RL and imitation data, built on Gymnasium) holds
 episodes of one environment: here ``learch-nav/<scenario>-v0``, one bundled scenario, its

@@ -1,4 +1,4 @@
-"""What the robot perceives, as the arrays of the Gymnasium observation (DESIGN §1-2; paper 3.5).
+"""What the robot perceives, as the arrays of the Gymnasium observation (docs/design.md §1-2; paper 3.5).
 
 Three arrays, all read from one :class:`~learch.core.world.World` (the world *now*, not a
 candidate's world after a command, as the learner's step features are):
@@ -20,7 +20,7 @@ candidate's world after a command, as the learner's step features are):
     Per scenario command (in ``scenario.commands`` order, the action order): the sign of the
     change of the geodesic distance to the active waypoint if the robot took it (+1 closer,
     -1 farther, 0 neither), over free cells ignoring moving agents (``learch.core.grid``): the
-    geodesic form of the paper's goal feature (DESIGN §2), for every command at once. ``stop``,
+    geodesic form of the paper's goal feature (docs/design.md §2), for every command at once. ``stop``,
     invalid commands and a finished episode give 0.
 
 The window is computed here from the world rather than through the learner's

@@ -117,7 +117,7 @@ class AgentTimeline:
     ``scene[t]`` is the window's three channels over the padded map at tick ``t``, rows
     flipped so that the robot at ``(x, y)`` sees ``scene[t, :, H-1-y : H-1-y+5, x : x+5]``
     (:attr:`corner`). ``hits[t, c, a]`` is the number of agents the robot collides with from
-    tick ``t`` to ``t + 1`` when it takes the valid action ``a`` in cell ``c`` (DESIGN §1:
+    tick ``t`` to ``t + 1`` when it takes the valid action ``a`` in cell ``c`` (docs/design.md §1:
     the agents ending the tick in its new cell, and those swapping cells with it).
     """
 

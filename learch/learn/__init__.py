@@ -1,6 +1,6 @@
 """The learner: features, the search over command sequences, the model as data, LEARCH, a baseline.
 
-DESIGN §2-3, paper Algorithm 1. May import :mod:`learch.core` and :mod:`learch.demos` (and numpy,
+docs/design.md §2-3, paper Algorithm 1. May import :mod:`learch.core` and :mod:`learch.demos` (and numpy,
 scikit-learn); never the demonstrator, the evaluation or the reproduction.
 """
 

@@ -1,4 +1,4 @@
-"""Acting with a learned cost: the receding-horizon choice and the plan behind it (DESIGN §3, §7).
+"""Acting with a learned cost: the receding-horizon choice and the plan behind it (docs/design.md §3, §7).
 
 A policy picks ``argmin_a C(F(a))`` over the candidate sequences, executes only the first
 command and re-plans next tick; ties go to the lexicographically first sequence in

@@ -1,4 +1,4 @@
-"""N chosen online: a policy over several learned horizons (DESIGN §7, "N chosen online").
+"""N chosen online: a policy over several learned horizons (docs/design.md §7, "N chosen online").
 
 :class:`AdaptivePolicy` holds models for a low and a high horizon (e.g. N=1 and N=5) and picks,
 tick by tick, what acts, by one documented rule:

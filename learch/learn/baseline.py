@@ -1,7 +1,7 @@
 """Behaviour cloning: the supervised baseline LEARCH is compared with (issue 3, item 7).
 
 It sees exactly what LEARCH sees for one step: for each valid command ``c`` of a world, the
-step features ``phi(world, c, step(world, c))`` (DESIGN §2) of the model's feature set. A
+step features ``phi(world, c, step(world, c))`` (docs/design.md §2) of the model's feature set. A
 scikit-learn logistic regression learns to score such (world, command) pairs, label 1 for the
 demonstrated command and 0 for every other valid command; the policy takes the highest score
 among the valid commands, ties broken by :data:`learch.core.world.COMMANDS` order. Worlds with one
@@ -73,7 +73,7 @@ class BehaviourCloning(BaseEstimator):
         self.random_state = random_state
 
     def _features(self, world: World, command: str, feature_set: str) -> np.ndarray:
-        """phi(world, command, step(world, command)) as float64 (DESIGN §2)."""
+        """phi(world, command, step(world, command)) as float64 (docs/design.md §2)."""
         scenario = world.scenario
         featurizers = self.__dict__.setdefault("_featurizers", {})
         cached = featurizers.get(id(scenario))

@@ -6,7 +6,7 @@ data set, for either cost (``Learch(cost=...)``):
 * ``indexed`` (the paper's): one example per sequence, its ``N * d`` concatenated step
   features, so a stump tests one dimension of one step (a step-indexed cost). Refinement drops
   the pairs whose two sequences have identical features.
-* ``shared`` (the original LEARCH form, DESIGN §7): one example per *step*, ``d`` numbers; the
+* ``shared`` (the original LEARCH form, docs/design.md §7): one example per *step*, ``d`` numbers; the
   ``N`` steps of ``a*`` are +1 examples, the demonstration's -1. Refinement drops the step
   pairs whose features are identical at the same step ``n`` (which drops every step of an
   identical sequence pair too). The round AdaBoost fits over the ``d`` step dimensions is then

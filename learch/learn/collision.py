@@ -1,6 +1,6 @@
 """Collisions of predicted steps: the ``collision`` feature group and the counts the shield reads.
 
-DESIGN §1 and §7. A step of the robot collides with an agent when, after the tick, they stand on
+docs/design.md §1 and §7. A step of the robot collides with an agent when, after the tick, they stand on
 the same cell, or they swapped cells during it (:func:`learch.core.world.step` counts them in
 ``World.collisions``). The predicted worlds of a candidate sequence hold its collisions; the
 safety shield at acting time (:mod:`learch.learn.search`) and the ``train_safety`` filter

@@ -1,4 +1,4 @@
-"""How the learner stores commands: one index convention and one sentinel (DESIGN §1, §3).
+"""How the learner stores commands: one index convention and one sentinel (docs/design.md §1, §3).
 
 Everywhere in :mod:`learch.learn` (graph edges, the training set, search results, the
 arguments of the vectorised features, the ``turn`` tables) a command is stored as its **index

@@ -1,4 +1,4 @@
-"""The groups of step features, one class each, in one registry (DESIGN §2; paper 3.1, 3.5).
+"""The groups of step features, one class each, in one registry (docs/design.md §2; paper 3.1, 3.5).
 
 A group is a named block of phi (the list of groups and their meaning is in
 :mod:`learch.learn.features`). Each :class:`FeatureGroup` subclass holds, for one scenario:

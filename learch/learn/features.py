@@ -1,4 +1,4 @@
-"""Step features phi(world_before, command, world_after) (DESIGN §2; paper 3.1 and 3.5).
+"""Step features phi(world_before, command, world_after) (docs/design.md §2; paper 3.1 and 3.5).
 
 A candidate command is scored on the world *after* it is executed. A feature vector is the
 concatenation of groups, in the order the feature set names them:
@@ -23,10 +23,10 @@ concatenation of groups, in the order the feature set names them:
     (+1 approaching, -1 leaving, 0 neither, 0 when already done) and a reached-a-waypoint bit.
 ``goal-geodesic`` (2 numbers)
     The same with the BFS distance over static obstacles instead of Manhattan distance.
-``goal-route`` (2 numbers; beyond the paper, DESIGN §7)
+``goal-route`` (2 numbers; beyond the paper, docs/design.md §7)
     The same with the shortest route around static obstacles and the agents standing still in
     the world after the step (:mod:`learch.learn.route`): the way around a trap's blocker.
-``collision`` (1 number; beyond the paper, DESIGN §7)
+``collision`` (1 number; beyond the paper, docs/design.md §7)
     1 when the step collides with an agent (the same cell after it, or swapped cells), else 0
     (:mod:`learch.learn.collision`): a cost the learner can put on collisions.
 ``turn`` (2 numbers; an extension beyond the paper, which has no feature for it)
@@ -40,7 +40,7 @@ concatenation of groups, in the order the feature set names them:
     (:class:`learch.learn.feature_groups.PathGroup`, :class:`PathFeatures`).
 ``done`` (1 number, in every feature set)
     1 when ``world_before`` is already done: a padding step after the last waypoint
-    (DESIGN §3, "The episode can end inside the horizon").
+    (docs/design.md §3, "The episode can end inside the horizon").
 
 **Done steps carry a constant vector.** Once ``world_before`` is done, phi is 0 everywhere
 except ``done = 1``, whatever the agents do: every finished step looks alike, so the learner
@@ -123,7 +123,7 @@ FEATURE_SETS = FeatureSets((
 """Feature sets: name -> groups, the groups read from the name (:class:`FeatureSets`); the
 ones listed are documented. ``rays`` and ``rays+control`` are the paper's Fig. 2c-e settings;
 ``window``, ``window+control`` and ``window+control+goal`` are Fig. 7's three. The ``+turn``,
-``+collision`` and ``goal-route`` sets add the (non-paper) groups of DESIGN §7."""
+``+collision`` and ``goal-route`` sets add the (non-paper) groups of docs/design.md §7."""
 
 PAPER_FEATURE_SET = "window+control+goal"
 """The paper's full set for the complex world (Fig. 7), Manhattan goal sign."""

@@ -1,4 +1,4 @@
-"""The candidate graph of one world: every valid N-step sequence as a layered DAG (DESIGN §3).
+"""The candidate graph of one world: every valid N-step sequence as a layered DAG (docs/design.md §3).
 
 Candidates at a world are every command sequence of length ``N`` that is valid step by step
 (after the last waypoint only ``stop`` is valid, so sequences pad with ``stop``).

@@ -1,4 +1,4 @@
-"""The multi-step LEARCH learner (DESIGN §3; paper Algorithm 1, sections 3.1, 3.3 and 3.5).
+"""The multi-step LEARCH learner (docs/design.md §3; paper Algorithm 1, sections 3.1, 3.3 and 3.5).
 
 Shaped like scikit-learn's AdaBoost, and a ``sklearn.base.BaseEstimator``: :class:`Learch`
 stores its parameters in ``__init__`` (``get_params``, ``set_params``, ``repr`` and
@@ -53,7 +53,7 @@ the fewest predicted collisions, ``"off"`` (the default) is the paper's plain ar
 the robot where a blocking agent never leaves (measured on ``complex``: N=5 success 1.0 with
 collisions, 0.0 shielded; docs/results/RESULTS.md, "Beyond the paper").
 
-Beyond the paper (DESIGN §7): ``cost="shared"`` trains one per-step cost shared by the ``N``
+Beyond the paper (docs/design.md §7): ``cost="shared"`` trains one per-step cost shared by the ``N``
 steps instead of the step-indexed one (:mod:`learch.learn.boosting`); ``train_safety="filter"``
 keeps each instance's searches during training to its fewest-collision candidates
 (:mod:`learch.learn.training_set`).

@@ -1,4 +1,4 @@
-"""The trained model as data (DESIGN §3; paper Algorithm 1, lines 10-11).
+"""The trained model as data (docs/design.md §3; paper Algorithm 1, lines 10-11).
 
 A LEARCH model is the log-costmap ``S = sum_t eta_t h_t`` over sequence features: a tuple of
 boosting rounds, each a table of decision stumps (:class:`Round`), gathered in a
@@ -373,7 +373,7 @@ def exact_unit_weights(raw) -> np.ndarray:
 
 def replicate_round(round_: Round, n_steps: int, step_dim: int) -> Round:
     """A round over one step's ``step_dim`` features as a round over the sequence feature that
-    scores every step alike (the step-shared cost, DESIGN §7): stump ``k`` on dimension ``j``
+    scores every step alike (the step-shared cost, docs/design.md §7): stump ``k`` on dimension ``j``
     becomes ``N`` stumps on ``n * d + j``, same thresholds, outputs and weights, steps in order."""
     feature = np.asarray(round_.feature, dtype=np.int64)
     if len(feature) and (feature.min() < 0 or feature.max() >= step_dim):

@@ -1,4 +1,4 @@
-"""Model files: a trained model as JSON (DESIGN §3, last bullet).
+"""Model files: a trained model as JSON (docs/design.md §3, last bullet).
 
 A model is data (:mod:`learch.learn.model`): the learner's parameters and its
 :class:`~learch.learn.model.FittedState`: feature-set name, step count, loss, and every round's stump

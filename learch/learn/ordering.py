@@ -1,7 +1,7 @@
 """The canonical order of demonstrations, so a model depends on their set, not their order.
 
 The learner and the baseline sort the demonstrations they are given before anything else
-(DESIGN §3: a trained model is data; the same data must give the same model, bit for bit,
+(docs/design.md §3: a trained model is data; the same data must give the same model, bit for bit,
 whichever order a folder listing or a caller hands them in). The key is the demonstration's
 content: scenario name and content hash, start, commands, source, seed and ``instances_from``.
 Never a file name or ``created``: renaming or re-saving a file does not change the model.

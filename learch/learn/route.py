@@ -1,4 +1,4 @@
-"""The ``goal-route`` feature group: the goal sign around standing agents (DESIGN §2, §7).
+"""The ``goal-route`` feature group: the goal sign around standing agents (docs/design.md §2, §7).
 
 Like ``goal-geodesic`` (:class:`learch.learn.feature_groups.Goal`): the sign of the change of
 distance to the active waypoint of the world before (+1 approaching, -1 leaving, 0 neither) and

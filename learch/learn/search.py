@@ -1,4 +1,4 @@
-"""Search over N-step command sequences under a log-costmap (DESIGN §3; paper eq. 1, Alg. 1).
+"""Search over N-step command sequences under a log-costmap (docs/design.md §3; paper eq. 1, Alg. 1).
 
 Candidates at a world are every command sequence of length ``N`` that is valid step by step
 (after the last waypoint only ``stop`` is valid, so sequences pad with ``stop``). A sequence's
@@ -20,10 +20,10 @@ Two searches give the same answer, bit for bit:
   step, so ``S`` is a sum of per-step terms. :func:`learch.learn.graph.build_graph` builds once
   per world the layered DAG of distinct step states; edge scores come from the stumps, sequence
   scores from summing edge scores along the prefix tree (:func:`graph_log_costs`). A
-  step-shared model (:attr:`learch.learn.model.LogCostmap.step_shared`, DESIGN §7) has one
+  step-shared model (:attr:`learch.learn.model.LogCostmap.step_shared`, docs/design.md §7) has one
   step term for every depth: all edges are scored by one memoised scorer.
 
-**The safety shield** (DESIGN §7, ``safety="shield"``; :func:`choose`): among the candidates,
+**The safety shield** (docs/design.md §7, ``safety="shield"``; :func:`choose`): among the candidates,
 the minimum-cost one whose predicted steps hold no collision when one exists, otherwise the
 minimum-cost one among those with the fewest collisions; ties again by the lexicographic order.
 A candidate's collisions are those of its predicted worlds (``World.collisions`` increments of

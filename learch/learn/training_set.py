@@ -1,6 +1,6 @@
-"""The training set: every instance's candidate graph, concatenated, with cached scores (DESIGN §3).
+"""The training set: every instance's candidate graph, concatenated, with cached scores (docs/design.md §3).
 
-Instances (DESIGN §3): a demonstration of ``L`` commands, from ``instances_from`` on, gives
+Instances (docs/design.md §3): a demonstration of ``L`` commands, from ``instances_from`` on, gives
 one instance per tick ``t`` whose world is not yet done (:func:`demonstration_instances`).
 When it reached its last waypoint it is padded with ``N - 1`` ``stop`` steps, so its last
 commands make instances too; otherwise only the ``L - N + 1`` full instances count.
@@ -15,16 +15,16 @@ features of all edges, every depth and every state, are kept once per distinct r
 small integers they are, and each row's step term is cached per step. Because
 ``S_{t+1} = S_t + eta_t h_t``, an iteration adds only the new round's stumps to the cache
 (:meth:`TrainingSet.add_round`). While every round scores every step alike (the step-shared
-cost, DESIGN §7; :func:`learch.learn.model.round_is_shared`) the steps share one cache, so a
+cost, docs/design.md §7; :func:`learch.learn.model.round_is_shared`) the steps share one cache, so a
 round's stumps are added once, not once per step. :meth:`TrainingSet.evaluate` then scores
 every state's candidates once and finds every distinct instance's loss-augmented argmin
-``a*`` and the two first-command errors of the paper (Algorithm 1, lines 5-6; DESIGN §3 "The
+``a*`` and the two first-command errors of the paper (Algorithm 1, lines 5-6; docs/design.md §3 "The
 three error curves") by segment-wise reductions, equal to searching each instance on its own
 (:func:`learch.learn.search.search_graph`). Instances that are one distinct instance have the
 same ``a*`` and errors: the learner counts them by ``weights`` and gives AdaBoost each of their
 examples once, weighted (:func:`learch.learn.boosting.boost`).
 
-``train_safety="filter"`` (DESIGN §7, the paper's "eliminate colliding commands when both
+``train_safety="filter"`` (docs/design.md §7, the paper's "eliminate colliding commands when both
 training and testing"): each instance's searches, loss-augmented and plain, consider only its
 candidates with the fewest predicted collisions (the collision-free ones when there are any),
 as the shield does at acting time. The demonstration's features stay the -1 example whatever
@@ -73,7 +73,7 @@ def state_key(world: World, path_dims: tuple) -> tuple:
 class TrainingSet:
     """The distinct states' candidate DAGs and prefix trees, concatenated, and the distinct
     instances over them with their multiplicities; edge scores cached per depth and updated
-    one round at a time (DESIGN §3, last paragraph).
+    one round at a time (docs/design.md §3, last paragraph).
 
     A *state* is what decides a candidate graph (:func:`state_key`): demonstrations of one
     scenario pass the same states over and over, so each state's graph is built, kept and

@@ -1,7 +1,7 @@
 """An ASCII picture of a world, for the terminal (``learch-nav show``) and for logs.
 
 Pure: a function of the :class:`~learch.core.world.World` snapshot only. The map is drawn top row
-first (``y`` counts from the bottom, DESIGN §1); see :data:`LEGEND` for the characters.
+first (``y`` counts from the bottom, docs/design.md §1); see :data:`LEGEND` for the characters.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Drawing a :class:`learch.core.world.World` as an RGB image (DESIGN §1 and §6).
+"""Drawing a :class:`learch.core.world.World` as an RGB image (docs/design.md §1 and §6).
 
 A pure function of the world: the same world always gives the same pixels, and nothing here
 knows of viser, so it is unit-tested by reading pixel colours at known cells. What is drawn:
@@ -10,7 +10,7 @@ knows of viser, so it is unit-tested by reading pixel colours at known cells. Wh
 * waypoints numbered in order: reached ones grey, the active one gold, later ones green;
 * moving agents as triangles pointing to their next move, squares when they stay;
 * the robot as a cyan disc, with a red ring on a tick where it collided;
-* the 5x5 perception window (DESIGN §2) outlined in blue;
+* the 5x5 perception window (docs/design.md §2) outlined in blue;
 * an arrow from the robot toward the active waypoint when that lies outside the window;
 * optionally the robot's trail (its earlier cells) as small dots, or (``path``, the earlier
   worlds) a trail coloured by tick with revisits counted and collisions marked where they

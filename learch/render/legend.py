@@ -1,4 +1,4 @@
-"""The legend of the world pictures (DESIGN §6): every mark that :mod:`learch.render.image`
+"""The legend of the world pictures (docs/design.md §6): every mark that :mod:`learch.render.image`
 and :mod:`learch.render.overlays` draw, drawn by the same functions beside its meaning."""
 
 from __future__ import annotations

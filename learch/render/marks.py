@@ -1,4 +1,4 @@
-"""A world's picture as layers that a live view updates cheaply (DESIGN §6): what
+"""A world's picture as layers that a live view updates cheaply (docs/design.md §6): what
 :func:`learch.render.image.render_world` draws, split into the part that stays (the map: grid,
 obstacles, waypoints), small pictures moved from tick to tick (robot, agents, waypoint
 numbers, collision crosses, the plan's steps, the goal arrow, the cost bars, the header) and
@@ -212,7 +212,7 @@ def world_marks(world: World, *, cell: int | None = None, title: str = "", note:
 
 
 HELP_COLOUR = (255, 140, 0)
-"""The ring around a robot that asks for help (DESIGN §8)."""
+"""The ring around a robot that asks for help (docs/design.md §8)."""
 
 
 def with_help_mark(marks: Marks, world: World, *, cell: int | None = None,

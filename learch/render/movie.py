@@ -1,4 +1,4 @@
-"""Replays as pictures and movies (DESIGN §6, Compare): the frames of policies driving side by
+"""Replays as pictures and movies (docs/design.md §6, Compare): the frames of policies driving side by
 side, one frame per tick played, written as an animated GIF or an MP4 video.
 
 A :class:`Track` is one side: its label, its worlds from tick 0 and, optionally, the plan its

@@ -1,4 +1,4 @@
-"""What an episode and a policy add to the picture of a world (DESIGN §3 acting, §5, §6).
+"""What an episode and a policy add to the picture of a world (docs/design.md §3 acting, §5, §6).
 
 * **The trail that tells time** (:func:`draw_path`): the robot's earlier cells joined in
   order, each step coloured by its tick on one ramp from tick 0 (yellow-green) to the

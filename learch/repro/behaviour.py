@@ -1,4 +1,4 @@
-"""Figs. 8 and 11: every policy on every test set (paper 3.5, 4.2; DESIGN §5).
+"""Figs. 8 and 11: every policy on every test set (paper 3.5, 4.2; docs/design.md §5).
 
 The policies (LEARCH at each N, the behaviour-cloning baseline, the demonstrator itself) are
 rolled out from the held-out starts of ``complex`` and from every listed start of
@@ -164,7 +164,7 @@ def done_log_costs(model, scenario: Scenario) -> tuple[float, ...]:
     """The model's log-cost of a finished step at each step 1..N of a plan.
 
     Once the last waypoint is reached every step carries one constant feature vector (0
-    everywhere but ``done = 1``, DESIGN §3), so its cost depends only on its step index.
+    everywhere but ``done = 1``, docs/design.md §3), so its cost depends only on its step index.
     """
     from learch.learn.features import Featurizer
 

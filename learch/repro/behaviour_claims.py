@@ -1,4 +1,4 @@
-"""The claims on the test behaviour, N = 5 against N = 1 (paper Figs. 8 and 11; DESIGN §5).
+"""The claims on the test behaviour, N = 5 against N = 1 (paper Figs. 8 and 11; docs/design.md §5).
 
 Each function grades one claim from a :class:`learch.repro.records.BehaviourResult`: pooled
 per-episode means over every test set, and on the claim's focus scenario (``smooth-turn`` for
@@ -105,7 +105,7 @@ def _late_finishes(late: Sequence[LateFinish], done: Sequence[float]) -> str:
     share = mean([finished(f.earliest_finish) - finished(f.chosen_finish) for f in late])
     return (text + f", {share:+.2f} of it from the steps after its finish and "
             f"{gap - share:+.2f} from the steps up to it. After the last waypoint every step "
-            "carries one constant feature vector (DESIGN §3), which the model scores "
+            "carries one constant feature vector (docs/design.md §3), which the model scores "
             f"{', '.join(f'{v:+.2f}' for v in done[1:])} at steps 2-{len(done)}, so "
             + ("the finished steps make finishing early dearer." if share > 0 else
                "the finished steps do not make finishing early dearer; the steps before the "

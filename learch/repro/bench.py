@@ -1,4 +1,4 @@
-"""The benchmark behind ``learch-nav bench`` (DESIGN §3, last paragraph).
+"""The benchmark behind ``learch-nav bench`` (docs/design.md §3, last paragraph).
 
 On the bundled ``complex`` scenario with expert demonstrations (the smooth demonstrator with
 noise 0.1, seeds 0, 1, ...), in one run:
@@ -12,7 +12,7 @@ noise 0.1, seeds 0, 1, ...), in one run:
 * One training iteration at N = 1 and N = 5 on 500 and 2,000 instances: the caches (every
   instance's candidate graph and features) are built first and timed separately
   (``cache_build_s``); the figure is the median of the next few iterations' ``seconds``.
-* Beyond the paper (DESIGN §7), at N = 5 in the same run: ``act()`` with the shield and with
+* Beyond the paper (docs/design.md §7), at N = 5 in the same run: ``act()`` with the shield and with
   a step-shared cost, and a shared-cost iteration beside an N = 1 one; ``shared_parts`` splits
   the shared-cost iteration into its two big parts, re-run on the trained model's training set:
   AdaBoost on the step pairs of its last iteration (``N`` times the pairs of an N = 1
@@ -241,7 +241,7 @@ def run_benchmark(quick: bool = False, seed: int = 0,
         result["reference"]["act"] = _act_reference(pool, sizes, settings, seed, progress, tree)
     finally:
         remove_tree(tree)
-    from learch.repro.bench_teach import run_teach_bench  # DESIGN §8: retraining to teach
+    from learch.repro.bench_teach import run_teach_bench  # docs/design.md §8: retraining to teach
 
     result["teach"] = run_teach_bench(quick, seed, progress)
     result["gym"] = gym_section(quick, seed, progress)
@@ -348,7 +348,7 @@ class _Act:
     fast: dict[str, float] = dataclasses.field(default_factory=dict)
     exhaustive: dict[str, float] = dataclasses.field(default_factory=dict)
     beyond: dict[str, float] = dataclasses.field(default_factory=dict)
-    """At N=5 in the same run (DESIGN §7): ``off``, ``shield``, ``shared`` (shared cost, shield)
+    """At N=5 in the same run (docs/design.md §7): ``off``, ``shield``, ``shared`` (shared cost, shield)
     act() medians, and ``shared_iteration_s`` / ``indexed_iteration_s`` (N=5) beside the N=1
     iteration ``iteration_1_s``."""
     shared_parts: dict[str, float] = dataclasses.field(default_factory=dict)

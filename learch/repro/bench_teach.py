@@ -1,4 +1,4 @@
-"""Retraining fast enough to teach (``learch-nav bench``, section ``teach``; DESIGN §8).
+"""Retraining fast enough to teach (``learch-nav bench``, section ``teach``; docs/design.md §8).
 
 From hand-back to the retrained model, as the page's Correct waits for it (until the goal
 holds; the trainer goes on with the rest of the correction's iterations after that): an N=5 model trained

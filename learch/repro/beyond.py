@@ -1,4 +1,4 @@
-"""Beyond the paper: safe and adaptive navigation on generated worlds (DESIGN §7).
+"""Beyond the paper: safe and adaptive navigation on generated worlds (docs/design.md §7).
 
 The paper leaves collision-free acting and an online choice of N open. This experiment
 measures candidate learners on the three world families of :mod:`learch.repro.families`
@@ -19,7 +19,7 @@ would have escaped at their tick). Policies are named specs
   starts, from held-out starts, and with held-out waypoints; the demonstrator as reference.
   For reporting only.
 * :func:`trap_verdict`: the paper's Fig. 11 claim (N = 5 is trapped less than N = 1: stuck,
-  DESIGN §5) in two data regimes, a few demonstrations of one traps world and many pooled
+  docs/design.md §5) in two data regimes, a few demonstrations of one traps world and many pooled
   from several, tested on the held-out traps worlds.
 * :func:`markdown`: the tables for ``RESULTS.md``.
 

@@ -1,6 +1,6 @@
 """The policies of the "Beyond the paper" experiment, named by :class:`learch.policies.PolicySpec`.
 
-DESIGN §7. A caller (the reproduction, a test) names the policies it compares as specs (or
+docs/design.md §7. A caller (the reproduction, a test) names the policies it compares as specs (or
 their labels, e.g. ``"learch:5,shield,cost=shared"``) and :func:`learch.policies.build` trains
 each on a world's demonstrations: a ``learch`` spec one :class:`learch.learn.learner.Learch`
 (its ``options`` are the learner's keywords), an ``adaptive`` one a model per N of its

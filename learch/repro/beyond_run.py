@@ -1,4 +1,4 @@
-"""The "Beyond the paper" part of ``learch-nav reproduce`` (DESIGN §7): which options, and how
+"""The "Beyond the paper" part of ``learch-nav reproduce`` (docs/design.md §7): which options, and how
 they do on worlds never used to choose them.
 
 * :data:`CANDIDATES` are scored on *validation* starts and *validation* waypoints of the

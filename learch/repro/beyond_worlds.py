@@ -1,6 +1,6 @@
 """The worlds of the "Beyond the paper" experiment: training, validation and held-out sets.
 
-DESIGN §7. Every world comes from :func:`learch.repro.families.generate`, and the seeds keep
+docs/design.md §7. Every world comes from :func:`learch.repro.families.generate`, and the seeds keep
 the sets apart:
 
 * training worlds: seeds ``0 .. K-1`` of each family (:data:`TRAINING_SEED`); their

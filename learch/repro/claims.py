@@ -1,4 +1,4 @@
-"""The paper's claims, one function each, graded from the numbers of a run (DESIGN §5).
+"""The paper's claims, one function each, graded from the numbers of a run (docs/design.md §5).
 
 A claim function takes the records of its experiment (:mod:`learch.repro.records`) and returns
 a :class:`learch.repro.verdicts.Claim`: a verdict from fixed checks, one evidence sentence with

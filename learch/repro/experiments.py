@@ -1,6 +1,6 @@
 """The paper's experiments, all at once: :func:`run_all` (paper sections 3.3, 3.4, 4.2).
 
-Every experiment is deterministic: the scripted demonstrator (DESIGN §4) stands in for the
+Every experiment is deterministic: the scripted demonstrator (docs/design.md §4) stands in for the
 paper's human subject, and every seed is fixed (:mod:`learch.repro.settings`). :func:`run_all`
 runs them all at one of two sizes (:data:`QUICK`, :data:`FULL`) and returns plain records
 (:mod:`learch.repro.records`); :func:`claims` turns them into one verdict per paper claim. The

@@ -1,4 +1,4 @@
-"""Generated families of worlds for measuring safe and adaptive navigation (DESIGN §7).
+"""Generated families of worlds for measuring safe and adaptive navigation (docs/design.md §7).
 
 Three families, each a pure function of a seed returning scenario YAML text (so a world can be
 saved, shown and bundled like any other):

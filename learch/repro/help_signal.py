@@ -1,5 +1,5 @@
 """The help signal on the generated families: thresholds chosen on validation starts of the
-training worlds, precision and recall reported on held-out tests (DESIGN §8; issue 16, item 3).
+training worlds, precision and recall reported on held-out tests (docs/design.md §8; issue 16, item 3).
 
 The worlds and seeds are those of "Beyond the paper" (:mod:`learch.repro.beyond`): training
 worlds are seeds ``0 .. K-1`` of each family, each with ``demos`` demonstrations by the scripted

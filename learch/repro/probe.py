@@ -1,5 +1,5 @@
 """One learner measurement of ``learch-nav bench``, run against an implementation of the
-library in its own process (DESIGN §3, last paragraph).
+library in its own process (docs/design.md §3, last paragraph).
 
 :mod:`learch.repro.bench` runs this file's source with ``python -c`` and ``PYTHONPATH`` set to
 a tree of the library: this package's own, or the previous implementation's

@@ -140,7 +140,7 @@ class BehaviourResult:
     """Every episode counted in a row's ``late_finish``."""
     done_log_costs: dict[str, tuple[float, ...]] = dataclasses.field(default_factory=dict)
     """LEARCH policy -> the log-cost of the constant feature vector of a finished step
-    (DESIGN §3) at each step 1..N of a plan."""
+    (docs/design.md §3) at each step 1..N of a plan."""
 
 
 @dataclasses.dataclass(frozen=True)

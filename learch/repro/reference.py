@@ -1,5 +1,5 @@
 """The previous implementation of the learner, for ``learch-nav bench`` to measure beside this
-one in the same run (DESIGN §3, last paragraph), and the runner of :mod:`learch.repro.probe`.
+one in the same run (docs/design.md §3, last paragraph), and the runner of :mod:`learch.repro.probe`.
 
 The reference is the library at :data:`REFERENCE_COMMIT`, the last commit before the training
 set kept distinct states and instances with their counts (every instance's graph and rows

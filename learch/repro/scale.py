@@ -1,5 +1,5 @@
 """Big open worlds, and ``learch-nav bench --scale``: how the demonstrator and the learner
-scale with the side of the world (DESIGN §3-4).
+scale with the side of the world (docs/design.md §3-4).
 
 :func:`scale_world` draws an open ``S x S`` map (no static obstacles) from a seed with
 ``S // 2`` moving agents, alternately

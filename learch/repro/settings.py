@@ -45,7 +45,7 @@ FULL = Sizes(
 )
 
 HUMAN_NOISE = 0.15
-"""The demonstrator's noise standing in for a person's inconsistency (DESIGN §4)."""
+"""The demonstrator's noise standing in for a person's inconsistency (docs/design.md §4)."""
 NOISE_LEVELS = (0.0, HUMAN_NOISE)
 SEED = 0
 """Base seed of every demonstration, learner and sample in a run."""
@@ -59,7 +59,7 @@ SIMPLE_SETTINGS = (
 FEATURE_SETS_FIG7 = ("window", "window+control", "window+control+goal")
 GOAL_CANDIDATES = ("window+control+goal", "window+control+goal-geodesic")
 """The goal feature's distance, Manhattan (the paper's) or geodesic (BFS over the static map,
-DESIGN §2): chosen for the multi-step models by
+docs/design.md §2): chosen for the multi-step models by
 :func:`learch.repro.complex_world.select_features`."""
 GATEWAYS = (
     # (figure, scenario, demonstrator style): paper Figs. 4 and 5.

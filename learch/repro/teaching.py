@@ -1,4 +1,4 @@
-"""The "Interactive teaching" results (DESIGN §8): ``teach`` over the bundled held-out families.
+"""The "Interactive teaching" results (docs/design.md §8): ``teach`` over the bundled held-out families.
 
 For each family the session trains on the bundled ``<family>-heldout`` world from its own
 starts (the teacher's training starts) and tests after every round on that world's held-out

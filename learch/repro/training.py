@@ -1,6 +1,6 @@
 """Steps every experiment shares: demonstrations, fits, and the starts of ``complex``.
 
-The scripted demonstrator (DESIGN §4) stands in for the paper's human subject; every seed
+The scripted demonstrator (docs/design.md §4) stands in for the paper's human subject; every seed
 derives from :data:`learch.repro.settings.SEED`.
 """
 

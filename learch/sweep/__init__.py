@@ -1,5 +1,5 @@
 """Experiment grids: every (seed, option set, N) cell demonstrates, trains and evaluates
-(DESIGN §3-§5), serially, in local processes or on a Dask cluster, with the same numbers.
+(docs/design.md §3-§5), serially, in local processes or on a Dask cluster, with the same numbers.
 
 * :mod:`learch.sweep.spec`: the spec file (docs/sweep.md) and its checks (:class:`SpecError`);
 * :mod:`learch.sweep.cell`: one cell as a pure function of plain data (:func:`run_cell`);

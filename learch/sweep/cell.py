@@ -1,4 +1,4 @@
-"""One cell of a sweep: demonstrate, train, evaluate (DESIGN §3-§5), as a pure function.
+"""One cell of a sweep: demonstrate, train, evaluate (docs/design.md §3-§5), as a pure function.
 
 :func:`run_cell` takes the spec's plain data (:meth:`learch.sweep.spec.SweepSpec.to_data`) and
 a cell key ``(seed, option-set name, N)`` and returns plain rows: strings, integers and floats.

@@ -2,7 +2,7 @@
 
 A spec names training and test scenarios, demonstrations per training scenario, the horizons
 N (paper section 4.2 compares N = 1..5), seeds, episodes per test scenario, the scripted
-expert (DESIGN §4) and named sets of learner options (keywords of :class:`learch.Learch`).
+expert (docs/design.md §4) and named sets of learner options (keywords of :class:`learch.Learch`).
 :func:`load_spec` checks every key and value and raises :class:`SpecError`, one line naming the
 spec file and the key (``sweep.yaml: steps[1]: 7 is outside 1..5``).
 

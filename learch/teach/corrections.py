@@ -1,4 +1,4 @@
-"""How a correction joins a model (DESIGN §6 Correct, §8): one code path for the page's trainer
+"""How a correction joins a model (docs/design.md §6 Correct, §8): one code path for the page's trainer
 and the headless teaching loop, so the loop measures the product, not a copy of it.
 
 A *correction* is a :class:`~learch.demos.record.Demonstration` with ``source="correction"``:

@@ -1,4 +1,4 @@
-"""The robot asks for help (DESIGN §8, "Help signal"; issue 16, item 3).
+"""The robot asks for help (docs/design.md §8, "Help signal"; issue 16, item 3).
 
 A :class:`HelpMonitor` watches a policy as it acts. Called with each world *before* the policy
 acts on it, :meth:`HelpMonitor.check` returns a :class:`HelpRequest` (the tick, a reason, a line

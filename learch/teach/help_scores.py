@@ -1,7 +1,7 @@
 """How good the help signal is: precision and recall against actual trouble, false requests per
-50 ticks, and the thresholds chosen on validation data (DESIGN §8; issue 16, item 3).
+50 ticks, and the thresholds chosen on validation data (docs/design.md §8; issue 16, item 3).
 
-* **Trouble** at a tick (DESIGN §8): an avoidable collision of the command taken there
+* **Trouble** at a tick (docs/design.md §8): an avoidable collision of the command taken there
   (:func:`learch.core.world.avoidable_at`), or a stall: a tick at which the robot has made no
   progress for :data:`STUCK_TICKS` ticks (the evaluation's "stuck",
   :mod:`learch.evaluation.episodes`). An *event* is an avoidable collision, or the tick a stall

@@ -1,5 +1,5 @@
 """The headless teaching loop: a teacher, a learner, a protocol, rounds against teacher effort
-(DESIGN §8; ``learch-nav teach``).
+(docs/design.md §8; ``learch-nav teach``).
 
 A *session* (:func:`run_session`) is one protocol, one learner and one seed. It starts from the
 same ``seed_demos`` whole demonstrations of every training scenario (start ``i`` of a scenario

@@ -1,4 +1,4 @@
-"""What a teaching run writes (DESIGN §8): ``teach.csv``, ``teach.png`` and the tables read
+"""What a teaching run writes (docs/design.md §8): ``teach.csv``, ``teach.png`` and the tables read
 from them.
 
 * ``teach.csv``: one row per (protocol, learner, seed, round), the columns of

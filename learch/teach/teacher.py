@@ -1,4 +1,4 @@
-"""The teacher of the headless loop, and the trouble a teacher sees (DESIGN §8).
+"""The teacher of the headless loop, and the trouble a teacher sees (docs/design.md §8).
 
 The scripted demonstrator (:class:`learch.expert.demonstrator.Demonstrator`) stands in for the
 person: ``demonstrator[:STYLE[:NOISE]]`` (:meth:`TeacherSpec.parse`). Its whole demonstrations
@@ -7,7 +7,7 @@ are :meth:`Demonstrator.demonstrate`'s; when it takes over a world mid-episode i
 but different command instead (valid, no collision this tick, a plan still finishes from
 there), drawn from the teacher's own seeded generator.
 
-**Trouble** (DESIGN §8) at a tick of an episode: an *avoidable collision* (the command taken
+**Trouble** (docs/design.md §8) at a tick of an episode: an *avoidable collision* (the command taken
 there collides and some valid command would not have; :func:`learch.core.world.avoidable_at`)
 or the *start of a stall* (from that tick, ``stall_ticks`` consecutive ticks without progress;
 progress as the adaptive policy and the evaluation count it: a new waypoint, or a cell not
