@@ -26,12 +26,5 @@ echo "== installing learch-nav with its test extra"
 .venv/bin/python -m pip install -q -e ".[test]"
 
 echo "== running the tests"
-set +e
-.venv/bin/python -m pytest "$@"
-status=$?
-set -e
-if [ "$status" = "5" ]; then
-  echo "no test ran: failing" >&2
-  exit 1
-fi
-exit "$status"
+. scripts/pytest_in.sh
+pytest_in .venv "$@"

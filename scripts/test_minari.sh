@@ -20,12 +20,5 @@ echo "== installing learch-nav with its test and minari extras into $VENV"
 "$VENV/bin/python" -m pip install -q -e ".[test,minari]"
 
 echo "== running the minari tests"
-set +e
-LEARCH_NAV_MINARI=required "$VENV/bin/python" -m pytest -m minari -p no:cacheprovider "$@"
-status=$?
-set -e
-if [ "$status" = "5" ]; then
-  echo "no minari test ran: failing" >&2
-  exit 1
-fi
-exit "$status"
+. scripts/pytest_in.sh
+LEARCH_NAV_MINARI=required pytest_in "$VENV" -m minari -p no:cacheprovider "$@"

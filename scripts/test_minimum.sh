@@ -18,12 +18,5 @@ echo "== installing learch-nav with its test extra at the declared minimum versi
 "$VENV/bin/python" -m pip check
 
 echo "== running the tests that need no browser at the minimum versions"
-set +e
-"$VENV/bin/python" -m pytest -m "not browser" "$@"
-status=$?
-set -e
-if [ "$status" = "5" ]; then
-  echo "no test ran: failing" >&2
-  exit 1
-fi
-exit "$status"
+. scripts/pytest_in.sh
+pytest_in "$VENV" -m "not browser" "$@"
