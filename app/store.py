@@ -324,7 +324,7 @@ class AppState:
         if len(content) > MAX_UPLOAD_BYTES:
             raise UploadError(f"{safe}: file too large ({len(content)} bytes, at most "
                               f"{MAX_UPLOAD_BYTES})")
-        if Path(safe).suffix not in demos_io.SUFFIXES:
+        if Path(safe).suffix.lower() not in demos_io.SUFFIXES:
             raise UploadError(f"{safe}: not a demonstration file (expected "
                               f"{', '.join(demos_io.SUFFIXES)})")
         lookup = self._lookup()  # checks and replay run outside the lock: other tabs go on

@@ -301,11 +301,37 @@ def test_plain_dates_read_as_strings_and_duplicates_are_named():
 
 def test_plain_yaml_values_are_read_as_pyyaml_reads_them():
     text = ("a: 1\nb: -2.5\nc: .inf\nd: ~\ne: yes\nf: 'q'\ng: [1, [2, {h: i}]]\nk: 0x1F\nl: 1_000\n"
-            "m: |\n  ab\n  cd\nn: 1:30\n")
+            "m: |\n  ab\n  cd\n")
     import yaml
 
     assert parse_yaml(text) == yaml.safe_load(text)
     assert parse_yaml("") is None and parse_yaml("# only a comment\n") is None
+
+
+def test_base_60_numbers_are_strings_not_yaml_1_1_integers():
+    """PyYAML reads ``1:40`` as 100 (YAML 1.1); the loaders read a string, so ``horizon: 1:40``
+    is refused by the field's check instead of meaning 100 ticks."""
+    import yaml
+
+    assert yaml.safe_load("h: 1:40\nf: 1:30.5\n") == {"h": 100, "f": 90.5}
+    assert parse_yaml("h: 1:40\nf: 1:30.5\nt: '12:00'\n") == {"h": "1:40", "f": "1:30.5",
+                                                                 "t": "12:00"}
+
+
+@pytest.mark.parametrize("literal, refused", [
+    ("9" * 30, False), ("-" + "9" * 30, False), ("+" + "9" * 30, False),
+    ("9" * 31, True), ("-" + "9" * 31, True), ("+" + "9" * 32, True),
+    ("0x" + "f" * 30, False), ("0x" + "f" * 31, True), ("9_999_" + "9" * 26, False),
+])
+def test_yaml_integers_have_at_most_30_digits_whatever_their_sign(literal, refused):
+    """31- and 32-digit integers used to pass (the length limit counted a sign and a prefix
+    that were not there)."""
+    text = f"a: {literal}\n"
+    if refused:
+        with pytest.raises(Malformed, match="an integer of more than 30 digits"):
+            parse_yaml(text)
+    else:
+        assert isinstance(parse_yaml(text)["a"], int)
 
 
 @pytest.mark.parametrize("text, problem", [

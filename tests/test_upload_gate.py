@@ -118,3 +118,13 @@ def test_a_good_upload_still_saves_and_loads(state):
     entry = state.upload("good.yaml", demos_io.dumps(demo))
     assert entry.demo.commands == demo.commands
     assert [e.name for e in AppState(state.data_dir).entries()] == [entry.name]
+
+
+@pytest.mark.parametrize("name", ["x.YAML", "x.Yml", "x.JSON"])
+def test_an_upload_with_a_capitalised_suffix_is_saved_and_listed(state, name):
+    """``x.YAML`` used to be refused by the suffix check (and would not have been listed)."""
+    demo = Demonstrator().demonstrate(state.scenario(SCENARIO), seed=0)
+    content = demos_io.dumps(demo, fmt="json" if name.lower().endswith(".json") else "yaml")
+    entry = state.upload(name, content)
+    assert entry.name in [e.name for e in state.entries()]
+    assert demos_io.load_folder(state.demos_dir)

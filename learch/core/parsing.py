@@ -229,12 +229,20 @@ class _Composer:
         convert = _CONVERT.get(tag)
         if convert is None:
             return event.value
-        if tag.endswith(":int") and len(event.value) > MAX_INT_DIGITS + 2:  # sign, 0x
+        if tag.endswith((":int", ":float")) and ":" in event.value:
+            return event.value  # YAML 1.1's base 60 (1:40 is 100): a string, as YAML 1.2 reads it
+        if tag.endswith(":int") and _int_digits(event.value) > MAX_INT_DIGITS:
             raise self.refuse(f"an integer of more than {MAX_INT_DIGITS} digits", event)
         try:
             return convert(ScalarNode(tag, event.value))
         except (ValueError, KeyError, OverflowError):
             raise self.refuse(f"cannot read {short(event.value)}", event) from None
+
+
+def _int_digits(literal: str) -> int:
+    """The digits of a YAML integer literal, without its sign, base prefix and underscores."""
+    digits = literal.lstrip("+-").replace("_", "")
+    return len(digits) - 2 if digits[:2].lower() in ("0x", "0o", "0b") else len(digits)
 
 
 def parse_yaml(text: str) -> Any:

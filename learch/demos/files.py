@@ -255,7 +255,7 @@ def demonstration_files(folder: str | Path) -> list[Path]:
     folder = Path(folder)
     return sorted(
         p for p in folder.iterdir()
-        if p.is_file() and p.suffix in SUFFIXES and not p.name.startswith(".")
+        if p.is_file() and p.suffix.lower() in SUFFIXES and not p.name.startswith(".")
     )
 
 
