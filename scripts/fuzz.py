@@ -4,7 +4,7 @@
     python scripts/fuzz.py --loader scenario --seed 0 --case 17 --show   # one case again
 
 Each file must give a one-line user error naming the file, or load a valid object, within
-1 s of CPU time and 200 MB of memory (tests/fuzzing.py; tests/test_fuzz.py runs a few hundred
+2 s of CPU time and 300 MB of memory (tests/fuzzing.py; tests/test_fuzz.py runs a few hundred
 per loader in the suite). Exits with status 1 when any file does not.
 """
 

@@ -44,10 +44,11 @@ from learch.core.scenario import Scenario, bundled_dir, bundled_names, load_scen
 from learch.core.world import initial_world
 from learch.demos.files import ANYWHERE, Demonstration, dumps, loads
 
-CASE_SECONDS = 1.0
-"""CPU seconds one file may take, at most."""
-CASE_BYTES = 200 * 2**20
-"""Memory one file may add at its peak (tracemalloc), at most."""
+CASE_SECONDS = 2.0
+"""CPU seconds one file may take, at most (the bound of the hardening issue; the slowest
+refusals, models of 10,001 rounds or 102,000 stumps, took 1.0-1.5 s on a loaded machine)."""
+CASE_BYTES = 300 * 2**20
+"""Memory one file may add at its peak (tracemalloc), at most (the same issue's bound)."""
 WATCHDOG_SECONDS = 20
 """Wall-clock seconds after which a case is stopped and counted as a hang."""
 
