@@ -142,6 +142,12 @@ def test_bad_demo_folder(tmp_path, capsys):
     empty.mkdir()
     line = one_line_error(capsys, ["train", "--demos", str(empty), "--out", str(tmp_path / "m")])
     assert "no usable demonstration" in line
+    (empty / "bad.yaml").write_text("format: learch-nav-demonstration\nversion: 2\n")
+    line = one_line_error(capsys, ["train", "--demos", str(empty), "--out", str(tmp_path / "m")])
+    assert "no usable demonstration" in line and "bad.yaml" in line  # one line, naming it
+    (empty / "worse.yaml").write_text("[\n")
+    line = one_line_error(capsys, ["train", "--demos", str(empty), "--out", str(tmp_path / "m")])
+    assert "2 skipped" in line and "bad.yaml" in line
 
 
 def test_bad_train_arguments(demo_dir, tmp_path, capsys):

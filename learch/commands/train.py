@@ -91,10 +91,13 @@ def load_demos(folder: Path) -> list:
         raise UserError(f"{folder}: --demos: no such folder")
     # The person named this folder on their own command line: its scenario paths are theirs.
     demos, warnings = load_folder(folder, scenario_folders=ANYWHERE)
+    if not demos:  # one line, whatever was skipped: the first file's problem and the count
+        skipped = "" if not warnings else (
+            f": {warnings[0].removeprefix('skipped ')}" if len(warnings) == 1 else
+            f": {len(warnings)} skipped, the first {warnings[0].removeprefix('skipped ')}")
+        raise UserError(f"{folder}: --demos: no usable demonstration file{skipped}")
     for warning in warnings:
         print(f"learch-nav: warning: {warning}", file=sys.stderr)
-    if not demos:
-        raise UserError(f"{folder}: --demos: no usable demonstration files in the folder")
     return demos
 
 
