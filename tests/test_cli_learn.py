@@ -255,3 +255,19 @@ def test_train_on_demonstrations_with_no_instance_at_n_is_one_line(tmp_path, cap
     line = one_line_error(capsys, ["train", "--demos", str(folder), "--steps", "5",
                                    "--out", str(tmp_path / "models")])
     assert "N=5: no training instances" in line and str(folder) in line
+
+
+def test_a_model_that_does_not_fit_the_scenario_is_one_line_naming_file_and_field(tmp_path,
+                                                                                    capsys):
+    """A model of the 3-wide worlds (no ``down``) evaluated on ``complex``: the file and the
+    field whose size does not fit, for LEARCH and for behaviour cloning."""
+    demos, models = tmp_path / "d", tmp_path / "m"
+    assert main(["demo", "--scenario", "simple-static", "--expert", "--count", "2", "--seed",
+                 "1", "--out", str(demos)]) == 0
+    assert main(["train", "--demos", str(demos), "--steps", "1", "--n-iter", "2", "--baseline",
+                 "--out", str(models)]) == 0
+    capsys.readouterr()
+    for name, field in (("learch-N1.json", "step_dim"), ("baseline.json", "coef")):
+        line = one_line_error(capsys, ["eval", "--model", str(models / name),
+                                       "--scenario", "complex"])
+        assert f"{models / name}: {field}: " in line and "does not fit" in line, line

@@ -150,10 +150,11 @@ class BehaviourCloning(BaseEstimator):
         valid = valid_commands(world)
         X = np.vstack([self._features(world, c, self.feature_set_) for c in valid])
         if X.shape[1] != len(self.coef_):
+            source = self.__dict__.get("_source", "behaviour-cloning model")
             raise BaselineError(
-                f"behaviour-cloning model: feature set {self.feature_set_!r} gives {X.shape[1]} "
-                f"features on scenario {short(world.scenario.name)}, the model has {len(self.coef_)}"
-            )
+                f"{source}: coef: {len(self.coef_)} features (feature set "
+                f"{self.feature_set_!r}), but scenario {short(world.scenario.name)} gives "
+                f"{X.shape[1]}: the model does not fit this scenario")
         return dict(zip(valid, (float(s) for s in self._score_rows(X))))
 
     def act(self, world: World) -> str:
@@ -198,7 +199,9 @@ class BehaviourCloning(BaseEstimator):
     @classmethod
     def from_dict(cls, data: object, source: str = "<memory>") -> "BehaviourCloning":
         """The model of a parsed file; every field checked (:class:`_Reader`)."""
-        return _Reader(source).model(cls, data)
+        model = _Reader(source).model(cls, data)
+        model._source = source  # named by a message that the model does not fit a scenario
+        return model
 
 
 _KEYS = ("format", "version", "feature_set", "C", "random_state", "n_examples",

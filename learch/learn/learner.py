@@ -78,6 +78,7 @@ from typing import Callable, Iterable, Iterator, Sequence
 import numpy as np
 from sklearn.base import BaseEstimator
 
+from learch.core.errors import short
 from learch.core.limits import MAX_ITERATIONS, MAX_STEP_SIZE, MAX_STUMPS
 from learch.core.world import World
 from learch.learn.acting import Plan, act_exhaustive, plan_from
@@ -254,10 +255,12 @@ class Learch(BaseEstimator):
         if featurizer is None:
             featurizer = Featurizer(scenario, name)
             if self.is_fitted and featurizer.dim != self.step_dim_:
+                source = self.__dict__.get("_source", "model")
                 raise ModelError(
-                    f"model with feature set {name!r} has {self.step_dim_} features per step, "
-                    f"scenario {scenario.name!r} gives {featurizer.dim} (its commands differ: "
-                    f"{', '.join(scenario.commands)})")
+                    f"{source}: step_dim: {self.step_dim_} features per step (feature set "
+                    f"{name!r}), but scenario {short(scenario.name)} gives {featurizer.dim} "
+                    f"(its commands: {', '.join(scenario.commands)}): the model does not fit "
+                    f"this scenario")
             self._featurizers[key] = featurizer
         return featurizer
 
@@ -497,4 +500,5 @@ class Learch(BaseEstimator):
                           functools.partial(parameter_problem, cls))
         model = cls(**data.params)
         model._set_state(data.state)
+        model._source = source  # named by a message that the model does not fit a scenario
         return model
