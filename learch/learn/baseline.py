@@ -30,6 +30,7 @@ from learch.core.fileio import write_atomic
 from learch.core.limits import MAX_COUNT, MAX_STEP_DIM
 from learch.core.world import World, step, valid_commands
 from learch.learn.features import FEATURE_SETS, Featurizer, default_feature_set
+from learch.learn.model_file import misfit
 from learch.learn.ordering import canonical_order
 from learch.learn.validation import Interval, members, validate_params
 
@@ -150,11 +151,8 @@ class BehaviourCloning(BaseEstimator):
         valid = valid_commands(world)
         X = np.vstack([self._features(world, c, self.feature_set_) for c in valid])
         if X.shape[1] != len(self.coef_):
-            source = self.__dict__.get("_source", "behaviour-cloning model")
-            raise BaselineError(
-                f"{source}: coef: {len(self.coef_)} features (feature set "
-                f"{self.feature_set_!r}), but scenario {short(world.scenario.name)} gives "
-                f"{X.shape[1]}: the model does not fit this scenario")
+            raise BaselineError(misfit(self, "coef", len(self.coef_), self.feature_set_,
+                                       world.scenario, X.shape[1]))
         return dict(zip(valid, (float(s) for s in self._score_rows(X))))
 
     def act(self, world: World) -> str:

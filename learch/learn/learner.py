@@ -78,7 +78,6 @@ from typing import Callable, Iterable, Iterator, Sequence
 import numpy as np
 from sklearn.base import BaseEstimator
 
-from learch.core.errors import short
 from learch.core.limits import MAX_ITERATIONS, MAX_STEP_SIZE, MAX_STUMPS
 from learch.core.world import World
 from learch.learn.acting import Plan, act_exhaustive, plan_from
@@ -86,7 +85,8 @@ from learch.learn.boosting import COSTS, boost, example_pairs
 from learch.learn.features import FEATURE_SETS, Featurizer, default_feature_set
 from learch.learn.graph import build_graph
 from learch.learn.model import LOSSES, FittedState, IterationRecord, LogCostmap, Round
-from learch.learn.model_file import ModelError, model_data, read_document, write_model
+from learch.learn.model_file import (ModelError, misfit, model_data, read_document,
+                                     write_model)
 from learch.learn.model_limits import check_room, check_round
 from learch.learn.ordering import canonical_order
 from learch.learn.search import SAFETIES, best_first_command, exhaustive_search, search_graph
@@ -255,12 +255,8 @@ class Learch(BaseEstimator):
         if featurizer is None:
             featurizer = Featurizer(scenario, name)
             if self.is_fitted and featurizer.dim != self.step_dim_:
-                source = self.__dict__.get("_source", "model")
-                raise ModelError(
-                    f"{source}: step_dim: {self.step_dim_} features per step (feature set "
-                    f"{name!r}), but scenario {short(scenario.name)} gives {featurizer.dim} "
-                    f"(its commands: {', '.join(scenario.commands)}): the model does not fit "
-                    f"this scenario")
+                raise ModelError(misfit(self, "step_dim", self.step_dim_, name, scenario,
+                                        featurizer.dim))
             self._featurizers[key] = featurizer
         return featurizer
 

@@ -69,6 +69,16 @@ class ModelError(UserError):
     """A model file that cannot be used (or a model that does not fit a scenario); one line."""
 
 
+def misfit(model, field: str, size: int, feature_set: str, scenario, gives: int) -> str:
+    """The one line saying that ``model`` (named by its file, as loaded) does not fit
+    ``scenario``: its ``field`` holds ``size`` features of ``feature_set``, the scenario gives
+    ``gives``."""
+    return (f"{model.__dict__.get('_source', 'model')}: {field}: {size} features per step "
+            f"(feature set {feature_set!r}), but scenario {short(scenario.name)} gives {gives} "
+            f"(its commands: {', '.join(scenario.commands)}): the model does not fit this "
+            "scenario")
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class ModelData:
     """The contents of a model file: the learner's parameters and its fitted state."""
