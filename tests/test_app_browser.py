@@ -451,12 +451,14 @@ def test_plan_toggle_draws_and_hides_the_plan(app, context):
     button(page, "Step").click()
     wait_for(lambda: all(len(s.worlds) == 2 for s in compare.sides), 10, "one step")
     shot = ARTIFACTS / "plan-on.png"
-    wait_for(lambda: count_colour(canvas_pixels(page, shot), PLAN_ROBOT, 6) > 30, 60,
+    # The plans' robots are small rings in the stacked layout at 1400x1000 (15-35 pixels of
+    # their colour for the two plans): a plan is there when some are, and gone when none is.
+    wait_for(lambda: count_colour(canvas_pixels(page, shot), PLAN_ROBOT, 20) > 10, 60,
              "the plans in the scene")
     page.get_by_label("Show plans", exact=True).uncheck()
     wait_for(lambda: not view.gui_plan.value, 10, "the toggle")
     shot = ARTIFACTS / "plan-off.png"
-    wait_for(lambda: count_colour(canvas_pixels(page, shot), PLAN_ROBOT, 6) == 0, 60,
+    wait_for(lambda: count_colour(canvas_pixels(page, shot), PLAN_ROBOT, 20) == 0, 60,
              "the plans to go")
     page.get_by_label("Show plans", exact=True).check()
     wait_for(lambda: view.gui_plan.value, 10, "the toggle back")
