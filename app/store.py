@@ -126,6 +126,10 @@ class AppState:
         lookup = self._lookup()
         files: dict[str, Scenario | None] = {}
         for path in demos_io.demonstration_files(self.demos_dir):
+            if path.is_symlink():  # the app writes plain files: a link would read another file
+                self.warnings.append(f"{path.name}: a symbolic link, not read (the data "
+                                     "folder holds the app's own files only)")
+                continue
             demo = self._load_saved(path, lookup, files)
             if demo is not None:
                 entries[path.name] = DemoEntry(path.name, demo)

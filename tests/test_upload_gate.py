@@ -128,3 +128,15 @@ def test_an_upload_with_a_capitalised_suffix_is_saved_and_listed(state, name):
     entry = state.upload(name, content)
     assert entry.name in [e.name for e in state.entries()]
     assert demos_io.load_folder(state.demos_dir)
+
+
+def test_a_symbolic_link_in_the_data_folder_is_not_read(tmp_path, secret):
+    """A link among the saved demonstrations would show a line of its target to every tab: it
+    is named and left unread."""
+    data = tmp_path / "linked"
+    (AppState(data).demos_dir / "x.yaml").symlink_to(secret)
+    state = AppState(data)
+    assert state.entries() == []
+    assert state.warnings == ["x.yaml: a symbolic link, not read (the data folder holds the "
+                              "app's own files only)"]
+    assert "TOP-SECRET" not in " ".join(state.warnings)
