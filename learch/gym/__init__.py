@@ -16,7 +16,7 @@ try:
     import gymnasium  # noqa: F401
 except ImportError as error:  # pragma: no cover - depends on the installed extras
     raise ImportError(
-        "learch.gym needs gymnasium>=1.0: pip install 'learch-nav[gym]'"
+        "learch.gym needs gymnasium>=1.1: pip install 'learch-nav[gym]'"
     ) from error
 
 from learch.gym.env import INVALID_ACTIONS, LearchNavEnv, Rewards, observation_space
