@@ -2,13 +2,13 @@
 
 No viser below the GUI layer:
 
-* ``app.store`` (:class:`~app.store.AppState`): what every browser tab shares, the saved
-  demonstrations and, through ``app.trainer`` (with ``app.slots``), the models trained in a
+* ``learch_app.store`` (:class:`~learch_app.store.AppState`): what every browser tab shares, the saved
+  demonstrations and, through ``learch_app.trainer`` (with ``learch_app.slots``), the models trained in a
   background thread;
-* ``app.episodes``: one state machine per activity (demonstrate, compare, correct), each with
-  its lock and a frozen ``view()``; ``app.session`` holds one tab's three episodes;
-* ``app.text``: the words on the page; ``app.policies``, ``app.errors``: shared vocabulary.
+* ``learch_app.episodes``: one state machine per activity (demonstrate, compare, correct), each with
+  its lock and a frozen ``view()``; ``learch_app.session`` holds one tab's three episodes;
+* ``learch_app.text``: the words on the page; ``learch_app.policies``, ``learch_app.errors``: shared vocabulary.
 
-With viser: ``app.tabs`` (one module per tab, handles wired to session methods),
-``app.gui`` (one browser tab's page), ``app.server`` (starts it all), ``app.screenshots``.
+With viser: ``learch_app.tabs`` (one module per tab, handles wired to session methods),
+``learch_app.gui`` (one browser tab's page), ``learch_app.server`` (starts it all), ``learch_app.screenshots``.
 """

@@ -18,14 +18,14 @@ it beyond loopback, with a warning.
 
 **Every request**, with or without a token, is refused when it repeats a header the server
 reads once (``400``: two ``Origin`` headers used to make a ``500``), when its ``Host`` is not
-one of the machine's names (``403``, against DNS rebinding, :mod:`app.origins`), and, for
+one of the machine's names (``403``, against DNS rebinding, :mod:`learch_app.origins`), and, for
 the websocket, when its ``Origin`` is not the app's own page (``403``).
 
 **Uploads** (:class:`UploadGate`): viser's page announces a file (name, size, number of parts)
 before sending its parts; an announced size over the limit is refused at once, before any
 part is kept, as are parts beyond the announced size and more than a few uploads at a time.
 
-Pure: strings and numbers in, verdicts out; :mod:`app.viser_shims` applies them to viser.
+Pure: strings and numbers in, verdicts out; :mod:`learch_app.viser_shims` applies them to viser.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ import http
 import urllib.parse
 from collections.abc import Iterable
 
-from app.origins import OriginPolicy
+from learch_app.origins import OriginPolicy
 
 COOKIE = "learch-nav-token-{port}"
 """The cookie that carries the token, by port (cookies are shared by every port of a host)."""

@@ -1,7 +1,7 @@
 """Recordings in progress, kept on disk so that a reload does not lose them (docs/design.md §6).
 
 **One folder per browser tab, one file per recording.** A tab is known by the id its page
-keeps in ``sessionStorage`` (:func:`app.viser_shims.tab_id`: the same across reloads of that
+keeps in ``sessionStorage`` (:func:`learch_app.viser_shims.tab_id`: the same across reloads of that
 tab, another in every other tab). Each recording of the Demonstrate tab has its own file,
 ``<data>/drafts/<tab id>/<UTC time to the microsecond>-<random>.json``, rewritten atomically
 (:func:`learch.core.fileio.write_atomic`) after every command and removed when the recording
@@ -46,7 +46,7 @@ logger = logging.getLogger(__name__)
 FOLDER = "drafts"
 LEGACY_FILE = "demonstrate.json"
 TAB = re.compile(r"[0-9a-f]{8,64}")
-"""A tab id (as :data:`app.viser_shims.TAB_ID`): also the name of the tab's folder."""
+"""A tab id (as :data:`learch_app.viser_shims.TAB_ID`): also the name of the tab's folder."""
 DRAFT_FILE = re.compile(r"\d{8}T\d{12}Z-[0-9a-f]{8}\.json")
 
 _claimed: set[Path] = set()

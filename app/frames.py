@@ -2,7 +2,7 @@
 :class:`~learch.render.movie.Track` pictures at the tick shown, with the cell size that fills
 the browser's canvas, as layers (:func:`render_marks`, :mod:`learch.render.marks`) that the
 scene updates piece by piece (an export draws the same tracks whole, with
-:func:`learch.render.movie.track_image`). No viser here: :mod:`app.scene` puts the layers in the
+:func:`learch.render.movie.track_image`). No viser here: :mod:`learch_app.scene` puts the layers in the
 3-D scene.
 """
 
@@ -14,17 +14,17 @@ from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
-from app import text
-from app.episodes.correct import CorrectPhase
-from app.episodes.demonstrate import DemoPhase
+from learch_app import text
+from learch_app.episodes.correct import CorrectPhase
+from learch_app.episodes.demonstrate import DemoPhase
 from learch.render.image import MIN_WIDTH, layout_for
 from learch.render.marks import Marks, with_help_mark, world_marks
 from learch.render.movie import Track
 
 if TYPE_CHECKING:  # pragma: no cover
-    from app.episodes.compare import CompareView
-    from app.episodes.correct import CorrectView
-    from app.episodes.demonstrate import DemonstrateView
+    from learch_app.episodes.compare import CompareView
+    from learch_app.episodes.correct import CorrectView
+    from learch_app.episodes.demonstrate import DemonstrateView
     from learch.core.scenario import Scenario
 
 GAP = 16
@@ -85,7 +85,7 @@ def correct_picture(view: "CorrectView") -> Picture:
 
 def train_picture(scenario: "Scenario", models: Sequence[tuple[str, object]]) -> Picture:
     """What each trained model plans at the scenario's start (Train: N=1 next to N=5)."""
-    from app.episodes.common import plan_of
+    from learch_app.episodes.common import plan_of
     from learch.core.world import initial_world
 
     world = initial_world(scenario)

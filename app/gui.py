@@ -1,17 +1,17 @@
 """The page of one browser tab: the worlds in viser's 3-D scene, the controls of the activity
-shown in the side panel, over one :class:`~app.session.Session`.
+shown in the side panel, over one :class:`~learch_app.session.Session`.
 
 Four activities, ``Demonstrate``, ``Train``, ``Compare``, ``Correct`` (docs/design.md §6), one module
-each in :mod:`app.tabs`. The row of activity buttons at the top of the panel shows one
+each in :mod:`learch_app.tabs`. The row of activity buttons at the top of the panel shows one
 activity's controls at a time. The page (not only the browser) knows which one is shown:
-the scene draws that activity's worlds (:mod:`app.scene`) and the keys act on it and on
+the scene draws that activity's worlds (:mod:`learch_app.scene`) and the keys act on it and on
 nothing else. (viser's own tab group keeps the selected tab in the browser only.)
 
 Every callback is tiny: it calls one session method (through
-:meth:`~app.tabs.base.Page.attempt`, which turns a refused action into a notification) and
+:meth:`~learch_app.tabs.base.Page.attempt`, which turns a refused action into a notification) and
 then its tab's redraw, which reads the episode's frozen view, updates the handles inside
 ``client.atomic()`` and, if that activity is shown, the scene. The replay ticker of
-:mod:`app.server` calls :meth:`ClientView.tick` to pace Play and refresh plots.
+:mod:`learch_app.server` calls :meth:`ClientView.tick` to pace Play and refresh plots.
 
 Keyboard (viser's camera already uses the arrow keys and W/A/S/D/Q/E): ``I`` up, ``J`` left,
 ``K`` down, ``L`` right, ``Space`` stop, ``U`` undo, for the activity shown: Demonstrate, or
@@ -24,15 +24,15 @@ import threading
 
 import viser
 
-from app import text
-from app.frames import arrange, render_marks
-from app.scene import WorldScene
-from app.session import Activity, Session
-from app.tabs.base import ButtonRow, Page
-from app.tabs.compare import CompareTab
-from app.tabs.correct import CorrectTab
-from app.tabs.demonstrate import DemonstrateTab
-from app.tabs.train import TrainTab
+from learch_app import text
+from learch_app.frames import arrange, render_marks
+from learch_app.scene import WorldScene
+from learch_app.session import Activity, Session
+from learch_app.tabs.base import ButtonRow, Page
+from learch_app.tabs.compare import CompareTab
+from learch_app.tabs.correct import CorrectTab
+from learch_app.tabs.demonstrate import DemonstrateTab
+from learch_app.tabs.train import TrainTab
 from learch.core.world import COMMANDS
 from learch.render.legend import render_legend
 

@@ -25,7 +25,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from app.errors import UploadError
+from learch_app.errors import UploadError
 from learch.core.errors import UserError
 from learch.core.scenario import Scenario, bundled_dir
 from learch.demos import files as demos_io

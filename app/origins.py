@@ -24,11 +24,11 @@ accepts a handshake only from its own page:
   was sent to (its ``Host`` header, itself on the allow-list above);
 * no ``Origin`` at all: browsers always send one on a websocket handshake, so a handshake
   without one comes from a program (a Python script, a test), which can already do anything
-  the person running it can (beyond loopback it still needs the token, :mod:`app.access`);
+  the person running it can (beyond loopback it still needs the token, :mod:`learch_app.access`);
 * ``null`` (sandboxed frames, ``file:`` pages), other schemes, names and ports are refused.
 
-Pure functions of strings (and :func:`machine_names`); :mod:`app.access` applies them to each
-request, :mod:`app.viser_shims` to viser's server.
+Pure functions of strings (and :func:`machine_names`); :mod:`learch_app.access` applies them to each
+request, :mod:`learch_app.viser_shims` to viser's server.
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ import dataclasses
 import functools
 from typing import Callable
 
-from app.errors import AppError
+from learch_app.errors import AppError
 from learch.policies import MissingModel, PolicyKind, PolicySpec, act_with, build
 
 SHIELD = "shield"

@@ -1,10 +1,10 @@
 """Which model version plays (docs/design.md §6, Compare and Correct): a policy snapshot's iterations,
 the demonstrations its model had been given, and when it was trained.
 
-Taken when a side takes its snapshot (:meth:`app.store.AppState.policy`): the iterations from
+Taken when a side takes its snapshot (:meth:`learch_app.store.AppState.policy`): the iterations from
 the model itself (``Learch.history_``), the demonstrations from the trainer's status of that
 model, the time from the model file the trainer wrote just before publishing that snapshot
-(``<data>/models/<scenario>/learch-n<N>.json``, ``baseline.json``; see :mod:`app.trainer`).
+(``<data>/models/<scenario>/learch-n<N>.json``, ``baseline.json``; see :mod:`learch_app.trainer`).
 """
 
 from __future__ import annotations
@@ -13,10 +13,10 @@ import dataclasses
 import logging
 from typing import TYPE_CHECKING
 
-from app.policies import PolicyKey, PolicyKind, base_model, learch_key
+from learch_app.policies import PolicyKey, PolicyKind, base_model, learch_key
 
 if TYPE_CHECKING:  # pragma: no cover
-    from app.store import AppState
+    from learch_app.store import AppState
 
 logger = logging.getLogger(__name__)
 

@@ -15,7 +15,7 @@ a click slow: ``benchmarks/browser_latency.py``).
 Pictures are sent as PNG so cells stay crisp. viser has no orthographic camera: the camera
 looks down from far along ``+z`` with a narrow field of view, ``+y`` up, at the distance
 where one picture pixel is one canvas pixel. The layers are drawn at the cell size that fills
-the canvas (:func:`app.frames.fit_cell`); the camera is fitted again when the canvas or the
+the canvas (:func:`learch_app.frames.fit_cell`); the camera is fitted again when the canvas or the
 pictures change size, and on :meth:`WorldScene.fit` (the page's *Fit view* button), but not
 on every redraw, so a person who zooms or pans keeps the view.
 """
@@ -30,7 +30,7 @@ from typing import Sequence
 import numpy as np
 import viser
 
-from app.frames import GAP
+from learch_app.frames import GAP
 from learch.render.marks import Dots, Lines, Marks, Sprite, depth, quarter_turn
 
 logger = logging.getLogger(__name__)

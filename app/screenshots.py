@@ -1,6 +1,6 @@
 """Screenshots of the four tabs for the docs, taken in headless Chromium (and browser helpers).
 
-``python -m app.screenshots --out docs/screenshots`` starts the app on a temporary data folder,
+``python -m learch_app.screenshots --out docs/screenshots`` starts the app on a temporary data folder,
 lets it seed and train, drives each activity as a person would, and saves the whole window
 (panel and scene) at 1280x800: ``demonstrate.png``, ``train.png``, ``compare.png`` and
 ``correct.png``, and ``compare-1920.png`` at 1920x1080. It needs Debian's ``/usr/bin/chromium``
@@ -67,7 +67,7 @@ def open_page(context, app, timeout: float = 30.0):
 
 def activity_button(page, name: str):
     """The button of an activity in the row at the top of the panel (``● Name`` when shown)."""
-    from app.gui import SHOWN
+    from learch_app.gui import SHOWN
 
     return page.get_by_role("button", name=re.compile(f"^({re.escape(SHOWN)})?{name}$"))
 
@@ -138,7 +138,7 @@ def _compare(page, view, out: Path, name: str) -> Path:
 
 
 def _correct(page, view, out: Path, timeout: float) -> Path:
-    from app.episodes.correct import CorrectPhase
+    from learch_app.episodes.correct import CorrectPhase
     from learch.core.world import valid_commands
 
     show_activity(page, view, "Correct")
@@ -161,7 +161,7 @@ def _correct(page, view, out: Path, timeout: float) -> Path:
 def take(out: Path, timeout: float = 180.0) -> list[Path]:
     from playwright.sync_api import sync_playwright
 
-    from app.server import App, AppSettings
+    from learch_app.server import App, AppSettings
 
     data = Path(tempfile.mkdtemp(prefix="learch-nav-shots-"))
     app = App(AppSettings(data_dir=data, port=0)).start()
@@ -201,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     missing = browser_missing()
     if missing:
-        parser.exit(2, f"app.screenshots: {missing}\n")
+        parser.exit(2, f"learch_app.screenshots: {missing}\n")
     for path in take(args.out):
         print(path)
     return 0

@@ -6,14 +6,14 @@ demonstrations of the opening scenario it first saves a few expert demonstration
 scripted demonstrator takes well under a second each), so the trainer has N=1 and N=5 models
 to show in Compare within a minute.
 
-At start the data folder is checked (:mod:`app.datadir`: usable, or one line and exit status
+At start the data folder is checked (:mod:`learch_app.datadir`: usable, or one line and exit status
 2; temporary files of interrupted writes removed). Every request passes the app's gate
-(:mod:`app.access`, :mod:`app.origins`, applied to viser by :mod:`app.viser_shims`): a
+(:mod:`learch_app.access`, :mod:`learch_app.origins`, applied to viser by :mod:`learch_app.viser_shims`): a
 ``Host`` naming this machine, the launch's token when one is asked (``serve`` asks for one
 beyond loopback), the page's own ``Origin`` for the websocket, uploads refused as soon as
-their announced size is over :data:`app.store.MAX_UPLOAD_BYTES`.
+their announced size is over :data:`learch_app.store.MAX_UPLOAD_BYTES`.
 
-The app reports through :mod:`logging` (loggers under ``app``); :func:`serve` sends those
+The app reports through :mod:`logging` (loggers under ``learch_app``); :func:`serve` sends those
 records to the console as ``learch-nav: ...`` lines.
 """
 
@@ -29,15 +29,15 @@ from pathlib import Path
 
 import viser
 
-from app import datadir, drafts, viser_shims
-from app.access import Access
-from app.gui import ClientView
-from app.origins import OriginPolicy, WILDCARD_HOSTS, host_name, is_loopback, machine_names
-from app.serverlock import ServerLock
-from app.session import Session
-from app.slots import LEARNERS
-from app.store import DEFAULT_SCENARIO, MAX_UPLOAD_BYTES, AppState
-from app.trainer import TrainSettings, Trainer
+from learch_app import datadir, drafts, viser_shims
+from learch_app.access import Access
+from learch_app.gui import ClientView
+from learch_app.origins import OriginPolicy, WILDCARD_HOSTS, host_name, is_loopback, machine_names
+from learch_app.serverlock import ServerLock
+from learch_app.session import Session
+from learch_app.slots import LEARNERS
+from learch_app.store import DEFAULT_SCENARIO, MAX_UPLOAD_BYTES, AppState
+from learch_app.trainer import TrainSettings, Trainer
 from learch.core.errors import UserError
 from learch.core.scenario import bundled_names
 
@@ -67,10 +67,10 @@ class AppSettings:
     port_given: bool = False
     """``--port`` was given: a port in use is refused instead of viser moving to the next."""
     learner: str = "paper"
-    """Which models the app trains (:data:`app.slots.LEARNERS`); ``safe`` keeps its models in
+    """Which models the app trains (:data:`learch_app.slots.LEARNERS`); ``safe`` keeps its models in
     ``models-safe`` so the two never mix."""
     token: str | None = None
-    """The launch's token every request must carry (:mod:`app.access`); ``None``: none."""
+    """The launch's token every request must carry (:mod:`learch_app.access`); ``None``: none."""
     allow_hosts: tuple[str, ...] = ()
     """Names the server answers to besides the machine's own (``--allow-host``)."""
 
@@ -91,7 +91,7 @@ class App:
                             f"{', '.join(LEARNERS)})")
         datadir.prepare(settings.data_dir)
         self.lock = ServerLock(settings.data_dir).acquire()
-        """One server per data folder (:mod:`app.serverlock`), held until :meth:`stop`."""
+        """One server per data folder (:mod:`learch_app.serverlock`), held until :meth:`stop`."""
         datadir.clean_temporaries(settings.data_dir)
         models = Path(settings.data_dir) / models_folder(settings.learner)
         train = dataclasses.replace(settings.train, learner_options={
@@ -249,11 +249,11 @@ class _ConsoleFormatter(logging.Formatter):
 
 
 def configure_logging(level: int = logging.INFO) -> None:
-    """Send the app's log records (loggers under ``app``) to stderr, one line each (with the
+    """Send the app's log records (loggers under ``learch_app``) to stderr, one line each (with the
     traceback of an unexpected error)."""
     handler = logging.StreamHandler(sys.stderr)
     handler.setFormatter(_ConsoleFormatter("%(message)s"))
-    root = logging.getLogger("app")
+    root = logging.getLogger("learch_app")
     root.handlers[:] = [handler]
     root.setLevel(level)
     root.propagate = False

@@ -10,7 +10,7 @@ ends. So:
 * a lock file left by a process that has gone (killed, crashed, the machine restarted) is
   *stale*: it holds no ``flock``, and the next server takes it over (and says so).
 
-(``app.locking`` is unrelated: the thread locks of one process.) Where ``fcntl`` is missing
+(``learch_app.locking`` is unrelated: the thread locks of one process.) Where ``fcntl`` is missing
 (Windows), the pid in the file decides: a live pid refuses, a dead one is taken over.
 """
 

@@ -1,7 +1,7 @@
 """One browser tab's episodes, without any viser (docs/design.md §6).
 
-A :class:`Session` holds the three episodes of one tab (:mod:`app.episodes`) over the
-:class:`~app.store.AppState` every tab shares, knows which activity the page shows, routes the
+A :class:`Session` holds the three episodes of one tab (:mod:`learch_app.episodes`) over the
+:class:`~learch_app.store.AppState` every tab shares, knows which activity the page shows, routes the
 keyboard to that activity only (a key never moves an episode you cannot see), and paces
 replays. Each episode has its own lock: viser runs callbacks in a thread pool, and
 the replay ticker also steps them.
@@ -12,12 +12,12 @@ from __future__ import annotations
 import enum
 import time
 
-from app.drafts import new_tab_id
-from app.episodes.compare import CompareEpisode
-from app.episodes.correct import CorrectEpisode, CorrectPhase
-from app.episodes.demonstrate import DemonstrateEpisode
-from app.errors import RefusedCommand
-from app.store import DEFAULT_SCENARIO, AppState
+from learch_app.drafts import new_tab_id
+from learch_app.episodes.compare import CompareEpisode
+from learch_app.episodes.correct import CorrectEpisode, CorrectPhase
+from learch_app.episodes.demonstrate import DemonstrateEpisode
+from learch_app.errors import RefusedCommand
+from learch_app.store import DEFAULT_SCENARIO, AppState
 
 
 class Activity(enum.Enum):
@@ -34,7 +34,7 @@ class Session:
 
     def __init__(self, state: AppState, scenario: str | None = None, seed: int = 0,
                  tab: str | None = None):
-        """``tab``: the browser tab's id, which its drafts are kept under (:mod:`app.drafts`);
+        """``tab``: the browser tab's id, which its drafts are kept under (:mod:`learch_app.drafts`);
         a fresh one if not given."""
         names = state.scenario_names()
         if scenario is None:

@@ -1,6 +1,6 @@
 """What the trainer keeps per model (docs/design.md §3, §6): its settings, one :class:`Slot` per
 (scenario, N), the goal of a correction, and the :class:`SlotStatus` copies the Train tab
-shows. Plain data; the locking and the thread live in :mod:`app.trainer`."""
+shows. Plain data; the locking and the thread live in :mod:`learch_app.trainer`."""
 
 from __future__ import annotations
 

@@ -2,24 +2,24 @@
 
 :class:`AppState` is one per server. A lock guards it, and ``version`` grows at every change
 of the saved data so that pages know to refresh. Models live in the
-:class:`~app.trainer.Trainer`; :meth:`AppState.policy` hands out snapshots of them.
+:class:`~learch_app.trainer.Trainer`; :meth:`AppState.policy` hands out snapshots of them.
 
 Data folder layout (everything the app writes lives under it)::
 
     <data>/demonstrations/   one file per demonstration (learch.demos.files)
     <data>/trash/            demonstrations deleted on the page (Undo moves them back)
     <data>/models/<scenario>/  learch-n<N>.json + its .state.json, baseline.json
-    <data>/drafts/<tab id>/  recordings in progress (app.drafts)
-    <data>/server.lock       the pid of the server using the folder (app.serverlock)
+    <data>/drafts/<tab id>/  recordings in progress (learch_app.drafts)
+    <data>/server.lock       the pid of the server using the folder (learch_app.serverlock)
 
 An upload with the content of a saved demonstration (the same record: scenario content,
 start, commands, source, seed, creation time; the label aside) is not saved again: it would
 train twice.
 
-Every demonstration file passes :mod:`app.intake` before the loader replays it: an upload may
+Every demonstration file passes :mod:`learch_app.intake` before the loader replays it: an upload may
 name only a bundled scenario or a scenario file in the data folder, and no file may hold
 more commands than its scenario's horizon (a saved one that does is set aside at start,
-:func:`app.datadir.set_aside`).
+:func:`learch_app.datadir.set_aside`).
 """
 
 from __future__ import annotations
@@ -31,10 +31,10 @@ import threading
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from app import datadir, intake
-from app.locking import locked
-from app.errors import AppError, UploadError
-from app.policies import PolicyKey, PolicyKind, learned_keys, learned_policy
+from learch_app import datadir, intake
+from learch_app.locking import locked
+from learch_app.errors import AppError, UploadError
+from learch_app.policies import PolicyKey, PolicyKind, learned_keys, learned_policy
 from learch.core.errors import UserError
 from learch.core.parsing import read_limited
 from learch.core.scenario import Scenario, bundled_names, load_scenario
@@ -42,8 +42,8 @@ from learch.demos import files as demos_io
 from learch.demos.files import Demonstration
 
 if TYPE_CHECKING:  # pragma: no cover
-    from app.slots import Goal
-    from app.trainer import Trainer
+    from learch_app.slots import Goal
+    from learch_app.trainer import Trainer
 
 logger = logging.getLogger(__name__)
 
@@ -51,7 +51,7 @@ DEFAULT_SCENARIO = "complex"
 TRASH = "trash"
 MAX_UPLOAD_BYTES = 262_144
 """Bytes of an uploaded (or, at start, a saved) demonstration file, before it is read: room
-for a horizon of 250,000 ticks (:func:`app.intake.max_bytes` then holds it to its scenario)."""
+for a horizon of 250,000 ticks (:func:`learch_app.intake.max_bytes` then holds it to its scenario)."""
 
 
 def _record(demo: Demonstration) -> tuple:
@@ -70,7 +70,7 @@ class DemoEntry:
     demo: Demonstration
     ticket: int | None = None
     """The trainer's ticket when it was saved in this run (``None``: no trainer, or found on
-    disk at start); :meth:`app.trainer.Trainer.done` tells when a model has trained on it."""
+    disk at start); :meth:`learch_app.trainer.Trainer.done` tells when a model has trained on it."""
 
     @property
     def scenario(self) -> str:
@@ -91,7 +91,7 @@ class AppState:
         self.demos_dir = self.data_dir / "demonstrations"
         self.models_dir = Path(models_dir) if models_dir is not None else self.data_dir / "models"
         self.learner = learner
-        """Which models the trainer trains (``serve --learner``; :data:`app.slots.LEARNERS`)."""
+        """Which models the trainer trains (``serve --learner``; :data:`learch_app.slots.LEARNERS`)."""
         self.demos_dir.mkdir(parents=True, exist_ok=True)
         self.models_dir.mkdir(parents=True, exist_ok=True)
         self.trainer = trainer
@@ -138,7 +138,7 @@ class AppState:
 
     def _load_saved(self, path: Path, lookup: dict[str, Scenario],
                     files: dict[str, Scenario | None]) -> Demonstration | None:
-        """One saved file, checked by :mod:`app.intake` before it is replayed."""
+        """One saved file, checked by :mod:`learch_app.intake` before it is replayed."""
         try:
             doc, ends_cleanly, scenarios = self._check_saved(path, lookup, files)
             return demos_io.from_document(doc, ends_cleanly, name=str(path), scenarios=scenarios,
@@ -249,7 +249,7 @@ class AppState:
     @locked
     def delete(self, name: str) -> Path:
         """Move a saved demonstration to the trash folder (:meth:`restore` brings it back);
-        the models go on without it (:meth:`app.trainer.Trainer.forget`). Its path there."""
+        the models go on without it (:meth:`learch_app.trainer.Trainer.forget`). Its path there."""
         entry = self._entry(name)
         target = self.trash_dir / entry.name
         number = 2
@@ -319,7 +319,7 @@ class AppState:
         return self._entries[name]
 
     def upload(self, filename: str, content: bytes) -> DemoEntry:
-        """Check an uploaded file (:mod:`app.intake`), validate it with the demonstration
+        """Check an uploaded file (:mod:`learch_app.intake`), validate it with the demonstration
         loader, then save it.
 
         A bad file raises :class:`UploadError` naming the file and the problem; nothing changes.
@@ -381,7 +381,7 @@ class AppState:
     def policy_keys(self) -> list[PolicyKey]:
         """The policies the page offers: for each trained N LEARCH as trained and under the
         shield, the adaptive policy (two N or more), the baseline, the expert
-        (:func:`app.policies.learned_keys`)."""
+        (:func:`learch_app.policies.learned_keys`)."""
         steps = self.trainer.steps() if self.trainer is not None else ()
         return learned_keys(steps) + [PolicyKey(PolicyKind.BASELINE),
                                       PolicyKey(PolicyKind.DEMONSTRATOR)]

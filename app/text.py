@@ -1,7 +1,7 @@
 """The words on the page (docs/design.md §6): status lines, messages, help, Markdown tables.
 
 Pure functions of the episodes' frozen views and the trainer's statuses, so that what the page
-says is tested without a browser. Refusals are not here: an :class:`~app.errors.AppError`
+says is tested without a browser. Refusals are not here: an :class:`~learch_app.errors.AppError`
 carries its own one-line message from where it is raised.
 """
 
@@ -9,17 +9,17 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Iterable, Sequence
 
-from app.episodes.demonstrate import DemoPhase
+from learch_app.episodes.demonstrate import DemoPhase
 
 if TYPE_CHECKING:  # pragma: no cover
-    from app.drafts import Draft
-    from app.episodes.common import Figures
-    from app.provenance import Provenance
-    from app.episodes.compare import CompareView, SideView
-    from app.episodes.correct import CorrectView, Retrained
-    from app.episodes.demonstrate import DemonstrateView
-    from app.slots import SlotStatus
-    from app.store import DemoEntry
+    from learch_app.drafts import Draft
+    from learch_app.episodes.common import Figures
+    from learch_app.provenance import Provenance
+    from learch_app.episodes.compare import CompareView, SideView
+    from learch_app.episodes.correct import CorrectView, Retrained
+    from learch_app.episodes.demonstrate import DemonstrateView
+    from learch_app.slots import SlotStatus
+    from learch_app.store import DemoEntry
     from learch.core.world import World
 
 TITLE = ("**learch-nav**: multi-step LEARCH (Yu & Wang 2014): demonstrate, train, compare N=1 "
@@ -316,7 +316,7 @@ def declined_message(request, declined: int) -> str:
 
 
 def fix_line(fix) -> str:
-    """Whether a correction's fix held (:class:`app.episodes.fix.FixCheck`), and the retrain
+    """Whether a correction's fix held (:class:`learch_app.episodes.fix.FixCheck`), and the retrain
     time."""
     timing = f"Retrained in {fix.seconds:.1f} s."
     if fix.trouble is None:

@@ -5,7 +5,7 @@ work (:meth:`Trainer.add`: new demonstrations; :meth:`Trainer.train_more`) and r
 *snapshots* (:meth:`Trainer.snapshot`): a copy of a model published after each batch of
 iterations, so that a replay acts on a consistent model while the live one keeps learning.
 
-Per scenario and N there is one :class:`~app.slots.Slot`: its model, the names of the
+Per scenario and N there is one :class:`~learch_app.slots.Slot`: its model, the names of the
 demonstrations it has seen, an iteration budget, its history of the paper's three error
 curves. A new demonstration joins through ``partial_fit`` (training continues from the current
 log-costmap) and adds ``settings.iter_per_demo`` iterations to the budget. Work runs in
@@ -29,8 +29,8 @@ import threading
 from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
-from app import datadir
-from app.slots import (Goal, GoalState, Queued, Slot, SlotStatus, TrainSettings, read_state,
+from learch_app import datadir
+from learch_app.slots import (Goal, GoalState, Queued, Slot, SlotStatus, TrainSettings, read_state,
                        record_dict)
 from learch.core.fileio import write_atomic
 from learch.demos.files import Demonstration

@@ -1,6 +1,6 @@
 """The changes the app makes to viser 1.1.1 from outside, each checked when it is applied.
 
-**Every request passes the app's gate** (:mod:`app.access`, :mod:`app.origins`): one
+**Every request passes the app's gate** (:mod:`learch_app.access`, :mod:`learch_app.origins`): one
 ``Host``, ``Origin``... each, a ``Host`` naming this machine, the launch's token when one is
 asked, and the page's own ``Origin`` for the websocket. viser serves its page and its
 websocket with ``websockets.asyncio.server.serve(..., process_request=...)`` on its own
@@ -8,10 +8,10 @@ thread, while ``viser.ViserServer()`` is constructed, and offers no hook into th
 :func:`guarded_server` replaces that function for the duration of the construction (under a
 lock, so one server at a time) by a wrapper that puts the gate in front of viser's
 ``process_request`` (a refused request gets its ``400``/``403`` before viser sees it), lowers
-the largest message accepted from 50 MB to :data:`app.access.MAX_MESSAGE_BYTES` (a larger one
+the largest message accepted from 50 MB to :data:`learch_app.access.MAX_MESSAGE_BYTES` (a larger one
 closes the connection, code 1009), and makes each connection a :class:`GatedConnection`
 (websockets' ``create_connection``), whose ``recv`` hands viser only the messages the
-connection's :class:`~app.access.UploadGate` lets through: an upload announced over the limit
+connection's :class:`~learch_app.access.UploadGate` lets through: an upload announced over the limit
 is refused at once (its parts are dropped as they arrive, nothing is kept), and the page is
 told (``on_upload_refused``). A message that is not a viser message closes the connection
 (code 1007) instead of a traceback in viser's reader. The wrapper records that it ran: if
@@ -74,8 +74,8 @@ import websockets.http11
 from viser._messages import (FileTransferPart, FileTransferPartAck, FileTransferStartUpload,
                              Message, RemoveNotificationMessage)
 
-from app.access import MAX_MESSAGE_BYTES, Access, UploadGate
-from app.origins import OriginPolicy, machine_names
+from learch_app.access import MAX_MESSAGE_BYTES, Access, UploadGate
+from learch_app.origins import OriginPolicy, machine_names
 from learch.core.errors import UserError
 
 logger = logging.getLogger(__name__)

@@ -59,7 +59,7 @@ def poll(predicate, timeout: float = 30.0) -> float:
 def time_clicks(page, view, clicks: int) -> dict[str, list[float]]:
     """Per click, in milliseconds: ``total``, ``server`` and ``driver`` (see the module
     docstring)."""
-    from app.screenshots import button
+    from learch_app.screenshots import button
 
     demo = view.session.demonstrate
     page.evaluate(RECORD_CLICKS)
@@ -91,8 +91,8 @@ def summary(times: dict[str, list[float]]) -> dict:
 def run(clicks: int, width: int, height: int) -> dict:
     from playwright.sync_api import sync_playwright
 
-    from app.screenshots import launch, open_page, wait_for
-    from app.server import App, AppSettings
+    from learch_app.screenshots import launch, open_page, wait_for
+    from learch_app.server import App, AppSettings
 
     data = Path(tempfile.mkdtemp(prefix="learch-nav-latency-"))
     app = App(AppSettings(data_dir=data, port=0)).start()

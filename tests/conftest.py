@@ -18,7 +18,7 @@ def app_logger_restored():
     ``caplog`` sees their records whatever ran before it."""
     import logging
 
-    logger = logging.getLogger("app")
+    logger = logging.getLogger("learch_app")
     handlers, level, propagate = list(logger.handlers), logger.level, logger.propagate
     yield
     logger.handlers[:] = handlers
@@ -60,7 +60,7 @@ def open_room() -> Scenario:
 def browser():
     """Debian's headless Chromium through playwright; without it the browser tests skip,
     except under ``CI=true``, where they fail."""
-    from app.screenshots import browser_missing, launch
+    from learch_app.screenshots import browser_missing, launch
 
     missing = browser_missing()
     if missing:

@@ -310,7 +310,7 @@ def _absurd(rng: random.Random, data: bytes) -> bytes:
 
 
 # --------------------------------------------------------------------------------------------
-# Uploads through the app's gate (app.store.AppState.upload): parser differentials, server files
+# Uploads through the app's gate (learch_app.store.AppState.upload): parser differentials, server files
 
 SECRET_LINE = "TOP-SECRET first line of a server file"
 """The first line of a file on the server that uploads name; no answer may quote it."""
@@ -324,7 +324,7 @@ def _upload_seeds(folder: Path) -> list[bytes]:
     """Good uploads, and uploads naming a server file, a missing file and paths too long for a
     file system as their ``scenario_path``, each with one value two YAML readings disagree
     on (unquoted)."""
-    from app.store import AppState
+    from learch_app.store import AppState
     from learch.demos.files import demonstration_to_dict
     from learch.expert.demonstrator import Demonstrator
 
@@ -356,7 +356,7 @@ def _load_upload(data: bytes, name: str) -> Any:
 
 
 def _upload_valid(entry: Any) -> bool:
-    from app.store import DemoEntry
+    from learch_app.store import DemoEntry
 
     return isinstance(entry, DemoEntry) and entry.demo.scenario.name != "not-bundled"
 

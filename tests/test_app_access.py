@@ -1,4 +1,4 @@
-"""Who may use the app and what it takes from them (app.access, app.origins, app.viser_shims):
+"""Who may use the app and what it takes from them (learch_app.access, learch_app.origins, learch_app.viser_shims):
 the Host allow-list against DNS rebinding, the launch's token and its cookie, repeated
 headers, the websocket's message limit and uploads refused at their announced size. The
 policy as pure functions, then a real server on 127.0.0.1 driven with raw requests."""
@@ -18,12 +18,12 @@ from viser._messages import FileTransferPart, FileTransferStartUpload
 
 from raw_clients import RawClient, encode, handshake, raw_request
 
-from app.access import COOKIE, MAX_MESSAGE_BYTES, PASS, Access, UploadGate, split_token
-from app.origins import OriginPolicy, host_name, is_loopback, machine_names
-from app.screenshots import wait_for
-from app.server import App, AppSettings, launch_settings
-from app.store import MAX_UPLOAD_BYTES
-from app.trainer import TrainSettings
+from learch_app.access import COOKIE, MAX_MESSAGE_BYTES, PASS, Access, UploadGate, split_token
+from learch_app.origins import OriginPolicy, host_name, is_loopback, machine_names
+from learch_app.screenshots import wait_for
+from learch_app.server import App, AppSettings, launch_settings
+from learch_app.store import MAX_UPLOAD_BYTES
+from learch_app.trainer import TrainSettings
 from learch.cli import main
 from learch.core.errors import UserError
 
@@ -266,7 +266,7 @@ def test_the_websocket_needs_the_token(app):
 
 def test_a_rebinding_host_is_refused_even_with_the_token(app, caplog):
     host = f"evil.example:{app.port}"
-    with caplog.at_level(logging.WARNING, logger="app.viser_shims"):
+    with caplog.at_level(logging.WARNING, logger="learch_app.viser_shims"):
         assert raw_request(app.port, page(host, cookie(app)), f"/?token={TOKEN}")[0] == 403
         status, _, body = raw_request(app.port, page(host, cookie(app),
                                                      ("Origin", f"http://{host}")),
@@ -359,7 +359,7 @@ def test_a_token_beyond_loopback_by_default_and_on_request(tmp_path, caplog):
     def settings(host, token, hosts=()):
         return launch_settings(host, 0, tmp_path, None, "paper", token, hosts)
 
-    with caplog.at_level(logging.WARNING, logger="app.server"):
+    with caplog.at_level(logging.WARNING, logger="learch_app.server"):
         assert settings("127.0.0.1", None).token is None
         assert settings("localhost", False).token is None
         assert not caplog.records

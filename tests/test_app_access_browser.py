@@ -11,11 +11,11 @@ import pytest
 
 from raw_clients import raw_request
 
-from app.access import COOKIE
-from app.screenshots import CHROMIUM, LAUNCH_ARGS, activity_button, button, open_page, wait_for
-from app.server import App, AppSettings, launch_settings
-from app.store import MAX_UPLOAD_BYTES
-from app.trainer import TrainSettings
+from learch_app.access import COOKIE
+from learch_app.screenshots import CHROMIUM, LAUNCH_ARGS, activity_button, button, open_page, wait_for
+from learch_app.server import App, AppSettings, launch_settings
+from learch_app.store import MAX_UPLOAD_BYTES
+from learch_app.trainer import TrainSettings
 
 pytestmark = pytest.mark.browser
 

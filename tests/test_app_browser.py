@@ -13,14 +13,14 @@ from pathlib import Path
 
 import pytest
 
-from app import drafts
-from app.gui import HOTKEYS, PANEL_WIDTH
-from app.screenshots import button, open_page, select, shoot, show_activity, wait_for
-from app.server import App, AppSettings
-from app.episodes.common import Play
-from app.episodes.correct import CorrectPhase
-from app.policies import PolicyKind
-from app.trainer import TrainSettings
+from learch_app import drafts
+from learch_app.gui import HOTKEYS, PANEL_WIDTH
+from learch_app.screenshots import button, open_page, select, shoot, show_activity, wait_for
+from learch_app.server import App, AppSettings
+from learch_app.episodes.common import Play
+from learch_app.episodes.correct import CorrectPhase
+from learch_app.policies import PolicyKind
+from learch_app.trainer import TrainSettings
 from learch.demos import files as demos_io
 from learch.expert.demonstrator import Demonstrator
 from learch.core.world import valid_commands
@@ -272,7 +272,7 @@ EAGER = HelpThresholds(margin=math.inf, novelty=math.inf, stall_ticks=10 ** 6)
 
 
 def test_correct_tab(app, context, monkeypatch):
-    monkeypatch.setattr("app.episodes.correct.HelpMonitor", Quiet)
+    monkeypatch.setattr("learch_app.episodes.correct.HelpMonitor", Quiet)
     models_ready(app)
     page, view = open_page(context, app)
     correct = view.session.correct
@@ -314,7 +314,7 @@ def test_correct_takes_over_where_the_robot_asked(app, context, monkeypatch):
     asked saves ``asked:<reason>``, and after the retrain the page says whether the fix held.
     The monitor asks at every tick here (``EAGER``, ``repeat``) so the ticks are known;
     which reason fires where is tested on worlds made for each (tests/test_help.py)."""
-    monkeypatch.setattr("app.episodes.correct.HelpMonitor",
+    monkeypatch.setattr("learch_app.episodes.correct.HelpMonitor",
                         lambda policy: HelpMonitor(policy, EAGER, repeat=True))
     models_ready(app)
     page, view = open_page(context, app)
@@ -400,7 +400,7 @@ def canvas_pixels(page, path: Path):
     import numpy as np
     from PIL import Image
 
-    from app.gui import PANEL_WIDTH
+    from learch_app.gui import PANEL_WIDTH
 
     shoot(page, path)
     with Image.open(path) as image:
@@ -466,7 +466,7 @@ def test_plan_toggle_draws_and_hides_the_plan(app, context):
 
 def expected_scene(view):
     """The layers the scene should show now (drawn again from the episode)."""
-    from app.frames import arrange, compare_picture, render_marks
+    from learch_app.frames import arrange, compare_picture, render_marks
 
     picture = compare_picture(view.session.compare.view())
     cell, _ = arrange(picture.scenario, 2, *view.scene.canvas())

@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import pytest
 
-from app.gui import PANEL_WIDTH
-from app.screenshots import activity_button, button, open_page, select, wait_for
-from app.server import App, AppSettings
-from app.trainer import TrainSettings
+from learch_app.gui import PANEL_WIDTH
+from learch_app.screenshots import activity_button, button, open_page, select, wait_for
+from learch_app.server import App, AppSettings
+from learch_app.trainer import TrainSettings
 from learch.core.errors import UserError
 from learch.demos import files as demos_io
 from learch.expert.demonstrator import Demonstrator

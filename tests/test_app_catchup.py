@@ -1,5 +1,5 @@
 """Every ticked model catches up with the saved demonstrations, and the Train panel says what
-each saw (app.trainer, app.slots, app.text; issue 18 item 3). Fake learners, no browser."""
+each saw (learch_app.trainer, learch_app.slots, learch_app.text; issue 18 item 3). Fake learners, no browser."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import pytest
 
 from test_app_session import SCENARIO, fake_trainer, wait_until
 
-from app import text
-from app.store import AppState
+from learch_app import text
+from learch_app.store import AppState
 from learch.expert.demonstrator import Demonstrator
 
 

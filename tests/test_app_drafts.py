@@ -1,4 +1,4 @@
-"""Drafts per browser tab, without a browser (app.drafts, the Demonstrate episode; issue 18
+"""Drafts per browser tab, without a browser (learch_app.drafts, the Demonstrate episode; issue 18
 item 1): a reloaded tab is offered its drafts, a new recording never overwrites one, other
 tabs never see them, Scenario and Start changes keep the recording as a draft."""
 
@@ -8,13 +8,13 @@ import json
 
 import pytest
 
-from app import drafts
-from app.drafts import DraftStore
-from app.episodes.common import StartMode
-from app.episodes.demonstrate import DemonstrateEpisode
-from app.errors import RefusedCommand
-from app.session import Session
-from app.store import AppState
+from learch_app import drafts
+from learch_app.drafts import DraftStore
+from learch_app.episodes.common import StartMode
+from learch_app.episodes.demonstrate import DemonstrateEpisode
+from learch_app.errors import RefusedCommand
+from learch_app.session import Session
+from learch_app.store import AppState
 
 SCENARIO = "trap"
 TAB_A, TAB_B = "a" * 32, "b" * 32
@@ -160,7 +160,7 @@ def test_a_session_without_a_tab_gets_its_own(state):
 
 
 def test_start_offers_the_scenarios_listed_starts(state):
-    from app.tabs.demonstrate import DemonstrateTab
+    from learch_app.tabs.demonstrate import DemonstrateTab
 
     episode = DemonstrateEpisode(state, SCENARIO, seed=1, tab=TAB_A)
     starts = episode.scenario.starts

@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import pytest
 
-from app.episodes.common import Play
-from app.episodes.compare import CompareEpisode
-from app.episodes.correct import CorrectEpisode, CorrectPhase
-from app.frames import correct_picture, render_marks
-from app.policies import SHIELD, learch_key
-from app.store import AppState
+from learch_app.episodes.common import Play
+from learch_app.episodes.compare import CompareEpisode
+from learch_app.episodes.correct import CorrectEpisode, CorrectPhase
+from learch_app.frames import correct_picture, render_marks
+from learch_app.policies import SHIELD, learch_key
+from learch_app.store import AppState
 from app_stubs import StubTrainer
 from learch.demos import files as demos_io
 from learch.expert.demonstrator import Demonstrator
@@ -79,7 +79,7 @@ def test_take_over_where_asked_records_the_reason_and_the_fix_holds(state, model
     fix = correct.view().fix
     assert fix.held is True and fix.recurred is None and fix.seconds >= 0
     status = correct.view()
-    from app import text
+    from learch_app import text
     line = text.correct_status(status)
     assert "The fix held" in line and f"collision at tick {correct.trouble.tick} is gone" in line
     assert "Retrained in" in line
@@ -94,7 +94,7 @@ def test_the_page_says_when_the_fix_did_not_hold(state):
     assert correct.poll()  # the same model again: the collision comes back
     fix = correct.view().fix
     assert fix.held is False and fix.recurred.kind == "collision"
-    from app import text
+    from learch_app import text
     assert "did not hold" in text.correct_status(correct.view())
 
 
@@ -128,7 +128,7 @@ def test_the_train_tab_counts_teacher_ticks_and_draws_the_curve_against_them():
 
     import numpy as np
 
-    from app.tabs.train import joined_ticks, teacher_curve
+    from learch_app.tabs.train import joined_ticks, teacher_curve
 
     demo = lambda ticks: types.SimpleNamespace(teacher_ticks=ticks, n=ticks)  # noqa: E731
     entries = [types.SimpleNamespace(demo=demo(t)) for t in (10, 4, 6)]

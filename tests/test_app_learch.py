@@ -11,11 +11,11 @@ import time
 
 import pytest
 
-from app.episodes.correct import CorrectEpisode, CorrectPhase
-from app.episodes.demonstrate import DemonstrateEpisode
-from app.policies import learch_key
-from app.store import AppState
-from app.trainer import Trainer, TrainSettings
+from learch_app.episodes.correct import CorrectEpisode, CorrectPhase
+from learch_app.episodes.demonstrate import DemonstrateEpisode
+from learch_app.policies import learch_key
+from learch_app.store import AppState
+from learch_app.trainer import Trainer, TrainSettings
 from learch.expert.demonstrator import Demonstrator
 from learch.learn import Learch
 from learch.core.world import valid_commands

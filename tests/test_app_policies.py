@@ -1,4 +1,4 @@
-"""The policies Compare and Correct offer beyond the paper's (app.policies): LEARCH under the
+"""The policies Compare and Correct offer beyond the paper's (learch_app.policies): LEARCH under the
 safety shield and the adaptive policy, their labels, how they are built from the trainer's
 snapshots, their plans and provenance, the live figures' avoidable collisions, and a
 correction of an adaptive policy going to the model that acted."""
@@ -12,13 +12,13 @@ import pytest
 
 from app_stubs import StubTrainer
 
-from app import text
-from app.episodes.compare import CompareEpisode
-from app.episodes.correct import CorrectEpisode, CorrectPhase
-from app.errors import AppError
-from app.policies import (PolicyKey, PolicyKind, adaptive_key, learch_key, learned_keys,
+from learch_app import text
+from learch_app.episodes.compare import CompareEpisode
+from learch_app.episodes.correct import CorrectEpisode, CorrectPhase
+from learch_app.errors import AppError
+from learch_app.policies import (PolicyKey, PolicyKind, adaptive_key, learch_key, learned_keys,
                           learned_policy, offered_keys)
-from app.store import AppState
+from learch_app.store import AppState
 from learch import load_scenario
 from learch.evaluation.episodes import rollout_policy
 from learch.learn.learner import Learch
@@ -150,7 +150,7 @@ def test_an_adaptive_correction_retrains_the_model_that_acted(state):
 
 
 def test_export_names_the_new_policies_with_file_name_characters_only(state):
-    from app.tabs.compare import export
+    from learch_app.tabs.compare import export
 
     compare = CompareEpisode(state, SCENARIO, left=adaptive_key(1, 3),
                              right=learch_key(3, "shield"))
@@ -162,7 +162,7 @@ def test_export_names_the_new_policies_with_file_name_characters_only(state):
 def test_the_dropdowns_keep_offering_a_policy_that_is_not_trained():
     """A scenario trained for N=1 only: Compare's default N=5 side and Correct's N=5 model
     stay offered (the page would refuse a value outside its options, and drop the client)."""
-    from app.tabs.base import offering, set_options
+    from learch_app.tabs.base import offering, set_options
 
     offered = [k.label for k in learned_keys((1,))]
     assert offering(offered, "LEARCH N=1", "LEARCH N=5") == (*offered, "LEARCH N=5")
@@ -174,8 +174,8 @@ def test_the_dropdowns_keep_offering_a_policy_that_is_not_trained():
 def test_serve_learner_safe_trains_the_collision_free_configuration_apart(tmp_path):
     """``serve --learner safe``: every model the trainer makes has the validated options, and
     the models live in ``models-safe`` (a paper model never continues as a safe one)."""
-    from app.server import App, AppSettings
-    from app.slots import LEARNERS
+    from learch_app.server import App, AppSettings
+    from learch_app.slots import LEARNERS
     from learch.core.errors import UserError
 
     app = App(AppSettings(data_dir=tmp_path, learner="safe"))

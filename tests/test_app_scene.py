@@ -1,4 +1,4 @@
-"""The scene's nodes of one world (app.scene.WorldNodes), without a browser: a tick sends only
+"""The scene's nodes of one world (learch_app.scene.WorldNodes), without a browser: a tick sends only
 the layers that changed, the map stays, lines become rows of square dots."""
 
 from __future__ import annotations
@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.scene import PIXELS_PER_UNIT, WorldNodes, point_size
+from learch_app.scene import PIXELS_PER_UNIT, WorldNodes, point_size
 from learch.core.scenario import load_scenario
 from learch.core.world import initial_world, rollout
 from learch.render import marks as mk

@@ -1,5 +1,5 @@
-"""No page but the app's own drives it, and no thread of the app races viser (app.origins,
-app.viser_shims), against the installed viser: a real server, raw websockets."""
+"""No page but the app's own drives it, and no thread of the app races viser (learch_app.origins,
+learch_app.viser_shims), against the installed viser: a real server, raw websockets."""
 
 from __future__ import annotations
 
@@ -15,11 +15,11 @@ import websockets.exceptions
 
 from raw_clients import SUBPROTOCOL, RawClient, handshake
 
-from app import viser_shims
-from app.origins import OriginPolicy
-from app.screenshots import wait_for
-from app.server import App, AppSettings
-from app.trainer import TrainSettings
+from learch_app import viser_shims
+from learch_app.origins import OriginPolicy
+from learch_app.screenshots import wait_for
+from learch_app.server import App, AppSettings
+from learch_app.trainer import TrainSettings
 from learch.core.errors import UserError
 
 
@@ -76,7 +76,7 @@ def app(tmp_path_factory):
                                     "http://localhost:{other}", "https://127.0.0.2:{port}"])
 def test_a_foreign_origin_is_refused_403(app, origin, caplog):
     origin = origin.format(port=app.port, other=app.port + 1)
-    with caplog.at_level(logging.WARNING, logger="app.viser_shims"):
+    with caplog.at_level(logging.WARNING, logger="learch_app.viser_shims"):
         with pytest.raises(websockets.exceptions.InvalidStatus) as refused:
             handshake(app.port, origin)
     assert refused.value.response.status_code == 403
@@ -130,7 +130,7 @@ def test_gui_updates_from_many_threads_race_nothing(app, caplog):
     with RawClient(app.port) as client, caplog.at_level(logging.ERROR):
         (client_id,) = wait_for(lambda: tuple(set(app.views) - before)[:1], 30, "the client")
         view = app.views[client_id]
-        _set_debug(app.server.get_event_loop(), True)
+        _set_debug(learch_app.server.get_event_loop(), True)
 
         def work(k: int) -> None:
             redraw = (lambda i: view.page.notify("note", f"{k}-{i}"),
@@ -156,9 +156,9 @@ def test_gui_updates_from_many_threads_race_nothing(app, caplog):
             arrived = wait_for(lambda: b"the-last-notification" in client.received, 10,
                                "the last notification to reach the client")
         finally:
-            _set_debug(app.server.get_event_loop(), False)
+            _set_debug(learch_app.server.get_event_loop(), False)
     assert errors == [] and arrived
-    assert [r.getMessage() for r in caplog.records if r.name.startswith(("app", "learch"))] \
+    assert [r.getMessage() for r in caplog.records if r.name.startswith(("learch_app", "learch"))] \
         == []
 
 

@@ -49,12 +49,12 @@ def test_serve_prints_the_url_seeds_demonstrations_and_answers(tmp_path):
 def test_serve_logs_to_the_console_one_line_each(capsys):
     import logging
 
-    from app.server import configure_logging
+    from learch_app.server import configure_logging
 
     configure_logging()
-    logging.getLogger("app.trainer").warning("could not save %s: %s", "m.json", "disk full")
-    logging.getLogger("app.server").info("saved %d expert demonstrations", 4)
-    logging.getLogger("app.trainer").debug("not shown")
+    logging.getLogger("learch_app.trainer").warning("could not save %s: %s", "m.json", "disk full")
+    logging.getLogger("learch_app.server").info("saved %d expert demonstrations", 4)
+    logging.getLogger("learch_app.trainer").debug("not shown")
     assert capsys.readouterr().err.splitlines() == [
         "learch-nav: warning: could not save m.json: disk full",
         "learch-nav: saved 4 expert demonstrations",
@@ -65,8 +65,8 @@ def test_a_failing_batch_is_logged_and_shown(tmp_path, caplog):
     """A training failure goes to the log (not print) and to the Train tab's status."""
     import logging
 
-    from app.store import AppState
-    from app.trainer import Trainer, TrainSettings
+    from learch_app.store import AppState
+    from learch_app.trainer import Trainer, TrainSettings
     from learch.expert.demonstrator import Demonstrator
 
     class Broken:
@@ -77,7 +77,7 @@ def test_a_failing_batch_is_logged_and_shown(tmp_path, caplog):
                       make_learner=lambda n, settings: Broken())
     state = AppState(tmp_path, trainer=trainer)
     state.save(Demonstrator().demonstrate(state.scenario("simple-dynamic"), seed=0))
-    with caplog.at_level(logging.WARNING, logger="app.trainer"):
+    with caplog.at_level(logging.WARNING, logger="learch_app.trainer"):
         trainer.start()
         deadline = time.monotonic() + 60
         while not trainer.idle() and time.monotonic() < deadline:
@@ -86,7 +86,7 @@ def test_a_failing_batch_is_logged_and_shown(tmp_path, caplog):
     (status,) = trainer.status("simple-dynamic")
     assert status.error == "training failed: RuntimeError: no instance"
     assert status.state.value == "failed"
-    assert any(r.name == "app.trainer" and "RuntimeError: no instance" in r.getMessage()
+    assert any(r.name == "learch_app.trainer" and "RuntimeError: no instance" in r.getMessage()
                for r in caplog.records)
 
 
@@ -111,7 +111,7 @@ def test_an_unusable_data_folder_is_one_line_and_status_2(tmp_path, capsys):
 
 
 def test_start_removes_only_the_temporary_files_of_interrupted_writes(tmp_path):
-    from app.server import App, AppSettings
+    from learch_app.server import App, AppSettings
 
     data, outside = tmp_path / "data", tmp_path / "outside"
     models = data / "models" / "complex"
@@ -145,7 +145,7 @@ class Notice:
 
 
 class FakeClient:
-    """What :class:`app.tabs.base.Page` uses of a viser client, recorded."""
+    """What :class:`learch_app.tabs.base.Page` uses of a viser client, recorded."""
 
     client_id = 7
 
@@ -165,9 +165,9 @@ class FakeClient:
 
 @pytest.fixture
 def page(tmp_path):
-    from app.session import Session
-    from app.store import AppState
-    from app.tabs.base import Page
+    from learch_app.session import Session
+    from learch_app.store import AppState
+    from learch_app.tabs.base import Page
 
     page = Page(FakeClient(), Session(AppState(tmp_path / "data"), "simple-dynamic"))
     yield page
@@ -180,7 +180,7 @@ def test_an_unexpected_failure_reaches_the_page_and_the_log(page, caplog):
     def broken():
         raise RecursionError("maximum recursion depth exceeded")
 
-    with caplog.at_level(logging.ERROR, logger="app.tabs.base"):
+    with caplog.at_level(logging.ERROR, logger="learch_app.tabs.base"):
         assert page.attempt(broken) is None
         assert page.attempt(broken, title="Upload refused") is None
     (first, _, colour), (second, body, _) = page.client.notes
@@ -214,7 +214,7 @@ def test_a_failing_input_handler_is_shown_too(page, caplog):
 
     import asyncio
 
-    with caplog.at_level(logging.ERROR, logger="app.tabs.base"):
+    with caplog.at_level(logging.ERROR, logger="learch_app.tabs.base"):
         asyncio.run(page.ordered(handler)("click"))
         page.close()
         page._worker.join(10)

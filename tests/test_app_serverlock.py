@@ -1,4 +1,4 @@
-"""One server per data folder, and a port given that is in use (app.serverlock, app.server;
+"""One server per data folder, and a port given that is in use (learch_app.serverlock, learch_app.server;
 issue 18 item 2)."""
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from app.server import App, AppSettings
-from app.serverlock import FILE_NAME, ServerLock, holder
+from learch_app.server import App, AppSettings
+from learch_app.serverlock import FILE_NAME, ServerLock, holder
 from learch.cli import main
 from learch.core.errors import UserError
 
@@ -46,7 +46,7 @@ def test_a_second_lock_on_the_folder_is_refused_naming_the_pid(tmp_path):
 def test_a_stale_lock_is_taken_over(tmp_path, caplog):
     pid = dead_pid()
     (tmp_path / FILE_NAME).write_text(json.dumps({"pid": pid}))
-    with caplog.at_level(logging.INFO, logger="app.serverlock"):
+    with caplog.at_level(logging.INFO, logger="learch_app.serverlock"):
         lock = ServerLock(tmp_path).acquire()
     try:
         assert holder(tmp_path / FILE_NAME) == os.getpid()
@@ -71,7 +71,7 @@ def test_serve_on_a_folder_served_by_another_process_is_one_line_and_status_2(tm
     holder_code = textwrap.dedent(f"""
         import sys, time
         sys.path.insert(0, {str(ROOT)!r})
-        from app.serverlock import ServerLock
+        from learch_app.serverlock import ServerLock
         lock = ServerLock({str(tmp_path)!r}).acquire()
         print("ready", flush=True)
         sys.stdin.read()
@@ -112,7 +112,7 @@ def test_a_port_given_that_is_in_use_is_refused_in_one_line(tmp_path):
 def test_without_port_given_the_port_chosen_is_said(tmp_path, caplog):
     sock, port = busy_port()
     try:
-        with caplog.at_level(logging.INFO, logger="app.server"):
+        with caplog.at_level(logging.INFO, logger="learch_app.server"):
             app = App(AppSettings(data_dir=tmp_path, port=port, expert_demos=0)).start()
         try:
             assert app.port != port

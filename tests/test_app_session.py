@@ -1,5 +1,5 @@
-"""Sessions, episodes, shared data and the trainer, without a browser (app.session,
-app.episodes, app.store, app.trainer)."""
+"""Sessions, episodes, shared data and the trainer, without a browser (learch_app.session,
+learch_app.episodes, learch_app.store, learch_app.trainer)."""
 
 from __future__ import annotations
 
@@ -13,16 +13,16 @@ import pytest
 from app_stubs import endless_demonstration
 
 from learch.render.image import waypoints_text
-from app.episodes.common import Play, StartMode, figures
-from app.episodes.compare import CompareEpisode
-from app.episodes.correct import CorrectEpisode, CorrectPhase
-from app.episodes.demonstrate import DemonstrateEpisode, DemoPhase
-from app.errors import AppError, RefusedCommand, UploadError
-from app.policies import PolicyKey, PolicyKind, learch_key
-from app.session import Activity, Session
-from app.store import AppState
-from app.text import markdown_table
-from app.trainer import Trainer, TrainSettings
+from learch_app.episodes.common import Play, StartMode, figures
+from learch_app.episodes.compare import CompareEpisode
+from learch_app.episodes.correct import CorrectEpisode, CorrectPhase
+from learch_app.episodes.demonstrate import DemonstrateEpisode, DemoPhase
+from learch_app.errors import AppError, RefusedCommand, UploadError
+from learch_app.policies import PolicyKey, PolicyKind, learch_key
+from learch_app.session import Activity, Session
+from learch_app.store import AppState
+from learch_app.text import markdown_table
+from learch_app.trainer import Trainer, TrainSettings
 from learch.demos import files as demos_io
 from learch.expert.demonstrator import Demonstrator
 from learch.core.world import initial_world, valid_commands
@@ -735,7 +735,7 @@ def test_a_malformed_state_file_is_set_aside_and_the_model_trains_afresh(
     state_file = models / "learch-n1.state.json"
     state_file.write_text(content)
     again = fake_trainer(trained.models_dir)
-    with caplog.at_level(logging.WARNING, logger="app.trainer"):
+    with caplog.at_level(logging.WARNING, logger="learch_app.trainer"):
         again.load_saved(SCENARIO, {e.name: e.demo for e in trained.entries()})
     resumed = {s.n: s for s in again.status(SCENARIO)}
     assert resumed[1].iterations == 0 and resumed[1].pending == 2  # afresh

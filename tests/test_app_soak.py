@@ -19,10 +19,10 @@ from pathlib import Path
 import pytest
 from app_stubs import endless_demonstration
 
-from app.gui import HOTKEYS
-from app.screenshots import button, open_page, wait_for
-from app.server import App, AppSettings
-from app.trainer import TrainSettings
+from learch_app.gui import HOTKEYS
+from learch_app.screenshots import button, open_page, wait_for
+from learch_app.server import App, AppSettings
+from learch_app.trainer import TrainSettings
 from learch.core.world import step, valid_commands
 from learch.demos import files as demos_io
 
@@ -34,7 +34,7 @@ COMMANDS = 200
 """Commands per tab, given in episodes of :data:`EPISODE` (each saved with Finish)."""
 EPISODE = 50
 TRAIN = TrainSettings(steps=(1, 5), initial_iter=4, iter_per_demo=1, batch=2)
-LOGGERS = ("app", "learch", "viser", "websockets", "asyncio")
+LOGGERS = ("learch_app", "learch", "viser", "websockets", "asyncio")
 MEMORY_MB = 50
 
 

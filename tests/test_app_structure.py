@@ -11,7 +11,7 @@ import pytest
 APP = Path(__file__).resolve().parents[1] / "app"
 FILES = sorted(APP.rglob("*.py"))
 PAGE = {"gui.py", "scene.py", "server.py", "screenshots.py", "viser_shims.py"}
-"""Modules that may use viser, besides the app.tabs package."""
+"""Modules that may use viser, besides the learch_app.tabs package."""
 
 
 def _rel(path: Path) -> str:
@@ -42,9 +42,9 @@ def test_files_and_functions_are_small(path):
                                   and p.name not in PAGE], ids=_rel)
 def test_no_viser_below_the_page(path):
     imports = _imports(ast.parse(path.read_text(encoding="utf-8")))
-    page = {"viser", "app.gui", "app.scene", "app.server", "app.screenshots"}
+    page = {"viser", "learch_app.gui", "learch_app.scene", "learch_app.server", "learch_app.screenshots"}
     assert not {name for name in imports
-                if name.split(".")[0] == "viser" or name in page or name.startswith("app.tabs")}
+                if name.split(".")[0] == "viser" or name in page or name.startswith("learch_app.tabs")}
 
 
 @pytest.mark.parametrize("path", [p for p in FILES if p.parent.name == "tabs"

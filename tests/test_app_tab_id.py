@@ -1,4 +1,4 @@
-"""The tab id the page keeps (app.viser_shims, issue 18 item 1): viser's index.html is served
+"""The tab id the page keeps (learch_app.viser_shims, issue 18 item 1): viser's index.html is served
 with the script in front, gzip or not, and the id is read back from a websocket's address.
 The round trip through a real page (a reload keeps the id, another tab gets another) is in
 tests/test_app_browser.py."""
@@ -11,7 +11,7 @@ import urllib.request
 
 import pytest
 
-from app import viser_shims
+from learch_app import viser_shims
 
 
 @pytest.fixture(scope="module")

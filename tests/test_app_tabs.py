@@ -1,5 +1,5 @@
 """Rows of buttons hand their click handler the value each button was built with
-(app.tabs.base.ButtonRow), without a browser: a stand-in for viser's button group."""
+(learch_app.tabs.base.ButtonRow), without a browser: a stand-in for viser's button group."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import types
 
 import pytest
 
-from app.tabs.base import ButtonRow, command_row, show_commands
+from learch_app.tabs.base import ButtonRow, command_row, show_commands
 
 
 class FakeGroup:

@@ -1,7 +1,7 @@
 """The episodes behind the scene, without a browser: timelines (step back, scrub), plans of
 LEARCH policies, watching saved demonstrations, model provenance,
 refusals while taken over, what Compare says without models, and the pictures' sizes
-(app.episodes, app.provenance, app.frames, app.store)."""
+(learch_app.episodes, learch_app.provenance, learch_app.frames, learch_app.store)."""
 
 from __future__ import annotations
 
@@ -12,16 +12,16 @@ import pytest
 
 from app_stubs import StubTrainer
 
-from app import text
-from app.episodes.compare import CompareEpisode
-from app.episodes.correct import CorrectEpisode, CorrectPhase
-from app.episodes.demonstrate import DemonstrateEpisode
-from app.errors import AppError, RefusedCommand
-from app.frames import arrange, compare_picture, correct_picture, fit_cell
-from app.policies import PolicyKey, PolicyKind, learch_key
-from app.store import AppState
-from app.tabs.compare import export
-from app.trainer import Trainer, TrainSettings
+from learch_app import text
+from learch_app.episodes.compare import CompareEpisode
+from learch_app.episodes.correct import CorrectEpisode, CorrectPhase
+from learch_app.episodes.demonstrate import DemonstrateEpisode
+from learch_app.errors import AppError, RefusedCommand
+from learch_app.frames import arrange, compare_picture, correct_picture, fit_cell
+from learch_app.policies import PolicyKey, PolicyKind, learch_key
+from learch_app.store import AppState
+from learch_app.tabs.compare import export
+from learch_app.trainer import Trainer, TrainSettings
 from learch.expert.demonstrator import Demonstrator
 from learch.learn import Learch
 from learch.render.image import layout_for

@@ -1,9 +1,9 @@
-"""The Train tab's curves (app.tabs.train): axis titles, room for the top tick, and a plot
+"""The Train tab's curves (learch_app.tabs.train): axis titles, room for the top tick, and a plot
 made only once its N has a curve (a plot made hidden stayed empty until a reload)."""
 
 from __future__ import annotations
 
-from app.tabs.train import CURVES, _add_plot
+from learch_app.tabs.train import CURVES, _add_plot
 
 
 class RecordingGui:

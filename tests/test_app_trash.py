@@ -1,4 +1,4 @@
-"""Delete to a trash folder with Undo, and a duplicate upload refused (app.store; issue 18
+"""Delete to a trash folder with Undo, and a duplicate upload refused (learch_app.store; issue 18
 item 6, its simpler parts). Fake learners, no browser."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ import pytest
 
 from test_app_session import SCENARIO, fake_trainer, wait_until
 
-from app.errors import AppError, UploadError
-from app.store import AppState
+from learch_app.errors import AppError, UploadError
+from learch_app.store import AppState
 from learch.demos import files as demos_io
 from learch.expert.demonstrator import Demonstrator
 

@@ -29,8 +29,10 @@ def _lint(where: Path) -> subprocess.CompletedProcess:
 
 
 def _copy(tmp_path: Path) -> Path:
-    for name in ("learch", "app"):
-        shutil.copytree(ROOT / name, tmp_path / name, ignore=shutil.ignore_patterns("__pycache__"))
+    # app/ is the package learch_app once installed: copied under that name, the copy is the one
+    # imported (PYTHONPATH comes before the installed project's finder).
+    for name, package in (("learch", "learch"), ("app", "learch_app")):
+        shutil.copytree(ROOT / name, tmp_path / package, ignore=shutil.ignore_patterns("__pycache__"))
     shutil.copy(ROOT / "pyproject.toml", tmp_path / "pyproject.toml")
     return tmp_path
 
@@ -54,7 +56,7 @@ def test_a_lower_layer_importing_a_higher_one_breaks_the_contract(tmp_path):
     assert "learch.core.world -> learch.learn" in result.stdout
 
 
-@pytest.mark.parametrize("line", ["import viser  # noqa", "from app import server  # noqa"])
+@pytest.mark.parametrize("line", ["import viser  # noqa", "from learch_app import server  # noqa"])
 def test_the_library_importing_viser_or_the_app_breaks_the_contract(tmp_path, line):
     where = _copy(tmp_path)
     _append(where / "learch" / "learn" / "search.py", line)

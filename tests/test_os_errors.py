@@ -173,7 +173,7 @@ def test_a_long_path_is_shown_short():
 
 @pytest.fixture
 def state(tmp_path):
-    from app.store import AppState
+    from learch_app.store import AppState
 
     return AppState(tmp_path / "data")
 
@@ -197,7 +197,7 @@ def test_an_upload_with_a_300_letter_source_is_saved_under_a_short_name(state):
 
 @pytest.mark.parametrize("disk", ["read-only", "full"])
 def test_an_upload_to_an_unwritable_data_folder_is_one_line(state, disk):
-    from app.errors import UploadError
+    from learch_app.errors import UploadError
 
     data = demonstration_text(state, "human")
     with tmpfs(state.demos_dir, "256k") as mount:

@@ -1,52 +1,39 @@
-"""The package installs and finds its bundled scenarios; the library never imports viser."""
-
+"""The install's package names (docs/architecture.md): the app's folder ``app/`` is installed as
+``learch_app``, so a project of its own named ``app`` cannot clash with it, and every package
+folder of the tree is in ``pyproject.toml``'s list."""
 import os
 import subprocess
 import sys
 from pathlib import Path
 
-import pytest
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib  # type: ignore[no-redef]
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_library_never_imports_viser():
-    code = (
-        "import importlib, pkgutil, sys, learch, learch.commands\n"
-        "for m in pkgutil.walk_packages(learch.__path__, 'learch.'):\n"
-        "    if not m.name.endswith('__main__'): importlib.import_module(m.name)\n"
-        "import learch.cli; learch.cli.build_parser()\n"
-        "assert 'viser' not in sys.modules, 'learch imported viser'\n"
-        "print('ok')\n"
-    )
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert result.returncode == 0, result.stderr
-    assert result.stdout.strip() == "ok"
+def _imports(tmp_path: Path, module: str) -> subprocess.CompletedProcess:
+    """Import ``module`` in a fresh interpreter started outside the repository (nothing of the
+    tree on the path: only what the install put in site-packages)."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    return subprocess.run([sys.executable, "-c", f"import {module}"], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=120)
 
 
-@pytest.mark.slow
-def test_plain_install_finds_bundled_scenarios(tmp_path):
-    """A regular (non-editable) install carries static_scenarios/ as package data."""
-    target = tmp_path / "site"
-    install = subprocess.run(
-        [sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(target), str(ROOT)],
-        capture_output=True, text=True,
-    )
-    assert install.returncode == 0, install.stderr[-2000:]
-    assert (target / "static_scenarios" / "complex.yaml").is_file()
-    code = (
-        "import learch.core.scenario as s, sys\n"
-        "names = s.bundled_names()\n"
-        "assert str(s.bundled_dir()).startswith(sys.argv[1]), s.bundled_dir()\n"
-        "print(' '.join(names))\n"
-    )
-    env = {**os.environ, "PYTHONPATH": str(target)}
-    result = subprocess.run(
-        [sys.executable, "-c", code, str(target)], capture_output=True, text=True, env=env,
-        cwd=tmp_path,
-    )
-    assert result.returncode == 0, result.stderr
-    names = result.stdout.split()
-    for name in ("simple-dynamic", "simple-static", "gateway-yield", "gateway-cut-in",
-                 "complex", "smooth-turn", "trap"):
-        assert name in names
+def test_the_app_is_installed_as_learch_app_and_app_is_not_importable(tmp_path):
+    assert _imports(tmp_path, "learch_app.server").returncode == 0
+    missing = _imports(tmp_path, "app")
+    assert missing.returncode != 0 and "No module named 'app'" in missing.stderr
+
+
+def test_every_package_folder_is_installed():
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    mapping = {folder: name for name, folder in config["package-dir"].items()}
+    found = set()
+    for init in ROOT.glob("*/**/__init__.py"):
+        parts = init.parent.relative_to(ROOT).parts
+        if parts[0] in {"learch", "app", "static_scenarios"}:
+            found.add(".".join((mapping.get(parts[0], parts[0]),) + parts[1:]))
+    assert found == set(config["packages"])

@@ -99,7 +99,7 @@ def test_presets_are_named_and_read_back():
 
 
 def test_the_app_and_the_reproduction_take_the_safe_preset_from_one_place():
-    from app.slots import LEARNERS
+    from learch_app.slots import LEARNERS
     from learch.repro.beyond_run import CANDIDATES, HELDOUT_POLICIES, PROGRESS
 
     assert LEARNERS["safe"] == SAFE.learner_params()

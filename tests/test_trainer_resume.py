@@ -17,9 +17,9 @@ import textwrap
 import time
 from pathlib import Path
 
-from app.slots import TrainSettings, read_state
-from app.store import AppState
-from app.trainer import Trainer
+from learch_app.slots import TrainSettings, read_state
+from learch_app.store import AppState
+from learch_app.trainer import Trainer
 from learch.core.scenario import load_scenario
 from learch.demos.files import save_demonstration
 from learch.expert.demonstrator import Demonstrator
@@ -33,9 +33,9 @@ KILLED_AFTER = 4
 CHILD = textwrap.dedent("""
     import sys, time
     from pathlib import Path
-    from app.slots import TrainSettings
-    from app.store import AppState
-    from app.trainer import Trainer
+    from learch_app.slots import TrainSettings
+    from learch_app.store import AppState
+    from learch_app.trainer import Trainer
 
     data, marker, after = Path(sys.argv[1]), Path(sys.argv[2]), int(sys.argv[3])
     original = Trainer._save_state

@@ -1,4 +1,4 @@
-"""The upload gate reads a file once, with the loader's parser (app.intake, app.store.upload):
+"""The upload gate reads a file once, with the loader's parser (learch_app.intake, learch_app.store.upload):
 values one YAML reading accepts and another rejects never open a path the gate did not allow,
 and the answer tells nothing about the server's files."""
 
@@ -10,8 +10,8 @@ import re
 import pytest
 import yaml
 
-from app.errors import UploadError
-from app.store import AppState
+from learch_app.errors import UploadError
+from learch_app.store import AppState
 from learch.demos import files as demos_io
 from learch.expert.demonstrator import Demonstrator
 

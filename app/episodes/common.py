@@ -10,14 +10,14 @@ import random
 import threading
 from typing import TYPE_CHECKING, Sequence
 
-from app.errors import RefusedCommand
-from app.locking import locked
+from learch_app.errors import RefusedCommand
+from learch_app.locking import locked
 from learch.core.scenario import Scenario
 from learch.core.world import COMMANDS, Position, World, valid_commands
 from learch.evaluation.episodes import DEFAULT_STUCK_TICKS, episode_of
 
 if TYPE_CHECKING:  # pragma: no cover
-    from app.store import AppState
+    from learch_app.store import AppState
     from learch.render.overlays import PlanOverlay
 
 logger = logging.getLogger(__name__)

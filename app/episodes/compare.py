@@ -2,10 +2,10 @@
 at a chosen speed (docs/design.md §6), with live figures and an end-of-episode verdict per side.
 
 Each side keeps every world it has played and, for a LEARCH policy, the N-step plan it chose
-at each (:func:`~app.episodes.common.plan_of`). A timeline (:class:`~app.episodes.common.Timeline`)
+at each (:func:`~learch_app.episodes.common.plan_of`). A timeline (:class:`~learch_app.episodes.common.Timeline`)
 steps back and scrubs over the ticks played; stepping forward from an earlier tick replays
 the recorded ticks before new ones are played. Each side also says which model version plays
-(:mod:`app.provenance`), and how often a learned policy asked for help
+(:mod:`learch_app.provenance`), and how often a learned policy asked for help
 (:class:`learch.teach.help.HelpMonitor`, checked before each of its ticks; Compare does not
 pause for it).
 """
@@ -16,18 +16,18 @@ import dataclasses
 import logging
 from typing import TYPE_CHECKING
 
-from app import text
-from app.episodes.common import (Figures, Paced, Play, StartMode, Timeline, choose_start,
+from learch_app import text
+from learch_app.episodes.common import (Figures, Paced, Play, StartMode, Timeline, choose_start,
                                  figures, plan_of)
-from app.locking import locked
-from app.policies import PolicyKey, PolicyKind, learch_key
-from app.provenance import Provenance, provenance
+from learch_app.locking import locked
+from learch_app.policies import PolicyKey, PolicyKind, learch_key
+from learch_app.provenance import Provenance, provenance
 from learch.core.scenario import Scenario
 from learch.core.world import World, initial_world, step
 from learch.teach.help import HelpMonitor, HelpRequest
 
 if TYPE_CHECKING:  # pragma: no cover
-    from app.store import AppState
+    from learch_app.store import AppState
     from learch.render.overlays import PlanOverlay
 
 logger = logging.getLogger(__name__)

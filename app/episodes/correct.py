@@ -14,7 +14,7 @@ correction is retraining: that would drop the correction silently, so it is refu
 The trainer weighs a correction as ``TrainSettings.correction_weight`` copies and trains the
 corrected model until it takes the person's command at the take-over tick (or
 ``correction_iter`` iterations pass); :meth:`CorrectEpisode.poll` then shows the old and the
-new command, how long the retrain took, and whether the fix held (:mod:`app.episodes.fix`:
+new command, how long the retrain took, and whether the fix held (:mod:`learch_app.episodes.fix`:
 the retrained model replayed from the start no longer runs into the trouble the old one was
 heading for at the take-over).
 
@@ -33,22 +33,22 @@ import enum
 import time
 from typing import TYPE_CHECKING
 
-from app import text
-from app.episodes.common import (Paced, Play, StartMode, Timeline, check_command, choose_start,
+from learch_app import text
+from learch_app.episodes.common import (Paced, Play, StartMode, Timeline, check_command, choose_start,
                                  plan_of)
-from app.episodes.fix import FixCheck, Trouble, check_fix, trouble_ahead
-from app.errors import AppError, RefusedCommand
-from app.locking import locked
-from app.policies import PolicyKey, acting_horizon, command_of, learch_key
-from app.provenance import Provenance, provenance
-from app.slots import Goal
+from learch_app.episodes.fix import FixCheck, Trouble, check_fix, trouble_ahead
+from learch_app.errors import AppError, RefusedCommand
+from learch_app.locking import locked
+from learch_app.policies import PolicyKey, acting_horizon, command_of, learch_key
+from learch_app.provenance import Provenance, provenance
+from learch_app.slots import Goal
 from learch.core.scenario import Scenario
 from learch.core.world import World, initial_world, step
 from learch.demos.files import Demonstration, now_iso
 from learch.teach.help import HelpMonitor, HelpRequest
 
 if TYPE_CHECKING:  # pragma: no cover
-    from app.store import AppState, DemoEntry
+    from learch_app.store import AppState, DemoEntry
     from learch.render.overlays import PlanOverlay
 
 

@@ -2,7 +2,7 @@
 ``human`` demonstration. It ends by itself at the last waypoint or the horizon, then waits for
 Finish (save) or Discard.
 
-The recording in progress is kept on disk as a draft of its browser tab (:mod:`app.drafts`)
+The recording in progress is kept on disk as a draft of its browser tab (:mod:`learch_app.drafts`)
 after every command, so a reload does not lose it: the reloaded tab offers to resume it, and
 a recording started meanwhile has a draft of its own. Changing Scenario or Start keeps the
 recording as a draft. A saved
@@ -18,18 +18,18 @@ import logging
 import random
 from typing import TYPE_CHECKING
 
-from app import drafts as _drafts
-from app.drafts import Draft, DraftStore
-from app.episodes.common import (Paced, Play, StartMode, Timeline, check_command,
+from learch_app import drafts as _drafts
+from learch_app.drafts import Draft, DraftStore
+from learch_app.episodes.common import (Paced, Play, StartMode, Timeline, check_command,
                                  choose_start)
-from app.errors import AppError, RefusedCommand
-from app.locking import locked
+from learch_app.errors import AppError, RefusedCommand
+from learch_app.locking import locked
 from learch.core.scenario import Scenario
 from learch.core.world import Position, World, initial_world, step
 from learch.demos.files import Demonstration, now_iso
 
 if TYPE_CHECKING:  # pragma: no cover
-    from app.store import AppState, DemoEntry
+    from learch_app.store import AppState, DemoEntry
 
 logger = logging.getLogger(__name__)
 
@@ -86,7 +86,7 @@ class DemonstrateEpisode(Timeline, Paced):
 
     def __init__(self, state: "AppState", scenario: str, seed: int = 0,
                  tab: str | None = None):
-        """``tab``: the browser tab's id (:mod:`app.drafts`); a fresh one if not given."""
+        """``tab``: the browser tab's id (:mod:`learch_app.drafts`); a fresh one if not given."""
         self._episode_init(state, scenario, seed)
         self.seed = seed
         self.drafts = DraftStore(state.data_dir, tab or _drafts.new_tab_id())

@@ -24,9 +24,9 @@ from typing import Callable, Generic, Iterator, Mapping, Sequence, TypeVar
 
 import viser
 
-from app.errors import AppError, UploadError
-from app.session import Session
-from app.text import command_label
+from learch_app.errors import AppError, UploadError
+from learch_app.session import Session
+from learch_app.text import command_label
 from learch.core.errors import UserError
 from learch.core.world import COMMANDS
 
@@ -203,7 +203,7 @@ def wire_scenario_and_start(page: "Page", episode, gui_scenario, gui_start,
                             draw: Callable[[], None]) -> None:
     """The Scenario and Start dropdowns of a paced episode (Compare, Correct): each change goes
     to the episode's setter on the tab's ordered input thread, then the tab redraws."""
-    from app.episodes.common import StartMode
+    from learch_app.episodes.common import StartMode
 
     @gui_scenario.on_update
     @page.ordered

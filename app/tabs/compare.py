@@ -9,11 +9,11 @@ from typing import Callable
 
 import viser
 
-from app import text
-from app.episodes.common import Play, StartMode
-from app.frames import Picture, compare_picture, compare_tracks
-from app.policies import PolicyKey
-from app.tabs.base import ButtonRow, Page, offering, set_options, wire_scenario_and_start
+from learch_app import text
+from learch_app.episodes.common import Play, StartMode
+from learch_app.frames import Picture, compare_picture, compare_tracks
+from learch_app.policies import PolicyKey
+from learch_app.tabs.base import ButtonRow, Page, offering, set_options, wire_scenario_and_start
 from learch.render.movie import encode_movie, replay_frames
 
 PLAY, PAUSE, BACK, STEP, RESET = "Play", "Pause", "Back", "Step", "Reset"

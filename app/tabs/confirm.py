@@ -7,7 +7,7 @@ from typing import Callable
 
 import viser
 
-from app.tabs.base import Page
+from learch_app.tabs.base import Page
 
 CANCEL = "Cancel"
 

@@ -9,14 +9,14 @@ from typing import Callable
 
 import viser
 
-from app import text
-from app.episodes.common import Play, StartMode
-from app.episodes.correct import CorrectPhase
-from app.frames import Picture, correct_picture
-from app.policies import PolicyKey
-from app.tabs.base import (ButtonRow, Page, command_row, offering, set_options, show_commands,
+from learch_app import text
+from learch_app.episodes.common import Play, StartMode
+from learch_app.episodes.correct import CorrectPhase
+from learch_app.frames import Picture, correct_picture
+from learch_app.policies import PolicyKey
+from learch_app.tabs.base import (ButtonRow, Page, command_row, offering, set_options, show_commands,
                            wire_scenario_and_start)
-from app.tabs.saved import SavedPanel
+from learch_app.tabs.saved import SavedPanel
 
 PLAY, PAUSE, BACK, STEP, RESET = "Play model", "Pause model", "Back", "Step model", \
     "Reset episode"

@@ -8,13 +8,13 @@ from typing import Callable
 
 import viser
 
-from app import text
-from app.episodes.common import Play, StartMode
-from app.episodes.demonstrate import DemoPhase
-from app.frames import Picture, demonstrate_picture
-from app.tabs.base import ButtonRow, Page, command_row, set_options, show_commands
-from app.tabs.confirm import confirm
-from app.tabs.saved import SavedPanel
+from learch_app import text
+from learch_app.episodes.common import Play, StartMode
+from learch_app.episodes.demonstrate import DemoPhase
+from learch_app.frames import Picture, demonstrate_picture
+from learch_app.tabs.base import ButtonRow, Page, command_row, set_options, show_commands
+from learch_app.tabs.confirm import confirm
+from learch_app.tabs.saved import SavedPanel
 
 RESUME, DROP = "Resume draft", "Drop draft"
 PLAY, PAUSE, BACK, STEP, RECORD = "Play", "Pause", "Back", "Step", "Back to recording"

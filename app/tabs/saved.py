@@ -2,7 +2,7 @@
 trash folder, with Undo), upload (a file already saved is refused, "already saved as ...").
 
 viser's page says "File uploaded successfully" once the bytes have arrived, whatever the app
-makes of them; the app removes that notice (:func:`app.viser_shims.hide_upload_notice`) and
+makes of them; the app removes that notice (:func:`learch_app.viser_shims.hide_upload_notice`) and
 shows its own: ``Uploaded``, or ``Upload refused`` with the reason (any failure, expected or
 not; unexpected ones also go to the server's log).
 """
@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import viser
 
-from app import text
-from app.tabs.base import Page
-from app.tabs.confirm import confirm
-from app.viser_shims import hide_upload_notice
+from learch_app import text
+from learch_app.tabs.base import Page
+from learch_app.tabs.confirm import confirm
+from learch_app.viser_shims import hide_upload_notice
 
 NONE = "(none)"
 

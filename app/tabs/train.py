@@ -12,11 +12,11 @@ import numpy as np
 import viser
 import viser.uplot
 
-from app import text
-from app.frames import Picture, train_picture
-from app.policies import learch_key
-from app.slots import SlotStatus
-from app.tabs.base import Page
+from learch_app import text
+from learch_app.frames import Picture, train_picture
+from learch_app.policies import learch_key
+from learch_app.slots import SlotStatus
+from learch_app.tabs.base import Page
 
 STEPS = range(1, 6)
 """The N the page offers."""

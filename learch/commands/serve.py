@@ -50,7 +50,7 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from app.server import serve
+    from learch_app.server import serve
 
     return serve(host=args.host, port=args.port, data=args.data, scenario=args.scenario,
                  learner=args.learner, token=args.token, allow_hosts=tuple(args.allow_host))

@@ -10,7 +10,7 @@ Everything is in the picture's pixels (``x`` right, ``y`` down, as in
 :func:`render_world`, so the layers laid over each other show the same world. A layer is
 compared by its ``key`` (hashable, what it shows); its pixels are drawn only when asked
 (:meth:`Sprite.pixels`, cached by key), so a view sends a picture again only when its key
-changed. Nothing here knows of viser: :mod:`app.scene` puts the layers in the 3-D scene.
+changed. Nothing here knows of viser: :mod:`learch_app.scene` puts the layers in the 3-D scene.
 """
 
 from __future__ import annotations

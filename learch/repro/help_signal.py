@@ -33,7 +33,7 @@ POLICIES: dict[str, dict[str, Any]] = {
                  "rule": {"patience": 2, "safety": "shield", "escape": "progress"}},
 }
 """The policies of the page: LEARCH as trained and under the shield, and the adaptive policy
-with the rule the page uses (``app.policies.Adaptive``)."""
+with the rule the page uses (``learch_app.policies.Adaptive``)."""
 
 
 def _features(policy, demos):

@@ -20,7 +20,7 @@ handed back (the model may have extended it to N commands). What happens to it:
 :func:`retrain` runs the trainer's schedule synchronously: the new demonstrations join with the
 first batch (``goal_batch`` iterations with a goal, else ``batch``); the budget is ``initial_iter`` for a new model and
 ``iter_per_demo`` per demonstration otherwise; a goal keeps adding batches while it does not
-hold. ``app.trainer`` runs the same steps (:func:`copies`, :func:`train_batch`,
+hold. ``learch_app.trainer`` runs the same steps (:func:`copies`, :func:`train_batch`,
 :meth:`GoalState.after`) on its thread, one batch at a time.
 """
 
@@ -39,7 +39,7 @@ GOALS = ("first", "stretch")
 
 @dataclasses.dataclass(frozen=True)
 class CorrectionSettings:
-    """How corrections join a model; the page's defaults (``app.slots.TrainSettings`` holds
+    """How corrections join a model; the page's defaults (``learch_app.slots.TrainSettings`` holds
     the same numbers for the trainer)."""
 
     weight: int = 25
