@@ -20,19 +20,14 @@ Correct once taken over (elsewhere a key is refused with a notification).
 
 from __future__ import annotations
 
-import threading
-
 import viser
 
 from learch_app import text
 from learch_app.frames import arrange, render_marks
 from learch_app.scene import WorldScene
-from learch_app.session import Activity, Session
-from learch_app.tabs.base import ButtonRow, Page
-from learch_app.tabs.compare import CompareTab
-from learch_app.tabs.correct import CorrectTab
-from learch_app.tabs.demonstrate import DemonstrateTab
-from learch_app.tabs.train import TrainTab
+from learch_app.session import Session
+from learch_app.tabs import ACTIVITIES
+from learch_app.tabs.base import ActivityTab, ButtonRow, Page
 from learch.core.world import COMMANDS
 from learch.render.legend import render_legend
 
@@ -44,43 +39,41 @@ SHOWN = "● "
 """Marks the activity shown in the row of activity buttons."""
 
 
-def activity_label(activity: Activity, shown: bool) -> str:
-    return (SHOWN if shown else "") + activity.value
+def activity_label(activity: str, shown: bool) -> str:
+    return (SHOWN if shown else "") + str(activity)
 
 
 class ClientView:
-    """The activities of one browser tab, its scene, and the session they drive."""
+    """The activities of one browser tab (:data:`learch_app.tabs.ACTIVITIES`), its scene, and
+    the session they drive."""
 
     def __init__(self, client: viser.ClientHandle, session: Session):
         self.client = client
         self.session = session
         self.state = session.state
         self.page = Page(client, session)
-        self._scene_lock = threading.Lock()
         self.closed = False
         gui = client.gui
         gui.configure_theme(control_width="medium", show_share_button=False)
         gui.main_panel.dock_left()
         gui.main_panel.set_width(PANEL_WIDTH)
         gui.add_markdown(text.title(session.state.learner))
+        labels = tuple(a.label for a in ACTIVITIES)
         self.gui_activity = ButtonRow(gui, "Activity", {
-            activity_label(a, shown): a for a in Activity for shown in (False, True)
-        }, shown=self._activity_labels())
-        self.sections = {a: gui.add_folder(a.value, visible=a is session.visible)
-                         for a in Activity}
-        self.demonstrate = DemonstrateTab(self.page, self.sections[Activity.DEMONSTRATE])
-        self.saved = self.demonstrate.saved
-        self.train = TrainTab(self.page, self.sections[Activity.TRAIN],
-                              session.demonstrate.view().scenario.name)
-        self.compare = CompareTab(self.page, self.sections[Activity.COMPARE])
-        self.correct = CorrectTab(self.page, self.sections[Activity.CORRECT], self.saved)
+            activity_label(a, shown): a for a in labels for shown in (False, True)
+        }, shown=self._activity_labels(labels))
+        self.sections = {a: gui.add_folder(a, visible=a == session.visible) for a in labels}
+        self.tabs: dict[str, ActivityTab] = {}
+        """The activities by label, in the order of their buttons."""
+        for activity in ACTIVITIES:
+            self.tabs[activity.label] = activity.build(self.page, self.sections[activity.label],
+                                                       dict(self.tabs))
         self._add_view_folder(gui)
         self.scene = WorldScene(client)
         self.scene.on_resize = self.redraw_scene
-        self.tabs = {Activity.DEMONSTRATE: self.demonstrate, Activity.TRAIN: self.train,
-                     Activity.COMPARE: self.compare, Activity.CORRECT: self.correct}
-        for activity, tab in self.tabs.items():
-            tab.on_picture = lambda activity=activity: self.redraw_scene(activity)
+        for label, tab in self.tabs.items():
+            tab.on_picture = lambda label=label: self.redraw_scene(label)
+        self._models_version = session.training_version()
         self.gui_keys = tuple(
             gui.add_command(f"{text.command_label(c)} ({HOTKEYS[c]})", hotkey=HOTKEYS[c])
             for c in COMMANDS
@@ -89,8 +82,20 @@ class ClientView:
         self._wire()
         self.redraw_all()
 
-    def _activity_labels(self) -> tuple[str, ...]:
-        return tuple(activity_label(a, a is self.session.visible) for a in Activity)
+    def __getattr__(self, name: str):
+        """``view.compare``, ``view.train``, ...: the activity of that label (lower case);
+        ``view.saved``: the saved list of Demonstrate."""
+        tabs = self.__dict__.get("tabs", {})
+        for label, tab in tabs.items():
+            if label.lower() == name:
+                return tab
+        if name == "saved" and "Demonstrate" in tabs:
+            return tabs["Demonstrate"].saved
+        raise AttributeError(f"{type(self).__name__!s} has no attribute {name!r}")
+
+    def _activity_labels(self, labels=None) -> tuple[str, ...]:
+        labels = tuple(self.tabs) if labels is None else labels
+        return tuple(activity_label(a, a == self.session.visible) for a in labels)
 
     def _add_view_folder(self, gui) -> None:
         with gui.add_folder("View and legend"):
@@ -118,39 +123,38 @@ class ClientView:
             @key.on_trigger
             @page.ordered
             def _(_, command=command) -> None:
-                page.attempt(self.session.key_command, command)
-                self.demonstrate.draw()
-                self.correct.draw()
-                self.demonstrate.announce_end()
+                driven = page.attempt(self.session.key_command, command)
+                if driven is not None:
+                    self.tabs[driven].after_key()
 
         @self.gui_key_undo.on_trigger
         @page.ordered
         def _(_) -> None:
-            page.attempt(self.session.key_undo)
-            self.demonstrate.draw()
-            self.correct.draw()
+            driven = page.attempt(self.session.key_undo)
+            if driven is not None:
+                self.tabs[driven].draw()
 
-    def show(self, activity: Activity) -> None:
+    def show(self, activity: str) -> None:
         """Show one activity: its controls in the panel, its worlds in the scene."""
         self.session.show(activity)
         with self.page.drawing():
             for a, folder in self.sections.items():
-                folder.visible = a is activity
+                folder.visible = a == activity
             self.gui_activity.show(self._activity_labels())
         self.redraw_scene()
         self.scene.fit()
 
-    def redraw_scene(self, activity: Activity | None = None) -> None:
+    def redraw_scene(self, activity: str | None = None) -> None:
         """Draw the worlds of the activity shown (if ``activity`` is given, only if it is the
-        one shown). Train shows what each model plans at the start, or before the first
-        model the Demonstrate world."""
+        one shown); an activity with no picture (Train before its first model) shows the
+        first activity's (the Demonstrate world). One redraw at a time: the scene's lock."""
         shown = self.session.visible
-        if activity is not None and activity is not shown:
+        if activity is not None and activity != shown:
             return
-        with self._scene_lock:
+        with self.scene.lock:
             if self.closed:  # the tab has gone: its scene messages would never be delivered
                 return
-            picture = self.tabs[shown].picture() or self.demonstrate.picture()
+            picture = self.tabs[shown].picture() or next(iter(self.tabs.values())).picture()
             width, height = self.scene.canvas()
             cell, stacked = arrange(picture.scenario, len(picture.tracks), width, height)
             self.scene.show(render_marks(picture, cell, show_plan=self.gui_plan.value),
@@ -162,30 +166,22 @@ class ClientView:
         self.page.close()
 
     def redraw_all(self) -> None:
-        self.demonstrate.draw()
-        self.saved.draw()
-        self.train.draw()
-        self.compare.draw()
-        self.correct.draw()
+        """Every activity's panel (and what the ticker keeps current, the saved list), then
+        the scene."""
+        for tab in self.tabs.values():
+            tab.draw()
+        for tab in self.tabs.values():
+            tab.tick(False)
         self.redraw_scene()
 
     def tick(self, now: float) -> None:
         """Called by the server's ticker a few times per second: replays, plots, lists."""
         if self.closed:
             return
-        compare_changed, correct_changed, watch_changed = self.session.advance(now)
-        if self.state.trainer.version != self.train.version:
-            self.train.draw()
-            compare_changed = self.session.compare.refresh_missing() or compare_changed
-            correct_changed = self.session.correct.refresh_missing() or correct_changed
-            keys = self.state.policy_keys()
-            self.compare.show_policies(tuple(key.label for key in keys))
-            self.correct.show_policies(keys)
-        if compare_changed:
-            self.compare.draw()
-        if correct_changed:
-            self.correct.draw()
-        if watch_changed:
-            self.demonstrate.draw()
-        if self.state.version != self.saved.version:
-            self.saved.draw()
+        changed = self.session.advance(now)
+        version = self.session.training_version()
+        models = version != self._models_version
+        self._models_version = version
+        for label, tab in self.tabs.items():
+            moved = models and tab.models_changed()
+            tab.tick(bool(changed.get(label)) or moved)

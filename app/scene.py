@@ -181,7 +181,7 @@ class WorldScene:
 
     def __init__(self, client: viser.ClientHandle):
         self.client = client
-        self._lock = threading.Lock()
+        self._lock = threading.RLock()
         self._worlds: list[WorldNodes] = []
         self._sizes: tuple[tuple[int, int], ...] = ()
         self._stacked = False
@@ -193,6 +193,12 @@ class WorldScene:
         self.shown = 0
         """Pictures sent so far (benchmarks wait on it)."""
         client.camera.on_update(self._camera_moved)
+
+    @property
+    def lock(self) -> threading.RLock:
+        """The scene's one lock: held while a picture is shown or the view fitted, and by the
+        page for a whole redraw (picture, layout, show), so two redraws never interleave."""
+        return self._lock
 
     # ------------------------------------------------------------------ canvas
 

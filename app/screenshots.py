@@ -75,7 +75,7 @@ def activity_button(page, name: str):
 def show_activity(page, view, name: str, timeout: float = 10.0) -> None:
     """Click an activity's button and wait until the page shows it."""
     activity_button(page, name).click()
-    wait_for(lambda: view.session.visible.value == name, timeout, f"the {name} activity")
+    wait_for(lambda: str(view.session.visible) == name, timeout, f"the {name} activity")
 
 
 def select(page, label: str, option: str) -> None:

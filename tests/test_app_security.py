@@ -130,7 +130,7 @@ def test_gui_updates_from_many_threads_race_nothing(app, caplog):
     with RawClient(app.port) as client, caplog.at_level(logging.ERROR):
         (client_id,) = wait_for(lambda: tuple(set(app.views) - before)[:1], 30, "the client")
         view = app.views[client_id]
-        _set_debug(learch_app.server.get_event_loop(), True)
+        _set_debug(app.server.get_event_loop(), True)
 
         def work(k: int) -> None:
             redraw = (lambda i: view.page.notify("note", f"{k}-{i}"),
@@ -156,7 +156,7 @@ def test_gui_updates_from_many_threads_race_nothing(app, caplog):
             arrived = wait_for(lambda: b"the-last-notification" in client.received, 10,
                                "the last notification to reach the client")
         finally:
-            _set_debug(learch_app.server.get_event_loop(), False)
+            _set_debug(app.server.get_event_loop(), False)
     assert errors == [] and arrived
     assert [r.getMessage() for r in caplog.records if r.name.startswith(("learch_app", "learch"))] \
         == []

@@ -218,3 +218,50 @@ def wire_scenario_and_start(page: "Page", episode, gui_scenario, gui_start,
         if event.client is not None:
             page.attempt(episode.set_start_mode, StartMode(gui_start.value))
             draw()
+
+
+class ActivityTab:
+    """One activity of the page (docs/design.md §6): its panel, its worlds, its picture.
+
+    The page (:class:`learch_app.gui.ClientView`) builds every class of
+    :data:`learch_app.tabs.ACTIVITIES`, in that order, each in a folder of its own titled
+    :attr:`label` and a button in the row of activities, and then only calls the methods
+    below. A new activity is a module with one subclass, and one line in that list; an episode
+    of its own (viser-free, in :mod:`learch_app.episodes`) is made and registered with the
+    session by the subclass (:meth:`learch_app.session.Session.pace`, ``drive_keys``).
+    """
+
+    label: str = ""
+    """The activity's name: its button, its folder, what :attr:`Session.visible` holds."""
+    on_picture: Callable[[], None]
+    """Set by the page: called after each redraw (the scene shows the picture if shown)."""
+
+    @classmethod
+    def build(cls, page: Page, section, built: Mapping[str, "ActivityTab"]) -> "ActivityTab":
+        """Make the activity's handles inside ``section`` (``built``: the activities made
+        before it, by label)."""
+        return cls(page, section)
+
+    def draw(self) -> None:
+        """Redraw the panel from the episode's frozen view, then call :attr:`on_picture`."""
+        raise NotImplementedError
+
+    def picture(self):
+        """The worlds the scene shows for this activity
+        (:class:`learch_app.frames.Picture`), or ``None`` to show the first activity's."""
+        return None
+
+    def after_key(self) -> None:
+        """The keys drove this activity's episode (:meth:`Session.key_command`)."""
+        self.draw()
+
+    def models_changed(self) -> bool:
+        """The trainer published (a model, a status): update what depends on it; whether the
+        activity needs a redraw besides."""
+        return False
+
+    def tick(self, changed: bool) -> None:
+        """The server's ticker: ``changed``, whether the activity's paced episode or its
+        models changed since the last tick."""
+        if changed:
+            self.draw()

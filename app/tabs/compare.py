@@ -13,7 +13,8 @@ from learch_app import text
 from learch_app.episodes.common import Play, StartMode
 from learch_app.frames import Picture, compare_picture, compare_tracks
 from learch_app.policies import PolicyKey
-from learch_app.tabs.base import ButtonRow, Page, offering, set_options, wire_scenario_and_start
+from learch_app.tabs.base import (ActivityTab, ButtonRow, Page, offering, set_options,
+                                  wire_scenario_and_start)
 from learch.render.movie import encode_movie, replay_frames
 
 PLAY, PAUSE, BACK, STEP, RESET = "Play", "Pause", "Back", "Step", "Reset"
@@ -32,8 +33,10 @@ def export(view, suffix: str) -> tuple[str, bytes, int]:
     return name, encode_movie(frames, suffix, fps=EXPORT_FPS), len(frames)
 
 
-class CompareTab:
+class CompareTab(ActivityTab):
     """Handles of the Compare tab, each wired to one method of the Compare episode."""
+
+    label = "Compare"
 
     def __init__(self, page: Page, section):
         self.page = page
@@ -103,7 +106,7 @@ class CompareTab:
         result = self.page.attempt(export, view, suffix)
         if result is not None:
             name, data, _ = result
-            self.page.client.send_file_download(name, data, save_immediately=True)
+            self.page.download(name, data)  # under the page's GUI lock, as every change
 
     def show_policies(self, labels: tuple[str, ...]) -> None:
         """The policies offered changed (an N trained or dropped)."""
@@ -111,6 +114,12 @@ class CompareTab:
         with self.page.drawing():
             set_options(self.gui_left, labels, *current)
             set_options(self.gui_right, labels, *current)
+
+    def models_changed(self) -> bool:
+        """A side waiting for a model may start; the dropdowns offer the N trained."""
+        changed = self.episode.refresh_missing()
+        self.show_policies(tuple(key.label for key in self.page.state.policy_keys()))
+        return changed
 
     def picture(self) -> Picture:
         return compare_picture(self.episode.view())

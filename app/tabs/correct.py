@@ -14,8 +14,8 @@ from learch_app.episodes.common import Play, StartMode
 from learch_app.episodes.correct import CorrectPhase
 from learch_app.frames import Picture, correct_picture
 from learch_app.policies import PolicyKey
-from learch_app.tabs.base import (ButtonRow, Page, command_row, offering, set_options, show_commands,
-                           wire_scenario_and_start)
+from learch_app.tabs.base import (ActivityTab, ButtonRow, Page, command_row, offering, set_options,
+                                  show_commands, wire_scenario_and_start)
 from learch_app.tabs.saved import SavedPanel
 
 PLAY, PAUSE, BACK, STEP, RESET = "Play model", "Pause model", "Back", "Step model", \
@@ -28,8 +28,15 @@ def learch_labels(keys: list[PolicyKey]) -> tuple[str, ...]:
     return tuple(key.label for key in keys if key.learned)
 
 
-class CorrectTab:
+class CorrectTab(ActivityTab):
     """Handles of the Correct tab, each wired to one method of the Correct episode."""
+
+    label = "Correct"
+
+    @classmethod
+    def build(cls, page: Page, section, built) -> "CorrectTab":
+        """A correction handed back is saved: the saved list of Demonstrate shows it."""
+        return cls(page, section, built["Demonstrate"].saved)
 
     def __init__(self, page: Page, section, saved: SavedPanel):
         self.page = page
@@ -121,6 +128,12 @@ class CorrectTab:
         """The models offered changed (an N trained or dropped)."""
         with self.page.drawing():
             set_options(self.gui_model, learch_labels(keys), self.episode.view().key.label)
+
+    def models_changed(self) -> bool:
+        """The model waited for may drive now; the dropdown offers the N trained."""
+        changed = self.episode.refresh_missing()
+        self.show_policies(self.page.state.policy_keys())
+        return changed
 
     def picture(self) -> Picture:
         return correct_picture(self.episode.view())

@@ -12,7 +12,7 @@ from learch_app import text
 from learch_app.episodes.common import Play, StartMode
 from learch_app.episodes.demonstrate import DemoPhase
 from learch_app.frames import Picture, demonstrate_picture
-from learch_app.tabs.base import ButtonRow, Page, command_row, set_options, show_commands
+from learch_app.tabs.base import ActivityTab, ButtonRow, Page, command_row, set_options, show_commands
 from learch_app.tabs.confirm import confirm
 from learch_app.tabs.saved import SavedPanel
 
@@ -21,8 +21,10 @@ PLAY, PAUSE, BACK, STEP, RECORD = "Play", "Pause", "Back", "Step", "Back to reco
 """The buttons of the timeline of a demonstration watched."""
 
 
-class DemonstrateTab:
+class DemonstrateTab(ActivityTab):
     """Handles of the Demonstrate tab, each wired to one method of the Demonstrate episode."""
+
+    label = "Demonstrate"
 
     def __init__(self, page: Page, section):
         self.page = page
@@ -191,6 +193,17 @@ class DemonstrateTab:
             self.page.notify(title, body, color=color)
         elif view.phase is not DemoPhase.ENDED:
             self._announced = False
+
+    def after_key(self) -> None:
+        self.draw()
+        self.announce_end()
+
+    def tick(self, changed: bool) -> None:
+        """A watched demonstration plays on; the saved list follows every tab's saves."""
+        if changed:
+            self.draw()
+        if self.page.state.version != self.saved.version:
+            self.saved.draw()
 
     def picture(self) -> Picture:
         return demonstrate_picture(self.episode.view())

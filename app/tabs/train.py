@@ -16,7 +16,7 @@ from learch_app import text
 from learch_app.frames import Picture, train_picture
 from learch_app.policies import learch_key
 from learch_app.slots import SlotStatus
-from learch_app.tabs.base import Page
+from learch_app.tabs.base import ActivityTab, Page
 
 STEPS = range(1, 6)
 """The N the page offers."""
@@ -106,14 +106,21 @@ def _add_plot(gui, n: int, order: float, data=None):
     )
 
 
-class TrainTab:
-    """Handles of the Train tab, wired to the shared trainer."""
+class TrainTab(ActivityTab):
+    """Handles of the Train tab, wired to the session's training methods."""
+
+    label = "Train"
+
+    @classmethod
+    def build(cls, page: Page, section, built) -> "TrainTab":
+        """The models of the scenario Demonstrate starts with."""
+        return cls(page, section, page.session.demonstrate.view().scenario.name)
 
     def __init__(self, page: Page, section, scenario: str):
         self.page = page
-        self.trainer = page.state.trainer
+        self.session = page.session
         self.section = section
-        steps = self.trainer.steps()
+        steps = self.session.training_steps()
         gui = page.client.gui
         with section:
             self.gui_scenario = gui.add_dropdown("Models of", page.state.scenario_names(),
@@ -135,24 +142,24 @@ class TrainTab:
         self._wire()
 
     def _wire(self) -> None:
-        page, trainer = self.page, self.trainer
+        page, session = self.page, self.session
         for checkbox in self.gui_steps:
             @checkbox.on_update
             @page.ordered
             def _(_) -> None:
-                page.attempt(trainer.set_steps, self.checked_steps())
+                page.attempt(session.set_training_steps, self.checked_steps())
                 self.draw()
 
         @self.gui_pause.on_update
         @page.ordered
         def _(_) -> None:
-            trainer.set_paused(self.gui_pause.value)
+            session.pause_training(self.gui_pause.value)
             self.draw()
 
         @self.gui_more.on_click
         @page.ordered
         def _(_) -> None:
-            trainer.train_more(self.gui_scenario.value)
+            session.train_more(self.gui_scenario.value)
             self.draw()
 
         @self.gui_scenario.on_update
@@ -184,7 +191,7 @@ class TrainTab:
                 if key not in self._instances:
                     self._instances[key] = len(demonstration_instances(demo, n))
                 return self._instances[key]
-            return joined_ticks(status, entries, self.trainer.weight, instances)
+            return joined_ticks(status, entries, self.session.training_weight, instances)
         return ticks
 
     def _draw_teacher(self, shown: list[SlotStatus], ticks_of) -> dict[int, int]:
@@ -223,23 +230,28 @@ class TrainTab:
         state = self.page.state
         scenario = state.scenario(self.gui_scenario.value)
         models = [(f"LEARCH N={n}", state.policy(scenario.name, learch_key(n)))
-                  for n in self.trainer.steps()]
+                  for n in self.session.training_steps()]
         models = [(label, policy) for label, policy in models if policy is not None]
         return train_picture(scenario, models) if models else None
 
     def checked_steps(self) -> list[int]:
         return [n for n, box in zip(STEPS, self.gui_steps) if box.value]
 
+    def models_changed(self) -> bool:
+        self.draw()
+        return False
+
     def draw(self) -> None:
-        trainer = self.trainer
+        session = self.session
         with self.page.drawing():
-            self.version = trainer.version
+            self.version = session.training_version()
             scenario = self.gui_scenario.value
-            statuses = trainer.status(scenario)
-            steps = trainer.steps()
+            statuses = session.training_status(scenario)
+            steps = session.training_steps()
+            paused = session.training_paused()
             for n, box in zip(STEPS, self.gui_steps):
                 box.value = n in steps
-            self.gui_pause.value = trainer.paused()
+            self.gui_pause.value = paused
             by_n = {s.n: s for s in statuses}
             shown = [by_n[n] for n in STEPS if n in steps and n in by_n and by_n[n].history]
             learned = self._draw_teacher(shown, self._ticks_of(scenario))
@@ -251,8 +263,7 @@ class TrainTab:
                     plot.data = data
                 elif n in self.gui_plots:
                     self.gui_plots[n].visible = False
-            self.gui_status.content = text.train_status(scenario, statuses, trainer.paused(),
-                                                        learned)
+            self.gui_status.content = text.train_status(scenario, statuses, paused, learned)
         shown = (scenario, tuple(id(self.page.state.policy(scenario, learch_key(n)))
                                  for n in steps))
         if shown != self._pictured:  # a new snapshot, not every iteration's curve point
