@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
 from learch_app import datadir
+from learch_app.sharing import shared
 from learch_app.slots import (Goal, GoalState, Queued, Slot, SlotStatus, TrainSettings, read_state,
                        record_dict)
 from learch.core.fileio import write_atomic
@@ -234,7 +235,8 @@ class Trainer:
             baseline_path = self.models_dir / scenario / "baseline.json"
             if baseline_path.is_file():
                 try:
-                    self._baselines[scenario] = type(self._make_baseline()).load(baseline_path)
+                    self._baselines[scenario] = shared(
+                        type(self._make_baseline()).load(baseline_path))
                 except Exception as error:
                     logger.warning("%s: not loaded (%s)", baseline_path, error)
             for n in self._steps:
@@ -305,7 +307,7 @@ class Trainer:
                            f"; set aside as {aside.name}" if aside is not None else "")
             return False
         slot.model = model
-        slot.published = model
+        slot.published = shared(copy.deepcopy(model))  # the live model trains on apart
         slot.reload_instances = True
         slot.seen = seen
         slot.history = history
@@ -344,8 +346,9 @@ class Trainer:
                                exc_info=logger.isEnabledFor(logging.DEBUG))
                 model, error = None, f"training failed: {type(exc).__name__}: {exc}"
             published = None if model is None else self._publish(slot, model)
+            goal, after = self._check_goal(slot, published, batch)  # a search: no lock held
             with self._lock:
-                self._finish(batch, model, published, error)
+                self._finish(batch, model, published, error, goal, after)
             if published is not None:
                 self._save_state(slot)
             with self._lock:
@@ -379,9 +382,20 @@ class Trainer:
         self._changed()
         return stale, batch
 
-    def _finish(self, batch: Batch, model, published, error: str) -> None:
-        """Under the lock: record a batch's outcome (and a correction goal's progress); the
-        slot stays busy until its state file is written."""
+    def _check_goal(self, slot: Slot, published, batch: Batch):
+        """``(goal, goal after the batch)`` of a correction waiting on the slot (else ``None``s),
+        checked without the lock every tick needs: the check acts with the model."""
+        with self._lock:
+            goal = slot.goal
+        if goal is None or published is None:
+            return None, None
+        return goal, goal.after(published, batch.iterations)
+
+    def _finish(self, batch: Batch, model, published, error: str, goal=None,
+                after=None) -> None:
+        """Under the lock: record a batch's outcome (and the progress of the correction goal
+        ``goal``, ``after`` the batch: :meth:`_check_goal`); the slot stays busy until its
+        state file is written."""
         slot = batch.slot
         slot.error = error
         if published is None:
@@ -396,8 +410,8 @@ class Trainer:
             slot.rebase = True
         slot.budget = max(0, slot.budget - batch.iterations)
         done = max((q.ticket for q in batch.new), default=slot.done_ticket)
-        if slot.goal is not None:
-            goal, slot.goal = slot.goal, slot.goal.after(published, batch.iterations)
+        if goal is not None and slot.goal is goal:  # (a newer goal waits for its own batch)
+            slot.goal = after
             if slot.goal is None:
                 done = max(done, goal.ticket)
             else:
@@ -442,15 +456,16 @@ class Trainer:
 
     def _publish(self, slot: Slot, model):
         """Save the model (atomically) and return a snapshot to act with: the saved file loaded
-        back, which acts exactly as the model and shares nothing with it."""
+        back, which acts exactly as the model and shares nothing with it, safe to act with
+        from every tab's thread at once (:func:`learch_app.sharing.shared`)."""
         path = self._path(slot.scenario, slot.n)
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             model.save(path)
-            return self._load_learner(path)
+            return shared(self._load_learner(path))
         except Exception as error:
             logger.warning("could not save %s: %s", path, error)
-            return copy.deepcopy(model)
+            return shared(copy.deepcopy(model))
 
     def _save_state(self, slot: Slot) -> None:
         """The ``.state.json`` beside a model: the demonstrations it has seen, its history, the
@@ -475,7 +490,7 @@ class Trainer:
             logger.warning("baseline on %r not trained (%s)", scenario, error)
             return
         with self._lock:
-            self._baselines[scenario] = baseline
+            self._baselines[scenario] = shared(baseline)
             self._changed()
         try:
             path = self.models_dir / scenario / "baseline.json"
