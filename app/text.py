@@ -353,6 +353,18 @@ def retrained_message(r: "Retrained") -> str:
             f"from there.")
 
 
+def correct_message(message) -> str:
+    """The words of a Correct episode's message (:class:`learch_app.episodes.correct.Message`)."""
+    if message is None:
+        return ""
+    from learch_app.episodes.correct import Say
+
+    words = {Say.NO_MODEL: no_model, Say.ASKING: asking_message, Say.DECLINED: declined_message,
+             Say.REFUSED: str, Say.TAKEN_OVER: takeover_message,
+             Say.HANDED_BACK: handback_message, Say.RETRAINED: retrained_message}
+    return words[message.say](*message.args)
+
+
 def correct_status(view: "CorrectView") -> str:
     shown = view.shown
     where = f"tick {shown.tick}"
@@ -365,8 +377,8 @@ def correct_status(view: "CorrectView") -> str:
              f"collision(s), {avoidable_collisions(played)} of them avoidable. The robot "
              f"asked for help {view.asked} time(s), {view.declined} declined.",
              provenance_line(view.provenance, view.key.label)]
-    if view.message:
-        lines.append(view.message)
+    if view.message is not None:
+        lines.append(correct_message(view.message))
     if view.fix is not None:
         lines.append(fix_line(view.fix))
     if view.retrained is not None:

@@ -17,6 +17,7 @@ from learch_app.episodes.correct import CorrectEpisode, CorrectPhase
 from learch_app.frames import correct_picture, render_marks
 from learch_app.policies import SHIELD, learch_key
 from learch_app.store import AppState
+from learch_app.text import compare_summary, correct_message
 from app_stubs import StubTrainer
 from learch.demos import files as demos_io
 from learch.expert.demonstrator import Demonstrator
@@ -54,7 +55,7 @@ def test_play_pauses_where_the_robot_asks_and_the_page_says_why(state):
     assert request is not None and request.reason == "predicted-collision"
     view = correct.view()
     assert view.play is Play.PAUSED and view.world.tick == request.tick and view.asked == 1
-    assert request.detail in correct.message and "Take over" in correct.message
+    assert request.detail in correct_message(correct.message) and "Take over" in correct_message(correct.message)
     marks = render_marks(correct_picture(view), cell=24)[0]
     assert "help" in dict(marks.sprites)
     correct.back()  # stepped back: the marker is for the tick asked only
@@ -65,7 +66,7 @@ def test_take_over_where_asked_records_the_reason_and_the_fix_holds(state, model
     correct = CorrectEpisode(state, SCENARIO, key=learch_key(1))
     request = play_until_asked(correct)
     correct.take_over()
-    assert correct.takeover == request.tick and "asked for help here" in correct.message
+    assert correct.takeover == request.tick and "asked for help here" in correct_message(correct.message)
     assert correct.trouble is not None and correct.trouble.kind == "collision"
     assert correct.trouble.tick >= request.tick
     correct.command("stop")
@@ -118,7 +119,7 @@ def test_compare_counts_how_often_each_policy_asked(tmp_path, models):
     plain, shielded = compare.view().sides
     assert [r.reason for r in plain.asks][:1] == ["predicted-collision"]
     assert "predicted-collision" not in [r.reason for r in shielded.asks]
-    summary = compare.summary()
+    summary = compare_summary(compare.view())
     row = next(line for line in summary.splitlines() if line.startswith("| asked for help"))
     assert f"| {len(plain.asks)} (predicted-collision" in row
 

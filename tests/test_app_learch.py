@@ -16,6 +16,7 @@ from learch_app.episodes.demonstrate import DemonstrateEpisode
 from learch_app.policies import learch_key
 from learch_app.store import AppState
 from learch_app.trainer import Trainer, TrainSettings
+from learch_app.text import correct_message
 from learch.expert.demonstrator import Demonstrator
 from learch.learn import Learch
 from learch.core.world import valid_commands
@@ -117,7 +118,7 @@ def test_correction_changes_the_command_at_the_take_over_tick(trained):
     wait_until(correct.poll, what="retraining")
     assert correct.retrained.before == before and correct.retrained.after == human
     assert correct.policy.act(world) == human  # the snapshot the page now drives with
-    assert "its command changed" in correct.message
+    assert "its command changed" in correct_message(correct.message)
     assert correct.world == world
     correct.step()  # the retrained model drives on from the take-over tick
     assert correct.commands[2] == human

@@ -19,6 +19,7 @@ from learch_app.errors import AppError
 from learch_app.policies import (PolicyKey, PolicyKind, adaptive_key, learch_key, learned_keys,
                           learned_policy, offered_keys)
 from learch_app.store import AppState
+from learch_app.text import compare_summary
 from learch import load_scenario
 from learch.evaluation.episodes import rollout_policy
 from learch.learn.learner import Learch
@@ -90,7 +91,7 @@ def test_compare_shows_the_shield_removing_the_collisions_and_the_avoidable_ones
     left, right = (side.figures() for side in compare.view().sides)
     assert left.collisions >= 1 and left.avoidable_collisions == left.collisions
     assert right.collisions == 0 and right.avoidable_collisions == 0 and right.done
-    summary = compare.summary()
+    summary = compare_summary(compare.view())
     assert f"| collisions (avoidable) | {left.collisions} ({left.collisions}) | 0 (0) |" \
         in summary
     assert f"{left.collisions} collision(s), {left.collisions} of them avoidable" in summary

@@ -21,7 +21,7 @@ from learch_app.errors import AppError, RefusedCommand, UploadError
 from learch_app.policies import PolicyKey, PolicyKind, learch_key
 from learch_app.session import Activity, Session
 from learch_app.store import AppState
-from learch_app.text import markdown_table
+from learch_app.text import compare_summary, correct_message, markdown_table
 from learch_app.trainer import Trainer, TrainSettings
 from learch.demos import files as demos_io
 from learch.expert.demonstrator import Demonstrator
@@ -387,7 +387,7 @@ def test_compare_play_is_paced_and_stops_at_the_end(state):
         now += 0.1
         compare.advance(now)
     assert compare.over and all(s.worlds[-1].done for s in compare.sides)
-    assert compare.summary().startswith("**End of episode**")
+    assert compare_summary(compare.view()).startswith("**End of episode**")
 
 
 def _table_rows(markdown: str) -> list[list[str]]:
@@ -406,13 +406,13 @@ def test_markdown_tables_align_headers_with_values():
 def test_summary_table_is_aligned_and_ends_with_a_verdict(state):
     demonstrator = PolicyKey(PolicyKind.DEMONSTRATOR)
     compare = CompareEpisode(state, SCENARIO, left=demonstrator, right=demonstrator)
-    rows = _table_rows(compare.summary())
+    rows = _table_rows(compare_summary(compare.view()))
     assert rows[1] == [":---"] * 3 and all(len(r) == 3 for r in rows)
-    assert "reached the last waypoint" not in compare.summary()
+    assert "reached the last waypoint" not in compare_summary(compare.view())
     while not compare.over:
         compare.step()
     ticks = compare.sides[0].worlds[-1].tick
-    assert compare.summary().count(f"reached the last waypoint at tick {ticks}") == 2
+    assert compare_summary(compare.view()).count(f"reached the last waypoint at tick {ticks}") == 2
 
 
 def test_header_and_figures_use_the_same_waypoint_words(state):
@@ -428,7 +428,7 @@ def test_header_and_figures_use_the_same_waypoint_words(state):
     compare = CompareEpisode(state, "complex")
     compare.sides[0].worlds = worlds[: first + 1]
     compare.sides[0].commands = list(demo.commands[:first])
-    row = next(r for r in _table_rows(compare.summary()) if r[0] == "waypoints reached")
+    row = next(r for r in _table_rows(compare_summary(compare.view())) if r[0] == "waypoints reached")
     assert row[1] == f"1/{n}"
     assert waypoints_text(n, n) == f"reached {n}/{n} waypoints"
 
@@ -444,7 +444,7 @@ def test_compare_side_without_a_model(state):
     compare = CompareEpisode(state, SCENARIO)  # no trainer: no LEARCH model
     assert all(side.policy is None for side in compare.sides)
     compare.step()
-    assert "no model trained yet" in compare.summary()
+    assert "no model trained yet" in compare_summary(compare.view())
 
 
 def test_compare_uses_trained_models(trained):
@@ -475,7 +475,7 @@ def test_correction_is_saved_and_retrained(trained):
     wait_until(lambda: correct.poll())
     assert correct.phase is CorrectPhase.RETRAINED
     assert correct.retrained.before == before and correct.retrained.after == human
-    assert "changed" in correct.message
+    assert "changed" in correct_message(correct.message)
     assert correct.world.tick == 2  # back at the take-over tick; the new model drives on
     correct.step()
     assert correct.commands[2] == human
@@ -513,7 +513,7 @@ def test_short_correction_is_extended_to_n(trained):
     demo = demos_io.load_demonstration(trained.demos_dir / entry.name)
     assert demo.instances_from == 0 and len(demo.commands) == 5
     assert demo.commands[0] == "up"
-    assert "shorter than N=5" in correct.message
+    assert "shorter than N=5" in correct_message(correct.message)
 
 
 def test_correct_refuses_commands_before_take_over(trained):

@@ -22,6 +22,7 @@ from learch_app.policies import PolicyKey, PolicyKind, learch_key
 from learch_app.store import AppState
 from learch_app.tabs.compare import export
 from learch_app.trainer import Trainer, TrainSettings
+from learch_app.text import compare_summary
 from learch.expert.demonstrator import Demonstrator
 from learch.learn import Learch
 from learch.render.image import layout_for
@@ -100,7 +101,7 @@ def test_export_has_one_frame_per_tick_played(state):
 def test_compare_says_what_is_missing_without_models(tmp_path):
     state = AppState(tmp_path / "data")  # no trainer: no model
     compare = CompareEpisode(state, SCENARIO)
-    summary = compare.summary()
+    summary = compare_summary(compare.view())
     assert "End of episode" not in summary
     assert "No model yet" in summary and "Demonstrate" in summary
     assert f"learch-nav demo --scenario {SCENARIO} --expert" in summary

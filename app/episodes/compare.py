@@ -16,7 +16,6 @@ import dataclasses
 import logging
 from typing import TYPE_CHECKING
 
-from learch_app import text
 from learch_app.episodes.common import (Figures, Paced, Play, StartMode, Timeline, choose_start,
                                  figures, plan_of)
 from learch_app.locking import locked
@@ -247,7 +246,3 @@ class CompareEpisode(Timeline, Paced):
                     side.replan()
                     side.watch()
         return changed
-
-    def summary(self) -> str:
-        """Markdown: the figures of both sides (an end-of-episode summary once both are over)."""
-        return text.compare_summary(self.view())

@@ -33,7 +33,6 @@ import enum
 import time
 from typing import TYPE_CHECKING
 
-from learch_app import text
 from learch_app.episodes.common import (Paced, Play, StartMode, Timeline, check_command, choose_start,
                                  plan_of)
 from learch_app.episodes.fix import FixCheck, Trouble, check_fix, trouble_ahead
@@ -66,6 +65,27 @@ class CorrectPhase(enum.Enum):
 MODEL_DRIVES = (CorrectPhase.DRIVING, CorrectPhase.RETRAINED)
 
 
+class Say(enum.Enum):
+    """What the panel says after an action, as data (the page words it:
+    :func:`learch_app.text.correct_message`)."""
+
+    NO_MODEL = "no model"  # args: the policy's label
+    ASKING = "asking"  # the help request
+    DECLINED = "declined"  # the help request, requests declined
+    REFUSED = "refused"  # the refusal's own line
+    TAKEN_OVER = "taken over"  # tick, the model's command, why
+    HANDED_BACK = "handed back"  # file name, tick, commands taken, N, commands appended
+    RETRAINED = "retrained"  # the Retrained record
+
+
+@dataclasses.dataclass(frozen=True)
+class Message:
+    """One :class:`Say` and its values."""
+
+    say: Say
+    args: tuple = ()
+
+
 @dataclasses.dataclass(frozen=True)
 class Retrained:
     """The outcome of a correction, shown on the page."""
@@ -93,7 +113,7 @@ class CorrectView:
     commands: tuple[str, ...]
     takeover: int | None
     before: str | None
-    message: str
+    message: Message | None
     retrained: Retrained | None
     has_policy: bool
     cursor: int | None = None
@@ -131,7 +151,7 @@ class CorrectEpisode(Timeline, Paced):
                  key: PolicyKey = learch_key(5)):
         self._episode_init(state, scenario, seed)
         self.key = key
-        self.message = ""
+        self.message: Message | None = None
         self.retrained: Retrained | None = None
         self.ticket: int | None = None
         self.reset()
@@ -207,7 +227,7 @@ class CorrectEpisode(Timeline, Paced):
         self.takeover_reason = "chosen"
         self.trouble: Trouble | None = None
         self.fix: FixCheck | None = None
-        self.message = "" if self.policy is not None else text.no_model(self.key.label)
+        self.message = self._missing()
 
     def _take_policy(self) -> None:
         """The latest snapshot of the model, its provenance, and a help monitor for it."""
@@ -260,12 +280,12 @@ class CorrectEpisode(Timeline, Paced):
         self.asked += 1
         self._resume = self.play is Play.PLAYING
         self.play = Play.PAUSED
-        self.message = text.asking_message(request)
+        self.message = Message(Say.ASKING, (request,))
         return True
 
     def _decline(self) -> None:
         self.declined += 1
-        self.message = text.declined_message(self.asking, self.declined)
+        self.message = Message(Say.DECLINED, (self.asking, self.declined))
         self.asking = None
 
     @locked
@@ -297,7 +317,7 @@ class CorrectEpisode(Timeline, Paced):
             self.step()
         except AppError as error:
             self.play = Play.PAUSED
-            self.message = str(error)
+            self.message = Message(Say.REFUSED, (str(error),))
         return True
 
     @locked
@@ -308,8 +328,12 @@ class CorrectEpisode(Timeline, Paced):
         if self.state.policy(self.scenario.name, self.key) == self.policy:
             return False
         self._take_policy()
-        self.message = "" if self.policy is not None else text.no_model(self.key.label)
+        self.message = self._missing()
         return True
+
+    def _missing(self) -> Message | None:
+        """Nothing to say, or that the model has not been trained yet."""
+        return None if self.policy is not None else Message(Say.NO_MODEL, (self.key.label,))
 
     @locked
     def take_over(self) -> None:
@@ -337,7 +361,8 @@ class CorrectEpisode(Timeline, Paced):
         self.before = self.policy.act(self.world)
         self.corrected_n = acting_horizon(self.policy, self.key)
         self.retrained = None
-        self.message = text.takeover_message(self.takeover, self.before, self.takeover_reason)
+        self.message = Message(Say.TAKEN_OVER, (self.takeover, self.before,
+                                                self.takeover_reason))
 
     def _fresh_policy(self):
         """Another copy of the policy driving (one whose history a replay may change)."""
@@ -387,7 +412,7 @@ class CorrectEpisode(Timeline, Paced):
         self.retrained = Retrained(tick=self.takeover, human=human, before=self.before)
         self.phase = CorrectPhase.RETRAINING
         self._handed = time.monotonic()
-        self.message = text.handback_message(entry.name, self.takeover, taken, n, extended)
+        self.message = Message(Say.HANDED_BACK, (entry.name, self.takeover, taken, n, extended))
         return entry
 
     @locked
@@ -409,7 +434,7 @@ class CorrectEpisode(Timeline, Paced):
         self.retrained = dataclasses.replace(self.retrained, after=after)
         self.fix = check_fix(self._fresh_policy() or policy, self.scenario, self.start,
                              self.takeover, self.trouble, seconds)
-        self.message = text.retrained_message(self.retrained)
+        self.message = Message(Say.RETRAINED, (self.retrained,))
         # Back to the take-over tick: the retrained model drives from the same world.
         del self.worlds[self.takeover + 1:]
         del self.commands[self.takeover:]
