@@ -1,5 +1,6 @@
-"""The app's shape (docs/architecture.md): small files and functions, no viser
-below the page, and a page that reads episodes through their frozen views only."""
+"""The app's shape (docs/architecture.md): small files and functions, and a page that reads
+episodes through their frozen views only. (No viser below the page: the import contracts of
+tests/test_app_layers.py.)"""
 
 from __future__ import annotations
 
@@ -10,22 +11,10 @@ import pytest
 
 APP = Path(__file__).resolve().parents[1] / "app"
 FILES = sorted(APP.rglob("*.py"))
-PAGE = {"gui.py", "scene.py", "server.py", "screenshots.py", "viser_shims.py"}
-"""Modules that may use viser, besides the learch_app.tabs package."""
 
 
 def _rel(path: Path) -> str:
     return path.relative_to(APP.parent).as_posix()
-
-
-def _imports(tree: ast.Module) -> set[str]:
-    names = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            names.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module:
-            names.add(node.module)
-    return names
 
 
 @pytest.mark.parametrize("path", FILES, ids=_rel)
@@ -36,15 +25,6 @@ def test_files_and_functions_are_small(path):
         if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
             length = node.end_lineno - node.lineno + 1
             assert length <= 80, f"{_rel(path)}:{node.lineno} {node.name} has {length} lines"
-
-
-@pytest.mark.parametrize("path", [p for p in FILES if p.parent.name != "tabs"
-                                  and p.name not in PAGE], ids=_rel)
-def test_no_viser_below_the_page(path):
-    imports = _imports(ast.parse(path.read_text(encoding="utf-8")))
-    page = {"viser", "learch_app.gui", "learch_app.scene", "learch_app.server", "learch_app.screenshots"}
-    assert not {name for name in imports
-                if name.split(".")[0] == "viser" or name in page or name.startswith("learch_app.tabs")}
 
 
 @pytest.mark.parametrize("path", [p for p in FILES if p.parent.name == "tabs"

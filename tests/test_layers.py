@@ -20,10 +20,10 @@ ROOT = Path(__file__).resolve().parent.parent
 LINT = Path(sys.executable).with_name("lint-imports")
 
 
-def _lint(where: Path) -> subprocess.CompletedProcess:
+def _lint(where: Path, *options: str) -> subprocess.CompletedProcess:
     env = dict(os.environ, PYTHONPATH=str(where))
     return subprocess.run(
-        [str(LINT), "--no-cache", "--config", str(where / "pyproject.toml")],
+        [str(LINT), "--no-cache", "--config", str(where / "pyproject.toml"), *options],
         cwd=where, env=env, capture_output=True, text=True, timeout=120,
     )
 
@@ -44,7 +44,15 @@ def _append(path: Path, line: str) -> None:
 def test_layers_are_kept():
     result = _lint(ROOT)
     assert result.returncode == 0, result.stdout + result.stderr
-    assert "2 kept, 0 broken" in result.stdout
+    assert f"{len(_contracts(ROOT))} kept, 0 broken" in result.stdout
+
+
+def _contracts(where: Path) -> list[dict]:
+    """The import-linter contracts of ``where``'s pyproject.toml."""
+    import tomllib
+
+    config = tomllib.loads((where / "pyproject.toml").read_text(encoding="utf-8"))
+    return config["tool"]["importlinter"]["contracts"]
 
 
 def test_a_lower_layer_importing_a_higher_one_breaks_the_contract(tmp_path):
