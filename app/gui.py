@@ -1,9 +1,11 @@
 """The page of one browser tab: the worlds in viser's 3-D scene, the controls of the activity
 shown in the side panel, over one :class:`~learch_app.session.Session`.
 
-Four activities, ``Demonstrate``, ``Train``, ``Compare``, ``Correct`` (docs/design.md §6), one module
-each in :mod:`learch_app.tabs`. The row of activity buttons at the top of the panel shows one
-activity's controls at a time. The page (not only the browser) knows which one is shown:
+The activities, ``Demonstrate``, ``Train``, ``Compare``, ``Correct`` (docs/design.md §6), are the
+list :data:`learch_app.tabs.ACTIVITIES`, one module each in :mod:`learch_app.tabs`; the page
+builds each one's folder and button and otherwise calls only their common interface
+(:class:`~learch_app.tabs.base.ActivityTab`). The row of activity buttons at the top of the panel
+shows one activity's controls at a time. The page (not only the browser) knows which one is shown:
 the scene draws that activity's worlds (:mod:`learch_app.scene`) and the keys act on it and on
 nothing else. (viser's own tab group keeps the selected tab in the browser only.)
 

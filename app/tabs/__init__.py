@@ -14,5 +14,5 @@ from learch_app.tabs.demonstrate import DemonstrateTab
 from learch_app.tabs.train import TrainTab
 
 ACTIVITIES = (DemonstrateTab, TrainTab, CompareTab, CorrectTab)
-"""The activities, in the order of their buttons; the first is shown at the start, and its
-picture stands in for an activity that has none yet (Train before its first model)."""
+"""The activities, in the order of their buttons; the first one's picture stands in for an
+activity that has none yet (Train before its first model)."""
