@@ -73,9 +73,14 @@ def activity_button(page, name: str):
 
 
 def show_activity(page, view, name: str, timeout: float = 10.0) -> None:
-    """Click an activity's button and wait until the page shows it."""
+    """Click an activity's button and wait until the page shows it: the session, then the
+    browser (its button marked shown, sent with the folders' visibility in one update)."""
+    from learch_app.gui import SHOWN
+
     activity_button(page, name).click()
     wait_for(lambda: str(view.session.visible) == name, timeout, f"the {name} activity")
+    page.get_by_role("button", name=f"{SHOWN}{name}", exact=True).wait_for(
+        timeout=timeout * 1000)
 
 
 def select(page, label: str, option: str) -> None:

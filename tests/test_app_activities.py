@@ -5,6 +5,9 @@ refuses the keys there — with no change to the session, the page, frames or te
 
 from __future__ import annotations
 
+import ast
+from pathlib import Path
+
 import pytest
 from raw_clients import RawClient
 
@@ -117,3 +120,28 @@ def test_a_session_paces_and_keys_the_episodes_registered(tmp_path):
     session.show("Demonstrate")
     assert session.visible is Activity.DEMONSTRATE
     assert session.key_command("up") is Activity.DEMONSTRATE
+
+
+PAGE_FILES = sorted((Path(__file__).resolve().parents[1] / "app" / "tabs").glob("*.py")) + [
+    Path(__file__).resolve().parents[1] / "app" / "gui.py"]
+
+
+@pytest.mark.parametrize("path", PAGE_FILES, ids=lambda p: p.name)
+def test_the_page_trains_through_the_session_and_sends_files_under_its_lock(path):
+    """No tab reaches into the trainer (``.trainer``: the session's ``train*`` methods are
+    the way), and only :meth:`Page.download` sends a file (under the page's GUI lock)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Attribute) and node.attr == "trainer":
+            pytest.fail(f"{path.name}:{node.lineno} reaches into the trainer")
+        if isinstance(node, ast.Attribute) and node.attr == "send_file_download":
+            function = _enclosing(tree, node)
+            if (path.name, function) != ("base.py", "download"):
+                pytest.fail(f"{path.name}:{node.lineno} sends a file outside Page.download")
+
+
+def _enclosing(tree: ast.AST, target: ast.AST) -> str | None:
+    for node in ast.walk(tree):
+        if isinstance(node, ast.FunctionDef) and any(n is target for n in ast.walk(node)):
+            return node.name
+    return None
