@@ -49,7 +49,10 @@ def test_layers_are_kept():
 
 def _contracts(where: Path) -> list[dict]:
     """The import-linter contracts of ``where``'s pyproject.toml."""
-    import tomllib
+    try:
+        import tomllib
+    except ImportError:  # Python 3.10: import-linter's own reader
+        import tomli as tomllib
 
     config = tomllib.loads((where / "pyproject.toml").read_text(encoding="utf-8"))
     return config["tool"]["importlinter"]["contracts"]
