@@ -233,7 +233,7 @@ class ActivityTab:
 
     label: str = ""
     """The activity's name: its button, its folder, what :attr:`Session.visible` holds."""
-    on_picture: Callable[[], None]
+    on_picture: Callable[[], None] = staticmethod(lambda: None)
     """Set by the page: called after each redraw (the scene shows the picture if shown)."""
 
     @classmethod
