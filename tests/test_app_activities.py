@@ -26,7 +26,9 @@ from learch_app.trainer import TrainSettings
 
 
 def test_the_built_in_activities_have_one_interface_and_their_own_labels():
-    assert [a.label for a in ACTIVITIES] == [a.value for a in Activity]
+    labels = [a.label for a in ACTIVITIES]
+    assert len(set(labels)) == len(labels) and labels[0] == Activity.DEMONSTRATE
+    assert {a.value for a in Activity} <= set(labels)  # the session's names are on the page
     for activity in ACTIVITIES:
         assert issubclass(activity, ActivityTab)
         for method in ("build", "draw", "picture", "tick", "models_changed", "after_key"):
