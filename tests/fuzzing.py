@@ -143,7 +143,7 @@ def _model_seeds(folder: Path) -> list[bytes]:
 def _load_model(data: bytes, name: str) -> Any:
     import tempfile as _tempfile
 
-    from learch.commands.eval import load_model
+    from learch.commands.common import load_model
 
     # Read from the scratch folder as the working directory, so messages name the file as given.
     with _tempfile.TemporaryDirectory() as scratch, contextlib.chdir(scratch):

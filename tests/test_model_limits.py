@@ -62,7 +62,7 @@ def test_an_absurd_model_file_is_refused_in_one_short_line(seeds, tmp_path, caps
 
 def test_every_absurd_case_starts_from_a_file_that_loads(seeds, tmp_path):
     """The refusals above are the edits' doing: the seeds themselves load."""
-    from learch.commands.eval import load_model
+    from learch.commands.common import load_model
 
     for i, seed in enumerate(seeds):
         (tmp_path / f"{i}.json").write_bytes(seed)

@@ -17,6 +17,7 @@ import math
 import sys
 from pathlib import Path
 
+from learch.commands.common import load_demos, load_policy_model, parse_start, policy_spec
 from learch.core.errors import UserError
 from learch.evaluation.episodes import DEFAULT_STUCK_TICKS, evaluate, first_command_agreement
 
@@ -61,53 +62,6 @@ def register(subparsers) -> None:
 
 
 # --------------------------------------------------------------------------------------------
-
-
-def parse_start(text: str) -> tuple[int, int]:
-    parts = text.replace("[", "").replace("]", "").split(",")
-    try:
-        x, y = (int(p) for p in parts)
-    except ValueError:
-        raise UserError(f"--starts: expected a cell X,Y of two integers, got {text!r}") from None
-    return (x, y)
-
-
-def load_model(path: Path):
-    """A LEARCH or behaviour-cloning model from ``path`` (told apart by the file's content),
-    the file read and parsed once (:func:`learch.learn.model_file.read_document`)."""
-    return load_policy_model(path)[1]
-
-
-def load_policy_model(path: Path, safety: str | None = None):
-    """``(spec, model)``: the model in ``path`` (:func:`load_model`) and its spec
-    (:mod:`learch.policies`; a LEARCH one acting with ``safety``)."""
-    from learch.learn.baseline import BehaviourCloning, is_baseline_file
-    from learch.learn.learner import Learch
-    from learch.learn.model_file import read_document
-    from learch.policies import PolicyKind, PolicySpec
-
-    try:
-        found = path.is_file()
-    except OSError:  # e.g. a name too long: the reader names the problem
-        found = True
-    if not found:
-        raise UserError(f"{path}: --model: no such file")
-    doc = read_document(path)
-    if is_baseline_file(doc):
-        return PolicySpec(PolicyKind.BASELINE), BehaviourCloning.from_dict(doc, source=str(path))
-    model = Learch.from_document(doc, str(path))
-    return PolicySpec(PolicyKind.LEARCH, n=int(model.n_steps), safety=safety), model
-
-
-def policy_spec(name: str, option: str = "--policy"):
-    """The spec ``name`` (learch.policies), one line naming ``option`` if it is not one."""
-    from learch.policies import PolicySpec, SpecError
-
-    try:
-        return PolicySpec.parse(name)
-    except SpecError as error:
-        raise UserError(f"{option}: {error} (e.g. demonstrator, demonstrator:<style>, adaptive, "
-                        "adaptive:low, learch:5,shield)") from None
 
 
 def build_named(spec, name: str, loaded: list, safety: str | None):
@@ -189,8 +143,6 @@ def run(args: argparse.Namespace) -> int:
         policies.append((name, spec, policy, getattr(policy, "model", None)))
     demos = []
     if args.demos is not None:
-        from learch.commands.train import load_demos
-
         demos = load_demos(args.demos)
 
     results = []

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from learch.commands.common import load_demos, load_policy_model, parse_start, policy_spec
 from learch.core.errors import UserError
 
 DEFAULT_FPS = 8.0
@@ -51,7 +52,6 @@ def register(subparsers) -> None:
 def side_policy(text: str, option: str, scenario, demos_dir: Path | None):
     """The policy of one side and its label: a model file, or a named policy
     (:mod:`learch.policies`; ``baseline`` is fitted on this scenario's ``--demos``)."""
-    from learch.commands.eval import load_policy_model, policy_spec
     from learch.policies import MissingModel, PolicyKind, build
 
     if text.split(":", 1)[0].split(",", 1)[0] not in {kind.value for kind in PolicyKind}:
@@ -63,8 +63,6 @@ def side_policy(text: str, option: str, scenario, demos_dir: Path | None):
     if spec.kind is not PolicyKind.DEMONSTRATOR:
         if demos_dir is None:
             raise UserError(f"{option} {text}: give --demos DIR to fit the {spec.kind.value} on")
-        from learch.commands.train import load_demos
-
         demos = [d for d in load_demos(demos_dir)
                  if d.scenario.content_hash == scenario.content_hash]
         if not demos:
@@ -99,7 +97,6 @@ def drive(policy, world, limit: int, with_plan: bool):
 
 
 def run(args: argparse.Namespace) -> int:
-    from learch.commands.eval import parse_start
     from learch.core.fileio import write_atomic
     from learch.core.scenario import load_scenario
     from learch.core.world import initial_world

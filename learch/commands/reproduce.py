@@ -9,16 +9,12 @@ the experiments' units of work in K local processes, ``--cluster ADDRESS`` on a 
 
 from __future__ import annotations
 
-import os
 import time
 from pathlib import Path
 
+from learch.commands.common import output_folder
 from learch.core.errors import UserError
 from learch.repro.settings import FIGURES
-
-
-class OutputError(UserError):
-    """The output folder cannot be used."""
 
 
 def register(subparsers) -> None:
@@ -56,7 +52,7 @@ def run(args) -> int:
         raise UserError(f"--jobs: must be at least 1, got {args.jobs}")
     if args.cluster is not None:
         parse_cluster(args.cluster)
-    out = _output_folder(args.out)
+    out = output_folder(args.out)
     sizes = experiments.QUICK if args.quick else experiments.FULL
     print(f"reproducing the paper's experiments ({sizes.name} sizes) on "
           f"{describe(args.jobs, args.cluster)}", flush=True)
@@ -87,19 +83,6 @@ def _beyond(out: Path, quick: bool, no_progress: bool) -> None:
     results_md = out / "RESULTS.md"
     write_atomic(results_md, results_md.read_text(encoding="utf-8").rstrip("\n") + "\n\n"
                  + tables["markdown"].rstrip("\n") + "\n")
-
-
-def _output_folder(text: str) -> Path:
-    path = Path(text)
-    if path.exists() and not path.is_dir():
-        raise OutputError(f"--out {text}: exists and is not a folder")
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise OutputError(f"--out {text}: cannot create folder: {error.strerror}") from None
-    if not os.access(path, os.W_OK):
-        raise OutputError(f"--out {text}: folder is not writable")
-    return path
 
 
 class _progress:

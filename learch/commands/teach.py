@@ -121,13 +121,13 @@ def build_job(args: argparse.Namespace) -> dict:
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from learch.commands.reproduce import _output_folder
+    from learch.commands.common import output_folder
     from learch.teach.loop import rates
     from learch.teach.report import plot, write_csv
     from learch.teach.run import run_teach
 
     job = build_job(args)
-    out = _output_folder(str(args.out))
+    out = output_folder(str(args.out))
     keys = [(p, learner, seed) for p in args.protocol for learner in args.learner
             for seed in range(args.seeds)]
     with tqdm(total=len(keys), desc="teach", unit="session", file=sys.stderr,

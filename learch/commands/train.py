@@ -20,7 +20,8 @@ import sys
 from pathlib import Path
 
 from learch.core.errors import UserError
-from learch.core.fileio import os_problem, shown_path, writable_folder
+from learch.commands.common import load_demos
+from learch.core.fileio import writable_folder
 
 MAX_STEPS = 5
 
@@ -76,29 +77,6 @@ def check_feature_set(name: str | None, option: str = "--feature-set") -> None:
         feature_groups(name)
     except ValueError as error:  # says what is wrong with the name, and lists the groups
         raise UserError(f"{option}: {error}") from None
-
-
-def load_demos(folder: Path) -> list:
-    """The folder's demonstrations; warnings for skipped files go to stderr."""
-    from learch.demos.files import ANYWHERE, load_folder
-
-    try:
-        found = folder.is_dir()
-    except OSError as error:  # a name too long, a folder it may not read
-        raise UserError(f"{shown_path(folder)}: --demos: cannot read: {os_problem(error)}") \
-            from None
-    if not found:
-        raise UserError(f"{folder}: --demos: no such folder")
-    # The person named this folder on their own command line: its scenario paths are theirs.
-    demos, warnings = load_folder(folder, scenario_folders=ANYWHERE)
-    if not demos:  # one line, whatever was skipped: the first file's problem and the count
-        skipped = "" if not warnings else (
-            f": {warnings[0].removeprefix('skipped ')}" if len(warnings) == 1 else
-            f": {len(warnings)} skipped, the first {warnings[0].removeprefix('skipped ')}")
-        raise UserError(f"{folder}: --demos: no usable demonstration file{skipped}")
-    for warning in warnings:
-        print(f"learch-nav: warning: {warning}", file=sys.stderr)
-    return demos
 
 
 def run(args: argparse.Namespace) -> int:
