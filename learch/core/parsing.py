@@ -89,13 +89,18 @@ def decode(data: bytes | str, source: str, error: type[UserError] = UserError,
 
 
 def read_limited(path: str | Path, error: type[UserError] = UserError,
-                 max_bytes: int = MAX_BYTES, source: str | None = None) -> bytes:
+                 max_bytes: int = MAX_BYTES, source: str | None = None,
+                 what: str = "file") -> bytes:
     """The bytes of the file ``path``, reading no more than ``max_bytes + 1`` of them;
-    ``error`` naming ``source`` (default: the path) when it cannot be read or is larger."""
+    ``error`` naming ``source`` (default: the path) when it cannot be read or is larger, and
+    ``<source>: no such <what>`` when there is none (the one existence check: a caller checks
+    nothing first)."""
     source = str(path) if source is None else source
     try:
         with open(path, "rb") as handle:
             data = handle.read(max_bytes + 1)
+    except FileNotFoundError:
+        raise error(f"{shown_path(source)}: no such {what}") from None
     except OSError as error_:
         raise error(f"{shown_path(source)}: cannot read file: {os_problem(error_)}") from None
     except ValueError:  # a NUL in the path

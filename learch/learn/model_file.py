@@ -135,13 +135,7 @@ def read_document(path: str | Path, error: type[UserError] = ModelError) -> Any:
     """The parsed JSON of a model file (LEARCH or behaviour cloning), read once: at most
     :data:`MAX_MODEL_BYTES` bytes and ``MAX_MODEL_NODES`` values; ``error`` otherwise."""
     path = Path(path)
-    try:
-        missing = not path.exists()
-    except OSError:  # e.g. a name too long: reading it names the problem
-        missing = False
-    if missing:
-        raise error(f"{path}: no such model file")
-    raw = read_limited(path, error, max_bytes=MAX_MODEL_BYTES)
+    raw = read_limited(path, error, max_bytes=MAX_MODEL_BYTES, what="model file")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:

@@ -132,13 +132,7 @@ def load_spec(path: str | Path) -> SweepSpec:
     file goes through the bounded YAML reader every user file goes through
     (:mod:`learch.core.parsing`: size, nesting and value limits, no aliases or tags)."""
     path = Path(path)
-    try:
-        missing = not path.exists()
-    except OSError:  # e.g. a name too long: reading it names the problem
-        missing = False
-    if missing:
-        raise SpecError(f"{path}: no such spec file")
-    raw = read_limited(path, SpecError)
+    raw = read_limited(path, SpecError, what="spec file")
     data = load_yaml(raw, str(path), SpecError)
     return parse_spec(data, source=str(path), base=path.parent)
 
