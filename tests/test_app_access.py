@@ -17,10 +17,10 @@ import websockets.exceptions
 from viser._messages import FileTransferPart, FileTransferStartUpload
 
 from raw_clients import RawClient, encode, handshake, raw_request
+from waiting import served_url, wait_for
 
 from learch_app.access import COOKIE, MAX_MESSAGE_BYTES, PASS, Access, UploadGate, split_token
 from learch_app.origins import OriginPolicy, host_name, is_loopback, machine_names
-from learch_app.screenshots import wait_for
 from learch_app.server import App, AppSettings, launch_settings
 from learch_app.store import MAX_UPLOAD_BYTES
 from learch_app.trainer import TrainSettings
@@ -389,22 +389,13 @@ def test_serve_token_prints_an_address_with_the_token(tmp_path):
     import http.cookiejar
     import subprocess
     import sys
-    import time
 
     process = subprocess.Popen(
         [sys.executable, "-m", "learch", "serve", "--token", "--port", "0", "--data",
          str(tmp_path), "--scenario", "simple-dynamic"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        url, lines, deadline = None, [], time.monotonic() + 60
-        while url is None and time.monotonic() < deadline:
-            line = process.stdout.readline()
-            if not line:
-                break
-            lines.append(line)
-            if line.startswith("learch-nav: open "):
-                url = line.split()[2]
-        assert url is not None, "".join(lines) + process.stderr.read()
+        url, _ = served_url(process)
         base, _, token = url.partition("/?token=")
         assert base.startswith("http://localhost:") and len(token) >= 40
         with pytest.raises(urllib.error.HTTPError) as refused:

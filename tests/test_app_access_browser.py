@@ -10,9 +10,10 @@ import re
 import pytest
 
 from raw_clients import raw_request
+from waiting import wait_for
 
 from learch_app.access import COOKIE
-from learch_app.screenshots import CHROMIUM, LAUNCH_ARGS, activity_button, button, open_page, wait_for
+from learch_app.screenshots import CHROMIUM, LAUNCH_ARGS, activity_button, button, open_page
 from learch_app.server import App, AppSettings, launch_settings
 from learch_app.store import MAX_UPLOAD_BYTES
 from learch_app.trainer import TrainSettings

@@ -13,9 +13,10 @@ from pathlib import Path
 
 import pytest
 
+from waiting import wait_for
 from learch_app import drafts
 from learch_app.gui import HOTKEYS, PANEL_WIDTH
-from learch_app.screenshots import button, open_page, select, shoot, show_activity, wait_for
+from learch_app.screenshots import button, open_page, select, shoot, show_activity
 from learch_app.server import App, AppSettings
 from learch_app.episodes.common import Play
 from learch_app.episodes.correct import CorrectPhase

@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import pytest
 
+from waiting import wait_for
 from learch_app.gui import PANEL_WIDTH
-from learch_app.screenshots import activity_button, button, open_page, select, wait_for
+from learch_app.screenshots import activity_button, button, open_page, select
 from learch_app.server import App, AppSettings
 from learch_app.trainer import TrainSettings
 from learch.core.errors import UserError

@@ -7,7 +7,8 @@ import json
 
 import pytest
 
-from test_app_session import SCENARIO, fake_trainer, wait_until
+from test_app_session import SCENARIO, fake_trainer
+from waiting import wait_for
 
 from learch_app import text
 from learch_app.store import AppState
@@ -22,7 +23,7 @@ def trained(tmp_path):
     for seed in range(2):
         state.save(Demonstrator().demonstrate(state.scenario(SCENARIO), seed=seed))
     trainer.start()
-    wait_until(trainer.idle)
+    wait_for(trainer.idle)
     yield state
     trainer.stop()
 
@@ -48,7 +49,7 @@ def test_a_model_ticked_again_catches_up(trained):
     trainer.set_steps([1])
     add_expert(trained, 2)
     add_expert(trained, 3)
-    wait_until(trainer.idle)
+    wait_for(trainer.idle)
     trainer.set_paused(True)
     trainer.set_steps([1, 5])
     status = by_n(trained)
@@ -57,7 +58,7 @@ def test_a_model_ticked_again_catches_up(trained):
     table = text.train_status(SCENARIO, list(status.values()), True)
     assert "behind by 2" in table and "2 of 4" in table and "4 of 4" in table
     trainer.set_paused(False)
-    wait_until(trainer.idle)
+    wait_for(trainer.idle)
     status = by_n(trained)
     for n in (1, 5):
         assert status[n].behind == 0 and sorted(status[n].seen) == saved_names(trained)
@@ -70,7 +71,7 @@ def test_a_deleted_demonstration_leaves_every_model_and_the_count(trained):
     trained.delete(gone)
     status = by_n(trained)
     assert all((s.demonstrations, s.saved) == (1, 1) for s in status.values())  # at once
-    wait_until(trainer.idle)
+    wait_for(trainer.idle)
     kept = trained.demonstrations(SCENARIO)
     for n in (1, 5):
         slot = trainer._slots[(SCENARIO, n)]
@@ -86,14 +87,14 @@ def test_a_reupload_under_a_deleted_name_is_trained(trained):
     entry = trained.entries(SCENARIO)[0]
     content = trained.read(entry.name)
     trained.delete(entry.name)
-    wait_until(trainer.idle)
+    wait_for(trainer.idle)
     trainer.set_paused(True)
     again = trained.upload(entry.name, content)
     assert again.name == entry.name
     assert all((s.demonstrations, s.saved, s.behind) == (1, 2, 1)
                for s in by_n(trained).values())
     trainer.set_paused(False)
-    wait_until(trainer.idle)
+    wait_for(trainer.idle)
     for n in (1, 5):
         status = by_n(trained)[n]
         assert (status.demonstrations, status.saved, status.behind) == (2, 2, 0)

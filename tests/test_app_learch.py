@@ -7,10 +7,10 @@ Small settings (batches of 2 iterations on the 3x8 world) keep each test to a fe
 from __future__ import annotations
 
 import json
-import time
 
 import pytest
 
+from waiting import wait_for
 from learch_app.episodes.correct import CorrectEpisode, CorrectPhase
 from learch_app.episodes.demonstrate import DemonstrateEpisode
 from learch_app.policies import learch_key
@@ -23,14 +23,6 @@ from learch.core.world import valid_commands
 SCENARIO = "simple-dynamic"
 SETTINGS = TrainSettings(steps=(1,), initial_iter=4, iter_per_demo=2, batch=2,
                          correction_iter=40)
-
-
-def wait_until(predicate, timeout=120.0, what="the trainer"):
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
-        time.sleep(0.02)
 
 
 def open_state(data) -> AppState:
@@ -57,7 +49,7 @@ def test_restart_resumes_the_saved_model_and_trains_on(tmp_path):
     for seed in range(2):
         state.save(Demonstrator().demonstrate(state.scenario(SCENARIO), seed=seed))
     state.trainer.start()
-    wait_until(state.trainer.idle)
+    wait_for(state.trainer.idle, 120, "the trainer")
     state.trainer.stop()
     first = state.trainer.snapshot(SCENARIO, 1)
     assert isinstance(first, Learch) and iterations(state) >= SETTINGS.initial_iter
@@ -78,7 +70,7 @@ def test_restart_resumes_the_saved_model_and_trains_on(tmp_path):
             episode.command(command)
         episode.finish()
         state.trainer.start()
-        wait_until(state.trainer.idle)
+        wait_for(state.trainer.idle, 120, "the trainer")
         state.trainer.stop()
         first = state.trainer.snapshot(SCENARIO, 1)
         counts.append(iterations(state))
@@ -94,7 +86,7 @@ def trained(tmp_path):
     for seed in range(2):
         state.save(Demonstrator().demonstrate(state.scenario(SCENARIO), seed=seed))
     state.trainer.start()
-    wait_until(state.trainer.idle)
+    wait_for(state.trainer.idle, 120, "the trainer")
     yield state
     state.trainer.stop()
 
@@ -114,7 +106,7 @@ def test_correction_changes_the_command_at_the_take_over_tick(trained):
     correct.command(human)
     correct.hand_back()
     assert correct.phase is CorrectPhase.RETRAINING
-    wait_until(correct.poll, what="retraining")
+    wait_for(correct.poll, 120, "retraining")
     assert correct.retrained.before == before and correct.retrained.after == human
     assert correct.policy.act(world) == human  # the snapshot the page now drives with
     assert "its command changed" in correct.message

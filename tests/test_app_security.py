@@ -14,10 +14,10 @@ import viser
 import websockets.exceptions
 
 from raw_clients import SUBPROTOCOL, RawClient, handshake
+from waiting import wait_for
 
 from learch_app import viser_shims
 from learch_app.origins import OriginPolicy
-from learch_app.screenshots import wait_for
 from learch_app.server import App, AppSettings
 from learch_app.trainer import TrainSettings
 from learch.core.errors import UserError
@@ -130,7 +130,7 @@ def test_gui_updates_from_many_threads_race_nothing(app, caplog):
     with RawClient(app.port) as client, caplog.at_level(logging.ERROR):
         (client_id,) = wait_for(lambda: tuple(set(app.views) - before)[:1], 30, "the client")
         view = app.views[client_id]
-        _set_debug(learch_app.server.get_event_loop(), True)
+        _set_debug(app.server.get_event_loop(), True)
 
         def work(k: int) -> None:
             redraw = (lambda i: view.page.notify("note", f"{k}-{i}"),
@@ -156,7 +156,7 @@ def test_gui_updates_from_many_threads_race_nothing(app, caplog):
             arrived = wait_for(lambda: b"the-last-notification" in client.received, 10,
                                "the last notification to reach the client")
         finally:
-            _set_debug(learch_app.server.get_event_loop(), False)
+            _set_debug(app.server.get_event_loop(), False)
     assert errors == [] and arrived
     assert [r.getMessage() for r in caplog.records if r.name.startswith(("learch_app", "learch"))] \
         == []
@@ -171,7 +171,7 @@ def test_set_from_another_thread_runs_on_the_loop():
         buffer.event_loop, buffer.message_event = loop, asyncio.Event()
         assert viser_shims.wake_on_loop(buffer) and viser_shims.wake_on_loop(buffer)
         woken = asyncio.run_coroutine_threadsafe(buffer.message_event.wait(), loop)
-        time.sleep(0.05)
+        wait_for(lambda: buffer.message_event._waiters, 10, "the coroutine to wait on the event")
         loop.set_debug(True)  # a non-thread-safe wake-up from here would raise
         buffer.message_event.set()
         assert woken.result(10) is True

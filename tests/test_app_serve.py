@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import time
 import urllib.request
 from pathlib import Path
 
 import pytest
 
 from learch.cli import main
+from waiting import served_url, wait_for
 
 
 def test_unknown_scenario_is_one_line_and_status_2(tmp_path, capsys):
@@ -25,17 +25,7 @@ def test_serve_prints_the_url_seeds_demonstrations_and_answers(tmp_path):
         [sys.executable, "-m", "learch", "serve", "--port", "0", "--data", str(tmp_path)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        url = None
-        deadline = time.monotonic() + 60
-        lines = []
-        while url is None and time.monotonic() < deadline:
-            line = process.stdout.readline()
-            if not line:
-                break
-            lines.append(line)
-            if line.startswith("learch-nav: open "):
-                url = line.split()[2]
-        assert url is not None, "".join(lines) + process.stderr.read()
+        url, lines = served_url(process)
         assert url.startswith("http://localhost:")
         assert any(str(tmp_path) in line for line in lines)  # the data folder is printed
         with urllib.request.urlopen(url, timeout=10) as response:
@@ -79,9 +69,7 @@ def test_a_failing_batch_is_logged_and_shown(tmp_path, caplog):
     state.save(Demonstrator().demonstrate(state.scenario("simple-dynamic"), seed=0))
     with caplog.at_level(logging.WARNING, logger="learch_app.trainer"):
         trainer.start()
-        deadline = time.monotonic() + 60
-        while not trainer.idle() and time.monotonic() < deadline:
-            time.sleep(0.02)
+        wait_for(trainer.idle, 60, "the trainer to fail and stop")
         trainer.stop()
     (status,) = trainer.status("simple-dynamic")
     assert status.error == "training failed: RuntimeError: no instance"

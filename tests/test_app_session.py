@@ -6,11 +6,11 @@ from __future__ import annotations
 import dataclasses
 import json
 import threading
-import time
 from pathlib import Path
 
 import pytest
 from app_stubs import endless_demonstration
+from waiting import wait_for
 
 from learch.render.image import waypoints_text
 from learch_app.episodes.common import Play, StartMode, figures
@@ -129,15 +129,6 @@ def fake_trainer(models_dir, steps=(1, 5), batch=2, learner=FakeLearner, correct
     )
 
 
-def wait_until(predicate, timeout=20.0):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.02)
-    raise AssertionError("timed out waiting for the trainer")
-
-
 @pytest.fixture
 def state(tmp_path):
     return AppState(tmp_path / "data")
@@ -152,7 +143,7 @@ def trained(tmp_path, request):
     for seed in range(2):
         state.save(Demonstrator().demonstrate(scenario, seed=seed))
     trainer.start()
-    wait_until(trainer.idle)
+    wait_for(trainer.idle)
     yield state
     trainer.stop()
 
@@ -472,7 +463,7 @@ def test_correction_is_saved_and_retrained(trained):
     assert demo.source == "correction" and demo.instances_from == 2
     assert demo.commands[2] == human and len(demo.commands) == 3
     assert correct.phase is CorrectPhase.RETRAINING
-    wait_until(lambda: correct.poll())
+    wait_for(lambda: correct.poll())
     assert correct.phase is CorrectPhase.RETRAINED
     assert correct.retrained.before == before and correct.retrained.after == human
     assert "changed" in correct.message
@@ -487,19 +478,19 @@ def test_unmet_correction_goal_ends_after_correction_iter(tmp_path):
     state.save(Demonstrator().demonstrate(state.scenario(SCENARIO), seed=0))
     trainer.start()
     try:
-        wait_until(trainer.idle)
+        wait_for(trainer.idle)
         correct = CorrectEpisode(state, SCENARIO, key=learch_key(1))
         before = trainer.status(SCENARIO)[0].iterations
         correct.take_over()
         correct.command("stop")
         trainer.set_paused(True)  # a batch may still be running: wait until none is
-        wait_until(lambda: not any(s.busy for s in trainer.status(SCENARIO)))
+        wait_for(lambda: not any(s.busy for s in trainer.status(SCENARIO)))
         correct.hand_back()
         slot = trainer._slots[(SCENARIO, 1)]
         unreachable = dataclasses.replace(slot.goal.goal, command="never")
         slot.goal = dataclasses.replace(slot.goal, goal=unreachable, left=6)
         trainer.set_paused(False)
-        wait_until(lambda: correct.poll())
+        wait_for(lambda: correct.poll())
         assert trainer.status(SCENARIO)[0].iterations - before >= 6
     finally:
         trainer.stop()
@@ -566,7 +557,7 @@ def test_trainer_trains_saves_and_resumes(trained, tmp_path):
     episode = DemonstrateEpisode(trained, SCENARIO)
     episode.command("up")
     episode.finish()
-    wait_until(trainer.idle)
+    wait_for(trainer.idle)
     after = {s.n: s for s in trainer.status(SCENARIO)}
     assert after[5].iterations > before and after[5].demonstrations == 3
     # the next start loads the models with their history and what they have seen
@@ -581,7 +572,7 @@ def test_trainer_trains_saves_and_resumes(trained, tmp_path):
 def test_trainer_steps_can_change(trained):
     trainer = trained.trainer
     trainer.set_steps([2])
-    wait_until(trainer.idle)
+    wait_for(trainer.idle)
     assert trainer.snapshot(SCENARIO, 2) is not None
     assert [s.n for s in trainer.status(SCENARIO)] == [2]
     with pytest.raises(ValueError):
@@ -592,7 +583,7 @@ def test_snapshot_is_a_copy(trained):
     trainer = trained.trainer
     first = trainer.snapshot(SCENARIO, 1)
     trainer.train_more(SCENARIO, 2)
-    wait_until(trainer.idle)
+    wait_for(trainer.idle)
     second = trainer.snapshot(SCENARIO, 1)
     assert second is not first and first.iterations < second.iterations
 

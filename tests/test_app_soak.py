@@ -18,9 +18,10 @@ from pathlib import Path
 
 import pytest
 from app_stubs import endless_demonstration
+from waiting import wait_for
 
 from learch_app.gui import HOTKEYS
-from learch_app.screenshots import button, open_page, wait_for
+from learch_app.screenshots import button, open_page
 from learch_app.server import App, AppSettings
 from learch_app.trainer import TrainSettings
 from learch.core.world import step, valid_commands

@@ -7,7 +7,8 @@ import dataclasses
 
 import pytest
 
-from test_app_session import SCENARIO, fake_trainer, wait_until
+from test_app_session import SCENARIO, fake_trainer
+from waiting import wait_for
 
 from learch_app.errors import AppError, UploadError
 from learch_app.store import AppState
@@ -22,7 +23,7 @@ def state(tmp_path):
     for seed in range(2):
         state.save(Demonstrator().demonstrate(state.scenario(SCENARIO), seed=seed))
     trainer.start()
-    wait_until(trainer.idle)
+    wait_for(trainer.idle)
     yield state
     trainer.stop()
 
@@ -39,12 +40,12 @@ def test_delete_moves_to_the_trash_and_undo_brings_it_back(state):
     assert not (state.demos_dir / entry.name).exists()
     assert entry.name not in [e.name for e in state.entries()]
     assert entry.name not in [e.name for e in AppState(state.data_dir).entries()]  # at start
-    wait_until(state.trainer.idle)
+    wait_for(state.trainer.idle)
     restored = state.restore(trashed, entry.name)
     assert restored.name == entry.name and not trashed.exists()
     assert (state.demos_dir / entry.name).read_bytes() == content
     assert restored.demo.commands == entry.demo.commands
-    wait_until(state.trainer.idle)
+    wait_for(state.trainer.idle)
     assert all((s.demonstrations, s.saved, s.behind) == (2, 2, 0)
                for s in status(state).values())
     with pytest.raises(AppError, match="no longer in the trash"):
@@ -66,7 +67,7 @@ def test_a_duplicate_upload_says_already_saved_and_is_not_trained_twice(state):
     entry = state.entries(SCENARIO)[0]
     content = state.read(entry.name)
     count = len(state.entries())
-    wait_until(state.trainer.idle)
+    wait_for(state.trainer.idle)
     with pytest.raises(UploadError, match=f"already saved as {entry.name}"):
         state.upload("copy.yaml", content)
     assert len(state.entries()) == count and not (state.demos_dir / "copy.yaml").exists()

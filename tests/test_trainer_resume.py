@@ -14,9 +14,9 @@ import signal
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
+from waiting import wait_for
 from learch_app.slots import TrainSettings, read_state
 from learch_app.store import AppState
 from learch_app.trainer import Trainer
@@ -55,16 +55,6 @@ CHILD = textwrap.dedent("""
 """).replace("SETTINGS", repr(SETTINGS))
 
 
-def wait_for(predicate, what: str, timeout: float = 300.0):
-    """Poll ``predicate`` (a liveness guard only: the assertions count iterations)."""
-    deadline = time.monotonic() + timeout
-    while not (found := predicate()):
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
-        time.sleep(0.05)
-    return found
-
-
 def test_a_kill_during_the_first_training_is_finished_after_a_restart(tmp_path):
     data = tmp_path / "data"
     scenario = load_scenario(SCENARIO)
@@ -77,7 +67,7 @@ def test_a_kill_during_the_first_training_is_finished_after_a_restart(tmp_path):
                              env=dict(os.environ, PYTHONPATH=str(ROOT)),
                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
-        wait_for(lambda: marker.exists() or child.poll() is not None, "the first batches")
+        wait_for(lambda: marker.exists() or child.poll() is not None, 300, "the first batches")
         assert child.poll() is None, child.stderr.read().decode()[-2000:]
         os.kill(child.pid, signal.SIGKILL)
         assert child.wait(30) == -signal.SIGKILL
@@ -97,7 +87,7 @@ def test_a_kill_during_the_first_training_is_finished_after_a_restart(tmp_path):
     assert status.iterations == KILLED_AFTER and status.budget == budget
     state.trainer.start()
     try:
-        wait_for(state.trainer.idle, "the restarted trainer")
+        wait_for(state.trainer.idle, 300, "the restarted trainer")
     finally:
         state.trainer.stop()
     (status,) = state.trainer.status(SCENARIO)
