@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import statistics
 
 import pytest
 
@@ -56,6 +57,60 @@ def test_quick_run_is_not_judged_and_searches_agree(quick_result):
     assert quick_result["act_searches_agree"] is True
     # The quick run uses a tenth of the instances, and says so.
     assert quick_result["train_instances"]["5"] == {"500": 50, "2000": 200}
+
+
+@pytest.fixture(scope="module")
+def quick_pool():
+    """The demonstrations a quick run trains on, made again here."""
+    from learch.repro.bench import QUICK, SIZES, _demonstration_pool
+
+    return _demonstration_pool(load_scenario("complex"), max(SIZES) // QUICK["size_divisor"],
+                               QUICK["noise"])
+
+
+def test_the_counted_work_is_the_work_of_these_instances(quick_result, quick_pool):
+    """The counts the run reports are those of the demonstrations it is defined to use: the
+    pool, the worlds act() is timed on, each training set, the calls made, and the step pairs
+    AdaBoost weighs (N of them per instance at N=5)."""
+    from learch.repro.bench import QUICK, SIZES
+
+    r = quick_result
+    assert r["demonstrations"]["count"] == len(quick_pool)
+    assert r["demonstrations"]["worlds_for_act"] == sum(len(d.worlds()) - 1 for d in quick_pool)
+    for n in ("1", "5"):
+        for size in SIZES:
+            wanted = size // QUICK["size_divisor"]
+            chosen = training_set(quick_pool, int(n), wanted)
+            assert r["train_instances"][n][str(size)] == instance_count(chosen, int(n)) == wanted
+    assert r["act_calls"] == {"fast": {n: QUICK["fast_calls"] for n in r["act_ms"]["fast"]},
+                              "exhaustive": {str(n): c for n, c in QUICK["exhaustive_calls"].items()}}
+    assert r["shared_parts"]["pairs"] == 5 * r["train_instances"]["5"][str(SIZES[0])]
+
+
+def test_ratios_and_targets_are_the_figures_they_name(quick_result):
+    r = quick_result
+    approx = pytest.approx
+    assert r["act_speedup"] == approx({n: r["act_ms"]["exhaustive"][n] / r["act_ms"]["fast"][n]
+                                       for n in r["act_ms"]["fast"]})
+    assert r["train_ratio_5_1"] == approx({label: r["train_iteration_s"]["5"][label]
+                                           / r["train_iteration_s"]["1"][label]
+                                           for label in r["train_iteration_s"]["5"]})
+    measured = {t["name"]: t["measured"] for t in r["targets"]}
+    beyond = r["beyond"]
+    assert measured == approx({
+        "act_ms_fast_5": r["act_ms"]["fast"]["5"], "act_speedup_5": r["act_speedup"]["5"],
+        "train_iteration_s_5_2000": r["train_iteration_s"]["5"]["2000"],
+        "train_ratio_5_1_2000": r["train_ratio_5_1"]["2000"],
+        "act_ms_shield_5": beyond["shield"], "act_ms_shared_5": beyond["shared"],
+        "act_shield_ratio_5": beyond["shield"] / beyond["off"],
+        "train_ratio_shared_5_1": beyond["shared_iteration_s"] / beyond["iteration_1_s"]})
+    large = r["train_large"]
+    assert large["train_iteration_s"] == approx(statistics.median(large["iterations_s"]))
+    assert len(large["iterations_s"]) == 1  # a quick run times one iteration
+    assert large["kb_per_instance"] == approx(
+        1024 * (large["peak_rss_mb"] - large["imports_rss_mb"]) / large["instances"], abs=0.01)
+    assert {t["name"]: t["measured"] for t in large["targets"]} == \
+        {"train_iteration_s": large["train_iteration_s"], "peak_rss_mb": large["peak_rss_mb"]}
 
 
 @pytest.mark.parametrize("n_steps", [1, 3, 5])
@@ -123,15 +178,21 @@ def test_quick_run_measures_the_reference_implementation_in_the_same_run(quick_r
     assert large["reference"]["library"] != large["library"]  # each imported its own tree
     assert set(large["ratio"]) == {"train_iteration_s", "cache_build_s", "peak_rss_mb",
                                    "kb_per_instance"}
-    assert all(positive(large["ratio"][key]) for key in ("train_iteration_s", "cache_build_s",
-                                                          "peak_rss_mb"))
-    assert large["ratio"]["kb_per_instance"] is None or positive(large["ratio"]["kb_per_instance"])
-    assert large["ratio"]["peak_rss_mb"] == pytest.approx(
-        large["peak_rss_mb"] / large["reference"]["peak_rss_mb"])
-    assert 0 < large["commands_agree"]["checked"] and large["commands_agree"]["same"] >= 0
+    # Each ratio is this run's figure over the reference's figure of the same run.
+    assert large["ratio"] == pytest.approx(
+        {key: large[key] / large["reference"][key] for key in large["ratio"]})
+    assert all(positive(large["reference"][key]) for key in ("train_iteration_s", "cache_build_s",
+                                                              "peak_rss_mb"))
+    # Both models acted on the same held-out worlds: every world of the quick check
+    # demonstration (the smooth demonstrator, noise 0.3, seed 101), compared one by one.
+    held_out = Demonstrator("smooth", noise=0.3).demonstrate(
+        load_scenario("complex"), seed=101, created="1970-01-01T00:00:00+00:00")
+    agree = large["commands_agree"]
+    assert agree["checked"] == len(held_out.worlds()) - 1 and 0 <= agree["same"] <= agree["checked"]
     act = reference["act"]
     assert set(act["ms"]) == set(act["reference_ms"]) == set(act["ratio"]) == {"off", "shield", "shared"}
     assert all(positive(v) for v in (*act["ms"].values(), *act["reference_ms"].values()))
+    assert act["ratio"] == pytest.approx({k: act["ms"][k] / act["reference_ms"][k] for k in act["ms"]})
     assert all(c["checked"] == act["calls"] for c in act["commands_agree"].values())
     load = quick_result["load_average"]
     assert len(load["start"]) == len(load["end"]) == 3
