@@ -299,3 +299,14 @@ def test_reaching_the_last_waypoint_succeeds(open_room):
     world = rollout(initial_world(open_room), ["right"] * 4 + ["up"] * 4)[-1]
     assert world.done and world.over and not world.timed_out
     assert world.tick == 8
+
+
+def test_a_finished_world_only_stops_and_stays(open_room):
+    """The finished-world branches of the properties above, on a world known to finish (a
+    random episode need not)."""
+    world = rollout(initial_world(open_room), ["right"] * 4 + ["up"] * 4)[-1]
+    assert world.done and valid_commands(world) == ("stop",)
+    after = step(world, "stop")
+    assert after.done and after.robot == world.robot and after.waypoint_index == world.waypoint_index
+    with pytest.raises(InvalidCommand):
+        step(world, "up")
