@@ -142,6 +142,19 @@ def test_each_row_of_the_table_is_one_forbidden_contract(row):
     assert set(contract["forbidden_modules"]) == expected
 
 
+def test_no_row_that_names_its_folders_imports_the_package_face():
+    """``learch/__init__.py`` imports on first use from every folder up to ``evaluation``: a
+    module of a row that names its folders must not reach them through ``import learch``
+    (the contracts see that import only as one of the package itself)."""
+    import grimp
+
+    graph = grimp.build_graph("learch", include_external_packages=False)
+    restricted = [row.module for row in table_rows() if "everything below" not in row.folders]
+    face_importers = graph.find_modules_that_directly_import("learch")
+    assert sorted(m for m in face_importers if m.startswith(tuple(restricted))) == []
+    assert "learch.parallel.runner" in face_importers  # the check sees such an import
+
+
 def test_the_layers_contract_orders_the_rows_of_the_table():
     (layers,) = [c["layers"] for c in CONTRACTS.values() if c["type"] == "layers"]
     by_rank: dict[float, set] = {}
