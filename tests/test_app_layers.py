@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from test_layers import ROOT, _append, _contracts, _copy, _lint
+from test_layers import CONTRACTS, ROOT, _append, _copy, _lint
 
 APP_CONTRACTS = ("app-episodes", "app-below-the-page")
 PAGE = {"learch_app", "learch_app.gui", "learch_app.scene", "learch_app.server",
@@ -24,7 +24,13 @@ def _lint_app(where: Path):
 
 
 def _contract(contract_id: str) -> dict:
-    return next(c for c in _contracts(ROOT) if c.get("id") == contract_id)
+    return next(c for c in CONTRACTS.values() if c.get("id") == contract_id)
+
+
+def test_the_app_contracts_are_these_two():
+    """Each ``app-`` contract has its mutation tests below."""
+    assert sorted(c["id"] for c in CONTRACTS.values()
+                  if c.get("id", "").startswith("app-")) == sorted(APP_CONTRACTS)
 
 
 def test_the_app_contracts_are_kept():

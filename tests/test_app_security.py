@@ -14,10 +14,10 @@ import viser
 import websockets.exceptions
 
 from raw_clients import SUBPROTOCOL, RawClient, handshake
+from waiting import wait_for
 
 from learch_app import viser_shims
 from learch_app.origins import OriginPolicy
-from learch_app.screenshots import wait_for
 from learch_app.server import App, AppSettings
 from learch_app.trainer import TrainSettings
 from learch.core.errors import UserError
@@ -171,7 +171,7 @@ def test_set_from_another_thread_runs_on_the_loop():
         buffer.event_loop, buffer.message_event = loop, asyncio.Event()
         assert viser_shims.wake_on_loop(buffer) and viser_shims.wake_on_loop(buffer)
         woken = asyncio.run_coroutine_threadsafe(buffer.message_event.wait(), loop)
-        time.sleep(0.05)
+        wait_for(lambda: buffer.message_event._waiters, 10, "the coroutine to wait on the event")
         loop.set_debug(True)  # a non-thread-safe wake-up from here would raise
         buffer.message_event.set()
         assert woken.result(10) is True
