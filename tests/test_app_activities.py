@@ -10,13 +10,13 @@ from pathlib import Path
 
 import pytest
 from raw_clients import RawClient
+from waiting import wait_for
 
 import learch_app.gui
 from learch.core.world import initial_world
 from learch.render.movie import Track
 from learch_app.errors import RefusedCommand
 from learch_app.frames import Picture
-from learch_app.screenshots import wait_for
 from learch_app.server import App, AppSettings
 from learch_app.session import Activity, Session
 from learch_app.store import AppState

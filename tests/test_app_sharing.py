@@ -11,12 +11,12 @@ import threading
 from pathlib import Path
 
 import pytest
+from waiting import wait_for
 
 from learch.core.world import initial_world, valid_commands
 from learch.expert.demonstrator import Demonstrator
 from learch.learn import Learch
 from learch.teach.corrections import Goal
-from learch_app.screenshots import wait_for
 from learch_app.sharing import is_shared, shared
 from learch_app.store import AppState
 from learch_app.trainer import Trainer, TrainSettings
