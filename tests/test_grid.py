@@ -1,6 +1,7 @@
-"""The one breadth-first search of the library (learch/core/grid.py, docs/design.md §2) against a brute
-force that shares none of its code: relax ``d(c) = 1 + min d(c moved by a command)`` over every
-cell until nothing changes."""
+"""The map's geometry in learch/core/grid.py: the one breadth-first search of the library
+(docs/design.md §2) against a brute force that shares none of its code (relax ``d(c) = 1 + min
+d(c moved by a command)`` over every cell until nothing changes), and the one padded static map
+(docs/design.md §1) against the design's rule read cell by cell."""
 
 from __future__ import annotations
 
@@ -9,7 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from learch.core.grid import UNREACHABLE, backward_moves, bfs_distances, geodesic_distances
+from learch.core.grid import (
+    UNREACHABLE, backward_moves, bfs_distances, geodesic_distances, padded_static,
+)
 from learch.core.scenario import bundled_names, load_scenario
 from learch.core.world import DELTAS
 from learch.learn.route import route_distances
@@ -100,3 +103,58 @@ def test_the_library_has_one_breadth_first_search():
     searches = sorted(str(p.relative_to(LIBRARY)) for p in LIBRARY.rglob("*.py")
                       if "popleft" in (text := p.read_text()) and "distances" in text)
     assert searches == ["core/grid.py"]
+
+
+def static_cell(scenario, x: int, y: int) -> int:
+    """docs/design.md §1 for one cell: -1 a static obstacle, or off the map beyond an edge the
+    scenario does not open; 0 otherwise."""
+    beyond = {"left": x < 0, "right": x >= scenario.width,
+              "bottom": y < 0, "top": y >= scenario.height}
+    if any(off and edge not in scenario.open_edges for edge, off in beyond.items()):
+        return -1
+    if any(beyond.values()):
+        return 0
+    return -1 if scenario.obstacles[y, x] else 0
+
+
+@pytest.mark.parametrize("name", ["simple-dynamic", "trap", "gateway-cut-in", "complex"])
+@pytest.mark.parametrize("pad", [0, 1, 2, 10])
+def test_padded_static_map_is_the_rule_cell_by_cell(name, pad):
+    scenario = load_scenario(name)
+    grid = padded_static(scenario, pad)
+    assert grid.dtype == np.int8
+    assert grid.shape == (scenario.height + 2 * pad, scenario.width + 2 * pad)
+    expected = [[static_cell(scenario, x, y) for x in range(-pad, scenario.width + pad)]
+                for y in range(-pad, scenario.height + pad)]
+    assert grid.tolist() == expected
+
+
+def test_open_edges_leave_the_padding_free(scenario_from):
+    scenario = scenario_from(
+        """
+        name: open
+        map: |
+          .#.
+        robot: [0, 0]
+        waypoints: [[2, 0]]
+        horizon: 5
+        open_edges: [top]
+        """
+    )
+    grid = padded_static(scenario, 1)
+    # Rows bottom to top: below the map (closed), the map, above it (open, but the corners
+    # beyond the closed left and right edges are walls).
+    assert grid.tolist() == [[-1, -1, -1, -1, -1], [-1, 0, -1, 0, -1], [-1, 0, 0, 0, -1]]
+
+
+def test_the_library_has_one_padded_static_map():
+    """Only learch/core/grid.py reads the scenario's open edges to draw the map's border: the
+    other code that reads them parses them (scenario.py), prints them (render/ascii.py) or keys
+    a cache by them (gym/tables.py)."""
+    import ast
+
+    readers = sorted(
+        str(p.relative_to(LIBRARY)) for p in LIBRARY.rglob("*.py")
+        if any(isinstance(node, ast.Attribute) and node.attr == "open_edges"
+               for node in ast.walk(ast.parse(p.read_text()))))
+    assert readers == ["core/grid.py", "core/scenario.py", "gym/tables.py", "render/ascii.py"]

@@ -1,4 +1,5 @@
-"""Shortest paths over the map: the one breadth-first search of the library (docs/design.md §2).
+"""The map's geometry: the one breadth-first search and the one padded static map of the library
+(docs/design.md §1-2).
 
 :func:`bfs_distances` runs over any boolean grid of open cells; :func:`geodesic_distances` is
 it over a scenario's free cells (the static map). Used by the geodesic goal feature (docs/design.md §2,
@@ -7,6 +8,11 @@ cells less the cells of standing agents), the scripted demonstrator's bound on t
 (:mod:`learch.expert.tables`), the Gymnasium environment's ``approach`` observation and the
 experiments. Moving agents are ignored unless the caller closes their cells: distances are over
 open cells, 4-neighbour moves.
+
+:func:`padded_static` is the static map with a border of off-map cells, as perception sees it
+(docs/design.md §1: beyond a closed edge is a wall, beyond an open edge free): the learner's
+feature groups (:mod:`learch.learn.feature_groups`, padded for the rays) and the Gymnasium
+environment's window (:mod:`learch.gym.perception`, padded for the window) cut it out.
 """
 
 from __future__ import annotations
@@ -69,3 +75,19 @@ def geodesic_distances(scenario: Scenario, target: Position,
     Cells that cannot reach ``target`` (and static obstacles) hold :data:`UNREACHABLE`.
     """
     return bfs_distances(~scenario.obstacles, target, backward_moves(commands))
+
+
+def padded_static(scenario: Scenario, pad: int) -> np.ndarray:
+    """int8 ``(H + 2 pad, W + 2 pad)`` indexed ``[y + pad, x + pad]``: -1 for static obstacles
+    and for off-map cells beyond closed edges (``Scenario.open_edges``), 0 otherwise."""
+    height, width = scenario.height, scenario.width
+    ys = np.arange(-pad, height + pad)[:, None]
+    xs = np.arange(-pad, width + pad)[None, :]
+    closed = np.zeros((height + 2 * pad, width + 2 * pad), dtype=bool)
+    for edge, beyond in (("left", xs < 0), ("right", xs >= width),
+                         ("bottom", ys < 0), ("top", ys >= height)):
+        if edge not in scenario.open_edges:
+            closed |= np.broadcast_to(beyond, closed.shape)
+    grid = np.where(closed, -1, 0).astype(np.int8)
+    grid[pad:pad + height, pad:pad + width] = np.where(scenario.obstacles, -1, 0)
+    return grid

@@ -20,7 +20,7 @@ except ImportError as error:  # pragma: no cover - depends on the installed extr
     ) from error
 
 from learch.gym.env import INVALID_ACTIONS, LearchNavEnv, Rewards, observation_space
-from learch.gym.perception import WINDOW_CHANNELS, WINDOW_RADIUS, WINDOW_SIZE, Perception
+from learch.gym.perception import WINDOW_CHANNELS, WINDOW_RADIUS, WINDOW_SIZE, Observer
 from learch.gym.registration import (
     ENTRY_POINT, NAMESPACE, SCENARIO_ID, VECTOR_ENTRY_POINT, env_id, make_env, register_envs,
 )
@@ -31,6 +31,6 @@ register_envs()
 __all__ = [
     "ENTRY_POINT", "INVALID_ACTIONS", "NAMESPACE", "SCENARIO_ID", "VECTOR_ENTRY_POINT",
     "WINDOW_CHANNELS", "WINDOW_RADIUS", "WINDOW_SIZE", "LearchNavEnv", "LearchNavVectorEnv",
-    "Perception", "Rewards", "env_id", "make_env", "make_vector_env", "observation_space",
+    "Observer", "Rewards", "env_id", "make_env", "make_vector_env", "observation_space",
     "register_envs",
 ]

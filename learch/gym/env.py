@@ -50,7 +50,7 @@ from learch.core.scenario import Scenario, load_scenario
 from learch.core.world import InvalidCommand, InvalidStart, Position, World, initial_world
 from learch.core.world import step as world_step
 from learch.core.world import valid_commands
-from learch.gym.perception import WINDOW_CHANNELS, WINDOW_SIZE, Perception
+from learch.gym.perception import WINDOW_CHANNELS, WINDOW_SIZE, Observer
 from learch.gym.tables import tables_for
 from learch.render.ascii import world_to_ascii
 from learch.render.image import render_world
@@ -108,7 +108,7 @@ class LearchNavEnv(gymnasium.Env):
         self.commands: tuple[str, ...] = self.scenario.commands
         """The command of each action: action ``i`` is ``commands[i]``."""
         cells, timeline = tables_for(self.scenario)
-        self._perception = Perception(self.scenario, cells)
+        self._perception = Observer(self.scenario, cells)
         self.cells = cells
         """The scenario's per-cell tables (:class:`learch.gym.tables.CellTables`)."""
         self.timeline = timeline if precompute else None

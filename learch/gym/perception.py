@@ -32,15 +32,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from learch.core.grid import padded_static
 from learch.core.scenario import Scenario
 from learch.core.world import DELTAS, World
-from learch.gym.tables import WINDOW_RADIUS, WINDOW_SIZE, CellTables, padded_static
+from learch.gym.tables import WINDOW_RADIUS, WINDOW_SIZE, CellTables
 
 WINDOW_CHANNELS = ("type", "dx", "dy")
 """The window's channels, in order."""
 
 
-class Perception:
+class Observer:
     """The observation arrays of one scenario's worlds.
 
     Holds only what follows from the scenario (the padded static map, the ``goal`` and
@@ -93,4 +94,4 @@ class Perception:
         return world.robot[1] * self.cells.width + world.robot[0]
 
 
-__all__ = ["WINDOW_CHANNELS", "WINDOW_RADIUS", "WINDOW_SIZE", "Perception"]
+__all__ = ["WINDOW_CHANNELS", "WINDOW_RADIUS", "WINDOW_SIZE", "Observer"]

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from learch.core.grid import geodesic_distances
+from learch.core.grid import geodesic_distances, padded_static
 from learch.core.scenario import Scenario
 from learch.core.world import (
     DELTAS, World, agents_depend_on_robot, initial_world, moved, rollout, valid_commands,
@@ -93,22 +93,6 @@ def _goal_and_approach(scenario: Scenario, cells: CellTables) -> tuple[np.ndarra
                 change = np.sign(here - here[cells.next_cell[:, i]])
                 approach[index, :, i] = np.where(cells.valid[:, i] == 1, change, 0)
     return goal, approach
-
-
-def padded_static(scenario: Scenario, pad: int) -> np.ndarray:
-    """int8 ``(H + 2 pad, W + 2 pad)`` indexed ``[y + pad, x + pad]``: -1 for static obstacles
-    and for off-map cells beyond closed edges, 0 otherwise."""
-    height, width = scenario.height, scenario.width
-    ys = np.arange(-pad, height + pad)[:, None]
-    xs = np.arange(-pad, width + pad)[None, :]
-    closed = np.zeros((height + 2 * pad, width + 2 * pad), dtype=bool)
-    for edge, beyond in (("left", xs < 0), ("right", xs >= width),
-                         ("bottom", ys < 0), ("top", ys >= height)):
-        if edge not in scenario.open_edges:
-            closed |= np.broadcast_to(beyond, closed.shape)
-    grid = np.where(closed, -1, 0).astype(np.int8)
-    grid[pad:pad + height, pad:pad + width] = np.where(scenario.obstacles, -1, 0)
-    return grid
 
 
 class AgentTimeline:
@@ -228,5 +212,5 @@ def _scene(scenario: Scenario, agents_by_tick: list) -> np.ndarray:
     return scene
 
 
-__all__ = ["TIMELINE_BYTES", "WINDOWS_BYTES", "AgentTimeline", "CellTables", "padded_static",
+__all__ = ["TIMELINE_BYTES", "WINDOWS_BYTES", "AgentTimeline", "CellTables",
            "tables_for", "tabulable", "timeline_bytes", "timeline_for"]

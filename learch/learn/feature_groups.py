@@ -19,7 +19,7 @@ from typing import ClassVar, Sequence
 
 import numpy as np
 
-from learch.core.grid import geodesic_distances
+from learch.core.grid import geodesic_distances, padded_static
 from learch.core.world import COMMANDS, DELTAS, Agent, World
 from learch.learn.command_index import INDEX, NO_COMMAND, STOP, index_of
 
@@ -88,23 +88,9 @@ class Perception:
 
     def __init__(self, scenario):
         self.scenario = scenario
-        self.static = self._static_grid()
-        """int8 (H + 2 PAD, W + 2 PAD): -1 for obstacles and closed off-map cells, 0 otherwise."""
-
-    def _static_grid(self) -> np.ndarray:
-        s = self.scenario
-        height, width = s.height, s.width
-        ys = np.arange(-PAD, height + PAD)[:, None]
-        xs = np.arange(-PAD, width + PAD)[None, :]
-        open_edges = s.open_edges
-        closed = np.zeros((height + 2 * PAD, width + 2 * PAD), dtype=bool)
-        for edge, beyond in (("left", xs < 0), ("right", xs >= width),
-                             ("bottom", ys < 0), ("top", ys >= height)):
-            if edge not in open_edges:
-                closed |= np.broadcast_to(beyond, closed.shape)
-        grid = np.where(closed, -1, 0).astype(np.int8)
-        grid[PAD:PAD + height, PAD:PAD + width] = np.where(s.obstacles, -1, 0)
-        return grid
+        self.static = padded_static(scenario, PAD)
+        """int8 (H + 2 PAD, W + 2 PAD): -1 for obstacles and closed off-map cells, 0 otherwise
+        (:func:`learch.core.grid.padded_static`)."""
 
     def agent_speed(self, agent: Agent) -> float:
         """The speed the rays report: ``1/period`` for ``ahead``, else 1 moving, 0 staying."""
