@@ -17,8 +17,10 @@ from learch.expert.costs import (
     NO_DIRECTION,
     STOP,
     STYLE_COSTS,
-    pair_penalty,
-    turn_extra,
+    headings,
+    split_value,
+    tick_cost,
+    tick_value,
 )
 from learch.expert.demonstrator import STYLES, Demonstrator, DemonstratorError
 from learch.expert.spacetime import SpaceTimeTable
@@ -413,170 +415,224 @@ def test_plans_are_the_pinned_ones(pinned, name):
 
 
 # --------------------------------------------------------------------------------------------
-# The space-time values against the dense programme they replaced (every state, every tick)
+# Optimality against a brute force that shares none of the planners' code: every sequence of
+# valid commands, stepped with the world model (learch.core.world.step gives the agents and the
+# collisions), each tick scored with the one cost formula (learch.expert.costs.tick_cost and
+# tick_value; its numbers are checked by hand in test_the_cost_formula_by_hand). The planners
+# (space-time table, windowed table, forward search, A* over worlds) must find the least value
+# and, among equal values, the sequence first in command order, tick by tick.
 
 
-class _DenseInputs:
-    """What the dense programme read from the old per-scenario tables."""
-
-    def __init__(self, tables):
-        tables.agents.extend(tables.scenario.horizon)
-        self.scenario, self.costs, self.moves = tables.scenario, tables.costs, tables.moves
-        self.free, self.positions = tables.free, tables.agents.positions
-        self.headings = tables.agents.headings
-
-
-def _shifted(grid: np.ndarray, dx: int, dy: int, fill, yaxis: int) -> np.ndarray:
-    """``out[..., y, x, ...] = grid[..., y + dy, x + dx, ...]``, ``fill`` off the map."""
-    out = np.full_like(grid, fill)
-    height, width = grid.shape[yaxis], grid.shape[yaxis + 1]
-    dst = [slice(None)] * grid.ndim
-    src = [slice(None)] * grid.ndim
-    dst[yaxis] = slice(max(-dy, 0), height - max(dy, 0))
-    src[yaxis] = slice(max(dy, 0), height - max(-dy, 0))
-    dst[yaxis + 1] = slice(max(-dx, 0), width - max(dx, 0))
-    src[yaxis + 1] = slice(max(dx, 0), width - max(-dx, 0))
-    out[tuple(dst)] = grid[tuple(src)]
-    return out
+def scored_step(world, command: str, last: int, costs) -> tuple:
+    """``(world after, value of the tick, last moving direction after)``: the world model's
+    step, its collisions and the cost formula's style cost (:func:`tick_value`)."""
+    after = step(world, command)
+    move = COMMANDS.index(command)
+    before = tuple(a.position for a in world.agents)
+    positions = tuple(a.position for a in after.agents)
+    value = tick_value(after.collisions - world.collisions, tick_cost(
+        costs, last, move, world.robot, after.robot, before, positions,
+        headings(world.scenario, before, positions)))
+    return after, value, last if move == STOP else move
 
 
-def _lining_arrays(tables, t: int) -> tuple[dict[int, np.ndarray], np.ndarray]:
-    """Per-cell ``lining`` terms of tick ``t``: move penalties ``[move][y, x]`` by the robot's
-    cell before the move, and ``queued[y, x, d]`` (waiting behind an agent heading ``d``)."""
-    scenario, costs = tables.scenario, tables.costs
-    height, width = scenario.height, scenario.width
-    penalty = {ci: np.zeros((height, width), np.int64) for ci, _, _ in tables.moves}
-    queued = np.zeros((height, width, 5), bool)
-    before, after = tables.positions[t], tables.positions[t + 1]
-    for p, q, heading in zip(before, after, tables.headings[t]):
-        if heading is None:
-            continue
-        dx, dy = DELTAS[COMMANDS[heading]]
-        r = (q[0] - dx, q[1] - dy)
-        if scenario.in_bounds(r):
-            queued[r[1], r[0], heading] = True
-        if heading not in penalty:
-            continue
-        # The penalty needs the agent level with or just behind the robot after the move, in a
-        # neighbouring lane (see pair_penalty): four candidate cells for the robot.
-        for side in (-1, 1):
-            for back in (0, 1):
-                robot_after = (q[0] + side * dy + back * dx, q[1] + side * dx + back * dy)
-                x, y = robot_after[0] - dx, robot_after[1] - dy
-                if (x, y) in tables.free and robot_after in tables.free:
-                    penalty[heading][y, x] += pair_penalty(
-                        costs, heading, (x, y), robot_after, p, q
-                    )
-    return penalty, queued
+def brute_force(world, last: int, costs, memo: dict | None = None
+                ) -> tuple[int, tuple[str, ...]] | None:
+    """``(value, commands)`` of the best finishing sequence from ``world`` after last moving
+    ``last`` (a command index, ``NO_DIRECTION`` for none), ties to the first in command order;
+    ``None`` if no sequence reaches every waypoint within the horizon. Tries every command at
+    every tick; ``memo`` remembers the answer per (world, last direction), which decide it."""
+    memo = {} if memo is None else memo
+    key = (world.key(), last)
+    if key in memo:
+        return memo[key]
+    if world.done:
+        return 0, ()
+    if world.over:
+        return None
+    best = None
+    for command in sorted(valid_commands(world), key=COMMANDS.index):
+        after, value, after_last = scored_step(world, command, last, costs)
+        rest = brute_force(after, after_last, costs, memo)
+        if rest is not None and (best is None or value + rest[0] < best[0]):
+            best = (value + rest[0], (command,) + rest[1])
+    memo[key] = best
+    return best
 
 
-def _tick_collisions(tables, t: int) -> tuple[np.ndarray, dict[int, np.ndarray]]:
-    """Agents ending tick ``t`` on each cell (``count[y, x]``), and per move the agents that
-    swap with a robot arriving at ``[y, x]`` by that move (``swap[move][y, x]``)."""
-    scenario = tables.scenario
-    count = np.zeros((scenario.height, scenario.width), np.int64)
-    for q in tables.positions[t + 1]:
-        count[q[1], q[0]] += 1
-    swap = {ci: np.zeros((scenario.height, scenario.width), np.int64) for ci, _, _ in tables.moves}
-    for p, q in zip(tables.positions[t], tables.positions[t + 1]):
-        command = DIRECTION_OF.get((p[0] - q[0], p[1] - q[1]))
-        if command not in (None, "stop") and COMMANDS.index(command) in swap:
-            swap[COMMANDS.index(command)][q[1], q[0]] += 1
-    return count, swap
+def sequence_value(world, last: int, costs, commands) -> int:
+    """The value of ``commands`` from ``world`` as the brute force scores them; they must be
+    valid and end at the last waypoint."""
+    total = 0
+    for command in commands:
+        assert not world.done and command in valid_commands(world)
+        world, value, last = scored_step(world, command, last, costs)
+        total += value
+    assert world.done
+    return total
 
 
-def space_time_cost_to_go(tables) -> np.ndarray:
-    """Backward dynamic programme over ``(tick, waypoint index, y, x, last direction)``."""
-    scenario, costs = tables.scenario, tables.costs
-    horizon, waypoints = scenario.horizon, scenario.waypoints
-    n, height, width = len(waypoints), scenario.height, scenario.width
-    free = ~scenario.obstacles
-    table = np.empty((horizon + 1, n + 1, height, width, 5), np.int64)
-    table[horizon] = INF
-    table[horizon, n] = 0
-    targets = {ci: _shifted(free, dx, dy, False, 0) for ci, dx, dy in tables.moves}
-    turns = {
-        ci: np.array([turn_extra(costs, last, ci) for last in range(5)], np.int64)
-        for ci, _, _ in tables.moves
-    }
-    track = costs.tracks_direction
-    for t in reversed(range(horizon)):
-        following = table[t + 1]
-        best = np.full((n + 1, height, width, 5), INF, np.int64)
-        count, swap = _tick_collisions(tables, t)
-        if costs.agent_terms:
-            penalty, queued = _lining_arrays(tables, t)
-        for ci, dx, dy in tables.moves:
-            after = _shifted(following, dx, dy, INF, 1)
-            after[:, ~targets[ci], :] = INF
-            for k, (wx, wy) in enumerate(waypoints):
-                if scenario.in_bounds((wx - dx, wy - dy)):
-                    after[k, wy - dy, wx - dx, :] = following[k + 1, wy, wx, :]
-            collisions = _shifted(count, dx, dy, 0, 0) + swap[ci] * (ci != STOP)
-            if ci == STOP:
-                extra = np.broadcast_to(
-                    (costs.tick + costs.stop + COLLISION_COST * collisions)[:, :, None],
-                    (height, width, 5),
-                )
-                if costs.agent_terms:
-                    extra = extra - costs.stop * queued
-                candidate = after + extra[None]
-            else:
-                extra = costs.tick + COLLISION_COST * collisions
-                if costs.agent_terms:
-                    extra = extra + penalty[ci]
-                nd = ci if track else NO_DIRECTION
-                candidate = (after[..., nd] + extra[None])[..., None] + turns[ci]
-            np.minimum(best, candidate, out=best)
-        np.minimum(best, INF, out=best)
-        best[n] = 0
-        table[t] = best
-    return table
+SMALL_WORLDS = {
+    # A wall to go around, a scripted agent crossing the way, two waypoints.
+    "crossing": """
+        name: crossing
+        map: |
+          ....
+          .#..
+          ....
+        robot: [0, 0]
+        waypoints: [[3, 2], [3, 0]]
+        horizon: 8
+        agents:
+          - start: [2, 0]
+            motion: {type: script, moves: UUSDDLR}
+        """,
+    # Two lanes and an agent heading right in the upper one (lining's beside and overtake).
+    "lanes": """
+        name: lanes
+        map: |
+          .....
+          .....
+        robot: [0, 0]
+        waypoints: [[4, 0]]
+        horizon: 7
+        agents:
+          - start: [1, 1]
+            motion: {type: ahead, direction: right, period: 2}
+        """,
+    # A head-on agent in a corridor with one passing place: step into the bay, or collide.
+    "bay": """
+        name: bay
+        map: |
+          #.##
+          ....
+        robot: [0, 0]
+        waypoints: [[3, 0]]
+        horizon: 7
+        agents:
+          - start: [3, 0]
+            motion: {type: script, moves: LLLSSSS}
+        """,
+    # An agent that yields to the robot (A* over whole worlds).
+    "yielding": """
+        name: yielding
+        map: |
+          ....
+          ....
+        robot: [0, 0]
+        waypoints: [[3, 1]]
+        horizon: 6
+        agents:
+          - start: [2, 0]
+            motion: {type: ahead, direction: up, period: 1, yields: true, respawn: true}
+        """,
+}
 
 
+def _small(scenario_from, name):
+    return scenario_from(SMALL_WORLDS[name])
 
 
-def _values(table, shape) -> np.ndarray:
-    """A table's values as ``[t, k, y, x, d]`` (``INF`` outside its boxes)."""
-    horizon, n, height, width = shape
-    dense = np.full((horizon, n, height, width, 5), INF, np.int64)
-    for i, boxes in enumerate(table.boxes):
-        for k, box in enumerate(boxes):
-            if box is not None:
-                layer = np.moveaxis(table.layers[i][k], 0, -1)
-                dense[table.start_tick + i, k, box[0]:box[1], box[2]:box[3]] = layer
-    return dense
+def _worlds_to_plan(scenario):
+    """Every free start cell no agent starts on, at tick 0, and the worlds after one and two
+    stops from the first start."""
+    agents = {spec.start for spec in scenario.agents}
+    for y in range(scenario.height):
+        for x in range(scenario.width):
+            if scenario.is_free((x, y)) and (x, y) not in agents \
+                    and (x, y) not in scenario.waypoints:
+                yield initial_world(scenario, (x, y))
+    world = initial_world(scenario)
+    for _ in range(2):
+        world = step(world, "stop")
+        yield world
 
 
-SPACE_TIME_WORLDS = ["complex", "gateway-cut-in", "simple-dynamic", "smooth-turn", "trap",
-                     "open-25-0", "random-0", "corridors-0"]
-
-
+@pytest.mark.parametrize("planner", ["table", "windowed", "forward"])
 @pytest.mark.parametrize("style", STYLES)
-@pytest.mark.parametrize("name", SPACE_TIME_WORLDS)
-def test_space_time_values_are_the_dense_programme(pinned, name, style):
-    """The whole table equals the dense programme on every free cell, and a table from a
-    start over a short window equals it on every state it calls exact."""
-    scenario = pinned[1][name]
-    tables = ScenarioTables(scenario, STYLE_COSTS[style], full_table_states=0)
-    dense = space_time_cost_to_go(_DenseInputs(tables))[:scenario.horizon, :-1]
-    free = ~scenario.obstacles
-    depth = slice(None) if tables.costs.tracks_direction else slice(NO_DIRECTION, NO_DIRECTION + 1)
-    reference = dense[..., depth].transpose(0, 1, 4, 2, 3)[:, :, :, free]
-    whole = SpaceTimeTable(tables, None, scenario.horizon)
-    values = _values(whole, dense.shape[:4])[..., :whole.depth].transpose(0, 1, 4, 2, 3)
-    assert np.array_equal(values[:, :, :, free], reference)
-    start = scenario.starts[-1]
-    window = tables.table_for(0, 0, start, NO_DIRECTION)
-    assert window.root is not None and window.exact(0, 0, start, NO_DIRECTION) is not None
-    values = _values(window, dense.shape[:4])[..., :window.depth].transpose(0, 1, 4, 2, 3)
-    ticks = np.arange(scenario.horizon)[:, None, None, None, None]
-    tmin = np.stack(window.tmin)[None, :, None]
-    certified = ((tmin <= ticks) & (ticks >= window.start_tick)
-                 & (((values < COLLISION_COST) & (ticks + values <= window.end))
-                    | (window.end >= scenario.horizon)))[:, :, :, free]
-    assert certified.sum() > 0
-    assert np.array_equal(values[:, :, :, free][certified], reference[certified])
+@pytest.mark.parametrize("name", ["crossing", "lanes", "bay", "yielding"])
+def test_plans_are_the_brute_force_optimum(scenario_from, monkeypatch, name, style, planner):
+    import learch.expert.demonstrator as demonstrator_module
+    import learch.expert.tables as tables_module
+
+    scenario = _small(scenario_from, name)
+    if planner == "windowed":  # the table from the world asked about, over a short window
+        monkeypatch.setattr(tables_module, "FULL_TABLE_STATES", 0)
+        monkeypatch.setattr(demonstrator_module, "SEARCH_LIMIT", 1)
+    elif planner == "forward":  # the forward search of big worlds
+        monkeypatch.setattr(tables_module, "FULL_TABLE_STATES", 0)
+    expert = Demonstrator(style)
+    costs = STYLE_COSTS[style]
+    checked, memo = 0, {}
+    for world in _worlds_to_plan(scenario):
+        for last_direction in (None, "up", "right", "left"):
+            last = expert._last_index(last_direction)
+            expected = brute_force(world, last, costs, memo)
+            plan = expert.plan(world, last_direction)
+            if expected is None:
+                assert plan is None
+                continue
+            value, commands = expected
+            assert plan is not None, f"{name} {style}: no plan from {world.robot}"
+            assert (plan.collisions, plan.cost) == split_value(value), (
+                f"{name} {style} from {world.robot} at {world.tick} after {last_direction}: "
+                f"plan {plan.commands} ({plan.collisions}, {plan.cost}), best {commands} "
+                f"{split_value(value)}")
+            assert plan.commands == commands
+            assert sequence_value(world, last, costs, plan.commands) == value
+            checked += 1
+    assert checked > 10
+
+
+def test_the_small_worlds_exercise_every_term(scenario_from):
+    """The brute force's worlds hold what the formula prices: turns, an unavoidable collision,
+    lining's penalties, an agent that yields."""
+    crossing = brute_force(initial_world(_small(scenario_from, "crossing")), NO_DIRECTION,
+                           STYLE_COSTS["smooth"])
+    assert any(a != b for a, b in zip(crossing[1], crossing[1][1:]) if "stop" not in (a, b))
+    bay = _small(scenario_from, "bay")
+    smooth = brute_force(initial_world(bay), NO_DIRECTION, STYLE_COSTS["smooth"])
+    assert split_value(smooth[0])[0] == 0 and "up" in smooth[1]  # steps into the bay
+    late = brute_force(step(initial_world(bay), "stop"), NO_DIRECTION, STYLE_COSTS["smooth"])
+    assert split_value(late[0])[0] == 1  # one tick late, the collision cannot be avoided
+    lanes = _small(scenario_from, "lanes")
+    lining = brute_force(initial_world(lanes), NO_DIRECTION, STYLE_COSTS["lining"])
+    direct = brute_force(initial_world(lanes), NO_DIRECTION, STYLE_COSTS["direct"])
+    assert lining[1] != direct[1]  # lining prices the agent in the next lane
+    yielding = _small(scenario_from, "yielding")
+    assert not tables_for_style(yielding, "smooth").independent
+
+
+def tables_for_style(scenario, style):
+    return Demonstrator(style)._tables_for(scenario)
+
+
+def test_the_cost_formula_by_hand():
+    """docs/design.md §4's numbers, one tick at a time (no agents unless said)."""
+    up, left, right, down = (COMMANDS.index(c) for c in ("up", "left", "right", "down"))
+    smooth, direct, lining = STYLE_COSTS["smooth"], STYLE_COSTS["direct"], STYLE_COSTS["lining"]
+    alone = ((0, 0), (0, 1), (), (), ())
+    assert tick_cost(smooth, NO_DIRECTION, up, *alone) == 1
+    assert tick_cost(smooth, up, up, *alone) == 1
+    assert tick_cost(smooth, up, right, *alone) == 1 + 6
+    assert tick_cost(smooth, up, down, *alone) == 1 + 10
+    assert tick_cost(smooth, up, STOP, *alone) == 1 + 1
+    assert [tick_cost(direct, up, m, *alone) for m in (up, left, STOP, right, down)] == [1] * 5
+    # lining: an agent heading right in the lane above, level with the robot after its move
+    # (beside, 2) ...
+    assert tick_cost(lining, right, right, (1, 0), (2, 0), ((2, 1),), ((2, 1),), (right,)) \
+        == 1 + 2
+    assert tick_cost(lining, right, right, (1, 0), (2, 0), ((1, 1),), ((2, 1),), (right,)) \
+        == 1 + 2
+    # ... one the robot passes (overtake, 6), and one heading the other way (nothing) ...
+    assert tick_cost(lining, right, right, (2, 0), (3, 0), ((2, 1),), ((2, 1),), (right,)) \
+        == 1 + 6
+    assert tick_cost(lining, right, right, (1, 0), (2, 0), ((2, 1),), ((2, 1),), (left,)) == 1
+    # ... and a stop right behind an agent heading the robot's way costs no stop extra.
+    assert tick_cost(lining, right, STOP, (1, 0), (1, 0), ((2, 0),), ((2, 0),), (right,)) == 1
+    assert tick_cost(lining, right, STOP, (1, 0), (1, 0), ((3, 0),), ((3, 0),), (right,)) == 2
+    assert tick_value(2, 17) == 2 * COLLISION_COST + 17
+    assert split_value(tick_value(2, 17)) == (2, 17)
 
 
 WINDOWED_WORLDS = ["complex", "trap", "smooth-turn", "gateway-cut-in", "open-25-0", "random-0"]

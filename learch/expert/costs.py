@@ -16,10 +16,13 @@ Styles (:data:`STYLES`; integer costs in :data:`STYLE_COSTS`):
     an agent heading the robot's way costs no stop penalty. The robot joins the line early and
     follows.
 
-A plan's value is ``collisions * COLLISION_COST + style cost``: collisions first, then style.
-Directions are command indices into :data:`learch.core.world.COMMANDS`; the functions here are
-shared by the space-time table (:mod:`learch.expert.tables`), its read-out and A*
-(:mod:`learch.expert.astar`).
+A plan's value is ``collisions * COLLISION_COST + style cost``: collisions first, then style
+(:func:`tick_value`, :func:`split_value`). Directions are command indices into
+:data:`learch.core.world.COMMANDS`. The formula is written here once: a stop's cost
+(:func:`stop_cost`), a move's (:func:`move_cost`: the tick, :func:`turn_extra`, the ``lining``
+terms of :func:`pair_penalty`) and one tick's (:func:`tick_cost`), for the space-time
+programme (:mod:`learch.expert.spacetime`, which evaluates them on whole arrays of cells), its
+read-out (:mod:`learch.expert.tables`), the forward search and A* (:mod:`learch.expert.astar`).
 """
 
 from __future__ import annotations
@@ -85,6 +88,29 @@ class Plan:
     """States expanded by A* (0 when read off the space-time table)."""
 
 
+def tick_value(collisions, style_cost):
+    """The value of a tick or a plan: its collisions first, then its style cost (integers, or
+    numpy integer arrays element by element)."""
+    return COLLISION_COST * collisions + style_cost
+
+
+def split_value(value: int) -> tuple[int, int]:
+    """``(collisions, style cost)`` of a value of :func:`tick_value`."""
+    return value // COLLISION_COST, value % COLLISION_COST
+
+
+def stop_cost(costs: StyleCosts, waiting=False):
+    """Style cost of a stop: the tick and the stop extra, without the extra while ``waiting``
+    behind an agent heading the robot's way (``lining``; a boolean, or a boolean array)."""
+    return costs.tick + costs.stop - costs.stop * waiting
+
+
+def move_cost(costs: StyleCosts, last: int, move: int, lining=0):
+    """Style cost of moving ``move`` after last moving ``last``: the tick, the turn extra and
+    the ``lining`` penalties (:func:`pair_penalty`, summed over the agents)."""
+    return costs.tick + turn_extra(costs, last, move) + lining
+
+
 def turn_extra(costs: StyleCosts, last: int, move: int) -> int:
     """Extra cost of moving ``move`` after last moving ``last`` (both command indices)."""
     if last == NO_DIRECTION or last == move:
@@ -136,16 +162,15 @@ def tick_cost(costs: StyleCosts, last: int, move: int, robot: Position, robot_af
               agent_headings: tuple[int | None, ...]) -> int:
     """Style cost of one tick: ``move`` (a command index) from ``robot`` after ``last``."""
     if move == STOP:
-        cost = costs.tick + costs.stop
+        waiting = False
         if costs.agent_terms and last != NO_DIRECTION:
             dx, dy = DELTAS[COMMANDS[last]]
             lead = (robot[0] + dx, robot[1] + dy)
-            if any(h == last and q == lead for q, h in zip(after, agent_headings)):
-                cost -= costs.stop
-        return cost
-    cost = costs.tick + turn_extra(costs, last, move)
+            waiting = any(h == last and q == lead for q, h in zip(after, agent_headings))
+        return stop_cost(costs, waiting)
+    lining = 0
     if costs.agent_terms:
         for p, q, h in zip(before, after, agent_headings):
             if h == move:
-                cost += pair_penalty(costs, move, robot, robot_after, p, q)
-    return cost
+                lining += pair_penalty(costs, move, robot, robot_after, p, q)
+    return move_cost(costs, last, move, lining)

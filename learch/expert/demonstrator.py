@@ -48,12 +48,12 @@ from learch.demos.files import Demonstration, now_iso
 from learch.expert.astar import search_worlds
 from learch.expert.forward import TooManyStates, search_tracks
 from learch.expert.costs import (
-    COLLISION_COST,
     NO_DIRECTION,
     STYLE_COSTS,
     STYLES,
     Plan,
     StyleCosts,
+    split_value,
 )
 from learch.expert.tables import ScenarioTables, plan_steps, read_plan
 
@@ -191,7 +191,7 @@ class Demonstrator:
         tables, last = self._tables_for(world.scenario), self._last_index(last_direction)
         if self._reads_table(tables):
             steps = plan_steps(tables, world, last)
-            return None if steps is None else (steps[0] // COLLISION_COST, steps[1])
+            return None if steps is None else (split_value(steps[0])[0], steps[1])
         plan = (self._forward if tables.independent else search_worlds)(tables, world, last)
         return None if plan is None else (plan.collisions, iter(plan.commands))
 

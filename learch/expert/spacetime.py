@@ -41,8 +41,12 @@ from learch.expert.costs import (
     STOP,
     StyleCosts,
     headings,
+    move_cost,
     pair_penalty,
+    stop_cost,
     tick_cost,
+    tick_value,
+    turn_extra,
 )
 
 _REVERSE = {"up": "down", "down": "up", "left": "right", "right": "left", "stop": "stop"}
@@ -313,11 +317,11 @@ def _tick_terms(tables, t: int, boxes: list) -> _Tick:
         if y0 - 1 <= q[1] <= y1 and x0 - 1 <= q[0] <= x1:
             count[q[1] - y0 + 1, q[0] - x0 + 1] += 1
     inner = count[1:-1, 1:-1]
-    terms = _Tick((y0, y1, x0, x1), {}, costs.tick + costs.stop + COLLISION_COST * inner)
+    terms = _Tick((y0, y1, x0, x1), {}, tick_value(inner, stop_cost(costs)))
     for ci, dx, dy in tables.moves:
         if ci != STOP:
             hit = count[1 + dy:y1 - y0 + 1 + dy, 1 + dx:x1 - x0 + 1 + dx]
-            terms.moves[ci] = costs.tick + COLLISION_COST * hit
+            terms.moves[ci] = tick_value(hit, move_cost(costs, NO_DIRECTION, ci))  # turns: below
     for p, q in zip(agents.positions[t], agents.positions[t + 1]):
         # A robot leaving q for p while the agent goes p -> q swaps with it.
         command = DIRECTION_OF.get((p[0] - q[0], p[1] - q[1]))
@@ -388,8 +392,8 @@ def _level_tick(table: SpaceTimeTable, t: int, k: int, box: tuple, terms: _Tick)
     ry, rx = y0 - terms.region[0], x0 - terms.region[2]
     here = (slice(ry, ry + height), slice(rx, rx + width))
     best = following[:, 1:1 + height, 1:1 + width] + terms.stop[here]
-    if costs.agent_terms:
-        best -= costs.stop * terms.queued[:, here[0], here[1]]
+    if costs.agent_terms:  # a stop waiting behind an agent heading the robot's way
+        best += stop_cost(costs, terms.queued[:, here[0], here[1]]) - stop_cost(costs)
     infinite = np.full((height, width), INF, np.int64)
     moved = {}  # per move: its cost plus the value after it
     for ci, dx, dy in table.tables.moves:
@@ -404,11 +408,15 @@ def _level_tick(table: SpaceTimeTable, t: int, k: int, box: tuple, terms: _Tick)
         np.minimum(best[0], np.minimum(vertical, horizontal), out=best[0])
     else:
         np.minimum(best[NO_DIRECTION], np.minimum(vertical, horizontal), out=best[NO_DIRECTION])
-        for d, same, opposite, across in ((0, up, down, horizontal), (4, down, up, horizontal),
-                                          (1, left, right, vertical), (3, right, left, vertical)):
+        # After last moving d: the same way, the opposite way (4 - d) or across (either way:
+        # both cost turn_extra's turn, so their minimum is taken once).
+        for d, same, opposite, across, side in ((0, up, down, horizontal, 1),
+                                                (4, down, up, horizontal, 1),
+                                                (1, left, right, vertical, 0),
+                                                (3, right, left, vertical, 0)):
             plane = best[d]
             np.minimum(plane, same, out=plane)
-            np.minimum(plane, opposite + costs.reverse, out=plane)
-            np.minimum(plane, across + costs.turn, out=plane)
+            np.minimum(plane, opposite + turn_extra(costs, d, 4 - d), out=plane)
+            np.minimum(plane, across + turn_extra(costs, d, side), out=plane)
     np.minimum(best, INF, out=best)
     return best

@@ -36,8 +36,10 @@ from learch.expert.costs import (
     STOP,
     Plan,
     StyleCosts,
+    move_cost,
+    split_value,
     tick_cost,
-    turn_extra,
+    tick_value,
 )
 from learch.expert.spacetime import (
     AgentTracks,
@@ -211,7 +213,7 @@ def relaxed_cost_to_go(scenario: Scenario, costs: StyleCosts, free: set[Position
             if (px, py) not in free:
                 return
             for last in lasts:
-                candidate = after + costs.tick + turn_extra(costs, last, move)
+                candidate = after + move_cost(costs, last, move)
                 if candidate < level[py][px][last]:
                     level[py][px][last] = candidate
                     if last != NO_DIRECTION:
@@ -238,7 +240,8 @@ def read_plan(tables: ScenarioTables, world: World, last: int) -> Plan | None:
     if steps is None:
         return None
     total, commands = steps
-    return Plan(tuple(commands), collisions=total // COLLISION_COST, cost=total % COLLISION_COST)
+    collisions, cost = split_value(total)
+    return Plan(tuple(commands), collisions=collisions, cost=cost)
 
 
 def plan_steps(tables: ScenarioTables, world: World, last: int) -> tuple[int, Iterator[str]] | None:
@@ -265,10 +268,10 @@ def _read(tables: ScenarioTables, table: SpaceTimeTable, t: int, robot: Position
                 continue
             nk = k + 1 if robot_after == waypoints[k] else k
             nd = d if ci == STOP else (ci if track else NO_DIRECTION)
-            step_value = COLLISION_COST * agents.collisions(t, robot, robot_after) + tick_cost(
+            step_value = tick_value(agents.collisions(t, robot, robot_after), tick_cost(
                 costs, d, ci, robot, robot_after, agents.positions[t], agents.positions[t + 1],
                 agents.headings[t],
-            )
+            ))
             rest = table.value(t + 1, nk, robot_after, nd)
             if best is None or step_value + rest < best[0]:
                 best = (step_value + rest, rest, ci, robot_after, nk, nd)
