@@ -6,16 +6,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-PYTHON="${PYTHON:-python3}"
 VENV=.venv-minimum
-if [ ! -x "$VENV/bin/python" ]; then
-  echo "== creating $VENV"
-  "$PYTHON" -m venv "$VENV"
-fi
 echo "== installing learch-nav with its test extra at the declared minimum versions"
-"$VENV/bin/python" -m pip install -q --upgrade pip
-"$VENV/bin/python" -m pip install -q -c constraints/minimum.txt -e ".[test]"
-"$VENV/bin/python" -m pip check
+. scripts/venv_in.sh
+venv_in "$VENV" -c constraints/minimum.txt -e ".[test]"
 
 echo "== running the tests that need no browser at the minimum versions"
 . scripts/pytest_in.sh

@@ -8,16 +8,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-PYTHON="${PYTHON:-python3}"
 VENV=.venv-pinned
-if [ ! -x "$VENV/bin/python" ]; then
-  echo "== creating $VENV"
-  "$PYTHON" -m venv "$VENV"
-fi
 echo "== installing learch-nav with its test extra at the versions of constraints/reproduce.txt"
-"$VENV/bin/python" -m pip install -q --upgrade pip
-"$VENV/bin/python" -m pip install -q -c constraints/reproduce.txt -e ".[test]"
-"$VENV/bin/python" -m pip check
+. scripts/venv_in.sh
+venv_in "$VENV" -c constraints/reproduce.txt -e ".[test]"
 
 echo "== comparing a quick reproduce run with the committed quick CSVs"
 . scripts/pytest_in.sh
