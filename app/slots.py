@@ -45,6 +45,12 @@ class TrainSettings:
     it; ``learch.teach.corrections.CorrectionSettings.goal_batch``)."""
     learner_options: dict = dataclasses.field(default_factory=dict)
     """Extra keyword arguments of :class:`learch.learn.Learch` (e.g. ``n_stumps``)."""
+    correction_rollback: bool = True
+    """After a correction's retrain, drive the corrected model from the scenario's training
+    starts; if it does worse there than before the correction, roll the correction back
+    (:class:`Guard`, :func:`learch.teach.corrections.validate_on`)."""
+    validation_ticks: int | None = 100
+    """Episodes of that check are cut at this many ticks (``None``: the horizon)."""
 
 
 def record_dict(record) -> dict:
@@ -94,6 +100,46 @@ def _plain(value):
     return value
 
 
+def read_rolled_back(text: str) -> list[str]:
+    """The corrections a model's ``.state.json`` says were rolled back (``[]`` in files
+    written before roll-back existed); :class:`ValueError` naming the field otherwise."""
+    doc = json.loads(text)
+    names = doc.get("rolled_back", []) if isinstance(doc, dict) else []
+    if not isinstance(names, list) or not all(isinstance(name, str) for name in names):
+        raise ValueError("rolled_back: expected a list of demonstration file names")
+    return list(names)
+
+
+@dataclasses.dataclass(frozen=True)
+class Guard:
+    """A correction under the roll-back check (``TrainSettings.correction_rollback``): the
+    model before it joined (``model``, a fork) and how that model did on the training starts
+    (``before``), set by the batch it joins."""
+
+    name: str
+    ticket: int
+    scenario: object
+    model: object | None = None
+    before: object | None = None
+    """:class:`learch.teach.corrections.Validation` of ``model``."""
+    history_at: int = 0
+    seen_at: int = 0
+
+
+@dataclasses.dataclass(frozen=True)
+class Verdict:
+    """What the roll-back check found after a correction's retrain (the page says it)."""
+
+    name: str
+    ticket: int
+    n: int
+    starts: int
+    """Training starts driven."""
+    broken: int
+    """Starts the correction broke (goal no longer reached, or more avoidable collisions)."""
+    rolled_back: bool
+
+
 @dataclasses.dataclass(frozen=True)
 class Queued:
     """A demonstration waiting to join a model."""
@@ -137,6 +183,12 @@ class Slot:
     rebase: bool = False
     """A demonstration the model has seen was deleted: the next batch goes on from the saved
     model with the instances of the demonstrations still saved (as after a restart)."""
+    guard: Guard | None = None
+    """A correction under the roll-back check."""
+    rolled_back: list[str] = dataclasses.field(default_factory=list)
+    """Corrections rolled back: they do not join this model again unless kept."""
+    verdicts: dict = dataclasses.field(default_factory=dict)
+    """Ticket of a checked correction -> its :class:`Verdict`."""
 
     @property
     def iterations(self) -> int:

@@ -54,7 +54,9 @@ CORRECT_HELP = (
     "commands to N commands (the model needs N demonstrated commands to learn from "
     "one tick). A correction weighs as many demonstrations of its stretch, and the "
     "model retrains until it takes your command there (or gives up after a few "
-    "batches and says so).")
+    "batches and says so). The retrained model is then driven from the scenario's "
+    "training starts: a correction that breaks them is rolled back and the page says "
+    "so; **Keep correction** trains on it anyway.")
 
 
 def markdown_table(header: Sequence[object], rows: Iterable[Sequence[object]]) -> str:
@@ -330,6 +332,30 @@ def fix_line(fix) -> str:
             f"repeat the correction.")
 
 
+def verdict_line(verdict) -> str:
+    """The roll-back check after a correction's retrain (:class:`learch_app.slots.Verdict`)."""
+    if verdict.rolled_back:
+        return (f"**This correction broke {verdict.broken} of {verdict.starts} training "
+                f"start(s): rolled back.** The model is as it was before it; "
+                f"{verdict.name} stays saved. **Keep correction** trains on it anyway.")
+    if verdict.broken:
+        return (f"Checked on {verdict.starts} training start(s): the retrained model did "
+                f"worse on {verdict.broken} but no worse overall, so the correction is kept.")
+    return (f"Checked on {verdict.starts} training start(s): the correction broke none, "
+            f"kept.")
+
+
+def rolled_back_message(verdict, seconds: float) -> str:
+    return (f"Retrained in {seconds:.1f} s, then driven from the training starts: this "
+            f"correction broke {verdict.broken} of {verdict.starts} of them (the goal no "
+            f"longer reached, or more avoidable collisions), so it was rolled back.")
+
+
+def kept_message(verdict) -> str:
+    return (f"Keeping {verdict.name}: the model trains on it again, without the roll-back "
+            f"check.")
+
+
 def handback_message(name: str, tick: int, taken: int, n: int, extended: int) -> str:
     """What the page says once a correction of ``taken`` commands is saved."""
     note = ""
@@ -369,6 +395,8 @@ def correct_status(view: "CorrectView") -> str:
         lines.append(view.message)
     if view.fix is not None:
         lines.append(fix_line(view.fix))
+    if view.verdict is not None:
+        lines.append(verdict_line(view.verdict))
     if view.retrained is not None:
         r = view.retrained
         after = r.after if r.after is not None else "(retraining...)"

@@ -17,6 +17,8 @@ iterations, say) resumes from its last batch and finishes the budget.
 
 The behaviour-cloning baseline of a scenario is refitted on all its demonstrations after every
 batch that brought new ones.
+
+**Roll-back** of a correction that breaks the training starts: :mod:`learch_app.rollback`.
 """
 
 from __future__ import annotations
@@ -30,8 +32,9 @@ from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
 from learch_app import datadir
-from learch_app.slots import (Goal, GoalState, Queued, Slot, SlotStatus, TrainSettings, read_state,
-                       record_dict)
+from learch_app.rollback import Rollback
+from learch_app.slots import (Goal, GoalState, Queued, Slot, SlotStatus, TrainSettings,
+                              read_rolled_back, read_state, record_dict)
 from learch.core.fileio import write_atomic
 from learch.demos.files import Demonstration
 from learch.teach import corrections
@@ -70,7 +73,7 @@ def _default_make_baseline():
     return BehaviourCloning()
 
 
-class Trainer:
+class Trainer(Rollback):
     """Trains one model per (scenario, N) in a daemon thread; see the module docstring."""
 
     def __init__(self, models_dir: Path | str, settings: TrainSettings = TrainSettings(), *,
@@ -161,8 +164,9 @@ class Trainer:
                             slot.budget += self.settings.iter_per_demo
             self._tickets[scenario] = ticket
             if goal is not None:
-                self._slot(scenario, goal.n).goal = GoalState(goal, ticket,
-                                                              self.settings.correction_iter)
+                slot = self._slot(scenario, goal.n)
+                slot.goal = GoalState(goal, ticket, self.settings.correction_iter)
+                self._guard(slot, *demos[-1], ticket)
             self._baseline_stale.add(scenario)
             self._changed()
             return ticket
@@ -177,6 +181,8 @@ class Trainer:
             for slot in self._slots.values():
                 if slot.scenario == scenario:
                     slot.pending = [q for q in slot.pending if q.name != name]
+                    if name in slot.rolled_back:
+                        slot.rolled_back.remove(name)
                     if name in slot.seen:
                         slot.seen.remove(name)
                         slot.rebase = True
@@ -190,6 +196,8 @@ class Trainer:
             slot = self._slots.get((scenario, n))
             if slot is None:
                 return False
+            if ticket is not None and slot.guard is not None and ticket >= slot.guard.ticket:
+                return False  # the roll-back check has not run yet
             return ticket is None or slot.done_ticket >= ticket
 
     def train_more(self, scenario: str, iterations: int | None = None) -> None:
@@ -242,8 +250,9 @@ class Trainer:
                 loaded = self._load_slot(slot)
                 # deleted while no server ran: their instances are not reloaded either
                 slot.seen = [name for name in slot.seen if name in demos]
+                slot.rolled_back = [name for name in slot.rolled_back if name in demos]
                 for ticket, (name, demo) in enumerate(demos.items(), start=1):
-                    if name not in slot.seen:
+                    if name not in slot.seen and name not in slot.rolled_back:
                         slot.pending.append(Queued(name, demo, ticket))
                 if not loaded:
                     slot.budget = self.settings.initial_iter if slot.pending else 0
@@ -267,7 +276,8 @@ class Trainer:
         it (a model ticked again after demonstrations came while it was not)."""
         ticket = self._tickets.get(slot.scenario, 0)
         for name, demo in self._demos.get(slot.scenario, {}).items():
-            if name not in slot.seen and not slot.has_pending(name):
+            if name not in slot.seen and not slot.has_pending(name) \
+                    and name not in slot.rolled_back:
                 slot.pending.append(Queued(name, demo, ticket))
                 if slot.seen or slot.iterations:
                     slot.budget += self.settings.iter_per_demo
@@ -296,8 +306,9 @@ class Trainer:
             logger.warning("%s: not loaded, training afresh (%s)", path, error)
             return False
         try:
-            seen, history, budget = read_state(state_path.read_text(encoding="utf-8")) \
-                if state_path.is_file() else ([], [], 0)
+            text = state_path.read_text(encoding="utf-8") if state_path.is_file() else "{}"
+            seen, history, budget = read_state(text)
+            rolled_back = read_rolled_back(text)
         except (OSError, ValueError) as error:
             aside = datadir.set_aside(state_path)
             logger.warning("%s: not loaded, N=%d of %r trains afresh (%s)%s", state_path,
@@ -310,6 +321,7 @@ class Trainer:
         slot.seen = seen
         slot.history = history
         slot.budget = budget  # a training cut short (a kill -9, a crash) finishes its budget
+        slot.rolled_back = rolled_back
         return True
 
     def _pick(self) -> Slot | None:
@@ -346,6 +358,7 @@ class Trainer:
             published = None if model is None else self._publish(slot, model)
             with self._lock:
                 self._finish(batch, model, published, error)
+            self._check_guard(slot, published is not None)
             if published is not None:
                 self._save_state(slot)
             with self._lock:
@@ -425,6 +438,8 @@ class Trainer:
 
         if model is None:
             model = self._make_learner(slot.n, self.settings)
+        else:
+            self._guard_before(batch, model)
         return corrections.train_batch(model, [q.demo for q in batch.new], batch.iterations,
                                        self.settings.correction_weight, callback)
 
@@ -458,7 +473,7 @@ class Trainer:
         path = self._path(slot.scenario, slot.n).with_suffix(".state.json")
         with self._lock:
             state = {"seen": list(slot.seen), "history": list(slot.history),
-                     "budget": slot.budget}
+                     "budget": slot.budget, "rolled_back": list(slot.rolled_back)}
         try:
             write_atomic(path, json.dumps(state))
         except OSError as error:

@@ -24,6 +24,11 @@ reason fires, play pauses at that tick and the page says why (``asking``). ``Tak
 there saves the correction with ``takeover_reason`` ``asked:<reason>`` (a take-over the
 person chose is ``chosen``); ``Go on`` (or Step, or Play) declines, and the decline is
 counted. The monitor starts afresh at each reset and after each retrain.
+
+**Roll-back** (:mod:`learch_app.trainer`): once the retrain is done the trainer has driven the
+retrained model from the scenario's training starts; a correction that broke them is rolled
+back (the model is as it was) and the page says so ("this correction broke 2 of 3 training
+starts: rolled back"); :meth:`CorrectEpisode.keep` trains on it anyway (the person's call).
 """
 
 from __future__ import annotations
@@ -109,6 +114,8 @@ class CorrectView:
     """How often the person answered ``Go on``."""
     fix: FixCheck | None = None
     """After a retrain: whether the fix held, and how long the retrain took."""
+    verdict: object | None = None
+    """After a retrain: the roll-back check (:class:`learch_app.slots.Verdict`), if it ran."""
 
     @property
     def world(self) -> World:
@@ -145,6 +152,7 @@ class CorrectEpisode(Timeline, Paced):
             message=self.message, retrained=self.retrained, has_policy=self.policy is not None,
             cursor=self.cursor, plan=self._plan(), provenance=self.provenance,
             asking=self.asking, asked=self.asked, declined=self.declined, fix=self.fix,
+            verdict=self.verdict,
         )
 
     def _plan(self) -> "PlanOverlay | None":
@@ -207,6 +215,8 @@ class CorrectEpisode(Timeline, Paced):
         self.takeover_reason = "chosen"
         self.trouble: Trouble | None = None
         self.fix: FixCheck | None = None
+        self.verdict = None
+        self.goal: Goal | None = None
         self.message = "" if self.policy is not None else text.no_model(self.key.label)
 
     def _take_policy(self) -> None:
@@ -382,8 +392,10 @@ class CorrectEpisode(Timeline, Paced):
             takeover_reason=self.takeover_reason,
         )
         human = self.commands[self.takeover]
-        entry = self.state.save(demo, goal=Goal(n, self.worlds[self.takeover], human))
+        self.goal = Goal(n, self.worlds[self.takeover], human)
+        entry = self.state.save(demo, goal=self.goal)
         self.ticket = entry.ticket
+        self.verdict = None
         self.retrained = Retrained(tick=self.takeover, human=human, before=self.before)
         self.phase = CorrectPhase.RETRAINING
         self._handed = time.monotonic()
@@ -405,14 +417,40 @@ class CorrectEpisode(Timeline, Paced):
             return False
         seconds = time.monotonic() - self._handed
         self._take_policy()
+        verdict = getattr(trainer, "verdict", None)
+        self.verdict = verdict(self.scenario.name, self.corrected_n, self.ticket) \
+            if verdict is not None else None
         after = command_of(policy, self.worlds[self.takeover], self.corrected_n)
         self.retrained = dataclasses.replace(self.retrained, after=after)
-        self.fix = check_fix(self._fresh_policy() or policy, self.scenario, self.start,
-                             self.takeover, self.trouble, seconds)
-        self.message = text.retrained_message(self.retrained)
+        if self.verdict is not None and self.verdict.rolled_back:
+            self.fix = None  # the model is the one before the correction
+            self.message = text.rolled_back_message(self.verdict, seconds)
+        else:
+            self.fix = check_fix(self._fresh_policy() or policy, self.scenario, self.start,
+                                 self.takeover, self.trouble, seconds)
+            self.message = text.retrained_message(self.retrained)
         # Back to the take-over tick: the retrained model drives from the same world.
         del self.worlds[self.takeover + 1:]
         del self.commands[self.takeover:]
         self.monitor.reset(self.world)
         self.phase = CorrectPhase.RETRAINED
         return True
+
+    @locked
+    def keep(self) -> None:
+        """Train on a rolled-back correction anyway (unguarded); the page waits for it as
+        after a hand-back."""
+        if self.phase is not CorrectPhase.RETRAINED or self.verdict is None \
+                or not self.verdict.rolled_back:
+            raise RefusedCommand("no correction of yours was rolled back")
+        trainer = self.state.trainer
+        try:
+            self.ticket = trainer.keep(self.scenario.name, self.verdict.name, goal=self.goal)
+        except KeyError as error:
+            raise RefusedCommand(str(error.args[0])) from None
+        self.message = text.kept_message(self.verdict)
+        self.verdict = None
+        self.retrained = dataclasses.replace(self.retrained, after=None)
+        self.phase = CorrectPhase.RETRAINING
+        self.play = Play.PAUSED
+        self._handed = time.monotonic()

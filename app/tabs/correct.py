@@ -53,6 +53,8 @@ class CorrectTab:
             self.gui_commands = command_row(gui, "Command ")
             self.gui_yours = ButtonRow(gui, "Yours", {UNDO: episode.undo,
                                                       HAND_BACK: episode.hand_back})
+            self.gui_keep = gui.add_button("Keep correction", icon=viser.Icon.CHECK,
+                                           disabled=True)
             self.gui_status = gui.add_markdown("")
             self.gui_model = gui.add_dropdown(
                 "Model", offering(learch_labels(page.state.policy_keys()), view.key.label),
@@ -102,6 +104,12 @@ class CorrectTab:
             page.attempt(episode.go_on)
             self.draw()
 
+        @self.gui_keep.on_click
+        @page.ordered
+        def _(_) -> None:
+            page.attempt(episode.keep)
+            self.draw()
+
         self._wire_choices()
 
     def _wire_choices(self) -> None:
@@ -138,6 +146,7 @@ class CorrectTab:
             show_commands(self.gui_commands, view.scenario.commands)
             self.gui_take.disabled = not driving
             self.gui_go_on.disabled = view.asking is None
+            self.gui_keep.disabled = view.verdict is None or not view.verdict.rolled_back
             if view.key.label in self.gui_model.options:
                 self.gui_model.value = view.key.label
             self.gui_scenario.value = view.scenario.name

@@ -16,6 +16,10 @@ handed back (the model may have extended it to N commands). What happens to it:
 * **Roll-back.** With a ``validate`` function (:func:`retrain`), the retrained model is kept
   only if it does no worse there than the model before the correction (fewer successes or more
   avoidable collisions on training starts is worse); otherwise the correction is rolled back.
+  :func:`validate_on` is that check on the training starts, start by start
+  (:class:`Validation`); :meth:`Validation.broken` counts the starts a correction broke (the
+  goal no longer reached, or more avoidable collisions there), what the page says
+  ("this correction broke 2 training starts: rolled back").
 
 :func:`retrain` runs the trainer's schedule synchronously: the new demonstrations join with the
 first batch (``goal_batch`` iterations with a goal, else ``batch``); the budget is ``initial_iter`` for a new model and
@@ -169,6 +173,38 @@ class Retrained:
     """The iterations run by then."""
 
 
+@dataclasses.dataclass(frozen=True)
+class Validation:
+    """A model driven from training starts: per start, whether it reached the last waypoint
+    and its avoidable collisions."""
+
+    runs: tuple[tuple[bool, int], ...]
+
+    def score(self) -> tuple[int, int]:
+        """(successes, minus avoidable collisions): larger is better (:func:`retrain`)."""
+        return (sum(ok for ok, _ in self.runs), -sum(hits for _, hits in self.runs))
+
+    def worse_than(self, before: "Validation") -> bool:
+        """The roll-back rule: fewer successes, or as many and more avoidable collisions."""
+        return self.score() < before.score()
+
+    def broken(self, before: "Validation") -> int:
+        """Starts where ``before`` reached the goal and this does not, or where this has more
+        avoidable collisions."""
+        return sum((ok0 and not ok1) or hits1 > hits0
+                   for (ok0, hits0), (ok1, hits1) in zip(before.runs, self.runs))
+
+
+def validate_on(policy, scenarios: Sequence, max_ticks: int | None = None) -> Validation:
+    """``policy`` driven from every start of ``scenarios`` (the training starts; episodes cut at
+    ``max_ticks``, default the horizon)."""
+    from learch.evaluation.episodes import rollout_policy
+
+    runs = [rollout_policy(policy, scenario, start, max_ticks=max_ticks)
+            for scenario in scenarios for start in scenario.starts]
+    return Validation(tuple((bool(e.success), int(e.avoidable_collisions)) for e in runs))
+
+
 def retrain(model, new: Sequence, settings: CorrectionSettings = CorrectionSettings(), *,
             goal: Goal | None = None, make: Callable[[], object] | None = None,
             validate: Callable[[object], tuple] | None = None,
@@ -207,5 +243,6 @@ def retrain(model, new: Sequence, settings: CorrectionSettings = CorrectionSetti
                      waited_iterations)
 
 
-__all__ = ["GOALS", "CorrectionSettings", "Goal", "GoalState", "Retrained", "copies",
-           "correction_goal", "fork", "goal_holds", "retrain", "train_batch", "weighted"]
+__all__ = ["GOALS", "CorrectionSettings", "Goal", "GoalState", "Retrained", "Validation",
+           "copies", "correction_goal", "fork", "goal_holds", "retrain", "train_batch",
+           "validate_on", "weighted"]

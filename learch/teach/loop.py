@@ -46,7 +46,7 @@ from learch.core.scenario import Scenario
 from learch.core.world import Position, World, initial_world, step
 from learch.demos.record import Demonstration
 from learch.evaluation.episodes import rollout_policy
-from learch.teach.corrections import CorrectionSettings, correction_goal, retrain
+from learch.teach.corrections import CorrectionSettings, correction_goal, retrain, validate_on
 from learch.teach.teacher import DEFAULT_STALL_TICKS, Teacher, TeacherSpec, trouble
 
 PROTOCOLS = ("demos", "corrections", "asked")
@@ -201,9 +201,7 @@ def fixed(policy, demo: Demonstration, max_ticks: int | None, stall_ticks: int) 
 
 def validation_score(policy, scenarios: Sequence[Scenario], max_ticks: int | None) -> tuple:
     """(successes, minus avoidable collisions) from the training starts: the roll-back check."""
-    runs = [rollout_policy(policy, s, start, max_ticks=max_ticks)
-            for s in scenarios for start in s.starts]
-    return (sum(e.success for e in runs), -sum(e.avoidable_collisions for e in runs))
+    return validate_on(policy, scenarios, max_ticks).score()
 
 
 def run_session(scenarios: Sequence[Scenario], tests: Sequence[TestSet], teacher: TeacherSpec,
