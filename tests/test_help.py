@@ -183,3 +183,23 @@ def test_thresholds_switch_the_graded_reasons_off():
         _, firing = run(HelpMonitor(policy, off, training(1)), policy, scenario)
         assert firing == set()
     assert set(HELP_REASONS) == set(WORLDS)
+
+
+def test_every_candidate_is_written_to_the_csv_in_rank_order():
+    import csv
+    import io
+    import math
+
+    from learch.teach.help import HelpThresholds
+    from learch.teach.help_scores import CANDIDATE_COLUMNS, Score, candidates_csv, markdown
+
+    ranked = [(HelpThresholds(0.0, math.inf, 8), Score(10, 9, 10, 9, 500)),
+              (HelpThresholds(0.5, 0.35, 10 ** 6), Score(40, 10, 10, 10, 500))]
+    rows = list(csv.DictReader(io.StringIO(candidates_csv(ranked))))
+    assert tuple(rows[0]) == CANDIDATE_COLUMNS and len(rows) == 2
+    assert [r["rank"] for r in rows] == ["1", "2"]
+    assert (rows[0]["margin"], rows[0]["novelty"], rows[0]["stall_ticks"]) == ("0", "off", "8")
+    assert (rows[1]["novelty"], rows[1]["stall_ticks"], rows[1]["allowed"]) == ("0.35", "off", "0")
+    assert rows[0]["allowed"] == "1" and rows[0]["false_per_50"] == "0.1000"
+    text = markdown(ranked[0][0], ranked, {}, top=1, csv_name="help_signal_candidates.csv")
+    assert "the 1 best of 2; all 2 in [help_signal_candidates.csv](help_signal_candidates.csv)" in text

@@ -84,10 +84,44 @@ def test_a_run_cut_short_resumes_from_its_cache(monkeypatch, tmp_path):
 def test_every_session_key_is_a_reported_variant():
     keys = teaching.session_keys(teaching.REPORTED)
     assert {k[1] for k in keys} == {v.label for v in teaching.REPORTED.variants}
-    assert all(k[0] == "traps" for k in keys if k[1].startswith("corrections "))
+    assert all(k[0] == "traps" for k in keys
+               if k[1].startswith("corrections ") and not k[1].endswith("rollback"))
+    # both learners in the main protocols, the paper's in the side experiments
+    assert {k[2] for k in keys if k[1] == "asked"} == {"paper", "safe"}
+    assert {k[2] for k in keys if k[1] not in ("demos", "corrections", "asked")} == {"paper"}
 
 
 def test_the_regression_rule_on_whole_demonstrations():
     rows = _rows("demos", 0, [(80, 0.5, 1.0), (120, 0.0, 1.0), (160, 1.0, 0.0), (200, 1.0, 2.0)])
     # round 1: success fell; round 2: better; round 3: collisions rose
     assert teaching.demo_regressions(rows) == 2 / 3
+
+
+def test_the_analysis_is_written_from_the_numbers():
+    run = _run()
+    corrections = [{"family": k[0], "protocol": k[1], "learner": k[2], "seed": k[3], **c}
+                   for k, r in run["results"].items() for c in r["corrections"]]
+    diagnosis = [{"variant": "page", "held": "True", "fixed": "False", "regressed": "True",
+                  "old_before": "0.2", "old_after": "0.3", "new_before": "0.5",
+                  "new_after": "0.25", "identical": "1", "instances": "8", "eta": "0.1"},
+                 {"variant": "w1", "held": "False", "fixed": "False", "regressed": "False",
+                  "old_before": "nan", "old_after": "0.2", "new_before": "nan",
+                  "new_after": "0.5", "identical": "0", "instances": "8", "eta": "0.1"}]
+    text = markdown(dict(run, diagnosis=diagnosis), corrections)
+    analysis = text.split("### Where corrections did not help, and why", 1)[1]
+    # demos at 100% of the 160-tick budget: seeds at 1.0 and 0.5
+    assert "8 whole demonstrations left held-out success at 0.75" in analysis
+    # corrections (92 ticks) against demos at the same ticks (seed 0: 0.0, seed 1: 0.5)
+    assert "reached 0.25 (stuck 0.00) with 92 teacher ticks, and matched `demos` at the " \
+           "same ticks (0.25)" in analysis
+    assert "fix rate 0.50 (target 0.9), regression rate 0.50 (target 0.05)" in analysis
+    assert "held in 2 of 2" in analysis
+    assert "0.200 before and 0.300 after" in analysis and "1 of 8" in analysis
+    assert "*weight 1* (against the page's weight 25, refinement auto, goal first): goal held " \
+           "0 of 1 (page 1), fixed 0 (page 0), regressed 0 (page 1)" in analysis
+    changed = dict(run)
+    changed["results"] = dict(run["results"])
+    changed["results"][("traps", "demos", "paper", 1)] = {
+        "rows": _rows("demos", 1, [(80, 0.5, 1.0), (160, 0.0, 1.0)]), "corrections": [],
+        "help": None}
+    assert "left held-out success at 0.50" in markdown(changed, corrections)

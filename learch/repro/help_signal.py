@@ -23,14 +23,13 @@ from learch.repro.beyond_worlds import (heldout_worlds, training_worlds, validat
 from learch.repro.beyond import VARIANT_SEED
 from learch.repro.settings import Progress, quiet
 from learch.teach.help import training_features
-from learch.teach.help_scores import choose_thresholds, markdown, traces
+from learch.teach.help_scores import candidates_csv, choose_thresholds, markdown, traces
 
-POLICIES: dict[str, dict[str, Any]] = {
-    "N=1": {"n_steps": 1},
-    "N=5": {"n_steps": 5},
-    "N=5 shield": {"n_steps": 5, "safety": "shield"},
-    "adaptive": {"policy": "adaptive", "steps": [1, 5],
-                 "rule": {"patience": 2, "safety": "shield", "escape": "progress"}},
+POLICIES: dict[str, str] = {
+    "N=1": "learch:1",
+    "N=5": "learch:5",
+    "N=5 shield": "learch:5,shield",
+    "adaptive": "adaptive:1/5,rule=progress,shield,patience=2",
 }
 """The policies of the page: LEARCH as trained and under the shield, and the adaptive policy
 with the rule the page uses (``learch_app.policies.Adaptive``)."""
@@ -52,7 +51,7 @@ def _world_traces(world, tests, configs, sizes, progress, out):
                 traces(policy, scenario, starts, features, sizes.max_ticks, label))
 
 
-def validation_traces(configs: Mapping[str, Mapping[str, Any]] = POLICIES,
+def validation_traces(configs: Mapping[str, Any] = POLICIES,
                       sizes: BeyondSizes = QUICK, progress: Progress = quiet) -> dict:
     """label -> traces from the validation starts and waypoints of the training worlds."""
     out: dict = {}
@@ -65,7 +64,7 @@ def validation_traces(configs: Mapping[str, Mapping[str, Any]] = POLICIES,
     return out
 
 
-def heldout_traces(configs: Mapping[str, Mapping[str, Any]] = POLICIES,
+def heldout_traces(configs: Mapping[str, Any] = POLICIES,
                    sizes: BeyondSizes = QUICK, progress: Progress = quiet) -> dict:
     """label -> traces from held-out starts and held-out waypoints of the held-out worlds."""
     out: dict = {}
@@ -78,15 +77,24 @@ def heldout_traces(configs: Mapping[str, Mapping[str, Any]] = POLICIES,
     return out
 
 
-def help_signal_report(configs: Mapping[str, Mapping[str, Any]] = POLICIES,
-                       sizes: BeyondSizes = QUICK, progress: Progress = quiet) -> str:
+CANDIDATES_CSV = "help_signal_candidates.csv"
+"""Every candidate's validation score, beside help_signal.md (which shows the top rows)."""
+
+
+def help_signal_report(configs: Mapping[str, Any] = POLICIES,
+                       sizes: BeyondSizes = QUICK, progress: Progress = quiet,
+                       candidates: list | None = None) -> str:
     """Choose the thresholds on validation traces (pooled over the policies) and report them
-    on held-out traces: the markdown of :func:`learch.teach.help_scores.markdown`."""
+    on held-out traces: the markdown of :func:`learch.teach.help_scores.markdown`.
+    ``candidates``: a list that receives every candidate, ranked (for the CSV)."""
     validation = validation_traces(configs, sizes, progress)
     pooled = [t for label in validation for t in validation[label]]
     chosen, ranked = choose_thresholds(pooled)
+    if candidates is not None:
+        candidates.extend(ranked)
     heldout = heldout_traces(configs, sizes, progress)
-    return markdown(chosen, ranked, heldout)
+    return markdown(chosen, ranked, heldout,
+                    csv_name=CANDIDATES_CSV if candidates is not None else None)
 
 
 def main(argv=None) -> int:
@@ -112,7 +120,8 @@ def main(argv=None) -> int:
     def progress(message: str) -> None:
         print(message, file=sys.stderr, flush=True)
 
-    body = help_signal_report(configs, sizes, progress)
+    ranked: list = []
+    body = help_signal_report(configs, sizes, progress, candidates=ranked)
     head = ["## The help signal: thresholds chosen on validation, scored on held-out tests", "",
             "The scripted demonstrator (smooth, noise 0.1) stands in for the teacher who "
             "demonstrated. Sizes: families " + ", ".join(sizes.families) + f"; {sizes.worlds} "
@@ -124,6 +133,7 @@ def main(argv=None) -> int:
             + ", ".join(configs) + ". The thresholds are chosen on the validation traces "
             "(pooled over the policies) only; the held-out rows only report.", "", ""]
     args.out.mkdir(parents=True, exist_ok=True)
+    print(write_atomic(args.out / CANDIDATES_CSV, candidates_csv(ranked)))
     path = write_atomic(args.out / "help_signal.md", "\n".join(head) + body)
     print(path)
     return 0
@@ -133,4 +143,4 @@ if __name__ == "__main__":  # pragma: no cover
     raise SystemExit(main())
 
 
-__all__ = ["POLICIES", "heldout_traces", "help_signal_report", "main", "validation_traces"]
+__all__ = ["CANDIDATES_CSV", "POLICIES", "heldout_traces", "help_signal_report", "main", "validation_traces"]

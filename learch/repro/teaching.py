@@ -13,8 +13,9 @@ seed (the ``demos`` protocol's). The scripted demonstrator stands in for the tea
 ``teaching_corrections.csv``. ``--cache DIR`` keeps each session's result (a run cut short
 resumes; ``--seed`` splits a run over processes sharing the cache); ``--kept-only`` writes the
 outputs of the sessions kept so far and lists the others as not run. The section's closing
-analysis ("Where corrections did not help, and why") is written by hand from the tables and
-appended to ``teaching.md`` after a run.
+analysis ("Where corrections did not help, and why") is written by
+:mod:`learch.repro.teaching_analysis` from the numbers (with the diagnosis records of
+:mod:`learch.repro.teaching_diagnosis` found in ``--out``'s ``teaching_diagnosis.csv``).
 """
 
 from __future__ import annotations
@@ -50,6 +51,8 @@ class Variant:
     takeover_ticks: int = 12
     families: tuple[str, ...] | None = None
     seeds: int | None = None
+    learners: tuple[str, ...] | None = ("paper",)
+    """The learners of a side experiment (``None``: every learner of the run)."""
 
 
 PAGE = CorrectionSettings()
@@ -57,8 +60,14 @@ PAGE = CorrectionSettings()
 GUARDED = CorrectionSettings(goal="stretch", rollback=True)
 """Every teacher command of the stretch as the goal; a correction that does worse on the
 training starts is rolled back."""
-MAIN = (Variant("demos", "demos"), Variant("corrections", "corrections"),
-        Variant("asked", "asked"))
+MAIN = (Variant("demos", "demos", learners=None),
+        Variant("corrections", "corrections", learners=None),
+        Variant("asked", "asked", learners=None))
+ROLLBACK = CorrectionSettings(rollback=True)
+"""The page's correction handling since the roll-back (goal ``first``; a correction that does
+worse on the training starts is rolled back, ``learch_app.trainer``)."""
+ROLLED = (Variant("corrections rollback", "corrections", ROLLBACK, families=("traps", "corridors")),
+          Variant("asked rollback", "asked", ROLLBACK, families=("traps", "corridors")))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -66,7 +75,7 @@ class TeachingSizes:
     name: str
     families: tuple[str, ...] = ("traps", "corridors")
     seeds: int = 3
-    learners: tuple[str, ...] = ("paper",)
+    learners: tuple[str, ...] = ("paper", "safe")
     variants: tuple[Variant, ...] = MAIN
     max_rounds: int | None = 6
     max_ticks: int | None = 100
@@ -75,17 +84,17 @@ class TeachingSizes:
 
 
 REPORTED = TeachingSizes(
-    "reported", variants=MAIN + (
+    "reported", variants=MAIN + ROLLED + (
         Variant("corrections guarded", "corrections", GUARDED, families=("traps",), seeds=1),
         Variant("corrections 6-tick", "corrections", takeover_ticks=6, families=("traps",),
                 seeds=1),
         Variant("corrections 25-tick", "corrections", takeover_ticks=25, families=("traps",),
                 seeds=1)))
-"""The committed run (sizes in the section's first paragraph): the shared 2-core machine
-allowed the paper's learner only, 3 seeds of the main protocols and 1 of the side
-experiments, 6 rounds after the seed demonstrations (the ``demos`` protocol reaches its 8
+"""The committed run (sizes in the section's first paragraph): both learners for the main
+protocols, the paper's for the side experiments; 3 seeds of the main protocols and of the
+roll-back variants, 1 of the other side experiments, 6 rounds after the seed demonstrations (the ``demos`` protocol reaches its 8
 demonstrations; the others stop after 6 take-overs), 100-tick episodes."""
-QUICK = TeachingSizes("quick", families=("traps",), seeds=1,
+QUICK = TeachingSizes("quick", families=("traps",), seeds=1, learners=("paper",),
                       variants=(Variant("demos", "demos"), Variant("corrections", "corrections")),
                       max_rounds=2, max_ticks=60, heldout_starts=1, variant_starts=1)
 
@@ -145,7 +154,8 @@ def session_keys(sizes: TeachingSizes) -> list[tuple]:
     """(family, variant, learner, seed), seed by seed: a run cut short has every family and
     variant at its first seeds."""
     keys = [(f, v.label, learner, s) for v in sizes.variants
-            for f in (v.families or sizes.families) for learner in sizes.learners
+            for f in (v.families or sizes.families)
+            for learner in (v.learners or sizes.learners) if learner in sizes.learners
             for s in range(v.seeds or sizes.seeds)]
     return sorted(keys, key=lambda k: k[3])
 
@@ -220,6 +230,10 @@ def write_teaching(run: dict, out: Path) -> list[Path]:
         writer.writeheader()
         writer.writerows(corrections)
     written.append(write_atomic(out / "teaching_corrections.csv", buffer.getvalue()))
+    if "diagnosis" not in run:
+        from learch.repro.teaching_diagnosis import read_csv
+
+        run = dict(run, diagnosis=read_csv(out / "teaching_diagnosis.csv"))
     written.append(write_atomic(out / "teaching.md", markdown(run, corrections)))
     return written
 
@@ -240,9 +254,11 @@ def _spread(values: Sequence[float], digits: int = 2) -> str:
     return f"{mean:.{digits}f} [{min(values):.{digits}f}-{max(values):.{digits}f}]"
 
 
-def family_rows(results: dict, family: str, labels: Sequence[str] | None = None) -> list[dict]:
+def family_rows(results: dict, family: str, labels: Sequence[str] | None = None,
+                learner: str | None = None) -> list[dict]:
     return [row for k, r in results.items() if k[0] == family
-            and (labels is None or k[1] in labels) for row in r["rows"]]
+            and (labels is None or k[1] in labels) and (learner is None or k[2] == learner)
+            for row in r["rows"]]
 
 
 def fraction_table(rows: Sequence[dict], ticks_of: dict) -> str:
@@ -337,10 +353,11 @@ def _corrections_part(run: dict, corrections: Sequence[dict], main: list[str]) -
                 r = rates(part)
                 parts.append(f"| {family} | {protocol} | {name} | {r['corrections']} | "
                              f"{_cell(r['fix_rate'])} | {_cell(r['regression_rate'])} |")
-    parts += ["", "For comparison, the same regression rule applied to the `demos` protocol: the "
-              "share of its rounds (one whole demonstration each) after which held-out success "
-              "fell or collisions rose against the round before: "
-              + ", ".join(f"{f} {_cell(demo_regressions(family_rows(results, f, ['demos'])))}"
+    parts += ["", "For comparison, the same regression rule applied to the `demos` protocol of "
+              "the paper's learner: the share of its rounds (one whole demonstration each) "
+              "after which held-out success fell or collisions rose against the round before: "
+              + ", ".join(f"{f} "
+                          f"{_cell(demo_regressions(family_rows(results, f, ['demos'], 'paper')))}"
                           for f in sizes.families) + "."]
     total = rates([c for c in corrections if c["protocol"] in main])
     parts += ["", f"Main protocols, all corrections: {total['corrections']}, fix rate "
@@ -390,15 +407,16 @@ def markdown(run: dict, corrections: Sequence[dict]) -> str:
              f"held-out tests after every round: {sizes.heldout_starts} held-out starts of the "
              f"world and its held-out waypoint variant from {sizes.variant_starts} start(s), "
              "never a start used to choose anything. Take-overs last 12 teacher commands "
-             "unless the protocol's name says otherwise; corrections join as the page's "
-             "Correct makes them join (weight 25, goal: the teacher's first command, no "
-             "roll-back) unless marked `guarded` (goal: every teacher command of the "
-             "stretch; rolled back when the training starts do worse). "
+             "unless the protocol's name says otherwise; corrections join with weight 25 and "
+             "the goal of the teacher's first command, without roll-back, unless marked "
+             "`rollback` (the page's Correct now: rolled back when the training starts do "
+             "worse) or `guarded` (goal: every teacher command of the stretch, and "
+             "roll-back). Side experiments use the paper's learner. "
              "Ranges are [min-max] over seeds.", "",
              "Generated by `python -m learch.repro.teaching --out docs/results`.", ""]
     if run.get("missing"):
         parts += ["**Not run** (the time of this run ran out before them): "
-                  + ", ".join(f"{k[0]} {k[1]} seed {k[3]}" for k in run["missing"])
+                  + ", ".join(f"{k[0]} {k[1]} {k[2]} seed {k[3]}" for k in run["missing"])
                   + ". The tables below hold the sessions that finished (the `seeds` "
                   "columns count them).", ""]
     for family in sizes.families:
@@ -419,6 +437,9 @@ def markdown(run: dict, corrections: Sequence[dict]) -> str:
                       last_table(family_rows(results, family, labels)), ""]
     parts += _corrections_part(run, corrections, main)
     parts += _help_part(results)
+    from learch.repro.teaching_analysis import analysis
+
+    parts += analysis(run, corrections, main, run.get("diagnosis"))
     return "\n".join(parts)
 
 

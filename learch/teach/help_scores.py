@@ -215,13 +215,40 @@ def score_cells(s: Score) -> list[str]:
             f"{s.false_per_50:.2f}"]
 
 
+CANDIDATE_COLUMNS = ("rank", "margin", "novelty", "stall_ticks", "allowed", "requests",
+                     "true_requests", "precision", "events", "caught", "recall", "ticks",
+                     "false_per_50")
+"""help_signal_candidates.csv, in this order: every candidate scored on validation, best first
+(``margin`` 0 and ``novelty``/``stall_ticks`` ``off`` are the reasons switched off; ``allowed``:
+at most :data:`MAX_FALSE_PER_50` false requests per 50 ticks)."""
+
+
+def candidates_csv(ranked: Sequence[tuple[HelpThresholds, Score]]) -> str:
+    """Every candidate of :func:`choose_thresholds`, in its order (:data:`CANDIDATE_COLUMNS`)."""
+    import csv
+    import io
+
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(CANDIDATE_COLUMNS)
+    for rank, (t, s) in enumerate(ranked, start=1):
+        stall = "off" if t.stall_ticks >= 10 ** 6 else t.stall_ticks
+        writer.writerow([rank, f"{t.margin:g}", _number(t.novelty), stall,
+                         int(s.false_per_50 <= MAX_FALSE_PER_50), s.requests, s.true_requests,
+                         f"{s.precision:.4f}", s.events, s.caught, f"{s.recall:.4f}", s.ticks,
+                         f"{s.false_per_50:.4f}"])
+    return buffer.getvalue()
+
+
 def markdown(chosen: HelpThresholds, ranked: Sequence[tuple[HelpThresholds, Score]],
-             heldout: Mapping[str, Sequence[Trace]], top: int = 12) -> str:
+             heldout: Mapping[str, Sequence[Trace]], top: int = 12,
+             csv_name: str | None = None) -> str:
     """The candidates' table (validation) and the chosen thresholds' held-out scores per policy
     (``heldout``: label -> traces) and pooled, with the target met or missed."""
     head = "| {} |\n| {} |".format
     cols = ["requests", "precision", "caught/events", "recall", "false per 50 ticks"]
-    lines = [f"Validation candidates (the {top} best of {len(ranked)}; chosen: "
+    every = f"; all {len(ranked)} in [{csv_name}]({csv_name})" if csv_name else ""
+    lines = [f"Validation candidates (the {top} best of {len(ranked)}{every}; chosen: "
              f"{thresholds_cell(chosen)}):", "",
              head(" | ".join(["thresholds"] + cols), " | ".join(["---"] * (len(cols) + 1)))]
     for t, s in ranked[:top]:
@@ -246,6 +273,6 @@ def markdown(chosen: HelpThresholds, ranked: Sequence[tuple[HelpThresholds, Scor
     return "\n".join(lines) + "\n"
 
 
-__all__ = ["MAX_FALSE_PER_50", "STUCK_TICKS", "Score", "TARGET_RECALL", "TROUBLE_HORIZON",
+__all__ = ["CANDIDATE_COLUMNS", "MAX_FALSE_PER_50", "candidates_csv", "STUCK_TICKS", "Score", "TARGET_RECALL", "TROUBLE_HORIZON",
            "Trace", "candidates", "traces", "choose_thresholds", "markdown", "request_ticks", "score",
            "trace", "trouble_events", "trouble_of"]
