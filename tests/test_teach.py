@@ -52,8 +52,9 @@ def _session(monkeypatch, forgets: bool):
     monkeypatch.setattr(loop, "make_model", lambda learner, n, seed: Memorising(forgets))
     # Seed demonstrations that never pass the sitter: the learner drives right into it.
     monkeypatch.setattr(loop, "whole_demo", lambda teacher, scenarios, seed, i: _short_demo())
+    # the rates as measured, every correction kept (the roll-back has a test of its own)
     settings = TeachSettings(budget=40, seed_demos=1, steps=1, takeover_ticks=10,
-                             max_rounds=1)
+                             max_rounds=1, corrections=CorrectionSettings(rollback=False))
     return run_session([BLOCKED], [TestSet("open", OPEN, OPEN.starts)], TeacherSpec(),
                        "corrections", "paper", 0, settings)
 

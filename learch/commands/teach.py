@@ -54,6 +54,9 @@ def register(subparsers) -> None:
                         help="episode length limit (default: the scenario's horizon)")
     parser.add_argument("--max-rounds", type=int, default=None, metavar="R",
                         help="stop a session after R rounds")
+    parser.add_argument("--no-rollback", action="store_true",
+                        help="keep every correction (default: as the page, roll back a "
+                        "correction that does worse on the training starts)")
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--jobs", type=int, default=None, metavar="K", help="local processes")
     where.add_argument("--cluster", default=None, metavar="ADDR",
@@ -90,6 +93,7 @@ def default_tests(scenario, text: str) -> list[tuple[str, dict, list]]:
 
 def build_job(args: argparse.Namespace) -> dict:
     from learch.core.scenario import load_scenario, resolve
+    from learch.teach.corrections import CorrectionSettings
     from learch.teach.loop import TeachSettings
     from learch.teach.run import job_data, scenario_data
     from learch.teach.teacher import TeacherSpec
@@ -114,7 +118,8 @@ def build_job(args: argparse.Namespace) -> dict:
                       list(scenario.starts)))
     settings = TeachSettings(budget=args.budget, seed_demos=args.seed_demos, steps=args.steps,
                              takeover_ticks=args.takeover_ticks, stall_ticks=args.stall_ticks,
-                             max_ticks=args.max_ticks, max_rounds=args.max_rounds)
+                             max_ticks=args.max_ticks, max_rounds=args.max_rounds,
+                             corrections=CorrectionSettings(rollback=not args.no_rollback))
     return job_data(scenarios, tests, teacher, settings)
 
 

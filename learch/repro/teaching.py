@@ -47,7 +47,7 @@ class Variant:
 
     label: str
     protocol: str
-    corrections: CorrectionSettings = CorrectionSettings()
+    corrections: CorrectionSettings = CorrectionSettings(rollback=False)
     takeover_ticks: int = 12
     families: tuple[str, ...] | None = None
     seeds: int | None = None
@@ -55,8 +55,9 @@ class Variant:
     """The learners of a side experiment (``None``: every learner of the run)."""
 
 
-PAGE = CorrectionSettings()
-"""The page's correction handling (weight 25, goal ``first``, no roll-back)."""
+PAGE = CorrectionSettings(rollback=False)
+"""The page's correction handling before the roll-back (weight 25, goal ``first``): the
+headline protocols, so their sessions stay those of the committed run."""
 GUARDED = CorrectionSettings(goal="stretch", rollback=True)
 """Every teacher command of the stretch as the goal; a correction that does worse on the
 training starts is rolled back."""

@@ -61,8 +61,9 @@ class CorrectionSettings:
     """Iterations of a new model's first training."""
     goal: str = "first"
     """``first`` or ``stretch`` (module docstring)."""
-    rollback: bool = False
-    """Roll a correction back when the caller's validation gets worse (:func:`retrain`)."""
+    rollback: bool = True
+    """Roll a correction back when the caller's validation gets worse (:func:`retrain`); the
+    page does (``learch_app.slots.TrainSettings.correction_rollback``)."""
 
     def __post_init__(self):
         if self.goal not in GOALS:
