@@ -129,12 +129,16 @@ def rates_bullet(run: dict, corrections: Sequence[dict], main: Sequence[str]) ->
             continue
         g, p = rates(guarded), rates(plain)
         back = sum(bool(c["rolled_back"]) for c in guarded)
+        kept = rates([c for c in guarded if not c["rolled_back"]])
         lines.append(
             f"- **Roll-back (`{variant.label}`, the page's handling now):** {g['corrections']} "
             f"corrections, {back} rolled back; fix rate {_f(g['fix_rate'])} and regression "
             f"rate {_f(g['regression_rate'])}, against {_f(p['fix_rate'])} and "
             f"{_f(p['regression_rate'])} for `{base}` without it ({p['corrections']}). A "
-            f"rolled-back correction leaves the model as it was, so it counts as not fixed.")
+            f"rolled-back correction leaves the model as it was, so it counts as not fixed; "
+            f"of the {kept['corrections']} kept, {_f(kept['fix_rate'])} fixed and "
+            f"{_f(kept['regression_rate'])} regressed: the check sees the training starts "
+            f"only, and a kept correction can still change the held-out episodes.")
     return lines
 
 
