@@ -30,7 +30,10 @@ pytestmark = pytest.mark.browser
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "test-artifacts"
 SCENARIO = "complex"
-TRAIN = TrainSettings(steps=(1, 5), initial_iter=4, iter_per_demo=2, batch=2, correction_iter=40)
+TRAIN = TrainSettings(steps=(1, 5), initial_iter=4, iter_per_demo=2, batch=2, correction_iter=40,
+                      correction_rollback=False)
+"""Corrections are kept here: the Correct tests follow a kept correction's page (the roll-back
+of one that breaks the training starts, and its page text, is tests/test_app_rollback.py)."""
 MODELS_TIMEOUT = 90.0
 
 
