@@ -119,10 +119,11 @@ class FakeBaseline:
 
 
 def fake_trainer(models_dir, steps=(1, 5), batch=2, learner=FakeLearner, correction_iter=20):
+    # corrections are kept: the roll-back drives the real learner (tests/test_app_rollback.py)
     return Trainer(
         models_dir,
         TrainSettings(steps=steps, initial_iter=4, iter_per_demo=2, batch=batch,
-                      correction_iter=correction_iter),
+                      correction_iter=correction_iter, correction_rollback=False),
         make_learner=lambda n, settings: learner(n),
         load_learner=FakeLearner.load,
         make_baseline=FakeBaseline,

@@ -431,7 +431,7 @@ def markdown(run: dict, corrections: Sequence[dict]) -> str:
                   "seed demonstrations alone cost more than the share):", "",
                   fraction_table(rows, ticks_of), ""]
     if side:
-        parts += ["### Side experiments: the take-over length and the guard", ""]
+        parts += ["### Side experiments: the take-over length, the roll-back and the guard", ""]
         for family in sorted({f for v in side for f in v.families}):
             labels = [v.label for v in sizes.variants if family in (v.families or sizes.families)]
             parts += [f"{family}-heldout, each session's last round:", "",

@@ -138,8 +138,19 @@ def rates_bullet(run: dict, corrections: Sequence[dict], main: Sequence[str]) ->
             f"rolled-back correction leaves the model as it was, so it counts as not fixed; "
             f"of the {kept['corrections']} kept, {_f(kept['fix_rate'])} fixed and "
             f"{_f(kept['regression_rate'])} regressed: the check sees the training starts "
-            f"only, and a kept correction can still change the held-out episodes.")
+            f"only, and a kept correction can still change the held-out episodes. Held-out "
+            f"success after the last round: "
+            + "; ".join(f"{f} {_f(_last(run, f, variant.label))} with it, "
+                        f"{_f(_last(run, f, base))} without"
+                        for f in (variant.families or sizes.families)) + ".")
     return lines
+
+
+def _last(run: dict, family: str, label: str, learner: str = "paper",
+          metric: str = "success_rate") -> float:
+    """The mean over seeds of ``metric`` after each session's last round."""
+    return _mean([float(r["rows"][-1][metric]) for k, r in run["results"].items()
+                  if k[0] == family and k[1] == label and k[2] == learner and r["rows"]])
 
 
 def diagnosis_bullets(diagnosis: Sequence[dict] | None) -> list[str]:
