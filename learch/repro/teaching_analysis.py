@@ -60,6 +60,16 @@ def _compare(a: float, b: float) -> str:
     return "did worse than" if a < b else ("matched" if a == b else "did better than")
 
 
+def _no_takeover(run: dict, family: str, learner: str) -> str:
+    """A note when ``asked`` never took over (its sessions are the seed demonstrations')."""
+    rounds = [len(r["rows"]) - 1 for k, r in run["results"].items()
+              if k[0] == family and k[1] == "asked" and k[2] == learner]
+    if rounds and not any(rounds):
+        return (" (no take-over in any seed: the robot never asked from the training starts, "
+                "so `asked` is the model of the 2 seed demonstrations)")
+    return ""
+
+
 def family_bullet(run: dict, family: str, main: Sequence[str]) -> str:
     from learch.repro.teaching import family_rows
 
@@ -82,7 +92,8 @@ def family_bullet(run: dict, family: str, main: Sequence[str]) -> str:
             f"{learner}: 8 whole demonstrations left held-out success at {_f(demos)}; the "
             f"`corrections` protocol reached {_f(corr)} (stuck {_f(stuck)}) with "
             f"{_f(corr_ticks, 0)} teacher ticks, and {_compare(corr, same)} `demos` at the "
-            f"same ticks ({_f(same)}). " + asked_verdict(rows, ticks_of, learner))
+            f"same ticks ({_f(same)}). " + asked_verdict(rows, ticks_of, learner)
+            + _no_takeover(run, family, learner))
     return f"- **{family}.** " + " ".join(p if p.endswith(".") else p + "." for p in parts)
 
 
