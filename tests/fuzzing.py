@@ -666,9 +666,9 @@ def run(loader_name: str, count: int, seed: int, folder: Path | None = None,
 
 
 def worst_case_scenario() -> str:
-    """A scenario at every limit of :mod:`learch.core.limits`: a 200x200 map, 100 agents (50
-    scripted with 1,000-letter looping scripts, 50 ``ahead`` agents that yield and re-enter),
-    horizon 1,000, 100 waypoints, 1,000 starts, 100-character names."""
+    """A scenario at every limit of :mod:`learch.core.limits`: a 200x200 map, 400 agents (200
+    scripted with 1,000-letter looping scripts, one in each column, and 200 ``ahead`` agents
+    that yield and re-enter), horizon 1,000, 100 waypoints, 1,000 starts, 100-character names."""
     from learch.core import limits
 
     width, height = limits.MAX_WIDTH, limits.MAX_HEIGHT
@@ -678,10 +678,12 @@ def worst_case_scenario() -> str:
     agents = []
     for k in range(limits.MAX_AGENTS):
         name = f"agent-{k:03d}".ljust(limits.MAX_NAME, "x")
-        if k % 2 == 0:  # scripted, each in a column of its own
-            start, motion = [2 + k, 0], f"{{type: script, moves: {script}, loop: true}}"
-        else:
-            start, motion = [150 + k % 40, k], "{type: ahead, direction: right, yields: true, respawn: true}"
+        j = k // 2
+        if k % 2 == 0:  # scripted, each in a column of its own (every column of the map)
+            start, motion = [j % width, 0], f"{{type: script, moves: {script}, loop: true}}"
+        else:  # rows 1..199 (then row 1 again, further right), clear of the robot's starts
+            start, motion = [150 + j % 40 + 5 * (j // (height - 1)), 1 + j % (height - 1)], \
+                "{type: ahead, direction: right, yields: true, respawn: true}"
         agents.append(f"  - name: {name}\n    start: {start}\n    motion: {motion}\n")
     starts = [[x, y] for x in range(101, 141) for y in range(100, 125)][: limits.MAX_STARTS]
     waypoints = [[width - 1, y] for y in range(height - limits.MAX_WAYPOINTS, height)]

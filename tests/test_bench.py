@@ -209,7 +209,8 @@ def test_scale_quick_run_reports_every_size(scale_result):
         assert positive(learner["peak_rss_mb"])
     assert all(positive(v) for v in r["baseline_rss_mb"].values())
     assert {t["name"] for t in r["targets"]} == {"seconds", "peak_rss_mb"}
-    assert all(t["met"] is None for t in r["targets"])
+    assert all(t["met"] is None and t.get("met_cpu") is None for t in r["targets"])
+    assert [positive(t["measured_cpu"]) for t in r["targets"] if t["name"] == "seconds"] == [True, True]
 
 
 def test_scale_table_names_each_size(scale_result):
@@ -237,3 +238,5 @@ def test_scale_worlds_are_deterministic_and_open():
     crowded = load_scale_world(20, 3, agents=14)
     assert len(crowded.agents) == 14 and crowded.name != world.name
     assert load_scale_world(200, 0, agents=0).horizon == 1000  # the scenario limit
+    # The largest world of bench --scale loads (200 agents: within the limit of 400).
+    assert len(load_scale_world(200, 0, agents=200).agents) == 200

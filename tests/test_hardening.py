@@ -199,10 +199,10 @@ def test_the_largest_scenario_and_demonstration_within_the_limits_load(tmp_path)
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
-    assert (scenario.width, scenario.height, len(scenario.agents)) == (200, 200, 100)
+    assert (scenario.width, scenario.height, len(scenario.agents)) == (200, 200, 400)
     assert (scenario.horizon, len(scenario.waypoints), len(scenario.starts)) == (1000, 100, 1000)
     assert len(demo.commands) == 1000
-    assert peak < 50 * 2**20
+    assert peak < 100 * 2**20  # about 70 MB: it grows with agents x ticks (400 x 1,000)
 
 
 def test_horizon_beyond_the_limit_is_refused_before_the_scripts_are_replayed(monkeypatch):
@@ -233,7 +233,7 @@ NO_AGENTS = SMALL.split("agents:")[0]
 
 @pytest.mark.parametrize("text, match", [
     # The entries are junk: the count is refused before any entry is read.
-    (NO_AGENTS + f"agents: {junk(101)}\n", r"^bad\.yaml: agents: 101 agents, at most 100 \("),
+    (NO_AGENTS + f"agents: {junk(401)}\n", r"^bad\.yaml: agents: 401 agents, at most 400 \("),
     (SMALL.replace("waypoints: [[5, 2]]", f"waypoints: {junk(101)}"),
      r"^bad\.yaml: waypoints: 101 waypoints, at most 100 \("),
     (SMALL.replace("robot: [0, 0]", f"starts: {junk(1001)}"), r"^bad\.yaml: starts: 1,001 starts, at most 1,000 \("),

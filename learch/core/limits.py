@@ -11,7 +11,9 @@ MAX_WIDTH = 200
 """Map columns."""
 MAX_HEIGHT = 200
 """Map rows."""
-MAX_AGENTS = 100
+MAX_AGENTS = 400
+"""Agents of a scenario: one per 100 cells of the largest map (200 x 200), so the largest world
+`bench --scale` measures (S = 200, 200 agents) is inside with room to spare."""
 MAX_HORIZON = 1_000
 """Ticks of an episode; a demonstration has at most its scenario's horizon of commands."""
 MAX_WAYPOINTS = 100

@@ -17,7 +17,7 @@ text.
 :func:`run_scale` (``learch-nav bench --scale``) measures (world seed 0):
 
 * the demonstrator (``smooth``) on the worlds of :data:`CASES` (S = 25 to 200 with S/2
-  agents, then 25 to 100 agents at S = 100): seconds per demonstration, *cold* (a fresh
+  agents, then 25 to 100 agents at S = 100 and 200 agents at S = 200): seconds per demonstration, *cold* (a fresh
   :class:`~learch.expert.Demonstrator` per demonstration, so its tables are built inside the
   time), one demonstration from each start, at noise 0 and at noise 0.1; the median; beside
   it, in the same run, the previous demonstrator (:data:`REFERENCE`, the space-time table on
@@ -138,10 +138,11 @@ def _ahead(size: int, rng: np.random.Generator, taken: set) -> str:
 SIZES = (25, 50, 100)
 QUICK_SIZES = (10, 12, 14)
 """A quick run's sides (the keys stay ``"25"``, ``"50"``, ``"100"``; ``side`` says the real one)."""
-CASES = ((25, 12), (50, 25), (100, 50), (200, 100), (100, 25), (100, 100))
+CASES = ((25, 12), (50, 25), (100, 50), (200, 100), (100, 25), (100, 100), (200, 200))
 """The demonstrator's worlds, ``(S, agents)``: the side grows with S/2 agents, then the agents
-grow at S = 100 (100 agents is the scenario limit, :data:`learch.core.limits.MAX_AGENTS`)."""
-QUICK_CASES = ((10, 5), (12, 6), (14, 7), (16, 8), (14, 3), (14, 14))
+grow at S = 100 and at S = 200 (up to 200 agents; the scenario limit,
+:data:`learch.core.limits.MAX_AGENTS`, is 400)."""
+QUICK_CASES = ((10, 5), (12, 6), (14, 7), (16, 8), (14, 3), (14, 14), (16, 16))
 """A quick run's worlds (the keys stay those of :data:`CASES`)."""
 STYLE = "smooth"
 NOISES = (0.0, 0.1)
@@ -184,7 +185,10 @@ def run_scale(quick: bool = False, seed: int = 0,
     result["targets"] = [
         {"name": name, "what": what, "target": f"<= {bound:g}", "noise": noise,
          "measured": target[f"noise_{noise:g}"][name],
-         "met": None if quick else bool(target[f"noise_{noise:g}"][name] <= bound)}
+         "met": None if quick else bool(target[f"noise_{noise:g}"][name] <= bound),
+         **({"measured_cpu": target[f"noise_{noise:g}"]["cpu_seconds"],
+             "met_cpu": None if quick else bool(target[f"noise_{noise:g}"]["cpu_seconds"] <= bound)}
+            if name == "seconds" else {})}
         for name, what, bound in TARGETS for noise in NOISES]
     result["seconds"] = time.perf_counter() - began
     return result
@@ -342,8 +346,14 @@ def format_scale(result: dict) -> str:
     lines += ["", "targets (" + TARGET_CASE.replace("x", " x, ") + " agents, new demonstrator)"]
     for target in result["targets"]:
         met = {True: "met", False: "MISSED", None: "not judged"}[target["met"]]
-        lines.append(f"  {target['what']}, noise {target['noise']:g}  {target['target']}  "
-                     f"measured {target['measured']:.3g}  {met}")
+        line = (f"  {target['what']}, noise {target['noise']:g}  {target['target']}  "
+                f"measured {target['measured']:.3g}")
+        if "measured_cpu" in target:
+            met_cpu = {True: "met", False: "MISSED", None: "not judged"}[target["met_cpu"]]
+            line += f" wall: {met}; {target['measured_cpu']:.3g} CPU s: {met_cpu}"
+        else:
+            line += f"  {met}"
+        lines.append(line)
     lines += ["", "learner, N=5 on the noise-0.1 demonstrations",
               f"{'S':>5}  {'instances':>9}  {'act() ms':>9}  {'iteration s':>11}  "
               f"{'cache build s':>13}  {'peak MB':>7}"]
