@@ -234,11 +234,13 @@ def graph_log_costs(graph: CandidateGraph, model: LogCostmap) -> np.ndarray:
         raise ValueError(f"model has n_steps={model.n_steps}, graph {graph.n_steps}")
     if model.step_shared:
         return _shared_graph_log_costs(graph, model)
+    # Each depth's edges by that step's memoised scorer: the values of
+    # LogCostmap.step_log_costs (or of the first part of step_log_cost_parts), bit for bit.
     if graph.path_codes is None:
-        edge = [model.step_log_costs(graph.features[n], n) for n in range(graph.n_steps)]
+        edge = [model.step_scorer(n)(graph.features[n]) for n in range(graph.n_steps)]
         return prefix_sums(graph.parents, graph.edges, edge)
     dims = graph.path_dims
-    edge = [model.step_log_cost_parts(graph.features[n], n, dims)[0] for n in range(graph.n_steps)]
+    edge = [model.step_scorer(n, dims)(graph.features[n]) for n in range(graph.n_steps)]
     level = [path_level_values(model, graph.path, n)[graph.path_codes[n]]
              for n in range(graph.n_steps)]
     return prefix_sums(graph.parents, graph.edges, edge, level)
