@@ -15,6 +15,7 @@ Commands are :data:`learch.core.world.COMMANDS` indices, with
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import ClassVar, Sequence
 
 import numpy as np
@@ -285,18 +286,32 @@ class Window(FeatureGroup):
             dys.append(float(my))
         return types + dxs + dys
 
+    @staticmethod
+    def _grids(layer: AgentLayer) -> np.ndarray:
+        """int8 (3, H, W): the layer's types, dx and dy, stacked once per layer (kept in its
+        ``tables``, which the layer cache shares between calls)."""
+        grids = layer.tables.get("window.grids")
+        if grids is None:
+            grids = layer.tables["window.grids"] = np.stack([layer.types, layer.dx, layer.dy]).astype(np.int8)
+        return grids
+
     def vectorised(self, steps: Steps) -> np.ndarray:
-        # One gather from the layers' three grids, flattened: (3, layer, y, x) -> (3, E, cells).
+        # One gather from the layers' three grids, flattened: (layer, 3, y, x) -> (E, 3, cells).
         height, width = steps.layers[0].types.shape
-        grids = np.array([[getattr(layer, grid) for layer in steps.layers]
-                          for grid in ("types", "dx", "dy")], dtype=np.int8)
-        offsets = np.asarray(_WINDOW_OFFSETS, dtype=np.intp)
+        grids = np.stack([self._grids(layer) for layer in steps.layers])
         after = steps.robot_after.astype(np.intp)
-        base = (np.asarray(steps.layer_index, dtype=np.intp) * height + after[:, 1] + PAD) * width \
+        base = (np.asarray(steps.layer_index, dtype=np.intp) * (3 * height) + after[:, 1] + PAD) * width \
             + after[:, 0] + PAD
-        flat = base[:, None] + (offsets[:, 1] * width + offsets[:, 0])[None, :]
-        picked = grids.reshape(3, -1)[:, flat]
-        return picked.transpose(1, 0, 2).reshape(len(base), 3 * len(_WINDOW_OFFSETS))
+        flat = base[:, None] + _window_lanes(height, width)[None, :]
+        return grids.reshape(-1)[flat]
+
+
+@functools.lru_cache(maxsize=64)
+def _window_lanes(height: int, width: int) -> np.ndarray:
+    """Flat offsets of the window's cells in a (3, H, W) block: types, then dx, then dy."""
+    offsets = np.asarray(_WINDOW_OFFSETS, dtype=np.intp)
+    cells = offsets[:, 1] * width + offsets[:, 0]
+    return np.concatenate([cells + g * height * width for g in range(3)])
 
 
 @register

@@ -177,24 +177,16 @@ class LogCostmap:
         return scorer
 
     def step_scorer(self, step_index: int, path_dims: tuple = ()) -> "SharedStepScorer":
-        """The memoised scorer of step ``step_index``'s term (its part off ``path_dims`` when
-        those are given): :meth:`step_log_costs` / the first part of
-        :meth:`step_log_cost_parts`, bit for bit (:class:`SharedStepScorer` folds each
-        distinct outcome pattern of the step's tests with the same arithmetic). The fast
-        search scores a graph's edges with it; its memo lives as long as the model."""
-        cache = self.__dict__.setdefault("_step_scorer_cache", {})
-        key = (step_index, tuple(path_dims))
-        scorer = cache.get(key)
-        if scorer is None:
-            if path_dims:
-                entry = self._split(tuple(path_dims)).get(step_index, (None,))[0]
-            else:
-                entry = self._stumps_by_step.get(step_index)
-            if entry is None:
-                empty = np.zeros(0)
-                entry = (np.zeros(0, dtype=np.int64), empty, empty, empty)
-            scorer = cache[key] = SharedStepScorer(*entry)
-        return scorer
+        """The memoised scorer (:class:`SharedStepScorer`, lives as long as the model) of step
+        ``step_index``'s term, or of its part off ``path_dims``: :meth:`step_log_costs` or the
+        first part of :meth:`step_log_cost_parts`, bit for bit (the fast search's edges)."""
+        cache, key = self.__dict__.setdefault("_step_scorer_cache", {}), (step_index, tuple(path_dims))
+        if key not in cache:
+            entry = (self._split(key[1]).get(step_index, (None,))[0] if path_dims
+                     else self._stumps_by_step.get(step_index))
+            empty = np.zeros(0)
+            cache[key] = SharedStepScorer(*(entry or (empty.astype(np.int64), empty, empty, empty)))
+        return cache[key]
 
     def log_cost(self, F: np.ndarray, path_dims: tuple = ()) -> np.ndarray:
         """``S(F)`` for rows of sequence features (M, n_steps * step_dim)."""
