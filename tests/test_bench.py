@@ -49,10 +49,14 @@ def test_quick_run_is_not_judged_and_searches_agree(quick_result):
                      "train_ratio_5_1_2000", "act_ms_shield_5", "act_ms_shared_5",
                      "act_shield_ratio_5", "train_ratio_shared_5_1"}
     beyond = quick_result["beyond"]
-    assert set(beyond) == {"off", "shield", "shared", "iteration_1_s", "shared_iteration_s",
-                           "indexed_iteration_s"}
+    wall = {"off", "shield", "shared", "iteration_1_s", "shared_iteration_s", "indexed_iteration_s"}
+    # Each figure also per CPU second (a shared machine inflates the wall clock).
+    assert set(beyond) == wall | {"off_cpu", "shield_cpu", "shared_cpu", "iteration_1_cpu_s",
+                                  "shared_iteration_cpu_s", "indexed_iteration_cpu_s"}
     assert all(value > 0 for value in beyond.values())
-    assert all(t["met"] is None for t in quick_result["targets"])
+    assert all(t["met"] is None and t.get("met_cpu") is None for t in quick_result["targets"])
+    assert {t["name"] for t in quick_result["targets"] if "measured_cpu" in t} == {
+        "act_ms_shield_5", "act_ms_shared_5", "train_ratio_shared_5_1"}
     assert quick_result["act_searches_agree"] is True
     # The quick run uses a tenth of the instances, and says so.
     assert quick_result["train_instances"]["5"] == {"500": 50, "2000": 200}

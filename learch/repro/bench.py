@@ -172,27 +172,36 @@ def _demonstration_pool(scenario, target: int, noise: float) -> list[Demonstrati
     return pool
 
 
+def _latencies(function: Callable, worlds: list, calls: int) -> tuple[list, list, list]:
+    """Wall-clock and CPU seconds (this thread's: other work on a shared machine does not
+    inflate it) of ``function`` over ``calls`` worlds (cycled), and its answers."""
+    times, cpu, answers = [], [], []
+    for i in range(calls):
+        began, began_cpu = time.perf_counter(), time.thread_time()
+        answers.append(function(worlds[i % len(worlds)]))
+        cpu.append(time.thread_time() - began_cpu)
+        times.append(time.perf_counter() - began)
+    return times, cpu, answers
+
+
 def _median_ms(function: Callable, worlds: list, calls: int) -> tuple[float, list]:
     """The median latency of ``function`` over ``calls`` worlds (cycled), and its answers."""
-    times, answers = [], []
-    for i in range(calls):
-        world = worlds[i % len(worlds)]
-        began = time.perf_counter()
-        answers.append(function(world))
-        times.append(time.perf_counter() - began)
+    times, _, answers = _latencies(function, worlds, calls)
     return 1000.0 * statistics.median(times), answers
 
 
 def _fit_timed(demos, n_steps: int, n_iter: int, seed: int, **options):
-    """A model whose caches are built (timed), then ``n_iter`` iterations; ``(model, build_s)``."""
+    """A model whose caches are built (timed), then ``n_iter`` iterations; ``(model, build_s,
+    cpu_s)``, ``cpu_s`` the mean CPU seconds of one of those iterations."""
     from learch.learn.learner import Learch
 
     model = Learch(n_steps=n_steps, random_state=seed, safety="off", **options)
     began = time.perf_counter()
     model.partial_fit(demos, n_iter=0)
     build = time.perf_counter() - began
+    began_cpu = time.process_time()
     model.partial_fit([], n_iter=n_iter)
-    return model, build
+    return model, build, (time.process_time() - began_cpu) / max(n_iter, 1)
 
 
 def run_benchmark(quick: bool = False, seed: int = 0,
@@ -296,7 +305,7 @@ def _act_latencies(pool, worlds, sizes: dict, settings: dict, seed: int, trainin
     for n in STEPS:
         demos = training_set(pool, n, sizes[small_label])
         progress(f"N={n}: training on {sizes[small_label]} instances")
-        model, build_s = _fit_timed(demos, n, settings["act_model_iterations"], seed)
+        model, build_s, cpu_s = _fit_timed(demos, n, settings["act_model_iterations"], seed)
         if n in TRAIN_STEPS:
             timed = [r.seconds for r in model.history_[:settings["timed_iterations"]]]
             training.record(n, small_label, model, statistics.median(timed), build_s)
@@ -310,7 +319,9 @@ def _act_latencies(pool, worlds, sizes: dict, settings: dict, seed: int, trainin
         act.agree &= fast_answers[:n_exh] == exh_answers[:n_fast]
         if n == 1:
             act.beyond["iteration_1_s"] = statistics.median(r.seconds for r in model.history_)
+            act.beyond["iteration_1_cpu_s"] = cpu_s
         if n == 5:
+            act.beyond["indexed_iteration_cpu_s"] = cpu_s
             _beyond_latencies(act, model, demos, worlds, settings, seed, progress)
     return act
 
@@ -319,12 +330,19 @@ def _beyond_latencies(act: _Act, model, demos, worlds, settings: dict, seed: int
     """The shield and the shared cost at N=5, timed beside the plain act() in the same run."""
     calls = settings["fast_calls"]
     progress("N=5: act() with the shield, and a shared-cost model")
-    act.beyond["off"], _ = _median_ms(lambda w: model.act(w, safety="off"), worlds, calls)
-    act.beyond["shield"], _ = _median_ms(lambda w: model.act(w, safety="shield"), worlds, calls)
-    shared, _ = _fit_timed(demos, 5, settings["act_model_iterations"], seed, cost="shared")
-    act.beyond["shared"], _ = _median_ms(lambda w: shared.act(w, safety="shield"), worlds, calls)
-    act.beyond["shared_iteration_s"] = statistics.median(r.seconds for r in shared.history_)
-    act.beyond["indexed_iteration_s"] = statistics.median(r.seconds for r in model.history_)
+    b = act.beyond
+
+    def median_ms(key: str, function: Callable) -> None:  # wall-clock and CPU (_latencies)
+        times, cpu, _ = _latencies(function, worlds, calls)
+        b[key], b[key + "_cpu"] = 1000.0 * statistics.median(times), 1000.0 * statistics.median(cpu)
+
+    median_ms("off", lambda w: model.act(w, safety="off"))
+    median_ms("shield", lambda w: model.act(w, safety="shield"))
+    shared, _, b["shared_iteration_cpu_s"] = _fit_timed(demos, 5, settings["act_model_iterations"],
+                                                        seed, cost="shared")
+    median_ms("shared", lambda w: shared.act(w, safety="shield"))
+    b["shared_iteration_s"] = statistics.median(r.seconds for r in shared.history_)
+    b["indexed_iteration_s"] = statistics.median(r.seconds for r in model.history_)
     act.shared_parts = _shared_parts(shared, settings["timed_iterations"])
 
 
@@ -367,14 +385,14 @@ def _training_iterations(pool, sizes: dict, settings: dict, seed: int, training:
         for n in TRAIN_STEPS:
             progress(f"N={n}: training iterations on {size} instances")
             demos = training_set(pool, n, size)
-            model, build_s = _fit_timed(demos, n, settings["timed_iterations"], seed)
+            model, build_s, _ = _fit_timed(demos, n, settings["timed_iterations"], seed)
             training.record(n, label, model,
                             statistics.median(r.seconds for r in model.history_), build_s)
 
 
 def _targets(result: dict, quick: bool) -> list[dict]:
     """Each of :data:`TARGETS` with its measured figure (not judged on a quick run)."""
-    big = str(SIZES[-1])
+    big, b = str(SIZES[-1]), result["beyond"]
     measured = {
         "act_ms_fast_5": result["act_ms"]["fast"]["5"],
         "act_speedup_5": result["act_speedup"]["5"],
@@ -386,6 +404,9 @@ def _targets(result: dict, quick: bool) -> list[dict]:
         "train_ratio_shared_5_1": (result["beyond"]["shared_iteration_s"]
                                    / result["beyond"]["iteration_1_s"]),
     }
+    cpu = {"act_ms_shield_5": b.get("shield_cpu"), "act_ms_shared_5": b.get("shared_cpu"),  # per CPU s
+           "train_ratio_shared_5_1": (b["shared_iteration_cpu_s"] / b["iteration_1_cpu_s"]
+                                      if "shared_cpu" in b else None)}
     return [
         {
             "name": name,
@@ -394,6 +415,9 @@ def _targets(result: dict, quick: bool) -> list[dict]:
             "measured": measured[name],
             "met": None if quick else bool(measured[name] <= bound if op == "<="
                                            else measured[name] >= bound),
+            **({"measured_cpu": cpu[name],
+                "met_cpu": None if quick else bool(cpu[name] <= bound)}
+               if cpu.get(name) is not None else {}),
         }
         for name, what, op, bound in TARGETS
     ]
@@ -422,6 +446,12 @@ def format_table(result: dict) -> str:
                  f"shared cost + shield {b['shared']:.2f} ms; one iteration indexed "
                  f"{b['indexed_iteration_s']:.3f} s, shared {b['shared_iteration_s']:.3f} s, "
                  f"N=1 {b['iteration_1_s']:.3f} s")
+    lines += [] if "shield_cpu" not in b else [
+        f"  per CPU second: act() off {b['off_cpu']:.2f} ms, shield {b['shield_cpu']:.2f} ms, "
+        f"shared + shield {b['shared_cpu']:.2f} ms; one iteration (mean CPU s) indexed "
+        f"{b['indexed_iteration_cpu_s']:.3f}, shared {b['shared_iteration_cpu_s']:.3f}, N=1 "
+        f"{b['iteration_1_cpu_s']:.3f} (shared / N=1 "
+        f"{b['shared_iteration_cpu_s'] / b['iteration_1_cpu_s']:.2f}x)"]
     parts = result.get("shared_parts")
     if parts:
         lines.append(f"  the shared-cost iteration's parts: AdaBoost on {parts['pairs']} step pairs "
@@ -462,6 +492,9 @@ def format_table(result: dict) -> str:
     for target in (result["targets"] + (large["targets"] if large is not None else [])
                    + (teach["targets"] if teach is not None else []) + gym.get("targets", [])):
         met = {True: "met", False: "MISSED", None: "not judged"}[target["met"]]
-        lines.append(f"  {target['what']:<50} {target['target']:>6}  "
-                     f"measured {target['measured']:.3g}  {met}")
+        line = f"  {target['what']:<50} {target['target']:>6}  measured {target['measured']:.3g}  {met}"
+        if "measured_cpu" in target:
+            met_cpu = {True: "met", False: "MISSED", None: "not judged"}[target["met_cpu"]]
+            line += f" (per CPU second {target['measured_cpu']:.3g}: {met_cpu})"
+        lines.append(line)
     return "\n".join(lines)
