@@ -294,3 +294,25 @@ def test_an_old_shared_model_file_loads_and_acts_as_it_did():
     for world in worlds[::5]:
         assert np.array_equal(fast_search(world, model.model_, featurizer).log_costs,
                               exhaustive_search(world, model.model_, featurizer).log_costs)
+
+
+@settings(max_examples=40, deadline=None)
+@given(n_steps=st.integers(1, 4), n_rounds=st.integers(0, 4), seed=st.integers(0, 2**31 - 1))
+def test_each_steps_memoised_scorer_of_an_indexed_model_is_that_steps_fold(n_steps, n_rounds, seed):
+    """``LogCostmap.step_scorer`` (the fast search's edges, indexed cost included) gives each
+    step's term, and its part off the path dimensions, bit for bit, memo cold and warm."""
+    rng = np.random.default_rng(seed)
+    step_dim, k = 6, 12
+    rounds = tuple(Round(eta=float(rng.random()) + 0.1, feature=rng.integers(0, n_steps * step_dim, k),
+                         threshold=rng.integers(-2, 10, k) + 0.5, left=rng.choice([-1.0, 1.0], k),
+                         right=rng.choice([-1.0, 1.0], k), weight=rng.random(k) / k)
+                   for _ in range(n_rounds))
+    costmap = LogCostmap(n_steps, step_dim, rounds)
+    rows = rng.integers(-2, 12, size=(40, step_dim)).astype(np.int8)
+    rows[20:] = rows[:20]
+    path = (1, 4)
+    for n in range(n_steps):
+        for part in (rows[:25], rows, rows):
+            assert np.array_equal(costmap.step_scorer(n)(part), costmap.step_log_costs(part, n))
+            assert np.array_equal(costmap.step_scorer(n, path)(part),
+                                  costmap.step_log_cost_parts(part, n, path)[0])
