@@ -115,8 +115,7 @@ def search_tracks(tables, world: World, last: int, limit: int | None = None,
     the cost of a tick come from tables (:attr:`Heuristic.turns`, :func:`_tick_costs`)."""
     scenario, costs, agents = tables.scenario, tables.costs, tables.agents
     waypoints, horizon = scenario.waypoints, scenario.horizon
-    width, height, blocked = scenario.width, scenario.height, tables.blocked
-    n, ticks, moves = len(waypoints), tables.ticks, tables.moves
+    n, ticks = len(waypoints), tables.ticks
     heuristic, turns = tables.heuristic, tables.heuristic.turns
     tick_costs = None if costs.agent_terms else _tick_costs(costs)
     track = costs.tracks_direction
@@ -126,12 +125,14 @@ def search_tracks(tables, world: World, last: int, limit: int | None = None,
     if h0 >= INF or t0 + ticks[k0][y0][x0] > horizon:
         return None
     heap: list = [(0, h0, b"", 0, t0, k0, x0, y0, last)]
+    push, pop = heapq.heappush, heapq.heappop
+    neighbours = tables.neighbours  # per cell, its moves (_moves_from)
     rest_of, done = ({} if known is None else known.states).get, (horizon + 1, n, -1, -1, 0)
     best: dict[tuple, tuple] = {}
     closed: set[tuple] = set()
     expanded = 0
     while heap:
-        c, _, path, g, t, k, x, y, d = heapq.heappop(heap)
+        c, _, path, g, t, k, x, y, d = pop(heap)
         node = (t, k, x, y, d)
         if node in closed:
             continue
@@ -145,17 +146,16 @@ def search_tracks(tables, world: World, last: int, limit: int | None = None,
             continue
         on = rest_of(node)
         if on is not None:  # the best way on is known: the whole plan instead (KnownPlans)
-            heapq.heappush(heap, (c + on[0], g + on[1], path + on[2], g + on[1]) + done)
+            push(heap, (c + on[0], g + on[1], path + on[2], g + on[1]) + done)
             continue
         if len(positions) <= t + 1:
             agents.extend(t + 1)
         count, swap = after_count[t], swaps[t]
         (tx, ty), here = waypoints[k], (x, y)
-        for ci, dx, dy in moves:
-            nx, ny = x + dx, y + dy
-            if not (0 <= nx < width and 0 <= ny < height) or blocked[ny][nx]:
-                continue
-            cell = (nx, ny)
+        around = neighbours.get(here)
+        if around is None:
+            around = neighbours[here] = _moves_from(tables, x, y)
+        for ci, nx, ny, cell in around:
             if nx == tx and ny == ty:
                 nk = k + 1
                 (ax, ay), rest = (waypoints[nk], ticks[nk][ny][nx]) if nk < n else ((0, 0), 0)
@@ -179,8 +179,17 @@ def search_tracks(tables, world: World, last: int, limit: int | None = None,
             if old is not None and old <= key:
                 continue
             best[child] = key
-            heapq.heappush(heap, (key[0], key[1], key[2], ng, t + 1, nk, nx, ny, nd))
+            push(heap, (key[0], key[1], key[2], ng, t + 1, nk, nx, ny, nd))
     return None
+
+
+def _moves_from(tables, x: int, y: int) -> tuple:
+    """The robot's moves from ``(x, y)`` that stay on the map's free cells, as ``(command
+    index, nx, ny, (nx, ny))`` in ``tables.moves`` order (:func:`search_tracks` keeps them per
+    cell: every search of a scenario visits the same cells again)."""
+    width, height, blocked = tables.scenario.width, tables.scenario.height, tables.blocked
+    return tuple((ci, x + dx, y + dy, (x + dx, y + dy)) for ci, dx, dy in tables.moves
+                 if 0 <= x + dx < width and 0 <= y + dy < height and not blocked[y + dy][x + dx])
 
 
 class KnownPlans:
@@ -227,30 +236,34 @@ def _replay(tables, world: World, last: int, commands) -> list | None:
     t, (x, y), k, d = world.tick, world.robot, world.waypoint_index, last
     c = g = 0
     along = [((t, k, x, y, d), 0, 0)]
+    width, height, blocked, track = scenario.width, scenario.height, tables.blocked, costs.tracks_direction
+    after_count, swaps = agents.after_count, agents.swaps
     for command in commands:
-        ci = COMMANDS.index(command)
+        ci = _INDEX[command]
         if ci not in deltas or k >= n:
             return None
         dx, dy = deltas[ci]
         nx, ny = x + dx, y + dy
-        if not (0 <= nx < scenario.width and 0 <= ny < scenario.height) or tables.blocked[ny][nx]:
+        if not (0 <= nx < width and 0 <= ny < height) or blocked[ny][nx]:
             return None
-        agents.extend(t + 1)
+        if len(after_count) <= t:
+            agents.extend(t + 1)
         cell, here = (nx, ny), (x, y)
-        c += agents.after_count[t].get(cell, 0)
+        c += after_count[t].get(cell, 0)
         if ci != STOP:
-            c += agents.swaps[t].get((cell, here), 0)
+            c += swaps[t].get((cell, here), 0)
         g += tick_costs[d][ci] if tick_costs else agents.step_cost(t, d, ci, here, cell)
         tx, ty = waypoints[k]
         if nx == tx and ny == ty:
             k += 1
-        d = d if ci == STOP else (ci if costs.tracks_direction else NO_DIRECTION)
+        d = d if ci == STOP else (ci if track else NO_DIRECTION)
         t, x, y = t + 1, nx, ny
         along.append(((t, k, x, y, d), c, g))
     return along if k >= n else None
 
 
 _BYTES = [bytes((i,)) for i in range(len(COMMANDS))]
+_INDEX = {command: i for i, command in enumerate(COMMANDS)}
 
 
 def _tick_costs(costs: StyleCosts) -> list[list[int]]:

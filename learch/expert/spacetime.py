@@ -65,7 +65,8 @@ class AgentTracks:
         self.swaps: list[dict[tuple[Position, Position], int]] = []
         self.headings: list[tuple[int | None, ...]] = []
         self._lining: dict[int, tuple[list, list]] = {}
-        self._scripts: dict[int, list] | None = None
+        self._scripts: list[tuple] | None = None
+        """Per agent, what moves it (:meth:`_agent_plan`), made on first use."""
         self._unblocked: dict[int, dict[Position, Position]] = {
             i: {} for i, a in enumerate(scenario.agents) if a.motion.kind == "ahead"}
 
@@ -93,34 +94,43 @@ class AgentTracks:
         (``learch.core.tracks._track``), an ``ahead`` agent's move from
         ``learch.core.world._intended_move`` against the cells taken so far this tick, in
         agent order (the same set operations as ``learch.core.world._move_agents``)."""
-        scenario = self.scenario
         if self._scripts is None:
-            self._scripts = {i: _track(scenario, i, _never).tolist()
-                             for i, a in enumerate(scenario.agents) if a.motion.kind == "script"}
-        scripts, unblocked = self._scripts, self._unblocked
+            self._scripts = self._agent_plan()
         occupied = set(before)
         after = list(before)
-        for i, (p, spec) in enumerate(zip(before, scenario.agents)):
-            if i in scripts:
-                target = tuple(scripts[i][tick + 1])
-            elif (tick + spec.motion.phase) % spec.motion.period:
-                target = p  # an ``ahead`` agent between its moves
+        for i, cells, phase, period, unblocked in self._scripts:
+            p = before[i]
+            if cells is not None:  # a script: its replayed cell
+                target = cells[tick + 1]
+                if target != p:
+                    occupied.discard(p)
+                    after[i] = target
+                occupied.add(target)  # discarding then adding the same cell is adding it
+            elif (tick + phase) % period:
+                occupied.add(p)  # an ``ahead`` agent between its moves
             else:
                 # Its move with nothing in the way (cached by cell), stopped by a taken cell.
-                target = unblocked[i].get(p)
+                target = unblocked.get(p)
                 if target is None:
-                    target = unblocked[i][p] = intended_move(scenario, i, tick, p, set(), None)[1]
+                    target = unblocked[p] = intended_move(self.scenario, i, tick, p, set(), None)[1]
                 occupied.discard(p)
                 if target in occupied:
                     target = p
                 occupied.add(target)
                 after[i] = target
-                continue
-            if target != p:
-                occupied.discard(p)
-                after[i] = target
-            occupied.add(target)  # discarding then adding the same cell is adding it
         return tuple(after)
+
+    def _agent_plan(self) -> list[tuple]:
+        """Per agent, in order: ``(index, cells, phase, period, unblocked)``; ``cells`` the
+        script's replayed cells tick by tick as tuples (``None`` for an ``ahead`` agent)."""
+        plan = []
+        for i, spec in enumerate(self.scenario.agents):
+            if spec.motion.kind == "script":
+                track = _track(self.scenario, i, _never)
+                plan.append((i, list(zip(track[:, 0].tolist(), track[:, 1].tolist())), 0, 1, None))
+            else:
+                plan.append((i, None, spec.motion.phase, spec.motion.period, self._unblocked[i]))
+        return plan
 
     def collisions(self, t: int, robot: Position, robot_after: Position) -> int:
         """Collisions of the robot going ``robot -> robot_after`` during tick ``t``."""

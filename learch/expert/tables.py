@@ -78,6 +78,9 @@ class ScenarioTables:
         """Lower bound on the ticks to finish, ``ticks[k][y][x]`` with waypoint index ``k``."""
         self.blocked = scenario.obstacles.tolist()
         """``blocked[y][x]``: a static obstacle (lists: the forward search's hot path)."""
+        self.neighbours: dict = {}
+        """(x, y) -> the robot's moves from it, filled by the forward search
+        (:func:`learch.expert.forward._moves_from`)."""
         self.ticks_array = [np.array(level, np.int64) for level in self.ticks]
         self.independent = not agents_depend_on_robot(scenario)
         self.table: SpaceTimeTable | None = None
