@@ -15,9 +15,9 @@ from typing import TYPE_CHECKING, Sequence
 import numpy as np
 
 from learch_app import text
+from learch_app.headers import fit_header, picture_size
 from learch_app.episodes.correct import CorrectPhase
 from learch_app.episodes.demonstrate import DemoPhase
-from learch.render.image import MIN_WIDTH, layout_for
 from learch.render.marks import Marks, with_help_mark, world_marks
 from learch.render.movie import Track
 
@@ -93,57 +93,83 @@ def train_picture(scenario: "Scenario", models: Sequence[tuple[str, object]]) ->
                          for label, policy in models), 0)
 
 
-def fit_cell(scenario: "Scenario", count: int, width: int, height: int,
-             stacked: bool = False) -> int:
-    """The largest cell size at which ``count`` pictures of ``scenario`` fit side by side (one
-    above the other if ``stacked``) in a ``width`` x ``height`` canvas (at least
-    :data:`MIN_CELL`)."""
-    return _fit_cell(scenario.width, scenario.height, count, width, height, stacked)
+def picture_sizes(scenario: "Scenario", titles: Sequence[str], cell: int) -> list[tuple[int, int]]:
+    """The pixel size of each world's picture at this cell size (by its title: the header
+    wraps to the world's width, :mod:`learch_app.headers`)."""
+    return [picture_size(scenario.width, scenario.height, scenario.name, cell, t)
+            for t in titles]
+
+
+def grid_size(sizes: Sequence[tuple[int, int]], columns: int) -> tuple[int, int]:
+    """``(width, height)`` of pictures laid out row by row, ``columns`` to a row, :data:`GAP`
+    apart (a column as wide as its widest picture, a row as tall as its tallest)."""
+    widths, heights = grid_tracks(sizes, columns)
+    return (sum(widths) + GAP * (len(widths) - 1), sum(heights) + GAP * (len(heights) - 1))
+
+
+def grid_tracks(sizes: Sequence[tuple[int, int]], columns: int) -> tuple[list[int], list[int]]:
+    """The width of each column and the height of each row of the grid."""
+    columns = max(1, min(columns, len(sizes)))
+    widths = [max(w for w, _ in sizes[c::columns]) for c in range(columns)]
+    rows = -(-len(sizes) // columns)
+    heights = [max(h for _, h in sizes[r * columns:(r + 1) * columns]) for r in range(rows)]
+    return widths, heights
+
+
+def fit_cell(scenario: "Scenario", titles: Sequence[str], width: int, height: int,
+             columns: int) -> int:
+    """The largest cell size at which the worlds (one per title) fit ``columns`` to a row in a
+    ``width`` x ``height`` canvas, :data:`MARGIN` kept free (at least :data:`MIN_CELL`)."""
+    return _fit_cell((scenario.width, scenario.height, scenario.name), tuple(titles), width,
+                     height, columns)
 
 
 @functools.lru_cache(maxsize=256)
-def _fit_cell(map_width: int, map_height: int, count: int, width: int, height: int,
-              stacked: bool) -> int:
-    """:func:`fit_cell` by the map's size (cached: each redraw asks again, and laying out the
-    header of each cell size tried measures text)."""
+def _fit_cell(shape: tuple[int, int, str], titles: tuple[str, ...], width: int, height: int,
+              columns: int) -> int:
+    """:func:`fit_cell`, cached: each redraw asks again, and each cell size tried measures
+    the headers' words."""
     width, height = width - 2 * MARGIN, height - 2 * MARGIN
     for cell in range(MAX_CELL, MIN_CELL, -1):
-        layout = layout_for(map_width, map_height, cell)
-        across, down = (1, count) if stacked else (count, 1)
-        if across * layout.image_width + GAP * (across - 1) <= width and \
-                down * layout.image_height + GAP * (down - 1) <= height:
+        sizes = [picture_size(*shape, cell, t) for t in titles]
+        w, h = grid_size(sizes, columns)
+        if w <= width and h <= height:
             return cell
     return MIN_CELL
 
 
-def arrange(scenario: "Scenario", count: int, width: int, height: int) -> tuple[int, bool]:
-    """``(cell, stacked)``: side by side, unless one above the other makes cells at least a
-    fifth bigger (two wide worlds in a narrow window)."""
-    across = fit_cell(scenario, count, width, height)
-    if count < 2:
-        return across, False
-    down = fit_cell(scenario, count, width, height, stacked=True)
-    return (down, True) if down >= 1.2 * across else (across, False)
+def arrange(picture: Picture, width: int, height: int) -> tuple[int, int]:
+    """``(cell, columns)``: the grid (``columns`` worlds to a row) whose cells are biggest in a
+    ``width`` x ``height`` canvas; of two as big, the one with more worlds side by side."""
+    titles = tuple(track.label for track in picture.tracks)
+    best = (0, 1)
+    for columns in range(1, len(titles) + 1):
+        cell = fit_cell(picture.scenario, titles, width, height, columns)
+        if cell >= best[0]:
+            best = (cell, columns)
+    return best
 
 
 def render_marks(picture: Picture, cell: int, show_plan: bool = True) -> list[Marks]:
     """The layers of the tracks at the tick shown, one :class:`Marks` per track (ringed where
-    the robot asks for help)."""
-    marks = [track_marks(t, picture.index, cell=cell, show_plan=show_plan)
-             for t in picture.tracks]
-    for k in picture.asking:
-        track = picture.tracks[k]
-        world = track.worlds[min(picture.index, len(track.worlds) - 1)]
-        marks[k] = with_help_mark(marks[k], world, cell=cell, min_width=MIN_WIDTH)
+    the robot asks for help), each as wide as its map, with a header that wraps to it."""
+    marks = []
+    for k, track in enumerate(picture.tracks):
+        world = track.worlds[min(max(picture.index, 0), len(track.worlds) - 1)]
+        shown = track_marks(track, picture.index, cell=cell, show_plan=show_plan)
+        if k in picture.asking:
+            shown = with_help_mark(shown, world, cell=cell, min_width=0)
+        marks.append(fit_header(shown, world, cell=cell, title=track.label, note=track.note))
     return marks
 
 
 def track_marks(track: Track, tick: int, *, cell: int, show_plan: bool = True) -> Marks:
-    """:func:`learch.render.movie.track_image` as layers."""
+    """:func:`learch.render.movie.track_image` as layers (no minimum width: the header is
+    replaced by :func:`render_marks`)."""
     k = min(max(tick, 0), len(track.worlds) - 1)
     plan = track.plans[k] if show_plan and k < len(track.plans) else None
     return world_marks(track.worlds[k], title=track.label, path=track.worlds[:k], plan=plan,
-                       cell=cell, note=track.note, min_width=MIN_WIDTH)
+                       cell=cell, note=track.note, min_width=0)
 
 
 def sizes(images: Sequence[np.ndarray]) -> tuple[tuple[int, int], ...]:

@@ -152,9 +152,9 @@ class ClientView:
                 return
             picture = self.tabs[shown].picture() or self.demonstrate.picture()
             width, height = self.scene.canvas()
-            cell, stacked = arrange(picture.scenario, len(picture.tracks), width, height)
+            cell, columns = arrange(picture, width, height)
             self.scene.show(render_marks(picture, cell, show_plan=self.gui_plan.value),
-                            stacked)
+                            columns)
 
     def close(self) -> None:
         """The tab has gone: stop its input thread once the queued events have run."""

@@ -30,7 +30,7 @@ from typing import Sequence
 import numpy as np
 import viser
 
-from learch_app.frames import GAP
+from learch_app.frames import GAP as GRID_GAP, grid_size, grid_tracks
 from learch.render.marks import Dots, Lines, Marks, Sprite, depth, quarter_turn
 
 logger = logging.getLogger(__name__)
@@ -184,7 +184,7 @@ class WorldScene:
         self._lock = threading.Lock()
         self._worlds: list[WorldNodes] = []
         self._sizes: tuple[tuple[int, int], ...] = ()
-        self._stacked = False
+        self._columns = 1
         self._fitted: tuple | None = None
         self._canvas: tuple[int, int] | None = None
         self._marks: tuple[Marks, ...] = ()
@@ -213,51 +213,48 @@ class WorldScene:
 
     # ------------------------------------------------------------------ pictures
 
-    def show(self, pictures: Sequence[Marks], stacked: bool = False) -> None:
-        """Show these worlds side by side (top-aligned; or one above the other, centred),
-        replacing the ones shown; only the layers that changed are sent."""
-        with self._lock:
+    def show(self, pictures: Sequence[Marks], columns: int = 0) -> None:
+        """Show these worlds in a grid, ``columns`` to a row (all in one row if 0; rows
+        top-aligned, the grid centred on the canvas), replacing the ones shown; only the
+        layers that changed are sent, in one message (``client.atomic()``)."""
+        columns = columns or len(pictures) or 1
+        with self._lock, self.client.atomic():
             new_sizes = tuple(m.size for m in pictures)
-            if (new_sizes, stacked) != (self._sizes, self._stacked):
-                self._rebuild(new_sizes, stacked)
-            with self.client.atomic():
-                for nodes, marks in zip(self._worlds, pictures):
-                    nodes.show(marks)
+            if (new_sizes, columns) != (self._sizes, self._columns):
+                self._rebuild(new_sizes, columns)
+            for nodes, marks in zip(self._worlds, pictures):
+                nodes.show(marks)
             self._marks = tuple(pictures)
-            if self._fitted != (self._sizes, self.canvas()):
+            if self._fitted != (self._sizes, self._columns, self.canvas()):
                 self._fit()
             self.shown += 1
 
-    def _rebuild(self, new_sizes, stacked: bool) -> None:
+    def _rebuild(self, new_sizes, columns: int) -> None:
         for nodes in self._worlds:
             nodes.remove()
         self._worlds = []
-        for i, (centre, (w, h)) in enumerate(zip(self._centres(new_sizes, stacked), new_sizes)):
-            origin = (centre[0] - w / 2, centre[1] + h / 2)
+        for i, (origin, _) in enumerate(zip(self.origins(new_sizes, columns), new_sizes)):
             self._worlds.append(WorldNodes(self.client.scene, f"{ROOT}/{i}", origin))
-        self._sizes, self._stacked = new_sizes, stacked
+        self._sizes, self._columns = new_sizes, columns
 
-    def _centres(self, new_sizes, stacked: bool) -> list[tuple[float, float]]:
-        """Pixel centres (``+y`` up) of pictures laid out around the origin."""
-        if stacked:
-            total_w = max(w for w, _ in new_sizes)
-            total_h = sum(h for _, h in new_sizes) + GAP * (len(new_sizes) - 1)
-        else:
-            total_w = sum(w for w, _ in new_sizes) + GAP * (len(new_sizes) - 1)
-            total_h = max(h for _, h in new_sizes)
+    def origins(self, new_sizes, columns: int) -> list[tuple[float, float]]:
+        """Pixel top-left corners (``+y`` up, the canvas centre at 0) of pictures laid out in
+        a grid around the origin, each centred in its column."""
+        if not new_sizes:
+            return []
+        total_w, total_h = grid_size(new_sizes, columns)
+        widths, heights = grid_tracks(new_sizes, columns)
         canvas_w, canvas_h = self.canvas()
         # half a pixel off when the parities differ, so image pixels land on canvas pixels
         dx, dy = ((canvas_w - total_w) % 2) / 2, ((canvas_h - total_h) % 2) / 2
-        x, y = -total_w / 2 + dx, total_h / 2 - dy
-        centres = []
-        for w, h in new_sizes:
-            if stacked:
-                centres.append((x + total_w / 2, y - h / 2))
-                y -= h + GAP
-            else:
-                centres.append((x + w / 2, total_h / 2 - dy - h / 2))
-                x += w + GAP
-        return centres
+        left, top = -total_w / 2 + dx, total_h / 2 - dy
+        origins = []
+        for i, (w, _) in enumerate(new_sizes):
+            row, column = divmod(i, len(widths))
+            x = left + sum(widths[:column]) + GRID_GAP * column + (widths[column] - w) // 2
+            y = top - sum(heights[:row]) - GRID_GAP * row
+            origins.append((x, y))
+        return origins
 
     def fit(self) -> None:
         """Look straight down at the pictures, one image pixel per canvas pixel."""
@@ -270,13 +267,22 @@ class WorldScene:
             self._fitted = None
             return
         canvas_w, canvas_h = self.canvas()
-        distance = canvas_h / (2 * math.tan(FOV / 2) * PIXELS_PER_UNIT)
+        zoom = 1.0
+        if self._sizes:  # worlds larger than the canvas (at the smallest cells): step back
+            total_w, total_h = grid_size(self._sizes, self._columns)
+            zoom = max(1.0, total_w / canvas_w, total_h / canvas_h)
+        distance = zoom * canvas_h / (2 * math.tan(FOV / 2) * PIXELS_PER_UNIT)
         with self.client.atomic():
             camera.fov = FOV
             camera.up_direction = (0.0, 1.0, 0.0)
             camera.position = (0.0, 0.0, distance)
             camera.look_at = (0.0, 0.0, 0.0)
-        self._fitted = (self._sizes, (canvas_w, canvas_h))
+        self._fitted = (self._sizes, self._columns, (canvas_w, canvas_h))
+
+    @property
+    def columns(self) -> int:
+        """Worlds to a row in the grid shown (for tests)."""
+        return self._columns
 
     @property
     def shown_sizes(self) -> tuple[tuple[int, int], ...]:

@@ -24,7 +24,6 @@ from learch_app.tabs.compare import export
 from learch_app.trainer import Trainer, TrainSettings
 from learch.expert.demonstrator import Demonstrator
 from learch.learn import Learch
-from learch.render.image import layout_for
 
 SCENARIO = "trap"
 EXPERT = PolicyKey(PolicyKind.DEMONSTRATOR)
@@ -212,14 +211,20 @@ def test_models_of_every_n_on_disk_are_offered_after_a_restart(tmp_path, model):
 
 def test_pictures_fill_the_canvas():
     from learch.core.scenario import load_scenario
+    from learch.core.world import initial_world
+    from learch.render.movie import Track
+    from learch_app.frames import Picture, grid_size, picture_sizes
 
     scenario = load_scenario("complex")
+    world = initial_world(scenario)
+    picture = Picture(tuple(Track(f"LEARCH N={n}", (world,), (None,), "") for n in (1, 2)), 0)
+    titles = [t.label for t in picture.tracks]
     for width, height in ((1500, 1040), (860, 780)):
-        cell = fit_cell(scenario, 2, width, height)
-        fits = layout_for(scenario.width, scenario.height, cell)
-        bigger = layout_for(scenario.width, scenario.height, cell + 1)
-        assert 2 * fits.image_width <= width and fits.image_height <= height
-        assert 2 * bigger.image_width + 16 > width - 24 or bigger.image_height > height - 24
-    assert arrange(scenario, 2, 1500, 1040) == (fit_cell(scenario, 2, 1500, 1040), False)
-    cell, stacked = arrange(scenario, 2, 700, 1040)  # tall and narrow: one above the other
-    assert stacked and cell >= 1.2 * fit_cell(scenario, 2, 700, 1040)
+        cell, columns = arrange(picture, width, height)
+        assert cell == max(fit_cell(scenario, titles, width, height, c) for c in (1, 2))
+        w, h = grid_size(picture_sizes(scenario, titles, cell), columns)
+        assert w <= width - 24 and h <= height - 24
+        bigger = grid_size(picture_sizes(scenario, titles, cell + 1), columns)
+        assert bigger[0] > width - 24 or bigger[1] > height - 24
+    assert arrange(picture, 1500, 1040)[1] == 2  # wide: side by side
+    assert arrange(picture, 700, 1040)[1] == 1  # tall and narrow: one above the other
