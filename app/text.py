@@ -156,6 +156,9 @@ def saved_counts(counts: dict[tuple[str, str], int], warnings: Sequence[str]) ->
 # ---------------------------------------------------------------------------- Train
 
 
+LAST_STEP_REFUSED = "At least one N is trained: tick another N before unticking this one."
+
+
 def train_status(scenario: str, statuses: Sequence["SlotStatus"], paused: bool,
                  teacher: dict[int, int] | None = None) -> str:
     """The models' table; ``teacher``: each N's teacher ticks (the commands a teacher drove in

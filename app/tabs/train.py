@@ -140,7 +140,11 @@ class TrainTab:
             @checkbox.on_update
             @page.ordered
             def _(_) -> None:
-                page.attempt(trainer.set_steps, self.checked_steps())
+                steps = self.checked_steps()
+                if steps:
+                    page.attempt(trainer.set_steps, steps)
+                else:  # the box goes back on at the redraw below
+                    page.notify("Refused", text.LAST_STEP_REFUSED, color="red")
                 self.draw()
 
         @self.gui_pause.on_update
