@@ -150,3 +150,36 @@ def test_a_newly_ticked_n_draws_its_curves_without_a_reload(app, browser):
         wait_for(curve_drawn, 60, "the N=3 curve drawn in its plot")
     finally:
         context.close()
+
+
+def test_no_command_button_moves_when_the_draft_offer_goes(app, browser):
+    """Regression: the command buttons jumped ~93 px when the draft offer above them went (a
+    click aimed at Down opened Discard). The offer and the status now come after them."""
+    from learch_app.screenshots import activity_button, button
+
+    context = browser.new_context(viewport={"width": 1280, "height": 800})
+    try:
+        page, view = open_page(context, app)
+        page.keyboard.press("i")
+        page.keyboard.press("l")
+        wait_for(lambda: view.session.demonstrate.commands == ["up", "right"], 10, "two keys")
+        before = set(app.views)
+        page.reload()
+        (client_id,) = wait_for(lambda: tuple(set(app.views) - before)[:1], 30, "the reload")
+        fresh = app.views[client_id]
+        activity_button(page, "Demonstrate").wait_for()
+        button(page, "Resume draft").wait_for(timeout=10_000)
+        names = ("Up", "Right", "Undo", "Finish", "Discard")
+        offered = {name: button(page, name).bounding_box() for name in names}
+        button(page, "Resume draft").click()
+        wait_for(lambda: fresh.session.demonstrate.commands == ["up", "right"], 10,
+                 "the draft resumed")
+        button(page, "Resume draft").wait_for(state="hidden", timeout=10_000)
+        page.wait_for_timeout(500)
+        for name in names:
+            assert button(page, name).bounding_box() == offered[name], name
+        button(page, "Discard").click()
+        button(page, "Discard for good").click()
+        wait_for(lambda: fresh.session.demonstrate.commands == [], 10, "the discard")
+    finally:
+        context.close()

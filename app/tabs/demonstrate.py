@@ -33,9 +33,6 @@ class DemonstrateTab:
         gui = page.client.gui
         episode = self.episode
         with section:
-            self.gui_draft = gui.add_markdown("", visible=False)
-            self.gui_draft_row = ButtonRow(gui, "Draft", {RESUME: episode.resume_draft,
-                                                          DROP: self._ask_drop})
             self.gui_commands = command_row(gui, "Command")
             self.gui_undo = gui.add_button("Undo", icon=viser.Icon.ARROW_BACK_UP)
             self.gui_finish = gui.add_button("Finish", color="green",
@@ -47,11 +44,16 @@ class DemonstrateTab:
             }, shown=(PLAY, BACK, STEP, RECORD))
             self.gui_tick = gui.add_slider("Tick", min=0, max=1, step=1, initial_value=0,
                                            visible=False)
-            self.gui_status = gui.add_markdown("")
             self.gui_scenario = gui.add_dropdown("Scenario", page.state.scenario_names(),
                                                  initial_value=view.scenario.name)
             self.gui_start = gui.add_dropdown("Start", self._start_options(view),
                                               initial_value=self._start_value(view))
+            # what changes height (the status, the draft offer) comes after the controls a
+            # recording uses, so none of them moves under the pointer when it changes
+            self.gui_status = gui.add_markdown("")
+            self.gui_draft = gui.add_markdown("", visible=False)
+            self.gui_draft_row = ButtonRow(gui, "Draft", {RESUME: episode.resume_draft,
+                                                          DROP: self._ask_drop})
             self.gui_keys_help = gui.add_markdown(text.KEYS_HELP)
             self.saved = SavedPanel(page)
             self.gui_watch_saved = gui.add_button("Watch the saved file picked",
