@@ -44,8 +44,9 @@ from learch.core.scenario import bundled_names
 logger = logging.getLogger(__name__)
 
 LOCALHOST = "127.0.0.1"
-TICK_SECONDS = 0.04
-"""The replay ticker's period; replays are paced by each episode's speed on top of it."""
+TICK_SECONDS = 0.02
+"""The replay ticker's period; replays are paced by each episode's speed on top of it (at
+0.04 s no replay could reach the 30 ticks/s the speed slider offers)."""
 
 
 def default_data_dir() -> Path:

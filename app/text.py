@@ -156,6 +156,17 @@ def saved_counts(counts: dict[tuple[str, str], int], warnings: Sequence[str]) ->
 # ---------------------------------------------------------------------------- Train
 
 
+def rate_line(asked: float, reached: float | None) -> str:
+    """One line under the speed slider (always one, so nothing below it moves): the rate a
+    replay reaches, and why when it is slower than asked."""
+    if reached is None:
+        return f"Speed asked: {asked:g} ticks/s (the rate reached shows while playing)."
+    if reached < 0.9 * asked:
+        return (f"Playing at **{reached:.1f}** ticks/s of {asked:g} asked: planning and "
+                f"drawing a tick take longer than 1/{asked:g} s.")
+    return f"Playing at **{reached:.1f}** ticks/s ({asked:g} asked)."
+
+
 LAST_STEP_REFUSED = "At least one N is trained: tick another N before unticking this one."
 
 

@@ -3,6 +3,7 @@ over the ticks played so far), live figures, and the plans of LEARCH policies.""
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import enum
 import logging
@@ -24,6 +25,8 @@ logger = logging.getLogger(__name__)
 
 DEFAULT_SPEED = 8.0
 """Replay speed in ticks per second."""
+RATE_TICKS = 12
+"""The rate reached is measured over this many ticks."""
 
 
 class StartMode(enum.Enum):
@@ -163,10 +166,30 @@ class Paced:
         self._last = 0.0
 
     def due(self, now: float) -> bool:
-        if self.play is not Play.PLAYING or now - self._last < 1.0 / max(self.speed, 0.1) - 1e-6:
+        """Whether a tick is due at ``now`` (playing, and ``1 / speed`` seconds after the last
+        one was due). The schedule is kept, not restarted at ``now``: a ticker passing every
+        40 ms used to round 50 ms up to 80 (speed 20 played 12.5 ticks/s); after a stall of
+        more than two ticks it restarts at ``now`` rather than rushing to catch up."""
+        interval = 1.0 / max(self.speed, 0.1)
+        if self.play is not Play.PLAYING or now - self._last < interval - 1e-6:
             return False
-        self._last = now
+        self._last = self._last + interval if now - self._last < 2 * interval else now
+        played = getattr(self, "_played", None)
+        if played is None:
+            played = self._played = collections.deque(maxlen=RATE_TICKS)
+        if played and now - played[-1] > 2 * interval + 0.5:  # played again after a pause
+            played.clear()
+        played.append(now)
         return True
+
+    def reached(self, now: float) -> float | None:
+        """Ticks per second played over the last :data:`RATE_TICKS` ticks (``None`` when not
+        playing or too few ticks yet): what the page shows next to the speed asked."""
+        played = getattr(self, "_played", None)
+        if self.play is not Play.PLAYING or not played or len(played) < 3 or \
+                now - played[-1] > 2.0 / max(self.speed, 0.1) + 0.5:
+            return None
+        return (len(played) - 1) / max(played[-1] - played[0], 1e-6)
 
 
 class Timeline:

@@ -5,6 +5,7 @@ side, and an export of the replay as GIF or MP4 (docs/design.md §5, §6)."""
 from __future__ import annotations
 
 import re
+import time
 from typing import Callable
 
 import viser
@@ -54,6 +55,7 @@ class CompareTab:
                                            disabled=True)
             self.gui_speed = gui.add_slider("Speed (ticks/s)", min=1, max=30, step=1,
                                             initial_value=int(view.speed))
+            self.gui_rate = gui.add_markdown(text.rate_line(view.speed, None))
             self.gui_left = gui.add_dropdown("Left", labels, initial_value=left)
             self.gui_right = gui.add_dropdown("Right", labels, initial_value=right)
             self.gui_scenario = gui.add_dropdown("Scenario", names,
@@ -85,6 +87,7 @@ class CompareTab:
         @page.ordered
         def _(_) -> None:
             page.session.set_replay_speed(self.gui_speed.value)
+            self.draw()  # the rate line says the speed asked
 
         for index, dropdown in enumerate((self.gui_left, self.gui_right)):
             @dropdown.on_update
@@ -123,6 +126,9 @@ class CompareTab:
             self.gui_tick.max = max(1, view.last_index)
             self.gui_tick.value = view.shown_index
             self.gui_tick.disabled = view.last_index == 0
+            rate = text.rate_line(view.speed, self.episode.reached(time.monotonic()))
+            if self.gui_rate.content != rate:
+                self.gui_rate.content = rate
             self.gui_summary.content = text.compare_summary(view)
             self.gui_models.content = text.compare_models(view)
         self.on_picture()
