@@ -95,7 +95,8 @@ def header_size(width: int, cell: int, title: str, scenario: str) -> tuple[int, 
     return size, lines, lines * (size + 5) + 8
 
 
-def header_pieces(world: World, title: str, note: str) -> tuple[tuple[Piece, ...], tuple[Piece, ...]]:
+def header_pieces(world: World, title: str,
+                  note: str) -> tuple[tuple[Piece, ...], tuple[Piece, ...]]:
     """The title and scenario; then the tick, waypoints, collisions, note and flag (what
     :func:`learch.render.image.header_lines` shows)."""
     scenario = world.scenario

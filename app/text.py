@@ -167,6 +167,16 @@ def rate_line(asked: float, reached: float | None) -> str:
     return f"Playing at **{reached:.1f}** ticks/s ({asked:g} asked)."
 
 
+def export_progress(kind: str, drawn: int, frames: int) -> str:
+    if drawn >= frames:
+        return f"All {frames} frames drawn; encoding the {kind}..."
+    return f"Drawing frame {drawn} of {frames} of the {kind}..."
+
+
+def export_done(name: str, frames: int, size: int) -> str:
+    return f"`{name}`: {frames} frames, {size / 1024:.0f} kB, sent to your downloads."
+
+
 LAST_STEP_REFUSED = "At least one N is trained: tick another N before unticking this one."
 
 

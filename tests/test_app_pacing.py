@@ -48,3 +48,25 @@ def test_a_slow_tick_shows_the_rate_reached_and_says_why():
     replay.play = Play.PAUSED
     assert replay.reached(105.0) is None
     assert "asked: 30" in text.rate_line(30, None)
+
+
+def test_an_export_says_how_far_it_has_got(tmp_path):
+    """The export calls back after every frame drawn (the page shows it: a 251-frame GIF took
+    45 s with nothing shown), then encodes."""
+    from app_stubs import StubTrainer
+    from learch_app.episodes.compare import CompareEpisode
+    from learch_app.policies import PolicyKey, PolicyKind
+    from learch_app.store import AppState
+    from learch_app.tabs.compare import export
+
+    state = AppState(tmp_path / "data", trainer=StubTrainer({}))
+    expert = PolicyKey(PolicyKind.DEMONSTRATOR)
+    compare = CompareEpisode(state, "trap", left=expert, right=expert)
+    for _ in range(4):
+        compare.step()
+    calls = []
+    name, data, frames = export(compare.view(), ".gif", lambda k, n: calls.append((k, n)))
+    assert frames == 5 and calls == [(k, 5) for k in range(1, 6)]
+    assert data[:3] == b"GIF" and name.endswith(".gif")
+    assert text.export_progress("GIF", 2, 5) == "Drawing frame 2 of 5 of the GIF..."
+    assert "encoding" in text.export_progress("GIF", 5, 5)

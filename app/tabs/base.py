@@ -122,6 +122,14 @@ class Page:
                 while len(self._notices) > NOTICES_KEPT:
                     self._notices.pop(next(iter(self._notices)))
 
+    def progress(self, title: str, body: str) -> "Progress":
+        """A notification that stays (a spinner) until closed, its body updated as work goes
+        on (an export drawing its frames)."""
+        with self._gui_lock:
+            handle = self.client.add_notification(title, body, loading=True,
+                                                  with_close_button=False)
+        return Progress(self._gui_lock, handle)
+
     def download(self, name: str, data: bytes) -> None:
         """Send a file to this page's browser, saved at once."""
         with self._gui_lock:
@@ -133,6 +141,21 @@ class Page:
         this page's handles runs meanwhile."""
         with self._gui_lock, self.client.atomic():
             yield
+
+
+class Progress:
+    """The handle of :meth:`Page.progress`."""
+
+    def __init__(self, gui_lock, handle):
+        self._gui_lock, self._handle = gui_lock, handle
+
+    def say(self, body: str) -> None:
+        with self._gui_lock:
+            self._handle.body = body
+
+    def close(self) -> None:
+        with self._gui_lock:
+            self._handle.remove()
 
 
 def set_options(dropdown, options: tuple[str, ...], *current: str) -> None:

@@ -15,7 +15,8 @@ from learch_app.episodes.common import Play, StartMode
 from learch_app.frames import Picture, compare_picture, compare_tracks
 from learch_app.policies import PolicyKey
 from learch_app.tabs.base import ButtonRow, Page, offering, set_options, wire_scenario_and_start
-from learch.render.movie import encode_movie, replay_frames
+from learch.render.image import side_by_side
+from learch.render.movie import encode_movie, frame_count, track_image
 
 PLAY, PAUSE, BACK, STEP, RESET = "Play", "Pause", "Back", "Step", "Reset"
 """The replay buttons; the first shows Play or Pause, what a click on it does."""
@@ -23,14 +24,25 @@ GIF, MP4 = "GIF", "MP4"
 EXPORT_FPS = 8.0
 
 
-def export(view, suffix: str) -> tuple[str, bytes, int]:
-    """The replay of ``view`` (every tick played, plans drawn) as a movie: name, bytes, frames."""
+def export(view, suffix: str, progress: Callable[[int, int], None] = lambda k, n: None
+           ) -> tuple[str, bytes, int]:
+    """The replay of ``view`` (every tick played, plans drawn) as a movie: name, bytes, frames.
+    ``progress(k, n)`` is called after each of the ``n`` frames is drawn (``k`` = n: the
+    encoding starts)."""
     tracks = compare_tracks(view)
-    frames = replay_frames(tracks, show_plan=True)
+    count = frame_count(tracks)
+    frames = []
+    for k in range(count):
+        frames.append(side_by_side([track_image(t, k, show_plan=True) for t in tracks]))
+        progress(k + 1, count)
     labels = "-vs-".join(re.sub(r"[^A-Za-z0-9]+", "", t.label.replace("LEARCH ", "")
                                 .replace("+ shield", "shield")) for t in tracks)
     name = f"{view.scenario.name}-{labels}-{len(frames) - 1}ticks{suffix}"
     return name, encode_movie(frames, suffix, fps=EXPORT_FPS), len(frames)
+
+
+PROGRESS_SECONDS = 0.3
+"""An export's progress notice is updated at most this often."""
 
 
 class CompareTab:
@@ -100,13 +112,28 @@ class CompareTab:
         wire_scenario_and_start(page, episode, self.gui_scenario, self.gui_start, self.draw)
 
     def send_export(self, suffix: str) -> None:
-        """Write the replay so far as a movie and send it to the browser."""
+        """Write the replay so far as a movie and send it to the browser, saying how far the
+        drawing has got (a 251-frame GIF takes tens of seconds)."""
         view = self.episode.view()
-        self.page.notify("Exporting", f"{view.last_index + 1} frames as {suffix[1:].upper()}")
-        result = self.page.attempt(export, view, suffix)
+        kind = suffix[1:].upper()
+        progress = self.page.progress("Exporting",
+                                      text.export_progress(kind, 0, view.last_index + 1))
+        shown = [0.0]
+
+        def say(k: int, n: int) -> None:
+            now = time.monotonic()
+            if k == n or now - shown[0] >= PROGRESS_SECONDS:
+                shown[0] = now
+                progress.say(text.export_progress(kind, k, n))
+
+        try:
+            result = self.page.attempt(export, view, suffix, say)
+        finally:
+            progress.close()
         if result is not None:
-            name, data, _ = result
-            self.page.client.send_file_download(name, data, save_immediately=True)
+            name, data, frames = result
+            self.page.download(name, data)
+            self.page.notify("Exported", text.export_done(name, frames, len(data)))
 
     def show_policies(self, labels: tuple[str, ...]) -> None:
         """The policies offered changed (an N trained or dropped)."""
