@@ -31,6 +31,9 @@ GAP = 16
 """Pixels between two worlds shown side by side."""
 MARGIN = 12
 """Pixels kept free around the pictures, inside the canvas."""
+TOAST_ROOM = 96
+"""Pixels kept free above the worlds when the canvas has room: viser shows notifications at
+the canvas's top-left (one notice is about 80 pixels tall), and they covered the header."""
 MIN_CELL, MAX_CELL = 8, 96
 
 
@@ -119,7 +122,8 @@ def grid_tracks(sizes: Sequence[tuple[int, int]], columns: int) -> tuple[list[in
 def fit_cell(scenario: "Scenario", titles: Sequence[str], width: int, height: int,
              columns: int) -> int:
     """The largest cell size at which the worlds (one per title) fit ``columns`` to a row in a
-    ``width`` x ``height`` canvas, :data:`MARGIN` kept free (at least :data:`MIN_CELL`)."""
+    ``width`` x ``height`` canvas, :data:`MARGIN` kept free around them and
+    :data:`TOAST_ROOM` above (at least :data:`MIN_CELL`)."""
     return _fit_cell((scenario.width, scenario.height, scenario.name), tuple(titles), width,
                      height, columns)
 
@@ -129,7 +133,7 @@ def _fit_cell(shape: tuple[int, int, str], titles: tuple[str, ...], width: int, 
               columns: int) -> int:
     """:func:`fit_cell`, cached: each redraw asks again, and each cell size tried measures
     the headers' words."""
-    width, height = width - 2 * MARGIN, height - 2 * MARGIN
+    width, height = width - 2 * MARGIN, height - MARGIN - TOAST_ROOM
     for cell in range(MAX_CELL, MIN_CELL, -1):
         sizes = [picture_size(*shape, cell, t) for t in titles]
         w, h = grid_size(sizes, columns)

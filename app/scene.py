@@ -30,7 +30,7 @@ from typing import Sequence
 import numpy as np
 import viser
 
-from learch_app.frames import GAP as GRID_GAP, grid_size, grid_tracks
+from learch_app.frames import GAP as GRID_GAP, MARGIN, TOAST_ROOM, grid_size, grid_tracks
 from learch.render.marks import Dots, Lines, Marks, Sprite, depth, quarter_turn
 
 logger = logging.getLogger(__name__)
@@ -239,15 +239,19 @@ class WorldScene:
 
     def origins(self, new_sizes, columns: int) -> list[tuple[float, float]]:
         """Pixel top-left corners (``+y`` up, the canvas centre at 0) of pictures laid out in
-        a grid around the origin, each centred in its column."""
+        a grid, centred across the canvas and :data:`~learch_app.frames.TOAST_ROOM` below
+        its top when there is room, each centred in its column."""
         if not new_sizes:
             return []
         total_w, total_h = grid_size(new_sizes, columns)
         widths, heights = grid_tracks(new_sizes, columns)
         canvas_w, canvas_h = self.canvas()
         # half a pixel off when the parities differ, so image pixels land on canvas pixels
-        dx, dy = ((canvas_w - total_w) % 2) / 2, ((canvas_h - total_h) % 2) / 2
-        left, top = -total_w / 2 + dx, total_h / 2 - dy
+        dx = ((canvas_w - total_w) % 2) / 2
+        left = -total_w / 2 + dx
+        # below the notifications' corner when there is room (centred if there is more)
+        free = canvas_h - total_h
+        top = canvas_h / 2 - int(min(max(free / 2, TOAST_ROOM), max(free - MARGIN, 0)))
         origins = []
         for i, (w, _) in enumerate(new_sizes):
             row, column = divmod(i, len(widths))

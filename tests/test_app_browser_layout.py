@@ -97,6 +97,13 @@ def test_train_with_five_n_fits_the_canvas_at_1280x800(app, browser):
         for x0, y0, x1, y1 in boxes:
             assert canvas["x"] <= x0 and x1 <= canvas["x"] + canvas["width"]
             assert canvas["y"] <= y0 and y1 <= canvas["y"] + canvas["height"]
+        page.keyboard.press("i")  # refused outside Demonstrate and Correct: a notification
+        toast = page.locator(".mantine-Notifications-notification").last
+        toast.wait_for(timeout=10_000)
+        note = toast.bounding_box()
+        for x0, y0, x1, y1 in boxes:  # the notification covers no header
+            assert note["y"] + note["height"] <= y0 or note["x"] + note["width"] <= x0 \
+                or x1 <= note["x"] or y1 <= note["y"], (note, (x0, y0, x1, y1))
     finally:
         context.close()
 
@@ -181,5 +188,33 @@ def test_no_command_button_moves_when_the_draft_offer_goes(app, browser):
         button(page, "Discard").click()
         button(page, "Discard for good").click()
         wait_for(lambda: fresh.session.demonstrate.commands == [], 10, "the discard")
+    finally:
+        context.close()
+
+
+def test_the_player_is_in_view_when_it_starts(app, browser):
+    """Regression: `Watch the saved file picked` (low in the panel) started a player at the
+    top of the panel, out of view. The player takes the button's place now, and nothing
+    above it moves (Undo, Finish and Discard are greyed out, not hidden, while watching)."""
+    from learch_app.screenshots import button
+
+    context = browser.new_context(viewport={"width": 1280, "height": 800})
+    try:
+        page, view = open_page(context, app)
+        wait_for(lambda: view.saved.gui_pick.value != "(none)", 20, "a saved file to pick")
+        watch = button(page, "Watch the saved file picked")
+        watch.evaluate("e => e.scrollIntoView({block: 'center'})")
+        page.wait_for_timeout(300)
+        before = watch.bounding_box()
+        watch.click()
+        wait_for(lambda: view.session.demonstrate.view().watching is not None, 10, "watching")
+        record = button(page, "Back to recording")
+        record.wait_for(timeout=10_000)
+        page.wait_for_timeout(500)
+        box = record.bounding_box()
+        assert 0 <= box["y"] and box["y"] + box["height"] <= 800, box
+        assert abs(box["y"] - before["y"]) <= 20  # where the button was
+        record.click()
+        wait_for(lambda: view.session.demonstrate.view().watching is None, 10, "recording")
     finally:
         context.close()

@@ -9,7 +9,7 @@ import pytest
 from learch.core.scenario import bundled_names, load_scenario
 from learch.core.world import initial_world
 from learch.render.movie import Track
-from learch_app.frames import MARGIN, Picture, arrange, grid_size, picture_sizes, render_marks
+from learch_app.frames import MARGIN, TOAST_ROOM, Picture, arrange, grid_size, picture_sizes, render_marks
 from learch_app.headers import header_lines, wrap
 
 CANVASES = {"1280x800": (860, 800), "1920x1080": (1500, 1080)}
@@ -33,7 +33,7 @@ def test_train_worlds_fit_the_canvas_for_one_to_five_n(name, window):
         sizes = [m.size for m in marks]
         assert sizes == picture_sizes(picture.scenario, [t.label for t in picture.tracks], cell)
         w, h = grid_size(sizes, columns)
-        assert w <= width - 2 * MARGIN and h <= height - 2 * MARGIN, (count, cell, columns)
+        assert w <= width - 2 * MARGIN and h <= height - MARGIN - TOAST_ROOM, (count, cell, columns)
         assert cell >= 10, (name, count, cell)  # a grid, not one row of tiny worlds
 
 

@@ -213,7 +213,7 @@ def test_pictures_fill_the_canvas():
     from learch.core.scenario import load_scenario
     from learch.core.world import initial_world
     from learch.render.movie import Track
-    from learch_app.frames import Picture, grid_size, picture_sizes
+    from learch_app.frames import MARGIN, TOAST_ROOM, Picture, grid_size, picture_sizes
 
     scenario = load_scenario("complex")
     world = initial_world(scenario)
@@ -223,8 +223,9 @@ def test_pictures_fill_the_canvas():
         cell, columns = arrange(picture, width, height)
         assert cell == max(fit_cell(scenario, titles, width, height, c) for c in (1, 2))
         w, h = grid_size(picture_sizes(scenario, titles, cell), columns)
-        assert w <= width - 24 and h <= height - 24
+        room_w, room_h = width - 2 * MARGIN, height - MARGIN - TOAST_ROOM
+        assert w <= room_w and h <= room_h
         bigger = grid_size(picture_sizes(scenario, titles, cell + 1), columns)
-        assert bigger[0] > width - 24 or bigger[1] > height - 24
+        assert bigger[0] > room_w or bigger[1] > room_h
     assert arrange(picture, 1500, 1040)[1] == 2  # wide: side by side
     assert arrange(picture, 700, 1040)[1] == 1  # tall and narrow: one above the other

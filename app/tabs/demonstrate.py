@@ -38,12 +38,6 @@ class DemonstrateTab:
             self.gui_finish = gui.add_button("Finish", color="green",
                                              icon=viser.Icon.DEVICE_FLOPPY)
             self.gui_discard = gui.add_button("Discard", color="red", icon=viser.Icon.TRASH)
-            self.gui_watch = ButtonRow(gui, "Watching", {
-                PLAY: episode.toggle_play, PAUSE: episode.toggle_play, BACK: episode.back,
-                STEP: episode.forward, RECORD: episode.stop_watching,
-            }, shown=(PLAY, BACK, STEP, RECORD))
-            self.gui_tick = gui.add_slider("Tick", min=0, max=1, step=1, initial_value=0,
-                                           visible=False)
             self.gui_scenario = gui.add_dropdown("Scenario", page.state.scenario_names(),
                                                  initial_value=view.scenario.name)
             self.gui_start = gui.add_dropdown("Start", self._start_options(view),
@@ -56,6 +50,13 @@ class DemonstrateTab:
                                                           DROP: self._ask_drop})
             self.gui_keys_help = gui.add_markdown(text.KEYS_HELP)
             self.saved = SavedPanel(page)
+            # the player takes the place of the button that starts it, so it is in view then
+            self.gui_watch = ButtonRow(gui, "Watching", {
+                PLAY: episode.toggle_play, PAUSE: episode.toggle_play, BACK: episode.back,
+                STEP: episode.forward, RECORD: episode.stop_watching,
+            }, shown=(PLAY, BACK, STEP, RECORD))
+            self.gui_tick = gui.add_slider("Tick", min=0, max=1, step=1, initial_value=0,
+                                           visible=False)
             self.gui_watch_saved = gui.add_button("Watch the saved file picked",
                                                   icon=viser.Icon.PLAYER_PLAY)
         self._announced = False
@@ -202,14 +203,16 @@ class DemonstrateTab:
         watching = view.watching is not None
         with self.page.drawing():
             show_commands(self.gui_commands, view.scenario.commands)
-            for handle in (self.gui_commands.handle, self.gui_undo, self.gui_finish,
-                           self.gui_discard):
-                handle.visible = not watching
+            # greyed out, not hidden, while watching: nothing below moves (viser cannot grey
+            # out a button group: the command row stays, and a command is refused then)
+            for handle in (self.gui_undo, self.gui_finish, self.gui_discard):
+                handle.disabled = watching
             self.gui_draft.visible = view.draft is not None and not watching
             self.gui_draft_row.handle.visible = self.gui_draft.visible
             if view.draft is not None:
                 self.gui_draft.content = text.draft_offer(view.draft, view.drafts_waiting)
             self.gui_watch.handle.visible = watching
+            self.gui_watch_saved.visible = not watching
             self.gui_tick.visible = watching
             if watching:
                 w = view.watching
