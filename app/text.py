@@ -177,6 +177,23 @@ def export_done(name: str, frames: int, size: int) -> str:
     return f"`{name}`: {frames} frames, {size / 1024:.0f} kB, sent to your downloads."
 
 
+def plan_costs(label: str, plan) -> str:
+    """One line per plan shown: its commands and each first command's cost (the scene's cost
+    bars, in numbers big enough to read; the chosen one in bold)."""
+    if plan is None:
+        return f"{label}: no plan"
+    costs = " · ".join((f"**{c} {v:.3g}**" if c == plan.chosen else f"{c} {v:.3g}")
+                       for c, v in plan.costs.items())
+    return f"{label} plans {', '.join(plan.commands)}; first-command costs: {costs}"
+
+
+def plans_table(lines: list[str]) -> str:
+    if not lines:
+        return ""
+    return "**Plans shown, costs of each first command** (lower is better)\n\n" + \
+        "\n".join(f"- {line}" for line in lines)
+
+
 LAST_STEP_REFUSED = "At least one N is trained: tick another N before unticking this one."
 
 

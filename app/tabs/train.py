@@ -122,6 +122,7 @@ class TrainTab:
             self.gui_pause = gui.add_checkbox("Pause training", False)
             self.gui_more = gui.add_button("Train more", icon=viser.Icon.PLAYER_PLAY)
             self.gui_status = gui.add_markdown("")
+            self.gui_costs = gui.add_markdown("")
         self.gui_plots: dict[int, object] = {}
         """The plot of each N trained so far on this page, created when first needed."""
         self.gui_teacher = None
@@ -229,7 +230,14 @@ class TrainTab:
         models = [(f"LEARCH N={n}", state.policy(scenario.name, learch_key(n)))
                   for n in self.trainer.steps()]
         models = [(label, policy) for label, policy in models if policy is not None]
-        return train_picture(scenario, models) if models else None
+        if not models:
+            return None
+        picture = train_picture(scenario, models)
+        costs = text.plans_table([text.plan_costs(t.label, t.plans[0]) for t in picture.tracks])
+        if costs != self.gui_costs.content:
+            with self.page.drawing():
+                self.gui_costs.content = costs
+        return picture
 
     def checked_steps(self) -> list[int]:
         return [n for n, box in zip(STEPS, self.gui_steps) if box.value]
