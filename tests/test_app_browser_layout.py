@@ -14,8 +14,9 @@ import pytest
 from PIL import Image
 
 from learch.render import image as render
-from learch_app.screenshots import dismiss_webgl_notice, open_page, shoot, show_activity, \
-    wait_for
+from waiting import wait_for
+
+from learch_app.screenshots import dismiss_webgl_notice, open_page, shoot, show_activity
 from learch_app.server import App, AppSettings
 from learch_app.trainer import TrainSettings
 
@@ -90,7 +91,7 @@ def test_train_with_five_n_fits_the_canvas_at_1280x800(app, browser):
 
         try:
             boxes = wait_for(drawn, 60, "five headers drawn where the layout puts them")
-        except TimeoutError:
+        except AssertionError:
             print("shown", view.scene.shown_sizes, view.session.visible, header_boxes(view, canvas))
             raise
         assert len(boxes) == 5 and view.scene.columns < 5  # a grid, not one row
