@@ -157,14 +157,13 @@ def saved_counts(counts: dict[tuple[str, str], int], warnings: Sequence[str]) ->
 
 
 def rate_line(asked: float, reached: float | None) -> str:
-    """One line under the speed slider (always one, so nothing below it moves): the rate a
-    replay reaches, and why when it is slower than asked."""
+    """One short line under the speed slider (one line whatever it says, so nothing below it
+    moves; whole ticks, so it changes seldom): the rate a replay reaches."""
     if reached is None:
-        return f"Speed asked: {asked:g} ticks/s (the rate reached shows while playing)."
+        return f"Reached: – of {asked:g} ticks/s (shown while playing)"
     if reached < 0.9 * asked:
-        return (f"Playing at **{reached:.1f}** ticks/s of {asked:g} asked: planning and "
-                f"drawing a tick take longer than 1/{asked:g} s.")
-    return f"Playing at **{reached:.1f}** ticks/s ({asked:g} asked)."
+        return f"Reached **{reached:.0f}** of {asked:g} ticks/s: slower to compute"
+    return f"Reached **{reached:.0f}** of {asked:g} ticks/s"
 
 
 def export_progress(kind: str, drawn: int, frames: int) -> str:

@@ -44,10 +44,11 @@ def test_a_slow_tick_shows_the_rate_reached_and_says_why():
     reached = replay.reached(105.0)
     assert reached is not None and 3.5 < reached < 5.5
     line = text.rate_line(30, reached)
-    assert f"{reached:.1f}" in line and "longer than 1/30 s" in line
+    assert f"**{reached:.0f}** of 30" in line and "slower" in line
     replay.play = Play.PAUSED
     assert replay.reached(105.0) is None
-    assert "asked: 30" in text.rate_line(30, None)
+    assert "of 30 ticks/s" in text.rate_line(30, None)
+    assert "slower" not in text.rate_line(30, 29.0)
 
 
 def test_an_export_says_how_far_it_has_got(tmp_path):
