@@ -44,9 +44,10 @@ from learch.core.scenario import bundled_names
 logger = logging.getLogger(__name__)
 
 LOCALHOST = "127.0.0.1"
-TICK_SECONDS = 0.02
-"""The replay ticker's period; replays are paced by each episode's speed on top of it (at
-0.04 s no replay could reach the 30 ticks/s the speed slider offers)."""
+TICK_SECONDS = 0.04
+"""The replay ticker's period; replays are paced by each episode's speed on top of it, so at
+most 25 ticks/s (the page says the rate reached). At 0.02 s a Compare at 30 ticks/s of two
+worlds at 1920x1080 left a click on Pause unanswered for 10 s on a 2-core machine."""
 
 
 def default_data_dir() -> Path:

@@ -25,10 +25,12 @@ def played(replay: Replay, period: float, seconds: float, cost: float = 0.0) -> 
     return ticks
 
 
-@pytest.mark.parametrize("speed", [8, 20, 30])
+@pytest.mark.parametrize("speed", [8, 20, 25])
 def test_the_speed_asked_is_played_when_the_ticker_passes_often_enough(speed):
+    from learch_app.server import TICK_SECONDS
+
     replay = Replay(speed)
-    ticks = played(replay, 0.02, 10.0)
+    ticks = played(replay, TICK_SECONDS, 10.0)
     assert abs(ticks / 10.0 - speed) <= 0.05 * speed + 0.2, ticks
     assert replay.reached(100.0 + 10.0) == pytest.approx(speed, rel=0.08)
 
