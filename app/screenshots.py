@@ -3,8 +3,8 @@
 ``python -m learch_app.screenshots --out docs/screenshots`` starts the app on a temporary data folder,
 lets it seed and train, drives each activity as a person would, and saves the whole window
 (panel and scene) at 1280x800: ``demonstrate.png``, ``train.png``, ``compare.png`` and
-``correct.png``, and ``compare-1920.png`` at 1920x1080. It needs Debian's ``/usr/bin/chromium``
-and the ``playwright`` package (never ``playwright install``). The helpers here are shared with
+``correct.png``, and ``train-1920.png`` and ``compare-1920.png`` at 1920x1080. It needs
+Debian's ``/usr/bin/chromium`` and the ``playwright`` package (never ``playwright install``). The helpers here are shared with
 ``tests/test_app_browser.py``.
 """
 
@@ -132,7 +132,7 @@ def _compare(page, view, out: Path, name: str) -> Path:
     wait_for(lambda: compare.over or compare.sides[0].worlds[-1].tick >= 40, 60, "the replay")
     if not compare.over:
         button(page, "Pause").click()
-    wait_for(lambda: compare.play.value == "paused", 10, "the pause")
+    wait_for(lambda: compare.play.value == "paused", 60, "the pause")  # a loaded machine
     page.wait_for_timeout(1200)
     return shoot(page, out / name)
 
@@ -188,6 +188,9 @@ def take(out: Path, timeout: float = 180.0) -> list[Path]:
             shots.append(_correct(page, view, out, timeout))
             page, view = open_page(browser.new_context(viewport=WIDE), app)
             dismiss_webgl_notice(page)
+            show_activity(page, view, "Train")
+            page.wait_for_timeout(1500)
+            shots.append(shoot(page, out / "train-1920.png"))
             shots.append(_compare(page, view, out, "compare-1920.png"))
             browser.close()
     finally:
