@@ -41,8 +41,12 @@ from learch.expert.costs import (
     STOP,
     StyleCosts,
     headings,
+    move_cost,
     pair_penalty,
+    stop_cost,
     tick_cost,
+    tick_value,
+    turn_extra,
 )
 
 _REVERSE = {"up": "down", "down": "up", "left": "right", "right": "left", "stop": "stop"}
@@ -65,7 +69,8 @@ class AgentTracks:
         self.swaps: list[dict[tuple[Position, Position], int]] = []
         self.headings: list[tuple[int | None, ...]] = []
         self._lining: dict[int, tuple[list, list]] = {}
-        self._scripts: dict[int, list] | None = None
+        self._scripts: list[tuple] | None = None
+        """Per agent, what moves it (:meth:`_agent_plan`), made on first use."""
         self._unblocked: dict[int, dict[Position, Position]] = {
             i: {} for i, a in enumerate(scenario.agents) if a.motion.kind == "ahead"}
 
@@ -93,34 +98,43 @@ class AgentTracks:
         (``learch.core.tracks._track``), an ``ahead`` agent's move from
         ``learch.core.world._intended_move`` against the cells taken so far this tick, in
         agent order (the same set operations as ``learch.core.world._move_agents``)."""
-        scenario = self.scenario
         if self._scripts is None:
-            self._scripts = {i: _track(scenario, i, _never).tolist()
-                             for i, a in enumerate(scenario.agents) if a.motion.kind == "script"}
-        scripts, unblocked = self._scripts, self._unblocked
+            self._scripts = self._agent_plan()
         occupied = set(before)
         after = list(before)
-        for i, (p, spec) in enumerate(zip(before, scenario.agents)):
-            if i in scripts:
-                target = tuple(scripts[i][tick + 1])
-            elif (tick + spec.motion.phase) % spec.motion.period:
-                target = p  # an ``ahead`` agent between its moves
+        for i, cells, phase, period, unblocked in self._scripts:
+            p = before[i]
+            if cells is not None:  # a script: its replayed cell
+                target = cells[tick + 1]
+                if target != p:
+                    occupied.discard(p)
+                    after[i] = target
+                occupied.add(target)  # discarding then adding the same cell is adding it
+            elif (tick + phase) % period:
+                occupied.add(p)  # an ``ahead`` agent between its moves
             else:
                 # Its move with nothing in the way (cached by cell), stopped by a taken cell.
-                target = unblocked[i].get(p)
+                target = unblocked.get(p)
                 if target is None:
-                    target = unblocked[i][p] = intended_move(scenario, i, tick, p, set(), None)[1]
+                    target = unblocked[p] = intended_move(self.scenario, i, tick, p, set(), None)[1]
                 occupied.discard(p)
                 if target in occupied:
                     target = p
                 occupied.add(target)
                 after[i] = target
-                continue
-            if target != p:
-                occupied.discard(p)
-                after[i] = target
-            occupied.add(target)  # discarding then adding the same cell is adding it
         return tuple(after)
+
+    def _agent_plan(self) -> list[tuple]:
+        """Per agent, in order: ``(index, cells, phase, period, unblocked)``; ``cells`` the
+        script's replayed cells tick by tick as tuples (``None`` for an ``ahead`` agent)."""
+        plan = []
+        for i, spec in enumerate(self.scenario.agents):
+            if spec.motion.kind == "script":
+                track = _track(self.scenario, i, _never)
+                plan.append((i, list(zip(track[:, 0].tolist(), track[:, 1].tolist())), 0, 1, None))
+            else:
+                plan.append((i, None, spec.motion.phase, spec.motion.period, self._unblocked[i]))
+        return plan
 
     def collisions(self, t: int, robot: Position, robot_after: Position) -> int:
         """Collisions of the robot going ``robot -> robot_after`` during tick ``t``."""
@@ -313,11 +327,11 @@ def _tick_terms(tables, t: int, boxes: list) -> _Tick:
         if y0 - 1 <= q[1] <= y1 and x0 - 1 <= q[0] <= x1:
             count[q[1] - y0 + 1, q[0] - x0 + 1] += 1
     inner = count[1:-1, 1:-1]
-    terms = _Tick((y0, y1, x0, x1), {}, costs.tick + costs.stop + COLLISION_COST * inner)
+    terms = _Tick((y0, y1, x0, x1), {}, tick_value(inner, stop_cost(costs)))
     for ci, dx, dy in tables.moves:
         if ci != STOP:
             hit = count[1 + dy:y1 - y0 + 1 + dy, 1 + dx:x1 - x0 + 1 + dx]
-            terms.moves[ci] = costs.tick + COLLISION_COST * hit
+            terms.moves[ci] = tick_value(hit, move_cost(costs, NO_DIRECTION, ci))  # turns: below
     for p, q in zip(agents.positions[t], agents.positions[t + 1]):
         # A robot leaving q for p while the agent goes p -> q swaps with it.
         command = DIRECTION_OF.get((p[0] - q[0], p[1] - q[1]))
@@ -388,8 +402,8 @@ def _level_tick(table: SpaceTimeTable, t: int, k: int, box: tuple, terms: _Tick)
     ry, rx = y0 - terms.region[0], x0 - terms.region[2]
     here = (slice(ry, ry + height), slice(rx, rx + width))
     best = following[:, 1:1 + height, 1:1 + width] + terms.stop[here]
-    if costs.agent_terms:
-        best -= costs.stop * terms.queued[:, here[0], here[1]]
+    if costs.agent_terms:  # a stop waiting behind an agent heading the robot's way
+        best += stop_cost(costs, terms.queued[:, here[0], here[1]]) - stop_cost(costs)
     infinite = np.full((height, width), INF, np.int64)
     moved = {}  # per move: its cost plus the value after it
     for ci, dx, dy in table.tables.moves:
@@ -404,11 +418,15 @@ def _level_tick(table: SpaceTimeTable, t: int, k: int, box: tuple, terms: _Tick)
         np.minimum(best[0], np.minimum(vertical, horizontal), out=best[0])
     else:
         np.minimum(best[NO_DIRECTION], np.minimum(vertical, horizontal), out=best[NO_DIRECTION])
-        for d, same, opposite, across in ((0, up, down, horizontal), (4, down, up, horizontal),
-                                          (1, left, right, vertical), (3, right, left, vertical)):
+        # After last moving d: the same way, the opposite way (4 - d) or across (either way:
+        # both cost turn_extra's turn, so their minimum is taken once).
+        for d, same, opposite, across, side in ((0, up, down, horizontal, 1),
+                                                (4, down, up, horizontal, 1),
+                                                (1, left, right, vertical, 0),
+                                                (3, right, left, vertical, 0)):
             plane = best[d]
             np.minimum(plane, same, out=plane)
-            np.minimum(plane, opposite + costs.reverse, out=plane)
-            np.minimum(plane, across + costs.turn, out=plane)
+            np.minimum(plane, opposite + turn_extra(costs, d, 4 - d), out=plane)
+            np.minimum(plane, across + turn_extra(costs, d, side), out=plane)
     np.minimum(best, INF, out=best)
     return best

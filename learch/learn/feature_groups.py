@@ -15,11 +15,12 @@ Commands are :data:`learch.core.world.COMMANDS` indices, with
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import ClassVar, Sequence
 
 import numpy as np
 
-from learch.core.grid import geodesic_distances
+from learch.core.grid import geodesic_distances, padded_static
 from learch.core.world import COMMANDS, DELTAS, Agent, World
 from learch.learn.command_index import INDEX, NO_COMMAND, STOP, index_of
 
@@ -88,23 +89,9 @@ class Perception:
 
     def __init__(self, scenario):
         self.scenario = scenario
-        self.static = self._static_grid()
-        """int8 (H + 2 PAD, W + 2 PAD): -1 for obstacles and closed off-map cells, 0 otherwise."""
-
-    def _static_grid(self) -> np.ndarray:
-        s = self.scenario
-        height, width = s.height, s.width
-        ys = np.arange(-PAD, height + PAD)[:, None]
-        xs = np.arange(-PAD, width + PAD)[None, :]
-        open_edges = s.open_edges
-        closed = np.zeros((height + 2 * PAD, width + 2 * PAD), dtype=bool)
-        for edge, beyond in (("left", xs < 0), ("right", xs >= width),
-                             ("bottom", ys < 0), ("top", ys >= height)):
-            if edge not in open_edges:
-                closed |= np.broadcast_to(beyond, closed.shape)
-        grid = np.where(closed, -1, 0).astype(np.int8)
-        grid[PAD:PAD + height, PAD:PAD + width] = np.where(s.obstacles, -1, 0)
-        return grid
+        self.static = padded_static(scenario, PAD)
+        """int8 (H + 2 PAD, W + 2 PAD): -1 for obstacles and closed off-map cells, 0 otherwise
+        (:func:`learch.core.grid.padded_static`)."""
 
     def agent_speed(self, agent: Agent) -> float:
         """The speed the rays report: ``1/period`` for ``ahead``, else 1 moving, 0 staying."""
@@ -285,18 +272,32 @@ class Window(FeatureGroup):
             dys.append(float(my))
         return types + dxs + dys
 
+    @staticmethod
+    def _grids(layer: AgentLayer) -> np.ndarray:
+        """int8 (3, H, W): the layer's types, dx and dy, stacked once per layer (kept in its
+        ``tables``, which the layer cache shares between calls)."""
+        grids = layer.tables.get("window.grids")
+        if grids is None:
+            grids = layer.tables["window.grids"] = np.stack([layer.types, layer.dx, layer.dy]).astype(np.int8)
+        return grids
+
     def vectorised(self, steps: Steps) -> np.ndarray:
-        # One gather from the layers' three grids, flattened: (3, layer, y, x) -> (3, E, cells).
+        # One gather from the layers' three grids, flattened: (layer, 3, y, x) -> (E, 3, cells).
         height, width = steps.layers[0].types.shape
-        grids = np.array([[getattr(layer, grid) for layer in steps.layers]
-                          for grid in ("types", "dx", "dy")], dtype=np.int8)
-        offsets = np.asarray(_WINDOW_OFFSETS, dtype=np.intp)
+        grids = np.stack([self._grids(layer) for layer in steps.layers])
         after = steps.robot_after.astype(np.intp)
-        base = (np.asarray(steps.layer_index, dtype=np.intp) * height + after[:, 1] + PAD) * width \
+        base = (np.asarray(steps.layer_index, dtype=np.intp) * (3 * height) + after[:, 1] + PAD) * width \
             + after[:, 0] + PAD
-        flat = base[:, None] + (offsets[:, 1] * width + offsets[:, 0])[None, :]
-        picked = grids.reshape(3, -1)[:, flat]
-        return picked.transpose(1, 0, 2).reshape(len(base), 3 * len(_WINDOW_OFFSETS))
+        flat = base[:, None] + _window_lanes(height, width)[None, :]
+        return grids.reshape(-1)[flat]
+
+
+@functools.lru_cache(maxsize=64)
+def _window_lanes(height: int, width: int) -> np.ndarray:
+    """Flat offsets of the window's cells in a (3, H, W) block: types, then dx, then dy."""
+    offsets = np.asarray(_WINDOW_OFFSETS, dtype=np.intp)
+    cells = offsets[:, 1] * width + offsets[:, 0]
+    return np.concatenate([cells + g * height * width for g in range(3)])
 
 
 @register
