@@ -473,7 +473,7 @@ def expected_scene(view):
     from learch_app.frames import arrange, compare_picture, render_marks
 
     picture = compare_picture(view.session.compare.view())
-    cell, _ = arrange(picture.scenario, 2, *view.scene.canvas())
+    cell, _ = arrange(picture, *view.scene.canvas())
     return tuple(render_marks(picture, cell, show_plan=view.gui_plan.value))
 
 
