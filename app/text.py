@@ -158,6 +158,46 @@ def saved_counts(counts: dict[tuple[str, str], int], warnings: Sequence[str]) ->
 # ---------------------------------------------------------------------------- Train
 
 
+def rate_line(asked: float, reached: float | None) -> str:
+    """One short line under the speed slider (one line whatever it says, so nothing below it
+    moves; whole ticks, so it changes seldom): the rate a replay reaches."""
+    if reached is None:
+        return f"Reached: – of {asked:g} ticks/s (shown while playing)"
+    if reached < 0.9 * asked:
+        return f"Reached **{reached:.0f}** of {asked:g} ticks/s: slower to compute"
+    return f"Reached **{reached:.0f}** of {asked:g} ticks/s"
+
+
+def export_progress(kind: str, drawn: int, frames: int) -> str:
+    if drawn >= frames:
+        return f"All {frames} frames drawn; encoding the {kind}..."
+    return f"Drawing frame {drawn} of {frames} of the {kind}..."
+
+
+def export_done(name: str, frames: int, size: int) -> str:
+    return f"`{name}`: {frames} frames, {size / 1024:.0f} kB, sent to your downloads."
+
+
+def plan_costs(label: str, plan) -> str:
+    """One line per plan shown: its commands and each first command's cost (the scene's cost
+    bars, in numbers big enough to read; the chosen one in bold)."""
+    if plan is None:
+        return f"{label}: no plan"
+    costs = " · ".join((f"**{c} {v:.3g}**" if c == plan.chosen else f"{c} {v:.3g}")
+                       for c, v in plan.costs.items())
+    return f"{label} plans {', '.join(plan.commands)}; first-command costs: {costs}"
+
+
+def plans_table(lines: list[str]) -> str:
+    if not lines:
+        return ""
+    return "**Plans shown, costs of each first command** (lower is better)\n\n" + \
+        "\n".join(f"- {line}" for line in lines)
+
+
+LAST_STEP_REFUSED = "At least one N is trained: tick another N before unticking this one."
+
+
 def train_status(scenario: str, statuses: Sequence["SlotStatus"], paused: bool,
                  teacher: dict[int, int] | None = None) -> str:
     """The models' table; ``teacher``: each N's teacher ticks (the commands a teacher drove in
