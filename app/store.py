@@ -32,14 +32,17 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from learch_app import datadir, intake
+from learch_app.episodes_table import FigureCache, Row
 from learch_app.locking import locked
 from learch_app.errors import AppError, UploadError
-from learch_app.policies import PolicyKey, PolicyKind, learned_keys, learned_policy
+from learch_app.policies import PolicyKey, PolicyKind, learch_key, learned_keys, learned_policy
 from learch.core.errors import UserError
+from learch.core.fileio import write_atomic
 from learch.core.parsing import read_limited
 from learch.core.scenario import Scenario, bundled_names, load_scenario
 from learch.demos import files as demos_io
 from learch.demos.files import Demonstration
+from learch.demos.record import trimmed
 
 if TYPE_CHECKING:  # pragma: no cover
     from learch_app.slots import Goal
@@ -48,6 +51,8 @@ if TYPE_CHECKING:  # pragma: no cover
 logger = logging.getLogger(__name__)
 
 DEFAULT_SCENARIO = "complex"
+DISAGREEMENT_N = 5
+"""The model the Saved table measures each demonstration against (the paper's N=5)."""
 TRASH = "trash"
 MAX_UPLOAD_BYTES = 262_144
 """Bytes of an uploaded (or, at start, a saved) demonstration file, before it is read: room
@@ -101,6 +106,8 @@ class AppState:
         self.warnings: list[str] = []
         """Files in the demonstrations folder that could not be loaded (one line each)."""
         self.version = 0
+        self.figures = FigureCache()
+        """The saved demonstrations' figures, computed once (:mod:`learch_app.episodes_table`)."""
         self._rescan()
 
     # scenarios
@@ -305,6 +312,39 @@ class AppState:
                      if e.scenario == demo.scenario.name and _record(e.demo) == record), None)
 
     @locked
+    def set_label(self, name: str, label: str | None) -> DemoEntry:
+        """Store a person's label (``good``, ``bad``, ``review`` or ``None``) in the saved
+        file itself (rewritten atomically under its name; training is not affected)."""
+        if label is not None and label not in demos_io.LABELS:
+            raise AppError(f"label: expected one of {', '.join(demos_io.LABELS)} or none, "
+                           f"got {label!r}")
+        entry = self._entry(name)
+        if entry.demo.label == label:
+            return entry
+        demo = dataclasses.replace(entry.demo, label=label)
+        path = self.demos_dir / entry.name
+        try:
+            write_atomic(path, demos_io.dumps(demo, "json" if path.suffix == ".json" else "yaml"))
+        except OSError as error:
+            raise AppError(f"{path}: cannot be written ({error.strerror or error})") from None
+        entry = dataclasses.replace(entry, demo=demo)
+        self._entries[name] = entry
+        self.version += 1
+        return entry
+
+    @locked
+    def trim(self, name: str, first: int, last: int) -> DemoEntry:
+        """Save ticks ``first..last`` of a saved demonstration as a new one
+        (:func:`learch.demos.record.trimmed`); the original stays saved (the page asks before
+        it goes to the trash)."""
+        entry = self._entry(name)
+        try:
+            demo = trimmed(entry.demo, int(first), int(last))
+        except ValueError as error:
+            raise AppError(f"{name}: trim {error}") from None
+        return self.save(demo)
+
+    @locked
     def read(self, name: str) -> bytes:
         """The bytes of a saved demonstration file, for download."""
         path = self.demos_dir / self._entry(name).name
@@ -375,6 +415,13 @@ class AppState:
                               f"data folder")
         lookup[name] = scenario
         return scenario
+
+    def episode_rows(self) -> list[Row]:
+        """One row of figures per saved demonstration (oldest first), with its disagreement
+        with the current N=:data:`DISAGREEMENT_N` model and the outlier flags."""
+        entries = [(e.name, e.demo) for e in self.entries()]
+        return self.figures.rows(entries, lambda scenario: self.policy(
+            scenario, learch_key(DISAGREEMENT_N)))
 
     # policies
 

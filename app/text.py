@@ -137,6 +137,21 @@ def deleted_notice(name: str, trashed) -> str:
     return f"{name}: {where}. **Undo delete** in Saved demonstrations brings it back."
 
 
+def label_notice(name: str, label: str | None) -> str:
+    return (f"{name}: labelled **{label}** (stored in the file)." if label is not None
+            else f"{name}: label removed.")
+
+
+def trimmed_notice(name: str, entry: "DemoEntry", first: int, last: int) -> str:
+    return f"Ticks {first}..{last} of {name} saved as {entry.name}; it joins training."
+
+
+def trim_original_body(name: str, entry: "DemoEntry") -> str:
+    return (f"The trimmed copy is saved as **{entry.name}**. The original **{name}** is still "
+            f"saved and still trains. Move it to the trash (**Undo delete** brings it back), "
+            f"or Cancel to keep both.")
+
+
 def uploaded_notice(filename: str, entry: "DemoEntry") -> str:
     return f"{filename} saved as {entry.name}; it joins training."
 

@@ -1,5 +1,7 @@
-"""The Saved demonstrations folder of the Demonstrate tab: counts, download, delete (to the
-trash folder, with Undo), upload (a file already saved is refused, "already saved as ...").
+"""The Saved demonstrations folder of the Demonstrate tab: counts, the episodes as a table
+(:mod:`learch_app.episodes_table`: figures, sort, outliers), a label per file, Trim, download,
+delete (to the trash folder, with Undo), upload (a file already saved is refused, "already
+saved as ...").
 
 viser's page says "File uploaded successfully" once the bytes have arrived, whatever the app
 makes of them; the app removes that notice (:func:`learch_app.viser_shims.hide_upload_notice`) and
@@ -12,11 +14,15 @@ from __future__ import annotations
 import viser
 
 from learch_app import text
+from learch_app.episodes_table import COLUMNS, sort_rows, table_html
 from learch_app.tabs.base import Page
 from learch_app.tabs.confirm import confirm
 from learch_app.viser_shims import hide_upload_notice
 
 NONE = "(none)"
+NO_LABEL = "(no label)"
+LABELS = (NO_LABEL, "good", "bad", "review")
+SORT_TITLES = {c.title: c.field for c in COLUMNS}
 
 
 class SavedPanel:
@@ -28,7 +34,14 @@ class SavedPanel:
         gui = page.client.gui
         with gui.add_folder("Saved demonstrations"):
             self.gui_counts = gui.add_markdown("")
+            self.gui_sort = gui.add_dropdown("Sort by", tuple(SORT_TITLES), initial_value="file")
+            self.gui_descending = gui.add_checkbox("Descending", False)
+            self.gui_table = gui.add_html("")
             self.gui_pick = gui.add_dropdown("Saved file", [NONE])
+            self.gui_label = gui.add_dropdown("Label", LABELS)
+            self.gui_trim_from = gui.add_number("Trim from tick", 0, min=0, step=1)
+            self.gui_trim_to = gui.add_number("Trim to tick", 0, min=0, step=1)
+            self.gui_trim = gui.add_button("Trim", icon=viser.Icon.SCISSORS)
             self.gui_download = gui.add_button("Download", icon=viser.Icon.DOWNLOAD)
             self.gui_delete = gui.add_button("Delete", color="red", icon=viser.Icon.TRASH)
             self.gui_undo_delete = gui.add_button("Undo delete", icon=viser.Icon.ARROW_BACK_UP,
@@ -43,6 +56,35 @@ class SavedPanel:
 
     def _wire(self) -> None:
         page, state = self.page, self.page.state
+
+        for handle in (self.gui_sort, self.gui_descending):
+            @handle.on_update
+            @page.ordered
+            def _(_) -> None:
+                self.draw_table()
+
+        @self.gui_pick.on_update
+        @page.ordered
+        def _(event) -> None:
+            if event.client is not None:
+                self._show_pick()
+
+        @self.gui_label.on_update
+        @page.ordered
+        def _(event) -> None:
+            name = self.gui_pick.value
+            if event.client is None or name == NONE:
+                return
+            label = None if self.gui_label.value == NO_LABEL else self.gui_label.value
+            if page.attempt(state.set_label, name, label) is not None:
+                page.notify("Label saved", text.label_notice(name, label))
+            self.draw()
+
+        @self.gui_trim.on_click
+        @page.ordered
+        def _(_) -> None:
+            self._trim(self.gui_pick.value, int(self.gui_trim_from.value),
+                       int(self.gui_trim_to.value))
 
         @self.gui_download.on_click
         @page.ordered
@@ -85,6 +127,37 @@ class SavedPanel:
                 page.notify("Uploaded", text.uploaded_notice(upload.name, entry))
             self.draw()
 
+    def _trim(self, name: str, first: int, last: int) -> None:
+        """Trim: the new file is saved; the original goes to the trash only once confirmed."""
+        if name == NONE:
+            return
+        entry = self.page.attempt(self.page.state.trim, name, first, last, title="Trim refused")
+        self.draw()
+        if entry is None:
+            return
+        self.page.notify("Trimmed", text.trimmed_notice(name, entry, first, last))
+        confirm(self.page, "Keep the original too?", text.trim_original_body(name, entry),
+                "Move the original to trash", lambda: self._delete(name), on_cancel=None)
+
+    def _show_pick(self) -> None:
+        """The picked file's label and ticks in the Label and Trim fields."""
+        entry = next((e for e in self.page.state.entries() if e.name == self.gui_pick.value),
+                     None)
+        with self.page.drawing():
+            self.gui_label.value = NO_LABEL if entry is None or entry.demo.label is None \
+                else entry.demo.label
+            length = 0 if entry is None else len(entry.demo.commands)
+            self.gui_trim_from.value = 0 if entry is None else entry.demo.instances_from
+            self.gui_trim_to.max = max(length, 1)
+            self.gui_trim_from.max = max(length - 1, 0)
+            self.gui_trim_to.value = length
+
+    def draw_table(self) -> None:
+        key = SORT_TITLES.get(self.gui_sort.value, "name")
+        rows = sort_rows(self.page.state.episode_rows(), key, self.gui_descending.value)
+        with self.page.drawing():
+            self.gui_table.content = table_html(rows, key, self.gui_descending.value)
+
     def _delete(self, name: str) -> None:
         trashed = self.page.attempt(self.page.state.delete, name)
         if name not in {e.name for e in self.page.state.entries()}:
@@ -103,3 +176,5 @@ class SavedPanel:
             current = self.gui_pick.value
             self.gui_pick.options = names
             self.gui_pick.value = current if current in names else names[-1]
+        self._show_pick()
+        self.draw_table()

@@ -86,6 +86,32 @@ class Demonstration:
     __hash__ = None  # type: ignore[assignment]
 
 
+def trimmed(demo: Demonstration, first: int, last: int, created: str = "") -> Demonstration:
+    """The demonstration of ticks ``first..last`` of ``demo`` (commands ``first`` to
+    ``last - 1``), as a new record: its worlds at tick ``first`` depend on every tick before,
+    so the new record keeps the commands from tick 0 and only ticks ``first..last`` are
+    demonstrated (``instances_from``; a correction keeps its take-over tick if later). The
+    commands after ``last`` go; a hand-back after ``last`` becomes the end. No label, a new
+    ``created`` time (``created``, or none: stamped when saved). ``ValueError`` for ticks
+    outside ``0 <= first < last <= len(demo)`` or ticks that leave nothing to trim."""
+    length = len(demo.commands)
+    if not 0 <= first < last <= length:
+        raise ValueError(f"ticks {first}..{last}: expected 0 <= first < last <= {length}")
+    if first <= demo.instances_from and last == length:
+        raise ValueError(f"ticks {first}..{last} keep the whole demonstration: nothing to trim")
+    start = max(first, demo.instances_from)
+    if start >= last:
+        raise ValueError(f"ticks {first}..{last} end before the demonstrated stretch "
+                         f"(from tick {demo.instances_from})")
+    handback = demo.handback
+    if handback is not None and handback >= last:
+        handback = None
+    if handback is not None and handback <= start:
+        raise ValueError(f"ticks {first}..{last} start after the hand-back (tick {handback})")
+    return dataclasses.replace(demo, commands=demo.commands[:last], instances_from=start,
+                               handback=handback, created=created, label=None)
+
+
 def now_iso() -> str:
     """Now, ISO 8601 in UTC to the second (a demonstration's ``created``)."""
     return _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat()

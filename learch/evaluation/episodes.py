@@ -236,6 +236,26 @@ def longest_stall(worlds: Sequence[World]) -> int:
     return longest
 
 
+def stall_ticks(worlds: Sequence[World]) -> int:
+    """All the ticks without progress (:func:`longest_stall`'s notion) before the last waypoint
+    is reached, in the episode ``worlds``: the waiting and pacing of an episode, added up
+    wherever they happen (ticks after the end, where only ``stop`` is left, are not counted)."""
+    if not worlds:
+        return 0
+    visited = {worlds[0].robot}
+    count = 0
+    for before, after in zip(worlds, worlds[1:]):
+        if before.done:
+            break
+        if after.waypoint_index > before.waypoint_index:
+            visited = {after.robot}
+        elif after.robot not in visited:
+            visited.add(after.robot)
+        else:
+            count += 1
+    return count
+
+
 def avoidable_collisions(worlds: Sequence[World]) -> int:
     """Avoidable collisions over consecutive ``worlds`` of one episode (module docstring)."""
     return sum(avoidable_at(before, after) for before, after in zip(worlds, worlds[1:]))
@@ -340,5 +360,5 @@ __all__ = [
     "Agreement", "DEFAULT_STUCK_TICKS", "METRICS", "REPORTED", "Episode", "Metric", "PolicyError",
     "Summary", "avoidable_at", "episode_of",
     "avoidable_collisions", "count_direction_changes", "episode_starts", "evaluate",
-    "first_command_agreement", "longest_stall", "policy_name", "rollout_policy",
+    "first_command_agreement", "longest_stall", "policy_name", "rollout_policy", "stall_ticks",
 ]

@@ -1,0 +1,261 @@
+"""The saved demonstrations as data (docs/design.md §6): one row of figures per episode, the
+table sorted by any column, outliers flagged by an interquartile rule. No viser here: the
+Saved demonstrations panel (:mod:`learch_app.tabs.saved`) shows :func:`table_markdown`.
+
+The figures are the evaluation's (docs/design.md §5, :mod:`learch.evaluation.episodes`) over the
+demonstration's own replay: ``length`` its ticks, ``outcome`` as its file says it
+(``success``, ``failure`` at the horizon, ``unfinished``), ``collisions`` and the
+``avoidable`` ones, ``stalls`` every tick without progress before the last waypoint
+(:func:`learch.evaluation.episodes.stall_ticks`), ``turns`` its direction changes, and
+``disagree``: the share of its demonstrated ticks where the current model's command differs
+from the demonstration's (one minus :func:`learch.evaluation.episodes.first_command_agreement`;
+``None`` while the model is not trained).
+
+Outliers (:func:`outliers`): among the demonstrations of one scenario, a ``length`` or
+``stalls`` value beyond ``[Q1 - 1.5 IQR, Q3 + 1.5 IQR]`` (quartiles by linear interpolation),
+only once a scenario has :data:`MIN_FOR_OUTLIERS` demonstrations. With every ``stalls`` equal
+to 0 (an IQR of 0), any stall at all stands out: that is the rule, kept as it is.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import html
+import math
+import re
+import threading
+from typing import Callable, Iterable, Sequence
+
+import numpy as np
+
+from learch.demos.checks import episode_outcome
+from learch.demos.record import Demonstration
+from learch.evaluation.episodes import episode_of, first_command_agreement, stall_ticks
+
+MIN_FOR_OUTLIERS = 4
+"""Demonstrations of one scenario before the interquartile rule flags any."""
+IQR_FACTOR = 1.5
+OUTLIER_FIELDS = ("length", "stalls")
+"""The columns the interquartile rule looks at."""
+NO_VALUE = "—"
+
+
+@dataclasses.dataclass(frozen=True)
+class Column:
+    field: str
+    title: str
+
+
+COLUMNS: tuple[Column, ...] = (
+    Column("name", "file"), Column("scenario", "scenario"), Column("source", "source"),
+    Column("start", "start"), Column("length", "length"), Column("outcome", "outcome"),
+    Column("collisions", "collisions"), Column("avoidable", "avoidable"),
+    Column("stalls", "stall ticks"), Column("turns", "direction changes"),
+    Column("disagree", "disagreement"), Column("label", "label"), Column("flags", "outlier"),
+)
+"""The table's columns, in order; each is also a sort key (:func:`sort_rows`)."""
+SORT_KEYS = tuple(c.field for c in COLUMNS)
+
+
+@dataclasses.dataclass(frozen=True)
+class Row:
+    """One saved demonstration's figures."""
+
+    name: str
+    scenario: str
+    source: str
+    start: tuple[int, int]
+    length: int
+    outcome: str
+    collisions: int
+    avoidable: int
+    stalls: int
+    turns: int
+    demonstrated: tuple[int, int]
+    """The ticks ``instances_from..end`` that train (a trimmed or corrected file starts late)."""
+    label: str | None = None
+    disagree: float | None = None
+    flags: tuple[str, ...] = ()
+    """The :data:`OUTLIER_FIELDS` where this row is an outlier (:func:`outliers`)."""
+
+
+def row_of(name: str, demo: Demonstration) -> Row:
+    """The figures of one demonstration (no disagreement, no flags yet)."""
+    worlds = demo.worlds()
+    episode = episode_of(worlds)
+    end = len(demo.commands) if demo.handback is None else demo.handback
+    return Row(name=name, scenario=demo.scenario.name, source=demo.source,
+               start=(int(demo.start[0]), int(demo.start[1])), length=len(demo.commands),
+               outcome=episode_outcome(worlds[-1]), collisions=episode.collisions,
+               avoidable=episode.avoidable_collisions, stalls=stall_ticks(worlds),
+               turns=episode.direction_changes, demonstrated=(demo.instances_from, end),
+               label=demo.label)
+
+
+def disagreement(policy, demo: Demonstration) -> float | None:
+    """The share of the demonstrated ticks where ``policy`` commands otherwise (``None``
+    without a policy or without a tick to compare)."""
+    if policy is None:
+        return None
+    agreement = first_command_agreement(policy, [demo])
+    return None if agreement.total == 0 else 1.0 - agreement.rate
+
+
+def fences(values: Sequence[float]) -> tuple[float, float]:
+    """``(Q1 - 1.5 IQR, Q3 + 1.5 IQR)`` of ``values``."""
+    q1, q3 = np.percentile(np.asarray(values, dtype=float), [25, 75])
+    spread = IQR_FACTOR * (q3 - q1)
+    return float(q1 - spread), float(q3 + spread)
+
+
+def outliers(rows: Sequence[Row]) -> list[Row]:
+    """``rows`` with their ``flags`` set, per scenario (module docstring)."""
+    flags: dict[str, list[str]] = {row.name: [] for row in rows}
+    by_scenario: dict[str, list[Row]] = {}
+    for row in rows:
+        by_scenario.setdefault(row.scenario, []).append(row)
+    for group in by_scenario.values():
+        if len(group) < MIN_FOR_OUTLIERS:
+            continue
+        for field in OUTLIER_FIELDS:
+            low, high = fences([getattr(row, field) for row in group])
+            for row in group:
+                if not low <= getattr(row, field) <= high:
+                    flags[row.name].append(field)
+    return [dataclasses.replace(row, flags=tuple(flags[row.name])) for row in rows]
+
+
+def sort_rows(rows: Iterable[Row], key: str, descending: bool = False) -> list[Row]:
+    """``rows`` by the column ``key`` (one of :data:`SORT_KEYS`), ties by file name; rows
+    without a value (no disagreement, no label, no flag) go last either way."""
+    if key not in SORT_KEYS:
+        raise ValueError(f"unknown sort key {key!r} (one of {', '.join(SORT_KEYS)})")
+    rows = sorted(rows, key=lambda r: r.name)
+    present = [r for r in rows if _value(r, key) is not None]
+    missing = [r for r in rows if _value(r, key) is None]
+    present.sort(key=lambda r: _value(r, key), reverse=descending)
+    return present + missing
+
+
+def _value(row: Row, key: str):
+    value = getattr(row, key)
+    if key == "flags":
+        return len(value) or None
+    if isinstance(value, float) and math.isnan(value):
+        return None
+    return value
+
+
+def cell(row: Row, field: str) -> str:
+    """The text of one cell."""
+    value = getattr(row, field)
+    if field == "start":
+        return f"({value[0]}, {value[1]})"
+    if field == "length" and row.demonstrated != (0, row.length):
+        return f"{value} (trains {row.demonstrated[0]}..{row.demonstrated[1]})"
+    if field == "disagree":
+        return NO_VALUE if value is None else f"{100 * value:.0f}%"
+    if field == "flags":
+        return ", ".join(value)
+    if field == "label":
+        return value or ""
+    return str(value)
+
+
+def short_name(name: str) -> str:
+    """The file column: the content digest at the end of a saved file's name
+    (:func:`learch.demos.files.demonstration_filename`), or the whole name."""
+    found = re.search(r"-([0-9a-f]{8}(?:-\d+)?)\.[A-Za-z]+$", name)
+    return found.group(1) if found else name
+
+
+def table_rows(rows: Sequence[Row]) -> list[list[str]]:
+    """The cells of ``rows``, every column of :data:`COLUMNS` (the file by its digest)."""
+    return [[short_name(row.name) if c.field == "name" else cell(row, c.field)
+             for c in COLUMNS] for row in rows]
+
+
+TABLE_STYLE = ("font-size:11px;border-collapse:collapse;white-space:nowrap")
+CELL_STYLE = "padding:1px 4px;border-bottom:1px solid #ddd;text-align:left"
+FLAGGED_STYLE = "background:#fde2e1"
+
+
+def table_html(rows: Sequence[Row], sort_key: str | None = None, descending: bool = False) -> str:
+    """The table as HTML (every value escaped), scrolling sideways in a narrow panel;
+    outlier rows shaded, the sort column's title marked with an arrow."""
+    if not rows:
+        return "<p>No saved demonstrations yet.</p>"
+    arrow = " ▼" if descending else " ▲"
+    head = "".join(f'<th style="{CELL_STYLE}">{html.escape(c.title)}'
+                   f'{arrow if c.field == sort_key else ""}</th>' for c in COLUMNS)
+    body = []
+    for row, cells in zip(rows, table_rows(rows)):
+        shade = f' style="{FLAGGED_STYLE}"' if row.flags else ""
+        tds = "".join(f'<td style="{CELL_STYLE}">{html.escape(c)}</td>'
+                      for c in cells)
+        body.append(f"<tr{shade} title=\"{html.escape(row.name)}\">{tds}</tr>")
+    return (f'<div style="overflow-x:auto;max-height:320px;overflow-y:auto">'
+            f'<table style="{TABLE_STYLE}"><thead><tr>{head}</tr></thead>'
+            f'<tbody>{"".join(body)}</tbody></table></div>')
+
+
+class FigureCache:
+    """Rows computed once per saved demonstration, disagreements once per (demonstration,
+    model): the page redraws often, the replay and the model's search are not free. Shared by
+    every tab; thread-safe."""
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._rows: dict[tuple[str, int], tuple[Demonstration, Row]] = {}
+        self._disagree: dict[tuple[str, int], tuple[Demonstration, object, float | None]] = {}
+
+    def rows(self, entries: Iterable[tuple[str, Demonstration]],
+             policy_of: Callable[[str], object]) -> list[Row]:
+        """Rows of ``(name, demonstration)`` pairs with each one's disagreement with
+        ``policy_of(scenario)`` (the current model, or ``None``) and the outlier flags."""
+        rows, policies = [], {}
+        entries = list(entries)
+        self._keep({(name, id(demo)) for name, demo in entries})
+        for name, demo in entries:
+            row = self._row(name, demo)
+            scenario = demo.scenario.name
+            if scenario not in policies:
+                policies[scenario] = policy_of(scenario)
+            rows.append(dataclasses.replace(
+                row, disagree=self._disagreement(name, demo, policies[scenario])))
+        return outliers(rows)
+
+    def _keep(self, keys: set) -> None:
+        """Forget the demonstrations no longer saved."""
+        with self._lock:
+            for held in (self._rows, self._disagree):
+                for key in [k for k in held if k not in keys]:
+                    del held[key]
+
+    def _row(self, name: str, demo: Demonstration) -> Row:
+        key = (name, id(demo))
+        with self._lock:
+            held = self._rows.get(key)
+        if held is not None and held[0] is demo:
+            return held[1]
+        row = row_of(name, demo)
+        with self._lock:
+            self._rows[key] = (demo, row)
+        return row
+
+    def _disagreement(self, name: str, demo: Demonstration, policy) -> float | None:
+        key = (name, id(demo))
+        with self._lock:
+            held = self._disagree.get(key)
+        if held is not None and held[0] is demo and _same_policy(held[1], policy):
+            return held[2]
+        value = disagreement(policy, demo)
+        with self._lock:
+            self._disagree[key] = (demo, policy, value)
+        return value
+
+
+def _same_policy(a, b) -> bool:
+    if a is None or b is None:
+        return a is b
+    return a is b or a == b
