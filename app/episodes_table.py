@@ -23,7 +23,9 @@ import dataclasses
 import html
 import math
 import re
+import logging
 import threading
+import time
 from typing import Callable, Iterable, Sequence
 
 import numpy as np
@@ -32,12 +34,15 @@ from learch.demos.checks import episode_outcome
 from learch.demos.record import Demonstration
 from learch.evaluation.episodes import episode_of, first_command_agreement, stall_ticks
 
+logger = logging.getLogger(__name__)
+
 MIN_FOR_OUTLIERS = 4
 """Demonstrations of one scenario before the interquartile rule flags any."""
 IQR_FACTOR = 1.5
 OUTLIER_FIELDS = ("length", "stalls")
 """The columns the interquartile rule looks at."""
 NO_VALUE = "—"
+PENDING = "measuring…"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -77,6 +82,8 @@ class Row:
     disagree: float | None = None
     flags: tuple[str, ...] = ()
     """The :data:`OUTLIER_FIELDS` where this row is an outlier (:func:`outliers`)."""
+    pending: bool = False
+    """The disagreement is being measured (against a new model, or for the first time)."""
 
 
 def row_of(name: str, demo: Demonstration) -> Row:
@@ -154,7 +161,8 @@ def cell(row: Row, field: str) -> str:
     if field == "length" and row.demonstrated != (0, row.length):
         return f"{value} (trains {row.demonstrated[0]}..{row.demonstrated[1]})"
     if field == "disagree":
-        return NO_VALUE if value is None else f"{100 * value:.0f}%"
+        shown = NO_VALUE if value is None else f"{100 * value:.0f}%"
+        return (PENDING if value is None else f"{shown} …") if row.pending else shown
     if field == "flags":
         return ", ".join(value)
     if field == "label":
@@ -199,36 +207,70 @@ def table_html(rows: Sequence[Row], sort_key: str | None = None, descending: boo
             f'<tbody>{"".join(body)}</tbody></table></div>')
 
 
+REFRESH_SECONDS = 30.0
+"""While a model trains, each file's disagreement is measured again at most this often."""
+
+
 class FigureCache:
     """Rows computed once per saved demonstration, disagreements once per (demonstration,
-    model): the page redraws often, the replay and the model's search are not free. Shared by
-    every tab; thread-safe."""
+    model), shared by every tab and thread-safe. The replay is quick and done at once; the
+    model's search over every tick is not, so disagreements are measured on a thread of
+    their own (:meth:`rows` never waits for one): a file not measured yet shows as pending,
+    one measured against an older model keeps its figure until measured again (at most once
+    per :data:`REFRESH_SECONDS`). ``on_ready`` is called after each round of measurements
+    (the store then counts a change, and every tab redraws its table)."""
 
-    def __init__(self):
-        self._lock = threading.Lock()
+    def __init__(self, on_ready: Callable[[], None] | None = None,
+                 refresh_seconds: float = REFRESH_SECONDS):
+        self.on_ready = on_ready
+        self.refresh_seconds = refresh_seconds
+        self._lock = threading.Condition()
         self._rows: dict[tuple[str, int], tuple[Demonstration, Row]] = {}
         self._disagree: dict[tuple[str, int], tuple[Demonstration, object, float | None]] = {}
+        self._jobs: dict[tuple[str, int], tuple[Demonstration, object, bool]] = {}
+        """What to measure: ``key -> (demonstration, policy, never measured)``."""
+        self._last_refresh = -math.inf
+        self._busy = False
+        self._stopped = False
+        self._thread: threading.Thread | None = None
 
     def rows(self, entries: Iterable[tuple[str, Demonstration]],
              policy_of: Callable[[str], object]) -> list[Row]:
         """Rows of ``(name, demonstration)`` pairs with each one's disagreement with
-        ``policy_of(scenario)`` (the current model, or ``None``) and the outlier flags."""
+        ``policy_of(scenario)`` (the current model, or ``None``) as far as measured, and the
+        outlier flags."""
         rows, policies = [], {}
         entries = list(entries)
         self._keep({(name, id(demo)) for name, demo in entries})
         for name, demo in entries:
-            row = self._row(name, demo)
             scenario = demo.scenario.name
             if scenario not in policies:
                 policies[scenario] = policy_of(scenario)
-            rows.append(dataclasses.replace(
-                row, disagree=self._disagreement(name, demo, policies[scenario])))
+            value, pending = self._disagreement(name, demo, policies[scenario])
+            rows.append(dataclasses.replace(self._row(name, demo), disagree=value,
+                                            pending=pending))
         return outliers(rows)
+
+    def wait(self, timeout: float = 60.0) -> bool:
+        """Until no measurement is due now (tests); whether that happened in time."""
+        deadline = time.monotonic() + timeout
+        with self._lock:
+            while self._busy or any(fresh for _, _, fresh in self._jobs.values()):
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return False
+                self._lock.wait(min(left, 0.1))
+        return True
+
+    def stop(self) -> None:
+        with self._lock:
+            self._stopped = True
+            self._lock.notify_all()
 
     def _keep(self, keys: set) -> None:
         """Forget the demonstrations no longer saved."""
         with self._lock:
-            for held in (self._rows, self._disagree):
+            for held in (self._rows, self._disagree, self._jobs):
                 for key in [k for k in held if k not in keys]:
                     del held[key]
 
@@ -243,16 +285,69 @@ class FigureCache:
             self._rows[key] = (demo, row)
         return row
 
-    def _disagreement(self, name: str, demo: Demonstration, policy) -> float | None:
+    def _disagreement(self, name: str, demo: Demonstration, policy) -> tuple[float | None, bool]:
+        """``(the figure as last measured, whether a measurement is due)``."""
+        if policy is None:
+            return None, False
         key = (name, id(demo))
         with self._lock:
             held = self._disagree.get(key)
-        if held is not None and held[0] is demo and _same_policy(held[1], policy):
-            return held[2]
-        value = disagreement(policy, demo)
-        with self._lock:
-            self._disagree[key] = (demo, policy, value)
-        return value
+            if held is not None and held[0] is demo:
+                if _same_policy(held[1], policy):
+                    return held[2], False
+                self._queue(key, demo, policy, fresh=False)
+                return held[2], True
+            self._queue(key, demo, policy, fresh=True)
+            return None, True
+
+    def _queue(self, key, demo, policy, fresh: bool) -> None:
+        self._jobs[key] = (demo, policy, fresh)
+        if self._thread is None:
+            self._thread = threading.Thread(target=self._work, daemon=True,
+                                            name="learch-episode-figures")
+            self._thread.start()
+        self._lock.notify_all()
+
+    def _due(self) -> list:
+        """The jobs to run now (called with the lock held): the files never measured at
+        once, the others once the refresh time has passed."""
+        refresh = time.monotonic() - self._last_refresh >= self.refresh_seconds
+        due = [(k, j) for k, j in self._jobs.items() if j[2] or refresh]
+        if any(not j[2] for _, j in due):
+            self._last_refresh = time.monotonic()
+        for key, _ in due:
+            del self._jobs[key]
+        return due
+
+    def _work(self) -> None:
+        while True:
+            with self._lock:
+                due = self._due()
+                while not due and not self._stopped:
+                    self._lock.wait(1.0)
+                    due = self._due()
+                if self._stopped:
+                    return
+                self._busy = True
+            try:
+                for key, (demo, policy, _) in due:
+                    value = _measured(policy, demo)
+                    with self._lock:
+                        self._disagree[key] = (demo, policy, value)
+                if self.on_ready is not None:
+                    self.on_ready()
+            finally:
+                with self._lock:
+                    self._busy = False
+                    self._lock.notify_all()
+
+
+def _measured(policy, demo: Demonstration) -> float | None:
+    try:
+        return disagreement(policy, demo)
+    except Exception:  # a model that cannot act on a file must not stop the others
+        logger.exception("disagreement of a saved demonstration not measured")
+        return None
 
 
 def _same_policy(a, b) -> bool:

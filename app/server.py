@@ -144,6 +144,7 @@ class App:
     def stop(self) -> None:
         self._stop.set()
         self.trainer.stop()
+        self.state.figures.stop()
         if self.server is not None:
             self.server.stop()
         if self._ticker is not None:

@@ -1,7 +1,8 @@
 """The data every browser tab shares (docs/design.md §6): saved demonstrations, models, the trainer.
 
 :class:`AppState` is one per server. A lock guards it, and ``version`` grows at every change
-of the saved data so that pages know to refresh. Models live in the
+of the saved data (or of its figures, :mod:`learch_app.episodes_table`) so that pages know
+to refresh. Models live in the
 :class:`~learch_app.trainer.Trainer`; :meth:`AppState.policy` hands out snapshots of them.
 
 Data folder layout (everything the app writes lives under it)::
@@ -106,7 +107,7 @@ class AppState:
         self.warnings: list[str] = []
         """Files in the demonstrations folder that could not be loaded (one line each)."""
         self.version = 0
-        self.figures = FigureCache()
+        self.figures = FigureCache(on_ready=self._figures_ready)
         """The saved demonstrations' figures, computed once (:mod:`learch_app.episodes_table`)."""
         self._rescan()
 
@@ -415,6 +416,11 @@ class AppState:
                               f"data folder")
         lookup[name] = scenario
         return scenario
+
+    @locked
+    def _figures_ready(self) -> None:
+        """New disagreements measured: the pages redraw their tables."""
+        self.version += 1
 
     def episode_rows(self) -> list[Row]:
         """One row of figures per saved demonstration (oldest first), with its disagreement

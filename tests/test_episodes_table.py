@@ -103,14 +103,49 @@ def test_the_html_table_escapes_and_shades_outliers():
 
 
 def test_disagreement_is_measured_against_the_current_model(state):
+    first = state.episode_rows()  # measured on a thread of its own: pending at first
+    assert all(r.pending and r.disagree is None for r in first)
+    assert table.cell(first[0], "disagree") == table.PENDING
+    version = state.version
+    assert state.figures.wait()
+    wait_until(lambda: state.version > version)  # the pages are told to redraw
     rows = state.episode_rows()
     assert [r.disagree for r in rows] == [0.0, 0.0]  # the fake N=5 remembers what it saw
+    assert not any(r.pending for r in rows) and table.cell(rows[0], "disagree") == "0%"
     odd = human(state.scenario(SCENARIO), ("stop", "stop", "up"))
     assert table.disagreement(None, odd) is None
     model = state.policy(SCENARIO, state.policy_keys()[1])  # N=5 as trained
     assert table.disagreement(model, odd) == pytest.approx(
         sum(model.act(w) != c for w, c in zip(odd.worlds(), odd.commands)) / 3)
     assert state.episode_rows() == rows  # cached, same figures
+
+
+def test_a_new_model_keeps_the_old_figure_until_measured_again():
+    scenario = load_scenario(SCENARIO)
+    demo = human(scenario, ("stop", "stop", "up"))
+
+    class Always:
+        def __init__(self, command):
+            self.command = command
+
+        def act(self, world):
+            return self.command
+
+    ready = []
+    cache = table.FigureCache(on_ready=lambda: ready.append(1), refresh_seconds=0.0)
+    model = Always("stop")
+    assert cache.rows([("a.yaml", demo)], lambda _: model)[0].pending
+    assert cache.wait() and ready
+    row = cache.rows([("a.yaml", demo)], lambda _: model)[0]
+    assert row.disagree == pytest.approx(1 / 3) and not row.pending
+    newer = Always("up")
+    row = cache.rows([("a.yaml", demo)], lambda _: newer)[0]
+    assert row.pending and row.disagree == pytest.approx(1 / 3)  # the last figure, marked
+    assert table.cell(row, "disagree") == "33% …"
+    wait_until(lambda: not cache.rows([("a.yaml", demo)], lambda _: newer)[0].pending)
+    assert cache.rows([("a.yaml", demo)], lambda _: newer)[0].disagree == pytest.approx(2 / 3)
+    assert cache.rows([("a.yaml", demo)], lambda _: None)[0].disagree is None  # no model
+    cache.stop()
 
 
 def test_trimmed_keeps_the_replay_and_trains_only_the_ticks_kept():

@@ -50,6 +50,8 @@ class SavedPanel:
                 "Upload demonstration", icon=viser.Icon.UPLOAD, mime_type="*/*")
         self.version = -1
         """The data version last drawn."""
+        self._shown: tuple = ()
+        """The file (name, record) whose label and ticks the Label and Trim fields show."""
         self.deleted: list[tuple[str, object]] = []
         """``(name, path in the trash)`` of this tab's deletes, last one last (Undo)."""
         self._wire()
@@ -143,6 +145,7 @@ class SavedPanel:
         """The picked file's label and ticks in the Label and Trim fields."""
         entry = next((e for e in self.page.state.entries() if e.name == self.gui_pick.value),
                      None)
+        self._shown = (self.gui_pick.value, None if entry is None else id(entry.demo))
         with self.page.drawing():
             self.gui_label.value = NO_LABEL if entry is None or entry.demo.label is None \
                 else entry.demo.label
@@ -176,5 +179,7 @@ class SavedPanel:
             current = self.gui_pick.value
             self.gui_pick.options = names
             self.gui_pick.value = current if current in names else names[-1]
-        self._show_pick()
+        entry = next((e for e in state.entries() if e.name == self.gui_pick.value), None)
+        if self._shown != (self.gui_pick.value, None if entry is None else id(entry.demo)):
+            self._show_pick()  # another file, or its label changed: not on every redraw
         self.draw_table()
