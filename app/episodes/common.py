@@ -109,6 +109,13 @@ def choose_start(scenario: Scenario, mode: StartMode, rng: random.Random) -> Pos
     return scenario.starts[0] if mode is StartMode.DEFAULT else random_start(scenario, rng)
 
 
+def check_listed_start(scenario: Scenario, index: int) -> None:
+    """Raise :class:`RefusedCommand` unless ``scenario`` lists a start ``index``."""
+    if not 0 <= index < len(scenario.starts):
+        raise RefusedCommand(f"{scenario.name} lists {len(scenario.starts)} starts, not a "
+                             f"start {index + 1}")
+
+
 def check_command(world: World, command: str) -> None:
     """Raise :class:`RefusedCommand` with the reason if ``command`` is not valid in ``world``."""
     scenario = world.scenario
@@ -135,15 +142,36 @@ class Paced:
     speed: float
     _last: float
 
+    listed_start: int | None = None
+    """The index in ``scenario.starts`` chosen in Start, if one of its listed starts was
+    (``None``: ``start_mode`` decides)."""
+
     @locked
     def set_scenario(self, name: str) -> None:
         self.scenario = self.state.scenario(name)
+        self.listed_start = None
         self.reset(new_start=True)
 
     @locked
     def set_start_mode(self, mode: StartMode) -> None:
-        self.start_mode = mode
+        self.start_mode, self.listed_start = mode, None
         self.reset(new_start=True)
+
+    @locked
+    def set_listed_start(self, index: int) -> None:
+        """Start at the scenario's listed start ``index`` (0 is the default start)."""
+        check_listed_start(self.scenario, index)
+        self.set_start_mode(StartMode.DEFAULT)  # a subclass's refusal comes first
+        self.listed_start = index
+        self.reset(new_start=True)
+
+    def _new_start(self) -> Position:
+        """The start of a new episode: the listed start chosen, or one by ``start_mode``."""
+        listed = self.listed_start
+        if listed is not None and listed < len(self.scenario.starts):
+            return self.scenario.starts[listed]
+        self.listed_start = None
+        return choose_start(self.scenario, self.start_mode, self.rng)
 
     @locked
     def set_speed(self, speed: float) -> None:

@@ -17,7 +17,7 @@ import logging
 from typing import TYPE_CHECKING
 
 from learch_app import text
-from learch_app.episodes.common import (Figures, Paced, Play, StartMode, Timeline, choose_start,
+from learch_app.episodes.common import (Figures, Paced, Play, StartMode, Timeline,
                                  figures, plan_of)
 from learch_app.locking import locked
 from learch_app.policies import PolicyKey, PolicyKind, learch_key
@@ -142,6 +142,8 @@ class CompareView:
     speed: float
     cursor: int | None = None
     """The world shown (an index into the ticks played), ``None``: the latest."""
+    listed_start: int | None = None
+    """The scenario's listed start chosen in Start (``None``: ``start_mode`` decides)."""
 
     @property
     def last_index(self) -> int:
@@ -179,7 +181,7 @@ class CompareEpisode(Timeline, Paced):
     def view(self) -> CompareView:
         return CompareView(self.scenario, self.start_mode,
                            tuple(side.view() for side in self.sides), self.play, self.speed,
-                           self.cursor)
+                           self.cursor, self.listed_start)
 
     def _last_index(self) -> int:
         return max(len(side.worlds) for side in self.sides) - 1
@@ -193,7 +195,7 @@ class CompareEpisode(Timeline, Paced):
     def reset(self, new_start: bool = False) -> None:
         """Both sides back to tick 0 with the current policies (fresh snapshots)."""
         if new_start:
-            self.start = choose_start(self.scenario, self.start_mode, self.rng)
+            self.start = self._new_start()
         world = initial_world(self.scenario, self.start)
         self.sides = [self._side(key, world) for key in self.keys]
         self.play = Play.PAUSED

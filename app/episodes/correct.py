@@ -34,7 +34,7 @@ import time
 from typing import TYPE_CHECKING
 
 from learch_app import text
-from learch_app.episodes.common import (Paced, Play, StartMode, Timeline, check_command, choose_start,
+from learch_app.episodes.common import (Paced, Play, StartMode, Timeline, check_command,
                                  plan_of)
 from learch_app.episodes.fix import FixCheck, Trouble, check_fix, trouble_ahead
 from learch_app.errors import AppError, RefusedCommand
@@ -109,6 +109,8 @@ class CorrectView:
     """How often the person answered ``Go on``."""
     fix: FixCheck | None = None
     """After a retrain: whether the fix held, and how long the retrain took."""
+    listed_start: int | None = None
+    """The scenario's listed start chosen in Start (``None``: ``start_mode`` decides)."""
 
     @property
     def world(self) -> World:
@@ -145,6 +147,7 @@ class CorrectEpisode(Timeline, Paced):
             message=self.message, retrained=self.retrained, has_policy=self.policy is not None,
             cursor=self.cursor, plan=self._plan(), provenance=self.provenance,
             asking=self.asking, asked=self.asked, declined=self.declined, fix=self.fix,
+            listed_start=self.listed_start,
         )
 
     def _plan(self) -> "PlanOverlay | None":
@@ -188,7 +191,7 @@ class CorrectEpisode(Timeline, Paced):
     @locked
     def reset(self, new_start: bool = False) -> None:
         if new_start:
-            self.start = choose_start(self.scenario, self.start_mode, self.rng)
+            self.start = self._new_start()
         self._take_policy()
         self._plans: dict = {}
         self.cursor = None

@@ -216,5 +216,35 @@ def wire_scenario_and_start(page: "Page", episode, gui_scenario, gui_start,
     @page.ordered
     def _(event) -> None:
         if event.client is not None:
-            page.attempt(episode.set_start_mode, StartMode(gui_start.value))
+            view, value = episode.view(), gui_start.value
+            listed = start_options(view)
+            if value in {m.value for m in StartMode}:
+                page.attempt(episode.set_start_mode, StartMode(value))
+            elif value in listed:
+                page.attempt(episode.set_listed_start, listed.index(value) - len(StartMode) + 1)
             draw()
+
+
+def start_options(view) -> list[str]:
+    """The Start dropdown of a view (any with ``scenario``): ``default``, ``random``, then the
+    scenario's other listed starts."""
+    from learch_app.episodes.common import StartMode
+    from learch_app.text import listed_start
+
+    return [m.value for m in StartMode] + [
+        listed_start(i, p) for i, p in enumerate(view.scenario.starts) if i > 0]
+
+
+def start_value(view) -> str:
+    """What the Start dropdown shows for a view (with ``start_mode`` and ``listed_start``)."""
+    from learch_app.text import listed_start
+
+    if view.listed_start:
+        return listed_start(view.listed_start, view.scenario.starts[view.listed_start])
+    return view.start_mode.value
+
+
+def show_start(gui_start, view) -> None:
+    """The Start dropdown redrawn: the scenario's starts offered, the view's chosen."""
+    set_options(gui_start, tuple(start_options(view)))
+    gui_start.value = start_value(view)

@@ -10,10 +10,11 @@ from typing import Callable
 import viser
 
 from learch_app import text
-from learch_app.episodes.common import Play, StartMode
+from learch_app.episodes.common import Play
 from learch_app.frames import Picture, compare_picture, compare_tracks
 from learch_app.policies import PolicyKey
-from learch_app.tabs.base import ButtonRow, Page, offering, set_options, wire_scenario_and_start
+from learch_app.tabs.base import (ButtonRow, Page, offering, set_options, show_start,
+                            start_options, start_value, wire_scenario_and_start)
 from learch.render.movie import encode_movie, replay_frames
 
 PLAY, PAUSE, BACK, STEP, RESET = "Play", "Pause", "Back", "Step", "Reset"
@@ -58,8 +59,8 @@ class CompareTab:
             self.gui_right = gui.add_dropdown("Right", labels, initial_value=right)
             self.gui_scenario = gui.add_dropdown("Scenario", names,
                                                  initial_value=view.scenario.name)
-            self.gui_start = gui.add_dropdown("Start", [m.value for m in StartMode],
-                                              initial_value=view.start_mode.value)
+            self.gui_start = gui.add_dropdown("Start", start_options(view),
+                                              initial_value=start_value(view))
             self.gui_export = ButtonRow(gui, "Export replay", {GIF: ".gif", MP4: ".mp4"})
             self.gui_summary = gui.add_markdown("")
             self.gui_models = gui.add_markdown("")
@@ -125,4 +126,5 @@ class CompareTab:
             self.gui_tick.disabled = view.last_index == 0
             self.gui_summary.content = text.compare_summary(view)
             self.gui_models.content = text.compare_models(view)
+            show_start(self.gui_start, view)
         self.on_picture()

@@ -10,12 +10,12 @@ from typing import Callable
 import viser
 
 from learch_app import text
-from learch_app.episodes.common import Play, StartMode
+from learch_app.episodes.common import Play
 from learch_app.episodes.correct import CorrectPhase
 from learch_app.frames import Picture, correct_picture
 from learch_app.policies import PolicyKey
 from learch_app.tabs.base import (ButtonRow, Page, command_row, offering, set_options, show_commands,
-                           wire_scenario_and_start)
+                           show_start, start_options, start_value, wire_scenario_and_start)
 from learch_app.tabs.saved import SavedPanel
 
 PLAY, PAUSE, BACK, STEP, RESET = "Play model", "Pause model", "Back", "Step model", \
@@ -59,8 +59,8 @@ class CorrectTab:
                 initial_value=view.key.label)
             self.gui_scenario = gui.add_dropdown("Scenario", page.state.scenario_names(),
                                                  initial_value=view.scenario.name)
-            self.gui_start = gui.add_dropdown("Start", [m.value for m in StartMode],
-                                              initial_value=view.start_mode.value)
+            self.gui_start = gui.add_dropdown("Start", start_options(view),
+                                              initial_value=start_value(view))
             gui.add_markdown(text.CORRECT_HELP)
         self._wire()
 
@@ -141,6 +141,6 @@ class CorrectTab:
             if view.key.label in self.gui_model.options:
                 self.gui_model.value = view.key.label
             self.gui_scenario.value = view.scenario.name
-            self.gui_start.value = view.start_mode.value
+            show_start(self.gui_start, view)
             self.gui_status.content = text.correct_status(view)
         self.on_picture()

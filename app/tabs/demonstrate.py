@@ -12,7 +12,8 @@ from learch_app import text
 from learch_app.episodes.common import Play, StartMode
 from learch_app.episodes.demonstrate import DemoPhase
 from learch_app.frames import Picture, demonstrate_picture
-from learch_app.tabs.base import ButtonRow, Page, command_row, set_options, show_commands
+from learch_app.tabs.base import (ButtonRow, Page, command_row, set_options, show_commands,
+                            start_options, start_value)
 from learch_app.tabs.confirm import confirm
 from learch_app.tabs.saved import SavedPanel
 
@@ -131,17 +132,8 @@ class DemonstrateTab:
                         self._change("Start", episode.set_listed_start,
                                      listed.index(value) - len(StartMode) + 1)
 
-    @staticmethod
-    def _start_options(view) -> list[str]:
-        """``default``, ``random``, then the scenario's other listed starts."""
-        return [m.value for m in StartMode] + [
-            text.listed_start(i, p) for i, p in enumerate(view.scenario.starts) if i > 0]
-
-    @staticmethod
-    def _start_value(view) -> str:
-        if view.listed_start:
-            return text.listed_start(view.listed_start, view.scenario.starts[view.listed_start])
-        return view.start_mode.value
+    _start_options = staticmethod(start_options)
+    _start_value = staticmethod(start_value)
 
     def _draft_button(self, action) -> None:
         if action == self._ask_drop:
