@@ -1,13 +1,15 @@
 """A scripted browser session that tries to lose demonstrations (issue 18, "done when"):
 reloads with a recording in progress, a key after a reload, a Scenario change during a
 recording, two tabs, an upload made twice, a delete and its undo, a second server on the
-data folder. At the end every demonstration it made is saved and loads, and the drafts are
-gone. Trim is not part of it (not built on this branch).
+data folder, a label, the table sorted, a trim whose original is kept. At the end every
+demonstration it made is saved and loads, and the drafts are gone.
 
 Prints ``made N, saved M`` for the report. Chromium as in test_app_browser.py.
 """
 
 from __future__ import annotations
+
+import re
 
 import pytest
 
@@ -121,6 +123,36 @@ def test_a_session_that_tries_to_lose_demonstrations_loses_none(app, browser, tm
         button(page, "Undo delete").click()
         wait_for(lambda: len(app.state.entries()) == count, 10, "the undo")
 
+        uploaded = next(e.name for e in app.state.entries() if e.demo.source == expert.source
+                        and tuple(e.demo.commands) == tuple(expert.commands))
+        select(page, "Saved file", uploaded)  # a label, stored in the file
+        wait_for(lambda: view.saved.gui_pick.value == uploaded, 10, "the pick")
+        select(page, "Label", "review")
+        wait_for(lambda: demos_io.load_demonstration(app.state.demos_dir / uploaded).label
+                 == "review", 10, "the label in the file")
+
+        select(page, "Sort by", "length")  # the table, longest first
+        page.get_by_label("Descending", exact=True).check()
+        wait_for(lambda: view.saved.gui_descending.value, 10, "descending")
+        wait_for(lambda: "length ▼" in view.saved.gui_table.content, 10, "the sorted table")
+        lengths = {e.name: len(e.demo.commands) for e in app.state.entries()}
+        shown = re.findall(r'<tr[^>]* title="([^"]+)"', view.saved.gui_table.content)
+        assert sorted(shown) == sorted(lengths)
+        assert [lengths[n] for n in shown] == sorted(lengths.values(), reverse=True)
+
+        count = len(app.state.entries())  # trim ticks 2..10; the original stays
+        page.get_by_label("Trim from tick", exact=True).fill("2")
+        page.get_by_label("Trim to tick", exact=True).fill("10")
+        page.get_by_label("Saved file", exact=True).click()  # away from the number fields
+        page.keyboard.press("Escape")
+        wait_for(lambda: (view.saved.gui_trim_from.value, view.saved.gui_trim_to.value)
+                 == (2, 10), 10, "the trim ticks")
+        button(page, "Trim").click()
+        wait_for(lambda: len(app.state.entries()) == count + 1, 10, "the trimmed copy")
+        button(page, "Cancel").click()  # keep the original too
+        assert uploaded in {e.name for e in app.state.entries()}
+        made.append((SCENARIO, expert.start, tuple(expert.commands[:10])))  # 9
+
         with pytest.raises(UserError, match="already served by process"):
             App(AppSettings(data_dir=app.settings.data_dir, port=0))  # a second server
     finally:
@@ -132,5 +164,5 @@ def test_a_session_that_tries_to_lose_demonstrations_loses_none(app, browser, tm
              if not d.source.startswith("expert:smooth")]
     print(f"\nmade {len(made)} demonstrations, {len(saved)} saved "
           f"(+{len(loaded) - len(saved)} seeded expert ones)")
-    assert sorted(saved) == sorted(made) and len(made) == 8
+    assert sorted(saved) == sorted(made) and len(made) == 9
     assert not any(app.state.data_dir.glob("drafts/*/*.json"))  # no recording left behind
