@@ -605,6 +605,11 @@ def test_a_scenario_change_during_a_recording_asks_first(app, context):
     wait_for(lambda: demo.view().start == starts[2], 10, "the listed start")
     select(page, "Start", "default")
     wait_for(lambda: demo.view().start == starts[0], 10, "the default start")
+    for name, episode in (("Compare", view.session.compare), ("Correct", view.session.correct)):
+        show_activity(page, view, name)  # so do Compare's and Correct's
+        select(page, "Start", f"start 2 ({starts[1][0]}, {starts[1][1]})")
+        wait_for(lambda: episode.start == starts[1], 10, f"{name}'s listed start")
+    show_activity(page, view, "Demonstrate")
 
 
 def test_watch_a_saved_demonstration_on_the_timeline(app, context):

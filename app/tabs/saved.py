@@ -26,8 +26,9 @@ SORT_TITLES = {c.title: c.field for c in COLUMNS}
 
 
 class SavedPanel:
-    """Saved demonstrations: counts per scenario and source, one file picked to download or
-    delete, and an upload button (validated by the demonstration loader)."""
+    """Saved demonstrations: counts per scenario and source, the table of every file's
+    figures (sorted as chosen), one file picked to label, trim, download or delete, and an
+    upload button (validated by the demonstration loader)."""
 
     def __init__(self, page: Page):
         self.page = page
