@@ -61,99 +61,127 @@ def reload(page, app):
     return view
 
 
+def record_through_reloads(page, app, view, made: list):
+    """Demonstrations 1-5: a reload during a recording and a key before resuming, a
+    Scenario change during a recording (kept as a draft); the page's view at the end."""
+    demo = view.session.demonstrate
+    keys(page, demo, "ili")
+    finish(page, app, demo, made)  # 1
+
+    keys(page, demo, "ili")  # reload during a recording, then a key before resuming
+    view = reload(page, app)
+    demo = view.session.demonstrate
+    button(page, "Resume draft").wait_for()
+    keys(page, demo, "l")
+    button(page, "Resume draft").click()  # the 1-key recording stays a draft
+    wait_for(lambda: len(demo.commands) == 3, 10, "the resume")
+    finish(page, app, demo, made)  # 2
+    wait_for(lambda: demo.view().draft is not None, 10, "the other draft offered")
+    button(page, "Resume draft").click()
+    wait_for(lambda: len(demo.commands) == 1, 10, "the second resume")
+    finish(page, app, demo, made)  # 3
+
+    keys(page, demo, "il")  # a Scenario change during a recording
+    select(page, "Scenario", "trap")
+    button(page, "Change Scenario, keep the draft").click()
+    wait_for(lambda: demo.view().scenario.name == "trap", 10, "the scenario change")
+    keys(page, demo, "kk")
+    finish(page, app, demo, made)  # 4
+    button(page, "Resume draft").click()
+    wait_for(lambda: demo.view().scenario.name == SCENARIO and len(demo.commands) == 2,
+             10, "the draft of complex")
+    finish(page, app, demo, made)  # 5
+    return view
+
+
+def two_tabs(context, page, app, view, made: list) -> None:
+    """Demonstrations 6-7: tab A records while tab B finishes its own."""
+    demo = view.session.demonstrate
+    other_page, other = open_page(context, app)
+    assert other.session.demonstrate.view().draft is None
+    keys(page, demo, "i")
+    keys(other_page, other.session.demonstrate, "li")
+    finish(other_page, app, other.session.demonstrate, made)  # 6
+    finish(page, app, demo, made)  # 7
+    other_page.close()
+
+
+def upload_twice(page, app, tmp_path, made: list):
+    """Demonstration 8: the same file uploaded twice, saved once; the demonstration."""
+    expert = Demonstrator(style="lining").demonstrate(app.state.scenario(SCENARIO), seed=9)
+    path = demos_io.save_demonstration(expert, tmp_path)
+    for attempt in range(2):
+        count = len(app.state.entries())
+        with page.expect_file_chooser() as chooser:
+            button(page, "Upload demonstration").click()
+        chooser.value.set_files(str(path))
+        if attempt == 0:
+            wait_for(lambda: len(app.state.entries()) == count + 1, 10, "the upload")
+            made.append((SCENARIO, expert.start, tuple(expert.commands)))  # 8
+        else:
+            page.get_by_text("already saved as").first.wait_for(timeout=10_000)
+            assert len(app.state.entries()) == count
+    return expert
+
+
+def delete_and_undo(page, app) -> None:
+    count = len(app.state.entries())
+    button(page, "Delete").click()
+    button(page, "Move to trash").click()
+    wait_for(lambda: len(app.state.entries()) == count - 1, 10, "the delete")
+    button(page, "Undo delete").click()
+    wait_for(lambda: len(app.state.entries()) == count, 10, "the undo")
+
+
+def label_and_sort(page, app, view, expert) -> str:
+    """A label on the uploaded file (stored in it), then the table sorted by length, longest
+    first; the uploaded file's name."""
+    uploaded = next(e.name for e in app.state.entries() if e.demo.source == expert.source
+                    and tuple(e.demo.commands) == tuple(expert.commands))
+    select(page, "Saved file", uploaded)
+    wait_for(lambda: view.saved.gui_pick.value == uploaded, 10, "the pick")
+    select(page, "Label", "review")
+    wait_for(lambda: demos_io.load_demonstration(app.state.demos_dir / uploaded).label
+             == "review", 10, "the label in the file")
+
+    select(page, "Sort by", "length")
+    page.get_by_label("Descending", exact=True).check()
+    wait_for(lambda: view.saved.gui_descending.value, 10, "descending")
+    wait_for(lambda: "length ▼" in view.saved.gui_table.content, 10, "the sorted table")
+    lengths = {e.name: len(e.demo.commands) for e in app.state.entries()}
+    shown = re.findall(r'<tr[^>]* title="([^"]+)"', view.saved.gui_table.content)
+    assert sorted(shown) == sorted(lengths)
+    assert [lengths[n] for n in shown] == sorted(lengths.values(), reverse=True)
+    return uploaded
+
+
+def trim_keeping_the_original(page, app, view, expert, uploaded: str, made: list) -> None:
+    """Demonstration 9: ticks 2..10 of the upload; Cancel keeps the original."""
+    count = len(app.state.entries())
+    page.get_by_label("Trim from tick", exact=True).fill("2")
+    page.get_by_label("Trim to tick", exact=True).fill("10")
+    page.get_by_label("Saved file", exact=True).click()  # away from the number fields
+    page.keyboard.press("Escape")
+    wait_for(lambda: (view.saved.gui_trim_from.value, view.saved.gui_trim_to.value)
+             == (2, 10), 10, "the trim ticks")
+    button(page, "Trim").click()
+    wait_for(lambda: len(app.state.entries()) == count + 1, 10, "the trimmed copy")
+    button(page, "Cancel").click()
+    assert uploaded in {e.name for e in app.state.entries()}
+    made.append((SCENARIO, expert.start, tuple(expert.commands[:10])))  # 9
+
+
 def test_a_session_that_tries_to_lose_demonstrations_loses_none(app, browser, tmp_path):
     made: list = []
     context = browser.new_context(viewport={"width": 1280, "height": 800})
     try:
         page, view = open_page(context, app)
-        demo = view.session.demonstrate
-        keys(page, demo, "ili")
-        finish(page, app, demo, made)  # 1
-
-        keys(page, demo, "ili")  # reload during a recording, then a key before resuming
-        view = reload(page, app)
-        demo = view.session.demonstrate
-        button(page, "Resume draft").wait_for()
-        keys(page, demo, "l")
-        button(page, "Resume draft").click()  # the 1-key recording stays a draft
-        wait_for(lambda: len(demo.commands) == 3, 10, "the resume")
-        finish(page, app, demo, made)  # 2
-        wait_for(lambda: demo.view().draft is not None, 10, "the other draft offered")
-        button(page, "Resume draft").click()
-        wait_for(lambda: len(demo.commands) == 1, 10, "the second resume")
-        finish(page, app, demo, made)  # 3
-
-        keys(page, demo, "il")  # a Scenario change during a recording
-        select(page, "Scenario", "trap")
-        button(page, "Change Scenario, keep the draft").click()
-        wait_for(lambda: demo.view().scenario.name == "trap", 10, "the scenario change")
-        keys(page, demo, "kk")
-        finish(page, app, demo, made)  # 4
-        button(page, "Resume draft").click()
-        wait_for(lambda: demo.view().scenario.name == SCENARIO and len(demo.commands) == 2,
-                 10, "the draft of complex")
-        finish(page, app, demo, made)  # 5
-
-        other_page, other = open_page(context, app)  # a second tab
-        assert other.session.demonstrate.view().draft is None
-        keys(page, demo, "i")  # tab A records, tab B finishes its own
-        keys(other_page, other.session.demonstrate, "li")
-        finish(other_page, app, other.session.demonstrate, made)  # 6
-        finish(page, app, demo, made)  # 7
-        other_page.close()
-
-        expert = Demonstrator(style="lining").demonstrate(app.state.scenario(SCENARIO),
-                                                          seed=9)
-        path = demos_io.save_demonstration(expert, tmp_path)
-        for attempt in range(2):  # the same file twice: saved once
-            count = len(app.state.entries())
-            with page.expect_file_chooser() as chooser:
-                button(page, "Upload demonstration").click()
-            chooser.value.set_files(str(path))
-            if attempt == 0:
-                wait_for(lambda: len(app.state.entries()) == count + 1, 10, "the upload")
-                made.append((SCENARIO, expert.start, tuple(expert.commands)))  # 8
-            else:
-                page.get_by_text("already saved as").first.wait_for(timeout=10_000)
-                assert len(app.state.entries()) == count
-
-        count = len(app.state.entries())  # delete and undo
-        button(page, "Delete").click()
-        button(page, "Move to trash").click()
-        wait_for(lambda: len(app.state.entries()) == count - 1, 10, "the delete")
-        button(page, "Undo delete").click()
-        wait_for(lambda: len(app.state.entries()) == count, 10, "the undo")
-
-        uploaded = next(e.name for e in app.state.entries() if e.demo.source == expert.source
-                        and tuple(e.demo.commands) == tuple(expert.commands))
-        select(page, "Saved file", uploaded)  # a label, stored in the file
-        wait_for(lambda: view.saved.gui_pick.value == uploaded, 10, "the pick")
-        select(page, "Label", "review")
-        wait_for(lambda: demos_io.load_demonstration(app.state.demos_dir / uploaded).label
-                 == "review", 10, "the label in the file")
-
-        select(page, "Sort by", "length")  # the table, longest first
-        page.get_by_label("Descending", exact=True).check()
-        wait_for(lambda: view.saved.gui_descending.value, 10, "descending")
-        wait_for(lambda: "length ▼" in view.saved.gui_table.content, 10, "the sorted table")
-        lengths = {e.name: len(e.demo.commands) for e in app.state.entries()}
-        shown = re.findall(r'<tr[^>]* title="([^"]+)"', view.saved.gui_table.content)
-        assert sorted(shown) == sorted(lengths)
-        assert [lengths[n] for n in shown] == sorted(lengths.values(), reverse=True)
-
-        count = len(app.state.entries())  # trim ticks 2..10; the original stays
-        page.get_by_label("Trim from tick", exact=True).fill("2")
-        page.get_by_label("Trim to tick", exact=True).fill("10")
-        page.get_by_label("Saved file", exact=True).click()  # away from the number fields
-        page.keyboard.press("Escape")
-        wait_for(lambda: (view.saved.gui_trim_from.value, view.saved.gui_trim_to.value)
-                 == (2, 10), 10, "the trim ticks")
-        button(page, "Trim").click()
-        wait_for(lambda: len(app.state.entries()) == count + 1, 10, "the trimmed copy")
-        button(page, "Cancel").click()  # keep the original too
-        assert uploaded in {e.name for e in app.state.entries()}
-        made.append((SCENARIO, expert.start, tuple(expert.commands[:10])))  # 9
-
+        view = record_through_reloads(page, app, view, made)
+        two_tabs(context, page, app, view, made)
+        expert = upload_twice(page, app, tmp_path, made)
+        delete_and_undo(page, app)
+        uploaded = label_and_sort(page, app, view, expert)
+        trim_keeping_the_original(page, app, view, expert, uploaded, made)
         with pytest.raises(UserError, match="already served by process"):
             App(AppSettings(data_dir=app.settings.data_dir, port=0))  # a second server
     finally:

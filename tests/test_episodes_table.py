@@ -8,7 +8,8 @@ import dataclasses
 
 import pytest
 
-from test_app_session import SCENARIO, fake_trainer, wait_until
+from test_app_session import SCENARIO, fake_trainer
+from waiting import wait_for
 
 from learch_app import episodes_table as table
 from learch_app.errors import AppError
@@ -28,7 +29,7 @@ def state(tmp_path):
     for seed in range(2):
         state.save(Demonstrator().demonstrate(state.scenario(SCENARIO), seed=seed))
     trainer.start()
-    wait_until(trainer.idle)
+    wait_for(trainer.idle)
     yield state
     trainer.stop()
 
@@ -108,7 +109,7 @@ def test_disagreement_is_measured_against_the_current_model(state):
     assert table.cell(first[0], "disagree") == table.PENDING
     version = state.version
     assert state.figures.wait()
-    wait_until(lambda: state.version > version)  # the pages are told to redraw
+    wait_for(lambda: state.version > version)  # the pages are told to redraw
     rows = state.episode_rows()
     assert [r.disagree for r in rows] == [0.0, 0.0]  # the fake N=5 remembers what it saw
     assert not any(r.pending for r in rows) and table.cell(rows[0], "disagree") == "0%"
@@ -142,7 +143,7 @@ def test_a_new_model_keeps_the_old_figure_until_measured_again():
     row = cache.rows([("a.yaml", demo)], lambda _: newer)[0]
     assert row.pending and row.disagree == pytest.approx(1 / 3)  # the last figure, marked
     assert table.cell(row, "disagree") == "33% …"
-    wait_until(lambda: not cache.rows([("a.yaml", demo)], lambda _: newer)[0].pending)
+    wait_for(lambda: not cache.rows([("a.yaml", demo)], lambda _: newer)[0].pending)
     assert cache.rows([("a.yaml", demo)], lambda _: newer)[0].disagree == pytest.approx(2 / 3)
     assert cache.rows([("a.yaml", demo)], lambda _: None)[0].disagree is None  # no model
     cache.stop()
@@ -179,7 +180,7 @@ def test_trim_saves_a_new_file_and_keeps_the_original(state):
     assert len(state.entries()) == 3
     with pytest.raises(AppError, match="trim ticks 0..*nothing to trim"):
         state.trim(entry.name, 0, len(entry.demo.commands))
-    wait_until(state.trainer.idle)
+    wait_for(state.trainer.idle)
     assert all(s.saved == 3 and s.behind == 0 for s in state.trainer.status(SCENARIO))
 
 
