@@ -202,7 +202,9 @@ def table_html(rows: Sequence[Row], sort_key: str | None = None, descending: boo
         tds = "".join(f'<td style="{CELL_STYLE}">{html.escape(c)}</td>'
                       for c in cells)
         body.append(f"<tr{shade} title=\"{html.escape(row.name)}\">{tds}</tr>")
-    return (f'<div style="overflow-x:auto;max-height:320px;overflow-y:auto">'
+    note = ('<div style="font-size:10px;color:#777">Scroll sideways for every column; '
+            'shaded rows are outliers (length or stall ticks).</div>')
+    return (f'{note}<div style="overflow-x:auto;max-height:320px;overflow-y:auto">'
             f'<table style="{TABLE_STYLE}"><thead><tr>{head}</tr></thead>'
             f'<tbody>{"".join(body)}</tbody></table></div>')
 
