@@ -1,8 +1,9 @@
 """A scripted browser session that tries to lose demonstrations (issue 18, "done when"):
 reloads with a recording in progress, a key after a reload, a Scenario change during a
-recording, two tabs, an upload made twice, a delete and its undo, a second server on the
-data folder, a label, the table sorted, a trim whose original is kept. At the end every
-demonstration it made is saved and loads, and the drafts are gone.
+recording, two tabs, an upload made twice, a delete and its undo, a label, the table sorted,
+a trim whose original is kept and one whose original goes to the trash (and comes back with
+Undo), a second server on the data folder. At the end every demonstration it made is saved
+and loads, and the drafts are gone.
 
 Prints ``made N, saved M`` for the report. Chromium as in test_app_browser.py.
 """
@@ -155,20 +156,35 @@ def label_and_sort(page, app, view, expert) -> str:
     return uploaded
 
 
-def trim_keeping_the_original(page, app, view, expert, uploaded: str, made: list) -> None:
-    """Demonstration 9: ticks 2..10 of the upload; Cancel keeps the original."""
+def trim(page, app, view, first: int, last: int) -> int:
+    """Ticks ``first..last`` of the file picked, saved as a new file; the count before."""
     count = len(app.state.entries())
-    page.get_by_label("Trim from tick", exact=True).fill("2")
-    page.get_by_label("Trim to tick", exact=True).fill("10")
+    page.get_by_label("Trim from tick", exact=True).fill(str(first))
+    page.get_by_label("Trim to tick", exact=True).fill(str(last))
     page.get_by_label("Saved file", exact=True).click()  # away from the number fields
     page.keyboard.press("Escape")
     wait_for(lambda: (view.saved.gui_trim_from.value, view.saved.gui_trim_to.value)
-             == (2, 10), 10, "the trim ticks")
+             == (first, last), 10, "the trim ticks")
     button(page, "Trim").click()
     wait_for(lambda: len(app.state.entries()) == count + 1, 10, "the trimmed copy")
+    return count
+
+
+def trims(page, app, view, expert, uploaded: str, made: list) -> None:
+    """Demonstrations 9 and 10: ticks 2..10 of the upload, Cancel keeps the original; then
+    ticks 0..5, the original moved to the trash once confirmed, and brought back by Undo."""
+    trim(page, app, view, 2, 10)
     button(page, "Cancel").click()
     assert uploaded in {e.name for e in app.state.entries()}
     made.append((SCENARIO, expert.start, tuple(expert.commands[:10])))  # 9
+
+    count = trim(page, app, view, 0, 5)
+    made.append((SCENARIO, expert.start, tuple(expert.commands[:5])))  # 10
+    button(page, "Move the original to trash").click()
+    wait_for(lambda: uploaded not in {e.name for e in app.state.entries()}, 10, "the original")
+    assert len(app.state.entries()) == count and (app.state.trash_dir / uploaded).is_file()
+    button(page, "Undo delete").click()
+    wait_for(lambda: uploaded in {e.name for e in app.state.entries()}, 10, "the undo")
 
 
 def test_a_session_that_tries_to_lose_demonstrations_loses_none(app, browser, tmp_path):
@@ -181,7 +197,7 @@ def test_a_session_that_tries_to_lose_demonstrations_loses_none(app, browser, tm
         expert = upload_twice(page, app, tmp_path, made)
         delete_and_undo(page, app)
         uploaded = label_and_sort(page, app, view, expert)
-        trim_keeping_the_original(page, app, view, expert, uploaded, made)
+        trims(page, app, view, expert, uploaded, made)
         with pytest.raises(UserError, match="already served by process"):
             App(AppSettings(data_dir=app.settings.data_dir, port=0))  # a second server
     finally:
@@ -193,5 +209,5 @@ def test_a_session_that_tries_to_lose_demonstrations_loses_none(app, browser, tm
              if not d.source.startswith("expert:smooth")]
     print(f"\nmade {len(made)} demonstrations, {len(saved)} saved "
           f"(+{len(loaded) - len(saved)} seeded expert ones)")
-    assert sorted(saved) == sorted(made) and len(made) == 9
+    assert sorted(saved) == sorted(made) and len(made) == 10
     assert not any(app.state.data_dir.glob("drafts/*/*.json"))  # no recording left behind
