@@ -177,6 +177,7 @@ def test_trim_saves_a_new_file_and_keeps_the_original(state):
     assert new.name != entry.name and state.read(entry.name) == before
     loaded = demos_io.load_demonstration(state.demos_dir / new.name)
     assert loaded.commands == entry.demo.commands[:5] and loaded.instances_from == 1
+    assert table.cell(table.row_of(new.name, loaded), "length") == "5 (trains 1..5)"
     assert len(state.entries()) == 3
     with pytest.raises(AppError, match="trim ticks 0..*nothing to trim"):
         state.trim(entry.name, 0, len(entry.demo.commands))
