@@ -219,7 +219,8 @@ class FigureCache:
     model's search over every tick is not, so disagreements are measured on a thread of
     their own (:meth:`rows` never waits for one): a file not measured yet shows as pending,
     one measured against an older model keeps its figure until measured again (at most once
-    per :data:`REFRESH_SECONDS`). ``on_ready`` is called after each round of measurements
+    per :data:`REFRESH_SECONDS`), and the thread rests as long as each file took, so that it
+    takes at most half of a core from the pages and the trainer. ``on_ready`` is called after each round of measurements
     (the store then counts a change, and every tab redraws its table)."""
 
     def __init__(self, on_ready: Callable[[], None] | None = None,
@@ -333,9 +334,11 @@ class FigureCache:
                 self._busy = True
             try:
                 for key, (demo, policy, _) in due:
+                    began = time.monotonic()
                     value = _measured(policy, demo)
                     with self._lock:
                         self._disagree[key] = (demo, policy, value)
+                    time.sleep(min(time.monotonic() - began, 1.0))  # at most half the time
                 if self.on_ready is not None:
                     self.on_ready()
             finally:
