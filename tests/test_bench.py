@@ -50,10 +50,14 @@ def test_quick_run_is_not_judged_and_searches_agree(quick_result):
                      "train_ratio_5_1_2000", "act_ms_shield_5", "act_ms_shared_5",
                      "act_shield_ratio_5", "train_ratio_shared_5_1"}
     beyond = quick_result["beyond"]
-    assert set(beyond) == {"off", "shield", "shared", "iteration_1_s", "shared_iteration_s",
-                           "indexed_iteration_s"}
+    wall = {"off", "shield", "shared", "iteration_1_s", "shared_iteration_s", "indexed_iteration_s"}
+    # Each figure also per CPU second (a shared machine inflates the wall clock).
+    assert set(beyond) == wall | {"off_cpu", "shield_cpu", "shared_cpu", "iteration_1_cpu_s",
+                                  "shared_iteration_cpu_s", "indexed_iteration_cpu_s"}
     assert all(value > 0 for value in beyond.values())
-    assert all(t["met"] is None for t in quick_result["targets"])
+    assert all(t["met"] is None and t.get("met_cpu") is None for t in quick_result["targets"])
+    assert {t["name"] for t in quick_result["targets"] if "measured_cpu" in t} == {
+        "act_ms_shield_5", "act_ms_shared_5", "train_ratio_shared_5_1"}
     assert quick_result["act_searches_agree"] is True
     # The quick run uses a tenth of the instances, and says so.
     assert quick_result["train_instances"]["5"] == {"500": 50, "2000": 200}
@@ -270,7 +274,8 @@ def test_scale_quick_run_reports_every_size(scale_result):
         assert positive(learner["peak_rss_mb"])
     assert all(positive(v) for v in r["baseline_rss_mb"].values())
     assert {t["name"] for t in r["targets"]} == {"seconds", "peak_rss_mb"}
-    assert all(t["met"] is None for t in r["targets"])
+    assert all(t["met"] is None and t.get("met_cpu") is None for t in r["targets"])
+    assert [positive(t["measured_cpu"]) for t in r["targets"] if t["name"] == "seconds"] == [True, True]
 
 
 def test_scale_table_names_each_size(scale_result):
@@ -298,3 +303,5 @@ def test_scale_worlds_are_deterministic_and_open():
     crowded = load_scale_world(20, 3, agents=14)
     assert len(crowded.agents) == 14 and crowded.name != world.name
     assert load_scale_world(200, 0, agents=0).horizon == 1000  # the scenario limit
+    # The largest world of bench --scale loads (200 agents: within the limit of 400).
+    assert len(load_scale_world(200, 0, agents=200).agents) == 200
