@@ -52,6 +52,25 @@ class Picture:
         return self.tracks[0].worlds[0].scenario
 
 
+def shown_plans(picture: Picture) -> list[tuple[str, object]]:
+    """``(label, plan or None)`` of every track that has plans, at the tick shown."""
+    shown = []
+    for track in picture.tracks:
+        if not track.plans:
+            continue
+        k = min(max(picture.index, 0), len(track.worlds) - 1)
+        shown.append((track.label, track.plans[k] if k < len(track.plans) else None))
+    return shown
+
+
+def plans_panel(picture: Picture | None) -> str:
+    """The panel's list of the plans shown and their first commands' costs (the scene draws
+    the cost bars only: their labels were 7 pixels, docs/design.md §6)."""
+    if picture is None:
+        return ""
+    return text.plans_table([text.plan_costs(label, plan) for label, plan in shown_plans(picture)])
+
+
 def demonstrate_picture(view: "DemonstrateView") -> Picture:
     if view.watching is not None:
         w = view.watching

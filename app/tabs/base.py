@@ -25,6 +25,7 @@ from typing import Callable, Generic, Iterator, Mapping, Sequence, TypeVar
 import viser
 
 from learch_app.errors import AppError, UploadError
+from learch_app.frames import plans_panel
 from learch_app.session import Session
 from learch_app.text import command_label
 from learch.core.errors import UserError
@@ -318,3 +319,12 @@ def show_start(gui_start, view) -> None:
     """The Start dropdown redrawn: the scenario's starts offered, the view's chosen."""
     set_options(gui_start, tuple(start_options(view)))
     gui_start.value = start_value(view)
+
+
+def show_costs(page: Page, handle, picture) -> None:
+    """The panel lists the plans shown and their first commands' costs (the scene's labels
+    were 7 pixels over the robot: issue 18, item 4)."""
+    costs = plans_panel(picture)
+    if costs != handle.content:
+        with page.drawing():
+            handle.content = costs

@@ -14,7 +14,8 @@ from learch_app import text
 from learch_app.episodes.common import Play
 from learch_app.frames import Picture, compare_picture, compare_tracks
 from learch_app.policies import PolicyKey
-from learch_app.tabs.base import (ActivityTab, ButtonRow, Page, offering, set_options, show_start,
+from learch_app.tabs.base import (ActivityTab, ButtonRow, Page, offering, set_options, show_costs,
+                                  show_start,
                                   start_options, start_value, wire_scenario_and_start)
 from learch.render.image import side_by_side
 from learch.render.movie import encode_movie, frame_count, track_image
@@ -80,6 +81,7 @@ class CompareTab(ActivityTab):
             self.gui_export = ButtonRow(gui, "Export replay", {GIF: ".gif", MP4: ".mp4"})
             self.gui_summary = gui.add_markdown("")
             self.gui_models = gui.add_markdown("")
+            self.gui_costs = gui.add_markdown("")
         self._wire()
 
     def _wire(self) -> None:
@@ -152,7 +154,9 @@ class CompareTab(ActivityTab):
         return changed
 
     def picture(self) -> Picture:
-        return compare_picture(self.episode.view())
+        picture = compare_picture(self.episode.view())
+        show_costs(self.page, self.gui_costs, picture)
+        return picture
 
     def draw(self) -> None:
         view = self.episode.view()

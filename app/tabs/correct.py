@@ -15,6 +15,7 @@ from learch_app.episodes.correct import CorrectPhase
 from learch_app.frames import Picture, correct_picture
 from learch_app.policies import PolicyKey
 from learch_app.tabs.base import (ActivityTab, ButtonRow, Page, command_row, offering, set_options,
+                                  show_costs,
                                   show_commands, show_start, start_options, start_value,
                                   wire_scenario_and_start)
 from learch_app.tabs.saved import SavedPanel
@@ -64,6 +65,7 @@ class CorrectTab(ActivityTab):
             self.gui_keep = gui.add_button("Keep correction", icon=viser.Icon.CHECK,
                                            disabled=True)
             self.gui_status = gui.add_markdown("")
+            self.gui_costs = gui.add_markdown("")
             self.gui_model = gui.add_dropdown(
                 "Model", offering(learch_labels(page.state.policy_keys()), view.key.label),
                 initial_value=view.key.label)
@@ -145,7 +147,9 @@ class CorrectTab(ActivityTab):
         return changed
 
     def picture(self) -> Picture:
-        return correct_picture(self.episode.view())
+        picture = correct_picture(self.episode.view())
+        show_costs(self.page, self.gui_costs, picture)
+        return picture
 
     def draw(self) -> None:
         view = self.episode.view()

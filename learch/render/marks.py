@@ -206,7 +206,8 @@ def world_marks(world: World, *, cell: int | None = None, title: str = "", note:
         around = _cells_around(layout, plan.world.robot, 2)
         sprites.append(("costs", Sprite(
             ("costs", costs, plan.chosen, layout.cell), around, "costs",
-            paint=lambda: _paint(layout, around, lambda d, s: ov.draw_costs(d, s, plan)))))
+            paint=lambda: _paint(layout, around, lambda d, s: ov.draw_costs(d, s, plan,
+                                                                   labels=False)))))
     return Marks((layout.image_width, layout.image_height), tuple(sprites), tuple(lines),
                  tuple(dots))
 

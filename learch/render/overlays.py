@@ -13,7 +13,8 @@
   ``1..N``; the agents' predicted cells over those steps as outlines fading with the step; a
   predicted collision ringed in red; and around the robot one bar per valid first command,
   as long as that command's best sequence cost ``C = exp(S)`` relative to the dearest (the
-  chosen command's bar is green), with the cost written beside it when cells are big enough.
+  chosen command's bar is green), with the cost written beside it when it can be 11 pixels
+  or more (never in the app's live scene, whose panel lists the costs).
 
 The predicted worlds come from :func:`learch.core.world.step` applied to the plan's commands:
 the world model the learner plans with (scripted agents replay their scripts).
@@ -48,6 +49,8 @@ PLAN_COLLISION = (225, 0, 0)
 COST_BAR = (150, 120, 200)
 COST_CHOSEN = (40, 170, 70)
 COST_TEXT = (30, 30, 30)
+COST_LABEL_MIN = 11
+"""The smallest cost label drawn (pixels): smaller ones were unreadable (issue 18, item 4)."""
 
 
 @functools.lru_cache(maxsize=16)
@@ -229,22 +232,28 @@ def _dashed(draw: ImageDraw.ImageDraw, start, end, colour, width: int, dash: int
         draw.line(piece, fill=colour, width=width)
 
 
-def draw_costs(draw: ImageDraw.ImageDraw, layout: "Layout", plan: PlanOverlay) -> None:
+def draw_costs(draw: ImageDraw.ImageDraw, layout: "Layout", plan: PlanOverlay,
+               labels: bool = True) -> None:
     """One bar per valid first command on the robot cell's side it leads to (``stop``: along
-    the cell's bottom edge), as long as its cost relative to the dearest; the chosen one green."""
+    the cell's bottom edge), as long as its cost relative to the dearest; the chosen one green.
+    With ``labels``, each cost is written beside its bar when the text can be at least
+    :data:`COST_LABEL_MIN` pixels, except ``stop``'s, which would sit on the robot (the app
+    lists the costs in its panel instead: docs/design.md §6)."""
     if not plan.costs:
         return
     dearest = max(plan.costs.values()) or 1.0
     x0, y0, x1, y1 = layout.cell_box(plan.world.robot)
     cell = layout.cell
     thick = max(3, cell // 6)
-    font = _font(max(8, int(cell * 0.28)))
+    size = int(cell * 0.28)
+    font = _font(max(COST_LABEL_MIN, size))
+    labels = labels and size >= COST_LABEL_MIN
     for command, cost in plan.costs.items():
         share = max(0.08, min(1.0, cost / dearest if math.isfinite(cost) else 1.0))
         colour = COST_CHOSEN if command == plan.chosen else COST_BAR
         box, anchor, where = _bar_box(command, share, (x0, y0, x1, y1), cell, thick)
         draw.rectangle(box, fill=colour, outline=(255, 255, 255))
-        if cell >= 26:
+        if labels and command != "stop":
             draw.text(where, f"{cost:.2g}", fill=COST_TEXT, font=font, anchor=anchor,
                       stroke_width=1, stroke_fill=(255, 255, 255))
 
