@@ -217,6 +217,8 @@ class Slot:
             saved=len(saved) if saved is not None else len(seen),
             behind=len(saved - set(seen)) if saved is not None else len(self.pending),
             seen=tuple(seen),
+            correction=(self.goal.trained, self.goal.limit) if self.goal is not None else None,
+            checking=self.guard is not None and self.goal is None,
         )
 
 
@@ -242,6 +244,11 @@ class SlotStatus:
     """Saved demonstrations the model has not trained on yet (it is catching up)."""
     seen: tuple[str, ...] = ()
     """The names of the saved demonstrations the model has trained on, in order."""
+    correction: tuple[int, int] | None = None
+    """A correction's retrain under way: ``(iterations trained, at most)`` (it stops earlier
+    once the model takes the corrected command)."""
+    checking: bool = False
+    """A correction has trained and waits for the roll-back check (docs/design.md §8)."""
 
     @property
     def state(self) -> SlotState:

@@ -213,6 +213,20 @@ def plans_table(lines: list[str]) -> str:
 LAST_STEP_REFUSED = "At least one N is trained: tick another N before unticking this one."
 
 
+def retrain_progress(status: "SlotStatus | None") -> str:
+    """How far a correction's retrain has got, from the trainer's published status of the
+    model that learns it."""
+    if status is None:
+        return "retraining: waiting for the trainer"
+    if status.correction is not None:
+        trained, limit = status.correction
+        return (f"retraining: iteration {trained + 1 if status.busy else trained} of at most "
+                f"{limit} (it stops as soon as the model takes your command)")
+    if status.checking:
+        return "retrained; checking the new model from the training starts (roll-back check)"
+    return "retraining: " + (status.error or status.state.value)
+
+
 def train_status(scenario: str, statuses: Sequence["SlotStatus"], paused: bool,
                  teacher: dict[int, int] | None = None) -> str:
     """The models' table; ``teacher``: each N's teacher ticks (the commands a teacher drove in
@@ -224,8 +238,10 @@ def train_status(scenario: str, statuses: Sequence["SlotStatus"], paused: bool,
         per = f"{s.seconds_per_iteration:.2f}" if s.seconds_per_iteration is not None else "-"
         seen = f"{s.demonstrations} of {s.saved}" + (f", behind by {s.behind}" if s.behind
                                                       else "")
+        state = s.error or (retrain_progress(s) if s.correction is not None or s.checking
+                            else s.state.value)
         rows.append((s.n, s.iterations, s.instances, per, seen, teacher.get(s.n, "-"),
-                     s.pending, s.error or s.state.value))
+                     s.pending, state))
     table = markdown_table(["N", "iterations", "instances", "s / iteration",
                             "trained on (of saved)", "teacher ticks", "waiting", "state"], rows)
     return "\n".join([head, "", table])
@@ -465,6 +481,8 @@ def correct_status(view: "CorrectView") -> str:
         lines.append(fix_line(view.fix))
     if view.verdict is not None:
         lines.append(verdict_line(view.verdict))
+    if view.phase.value == "retraining":
+        lines.append(f"**{retrain_progress(view.retraining).capitalize()}**")
     if view.retrained is not None:
         r = view.retrained
         after = r.after if r.after is not None else "(retraining...)"

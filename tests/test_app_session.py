@@ -497,6 +497,59 @@ def test_unmet_correction_goal_ends_after_correction_iter(tmp_path):
         trainer.stop()
 
 
+class GatedLearner(FakeLearner):
+    """A FakeLearner whose batches wait for ``gate`` (when set): the test lets one through."""
+
+    gate: threading.Semaphore | None = None
+
+    def partial_fit(self, demos, n_iter=1, callback=None):
+        if n_iter > 0 and GatedLearner.gate is not None:
+            assert GatedLearner.gate.acquire(timeout=60)
+        return super().partial_fit(demos, n_iter, callback)
+
+
+def test_retraining_shows_the_iteration_reached_of_the_most_it_may_take(tmp_path):
+    from learch_app import text
+
+    trainer = fake_trainer(tmp_path / "data" / "models", steps=(1,), learner=GatedLearner,
+                           correction_iter=6)
+    state = AppState(tmp_path / "data", trainer=trainer)
+    state.save(Demonstrator().demonstrate(state.scenario(SCENARIO), seed=0))
+    trainer.start()
+    try:
+        wait_for(trainer.idle)
+        correct = CorrectEpisode(state, SCENARIO, key=learch_key(1))
+        correct.take_over()
+        correct.command("stop")
+        trainer.set_paused(True)
+        wait_for(lambda: not any(s.busy for s in trainer.status(SCENARIO)))
+        GatedLearner.gate = threading.Semaphore(0)
+        correct.hand_back()
+        slot = trainer._slots[(SCENARIO, 1)]
+        unreachable = dataclasses.replace(slot.goal.goal, command="never")
+        slot.goal = dataclasses.replace(slot.goal, goal=unreachable)  # it takes all 6
+        assert correct.view().retraining.correction == (0, 6)
+        trainer.set_paused(False)
+
+        def shown(trained: int) -> bool:  # a batch after ``trained`` iterations is running
+            status = correct.view().retraining
+            return status.busy and status.correction == (trained, 6)
+
+        for trained in (0, 2, 4):  # batches of 2
+            wait_for(lambda: shown(trained), 30, f"the batch after {trained}")
+            line = f"retraining: iteration {trained + 1} of at most 6"
+            assert f"**{line.capitalize()}" in text.correct_status(correct.view())
+            assert line in text.train_status(SCENARIO, trainer.status(SCENARIO), False)
+            GatedLearner.gate.release()
+        wait_for(lambda: correct.poll(), 30, "the retrain")
+        assert correct.view().retraining is None
+        assert "of at most" not in text.correct_status(correct.view())
+        assert "of at most" not in text.train_status(SCENARIO, trainer.status(SCENARIO), False)
+    finally:
+        GatedLearner.gate = None
+        trainer.stop()
+
+
 def test_short_correction_is_extended_to_n(trained):
     correct = CorrectEpisode(trained, SCENARIO, key=learch_key(5))
     correct.take_over()

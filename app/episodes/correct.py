@@ -140,6 +140,9 @@ class CorrectView:
     """After a retrain: the roll-back check (:class:`learch_app.slots.Verdict`), if it ran."""
     listed_start: int | None = None
     """The scenario's listed start chosen in Start (``None``: ``start_mode`` decides)."""
+    retraining: object | None = None
+    """While retraining: the trainer's status of the model learning the correction
+    (:class:`learch_app.slots.SlotStatus`; ``None`` before the trainer has one)."""
 
     @property
     def world(self) -> World:
@@ -177,7 +180,16 @@ class CorrectEpisode(Timeline, Paced):
             cursor=self.cursor, plan=self._plan(), provenance=self.provenance,
             asking=self.asking, asked=self.asked, declined=self.declined, fix=self.fix,
             verdict=self.verdict, listed_start=self.listed_start,
+            retraining=self._retraining(),
         )
+
+    def _retraining(self):
+        """The trainer's status of the model learning the correction (while retraining)."""
+        trainer = self.state.trainer
+        if self.phase is not CorrectPhase.RETRAINING or trainer is None:
+            return None
+        return next((s for s in trainer.status(self.scenario.name)
+                     if s.n == self.corrected_n), None)
 
     def _plan(self) -> "PlanOverlay | None":
         """The model's plan at the world shown, while it drives (cached per world)."""

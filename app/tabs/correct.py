@@ -144,7 +144,7 @@ class CorrectTab(ActivityTab):
         """The model waited for may drive now; the dropdown offers the N trained."""
         changed = self.episode.refresh_missing()
         self.show_policies(self.page.state.policy_keys())
-        return changed
+        return changed or self.episode.view().phase is CorrectPhase.RETRAINING  # its progress
 
     def picture(self) -> Picture:
         picture = correct_picture(self.episode.view())

@@ -115,12 +115,23 @@ def goal_holds(model, goal: Goal, mode: str = "first") -> bool:
 
 @dataclasses.dataclass(frozen=True)
 class GoalState:
-    """A correction's goal in training: the ticket of the correction, iterations left."""
+    """A correction's goal in training: the ticket of the correction, iterations left (of
+    ``limit``, the most it may take: ``left`` when not given)."""
 
     goal: Goal
     ticket: int
     left: int
     mode: str = "first"
+    limit: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.limit is None:
+            object.__setattr__(self, "limit", self.left)
+
+    @property
+    def trained(self) -> int:
+        """Iterations trained towards the goal so far."""
+        return self.limit - self.left
 
     def after(self, model, iterations: int) -> "GoalState | None":
         """After a batch of ``iterations``: ``None`` once done (the goal holds or no
