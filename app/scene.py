@@ -22,11 +22,9 @@ on every redraw, so a person who zooms or pans keeps the view.
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import math
 import threading
-import time
 from typing import Sequence
 
 import numpy as np
@@ -45,13 +43,6 @@ DEFAULT_CANVAS = (880, 800)
 ROOT = "/learch-worlds"
 LAYER_GAP = 0.002
 """Scene units between two layers of a world (drawing order, :data:`marks.LAYERS`)."""
-PARKED = 1000.0
-"""Scene units to the right of its place where a picture waits while the browser decodes it."""
-DECODE_WAIT = 0.6
-"""Seconds a repainted picture is sent ahead, hidden, before the tick is shown: viser 1.1.1's
-browser decodes each picture on its own (``useAsyncTexture``), frames after the message
-that moved the robot, so a click changed the canvas in three pieces
-(``benchmarks/scene_pieces.py``)."""
 
 
 def point_size(diameter: float) -> float:
@@ -71,11 +62,6 @@ class WorldNodes:
         """Top-left corner of the picture, in pixels with ``+y`` up."""
         self._nodes: dict[str, list] = {}
         """name -> [handle, what it shows (a Sprite, Lines or Dots), visible]."""
-        self._staged: dict[str, list[tuple[object, Sprite, float]]] = {}
-        """name -> hidden picture nodes sent for it, oldest first: ``(handle, sprite, when)``."""
-        self._retired: list = []
-        """Picture nodes hidden at the last commit, removed at the next one."""
-        self._serial = 0
 
     def show(self, marks: Marks) -> None:
         named = [*marks.sprites, *[(n, x) for n, x in marks.lines if x.segments],
@@ -90,95 +76,7 @@ class WorldNodes:
     def remove(self) -> None:
         for handle, _, _ in self._nodes.values():
             handle.remove()
-        for handle in self._retired + [h for chain in self._staged.values() for h, _, _ in chain]:
-            handle.remove()
-        self._nodes, self._staged, self._retired = {}, {}, []
-
-    # ------------------------------------------------------------------ double buffering
-
-    @staticmethod
-    def _named(marks: Marks) -> list[tuple[str, object]]:
-        return [*marks.sprites, *[(n, x) for n, x in marks.lines if x.segments],
-                *[(n, x) for n, x in marks.dots if x.centres]]
-
-    @staticmethod
-    def _same(shown, layer) -> bool:
-        """Whether the node showing ``shown`` can show ``layer`` by moving at most (a picture
-        with the same pixels; the same lines or dots)."""
-        if type(shown) is not type(layer):
-            return False
-        return shown.key == layer.key if isinstance(layer, Sprite) else shown == layer
-
-    def stage(self, marks: Marks, now: float) -> bool:
-        """Send, parked out of view, a new node for every layer of ``marks`` the nodes shown
-        cannot show by moving (a new layer, a repainted picture such as the header, lines or
-        dots that changed): the browser decodes pictures and builds point clouds while the old
-        nodes stay shown (:meth:`commit` swaps them). Whether any was sent."""
-        staged = False
-        for name, layer in self._named(marks):
-            chain = self._staged.setdefault(name, [])
-            entry = self._nodes.get(name)
-            latest = chain[-1][1] if chain else (entry[1] if entry is not None else None)
-            if latest is not None and self._same(latest, layer):
-                continue
-            self._serial += 1
-            handle = self._add(f"{name}~{self._serial}", layer, parked=True)
-            chain.append((handle, layer, now))
-            staged = True
-        return staged
-
-    def pending(self, now: float, wait: float) -> float | None:
-        """Seconds until the newest parked node is ready (``None``: none waits)."""
-        whens = [chain[-1][2] for chain in self._staged.values() if chain]
-        return None if not whens else max(0.0, max(whens) + wait - now)
-
-    def commit(self, marks: Marks, now: float, wait: float) -> None:
-        """Show ``marks``: the nodes staged at least ``wait`` seconds ago take the place of the
-        old ones (the newest of them; one staged later stays parked until a later commit),
-        and every picture moves to its place in ``marks``."""
-        for handle in self._retired:
-            handle.remove()
-        self._retired = []
-        named = dict(self._named(marks))
-        for name in list(self._staged):
-            chain = self._staged[name]
-            ready = [k for k, (_, _, when) in enumerate(chain) if now - when >= wait]
-            if name not in named:  # gone meanwhile: its parked nodes are not needed
-                ready = list(range(len(chain)))
-            if not ready:
-                continue
-            last = ready[-1]
-            for handle, _, _ in chain[:last]:
-                handle.remove()  # parked, never shown: superseded
-            handle, layer, _ = chain[last]
-            del chain[: last + 1]
-            if name not in named:
-                handle.remove()
-                continue
-            old = self._nodes.get(name)
-            if old is not None:
-                old[0].visible = False
-                self._retired.append(old[0])
-            handle.position = self._centre(layer) if isinstance(layer, Sprite) else (0.0, 0.0, 0.0)
-            self._nodes[name] = [handle, layer, True]
-        for name, layer in named.items():
-            entry = self._nodes.get(name)
-            if entry is None:
-                continue  # its first node is still parked
-            handle, shown, visible = entry
-            if isinstance(layer, Sprite) and isinstance(shown, Sprite):
-                if shown.key != layer.key:  # its new picture is still parked
-                    layer = dataclasses.replace(layer, key=shown.key, paint=shown.paint)
-                if layer != shown:
-                    self._update_sprite(handle, shown, layer)
-            else:
-                layer = shown  # lines and dots change only by a swap
-            if not visible:
-                handle.visible = True
-            self._nodes[name] = [handle, layer, True]
-        for name, entry in self._nodes.items():
-            if name not in named and entry[2]:
-                entry[0].visible = entry[2] = False
+        self._nodes = {}
 
     def _show(self, name: str, layer) -> None:
         entry = self._nodes.get(name)
@@ -232,18 +130,14 @@ class WorldNodes:
 
     # ------------------------------------------------------------------ nodes
 
-    def _add(self, name: str, layer, parked: bool = False):
-        """A new node showing ``layer``; ``parked``: a picture placed far outside the view
-        (:data:`PARKED`), where the browser decodes it unseen (a node added hidden is drawn,
-        blank, for a frame or more before it hides: measured with viser 1.1.1)."""
+    def _add(self, name: str, layer):
         path = f"{self.root}/{name}"
         if isinstance(layer, Sprite):
             x0, y0, x1, y1 = layer.box
-            x, y, z = self._centre(layer)
             return self.scene.add_image(
                 path, layer.pixels(), render_width=(x1 - x0) / PIXELS_PER_UNIT,
                 render_height=(y1 - y0) / PIXELS_PER_UNIT, format="png",
-                wxyz=quarter_turn(layer.turns), position=(x + PARKED if parked else x, y, z),
+                wxyz=quarter_turn(layer.turns), position=self._centre(layer),
                 cast_shadow=False, receive_shadow=False)
         if isinstance(layer, Lines):
             points, colours = self._segments(layer)
@@ -253,8 +147,7 @@ class WorldNodes:
             size, shape = layer.diameter, "circle"
         return self.scene.add_point_cloud(
             path, points, colours, point_size=point_size(size), point_shape=shape,
-            point_shading="flat", precision="float32",
-            position=(PARKED if parked else 0.0, 0.0, 0.0))
+            point_shading="flat", precision="float32")
 
     def _update_sprite(self, handle, shown: Sprite, sprite: Sprite) -> None:
         """Move, turn, resize or repaint a picture node."""
@@ -298,11 +191,7 @@ class WorldScene:
         self.on_resize = None
         """Called (no arguments) when the browser reports a new canvas size."""
         self.shown = 0
-        """Pictures shown so far (benchmarks wait on it)."""
-        self.decode_wait = DECODE_WAIT
-        """0: no double buffering (every change in the message of its tick)."""
-        self._committed = -math.inf
-        self._timer: threading.Timer | None = None
+        """Pictures sent so far (benchmarks wait on it)."""
         client.camera.on_update(self._camera_moved)
 
     @property
@@ -333,62 +222,18 @@ class WorldScene:
     def show(self, pictures: Sequence[Marks], columns: int = 0) -> None:
         """Show these worlds in a grid, ``columns`` to a row (all in one row if 0; rows
         top-aligned, the grid centred on the canvas), replacing the ones shown; only the
-        layers that changed are sent. Pictures repainted are sent first, hidden, and the tick
-        is shown :attr:`decode_wait` seconds later in one message (``client.atomic()``) that
-        swaps them in and moves what moved, so the canvas changes once per tick; while ticks
-        come faster than that (a replay), each is shown at once with the pictures decoded by
-        then. A new layout is shown at once."""
+        layers that changed are sent, in one message (``client.atomic()``)."""
         columns = columns or len(pictures) or 1
-        now = time.monotonic()
-        with self._lock:
+        with self._lock, self.client.atomic():
             new_sizes = tuple(m.size for m in pictures)
+            if (new_sizes, columns) != (self._sizes, self._columns):
+                self._rebuild(new_sizes, columns)
+            for nodes, marks in zip(self._worlds, pictures):
+                nodes.show(marks)
             self._marks = tuple(pictures)
-            if (new_sizes, columns) != (self._sizes, self._columns) or self.decode_wait <= 0:
-                with self.client.atomic():
-                    if (new_sizes, columns) != (self._sizes, self._columns):
-                        self._rebuild(new_sizes, columns)
-                    for nodes, marks in zip(self._worlds, pictures):
-                        nodes.show(marks)
-                    self._shown(now)
-                return
-            with self.client.atomic():
-                staged = [nodes.stage(marks, now) for nodes, marks in zip(self._worlds, pictures)]
-            waiting = any((n.pending(now, self.decode_wait) or 0) > 0 for n in self._worlds)
-            if not waiting or now - self._committed < self.decode_wait:
-                self._commit(now)
-            self._arm(now)
-
-    def _shown(self, now: float) -> None:
-        if self._fitted != (self._sizes, self._columns, self.canvas()):
-            self._fit()
-        self._committed = now
-        self.shown += 1
-
-    def _commit(self, now: float) -> None:
-        with self.client.atomic():
-            for nodes, marks in zip(self._worlds, self._marks):
-                nodes.commit(marks, now, self.decode_wait)
-            self._shown(now)
-
-    def _arm(self, now: float) -> None:
-        """A commit once the newest hidden picture is decoded (if one waits, none armed)."""
-        waits = [w for w in (n.pending(now, self.decode_wait) for n in self._worlds)
-                 if w is not None]
-        if not waits or self._timer is not None:
-            return
-        self._timer = threading.Timer(max(waits) + 0.001, self._flush)
-        self._timer.daemon = True
-        self._timer.start()
-
-    def _flush(self) -> None:
-        try:
-            with self._lock:
-                self._timer = None
-                now = time.monotonic()
-                self._commit(now)
-                self._arm(now)
-        except Exception:  # the tab closed meanwhile: nothing to show
-            logger.debug("the scene's delayed commit failed", exc_info=True)
+            if self._fitted != (self._sizes, self._columns, self.canvas()):
+                self._fit()
+            self.shown += 1
 
     def _rebuild(self, new_sizes, columns: int) -> None:
         for nodes in self._worlds:
