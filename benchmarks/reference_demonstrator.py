@@ -5,7 +5,7 @@ On scenarios whose agents do not depend on the robot it reads every plan off the
 table (:mod:`learch.expert.spacetime`), also on big worlds (a window of ticks from the world
 asked about, :meth:`learch.expert.tables.ScenarioTables.table_for`); it learns the agents'
 cells by stepping a whole world (:func:`learch.core.world.step`) per tick, and a demonstration
-steps whole worlds too. Its plans are the same (tests/test_demonstrator.py); only the time
+steps whole worlds too. Its plans are the same (tests/test_demonstrator_plans.py); only the time
 differs. What the current demonstrator still shares with it (the table, the styles, A* over
 worlds, noise) is imported, not copied.
 """

@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from test_app_session import SCENARIO, fake_trainer
+from app_fakes import SCENARIO, fake_trainer
 from waiting import wait_for
 
 from learch_app import text

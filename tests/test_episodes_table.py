@@ -8,7 +8,7 @@ import dataclasses
 
 import pytest
 
-from test_app_session import SCENARIO, fake_trainer
+from app_fakes import SCENARIO, fake_trainer
 from waiting import wait_for
 
 from learch_app import episodes_table as table

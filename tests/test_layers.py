@@ -230,13 +230,6 @@ def test_the_library_importing_the_app_breaks_the_contract(tmp_path):
 
 # --- sizes -----------------------------------------------------------------------------------
 
-KNOWN_OVERSIZED_TESTS = {
-    # Test files over the cap that other branches edit this round; split after they merge.
-    # Empty this set once they are split: the cap then holds for every file.
-    "tests/test_demonstrator.py", "tests/test_app_session.py", "tests/test_app_browser.py",
-}
-
-
 def _sizes(root: Path, folders=("learch", "app", "tests")):
     """(file, lines) and (file, function, lines) of every module of the packages and tests."""
     import ast
@@ -251,15 +244,8 @@ def _sizes(root: Path, folders=("learch", "app", "tests")):
 
 def test_modules_and_functions_stay_small():
     too_big = [(str(f), name, n) for f, name, n in _sizes(ROOT)
-               if ((name is None and n > 500) or (name is not None and n > 80))
-               and f.as_posix() not in KNOWN_OVERSIZED_TESTS]
+               if (name is None and n > 500) or (name is not None and n > 80)]
     assert too_big == [], "files over 500 lines or functions over 80: " + repr(too_big)
-
-
-def test_the_known_oversized_tests_are_still_oversized():
-    """An exception is removed from the list once its file is split."""
-    sizes = {f.as_posix(): n for f, name, n in _sizes(ROOT, ("tests",)) if name is None}
-    assert {f for f in KNOWN_OVERSIZED_TESTS if sizes.get(f, 0) > 500} == KNOWN_OVERSIZED_TESTS
 
 
 def test_the_size_check_sees_a_long_function_and_a_long_test_file(tmp_path):

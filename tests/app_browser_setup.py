@@ -1,0 +1,66 @@
+"""What the browser tests of the app share: one server per test module (in-process, a free port, a
+temporary data folder, small training settings), a browser context per test, and readers of
+the data folder."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from waiting import wait_for
+from learch_app.server import App, AppSettings
+from learch_app.trainer import TrainSettings
+from learch.demos import files as demos_io
+
+
+
+ARTIFACTS = Path(__file__).resolve().parents[1] / "test-artifacts"
+SCENARIO = "complex"
+TRAIN = TrainSettings(steps=(1, 5), initial_iter=4, iter_per_demo=2, batch=2, correction_iter=40,
+                      correction_rollback=False)
+"""Corrections are kept here: the Correct tests follow a kept correction's page (the roll-back
+of one that breaks the training starts, and its page text, is tests/test_app_rollback.py)."""
+MODELS_TIMEOUT = 90.0
+
+
+@pytest.fixture(scope="module")
+def app(browser, tmp_path_factory):
+    data = tmp_path_factory.mktemp("data")
+    app = App(AppSettings(data_dir=data, port=0, scenario=SCENARIO, train=TRAIN,
+                          expert_demos=2)).start()
+    yield app
+    app.stop()
+
+
+@pytest.fixture
+def context(browser):
+    context = browser.new_context(viewport={"width": 1400, "height": 1000})
+    yield context
+    context.close()
+
+
+def models_ready(app):
+    trainer = app.trainer
+    return wait_for(lambda: trainer.snapshot(SCENARIO, 1) is not None
+                    and trainer.snapshot(SCENARIO, 5) is not None, MODELS_TIMEOUT,
+                    "the first N=1 and N=5 models")
+
+
+def saved(app, source=None):
+    """The demonstration files in the data folder (not the temporary files of a write)."""
+    demos = [demos_io.load_demonstration(p)
+             for p in demos_io.demonstration_files(app.state.demos_dir)]
+    return [d for d in demos if source is None or d.source == source]
+
+
+def files(app):
+    """The names of the demonstration files in the data folder."""
+    return [p.name for p in demos_io.demonstration_files(app.state.demos_dir)]
+
+
+def check_png(path: Path) -> None:
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 1000
+
+
