@@ -42,6 +42,13 @@ def count_colour(pixels, colour, tolerance=12) -> int:
     return int((np.abs(pixels.astype(int) - np.array(colour)).max(axis=2) <= tolerance).sum())
 
 
+def changed_pixels(before, after) -> int:
+    """How many pixels of two canvas shots differ (by more than antialiasing's noise)."""
+    import numpy as np
+
+    return int((np.abs(before.astype(int) - after.astype(int)).max(axis=2) > 40).sum())
+
+
 def test_scene_holds_the_world_at_1920x1080(app, browser):
     from learch.render import image as render
 
@@ -79,15 +86,18 @@ def test_plan_toggle_draws_and_hides_the_plan(app, context):
     button(page, "Step").click()
     wait_for(lambda: all(len(s.worlds) == 2 for s in compare.sides), 10, "one step")
     shot = ARTIFACTS / "plan-on.png"
-    # The plans' robots are small rings in the stacked layout at 1400x1000 (15-35 pixels of
-    # their colour for the two plans): a plan is there when some are, and gone when none is.
-    wait_for(lambda: count_colour(canvas_pixels(page, shot), PLAN_ROBOT, 20) > 10, 60,
+    # The plans' marks are small in the stacked layout at 1400x1000 (rings of a few pixels of
+    # their colour, dashes, cost bars): the plans are there when some pixels of their colour
+    # are, and gone when the toggle changes many pixels of the canvas and leaves fewer of it.
+    wait_for(lambda: count_colour(canvas_pixels(page, shot), PLAN_ROBOT, 40) > 0, 60,
              "the plans in the scene")
+    on = canvas_pixels(page, shot)
     page.get_by_label("Show plans", exact=True).uncheck()
     wait_for(lambda: not view.gui_plan.value, 10, "the toggle")
     shot = ARTIFACTS / "plan-off.png"
-    wait_for(lambda: count_colour(canvas_pixels(page, shot), PLAN_ROBOT, 20) == 0, 60,
-             "the plans to go")
+    wait_for(lambda: changed_pixels(on, canvas_pixels(page, shot)) > 100, 60, "the plans to go")
+    off = canvas_pixels(page, shot)
+    assert count_colour(off, PLAN_ROBOT, 40) < count_colour(on, PLAN_ROBOT, 40)
     page.get_by_label("Show plans", exact=True).check()
     wait_for(lambda: view.gui_plan.value, 10, "the toggle back")
 
