@@ -144,3 +144,14 @@ def expert_commands(state, start=None):
     return Demonstrator().demonstrate(scenario, start=start or scenario.starts[0]).commands
 
 
+def expert_app_state(tmp_path):
+    """An app state over the fake trainer with two expert demonstrations of :data:`SCENARIO`
+    saved and trained on (a generator for a fixture: ``yield from expert_app_state(tmp_path)``)."""
+    trainer = fake_trainer(tmp_path / "data" / "models")
+    state = AppState(tmp_path / "data", trainer=trainer)
+    for seed in range(2):
+        state.save(Demonstrator().demonstrate(state.scenario(SCENARIO), seed=seed))
+    trainer.start()
+    wait_for(trainer.idle)
+    yield state
+    trainer.stop()

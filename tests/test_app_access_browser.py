@@ -9,6 +9,7 @@ import re
 
 import pytest
 
+from app_browser_setup import context  # noqa: F401 (a fixture)
 from raw_clients import raw_request
 from waiting import wait_for
 
@@ -30,13 +31,6 @@ def app(browser, tmp_path_factory):
     app = App(settings).start()
     yield app
     app.stop()
-
-
-@pytest.fixture
-def context(browser):
-    context = browser.new_context(viewport={"width": 1400, "height": 1000})
-    yield context
-    context.close()
 
 
 def new_client(app, action):

@@ -7,7 +7,7 @@ import dataclasses
 
 import pytest
 
-from app_fakes import SCENARIO, fake_trainer
+from app_fakes import SCENARIO, expert_app_state, fake_trainer
 from waiting import wait_for
 
 from learch_app.errors import AppError, UploadError
@@ -18,14 +18,7 @@ from learch.expert.demonstrator import Demonstrator
 
 @pytest.fixture
 def state(tmp_path):
-    trainer = fake_trainer(tmp_path / "data" / "models")
-    state = AppState(tmp_path / "data", trainer=trainer)
-    for seed in range(2):
-        state.save(Demonstrator().demonstrate(state.scenario(SCENARIO), seed=seed))
-    trainer.start()
-    wait_for(trainer.idle)
-    yield state
-    trainer.stop()
+    yield from expert_app_state(tmp_path)
 
 
 def status(state):
