@@ -89,6 +89,9 @@ def _train(task: dict) -> dict:
 
 
 def _median_ms(function, worlds: list, calls: int) -> tuple[float, list]:
+    """Median ms of ``function`` over ``calls`` calls on ``worlds`` (cycled), and its answers.
+    The same measure as :func:`learch.repro.bench._median_ms`, written here again on purpose:
+    the probe runs against the previous implementation's tree too, which has no such helper."""
     times, answers = [], []
     for i in range(calls):
         world = worlds[i % len(worlds)]
