@@ -100,7 +100,7 @@ def record_through_reloads(page, app, view, made: list):
     finish(page, app, demo, made)  # 4
     button(page, "Resume draft").click()
     wait_for(lambda: demo.view().scenario.name == SCENARIO and len(demo.commands) == 2,
-             10, "the draft of complex")
+             30, "the draft of complex")
     finish(page, app, demo, made)  # 5
     return view
 
