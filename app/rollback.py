@@ -5,7 +5,9 @@ With ``settings.correction_rollback`` (on by default), a correction made on a mo
 and drives it from the scenario's training starts
 (:func:`learch.teach.corrections.validate_on`); once the correction's goal is done, the
 retrained model drives from them too. If it does worse (fewer starts reach the goal, or more
-avoidable collisions) the correction is rolled back: the model is the fork again (saved, and
+avoidable collisions) while a ``fix`` goal still has iterations left, the model trains on
+towards the goal and is checked again the next time the fix holds
+(:meth:`learch.teach.corrections.GoalState.retry`); otherwise the correction is rolled back: the model is the fork again (saved, and
 published), the correction leaves its ``seen`` for ``rolled_back`` (kept in the state file,
 so a restart does not bring it back), and :meth:`Trainer.verdict` tells the page how many
 starts it broke. :meth:`Trainer.keep` trains on it anyway. The correction's ticket is not
@@ -55,7 +57,8 @@ class Rollback:
                 slot.pending.append(Queued(name, demo, ticket))
                 slot.budget += self.settings.iter_per_demo
                 if goal is not None and goal.n == slot.n:
-                    slot.goal = GoalState(goal, ticket, self.settings.correction_iter)
+                    slot.goal = GoalState(goal, ticket, self.settings.correction_iter,
+                                          self.settings.correction_goal)
             self._changed()
             return ticket
 
@@ -104,6 +107,13 @@ class Rollback:
             logger.warning("roll-back check of %s not run: %s", guard.name, error)
             after = guard.before
         back = after.worse_than(guard.before)
+        with self._lock:
+            retry, slot.retry = slot.retry, None
+            if back and retry is not None:  # the fix held but broke starts: train on
+                slot.goal = retry
+                slot.budget = max(slot.budget, self.settings.correction_batch)
+                self._changed()
+                return
         published = self._publish(slot, guard.model) if back else None
         with self._lock:
             slot.verdicts[guard.ticket] = Verdict(guard.name, guard.ticket, slot.n,

@@ -38,8 +38,14 @@ class TrainSettings:
     """A ``correction`` joins as this many copies of its demonstrated stretch: the person
     pointed at one mistake, and one instance among hundreds barely moves AdaBoost's stumps."""
     correction_iter: int = 60
-    """After a correction made on a model, that model trains in batches until it takes the
-    corrected command at the take-over tick, or this many iterations have passed."""
+    """After a correction made on a model, that model trains in batches until its goal holds
+    (``correction_goal``), or this many iterations have passed."""
+    correction_goal: str = "fix"
+    """A correction's goal (:data:`learch.teach.corrections.GOALS`): ``fix``, the model
+    replayed from the start keeps clear of the trouble it was heading for at the take-over (what
+    the page checks after the hand-back), or its first command where no trouble was ahead;
+    ``first``, the teacher's first command at the take-over tick; ``stretch``, every teacher
+    command of the stretch."""
     correction_batch: int = 2
     """While a correction's goal does not hold, batches are this short (the page waits for
     it; ``learch.teach.corrections.CorrectionSettings.goal_batch``)."""
@@ -177,6 +183,9 @@ class Slot:
     busy: bool = False
     error: str = ""
     goal: GoalState | None = None
+    retry: GoalState | None = None
+    """The goal that just held, to train on with if the roll-back check finds the model worse
+    (:meth:`learch.teach.corrections.GoalState.retry`)."""
     reload_instances: bool = False
     """A model loaded from disk has no training instances: the demonstrations it has seen
     are given to it again (without extra iterations) with the next batch."""
@@ -218,6 +227,7 @@ class Slot:
             behind=len(saved - set(seen)) if saved is not None else len(self.pending),
             seen=tuple(seen),
             correction=(self.goal.trained, self.goal.limit) if self.goal is not None else None,
+            goal=self.goal.mode if self.goal is not None else "",
             checking=self.guard is not None and self.goal is None,
         )
 
@@ -246,7 +256,9 @@ class SlotStatus:
     """The names of the saved demonstrations the model has trained on, in order."""
     correction: tuple[int, int] | None = None
     """A correction's retrain under way: ``(iterations trained, at most)`` (it stops earlier
-    once the model takes the corrected command)."""
+    once its goal holds)."""
+    goal: str = ""
+    """That correction's goal (:data:`learch.teach.corrections.GOALS`)."""
     checking: bool = False
     """A correction has trained and waits for the roll-back check (docs/design.md §8)."""
 

@@ -53,10 +53,12 @@ CORRECT_HELP = (
     "A correction shorter than the model's N is extended by the model's own next "
     "commands to N commands (the model needs N demonstrated commands to learn from "
     "one tick). A correction weighs as many demonstrations of its stretch, and the "
-    "model retrains until it takes your command there (or gives up after a few "
-    "batches and says so). The retrained model is then driven from the scenario's "
-    "training starts: a correction that breaks them is rolled back and the page says "
-    "so; **Keep correction** trains on it anyway.")
+    "model retrains until your fix holds: replayed from the start, it keeps clear of "
+    "the trouble it was heading for (where none was ahead: until it takes your "
+    "command), or gives up after a few batches and says so. The retrained model is "
+    "driven from the scenario's training starts: while a fix breaks them it trains "
+    "on, and a correction that still breaks them is rolled back and the page says "
+    "so; **Keep correction** trains on it anyway. Drive past the trouble first.")
 
 
 def markdown_table(header: Sequence[object], rows: Iterable[Sequence[object]]) -> str:
@@ -213,15 +215,21 @@ def plans_table(lines: list[str]) -> str:
 LAST_STEP_REFUSED = "At least one N is trained: tick another N before unticking this one."
 
 
+GOAL_WORDS = {"fix": "the fix holds: replayed from the start, the model keeps clear of the "
+              "trouble it was heading for, and breaks none of the training starts",
+              "first": "the model takes your command",
+              "stretch": "the model takes every command of your stretch"}
+
+
 def retrain_progress(status: "SlotStatus | None") -> str:
-    """How far a correction's retrain has got, from the trainer's published status of the
-    model that learns it."""
+    """How far a correction's retrain has got (the learning model's published status)."""
     if status is None:
         return "retraining: waiting for the trainer"
     if status.correction is not None:
         trained, limit = status.correction
+        until = GOAL_WORDS.get(status.goal, GOAL_WORDS["first"])
         return (f"retraining: iteration {trained + 1 if status.busy else trained} of at most "
-                f"{limit} (it stops as soon as the model takes your command)")
+                f"{limit} (it stops as soon as {until})")
     if status.checking:
         return "retrained; checking the new model from the training starts (roll-back check)"
     return "retraining: " + (status.error or status.state.value)
@@ -389,7 +397,7 @@ def declined_message(request, declined: int) -> str:
 
 
 def fix_line(fix) -> str:
-    """Whether a correction's fix held (:class:`learch_app.episodes.fix.FixCheck`), and the retrain
+    """Whether a correction's fix held (:class:`learch.teach.fix.FixCheck`), and the retrain
     time."""
     timing = f"Retrained in {fix.seconds:.1f} s."
     if fix.trouble is None:

@@ -149,7 +149,8 @@ class Trainer(Rollback):
             self._tickets[scenario] = ticket
             if goal is not None:
                 slot = self._slot(scenario, goal.n)
-                slot.goal = GoalState(goal, ticket, self.settings.correction_iter)
+                slot.goal = GoalState(goal, ticket, self.settings.correction_iter,
+                                          self.settings.correction_goal)
                 self._guard(slot, *demos[-1], ticket)
             self._baseline_stale.add(scenario)
             self._changed()
@@ -409,6 +410,7 @@ class Trainer(Rollback):
         if goal is not None and slot.goal is goal:  # (a newer goal waits for its own batch)
             slot.goal = after
             if slot.goal is None:
+                slot.retry = goal.retry(batch.iterations)
                 done = max(done, goal.ticket)
             else:
                 slot.budget = max(slot.budget, self.settings.batch)

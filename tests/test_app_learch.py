@@ -22,8 +22,10 @@ from learch.learn import Learch
 from learch.core.world import valid_commands
 
 SCENARIO = "simple-dynamic"
+# The goal ``first``: these tests check the command at the take-over tick (tests/test_fix_goal.py
+# checks the page's default, ``fix``).
 SETTINGS = TrainSettings(steps=(1,), initial_iter=4, iter_per_demo=2, batch=2,
-                         correction_iter=40)
+                         correction_iter=40, correction_goal="first")
 
 
 def open_state(data) -> AppState:

@@ -2,8 +2,10 @@
 
 A constructed case with the real trainer and the real learner (N=1 on ``simple-dynamic``, the
 3x8 corridor whose 5 training starts the model trained on two expert demonstrations reaches):
-the person takes over at tick 0 and drives ``stop`` 8 times. Weighed 25 times, that teaches
-the model to wait at the start, so driven from the training starts it no longer reaches the
+the person takes over at tick 0 and drives ``stop`` 8 times. Weighed 25 times and trained with
+the goal ``first`` (until the model takes the person's ``stop`` there; the page's ``fix`` goal
+would stop as soon as the collision ahead at tick 2 is gone), that teaches the model to wait
+at the start, so driven from the training starts it no longer reaches the
 goal: the trainer rolls the correction back, the model acts as before, the page says how
 many starts it broke, a restart does not bring it back, and **Keep correction** trains on it
 anyway. A correction that follows the expert is checked and kept.
@@ -28,7 +30,7 @@ from learch.teach.corrections import Validation, validate_on
 
 SCENARIO = "simple-dynamic"
 SETTINGS = TrainSettings(steps=(1,), initial_iter=4, iter_per_demo=2, batch=2,
-                         correction_iter=20)
+                         correction_iter=20, correction_goal="first")
 
 
 def wait_until(predicate, timeout=300.0, what="the trainer"):

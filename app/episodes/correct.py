@@ -12,9 +12,10 @@ not be changed, nor the scenario or the start, while the person has taken over o
 correction is retraining: that would drop the correction silently, so it is refused.
 
 The trainer weighs a correction as ``TrainSettings.correction_weight`` copies and trains the
-corrected model until it takes the person's command at the take-over tick (or
-``correction_iter`` iterations pass); :meth:`CorrectEpisode.poll` then shows the old and the
-new command, how long the retrain took, and whether the fix held (:mod:`learch_app.episodes.fix`:
+corrected model until its goal holds (``TrainSettings.correction_goal``, by default ``fix``:
+replayed from the start, it keeps clear of the trouble the old model was heading for; the
+person's first command where none was ahead), or ``correction_iter`` iterations pass; :meth:`CorrectEpisode.poll` then shows the old and the
+new command, how long the retrain took, and whether the fix held (:mod:`learch.teach.fix`:
 the retrained model replayed from the start no longer runs into the trouble the old one was
 heading for at the take-over).
 
@@ -40,7 +41,7 @@ from typing import TYPE_CHECKING
 
 from learch_app.episodes.common import (Paced, Play, StartMode, Timeline, check_command,
                                  plan_of)
-from learch_app.episodes.fix import FixCheck, Trouble, check_fix, trouble_ahead
+from learch.teach.fix import FixCheck, Trouble, check_fix, trouble_ahead
 from learch_app.errors import AppError, RefusedCommand
 from learch_app.locking import locked
 from learch_app.policies import PolicyKey, acting_horizon, command_of, learch_key
@@ -49,6 +50,7 @@ from learch_app.slots import Goal
 from learch.core.scenario import Scenario
 from learch.core.world import World, initial_world, step
 from learch.demos.files import Demonstration, now_iso
+from learch.teach.corrections import correction_goal
 from learch.teach.help import HelpMonitor, HelpRequest
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -433,7 +435,7 @@ class CorrectEpisode(Timeline, Paced):
             takeover_reason=self.takeover_reason,
         )
         human = self.commands[self.takeover]
-        self.goal = Goal(n, self.worlds[self.takeover], human)
+        self.goal = correction_goal(demo, n, self.worlds, self.trouble, self.scenario)
         entry = self.state.save(demo, goal=self.goal)
         self.ticket = entry.ticket
         self.verdict = None

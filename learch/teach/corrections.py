@@ -12,9 +12,15 @@ handed back (the model may have extended it to N commands). What happens to it:
   :class:`Goal` holds
   (:meth:`GoalState.after`), or ``goal_iter`` iterations have passed. The goal ``first``
   (the page's first rule) asks for the teacher's first command at the take-over world;
-  ``stretch`` asks for the teacher's command at every world of the corrected stretch.
+  ``stretch`` asks for the teacher's command at every world of the corrected stretch; ``fix``
+  (the page's rule) asks that the model, replayed from the episode's start, no longer runs into
+  the trouble it was heading for at the take-over (:class:`learch.teach.fix.FixTarget`, the
+  check the page shows after the hand-back), and falls back to ``first`` when no trouble was
+  ahead.
 * **Roll-back.** With a ``validate`` function (:func:`retrain`), the retrained model is kept
-  only if it does no worse there than the model before the correction (fewer successes or more
+  only if it does no worse there than the model before the correction. With the ``fix`` goal
+  the check runs each time the fix holds, and a worse model trains on while the goal's
+  iterations last (:meth:`GoalState.retry`): the fix must hold without undoing the rest (fewer successes or more
   avoidable collisions on training starts is worse); otherwise the correction is rolled back.
   :func:`validate_on` is that check on the training starts, start by start
   (:class:`Validation`); :meth:`Validation.broken` counts the starts a correction broke (the
@@ -38,7 +44,7 @@ from typing import Callable, Sequence
 
 logger = logging.getLogger(__name__)
 
-GOALS = ("first", "stretch")
+GOALS = ("first", "stretch", "fix")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,8 +65,8 @@ class CorrectionSettings:
     """Iterations each new demonstration adds to the budget."""
     initial_iter: int = 60
     """Iterations of a new model's first training."""
-    goal: str = "first"
-    """``first`` or ``stretch`` (module docstring)."""
+    goal: str = "fix"
+    """``first``, ``stretch`` or ``fix`` (module docstring)."""
     rollback: bool = True
     """Roll a correction back when the caller's validation gets worse (:func:`retrain`); the
     page does (``learch_app.slots.TrainSettings.correction_rollback``)."""
@@ -76,13 +82,16 @@ class CorrectionSettings:
 @dataclasses.dataclass(frozen=True)
 class Goal:
     """What a correction asks of model ``n``: ``command`` in ``world`` (the take-over tick),
-    and with the ``stretch`` goal also each of ``commands`` in the matching ``worlds``."""
+    with the ``stretch`` goal also each of ``commands`` in the matching ``worlds``, and with
+    the ``fix`` goal that ``fix`` holds (``None``: no trouble was ahead, ``first`` instead)."""
 
     n: int
     world: object
     command: str
     worlds: tuple = ()
     commands: tuple[str, ...] = ()
+    fix: object = None
+    """A :class:`learch.teach.fix.FixTarget`, or ``None``."""
 
     def pairs(self, goal: str = "first") -> list[tuple[object, str]]:
         if goal == "stretch" and self.worlds:
@@ -90,14 +99,23 @@ class Goal:
         return [(self.world, self.command)]
 
 
-def correction_goal(demo, n: int, worlds: Sequence | None = None) -> Goal:
+def correction_goal(demo, n: int, worlds: Sequence | None = None, trouble=None,
+                    scenario=None) -> Goal:
     """The goal of a correction record: the teacher's commands from the take-over tick to the
-    hand-back (``worlds``: the episode's worlds, replayed if not given)."""
+    hand-back (``worlds``: the episode's worlds, replayed if not given), and with ``trouble``
+    (a :class:`learch.teach.fix.Trouble` the model was heading for; ``scenario``: the
+    demonstration's :class:`~learch.core.scenario.Scenario`) the ``fix`` target."""
+    from learch.teach.fix import FixTarget
+
     worlds = demo.worlds() if worlds is None else worlds
     start = demo.instances_from
     end = len(demo.commands) if demo.handback is None else demo.handback
+    fix = None
+    if trouble is not None:
+        fix = FixTarget(worlds[0].scenario if scenario is None else scenario, demo.start,
+                        start, trouble)
     return Goal(n, worlds[start], demo.commands[start], tuple(worlds[start:end]),
-                tuple(demo.commands[start:end]))
+                tuple(demo.commands[start:end]), fix)
 
 
 def _acts(model, world) -> str | None:
@@ -109,7 +127,14 @@ def _acts(model, world) -> str | None:
 
 
 def goal_holds(model, goal: Goal, mode: str = "first") -> bool:
-    """Whether ``model`` takes the teacher's command(s) of ``goal``."""
+    """Whether ``model`` meets ``goal``: takes the teacher's command(s), or with ``fix`` keeps
+    clear of the trouble (module docstring)."""
+    if mode == "fix" and goal.fix is not None:
+        try:
+            return goal.fix.holds(model)
+        except Exception:  # a model that cannot drive there cannot meet the goal
+            logger.debug("model cannot replay a correction's episode", exc_info=True)
+            return False
     return all(_acts(model, world) == command for world, command in goal.pairs(mode))
 
 
@@ -138,6 +163,16 @@ class GoalState:
         iterations are left), else the state with fewer iterations left."""
         left = self.left - iterations
         if left <= 0 or goal_holds(model, self.goal, self.mode):
+            return None
+        return dataclasses.replace(self, left=left)
+
+    def retry(self, iterations: int) -> "GoalState | None":
+        """After a batch of ``iterations`` that ended the goal (:meth:`after` gave ``None``)
+        with iterations still left, so because it held: the state to train on with, should the
+        roll-back check find the model worse on the training starts (``fix`` goal only: its fix
+        must hold *without undoing the rest*, module docstring); ``None`` otherwise."""
+        left = self.left - iterations
+        if left <= 0 or self.mode != "fix":
             return None
         return dataclasses.replace(self, left=left)
 
@@ -242,7 +277,10 @@ def retrain(model, new: Sequence, settings: CorrectionSettings = CorrectionSetti
         train_batch(model, new if first else (), n_iter, settings.weight, callback)
         first, iterations, budget = False, iterations + n_iter, max(0, budget - n_iter)
         if state is not None:
+            again = state.retry(n_iter)
             state = state.after(model, n_iter)
+            if state is None and again is not None and guard and validate(model) < before:
+                state = again  # the fix holds, the training starts got worse: train on
             if state is not None:
                 budget = max(budget, settings.goal_batch)
             else:

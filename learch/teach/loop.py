@@ -279,7 +279,7 @@ class _Session:
         validate = None
         if self.s.corrections.rollback:
             def validate(model):
-                key = id(model)
+                key = (id(model), len(getattr(model, "history_", ())))  # trained in place
                 if key not in self.scores:
                     self.scores[key] = validation_score(model, self.scenarios, self.s.max_ticks)
                 return self.scores[key]

@@ -1,4 +1,5 @@
-"""Did a correction's fix hold? (docs/design.md §8, "Fix rate"; issue 16, item 4.)
+"""Did a correction's fix hold? (docs/design.md §8, "Fix rate".) The page's Correct, the trainer's
+``fix`` goal (:mod:`learch.teach.corrections`) and the headless loop ask it here.
 
 At take-over the model that drove is played on from the take-over world (:func:`run_on`) to
 find the trouble it was heading for: the first avoidable collision or stall at or after the
@@ -60,6 +61,24 @@ class FixCheck:
         return self.recurred is None
 
 
+@dataclasses.dataclass(frozen=True)
+class FixTarget:
+    """What the ``fix`` goal of a correction asks (:mod:`learch.teach.corrections`): replayed
+    from ``start`` of ``scenario``, the model no longer runs into ``trouble`` (the trouble the
+    model before the correction was heading for at the take-over tick)."""
+
+    scenario: object
+    start: object
+    takeover: int
+    trouble: Trouble
+
+    def holds(self, policy) -> bool:
+        """Whether ``policy``, replayed from the start, keeps clear of the trouble
+        (:func:`check_fix`)."""
+        return check_fix(policy, self.scenario, self.start, self.takeover, self.trouble,
+                         0.0).held is not False
+
+
 def run_on(policy, worlds: Sequence[World], until: int) -> list[World]:
     """``worlds`` (one episode's first ticks) played on by ``policy`` to tick ``until`` or the
     end; the policy is shown every world first, so one that keeps a history (the adaptive
@@ -102,5 +121,5 @@ def check_fix(policy, scenario, start, takeover: int, trouble: Trouble | None,
     return FixCheck(takeover, trouble, recurred, replay[-1].tick, seconds)
 
 
-__all__ = ["AFTER", "LOOKAHEAD", "FixCheck", "Trouble", "check_fix", "first_trouble",
+__all__ = ["AFTER", "LOOKAHEAD", "FixCheck", "FixTarget", "Trouble", "check_fix", "first_trouble",
            "run_on", "trouble_ahead"]
