@@ -85,7 +85,7 @@ def test_every_session_key_is_a_reported_variant():
     keys = teaching.session_keys(teaching.REPORTED)
     assert {k[1] for k in keys} == {v.label for v in teaching.REPORTED.variants}
     assert all(k[0] == "traps" for k in keys
-               if k[1].startswith("corrections ") and not k[1].endswith("rollback"))
+               if k[1].startswith("corrections ") and not k[1].endswith(("rollback", "fix")))
     # both learners in the main protocols, the paper's in the side experiments
     assert {k[2] for k in keys if k[1] == "asked"} == {"paper", "safe"}
     assert {k[2] for k in keys if k[1] not in ("demos", "corrections", "asked")} == {"paper"}

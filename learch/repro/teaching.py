@@ -47,7 +47,7 @@ class Variant:
 
     label: str
     protocol: str
-    corrections: CorrectionSettings = CorrectionSettings(rollback=False)
+    corrections: CorrectionSettings = CorrectionSettings(goal="first", rollback=False)
     takeover_ticks: int = 12
     families: tuple[str, ...] | None = None
     seeds: int | None = None
@@ -55,7 +55,7 @@ class Variant:
     """The learners of a side experiment (``None``: every learner of the run)."""
 
 
-PAGE = CorrectionSettings(rollback=False)
+PAGE = CorrectionSettings(goal="first", rollback=False)
 """The page's correction handling before the roll-back (weight 25, goal ``first``): the
 headline protocols, so their sessions stay those of the committed run."""
 GUARDED = CorrectionSettings(goal="stretch", rollback=True)
@@ -64,11 +64,17 @@ training starts is rolled back."""
 MAIN = (Variant("demos", "demos", learners=None),
         Variant("corrections", "corrections", learners=None),
         Variant("asked", "asked", learners=None))
-ROLLBACK = CorrectionSettings(rollback=True)
-"""The page's correction handling since the roll-back (goal ``first``; a correction that does
-worse on the training starts is rolled back, ``learch_app.trainer``)."""
+ROLLBACK = CorrectionSettings(goal="first", rollback=True)
+"""The page's correction handling with the roll-back and the goal ``first`` (a correction that
+does worse on the training starts is rolled back, ``learch_app.trainer``)."""
+FIX = CorrectionSettings(goal="fix", rollback=True)
+"""The page's correction handling now: the goal ``fix`` (replayed from the start, the model
+keeps clear of the trouble it was heading for) and the roll-back, a fix that breaks the
+training starts training on while iterations last (docs/design.md §8)."""
 ROLLED = (Variant("corrections rollback", "corrections", ROLLBACK, families=("traps", "corridors")),
-          Variant("asked rollback", "asked", ROLLBACK, families=("traps", "corridors")))
+          Variant("asked rollback", "asked", ROLLBACK, families=("traps", "corridors")),
+          Variant("corrections fix", "corrections", FIX, families=("traps", "corridors")),
+          Variant("asked fix", "asked", FIX, families=("traps", "corridors")))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -47,6 +47,7 @@ from learch.core.world import Position, World, initial_world, step
 from learch.demos.record import Demonstration
 from learch.evaluation.episodes import rollout_policy
 from learch.teach.corrections import CorrectionSettings, correction_goal, retrain, validate_on
+from learch.teach.fix import trouble_ahead
 from learch.teach.teacher import DEFAULT_STALL_TICKS, Teacher, TeacherSpec, trouble
 
 PROTOCOLS = ("demos", "corrections", "asked")
@@ -321,7 +322,9 @@ class _Session:
         demo = correction_record(scenario, start, worlds, tick, reason, self.teacher, ticks,
                                  policy, self.s.steps)
         before = self.rows[-1]
-        done = self._retrain([demo], correction_goal(demo, self.s.steps))
+        trouble = trouble_ahead(policy, worlds[:tick + 1])  # what the page's fix check looks for
+        done = self._retrain([demo], correction_goal(demo, self.s.steps, None, trouble,
+                                                     scenario))
         self.ticks += demo.teacher_ticks
         row = self._row()
         self.corrections.append({
