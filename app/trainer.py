@@ -129,8 +129,8 @@ class Trainer(Rollback):
         """Enqueue new demonstrations of ``scenario``; returns the ticket of the last one.
 
         With a ``goal`` (a correction), model ``goal.n`` is reported done with that ticket only
-        once it takes ``goal.command`` in ``goal.world``, or after ``correction_iter``
-        iterations.
+        once the goal holds (``TrainSettings.correction_goal``) and the roll-back check has
+        run, or after ``correction_iter`` iterations.
         """
         with self._wake:
             known = self._demos.setdefault(scenario, {})

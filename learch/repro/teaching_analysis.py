@@ -129,9 +129,11 @@ def rates_bullet(run: dict, corrections: Sequence[dict], main: Sequence[str]) ->
                  f"round): applied to the paper learner's whole demonstrations it flags {noise} "
                  f"of rounds.")
     for variant in sizes.variants:
-        if not variant.label.endswith("rollback"):
+        if not variant.label.endswith(("rollback", "fix")):
             continue
         base = variant.label.rsplit(" ", 1)[0]
+        handling = ("the goal `fix` and the roll-back, the page's handling now"
+                    if variant.label.endswith("fix") else "goal `first`, the page's before")
         guarded = [c for c in corrections if c["protocol"] == variant.label]
         plain = [c for c in corrections if c["protocol"] == base and c["learner"] == "paper"
                  and c["family"] in (variant.families or sizes.families)]
@@ -142,7 +144,7 @@ def rates_bullet(run: dict, corrections: Sequence[dict], main: Sequence[str]) ->
         back = sum(bool(c["rolled_back"]) for c in guarded)
         kept = rates([c for c in guarded if not c["rolled_back"]])
         lines.append(
-            f"- **Roll-back (`{variant.label}`, the page's handling now):** {g['corrections']} "
+            f"- **Roll-back (`{variant.label}`: {handling}):** {g['corrections']} "
             f"corrections, {back} rolled back; fix rate {_f(g['fix_rate'])} and regression "
             f"rate {_f(g['regression_rate'])}, against {_f(p['fix_rate'])} and "
             f"{_f(p['regression_rate'])} for `{base}` without it ({p['corrections']}). A "
