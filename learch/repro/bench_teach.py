@@ -5,8 +5,10 @@ holds; the trainer goes on with the rest of the correction's iterations after th
 on ``DEMOS`` stored expert demonstrations of ``complex`` (the smooth demonstrator, noise 0.1,
 seeds 0, 1, ...), then ``CORRECTIONS`` corrections one after the other, each a take-over of
 12 teacher commands (the scripted demonstrator standing in for the person) from a world the
-model drove to. Each is timed from hand-back until the goal holds (the model takes the
-teacher's command at the take-over world) or is given up, through the library's
+model drove to. Each is timed from hand-back until the goal holds (the page's ``fix`` goal:
+replayed from the start, the model keeps clear of the trouble it was heading for, and the
+roll-back check from the training starts finds it no worse; the teacher's first command where
+no trouble was ahead) or is given up, plus that last check, through the library's
 :func:`learch.teach.corrections.retrain` with the trainer's settings: the trainer runs the same
 batches on its thread and, in addition, saves and loads the model after each batch (timed
 once per correction, ``publish_s``, and counted once per batch of ``goal_batch`` iterations). Targets: median at most 1 s, p95 at most 2 s.
@@ -38,6 +40,19 @@ def percentile(values, q: float) -> float:
     return ordered[low] + (ordered[high] - ordered[low]) * (position - low)
 
 
+def timed_check(scenario, seconds: list):
+    """The roll-back check the page runs (:func:`learch.teach.corrections.validate_on` from the
+    training starts, 100-tick episodes), its seconds appended to ``seconds``."""
+    from learch.teach.corrections import validate_on
+
+    def validate(model):
+        began = time.perf_counter()
+        score = validate_on(model, [scenario], 100).score()
+        seconds.append(time.perf_counter() - began)
+        return score
+    return validate
+
+
 def run_teach_bench(quick: bool = False, seed: int = 0,
                     progress: Callable[[str], None] = _quiet) -> dict:
     import tempfile
@@ -48,6 +63,7 @@ def run_teach_bench(quick: bool = False, seed: int = 0,
     from learch.expert.demonstrator import Demonstrator
     from learch.learn.learner import Learch
     from learch.teach.corrections import CorrectionSettings, correction_goal, retrain
+    from learch.teach.fix import trouble_ahead
     from learch.teach.loop import CREATED, correction_record, make_model
     from learch.teach.teacher import Teacher, TeacherSpec
 
@@ -70,7 +86,10 @@ def run_teach_bench(quick: bool = False, seed: int = 0,
         demo = correction_record(scenario, start, worlds, tick, "chosen", teacher,
                                  TAKEOVER_TICKS, model, 5)
         progress(f"teach: correction {i + 1} of {corrections_n}")
-        done = retrain(model, [demo], settings, goal=correction_goal(demo, 5))
+        trouble = trouble_ahead(model, worlds[:tick + 1])
+        checks: list[float] = []
+        done = retrain(model, [demo], settings, validate=timed_check(scenario, checks),
+                       goal=correction_goal(demo, 5, None, trouble, scenario))
         model = done.model
         began = time.perf_counter()
         with tempfile.TemporaryDirectory() as folder:
@@ -78,7 +97,9 @@ def run_teach_bench(quick: bool = False, seed: int = 0,
         publish.append(time.perf_counter() - began)
         # the trainer saves and loads the model after each batch of goal_batch iterations
         batches = -(-int(done.handback_iterations or done.iterations) // settings.goal_batch)
-        seconds.append(float(done.handback_seconds or done.seconds) + batches * publish[-1])
+        # the page waits for the roll-back check after the goal (the retrain's last check)
+        seconds.append(float(done.handback_seconds or done.seconds) + batches * publish[-1]
+                       + (checks[-1] if checks else 0.0))
         iterations.append(done.iterations)
         held.append(bool(done.held))
     result = {"demonstrations": demos_n, "corrections": corrections_n,
