@@ -450,9 +450,9 @@ def handback_message(name: str, tick: int, taken: int, n: int, extended: int) ->
 def retrained_message(r: "Retrained") -> str:
     if r.after != r.before:
         outcome = "its command changed"
-    else:
-        outcome = ("its command did not change within the retraining budget; Take over "
-                   "again to repeat the correction")
+    else:  # the fix line says whether the trouble is gone
+        outcome = ("your first command was the model's own" if r.human == r.before
+                   else "its command did not change within the retraining budget")
     return (f"At tick {r.tick} the model chose {r.before} before retraining and chooses "
             f"{r.after} now (you chose {r.human}): {outcome}. Play to watch it drive on "
             f"from there.")
