@@ -117,8 +117,8 @@ def test_the_analysis_is_written_from_the_numbers():
     assert "fix rate 0.50 (target 0.9), regression rate 0.50 (target 0.05)" in analysis
     assert "held in 2 of 2" in analysis
     assert "0.200 before and 0.300 after" in analysis and "1 of 8" in analysis
-    assert "*weight 1* (against the page's weight 25, refinement auto, goal first): goal held " \
-           "0 of 1 (page 1), fixed 0 (page 0), regressed 0 (page 1)" in analysis
+    assert "*weight 1* (against the headline handling: weight 25, refinement auto, goal " \
+           "first): goal held 0 of 1 (page 1), fixed 0 (page 0), regressed 0 (page 1)" in analysis
     changed = dict(run)
     changed["results"] = dict(run["results"])
     changed["results"][("traps", "demos", "paper", 1)] = {

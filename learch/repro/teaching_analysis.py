@@ -196,11 +196,14 @@ def diagnosis_bullets(diagnosis: Sequence[dict] | None) -> list[str]:
             f"{int(sum(float(r['identical']) for r in page))} of "
             f"{int(sum(float(r['instances']) for r in page))}.")
     for name, words in (("w1", "weight 1"), ("w100", "weight 100"),
-                        ("norefine", "refinement off"), ("stretch", "the stretch goal")):
+                        ("norefine", "refinement off"), ("stretch", "the stretch goal"),
+                        ("fix", "the fix goal (no roll-back)"),
+                        ("step1", "step size 1 from the correction on")):
         mine = by.get(name, [])
         if mine:
             lines.append(
-                f"  - *{words}* (against the page's weight 25, refinement auto, goal first): "
+                f"  - *{words}* (against the headline handling: weight 25, refinement auto, "
+                f"goal first): "
                 f"goal held {share(mine, 'held')} of {len(mine)} (page {share(page, 'held')}), "
                 f"fixed {share(mine, 'fixed')} (page {share(page, 'fixed')}), regressed "
                 f"{share(mine, 'regressed')} (page {share(page, 'regressed')}).")

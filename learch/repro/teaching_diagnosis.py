@@ -4,7 +4,9 @@ A ``corrections`` session of :mod:`learch.repro.teaching` (the paper's learner, 
 correction handling) runs as usual; at each of its first ``corrections`` take-overs the model
 before the correction is forked and the correction is also retrained in other ways from it
 (``--variants``: ``w1``/``w100`` weight 1 or 100 instead of 25; ``norefine`` data-set
-refinement off; ``stretch`` every teacher command of the stretch as the goal). One record per
+refinement off; ``stretch`` every teacher command of the stretch as the goal; ``fix`` the goal
+``fix``, replayed from the start the model keeps clear of the trouble, without the roll-back;
+``step1`` the step size 1 from the correction on, :func:`prepare`). One record per
 correction and way (``teaching_diagnosis.csv``):
 
 * ``held``, ``fixed``, ``regressed``: as in the loop (goal held; the trouble does not recur
@@ -64,9 +66,20 @@ def instance_stats(model, new: int) -> dict:
 def settings_of(variant: str, settings):
     if variant.startswith("w"):
         return dataclasses.replace(settings, weight=int(variant[1:]))
-    if variant == "stretch":
-        return dataclasses.replace(settings, goal="stretch")
+    if variant in ("stretch", "fix"):
+        return dataclasses.replace(settings, goal=variant)
     return settings
+
+
+def prepare(model, variant: str):
+    """The forked model a variant retrains: ``norefine`` without data-set refinement,
+    ``step1`` with the step size 1 at every iteration from the correction on (the
+    ``constant`` schedule) instead of ``1/sqrt(t)``."""
+    if variant == "norefine":
+        model.refine = "never"
+    elif variant == "step1":
+        model.step_schedule, model.step_size = "constant", 1.0
+    return model
 
 
 def diagnose(family: str, seed: int, corrections: int, variants: Sequence[str]) -> list[dict]:
@@ -115,9 +128,7 @@ def diagnose(family: str, seed: int, corrections: int, variants: Sequence[str]) 
             done = super()._retrain(demos, goal)
             record(n, "page", done, demo, before_eval, before_stats, weight, before)
             for variant in variants:
-                model = fork(before)
-                if variant == "norefine":
-                    model.refine = "never"
+                model = prepare(fork(before), variant)
                 chosen = settings_of(variant, self.s.corrections)
                 other = retrain(model, demos, chosen, goal=goal)
                 probe = train_batch(fork(before), [demo], 0, chosen.weight)
