@@ -135,6 +135,41 @@ def test_unticking_the_last_n_is_refused_in_one_message(app, browser, caplog):
         context.close()
 
 
+def test_two_n_unticked_in_quick_succession_both_stay_unticked(app, browser):
+    """Issue 18 (found in CI): the redraw for the first click reset the second box, clicked
+    meanwhile. Two boxes clicked one right after the other, no wait between, in rounds (the
+    trainer redraws the tab meanwhile): both end up unticked, at the server and on the page,
+    and ticked again the same way."""
+    context = browser.new_context(viewport={"width": 1280, "height": 800})
+    trainer, page = app.trainer, None
+    try:
+        page, view = open_page(context, app)
+        five_models(app)  # each click redraws the scene's worlds: the page's thread is busy
+        show_activity(page, view, "Train")
+        boxes = {n: page.get_by_label(f"N={n}", exact=True) for n in range(1, 6)}
+        for first, second in ((2, 3), (4, 5), (3, 4)):
+            for ticked in (False, True):
+                trainer.train_more(SCENARIO, iterations=20)  # the trainer publishes meanwhile
+                pair = [boxes[first].element_handle(), boxes[second].element_handle()]
+                page.evaluate("([a, b]) => { a.click(); b.click(); }", pair)  # no wait between
+                wanted = {first, second} if ticked else set()
+                wait_for(lambda: {first, second} & set(trainer.steps()) == wanted, 20,
+                         f"N={first} and N={second} {'ticked' if ticked else 'unticked'}")
+                for n in (first, second):
+                    wait_for(lambda: view.train.gui_steps[n - 1].value is ticked, 20,
+                             f"the N={n} box at the server")
+                    wait_for(lambda: boxes[n].is_checked() is ticked, 20,
+                             f"the N={n} box on the page")
+                assert trainer.steps() == tuple(n for n in range(1, 6)
+                                                if n not in {first, second} or ticked)
+    finally:
+        for n in range(1, 6):
+            if page is not None and n not in trainer.steps():
+                page.get_by_label(f"N={n}", exact=True).check()
+                wait_for(lambda: n in trainer.steps(), 20, f"N={n} ticked")
+        context.close()
+
+
 def test_a_newly_ticked_n_draws_its_curves_without_a_reload(app, browser):
     context = browser.new_context(viewport={"width": 1280, "height": 800})
     try:

@@ -4,9 +4,17 @@ teacher ticks (the commands a teacher drove in the demonstrations it learned fro
 and its learning curve against them (:func:`teacher_curve`).
 
 A plot is created the first time its N is trained, not hidden from the start: a uPlot chart
-created hidden has no size, and stayed empty when shown until the page was reloaded."""
+created hidden has no size, and stayed empty when shown until the page was reloaded.
+
+The N boxes and the pause box are :class:`ServerBoxes`: a click is the value the box had when
+its message arrived, and a redraw leaves alone a box whose click the server has not applied yet
+(issue 18, found in CI: the redraw for one click reset a box clicked meanwhile, and the reset,
+a server-side write, ran the box's handler again as if the person had clicked)."""
 
 from __future__ import annotations
+
+import threading
+from typing import Callable, Hashable, Mapping
 
 import numpy as np
 import viser
@@ -106,6 +114,65 @@ def _add_plot(gui, n: int, order: float, data=None):
     )
 
 
+class ServerBoxes:
+    """Checkboxes that show the server's state (docs/design.md §6) and that the person clicks.
+
+    viser sets a box's value when the browser's message arrives, then queues its handler on the
+    page's input thread; a server-side write of the value runs the same handler (with no
+    client) and reaches the browser. So each box here:
+
+    - takes a click as the value the box had when its message arrived (its handler may run
+      later, after other messages changed the box), and ignores the server's own writes;
+    - counts the clicks that arrived and are not yet applied (``apply(key, value)`` on the
+      input thread, then ``redraw()``): :meth:`show` writes only the boxes with none, and
+      only those that still hold what the server last showed or took (a box holding anything
+      else has a click whose handler has not run yet);
+    - writes a value only when it differs from the box's (viser skips equal values too).
+    """
+
+    def __init__(self, page: Page, boxes: Mapping[Hashable, object],
+                 apply: Callable[[Hashable, bool], None], redraw: Callable[[], None]):
+        self.boxes = dict(boxes)
+        self._apply, self._redraw = apply, redraw
+        self._lock = threading.Lock()
+        self._arrived = {key: 0 for key in self.boxes}
+        """Clicks of each box that arrived and are not yet applied."""
+        self._shown = {key: bool(box.value) for key, box in self.boxes.items()}
+        """What each box held when the server last wrote it or took a click of it."""
+        queued = page.ordered(self._applied)
+        for key, box in self.boxes.items():
+            @box.on_update
+            async def _(event, key=key, box=box) -> None:  # on viser's event loop
+                if event.client is None:  # the server's own write (a redraw), no click
+                    return
+                with self._lock:
+                    value = bool(box.value)
+                    self._arrived[key] += 1
+                    self._shown[key] = value
+                await queued((key, value))
+
+    def _applied(self, click) -> None:
+        key, value = click
+        try:
+            self._apply(key, value)
+        finally:
+            with self._lock:
+                self._arrived[key] -= 1
+        self._redraw()  # the box applied: shown again from the server's state
+
+    def show(self, values: Mapping[Hashable, bool]) -> None:
+        """Set the boxes to the server's state, except those with a click not yet applied
+        (their own redraw follows it)."""
+        with self._lock:
+            for key, value in values.items():
+                box = self.boxes[key]
+                if self._arrived[key] or bool(box.value) != self._shown[key]:
+                    continue
+                self._shown[key] = bool(value)
+                if bool(box.value) != bool(value):
+                    box.value = bool(value)
+
+
 class TrainTab(ActivityTab):
     """Handles of the Train tab, wired to the session's training methods."""
 
@@ -144,22 +211,8 @@ class TrainTab(ActivityTab):
 
     def _wire(self) -> None:
         page, session = self.page, self.session
-        for checkbox in self.gui_steps:
-            @checkbox.on_update
-            @page.ordered
-            def _(_) -> None:
-                steps = self.checked_steps()
-                if steps:
-                    page.attempt(session.set_training_steps, steps)
-                else:  # the box goes back on at the redraw below
-                    page.notify("Refused", text.LAST_STEP_REFUSED, color="red")
-                self.draw()
-
-        @self.gui_pause.on_update
-        @page.ordered
-        def _(_) -> None:
-            session.pause_training(self.gui_pause.value)
-            self.draw()
+        self.boxes = ServerBoxes(page, {**dict(zip(STEPS, self.gui_steps)),
+                                        "pause": self.gui_pause}, self._clicked, self.draw)
 
         @self.gui_more.on_click
         @page.ordered
@@ -171,6 +224,23 @@ class TrainTab(ActivityTab):
         @page.ordered
         def _(_) -> None:
             self.draw()
+
+    def _clicked(self, key, value: bool) -> None:
+        """A click of an N box (``key`` the N) or of the pause box, on the input thread: it
+        changes the server's state only where it differs (a box set to what is already in
+        force does nothing); unticking the last N is refused with a message (the redraw that
+        follows puts the box back on)."""
+        session = self.session
+        if key == "pause":
+            if value != session.training_paused():
+                session.pause_training(value)
+        else:
+            steps = set(session.training_steps())
+            wanted = steps | {key} if value else steps - {key}
+            if not wanted:
+                self.page.notify("Refused", text.LAST_STEP_REFUSED, color="red")
+            elif wanted != steps:
+                self.page.attempt(session.set_training_steps, sorted(wanted))
 
     def _order(self, n: int) -> float:
         """Plots come after the status, in the order of N, whenever each is created."""
@@ -246,9 +316,6 @@ class TrainTab(ActivityTab):
                 self.gui_costs.content = costs
         return picture
 
-    def checked_steps(self) -> list[int]:
-        return [n for n, box in zip(STEPS, self.gui_steps) if box.value]
-
     def models_changed(self) -> bool:
         self.draw()
         return False
@@ -261,9 +328,7 @@ class TrainTab(ActivityTab):
             statuses = session.training_status(scenario)
             steps = session.training_steps()
             paused = session.training_paused()
-            for n, box in zip(STEPS, self.gui_steps):
-                box.value = n in steps
-            self.gui_pause.value = paused
+            self.boxes.show({**{n: n in steps for n in STEPS}, "pause": paused})
             by_n = {s.n: s for s in statuses}
             shown = [by_n[n] for n in STEPS if n in steps and n in by_n and by_n[n].history]
             learned = self._draw_teacher(shown, self._ticks_of(scenario))
