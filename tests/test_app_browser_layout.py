@@ -115,9 +115,8 @@ def test_unticking_the_last_n_is_refused_in_one_message(app, browser, caplog):
         page, view = open_page(context, app)
         show_activity(page, view, "Train")
         trainer = app.trainer
-        for n in (2, 3, 4, 5):  # one at a time: a redraw can undo a click made meanwhile
+        for n in (2, 3, 4, 5):  # no wait between: a redraw for one leaves the next alone
             page.get_by_label(f"N={n}", exact=True).uncheck()
-            wait_for(lambda: n not in trainer.steps(), 20, f"N={n} unticked")
         wait_for(lambda: trainer.steps() == (1,), 20, "only N=1 trained")
         page.get_by_label("N=1", exact=True).click()
         note = page.locator(".mantine-Notifications-notification").filter(
@@ -130,7 +129,6 @@ def test_unticking_the_last_n_is_refused_in_one_message(app, browser, caplog):
     finally:
         for n in (2, 3, 4, 5):
             page.get_by_label(f"N={n}", exact=True).check()
-            wait_for(lambda: n in trainer.steps(), 20, f"N={n} ticked")
         wait_for(lambda: trainer.steps() == (1, 2, 3, 4, 5), 20, "every N back")
         context.close()
 

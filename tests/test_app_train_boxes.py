@@ -52,20 +52,20 @@ def settled(view) -> None:
     wait_for(done.is_set, 30, "the queued events")
 
 
-def gate(view, monkeypatch):
-    """The session's ``set_training_steps`` held at its first call until the gate opens;
+def gate(view, monkeypatch, method: str = "set_training_steps"):
+    """The session's ``method`` held at its first call until the gate opens;
     ``(entered, open, calls)``."""
     entered, opened, calls = threading.Event(), threading.Event(), []
-    original = view.session.set_training_steps
+    original = getattr(view.session, method)
 
     def held(steps):
-        calls.append(tuple(steps))
+        calls.append(steps if isinstance(steps, bool) else tuple(steps))
         if len(calls) == 1:
             entered.set()
             assert opened.wait(30)
         original(steps)
 
-    monkeypatch.setattr(view.session, "set_training_steps", held)
+    monkeypatch.setattr(view.session, method, held)
     return entered, opened, calls
 
 
@@ -111,3 +111,17 @@ def test_unticking_the_last_n_is_refused_with_a_message(page, monkeypatch):
     assert notes == [("Refused", text.LAST_STEP_REFUSED)]
     assert app.trainer.steps() == (1,)
     assert train.gui_steps[0].value is True  # the box back on
+
+
+def test_pause_clicked_twice_quickly_ends_as_the_second_click(page, monkeypatch):
+    app, client, view = page
+    pause = view.train.gui_pause
+    entered, opened, calls = gate(view, monkeypatch, "pause_training")
+    click(client, pause, True)
+    assert entered.wait(30)
+    click(client, pause, False)
+    wait_for(lambda: pause.value is False, 30, "the second click at the server")
+    opened.set()
+    settled(view)
+    assert calls == [True, False] and app.trainer.paused() is False
+    assert pause.value is False
