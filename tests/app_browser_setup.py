@@ -1,6 +1,6 @@
 """What the browser tests of the app share: one server per test module (in-process, a free port, a
-temporary data folder, small training settings), a browser context per test, and readers of
-the data folder."""
+temporary data folder, small training settings), a browser context per test, a page reloaded
+(:func:`reload`), and readers of the data folder."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from waiting import wait_for
+from learch_app.screenshots import activity_button
 from learch_app.server import App, AppSettings
 from learch_app.trainer import TrainSettings
 from learch.demos import files as demos_io
@@ -38,6 +39,17 @@ def context(browser):
     context = browser.new_context(viewport={"width": 1400, "height": 1000})
     yield context
     context.close()
+
+
+def reload(page, app, timeout: float = 30.0):
+    """Reload ``page`` and return the app's view of the page it becomes (a new client), once
+    its row of activities is drawn."""
+    before = set(app.views)
+    page.reload()
+    (client_id,) = wait_for(lambda: tuple(set(app.views) - before)[:1], timeout, "the reload")
+    view = app.views[client_id]
+    activity_button(page, "Demonstrate").wait_for()
+    return view
 
 
 def models_ready(app):

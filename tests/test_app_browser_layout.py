@@ -20,6 +20,8 @@ from learch_app.screenshots import dismiss_webgl_notice, open_page, shoot, show_
 from learch_app.server import App, AppSettings
 from learch_app.trainer import TrainSettings
 
+from app_browser_setup import reload
+
 pytestmark = pytest.mark.browser
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "test-artifacts"
@@ -198,7 +200,7 @@ def test_a_newly_ticked_n_draws_its_curves_without_a_reload(app, browser):
 def test_no_command_button_moves_when_the_draft_offer_goes(app, browser):
     """Regression: the command buttons jumped ~93 px when the draft offer above them went (a
     click aimed at Down opened Discard). The offer and the status now come after them."""
-    from learch_app.screenshots import activity_button, button
+    from learch_app.screenshots import button
 
     context = browser.new_context(viewport={"width": 1280, "height": 800})
     try:
@@ -206,11 +208,7 @@ def test_no_command_button_moves_when_the_draft_offer_goes(app, browser):
         page.keyboard.press("i")
         page.keyboard.press("l")
         wait_for(lambda: view.session.demonstrate.commands == ["up", "right"], 10, "two keys")
-        before = set(app.views)
-        page.reload()
-        (client_id,) = wait_for(lambda: tuple(set(app.views) - before)[:1], 30, "the reload")
-        fresh = app.views[client_id]
-        activity_button(page, "Demonstrate").wait_for()
+        fresh = reload(page, app)
         button(page, "Resume draft").wait_for(timeout=10_000)
         names = ("Up", "Right", "Undo", "Finish", "Discard")
         offered = {name: button(page, name).bounding_box() for name in names}

@@ -16,12 +16,14 @@ import pytest
 
 from waiting import wait_for
 from learch_app.gui import PANEL_WIDTH
-from learch_app.screenshots import activity_button, button, open_page, select
+from learch_app.screenshots import button, open_page, select
 from learch_app.server import App, AppSettings
 from learch_app.trainer import TrainSettings
 from learch.core.errors import UserError
 from learch.demos import files as demos_io
 from learch.expert.demonstrator import Demonstrator
+
+from app_browser_setup import reload
 
 pytestmark = pytest.mark.browser
 
@@ -61,15 +63,6 @@ def finish(page, app, episode, made: list) -> None:
     button(page, "Finish").click()
     wait_for(lambda: len(app.state.entries()) == count + 1, 30, "the save")
     made.append((episode.scenario.name, start, commands))
-
-
-def reload(page, app):
-    before = set(app.views)
-    page.reload()
-    (client_id,) = wait_for(lambda: tuple(set(app.views) - before)[:1], 30, "the reload")
-    view = app.views[client_id]
-    activity_button(page, "Demonstrate").wait_for()
-    return view
 
 
 def record_through_reloads(page, app, view, made: list):
