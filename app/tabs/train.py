@@ -134,7 +134,9 @@ class ServerBoxes:
                  apply: Callable[[Hashable, bool], None], redraw: Callable[[], None]):
         self.boxes = dict(boxes)
         self._apply, self._redraw = apply, redraw
-        self._lock = threading.Lock()
+        self._counting = threading.Lock()
+        """Its own (no episode lock): the counts and values below, read and written by viser's
+        event loop, the input thread and the ticker."""
         self._arrived = {key: 0 for key in self.boxes}
         """Clicks of each box that arrived and are not yet applied."""
         self._shown = {key: bool(box.value) for key, box in self.boxes.items()}
@@ -145,7 +147,7 @@ class ServerBoxes:
             async def _(event, key=key, box=box) -> None:  # on viser's event loop
                 if event.client is None:  # the server's own write (a redraw), no click
                     return
-                with self._lock:
+                with self._counting:
                     value = bool(box.value)
                     self._arrived[key] += 1
                     self._shown[key] = value
@@ -156,14 +158,14 @@ class ServerBoxes:
         try:
             self._apply(key, value)
         finally:
-            with self._lock:
+            with self._counting:
                 self._arrived[key] -= 1
         self._redraw()  # the box applied: shown again from the server's state
 
     def show(self, values: Mapping[Hashable, bool]) -> None:
         """Set the boxes to the server's state, except those with a click not yet applied
         (their own redraw follows it)."""
-        with self._lock:
+        with self._counting:
             for key, value in values.items():
                 box = self.boxes[key]
                 if self._arrived[key] or bool(box.value) != self._shown[key]:
