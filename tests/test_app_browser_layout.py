@@ -20,6 +20,8 @@ from learch_app.screenshots import dismiss_webgl_notice, open_page, shoot, show_
 from learch_app.server import App, AppSettings
 from learch_app.trainer import TrainSettings
 
+from app_browser_setup import reload
+
 pytestmark = pytest.mark.browser
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "test-artifacts"
@@ -115,9 +117,8 @@ def test_unticking_the_last_n_is_refused_in_one_message(app, browser, caplog):
         page, view = open_page(context, app)
         show_activity(page, view, "Train")
         trainer = app.trainer
-        for n in (2, 3, 4, 5):  # one at a time: a redraw can undo a click made meanwhile
+        for n in (2, 3, 4, 5):  # no wait between: a redraw for one leaves the next alone
             page.get_by_label(f"N={n}", exact=True).uncheck()
-            wait_for(lambda: n not in trainer.steps(), 20, f"N={n} unticked")
         wait_for(lambda: trainer.steps() == (1,), 20, "only N=1 trained")
         page.get_by_label("N=1", exact=True).click()
         note = page.locator(".mantine-Notifications-notification").filter(
@@ -130,8 +131,42 @@ def test_unticking_the_last_n_is_refused_in_one_message(app, browser, caplog):
     finally:
         for n in (2, 3, 4, 5):
             page.get_by_label(f"N={n}", exact=True).check()
-            wait_for(lambda: n in trainer.steps(), 20, f"N={n} ticked")
         wait_for(lambda: trainer.steps() == (1, 2, 3, 4, 5), 20, "every N back")
+        context.close()
+
+
+def test_two_n_unticked_in_quick_succession_both_stay_unticked(app, browser):
+    """Issue 18 (found in CI): the redraw for the first click reset the second box, clicked
+    meanwhile. Two boxes clicked one right after the other, no wait between, in rounds (the
+    trainer redraws the tab meanwhile): both end up unticked, at the server and on the page,
+    and ticked again the same way."""
+    context = browser.new_context(viewport={"width": 1280, "height": 800})
+    trainer, page = app.trainer, None
+    try:
+        page, view = open_page(context, app)
+        five_models(app)  # each click redraws the scene's worlds: the page's thread is busy
+        show_activity(page, view, "Train")
+        boxes = {n: page.get_by_label(f"N={n}", exact=True) for n in range(1, 6)}
+        for first, second in ((2, 3), (4, 5), (3, 4)):
+            for ticked in (False, True):
+                trainer.train_more(SCENARIO, iterations=20)  # the trainer publishes meanwhile
+                pair = [boxes[first].element_handle(), boxes[second].element_handle()]
+                page.evaluate("([a, b]) => { a.click(); b.click(); }", pair)  # no wait between
+                wanted = {first, second} if ticked else set()
+                wait_for(lambda: {first, second} & set(trainer.steps()) == wanted, 20,
+                         f"N={first} and N={second} {'ticked' if ticked else 'unticked'}")
+                for n in (first, second):
+                    wait_for(lambda: view.train.gui_steps[n - 1].value is ticked, 20,
+                             f"the N={n} box at the server")
+                    wait_for(lambda: boxes[n].is_checked() is ticked, 20,
+                             f"the N={n} box on the page")
+                assert trainer.steps() == tuple(n for n in range(1, 6)
+                                                if n not in {first, second} or ticked)
+    finally:
+        for n in range(1, 6):
+            if page is not None and n not in trainer.steps():
+                page.get_by_label(f"N={n}", exact=True).check()
+                wait_for(lambda: n in trainer.steps(), 20, f"N={n} ticked")
         context.close()
 
 
@@ -165,7 +200,7 @@ def test_a_newly_ticked_n_draws_its_curves_without_a_reload(app, browser):
 def test_no_command_button_moves_when_the_draft_offer_goes(app, browser):
     """Regression: the command buttons jumped ~93 px when the draft offer above them went (a
     click aimed at Down opened Discard). The offer and the status now come after them."""
-    from learch_app.screenshots import activity_button, button
+    from learch_app.screenshots import button
 
     context = browser.new_context(viewport={"width": 1280, "height": 800})
     try:
@@ -173,11 +208,7 @@ def test_no_command_button_moves_when_the_draft_offer_goes(app, browser):
         page.keyboard.press("i")
         page.keyboard.press("l")
         wait_for(lambda: view.session.demonstrate.commands == ["up", "right"], 10, "two keys")
-        before = set(app.views)
-        page.reload()
-        (client_id,) = wait_for(lambda: tuple(set(app.views) - before)[:1], 30, "the reload")
-        fresh = app.views[client_id]
-        activity_button(page, "Demonstrate").wait_for()
+        fresh = reload(page, app)
         button(page, "Resume draft").wait_for(timeout=10_000)
         names = ("Up", "Right", "Undo", "Finish", "Discard")
         offered = {name: button(page, name).bounding_box() for name in names}
