@@ -12,6 +12,7 @@ or for the teacher's first command, the model here either runs into the agent ag
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import pytest
@@ -134,3 +135,11 @@ def test_the_page_trains_for_the_fix_and_says_it_held(tmp_path: Path):
         assert fix.held is True and fix.recurred is None
     finally:
         state.trainer.stop()
+
+
+def test_trouble_after_the_hand_back_is_not_the_fix_goal(case):
+    scenario, _, demo, trouble = case
+    assert trouble.tick < demo.handback  # the teacher drove through the trouble
+    late = dataclasses.replace(trouble, tick=demo.handback)
+    assert correction_goal(demo, 1, trouble=late, scenario=scenario).fix is None
+    assert correction_goal(demo, 1, trouble=trouble, scenario=scenario).fix is not None

@@ -16,7 +16,7 @@ handed back (the model may have extended it to N commands). What happens to it:
   (the page's rule) asks that the model, replayed from the episode's start, no longer runs into
   the trouble it was heading for at the take-over (:class:`learch.teach.fix.FixTarget`, the
   check the page shows after the hand-back), and falls back to ``first`` when no trouble was
-  ahead.
+  ahead before the hand-back.
 * **Roll-back.** With a ``validate`` function (:func:`retrain`), the retrained model is kept
   only if it does no worse there than the model before the correction. With the ``fix`` goal
   the check runs each time the fix holds, and a worse model trains on while the goal's
@@ -104,14 +104,16 @@ def correction_goal(demo, n: int, worlds: Sequence | None = None, trouble=None,
     """The goal of a correction record: the teacher's commands from the take-over tick to the
     hand-back (``worlds``: the episode's worlds, replayed if not given), and with ``trouble``
     (a :class:`learch.teach.fix.Trouble` the model was heading for; ``scenario``: the
-    demonstration's :class:`~learch.core.scenario.Scenario`) the ``fix`` target."""
+    demonstration's :class:`~learch.core.scenario.Scenario`) before the hand-back, so that
+    the teacher drove through it, the ``fix`` target (trouble after the hand-back is not what
+    the correction taught: the goal is then the teacher's first command)."""
     from learch.teach.fix import FixTarget
 
     worlds = demo.worlds() if worlds is None else worlds
     start = demo.instances_from
     end = len(demo.commands) if demo.handback is None else demo.handback
     fix = None
-    if trouble is not None:
+    if trouble is not None and trouble.tick < end:  # the teacher drove through it
         fix = FixTarget(worlds[0].scenario if scenario is None else scenario, demo.start,
                         start, trouble)
     return Goal(n, worlds[start], demo.commands[start], tuple(worlds[start:end]),
