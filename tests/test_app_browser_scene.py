@@ -15,7 +15,7 @@ from learch_app.gui import PANEL_WIDTH
 from learch_app.screenshots import button, open_page, select, shoot, show_activity
 
 
-from app_browser_setup import ARTIFACTS, SCENARIO, app, context, models_ready, saved
+from app_browser_setup import ARTIFACTS, SCENARIO, app, context, models_ready, reload, saved
 
 pytestmark = pytest.mark.browser
 
@@ -164,10 +164,7 @@ def test_a_reload_resumes_the_draft(app, context):
     page.keyboard.press("i")
     page.keyboard.press("l")
     wait_for(lambda: view.session.demonstrate.commands == ["up", "right"], 10, "two keys")
-    before = set(app.views)
-    page.reload()
-    (client_id,) = wait_for(lambda: tuple(set(app.views) - before)[:1], 30, "the reload")
-    fresh = app.views[client_id]
+    fresh = reload(page, app)
     assert fresh.session.demonstrate.commands == []
     button(page, "Resume draft").click()
     wait_for(lambda: fresh.session.demonstrate.commands == ["up", "right"], 10,
@@ -186,10 +183,7 @@ def test_a_draft_survives_a_key_after_reload_and_no_other_tab_sees_it(app, conte
     for key in "ilil":
         page.keyboard.press(key)
     wait_for(lambda: len(view.session.demonstrate.commands) == 4, 10, "four keys")
-    before = set(app.views)
-    page.reload()
-    (client_id,) = wait_for(lambda: tuple(set(app.views) - before)[:1], 30, "the reload")
-    fresh = app.views[client_id]
+    fresh = reload(page, app)
     assert fresh.session.tab == tab  # the page kept its tab id across the reload
     button(page, "Resume draft").wait_for()
     page.mouse.click(PANEL_WIDTH + 300, 400)
