@@ -1,0 +1,170 @@
+"""A search over safe intervals: the value of the demonstrator's collision-free plans on worlds
+whose agents do not depend on the robot (docs/design.md §4).
+
+Safe-interval path planning (Phillips and Likhachev 2011) keeps, per cell, the maximal runs of
+ticks no agent occupies it (its *safe intervals*) instead of every tick. With the demonstrator's
+styles waiting costs more than moving (``smooth``: tick + stop = 2 per tick) and a move's cost
+depends on the last moving direction, so the earliest arrival in an interval does not dominate
+the later ones. A state is ``(cell, safe interval, last direction, waypoint index)`` and holds
+Pareto labels ``(tick, cost)``: ``(t1, c1)`` dominates ``(t2, c2)`` iff ``t1 <= t2`` and
+``c1 + wait * (t2 - t1) <= c2`` (waiting in place keeps the last direction, ``wait`` the cost of
+one stop, the same after every direction in ``smooth`` and ``direct``).
+
+:func:`interval_value` is exact for collision-free plans: the least style cost of a plan that
+reaches every waypoint in order within the horizon without a collision, or ``None`` when no
+such plan exists (then the optimal plan collides, and only the forward search,
+:func:`learch.expert.forward.search_tracks`, knows it). It handles the styles without agent
+terms (``smooth``, ``direct``); ``lining`` raises :class:`NotHandled`.
+
+Moves follow :func:`learch.expert.forward.search_tracks` exactly: a move during tick ``s``
+from a cell into ``(nx, ny)`` collides with the agents in ``(nx, ny)`` after the tick and with
+those swapping ``(nx, ny) -> cell``; a swap ends in the robot's cell, so it can only happen on
+the last tick of the robot's interval there. A stop that an agent runs into is a collision, so
+waiting stays inside the interval. The heuristic is the forward search's
+(:class:`learch.expert.forward.Heuristic`): it does not depend on the tick, and a wait only adds
+cost, so it stays consistent.
+
+:func:`plan_intervals` is the demonstrator's plan by way of the value: the forward search reads
+the plan (the same ties, :data:`learch.core.world.COMMANDS` order), checked against the value;
+whenever the interval search does not answer (``lining``, no collision-free plan) the forward
+search alone. The demonstrator does not use it: measured, the interval search alone is slower
+than the forward search (see benchmarks/sipp_compare.py).
+"""
+
+from __future__ import annotations
+
+import heapq
+import weakref
+from bisect import bisect_right
+
+from learch.core.world import World
+from learch.expert.costs import INF, NO_DIRECTION, STOP, Plan
+from learch.expert.forward import _moves_from, _tick_costs, search_tracks
+
+
+class NotHandled(Exception):
+    """The interval search does not handle this style (agent terms, or a wait whose cost
+    depends on the last direction)."""
+
+
+_OCCUPIED: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def occupied_ticks(tables) -> dict:
+    """``cell -> sorted ticks t >= 1`` at which an agent is in the cell (after tick ``t - 1``),
+    over the whole horizon; cached per :class:`~learch.expert.tables.ScenarioTables`."""
+    found = _OCCUPIED.get(tables)
+    if found is None:
+        horizon = tables.scenario.horizon
+        tables.agents.extend(horizon)
+        found = {}
+        for t in range(horizon):
+            for cell in tables.agents.after_count[t]:
+                found.setdefault(cell, []).append(t + 1)
+        _OCCUPIED[tables] = found
+    return found
+
+
+def interval_value(tables, world: World, last: int) -> int | None:
+    """The least style cost of a collision-free plan from ``world`` with last direction
+    ``last`` (see the module docstring), or ``None`` when there is none."""
+    scenario, costs, agents = tables.scenario, tables.costs, tables.agents
+    if costs.agent_terms:
+        raise NotHandled("agent terms")
+    tick_costs = _tick_costs(costs)
+    wait = tick_costs[0][STOP]
+    if any(row[STOP] != wait for row in tick_costs):
+        raise NotHandled("wait cost depends on the last direction")
+    can_wait = any(ci == STOP for ci, _, _ in tables.moves)
+    dominance = wait if can_wait else INF  # without ``stop`` only the same tick dominates
+    waypoints, horizon = scenario.waypoints, scenario.horizon
+    n, ticks, heuristic = len(waypoints), tables.ticks, tables.heuristic
+    track = costs.tracks_direction
+    t0, (x0, y0), k0 = world.tick, world.robot, world.waypoint_index
+    if k0 >= n:
+        return 0
+    h0 = heuristic(k0, x0, y0, last)
+    if h0 >= INF or t0 + ticks[k0][y0][x0] > horizon:
+        return None
+    occupied = occupied_ticks(tables)
+    swaps = agents.swaps
+    neighbours = tables.neighbours
+    empty: list = []
+    start_cell = (x0, y0)
+    i0 = bisect_right(occupied.get(start_cell, empty), t0)
+    labels: dict[tuple, list] = {(start_cell, i0, last, k0): [(t0, 0)]}
+    heap = [(h0, 0, t0, x0, y0, i0, last, k0)]
+    push, pop = heapq.heappush, heapq.heappop
+    while heap:
+        f, g, t, x, y, i, d, k = pop(heap)
+        if k >= n:
+            return g
+        here = (x, y)
+        busy = occupied.get(here, empty)
+        end = busy[i] - 1 if i < len(busy) else horizon  # the last tick of this interval
+        if end >= horizon:
+            end = horizon - 1  # no move starts at the horizon
+        if t > end:
+            continue
+        tx, ty = waypoints[k]
+        around = neighbours.get(here)
+        if around is None:
+            around = neighbours[here] = _moves_from(tables, x, y)
+        row = tick_costs[d]
+        for ci, nx, ny, cell in around:
+            if ci == STOP:
+                continue
+            if nx == tx and ny == ty:
+                nk = k + 1
+                rest = ticks[nk][ny][nx] if nk < n else 0
+            else:
+                nk, rest = k, ticks[k][ny][nx]
+            lo = t + 1
+            last_arrival = min(end + 1 if can_wait else lo, horizon - rest)
+            if lo > last_arrival:
+                continue
+            nd = ci if track else NO_DIRECTION
+            h = 0 if nk >= n else heuristic(nk, nx, ny, nd)
+            if h >= INF:
+                continue
+            move = row[ci]
+            there = occupied.get(cell, empty)
+            j = bisect_right(there, lo)
+            count = len(there)
+            swap_blocks = end + 1 <= last_arrival and swaps[end].get((cell, here), 0) > 0
+            while j <= count:
+                start_j = there[j - 1] + 1 if j else 0
+                if start_j > last_arrival:
+                    break
+                end_j = there[j] - 1 if j < count else horizon
+                tau = lo if lo > start_j else start_j
+                if tau <= end_j and not (swap_blocks and tau == end + 1):
+                    ng = g + (tau - 1 - t) * wait + move
+                    key = (cell, j, nd, nk)
+                    stored = labels.get(key)
+                    if stored is None:
+                        labels[key] = [(tau, ng)]
+                        push(heap, (ng + h, ng, tau, nx, ny, j, nd, nk))
+                    elif not any(ot <= tau and oc + dominance * (tau - ot) <= ng
+                                     for ot, oc in stored):
+                        stored[:] = [(ot, oc) for ot, oc in stored
+                                     if not (tau <= ot and ng + dominance * (ot - tau) <= oc)]
+                        stored.append((tau, ng))
+                        push(heap, (ng + h, ng, tau, nx, ny, j, nd, nk))
+                j += 1
+    return None
+
+
+def plan_intervals(tables, world: World, last: int, limit: int | None = None,
+                   known=None) -> Plan | None:
+    """The demonstrator's plan from ``world`` (the forward search's), its value from the
+    interval search when that answers (see the module docstring)."""
+    try:
+        value = interval_value(tables, world, last)
+    except NotHandled:
+        value = None
+    plan = search_tracks(tables, world, last, limit=limit, known=known)
+    if value is not None and (plan is None or (plan.collisions, plan.cost) != (0, value)):
+        raise RuntimeError(f"interval search: value {value} but the forward search's plan is "
+                           f"{None if plan is None else (plan.collisions, plan.cost)}")
+    return plan

@@ -1,0 +1,93 @@
+"""The safe-interval search (learch/expert/sipp.py): its value is the forward search's on
+random small worlds, and the demonstrator's pinned plans are unchanged when every forward
+search is checked against it (docs/design.md §4)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+from learch.core.world import COMMANDS, agents_depend_on_robot
+from learch.expert.costs import NO_DIRECTION, STYLE_COSTS
+from learch.expert.forward import search_tracks
+from learch.expert.sipp import NotHandled, interval_value, occupied_ticks, plan_intervals
+from learch.expert.tables import ScenarioTables
+from learn_strategies import random_worlds
+
+from test_demonstrator_plans import PLANS_FIXTURE, _digest, pinned_cases, _pinned_scenarios
+
+
+def _lasts(world, style):
+    moved = world.last_command not in (None, "stop") and STYLE_COSTS[style].tracks_direction
+    return [NO_DIRECTION] + ([COMMANDS.index(world.last_command)] if moved else [])
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(world=random_worlds(), style=st.sampled_from(["smooth", "direct"]))
+def test_interval_value_is_the_forward_searchs(world, style):
+    """On random small worlds (obstacles, missing commands, scripted and ``ahead`` agents,
+    unavoidable collisions): a value exactly when the forward search's plan is collision-free,
+    and then its cost."""
+    assume(not agents_depend_on_robot(world.scenario) and not world.done)
+    tables = ScenarioTables(world.scenario, STYLE_COSTS[style])
+    for last in _lasts(world, style):
+        plan = search_tracks(tables, world, last)
+        value = interval_value(tables, world, last)
+        if plan is None or plan.collisions:
+            assert value is None
+        else:
+            assert value == plan.cost
+
+
+def test_lining_is_not_handled():
+    from learch.repro.scale import load_scale_world
+    from learch.core.world import initial_world
+
+    scenario = load_scale_world(25, 0)
+    tables = ScenarioTables(scenario, STYLE_COSTS["lining"])
+    with pytest.raises(NotHandled):
+        interval_value(tables, initial_world(scenario, scenario.starts[0]), NO_DIRECTION)
+
+
+def test_occupied_ticks_are_the_tracks():
+    from learch.repro.scale import load_scale_world
+
+    scenario = load_scale_world(25, 1)
+    tables = ScenarioTables(scenario, STYLE_COSTS["smooth"])
+    occupied = occupied_ticks(tables)
+    positions = tables.agents.positions
+    for t in range(1, scenario.horizon + 1):
+        for cell in set(positions[t]):
+            assert t in occupied[cell]
+    assert sum(map(len, occupied.values())) == sum(len(set(positions[t]))
+                                                  for t in range(1, scenario.horizon + 1))
+
+
+FORWARD_WORLDS = ["complex", "trap", "smooth-turn", "gateway-cut-in", "open-25-0", "open-50-0"]
+
+
+@pytest.mark.parametrize("name", FORWARD_WORLDS)
+def test_pinned_plans_through_the_interval_search(name, monkeypatch):
+    """Every forward search of the demonstrator (small worlds forced onto it) goes through
+    :func:`plan_intervals`, which raises unless the interval value is the plan's: the pinned
+    plans are unchanged."""
+    import learch.expert.demonstrator as demonstrator_module
+    import learch.expert.tables as tables_module
+
+    calls = []
+
+    def checked(*args, **kwargs):
+        calls.append(1)
+        return plan_intervals(*args, **kwargs)
+
+    monkeypatch.setattr(tables_module, "FULL_TABLE_STATES", 0)
+    monkeypatch.setattr(demonstrator_module, "search_tracks", checked)
+    fixture = json.loads(PLANS_FIXTURE.read_text())
+    scenarios = _pinned_scenarios(fixture)
+    wrong = [key for key, thunk in pinned_cases({name: scenarios[name]})
+             if _digest(thunk()) != fixture["cases"][key]]
+    assert calls
+    assert not wrong, f"{len(wrong)} cases differ, e.g. {wrong[:5]}"
