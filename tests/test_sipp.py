@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from learch.core.world import COMMANDS, agents_depend_on_robot
 from learch.expert.costs import NO_DIRECTION, STYLE_COSTS
 from learch.expert.forward import search_tracks
-from learch.expert.sipp import NotHandled, interval_value, occupied_ticks, plan_intervals
+from learch.expert.sipp import NotHandled, interval_value, occupancy, plan_intervals
 from learch.expert.tables import ScenarioTables
 from learn_strategies import random_worlds
 
@@ -52,18 +52,22 @@ def test_lining_is_not_handled():
         interval_value(tables, initial_world(scenario, scenario.starts[0]), NO_DIRECTION)
 
 
-def test_occupied_ticks_are_the_tracks():
+def test_occupancy_is_the_tracks():
+    """Extended in two steps, the occupancy holds every tick an agent is in a cell, once."""
     from learch.repro.scale import load_scale_world
 
     scenario = load_scale_world(25, 1)
     tables = ScenarioTables(scenario, STYLE_COSTS["smooth"])
-    occupied = occupied_ticks(tables)
+    known = occupancy(tables)
+    known.ensure(37)
+    known.ensure(scenario.horizon + 5)
+    assert known.upto == scenario.horizon
     positions = tables.agents.positions
+    expected: dict = {}
     for t in range(1, scenario.horizon + 1):
-        for cell in set(positions[t]):
-            assert t in occupied[cell]
-    assert sum(map(len, occupied.values())) == sum(len(set(positions[t]))
-                                                  for t in range(1, scenario.horizon + 1))
+        for cell in sorted(set(positions[t])):
+            expected.setdefault(cell, []).append(t)
+    assert known.cells == expected
 
 
 FORWARD_WORLDS = ["complex", "trap", "smooth-turn", "gateway-cut-in", "open-25-0", "open-50-0"]

@@ -47,63 +47,106 @@ class NotHandled(Exception):
     depends on the last direction)."""
 
 
-_OCCUPIED: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+class Occupancy:
+    """``cells[cell]``: the sorted ticks ``t >= 1`` at which an agent is in ``cell`` (after
+    tick ``t - 1``), known up to tick :attr:`upto` and extended on demand (:meth:`ensure`)."""
+
+    def __init__(self, tables):
+        self.agents, self.horizon = tables.agents, tables.scenario.horizon
+        self.cells: dict = {}
+        self.upto = 0
+
+    def ensure(self, end: int) -> None:
+        end = min(end, self.horizon)
+        if end <= self.upto:
+            return
+        self.agents.extend(end)
+        cells, after_count = self.cells, self.agents.after_count
+        for t in range(self.upto, end):
+            for cell in after_count[t]:
+                found = cells.get(cell)
+                if found is None:
+                    cells[cell] = [t + 1]
+                else:
+                    found.append(t + 1)
+        self.upto = end
 
 
-def occupied_ticks(tables) -> dict:
-    """``cell -> sorted ticks t >= 1`` at which an agent is in the cell (after tick ``t - 1``),
-    over the whole horizon; cached per :class:`~learch.expert.tables.ScenarioTables`."""
-    found = _OCCUPIED.get(tables)
+_OCCUPANCY: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def occupancy(tables) -> Occupancy:
+    """The agents' occupancy of ``tables``'s scenario, cached per
+    :class:`~learch.expert.tables.ScenarioTables`."""
+    found = _OCCUPANCY.get(tables)
     if found is None:
-        horizon = tables.scenario.horizon
-        tables.agents.extend(horizon)
-        found = {}
-        for t in range(horizon):
-            for cell in tables.agents.after_count[t]:
-                found.setdefault(cell, []).append(t + 1)
-        _OCCUPIED[tables] = found
+        found = _OCCUPANCY[tables] = Occupancy(tables)
     return found
 
 
 def interval_value(tables, world: World, last: int) -> int | None:
     """The least style cost of a collision-free plan from ``world`` with last direction
-    ``last`` (see the module docstring), or ``None`` when there is none."""
-    scenario, costs, agents = tables.scenario, tables.costs, tables.agents
+    ``last`` (see the module docstring), or ``None`` when there is none.
+
+    The agents are known up to a tick ``T`` (:class:`Occupancy`; at first twice the fewest
+    ticks left, plus 32) and the search keeps to ticks up to ``T``; every plan that goes past
+    ``T`` costs at least ``(T + 1 - tick) * least tick cost``, so an answer no greater than that
+    is the optimum; otherwise ``T`` doubles, up to the horizon."""
+    scenario, costs = tables.scenario, tables.costs
     if costs.agent_terms:
         raise NotHandled("agent terms")
     tick_costs = _tick_costs(costs)
     wait = tick_costs[0][STOP]
     if any(row[STOP] != wait for row in tick_costs):
         raise NotHandled("wait cost depends on the last direction")
+    t0, (x0, y0), k0 = world.tick, world.robot, world.waypoint_index
+    waypoints, horizon = scenario.waypoints, scenario.horizon
+    if k0 >= len(waypoints):
+        return 0
+    h0 = tables.heuristic(k0, x0, y0, last)
+    if h0 >= INF or t0 + tables.ticks[k0][y0][x0] > horizon:
+        return None
+    least = min(min(row) for row in tick_costs)
+    occupied = occupancy(tables)
+    span = 2 * tables.ticks[k0][y0][x0] + 32
+    while True:
+        occupied.ensure(t0 + span)
+        cap = occupied.upto
+        value = _search(tables, world, last, tick_costs, wait, h0, cap)
+        if cap >= horizon or (value is not None and value <= (cap + 1 - t0) * least):
+            return value
+        span *= 2
+
+
+def _search(tables, world: World, last: int, tick_costs, wait: int, h0: int,
+            cap: int) -> int | None:
+    """:func:`interval_value` over ticks up to ``cap`` (the agents known that far)."""
+    scenario, costs, agents = tables.scenario, tables.costs, tables.agents
     can_wait = any(ci == STOP for ci, _, _ in tables.moves)
     dominance = wait if can_wait else INF  # without ``stop`` only the same tick dominates
     waypoints, horizon = scenario.waypoints, scenario.horizon
     n, ticks, heuristic = len(waypoints), tables.ticks, tables.heuristic
     track = costs.tracks_direction
     t0, (x0, y0), k0 = world.tick, world.robot, world.waypoint_index
-    if k0 >= n:
-        return 0
-    h0 = heuristic(k0, x0, y0, last)
-    if h0 >= INF or t0 + ticks[k0][y0][x0] > horizon:
-        return None
-    occupied = occupied_ticks(tables)
+    occupied = occupancy(tables).cells
     swaps = agents.swaps
     neighbours = tables.neighbours
     empty: list = []
     start_cell = (x0, y0)
     i0 = bisect_right(occupied.get(start_cell, empty), t0)
     labels: dict[tuple, list] = {(start_cell, i0, last, k0): [(t0, 0)]}
-    heap = [(h0, 0, t0, x0, y0, i0, last, k0)]
+    heap = [(h0, 0, t0, x0, y0, i0, last, k0)]  # (f, -g, ...): deepest first among equal f
     push, pop = heapq.heappush, heapq.heappop
     while heap:
         f, g, t, x, y, i, d, k = pop(heap)
+        g = -g
         if k >= n:
             return g
         here = (x, y)
         busy = occupied.get(here, empty)
-        end = busy[i] - 1 if i < len(busy) else horizon  # the last tick of this interval
-        if end >= horizon:
-            end = horizon - 1  # no move starts at the horizon
+        end = busy[i] - 1 if i < len(busy) else cap  # the last tick of this interval
+        if end >= cap:
+            end = cap - 1  # no move starts at the cap
         if t > end:
             continue
         tx, ty = waypoints[k]
@@ -136,7 +179,7 @@ def interval_value(tables, world: World, last: int) -> int | None:
                 start_j = there[j - 1] + 1 if j else 0
                 if start_j > last_arrival:
                     break
-                end_j = there[j] - 1 if j < count else horizon
+                end_j = there[j] - 1 if j < count else cap
                 tau = lo if lo > start_j else start_j
                 if tau <= end_j and not (swap_blocks and tau == end + 1):
                     ng = g + (tau - 1 - t) * wait + move
@@ -144,13 +187,13 @@ def interval_value(tables, world: World, last: int) -> int | None:
                     stored = labels.get(key)
                     if stored is None:
                         labels[key] = [(tau, ng)]
-                        push(heap, (ng + h, ng, tau, nx, ny, j, nd, nk))
+                        push(heap, (ng + h, -ng, tau, nx, ny, j, nd, nk))
                     elif not any(ot <= tau and oc + dominance * (tau - ot) <= ng
                                      for ot, oc in stored):
                         stored[:] = [(ot, oc) for ot, oc in stored
                                      if not (tau <= ot and ng + dominance * (ot - tau) <= oc)]
                         stored.append((tau, ng))
-                        push(heap, (ng + h, ng, tau, nx, ny, j, nd, nk))
+                        push(heap, (ng + h, -ng, tau, nx, ny, j, nd, nk))
                 j += 1
     return None
 

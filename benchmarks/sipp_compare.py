@@ -1,0 +1,89 @@
+"""The forward search against the safe-interval search (learch/expert/sipp.py) on the
+demonstrator's own questions: the scripted demonstrator (``smooth``, cold: a fresh one per
+demonstration) runs its demonstrations; every forward search it makes is timed, and the
+interval search's value from the same world is timed beside it (CPU seconds,
+``time.process_time``) and checked against the plan's.
+
+``python benchmarks/sipp_compare.py`` runs every case, each in its own process, and prints a
+Markdown table; ``--case S AGENTS NOISE`` runs one and prints JSON.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import time
+
+CASES = [(50, 25), (50, 50), (100, 25), (100, 50)]
+NOISES = (0.0, 0.1)
+
+
+def run_case(side: int, agents: int, noise: float) -> dict:
+    import learch.expert.demonstrator as demonstrator_module
+    from learch.expert.forward import search_tracks
+    from learch.expert.sipp import interval_value
+    from learch.repro.scale import load_scale_world
+
+    scenario = load_scale_world(side, 0, agents)
+    timing = {"forward": 0.0, "interval": 0.0, "searches": 0, "mismatch": 0, "no_value": 0}
+
+    def timed(tables, world, last, limit=None, known=None):
+        start = time.process_time()
+        plan = search_tracks(tables, world, last, limit=limit, known=known)
+        middle = time.process_time()
+        value = interval_value(tables, world, last)
+        timing["interval"] += time.process_time() - middle
+        timing["forward"] += middle - start
+        timing["searches"] += 1
+        if value is None:
+            timing["no_value"] += 1
+        elif plan is None or (plan.collisions, plan.cost) != (0, value):
+            timing["mismatch"] += 1
+        return plan
+
+    demonstrator_module.search_tracks = timed
+    rows = []
+    for i, start in enumerate(scenario.starts[:3]):
+        for key in ("forward", "interval", "searches", "mismatch", "no_value"):
+            timing[key] = 0
+        expert = demonstrator_module.Demonstrator("smooth", noise)
+        begin = time.process_time()
+        demo = expert.demonstrate(scenario, start=start, seed=i, created="x")
+        total = time.process_time() - begin
+        rows.append(dict(timing, total=total, ticks=len(demo.commands)))
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    med = {key: statistics.median(r[key] for r in rows)
+           for key in ("forward", "interval", "total", "searches")}
+    return {"side": side, "agents": agents, "noise": noise, "median": med, "rows": rows,
+            "mismatch": sum(r["mismatch"] for r in rows),
+            "no_value": sum(r["no_value"] for r in rows), "peak_rss_mb": peak}
+
+
+def main() -> None:
+    if sys.argv[1:2] == ["--case"]:
+        side, agents, noise = int(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4])
+        print(json.dumps(run_case(side, agents, noise)))
+        return
+    print(f"load average at start: {os.getloadavg()}")
+    print("| S | agents | noise | searches | forward s | interval s | ratio | demonstration s "
+          "| value mismatches | no value | peak RSS MB |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for side, agents in CASES:
+        for noise in NOISES:
+            out = subprocess.run([sys.executable, __file__, "--case", str(side), str(agents),
+                                  str(noise)], capture_output=True, text=True, check=True)
+            r = json.loads(out.stdout)
+            m = r["median"]
+            print(f"| {side} | {agents} | {noise:g} | {m['searches']:g} | {m['forward']:.3f} | "
+                  f"{m['interval']:.3f} | {m['interval'] / max(m['forward'], 1e-9):.1f} | "
+                  f"{m['total']:.3f} | {r['mismatch']} | {r['no_value']} | "
+                  f"{r['peak_rss_mb']:.0f} |", flush=True)
+    print(f"load average at end: {os.getloadavg()}")
+
+
+if __name__ == "__main__":
+    main()
