@@ -22,6 +22,38 @@ CASES = [(50, 25), (50, 50), (100, 25), (100, 50)]
 NOISES = (0.0, 0.1)
 
 
+def run_search(side: int, agents: int, noise: float, mode: str) -> dict:
+    """Demonstrations with the demonstrator's forward search (``forward``) or with the
+    interval search first, the forward search where it gives no plan (``intervals``): CPU
+    seconds per demonstration, the commands, peak memory."""
+    import learch.expert.demonstrator as demonstrator_module
+    from learch.expert.forward import search_tracks
+    from learch.expert.sipp import search_intervals
+    from learch.repro.scale import load_scale_world
+
+    scenario = load_scale_world(side, 0, agents)
+    fallbacks = [0]
+    if mode == "intervals":
+        def combined(tables, world, last, limit=None, known=None):
+            plan = search_intervals(tables, world, last, limit=limit, known=known)
+            if plan is None:
+                fallbacks[0] += 1
+                plan = search_tracks(tables, world, last, limit=limit, known=known)
+            return plan
+
+        demonstrator_module.search_tracks = combined
+    seconds, demos = [], []
+    for i, start in enumerate(scenario.starts[:3]):
+        expert = demonstrator_module.Demonstrator("smooth", noise)
+        begin = time.process_time()
+        demo = expert.demonstrate(scenario, start=start, seed=i, created="x")
+        seconds.append(time.process_time() - begin)
+        demos.append("".join(c[0] for c in demo.commands))
+    return {"seconds": statistics.median(seconds), "demonstrations": demos,
+            "fallbacks": fallbacks[0],
+            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+
+
 def run_case(side: int, agents: int, noise: float) -> dict:
     import learch.expert.demonstrator as demonstrator_module
     from learch.expert.forward import search_tracks
@@ -64,24 +96,36 @@ def run_case(side: int, agents: int, noise: float) -> dict:
 
 
 def main() -> None:
+    if sys.argv[1:2] == ["--search"]:
+        side, agents, noise = int(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4])
+        print(json.dumps(run_search(side, agents, noise, sys.argv[5])))
+        return
     if sys.argv[1:2] == ["--case"]:
         side, agents, noise = int(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4])
         print(json.dumps(run_case(side, agents, noise)))
         return
     print(f"load average at start: {os.getloadavg()}")
-    print("| S | agents | noise | searches | forward s | interval s | ratio | demonstration s "
-          "| value mismatches | no value | peak RSS MB |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| S | agents | noise | forward demo s | intervals demo s | ratio | same demos "
+          "| interval fallbacks | peak MB fwd / int | searches | forward search s "
+          "| interval value s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+
+    def child(*args):
+        out = subprocess.run([sys.executable, __file__, *map(str, args)],
+                             capture_output=True, text=True, check=True)
+        return json.loads(out.stdout)
+
     for side, agents in CASES:
         for noise in NOISES:
-            out = subprocess.run([sys.executable, __file__, "--case", str(side), str(agents),
-                                  str(noise)], capture_output=True, text=True, check=True)
-            r = json.loads(out.stdout)
-            m = r["median"]
-            print(f"| {side} | {agents} | {noise:g} | {m['searches']:g} | {m['forward']:.3f} | "
-                  f"{m['interval']:.3f} | {m['interval'] / max(m['forward'], 1e-9):.1f} | "
-                  f"{m['total']:.3f} | {r['mismatch']} | {r['no_value']} | "
-                  f"{r['peak_rss_mb']:.0f} |", flush=True)
+            fwd = child("--search", side, agents, noise, "forward")
+            ivl = child("--search", side, agents, noise, "intervals")
+            val = child("--case", side, agents, noise)
+            m = val["median"]
+            same = fwd["demonstrations"] == ivl["demonstrations"]
+            print(f"| {side} | {agents} | {noise:g} | {fwd['seconds']:.3f} | "
+                  f"{ivl['seconds']:.3f} | {ivl['seconds'] / fwd['seconds']:.2f} | {same} | "
+                  f"{ivl['fallbacks']} | {fwd['peak_rss_mb']:.0f} / {ivl['peak_rss_mb']:.0f} | "
+                  f"{m['searches']:g} | {m['forward']:.3f} | {m['interval']:.3f} |", flush=True)
     print(f"load average at end: {os.getloadavg()}")
 
 

@@ -13,7 +13,9 @@ from hypothesis import strategies as st
 from learch.core.world import COMMANDS, agents_depend_on_robot
 from learch.expert.costs import NO_DIRECTION, STYLE_COSTS
 from learch.expert.forward import search_tracks
-from learch.expert.sipp import NotHandled, interval_value, occupancy, plan_intervals
+from learch.expert.demonstrator import STYLES
+from learch.expert.sipp import (NotHandled, interval_value, occupancy, plan_intervals,
+                                search_intervals)
 from learch.expert.tables import ScenarioTables
 from learn_strategies import random_worlds
 
@@ -95,3 +97,21 @@ def test_pinned_plans_through_the_interval_search(name, monkeypatch):
              if _digest(thunk()) != fixture["cases"][key]]
     assert calls
     assert not wrong, f"{len(wrong)} cases differ, e.g. {wrong[:5]}"
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(world=random_worlds(), style=st.sampled_from(STYLES))
+def test_interval_plan_is_the_forward_searchs(world, style):
+    """On random small worlds: :func:`search_intervals` gives the forward search's plan
+    (commands, cost) whenever that plan is collision-free, and ``None`` otherwise (and for
+    ``lining``, which it leaves to the forward search)."""
+    assume(not agents_depend_on_robot(world.scenario) and not world.done)
+    tables = ScenarioTables(world.scenario, STYLE_COSTS[style])
+    for last in _lasts(world, style):
+        plan = search_tracks(tables, world, last)
+        found = search_intervals(tables, world, last)
+        if plan is None or plan.collisions or style == "lining":
+            assert found is None
+        else:
+            assert (found.commands, found.collisions, found.cost) == (
+                plan.commands, plan.collisions, plan.cost)

@@ -37,7 +37,7 @@ import heapq
 import weakref
 from bisect import bisect_right
 
-from learch.core.world import World
+from learch.core.world import COMMANDS, World
 from learch.expert.costs import INF, NO_DIRECTION, STOP, Plan
 from learch.expert.forward import _moves_from, _tick_costs, search_tracks
 
@@ -211,3 +211,124 @@ def plan_intervals(tables, world: World, last: int, limit: int | None = None,
         raise RuntimeError(f"interval search: value {value} but the forward search's plan is "
                            f"{None if plan is None else (plan.collisions, plan.cost)}")
     return plan
+
+
+def search_intervals(tables, world: World, last: int, limit: int | None = None,
+                     known=None) -> Plan | None:
+    """The demonstrator's collision-free plan from ``world`` (that of
+    :func:`learch.expert.forward.search_tracks`, ties included), or ``None`` when there is no
+    collision-free plan, when the style has agent terms, or past ``limit`` expansions (then the
+    forward search answers).
+
+    The forward search's loop, with a state keyed ``(waypoint index, cell, last direction,
+    safe interval)`` instead of ``(tick, ...)``: a label ``(t1, g1, p1)`` (tick, cost, commands)
+    makes ``(t2, g2, p2)`` redundant when ``t1 <= t2`` and, waiting ``t2 - t1`` ticks,
+    ``(g1 + wait * (t2 - t1), p1 + stops) <= (g2, p2)``: that wait is a plan of the search
+    (the cell stays free within its interval), as good and first in command order, and every
+    way on from ``p2`` is one from it. Children that collide are dropped; the heap is keyed
+    ``(cost + heuristic, commands)`` as the forward search's (its argument holds: every prefix
+    of the plan first in command order among the optimal ones pops before any other goal).
+    ``known`` (:class:`learch.expert.forward.KnownPlans`) is used as the forward search uses it,
+    for rests without collisions."""
+    scenario, costs, agents = tables.scenario, tables.costs, tables.agents
+    if costs.agent_terms:
+        return None
+    tick_costs = _tick_costs(costs)
+    wait = tick_costs[0][STOP]
+    if any(row[STOP] != wait for row in tick_costs):
+        return None
+    waypoints, horizon = scenario.waypoints, scenario.horizon
+    n, ticks = len(waypoints), tables.ticks
+    heuristic, turns = tables.heuristic, tables.heuristic.turns
+    track = costs.tracks_direction
+    t0, (x0, y0), k0 = world.tick, world.robot, world.waypoint_index
+    h0 = heuristic(k0, x0, y0, last)
+    if h0 >= INF or t0 + ticks[k0][y0][x0] > horizon:
+        return None
+    can_wait = any(ci == STOP for ci, _, _ in tables.moves)
+    occupancy_ = occupancy(tables)
+    occupancy_.ensure(t0 + 2 * ticks[k0][y0][x0] + 32)
+    occupied = occupancy_.cells
+    empty: list = []
+    positions, after_count, swaps = agents.positions, agents.after_count, agents.swaps
+    neighbours = tables.neighbours
+    rest_of = ({} if known is None else known.states).get
+    stop_byte = _STOP_BYTE
+    heap: list = [(h0, b"", 0, t0, k0, x0, y0, last)]
+    push, pop = heapq.heappush, heapq.heappop
+    start_key = (k0, x0, y0, last, bisect_right(occupied.get((x0, y0), empty), t0))
+    labels: dict[tuple, list] = {start_key: [(t0, 0, b"")]}
+    expanded = 0
+    while heap:
+        f, path, g, t, k, x, y, d = pop(heap)
+        if k >= n:
+            return Plan(tuple(COMMANDS[i] for i in path), 0, g, expanded)
+        expanded += 1
+        if expanded == limit:
+            return None
+        if t >= horizon:
+            continue
+        on = rest_of((t, k, x, y, d))
+        if on is not None and on[0] == 0:
+            push(heap, (g + on[1], path + on[2], g + on[1], horizon + 1, n, -1, -1, 0))
+            continue
+        if t + 1 > occupancy_.upto:
+            occupancy_.ensure(2 * t - t0 + 32)
+        if len(positions) <= t + 1:
+            agents.extend(t + 1)
+        count, swap = after_count[t], swaps[t]
+        (tx, ty), here = waypoints[k], (x, y)
+        around = neighbours.get(here)
+        if around is None:
+            around = neighbours[here] = _moves_from(tables, x, y)
+        row = tick_costs[d]
+        for ci, nx, ny, cell in around:
+            if nx == tx and ny == ty:
+                nk = k + 1
+                (ax, ay), rest = (waypoints[nk], ticks[nk][ny][nx]) if nk < n else ((0, 0), 0)
+            else:
+                nk, ax, ay, rest = k, tx, ty, ticks[k][ny][nx]
+            if t + 1 + rest > horizon:
+                continue
+            if cell in count or (ci != STOP and (cell, here) in swap):
+                continue  # a collision
+            nd = d if ci == STOP else (ci if track else NO_DIRECTION)
+            h = 0 if nk >= n else rest + turns[nk][nd][(ax > nx) - (ax < nx) + 1][(ay > ny) - (ay < ny) + 1]
+            if h >= INF:
+                continue
+            ng = g + row[ci]
+            npath = path + _BYTES[ci]
+            nt = t + 1
+            key = (nk, nx, ny, nd, bisect_right(occupied.get(cell, empty), nt))
+            stored = labels.get(key)
+            if stored is None:
+                labels[key] = [(nt, ng, npath)]
+            else:
+                redundant = False
+                for ot, og, op in stored:
+                    if ot == nt or (can_wait and ot < nt):
+                        gap = nt - ot
+                        wg = og + wait * gap
+                        # (not when the label is the stored one's own wait: it must stay)
+                        if wg < ng or (wg == ng and (op <= npath if not gap
+                                                     else op + stop_byte * gap < npath)):
+                            redundant = True
+                            break
+                if redundant:
+                    continue
+                stored[:] = [(ot, og, op) for ot, og, op in stored
+                             if not ((nt == ot or (can_wait and nt < ot)) and _covers(ng, npath, ot - nt, wait, og, op))]
+                stored.append((nt, ng, npath))
+            push(heap, (ng + h, npath, ng, nt, nk, nx, ny, nd))
+    return None
+
+
+def _covers(g1: int, p1: bytes, gap: int, wait: int, g2: int, p2: bytes) -> bool:
+    """A label ``(g1, p1)`` waiting ``gap`` ticks is better than ``(g2, p2)``, or as good and
+    first in command order (never ``p2`` itself)."""
+    w = g1 + wait * gap
+    return w < g2 or (w == g2 and p1 + _STOP_BYTE * gap < p2)
+
+
+_BYTES = [bytes((i,)) for i in range(len(COMMANDS))]
+_STOP_BYTE = bytes((STOP,))
