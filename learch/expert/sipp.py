@@ -247,7 +247,7 @@ def search_intervals(tables, world: World, last: int, limit: int | None = None,
         return None
     can_wait = any(ci == STOP for ci, _, _ in tables.moves)
     occupancy_ = occupancy(tables)
-    occupancy_.ensure(t0 + 2 * ticks[k0][y0][x0] + 32)
+    occupancy_.ensure(t0 + 1)
     occupied = occupancy_.cells
     empty: list = []
     positions, after_count, swaps = agents.positions, agents.after_count, agents.swaps
@@ -272,8 +272,8 @@ def search_intervals(tables, world: World, last: int, limit: int | None = None,
         if on is not None and on[0] == 0:
             push(heap, (g + on[1], path + on[2], g + on[1], horizon + 1, n, -1, -1, 0))
             continue
-        if t + 1 > occupancy_.upto:
-            occupancy_.ensure(2 * t - t0 + 32)
+        if t + 1 > occupancy_.upto:  # the agents as far as the forward search knows them
+            occupancy_.ensure(max(t + 1, len(positions) - 1))
         if len(positions) <= t + 1:
             agents.extend(t + 1)
         count, swap = after_count[t], swaps[t]
