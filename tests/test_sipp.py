@@ -14,8 +14,7 @@ from learch.core.world import COMMANDS, agents_depend_on_robot
 from learch.expert.costs import NO_DIRECTION, STYLE_COSTS
 from learch.expert.forward import search_tracks
 from learch.expert.demonstrator import STYLES
-from learch.expert.sipp import (NotHandled, interval_value, occupancy, plan_intervals,
-                                search_intervals)
+from learch.expert.sipp import NotHandled, interval_value, occupancy, search_intervals
 from learch.expert.tables import ScenarioTables
 from learn_strategies import random_worlds
 
@@ -77,17 +76,24 @@ FORWARD_WORLDS = ["complex", "trap", "smooth-turn", "gateway-cut-in", "open-25-0
 
 @pytest.mark.parametrize("name", FORWARD_WORLDS)
 def test_pinned_plans_through_the_interval_search(name, monkeypatch):
-    """Every forward search of the demonstrator (small worlds forced onto it) goes through
-    :func:`plan_intervals`, which raises unless the interval value is the plan's: the pinned
-    plans are unchanged."""
+    """The demonstrator (small worlds forced onto the forward search) with the interval search
+    first and the forward search where it gives no plan: the pinned plans are unchanged, and
+    on every question the interval value is the plan's value when the plan is collision-free
+    (none when it collides)."""
     import learch.expert.demonstrator as demonstrator_module
     import learch.expert.tables as tables_module
 
-    calls = []
+    asked, answered = [], []
 
-    def checked(*args, **kwargs):
-        calls.append(1)
-        return plan_intervals(*args, **kwargs)
+    def checked(tables, world, last, limit=None, known=None):
+        plan = search_intervals(tables, world, last, limit=limit, known=known)
+        answered.append(plan is not None)
+        if plan is None:
+            plan = search_tracks(tables, world, last, limit=limit, known=known)
+        if not tables.costs.agent_terms and plan is not None:
+            value = interval_value(tables, world, last)
+            asked.append((value, plan.collisions, plan.cost))
+        return plan
 
     monkeypatch.setattr(tables_module, "FULL_TABLE_STATES", 0)
     monkeypatch.setattr(demonstrator_module, "search_tracks", checked)
@@ -95,8 +101,10 @@ def test_pinned_plans_through_the_interval_search(name, monkeypatch):
     scenarios = _pinned_scenarios(fixture)
     wrong = [key for key, thunk in pinned_cases({name: scenarios[name]})
              if _digest(thunk()) != fixture["cases"][key]]
-    assert calls
+    assert any(answered)
     assert not wrong, f"{len(wrong)} cases differ, e.g. {wrong[:5]}"
+    bad = [a for a in asked if a[0] != (a[2] if a[1] == 0 else None)]
+    assert not bad, f"{len(bad)} of {len(asked)} values differ, e.g. {bad[:3]}"
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -1,5 +1,5 @@
-"""A search over safe intervals: the value of the demonstrator's collision-free plans on worlds
-whose agents do not depend on the robot (docs/design.md §4).
+"""Searches over safe intervals: the value of the demonstrator's collision-free plans, and the
+plan itself, on worlds whose agents do not depend on the robot (docs/design.md §4).
 
 Safe-interval path planning (Phillips and Likhachev 2011) keeps, per cell, the maximal runs of
 ticks no agent occupies it (its *safe intervals*) instead of every tick. With the demonstrator's
@@ -22,13 +22,18 @@ those swapping ``(nx, ny) -> cell``; a swap ends in the robot's cell, so it can 
 the last tick of the robot's interval there. A stop that an agent runs into is a collision, so
 waiting stays inside the interval. The heuristic is the forward search's
 (:class:`learch.expert.forward.Heuristic`): it does not depend on the tick, and a wait only adds
-cost, so it stays consistent.
+cost, so it stays consistent. Labels are popped deepest first among equal ``cost +
+heuristic`` (on open worlds many plans tie; popping the cheapest first made the first search on
+the S=100 world with 50 agents seven times slower).
 
-:func:`plan_intervals` is the demonstrator's plan by way of the value: the forward search reads
-the plan (the same ties, :data:`learch.core.world.COMMANDS` order), checked against the value;
-whenever the interval search does not answer (``lining``, no collision-free plan) the forward
-search alone. The demonstrator does not use it: measured, the interval search alone is slower
-than the forward search (see benchmarks/sipp_compare.py).
+:func:`search_intervals` is the plan: the forward search's loop over states keyed by
+``(waypoint index, cell, last direction, safe interval)`` instead of the tick, labels kept only
+when no waiting label of the same state is as good and first in command order, so its
+collision-free plan is the forward search's, ties included (``None`` when there is no
+collision-free plan: then the forward search, which knows the collisions, answers). The
+demonstrator does not use it: on the demonstrator's own questions (benchmarks/sipp_compare.py)
+it expands as many states as the forward search (on open worlds a state is seldom reached
+again at a later tick with a value worth keeping) at more work per state, and is slower.
 """
 
 from __future__ import annotations
@@ -39,7 +44,7 @@ from bisect import bisect_right
 
 from learch.core.world import COMMANDS, World
 from learch.expert.costs import INF, NO_DIRECTION, STOP, Plan
-from learch.expert.forward import _moves_from, _tick_costs, search_tracks
+from learch.expert.forward import _moves_from, _tick_costs
 
 
 class NotHandled(Exception):
@@ -196,21 +201,6 @@ def _search(tables, world: World, last: int, tick_costs, wait: int, h0: int,
                         push(heap, (ng + h, -ng, tau, nx, ny, j, nd, nk))
                 j += 1
     return None
-
-
-def plan_intervals(tables, world: World, last: int, limit: int | None = None,
-                   known=None) -> Plan | None:
-    """The demonstrator's plan from ``world`` (the forward search's), its value from the
-    interval search when that answers (see the module docstring)."""
-    try:
-        value = interval_value(tables, world, last)
-    except NotHandled:
-        value = None
-    plan = search_tracks(tables, world, last, limit=limit, known=known)
-    if value is not None and (plan is None or (plan.collisions, plan.cost) != (0, value)):
-        raise RuntimeError(f"interval search: value {value} but the forward search's plan is "
-                           f"{None if plan is None else (plan.collisions, plan.cost)}")
-    return plan
 
 
 def search_intervals(tables, world: World, last: int, limit: int | None = None,
