@@ -5,7 +5,9 @@ interval search's value from the same world is timed beside it (CPU seconds,
 ``time.process_time``) and checked against the plan's.
 
 ``python benchmarks/sipp_compare.py`` runs every case, each in its own process, and prints a
-Markdown table; ``--case S AGENTS NOISE`` runs one and prints JSON.
+Markdown table; ``--growth`` the same for whole demonstrations on the worlds of
+``learch-nav bench --scale``; ``--case S AGENTS NOISE`` and ``--search S AGENTS NOISE MODE``
+run one and print JSON.
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ import sys
 import time
 
 CASES = [(50, 25), (50, 50), (100, 25), (100, 50)]
+GROWTH = [(25, 12), (50, 25), (100, 50), (200, 100), (100, 25), (100, 100), (200, 200)]
+"""``--growth``: the worlds of ``learch-nav bench --scale`` (learch/repro/scale.py ``CASES``)."""
 NOISES = (0.0, 0.1)
 
 
@@ -104,6 +108,9 @@ def main() -> None:
         side, agents, noise = int(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4])
         print(json.dumps(run_case(side, agents, noise)))
         return
+    if sys.argv[1:2] == ["--growth"]:
+        growth()
+        return
     print(f"load average at start: {os.getloadavg()}")
     print("| S | agents | noise | forward demo s | intervals demo s | ratio | same demos "
           "| interval fallbacks | peak MB fwd / int | searches | forward search s "
@@ -126,6 +133,28 @@ def main() -> None:
                   f"{ivl['seconds']:.3f} | {ivl['seconds'] / fwd['seconds']:.2f} | {same} | "
                   f"{ivl['fallbacks']} | {fwd['peak_rss_mb']:.0f} / {ivl['peak_rss_mb']:.0f} | "
                   f"{m['searches']:g} | {m['forward']:.3f} | {m['interval']:.3f} |", flush=True)
+    print(f"load average at end: {os.getloadavg()}")
+
+
+def growth() -> None:
+    """Forward against interval plan search over the scale worlds (demonstrations only)."""
+    print(f"load average at start: {os.getloadavg()}")
+    print("| S | agents | noise | forward demo s | intervals demo s | ratio | same demos "
+          "| peak MB fwd / int |")
+    print("|---|---|---|---|---|---|---|---|")
+    for side, agents in GROWTH:
+        for noise in NOISES:
+            runs = []
+            for mode in ("forward", "intervals"):
+                out = subprocess.run([sys.executable, __file__, "--search", str(side),
+                                      str(agents), str(noise), mode],
+                                     capture_output=True, text=True, check=True)
+                runs.append(json.loads(out.stdout))
+            fwd, ivl = runs
+            print(f"| {side} | {agents} | {noise:g} | {fwd['seconds']:.3f} | "
+                  f"{ivl['seconds']:.3f} | {ivl['seconds'] / fwd['seconds']:.2f} | "
+                  f"{fwd['demonstrations'] == ivl['demonstrations']} | "
+                  f"{fwd['peak_rss_mb']:.0f} / {ivl['peak_rss_mb']:.0f} |", flush=True)
     print(f"load average at end: {os.getloadavg()}")
 
 
