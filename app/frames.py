@@ -4,6 +4,10 @@ the browser's canvas, as layers (:func:`render_marks`, :mod:`learch.render.marks
 scene updates piece by piece (an export draws the same tracks whole, with
 :func:`learch.render.movie.track_image`). No viser here: :mod:`learch_app.scene` puts the layers in the
 3-D scene.
+
+What the scene sends per tick is kept to points and positions (:mod:`learch_app.scene`): the
+map's picture is drawn without its waypoints (:func:`static_map`), so it changes only with the
+scenario and size, and each waypoint's square is a small sprite of its own.
 """
 
 from __future__ import annotations
@@ -18,7 +22,8 @@ from learch_app import text
 from learch_app.headers import fit_header, picture_size
 from learch_app.episodes.correct import CorrectPhase
 from learch_app.episodes.demonstrate import DemoPhase
-from learch.render.marks import Marks, with_help_mark, world_marks
+from learch.render import image as img
+from learch.render.marks import Marks, Sprite, with_help_mark, world_marks
 from learch.render.movie import Track
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -35,6 +40,12 @@ TOAST_ROOM = 96
 """Pixels kept free above the worlds when the canvas has room: viser shows notifications at
 the canvas's top-left (one notice is about 80 pixels tall), and they covered the header."""
 MIN_CELL, MAX_CELL = 8, 96
+
+
+@dataclasses.dataclass(frozen=True)
+class Still(Sprite):
+    """A sprite the scene shows as a picture whatever its layer: what stays while a world
+    plays (the map without its waypoints, the header's plain band)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -182,8 +193,58 @@ def render_marks(picture: Picture, cell: int, show_plan: bool = True) -> list[Ma
         shown = track_marks(track, picture.index, cell=cell, show_plan=show_plan)
         if k in picture.asking:
             shown = with_help_mark(shown, world, cell=cell, min_width=0)
-        marks.append(fit_header(shown, world, cell=cell, title=track.label, note=track.note))
+        shown = fit_header(shown, world, cell=cell, title=track.label, note=track.note)
+        marks.append(static_map(shown, world, cell=cell))
     return marks
+
+
+def static_map(marks: Marks, world, *, cell: int) -> Marks:
+    """``marks`` (of ``world``, no minimum width) with the map's picture drawn without the
+    waypoints, as a :class:`Still` keyed by the scenario and layout only, and each waypoint's
+    square (reached, active or to come) as a sprite ``waypoint<i>`` of the map layer: reaching
+    a waypoint then changes three small sprites and no big picture."""
+    scenario = world.scenario
+    layout = img.layout_for(scenario.width, scenario.height, cell, min_width=0)
+    named = dict(marks.sprites)
+    old = named.get("map")
+    if old is None:
+        return marks
+    x0, y0, x1, y1 = old.box
+    dy = y0 - layout.header
+    flat = dataclasses.replace(layout, header=0)
+
+    def paint_map() -> np.ndarray:
+        from PIL import Image, ImageDraw
+
+        image = Image.new("RGB", (x1 - x0, y1 - y0), img.BACKGROUND)
+        img._draw_grid(ImageDraw.Draw(image), world, flat)
+        return np.asarray(image, dtype=np.uint8).copy()
+
+    still = Still(("still-map", scenario.name, scenario.obstacles.tobytes(), layout), old.box,
+                  "map", paint=paint_map)
+    waypoints = []
+    for i, position in enumerate(scenario.waypoints):
+        fill = img.WAYPOINT_REACHED if i < world.waypoint_index else \
+            img.WAYPOINT_ACTIVE if i == world.waypoint_index else img.WAYPOINT_FUTURE
+        bx0, by0, bx1, by1 = layout.cell_box(position)
+        box = (bx0, by0 + dy, bx1, by1 + dy)
+        waypoints.append((f"waypoint{i}", Sprite(
+            ("waypoint", fill, cell), box, "map",
+            paint=lambda fill=fill: _square(cell, fill))))
+    sprites = [(n, still if n == "map" else x) for n, x in marks.sprites]
+    return dataclasses.replace(marks, sprites=(sprites[0], *waypoints, *sprites[1:])
+                               if sprites and sprites[0][0] == "map" else
+                               (*sprites, *waypoints))
+
+
+@functools.lru_cache(maxsize=64)
+def _square(cell: int, fill: tuple[int, int, int]) -> np.ndarray:
+    """A waypoint's square as the library draws it (``_draw_waypoints``): the cell less a
+    pixel each side, on a transparent cell."""
+    square = np.zeros((cell, cell, 4), dtype=np.uint8)
+    square[1:cell - 1, 1:cell - 1] = (*fill, 255)
+    square.setflags(write=False)
+    return square
 
 
 def track_marks(track: Track, tick: int, *, cell: int, show_plan: bool = True) -> Marks:

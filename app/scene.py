@@ -2,15 +2,32 @@
 
 Each browser tab has its own episodes, so each has its own scene nodes (``client.scene``),
 one group per world, side by side in the plane ``z = 0``. A world is shown as the layers of
-:mod:`learch.render.marks`: the map (grid, obstacles, waypoints) as one picture sent again
-only when it changes (another scenario, size or waypoint reached), and what moves from tick
-to tick as light nodes that are moved or repainted only when they change: small pictures
-(the header, robot, agents, waypoint numbers, collision crosses, the plan's steps, the goal
-arrow, the cost bars) and point clouds (the trail's dots; its lines, the perception window and
-the plan's path and agent outlines as rows of square dots: viser's own lines are tone mapped,
-its points keep their colours exactly). A tick thus sends a few positions and the header instead of a
-picture of the whole canvas, and the browser decodes and uploads no big texture (what made
-a click slow: ``benchmarks/browser_latency.py``).
+:mod:`learch.render.marks`, in three kinds of node:
+
+* pictures, for what stays while a world plays: the map without its waypoints
+  (:func:`learch_app.frames.static_map`), sent again only when the scenario or size changes,
+  and the header's plain band (:func:`band_of`);
+* one *pixel cloud* per layer of the other small pictures (the header's text, waypoints,
+  robot, agents, waypoint numbers, collision crosses, revisit counts, the plan's steps, the
+  goal arrow, the cost bars, the help ring): a point cloud with one square point per pixel
+  drawn (:func:`pixel_cloud`), its points refilled when the layer changes;
+* a point cloud per line or dots layer: the trail's dots; its lines, the perception window
+  and the plan's path and agent outlines as rows of square dots (viser's points keep their
+  colours exactly; its lines are tone mapped).
+
+Why: one tick's changes reach the browser in one ``client.atomic()`` message, but the browser
+(viser 1.1.1's client) applies them along three paths: a node's pose and visibility at the
+next animation frame, its properties (points, colours) when React next renders, a frame or
+so later, and a new or repainted picture when the browser has decoded it
+(``useAsyncTexture``), later still (a new picture node is a white rectangle until then). A
+tick that changes only points and colours, and adds only point clouds, changes the canvas in
+one frame (``benchmarks/scene_pieces.py``, ``tests/test_app_browser_atomic.py``); a tick
+that moved, hid or repainted nodes changed it in two or three. So no node is moved, turned
+or hidden per tick: a sprite that moves or turns is drawn again where it now is, in its
+layer's cloud, and a layer that empties keeps its node with one point out of sight
+(:data:`NOTHING`). A tick sends some ten thousand points (the header's text, the agents)
+and the browser decodes and uploads no texture (a picture of the whole canvas made a click
+slow: ``benchmarks/browser_latency.py``).
 
 Pictures are sent as PNG so cells stay crisp. viser has no orthographic camera: the camera
 looks down from far along ``+z`` with a narrow field of view, ``+y`` up, at the distance
@@ -22,6 +39,7 @@ on every redraw, so a person who zooms or pans keeps the view.
 
 from __future__ import annotations
 
+import collections
 import logging
 import math
 import threading
@@ -30,7 +48,8 @@ from typing import Sequence
 import numpy as np
 import viser
 
-from learch_app.frames import GAP as GRID_GAP, MARGIN, TOAST_ROOM, grid_size, grid_tracks
+from learch_app.frames import (GAP as GRID_GAP, MARGIN, TOAST_ROOM, Still, grid_size,
+                               grid_tracks)
 from learch.render.marks import Dots, Lines, Marks, Sprite, depth, quarter_turn
 
 logger = logging.getLogger(__name__)
@@ -42,7 +61,103 @@ DEFAULT_CANVAS = (880, 800)
 """Canvas size assumed until the browser reports its own (a 1280x800 window)."""
 ROOT = "/learch-worlds"
 LAYER_GAP = 0.002
-"""Scene units between two layers of a world (drawing order, :data:`marks.LAYERS`)."""
+"""Scene units between two layers of a world (drawing order, :data:`marks.LAYERS`); a layer's
+clouds lie half a gap above its pictures (the waypoints over the map)."""
+CLOUD_PIXEL = 1.0
+"""The canvas pixels a pixel cloud's square point covers in the fitted view."""
+
+
+def band_of(sprite: Sprite) -> tuple[Still, tuple[int, int, int]] | None:
+    """The plain band under an opaque (RGB) sprite shown as a cloud (the header): a picture of
+    the colour of its top-left pixel, keyed by colour and size only, so it is sent once; or
+    ``None`` for a sprite with transparency (its cloud is its visible pixels only)."""
+    pixels = sprite.pixels()
+    if pixels.shape[2] != 3:
+        return None
+    colour = tuple(int(c) for c in pixels[0, 0])
+    height, width = pixels.shape[:2]
+    band = Still(("band", colour, width, height), sprite.box, sprite.layer,
+                paint=lambda: np.full((height, width, 3), colour, dtype=np.uint8))
+    return band, colour
+
+
+UNDER = (246, 246, 242)
+"""What a cloud's partly transparent pixels (antialiased text) are blended over: a free
+cell's colour (:data:`learch.render.image.FREE`)."""
+_clouds: "collections.OrderedDict[tuple, tuple[np.ndarray, np.ndarray]]" = \
+    collections.OrderedDict()
+_clouds_lock = threading.Lock()
+CLOUD_CACHE = 512
+"""Pixel clouds kept by sprite key (every view and thread shares them: read-only)."""
+
+
+def pixel_cloud(sprite: Sprite) -> tuple[np.ndarray, np.ndarray]:
+    """``(points, colours)``: one point per pixel drawn of ``sprite``, in scene units about the
+    centre of its box, ``+y`` up, unturned (a node's ``wxyz`` turns it). An opaque sprite's
+    points are the pixels that differ from its band (:func:`band_of`); a transparent one's
+    the pixels not fully transparent, partly transparent ones blended over :data:`UNDER`
+    (as the browser blends the picture)."""
+    with _clouds_lock:
+        found = _clouds.get(sprite.key)
+        if found is not None:
+            _clouds.move_to_end(sprite.key)
+            return found
+    pixels = sprite.pixels()
+    height, width = pixels.shape[:2]
+    if pixels.shape[2] == 3:
+        keep = np.any(pixels != pixels[0, 0], axis=2)
+        colours = pixels[keep]
+    else:
+        alpha = pixels[..., 3]
+        keep = alpha > 0
+        a = alpha[keep].astype(np.float32)[:, None] / 255.0
+        colours = np.rint(pixels[keep][:, :3] * a + np.array(UNDER, np.float32) * (1 - a))
+    rows, cols = np.nonzero(keep)
+    points = np.zeros((len(rows), 3), dtype=np.float32)
+    points[:, 0] = (cols + 0.5 - width / 2) / PIXELS_PER_UNIT
+    points[:, 1] = (height / 2 - rows - 0.5) / PIXELS_PER_UNIT
+    found = (points, colours.astype(np.uint8))
+    for array in found:
+        array.setflags(write=False)
+    with _clouds_lock:
+        _clouds[sprite.key] = found
+        while len(_clouds) > CLOUD_CACHE:
+            _clouds.popitem(last=False)
+    return found
+
+
+IDENTITY = (-1.0, 0.0, 0.0, 0.0)
+"""The orientation of every cloud node: no turn, written as the negated quaternion (the same
+rotation). viser 1.1.1 sends no orientation for a new node whose ``wxyz`` is its default
+``(1, 0, 0, 0)``, and the browser keeps the pose of a removed node of the same name (an
+agent was drawn turned as it was last in Demonstrate, after Compare rebuilt the worlds)."""
+
+
+NOTHING = (np.array([[0.0, 0.0, 1e6]], dtype=np.float32), np.zeros((1, 3), dtype=np.uint8))
+"""What an empty cloud shows: one point far above the camera (never drawn)."""
+
+
+def turned(points: np.ndarray, turns: int) -> np.ndarray:
+    """``points`` (``x``, ``y`` about a centre) turned ``turns`` quarter turns
+    counter-clockwise on screen (exactly: pixel centres stay on pixel centres)."""
+    x, y = points[:, 0], points[:, 1]
+    out = points.copy()
+    turns %= 4
+    if turns == 1:
+        out[:, 0], out[:, 1] = -y, x
+    elif turns == 2:
+        out[:, 0], out[:, 1] = -x, -y
+    elif turns == 3:
+        out[:, 0], out[:, 1] = y, -x
+    return out
+
+
+def _kind(layer) -> str:
+    if isinstance(layer, Sprite):
+        # the library's map (its waypoints drawn in) is too big for a cloud
+        still = isinstance(layer, Still) or layer.key[:1] == ("map",)
+        return "picture" if still else "cloud"
+    return "lines" if isinstance(layer, Lines) else "dots"
 
 
 def point_size(diameter: float) -> float:
@@ -53,49 +168,117 @@ def point_size(diameter: float) -> float:
 
 
 class WorldNodes:
-    """The nodes of one world's layers, kept by name and updated only where they changed."""
+    """The nodes of one world's layers, updated only where they changed: a picture node per
+    still sprite, a cloud node per layer of the other sprites (all its sprites' pixels), a
+    point-cloud node per line or dots layer. Only pictures are ever hidden (they do not
+    change per tick); an empty cloud keeps its node with one point out of sight
+    (:data:`NOTHING`): the browser applies visibility in the frame before the points, which
+    split a tick in two frames."""
 
     def __init__(self, scene: viser.SceneApi, root: str, origin: tuple[float, float]):
         self.scene = scene
         self.root = root
         self.origin = origin
         """Top-left corner of the picture, in pixels with ``+y`` up."""
-        self._nodes: dict[str, list] = {}
-        """name -> [handle, what it shows (a Sprite, Lines or Dots), visible]."""
+        self._pictures: dict[str, list] = {}
+        """name -> [handle, the still Sprite shown, visible]."""
+        self._clouds: dict[str, list] = {}
+        """layer -> [handle, the sprites shown (a tuple, maybe empty)]."""
+        self._points: dict[str, list] = {}
+        """name -> [handle, the Lines or Dots shown (``None`` when empty), the last shown]."""
 
     def show(self, marks: Marks) -> None:
-        named = [*marks.sprites, *[(n, x) for n, x in marks.lines if x.segments],
-                 *[(n, x) for n, x in marks.dots if x.centres]]
-        wanted = {name for name, _ in named}
-        for name, layer in named:
-            self._show(name, layer)
-        for name, entry in self._nodes.items():
-            if name not in wanted and entry[2]:
+        pictures: dict[str, Sprite] = {}
+        layers: dict[str, list[Sprite]] = {}
+        for name, sprite in marks.sprites:
+            if _kind(sprite) == "picture":
+                pictures[name] = sprite
+                continue
+            band = band_of(sprite)
+            if band is not None:
+                pictures[f"{name}-band"] = band[0]
+            layers.setdefault(sprite.layer, []).append(sprite)
+        for name, sprite in pictures.items():
+            self._show_picture(name, sprite)
+        for name, entry in self._pictures.items():
+            if name not in pictures and entry[2]:
                 entry[0].visible = entry[2] = False
+        for layer in sorted(set(layers) | set(self._clouds), key=depth):
+            self._show_cloud(layer, tuple(layers.get(layer, ())))
+        drawn = {name: x for name, x in (*marks.lines, *marks.dots)
+                 if (x.segments if isinstance(x, Lines) else x.centres)}
+        for name in [*drawn, *(n for n in self._points if n not in drawn)]:
+            self._show_points(name, drawn.get(name))
 
     def remove(self) -> None:
-        for handle, _, _ in self._nodes.values():
-            handle.remove()
-        self._nodes = {}
+        for group in (self._pictures, self._clouds, self._points):
+            for entry in group.values():
+                entry[0].remove()
+            group.clear()
 
-    def _show(self, name: str, layer) -> None:
-        entry = self._nodes.get(name)
-        if entry is not None and type(entry[1]) is not type(layer):
-            entry[0].remove()
-            entry = None
+    def handle(self, name: str):
+        """The node showing ``name``: a picture's or a line layer's name, or ``pixels-<layer>``
+        for a layer's cloud (for tests)."""
+        if name.startswith("pixels-"):
+            return self._clouds[name[len("pixels-"):]][0]
+        return (self._pictures.get(name) or self._points[name])[0]
+
+    def _show_picture(self, name: str, sprite: Sprite) -> None:
+        entry = self._pictures.get(name)
         if entry is None:
-            self._nodes[name] = [self._add(name, layer), layer, True]
+            self._pictures[name] = [self._add_picture(name, sprite), sprite, True]
             return
         handle, shown, visible = entry
-        if layer == shown and visible:
-            return
-        if isinstance(layer, Sprite):
-            self._update_sprite(handle, shown, layer)
-        else:
-            self._update_points(handle, shown, layer)
+        if sprite != shown:
+            self._update_sprite(handle, shown, sprite)
         if not visible:
             handle.visible = True
-        self._nodes[name] = [handle, layer, True]
+        self._pictures[name] = [handle, sprite, True]
+
+    def _show_cloud(self, layer: str, sprites: tuple[Sprite, ...]) -> None:
+        entry = self._clouds.get(layer)
+        if entry is not None and entry[1] == sprites:
+            return
+        if entry is None and not sprites:
+            return
+        if sprites:
+            clouds = [pixel_cloud(s) for s in sprites]
+            points = np.concatenate([self._cloud_at(s, c[0]) for s, c in zip(sprites, clouds)])
+            colours = np.concatenate([c[1] for c in clouds])
+        if not sprites or not len(points):
+            points, colours = NOTHING
+        if entry is None:
+            self._clouds[layer] = [self.scene.add_point_cloud(
+                f"{self.root}/pixels-{layer}", points, colours,
+                point_size=point_size(CLOUD_PIXEL), point_shape="square", point_shading="flat",
+                precision="float32", wxyz=IDENTITY,
+                position=(0.0, 0.0, depth(layer) * LAYER_GAP + LAYER_GAP / 2)), sprites]
+            return
+        handle, shown = entry
+        handle.points = points
+        if [s.key for s in sprites] != [s.key for s in shown]:
+            handle.colors = colours
+        entry[1] = sprites
+
+    def _show_points(self, name: str, layer) -> None:
+        entry = self._points.get(name)
+        if entry is not None and layer is not None and type(entry[2]) is not type(layer):
+            entry[0].remove()
+            del self._points[name]
+            entry = None
+        if entry is None:
+            if layer is not None:
+                self._points[name] = [self._add_points(name, layer), layer, layer]
+            return
+        handle, shown, last = entry
+        if layer == shown:
+            return
+        if layer is None:
+            handle.points, handle.colors = NOTHING
+        else:
+            self._update_points(handle, last, layer)
+            entry[2] = layer
+        entry[1] = layer
 
     # ------------------------------------------------------------------ geometry
 
@@ -106,6 +289,15 @@ class WorldNodes:
     def _centre(self, sprite: Sprite) -> tuple[float, float, float]:
         x0, y0, x1, y1 = sprite.box
         return self._point((x0 + x1) / 2, (y0 + y1) / 2, sprite.layer)
+
+    def _cloud_at(self, sprite: Sprite, points: np.ndarray) -> np.ndarray:
+        """A sprite's pixel cloud (:func:`pixel_cloud`) where the sprite is, turned, in its
+        layer's cloud node (at ``z`` 0 in it: the node lies at the layer's height)."""
+        points = turned(points, sprite.turns)
+        x, y, _ = self._centre(sprite)
+        points[:, 0] += x
+        points[:, 1] += y
+        return points
 
     def _segments(self, lines: Lines) -> tuple[np.ndarray, np.ndarray]:
         """Lines as square dots ``width`` wide, one every ``width`` pixels or closer, from end
@@ -130,15 +322,15 @@ class WorldNodes:
 
     # ------------------------------------------------------------------ nodes
 
-    def _add(self, name: str, layer):
-        path = f"{self.root}/{name}"
-        if isinstance(layer, Sprite):
-            x0, y0, x1, y1 = layer.box
-            return self.scene.add_image(
-                path, layer.pixels(), render_width=(x1 - x0) / PIXELS_PER_UNIT,
-                render_height=(y1 - y0) / PIXELS_PER_UNIT, format="png",
-                wxyz=quarter_turn(layer.turns), position=self._centre(layer),
-                cast_shadow=False, receive_shadow=False)
+    def _add_picture(self, name: str, sprite: Sprite):
+        x0, y0, x1, y1 = sprite.box
+        return self.scene.add_image(
+            f"{self.root}/{name}", sprite.pixels(), render_width=(x1 - x0) / PIXELS_PER_UNIT,
+            render_height=(y1 - y0) / PIXELS_PER_UNIT, format="png",
+            wxyz=quarter_turn(sprite.turns), position=self._centre(sprite),
+            cast_shadow=False, receive_shadow=False)
+
+    def _add_points(self, name: str, layer):
         if isinstance(layer, Lines):
             points, colours = self._segments(layer)
             size, shape = layer.width, "square"
@@ -146,8 +338,8 @@ class WorldNodes:
             points, colours = self._dots(layer)
             size, shape = layer.diameter, "circle"
         return self.scene.add_point_cloud(
-            path, points, colours, point_size=point_size(size), point_shape=shape,
-            point_shading="flat", precision="float32")
+            f"{self.root}/{name}", points, colours, point_size=point_size(size),
+            point_shape=shape, point_shading="flat", precision="float32")
 
     def _update_sprite(self, handle, shown: Sprite, sprite: Sprite) -> None:
         """Move, turn, resize or repaint a picture node."""
