@@ -5,9 +5,9 @@ scene updates piece by piece (an export draws the same tracks whole, with
 :func:`learch.render.movie.track_image`). No viser here: :mod:`learch_app.scene` puts the layers in the
 3-D scene.
 
-What the scene sends per tick is kept to points and positions (:mod:`learch_app.scene`): the
-map's picture is drawn without its waypoints (:func:`static_map`), so it changes only with the
-scenario and size, and each waypoint's square is a small sprite of its own.
+A tick's scene update is only points (:mod:`learch_app.scene`, docs/design.md §6): the map's
+picture is drawn without its waypoints (:func:`static_map`), so it changes only with the
+scenario and size, and each waypoint's square is a small sprite of its own (drawn as points).
 """
 
 from __future__ import annotations

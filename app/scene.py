@@ -126,6 +126,24 @@ def pixel_cloud(sprite: Sprite) -> tuple[np.ndarray, np.ndarray]:
     return found
 
 
+def solid_square(sprite: Sprite) -> tuple[int, tuple[float, float]] | None:
+    """``(side, centre)`` when all ``sprite`` draws is one square of one colour, fully opaque
+    (a waypoint, an agent that stays): it is then one square point ``side`` pixels wide at
+    ``centre`` (scene units about the box's centre, as :func:`pixel_cloud`), not ``side``
+    squared points. Software rendering slows with every point drawn each frame."""
+    points, colours = pixel_cloud(sprite)
+    pixels = sprite.pixels()
+    if pixels.shape[2] != 4 or not len(points) or np.any(colours != colours[0]):
+        return None
+    alpha = pixels[..., 3]
+    rows, cols = np.nonzero(alpha)
+    side = int(rows.max() - rows.min() + 1)
+    if side != cols.max() - cols.min() + 1 or side * side != len(rows) or \
+            np.any(alpha[rows, cols] != 255):
+        return None
+    return side, (float(points[:, 0].mean()), float(points[:, 1].mean()))
+
+
 IDENTITY = (-1.0, 0.0, 0.0, 0.0)
 """The orientation of every cloud node: no turn, written as the negated quaternion (the same
 rotation). viser 1.1.1 sends no orientation for a new node whose ``wxyz`` is its default
@@ -150,6 +168,10 @@ def turned(points: np.ndarray, turns: int) -> np.ndarray:
     elif turns == 3:
         out[:, 0], out[:, 1] = y, -x
     return out
+
+
+def _cloud_name(layer: str, side: int) -> str:
+    return f"pixels-{layer}" if side == 1 else f"squares{side}-{layer}"
 
 
 def _kind(layer) -> str:
@@ -182,14 +204,15 @@ class WorldNodes:
         """Top-left corner of the picture, in pixels with ``+y`` up."""
         self._pictures: dict[str, list] = {}
         """name -> [handle, the still Sprite shown, visible]."""
-        self._clouds: dict[str, list] = {}
-        """layer -> [handle, the sprites shown (a tuple, maybe empty)]."""
+        self._clouds: dict[tuple[str, int], list] = {}
+        """(layer, side) -> [handle, the sprites shown (a tuple, maybe empty)]: side 1 for
+        the layer's pixel cloud, more for its solid squares that wide (:func:`solid_square`)."""
         self._points: dict[str, list] = {}
         """name -> [handle, the Lines or Dots shown (``None`` when empty), the last shown]."""
 
     def show(self, marks: Marks) -> None:
         pictures: dict[str, Sprite] = {}
-        layers: dict[str, list[Sprite]] = {}
+        layers: dict[tuple[str, int], list[Sprite]] = {}
         for name, sprite in marks.sprites:
             if _kind(sprite) == "picture":
                 pictures[name] = sprite
@@ -197,14 +220,16 @@ class WorldNodes:
             band = band_of(sprite)
             if band is not None:
                 pictures[f"{name}-band"] = band[0]
-            layers.setdefault(sprite.layer, []).append(sprite)
+            square = solid_square(sprite)
+            layers.setdefault((sprite.layer, square[0] if square else 1), []).append(sprite)
         for name, sprite in pictures.items():
             self._show_picture(name, sprite)
         for name, entry in self._pictures.items():
             if name not in pictures and entry[2]:
                 entry[0].visible = entry[2] = False
-        for layer in sorted(set(layers) | set(self._clouds), key=depth):
-            self._show_cloud(layer, tuple(layers.get(layer, ())))
+        for cloud in sorted(set(layers) | set(self._clouds),
+                            key=lambda c: (depth(c[0]), c[1])):
+            self._show_cloud(cloud, tuple(layers.get(cloud, ())))
         drawn = {name: x for name, x in (*marks.lines, *marks.dots)
                  if (x.segments if isinstance(x, Lines) else x.centres)}
         for name in [*drawn, *(n for n in self._points if n not in drawn)]:
@@ -217,10 +242,11 @@ class WorldNodes:
             group.clear()
 
     def handle(self, name: str):
-        """The node showing ``name``: a picture's or a line layer's name, or ``pixels-<layer>``
-        for a layer's cloud (for tests)."""
-        if name.startswith("pixels-"):
-            return self._clouds[name[len("pixels-"):]][0]
+        """The node showing ``name``: a picture's or a line layer's name, ``pixels-<layer>``
+        for a layer's pixel cloud or ``squares<side>-<layer>`` for its squares (for tests)."""
+        for (layer, side), entry in self._clouds.items():
+            if name == _cloud_name(layer, side):
+                return entry[0]
         return (self._pictures.get(name) or self._points[name])[0]
 
     def _show_picture(self, name: str, sprite: Sprite) -> None:
@@ -235,23 +261,30 @@ class WorldNodes:
             handle.visible = True
         self._pictures[name] = [handle, sprite, True]
 
-    def _show_cloud(self, layer: str, sprites: tuple[Sprite, ...]) -> None:
-        entry = self._clouds.get(layer)
+    def _show_cloud(self, cloud: tuple[str, int], sprites: tuple[Sprite, ...]) -> None:
+        layer, side = cloud
+        entry = self._clouds.get(cloud)
         if entry is not None and entry[1] == sprites:
             return
         if entry is None and not sprites:
             return
-        if sprites:
+        if not sprites:
+            points, colours = NOTHING
+        elif side == 1:
             clouds = [pixel_cloud(s) for s in sprites]
             points = np.concatenate([self._cloud_at(s, c[0]) for s, c in zip(sprites, clouds)])
             colours = np.concatenate([c[1] for c in clouds])
-        if not sprites or not len(points):
+        else:
+            centres = np.array([[*solid_square(s)[1], 0.0] for s in sprites], dtype=np.float32)
+            points = np.concatenate([self._cloud_at(s, c[None]) for s, c in zip(sprites, centres)])
+            colours = np.array([pixel_cloud(s)[1][0] for s in sprites], dtype=np.uint8)
+        if not len(points):
             points, colours = NOTHING
         if entry is None:
-            self._clouds[layer] = [self.scene.add_point_cloud(
-                f"{self.root}/pixels-{layer}", points, colours,
-                point_size=point_size(CLOUD_PIXEL), point_shape="square", point_shading="flat",
-                precision="float32", wxyz=IDENTITY,
+            self._clouds[cloud] = [self.scene.add_point_cloud(
+                f"{self.root}/{_cloud_name(layer, side)}", points, colours,
+                point_size=point_size(CLOUD_PIXEL * side), point_shape="square",
+                point_shading="flat", precision="float32", wxyz=IDENTITY,
                 position=(0.0, 0.0, depth(layer) * LAYER_GAP + LAYER_GAP / 2)), sprites]
             return
         handle, shown = entry

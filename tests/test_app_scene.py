@@ -9,7 +9,7 @@ import pytest
 
 from learch_app.frames import static_map
 from learch_app.headers import fit_header
-from learch_app.scene import PIXELS_PER_UNIT, WorldNodes, point_size
+from learch_app.scene import PIXELS_PER_UNIT, WorldNodes, point_size, solid_square
 from learch.core.scenario import load_scenario
 from learch.core.world import initial_world, rollout
 from learch.render import marks as mk
@@ -86,9 +86,16 @@ def test_the_first_picture_adds_pictures_and_one_cloud_per_layer(worlds):
     lines = {name for name, _ in marks.lines + marks.dots}
     assert {"robot", "agents", "header", "arrow", "numbers"} <= layers
     assert {"path", "dots", "window"} <= lines
-    # the library's map (waypoints drawn in) and the header's band are pictures
-    assert set(scene.handles) == {"/w/map", "/w/header-band"} | \
-        {f"/w/pixels-{layer}" for layer in layers} | {f"/w/{name}" for name in lines}
+    # the library's map (waypoints drawn in) and the header's band are pictures; a solid
+    # square (an agent that stays) is one point in its layer's cloud of squares that wide
+    clouds = set()
+    for _, sprite in marks.sprites:
+        if sprite.layer != "map":
+            square = solid_square(sprite)
+            clouds.add(f"/w/squares{square[0]}-{sprite.layer}" if square else
+                       f"/w/pixels-{sprite.layer}")
+    assert set(scene.handles) == {"/w/map", "/w/header-band"} | clouds | \
+        {f"/w/{name}" for name in lines}
     assert np.array_equal(scene.handles["/w/map"].image, mk.layer_of("map", marks).pixels())
     band = scene.handles["/w/header-band"].image
     assert np.all(band == band[0, 0])
@@ -153,7 +160,11 @@ def test_reaching_a_waypoint_repaints_no_picture():
     scene.log.clear()
     nodes.show(marks[1])
     assert {key for _, key in scene.log} <= {"points", "colors"}
-    assert ("/w/pixels-map", "colors") in scene.log  # the waypoints' squares
+    squares = [name for name in scene.handles if name.startswith("/w/squares")
+               and name.endswith("-map")]
+    assert len(squares) == 1  # the waypoints: one square point each
+    assert len(scene.handles[squares[0]].points) == len(world.scenario.waypoints)
+    assert (squares[0], "colors") in scene.log
 
 
 def test_a_layer_gone_keeps_its_node_with_nothing_in_sight(worlds):
@@ -166,6 +177,25 @@ def test_a_layer_gone_keeps_its_node_with_nothing_in_sight(worlds):
     assert path.visible is True and len(path.points) == 1 and path.points[0, 2] > 1000
     nodes.show(marks_at(worlds, 2))
     assert len(scene.handles["/w/path"].points) > 1
+
+
+def test_a_solid_square_is_one_point_as_wide():
+    square = np.zeros((10, 10, 4), dtype=np.uint8)
+    square[2:8, 3:9] = (10, 20, 30, 255)  # 6x6 pixels, columns 3..8, rows 2..7
+    sprite = mk.Sprite(("probe-square",), (100, 200, 110, 210), "agents", paint=lambda: square)
+    assert solid_square(sprite)[0] == 6
+    scene = FakeScene()
+    WorldNodes(scene, "/w", origin=(0.0, 0.0)).show(mk.Marks((200, 300), (("a", sprite),), (), ()))
+    handle = scene.handles["/w/squares6-agents"]
+    assert handle.point_size == point_size(6.0) and handle.points.shape == (1, 3)
+    # its centre is the block's: x 103..109, y 202..208 in the picture
+    assert handle.points[0, 0] * PIXELS_PER_UNIT == pytest.approx(106.0)
+    assert -handle.points[0, 1] * PIXELS_PER_UNIT == pytest.approx(205.0)
+    assert handle.colors.tolist() == [[10, 20, 30]]
+    ragged = square.copy()
+    ragged[2, 3, 3] = 128  # one half-transparent corner: pixels, not a square
+    assert solid_square(mk.Sprite(("probe-ragged",), (0, 0, 10, 10), "agents",
+                                  paint=lambda: ragged)) is None
 
 
 def test_turned_sprites_keep_their_pixels_on_the_grid():
