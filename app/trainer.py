@@ -129,8 +129,8 @@ class Trainer(Rollback):
         """Enqueue new demonstrations of ``scenario``; returns the ticket of the last one.
 
         With a ``goal`` (a correction), model ``goal.n`` is reported done with that ticket only
-        once it takes ``goal.command`` in ``goal.world``, or after ``correction_iter``
-        iterations.
+        once the goal holds (``TrainSettings.correction_goal``) and the roll-back check has
+        run, or after ``correction_iter`` iterations.
         """
         with self._wake:
             known = self._demos.setdefault(scenario, {})
@@ -149,7 +149,8 @@ class Trainer(Rollback):
             self._tickets[scenario] = ticket
             if goal is not None:
                 slot = self._slot(scenario, goal.n)
-                slot.goal = GoalState(goal, ticket, self.settings.correction_iter)
+                slot.goal = GoalState(goal, ticket, self.settings.correction_iter,
+                                          self.settings.correction_goal)
                 self._guard(slot, *demos[-1], ticket)
             self._baseline_stale.add(scenario)
             self._changed()
@@ -409,6 +410,7 @@ class Trainer(Rollback):
         if goal is not None and slot.goal is goal:  # (a newer goal waits for its own batch)
             slot.goal = after
             if slot.goal is None:
+                slot.retry = goal.retry(batch.iterations)
                 done = max(done, goal.ticket)
             else:
                 slot.budget = max(slot.budget, self.settings.batch)
