@@ -6,11 +6,11 @@ one group per world, side by side in the plane ``z = 0``. A world is shown as th
 
 * pictures, for what stays while a world plays: the map without its waypoints
   (:func:`learch_app.frames.static_map`), sent again only when the scenario or size changes,
-  and the header's plain band (:func:`band_of`);
+  and the header's plain band (:func:`learch_app.pixels.band_of`);
 * one *pixel cloud* per layer of the other small pictures (the header's text, waypoints,
   robot, agents, waypoint numbers, collision crosses, revisit counts, the plan's steps, the
   goal arrow, the cost bars, the help ring): a point cloud with one square point per pixel
-  drawn (:func:`pixel_cloud`), its points refilled when the layer changes;
+  drawn (:func:`learch_app.pixels.pixel_cloud`), its points refilled when the layer changes;
 * a point cloud per line or dots layer: the trail's dots; its lines, the perception window
   and the plan's path and agent outlines as rows of square dots (viser's points keep their
   colours exactly; its lines are tone mapped).
@@ -39,7 +39,6 @@ on every redraw, so a person who zooms or pans keeps the view.
 
 from __future__ import annotations
 
-import collections
 import logging
 import math
 import threading
@@ -50,6 +49,7 @@ import viser
 
 from learch_app.frames import (GAP as GRID_GAP, MARGIN, TOAST_ROOM, Still, grid_size,
                                grid_tracks)
+from learch_app.pixels import band_of, pixel_cloud, solid_square, turned
 from learch.render.marks import Dots, Lines, Marks, Sprite, depth, quarter_turn
 
 logger = logging.getLogger(__name__)
@@ -67,83 +67,6 @@ CLOUD_PIXEL = 1.0
 """The canvas pixels a pixel cloud's square point covers in the fitted view."""
 
 
-def band_of(sprite: Sprite) -> tuple[Still, tuple[int, int, int]] | None:
-    """The plain band under an opaque (RGB) sprite shown as a cloud (the header): a picture of
-    the colour of its top-left pixel, keyed by colour and size only, so it is sent once; or
-    ``None`` for a sprite with transparency (its cloud is its visible pixels only)."""
-    pixels = sprite.pixels()
-    if pixels.shape[2] != 3:
-        return None
-    colour = tuple(int(c) for c in pixels[0, 0])
-    height, width = pixels.shape[:2]
-    band = Still(("band", colour, width, height), sprite.box, sprite.layer,
-                paint=lambda: np.full((height, width, 3), colour, dtype=np.uint8))
-    return band, colour
-
-
-UNDER = (246, 246, 242)
-"""What a cloud's partly transparent pixels (antialiased text) are blended over: a free
-cell's colour (:data:`learch.render.image.FREE`)."""
-_clouds: "collections.OrderedDict[tuple, tuple[np.ndarray, np.ndarray]]" = \
-    collections.OrderedDict()
-_clouds_lock = threading.Lock()
-CLOUD_CACHE = 512
-"""Pixel clouds kept by sprite key (every view and thread shares them: read-only)."""
-
-
-def pixel_cloud(sprite: Sprite) -> tuple[np.ndarray, np.ndarray]:
-    """``(points, colours)``: one point per pixel drawn of ``sprite``, in scene units about the
-    centre of its box, ``+y`` up, unturned (a node's ``wxyz`` turns it). An opaque sprite's
-    points are the pixels that differ from its band (:func:`band_of`); a transparent one's
-    the pixels not fully transparent, partly transparent ones blended over :data:`UNDER`
-    (as the browser blends the picture)."""
-    with _clouds_lock:
-        found = _clouds.get(sprite.key)
-        if found is not None:
-            _clouds.move_to_end(sprite.key)
-            return found
-    pixels = sprite.pixels()
-    height, width = pixels.shape[:2]
-    if pixels.shape[2] == 3:
-        keep = np.any(pixels != pixels[0, 0], axis=2)
-        colours = pixels[keep]
-    else:
-        alpha = pixels[..., 3]
-        keep = alpha > 0
-        a = alpha[keep].astype(np.float32)[:, None] / 255.0
-        colours = np.rint(pixels[keep][:, :3] * a + np.array(UNDER, np.float32) * (1 - a))
-    rows, cols = np.nonzero(keep)
-    points = np.zeros((len(rows), 3), dtype=np.float32)
-    points[:, 0] = (cols + 0.5 - width / 2) / PIXELS_PER_UNIT
-    points[:, 1] = (height / 2 - rows - 0.5) / PIXELS_PER_UNIT
-    found = (points, colours.astype(np.uint8))
-    for array in found:
-        array.setflags(write=False)
-    with _clouds_lock:
-        _clouds[sprite.key] = found
-        while len(_clouds) > CLOUD_CACHE:
-            _clouds.popitem(last=False)
-    return found
-
-
-def solid_square(sprite: Sprite) -> tuple[int, tuple[float, float]] | None:
-    """``(side, centre)`` when all ``sprite`` draws is one square of one colour, fully opaque
-    (a waypoint, an agent that stays): it is then one square point ``side`` pixels wide at
-    ``centre`` (scene units about the box's centre, as :func:`pixel_cloud`), not ``side``
-    squared points. Software rendering slows with every point drawn each frame."""
-    points, colours = pixel_cloud(sprite)
-    pixels = sprite.pixels()
-    if pixels.shape[2] != 4 or not len(points) or np.any(colours != colours[0]):
-        return None
-    alpha = pixels[..., 3]
-    rows, cols = np.nonzero(alpha)
-    side = int(rows.max() - rows.min() + 1)
-    if side != cols.max() - cols.min() + 1 or side * side != len(rows) or \
-            np.any(alpha[rows, cols] != 255):
-        return None
-    return side, (float(points[:, 0].mean()), float(points[:, 1].mean()))
-
-
 IDENTITY = (-1.0, 0.0, 0.0, 0.0)
 """The orientation of every cloud node: no turn, written as the negated quaternion (the same
 rotation). viser 1.1.1 sends no orientation for a new node whose ``wxyz`` is its default
@@ -153,21 +76,6 @@ agent was drawn turned as it was last in Demonstrate, after Compare rebuilt the 
 
 NOTHING = (np.array([[0.0, 0.0, 1e6]], dtype=np.float32), np.zeros((1, 3), dtype=np.uint8))
 """What an empty cloud shows: one point far above the camera (never drawn)."""
-
-
-def turned(points: np.ndarray, turns: int) -> np.ndarray:
-    """``points`` (``x``, ``y`` about a centre) turned ``turns`` quarter turns
-    counter-clockwise on screen (exactly: pixel centres stay on pixel centres)."""
-    x, y = points[:, 0], points[:, 1]
-    out = points.copy()
-    turns %= 4
-    if turns == 1:
-        out[:, 0], out[:, 1] = -y, x
-    elif turns == 2:
-        out[:, 0], out[:, 1] = -x, -y
-    elif turns == 3:
-        out[:, 0], out[:, 1] = y, -x
-    return out
 
 
 def _cloud_name(layer: str, side: int) -> str:
@@ -326,7 +234,7 @@ class WorldNodes:
     def _cloud_at(self, sprite: Sprite, points: np.ndarray) -> np.ndarray:
         """A sprite's pixel cloud (:func:`pixel_cloud`) where the sprite is, turned, in its
         layer's cloud node (at ``z`` 0 in it: the node lies at the layer's height)."""
-        points = turned(points, sprite.turns)
+        points = turned(points, sprite.turns) / PIXELS_PER_UNIT
         x, y, _ = self._centre(sprite)
         points[:, 0] += x
         points[:, 1] += y
