@@ -217,7 +217,7 @@ def static_map(marks: Marks, world, *, cell: int) -> Marks:
         from PIL import Image, ImageDraw
 
         image = Image.new("RGB", (x1 - x0, y1 - y0), img.BACKGROUND)
-        img._draw_grid(ImageDraw.Draw(image), world, flat)
+        img.draw_grid(ImageDraw.Draw(image), world, flat)
         return np.asarray(image, dtype=np.uint8).copy()
 
     still = Still(("still-map", scenario.name, scenario.obstacles.tobytes(), layout), old.box,

@@ -235,7 +235,7 @@ def render_world(
     image = Image.new("RGB", (layout.image_width, layout.image_height), BACKGROUND)
     draw = ImageDraw.Draw(image)
     _draw_header(draw, world, layout, title, note)
-    _draw_grid(draw, world, layout)
+    draw_grid(draw, world, layout)
     _draw_waypoints(draw, world, layout)
     _draw_trail(draw, layout, trail)
     overlays.draw_path(draw, layout, path)
@@ -293,7 +293,7 @@ def _draw_header(draw: ImageDraw.ImageDraw, world: World, layout: Layout, title:
             x += font.getlength(text) + gap
 
 
-def _draw_grid(draw: ImageDraw.ImageDraw, world: World, layout: Layout) -> None:
+def draw_grid(draw: ImageDraw.ImageDraw, world: World, layout: Layout) -> None:
     obstacles = world.scenario.obstacles
     for y in range(layout.height):
         for x in range(layout.width):

@@ -156,7 +156,7 @@ def _map_box(layout: img.Layout) -> Box:
 
 def _paint_map(world: World, layout: img.Layout) -> np.ndarray:
     image, draw, shifted = _canvas(layout, _map_box(layout), "RGB", img.BACKGROUND)
-    img._draw_grid(draw, world, shifted)
+    img.draw_grid(draw, world, shifted)
     img._draw_waypoints(draw, world, shifted)
     return _done(image)
 
