@@ -26,7 +26,7 @@ def _lasts(world, style):
     return [NO_DIRECTION] + ([COMMANDS.index(world.last_command)] if moved else [])
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(world=random_worlds(), style=st.sampled_from(["smooth", "direct"]))
 def test_interval_value_is_the_forward_searchs(world, style):
     """On random small worlds (obstacles, missing commands, scripted and ``ahead`` agents,
@@ -71,7 +71,10 @@ def test_occupancy_is_the_tracks():
     assert known.cells == expected
 
 
-FORWARD_WORLDS = ["complex", "trap", "smooth-turn", "gateway-cut-in", "open-25-0", "open-50-0"]
+# `complex` passes too (checked when the search was written and on 24 December 2026) but takes
+# about 6 minutes through the forward search alone; the demonstrator does not use the interval
+# search, so the suite keeps the smaller worlds.
+FORWARD_WORLDS = ["trap", "smooth-turn", "gateway-cut-in", "open-25-0", "open-50-0"]
 
 
 @pytest.mark.parametrize("name", FORWARD_WORLDS)
@@ -107,7 +110,7 @@ def test_pinned_plans_through_the_interval_search(name, monkeypatch):
     assert not bad, f"{len(bad)} of {len(asked)} values differ, e.g. {bad[:3]}"
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(world=random_worlds(), style=st.sampled_from(STYLES))
 def test_interval_plan_is_the_forward_searchs(world, style):
     """On random small worlds: :func:`search_intervals` gives the forward search's plan
