@@ -31,24 +31,21 @@ def run_search(side: int, agents: int, noise: float, mode: str) -> dict:
     interval search first, the forward search where it gives no plan (``intervals``): CPU
     seconds per demonstration, the commands, peak memory."""
     import learch.expert.demonstrator as demonstrator_module
-    from learch.expert.forward import search_tracks
-    from learch.expert.sipp import search_intervals
     from learch.repro.scale import load_scale_world
 
     scenario = load_scale_world(side, 0, agents)
     fallbacks = [0]
-    if mode == "intervals":
-        def combined(tables, world, last, limit=None, known=None):
-            plan = search_intervals(tables, world, last, limit=limit, known=known)
-            if plan is None:
-                fallbacks[0] += 1
-                plan = search_tracks(tables, world, last, limit=limit, known=known)
-            return plan
+    if mode == "intervals":  # count the questions the interval search leaves to the forward one
+        forward = demonstrator_module.search_tracks
 
-        demonstrator_module.search_tracks = combined
+        def counted(*args, **kwargs):
+            fallbacks[0] += 1
+            return forward(*args, **kwargs)
+
+        demonstrator_module.search_tracks = counted
     seconds, demos = [], []
     for i, start in enumerate(scenario.starts[:3]):
-        expert = demonstrator_module.Demonstrator("smooth", noise)
+        expert = demonstrator_module.Demonstrator("smooth", noise, search=mode)
         begin = time.process_time()
         demo = expert.demonstrate(scenario, start=start, seed=i, created="x")
         seconds.append(time.process_time() - begin)

@@ -126,3 +126,22 @@ def test_interval_plan_is_the_forward_searchs(world, style):
         else:
             assert (found.commands, found.collisions, found.cost) == (
                 plan.commands, plan.collisions, plan.cost)
+
+
+@pytest.mark.parametrize("noise", [0.0, 0.1])
+def test_the_interval_demonstrator_makes_the_forward_demonstrators_demonstrations(noise):
+    from learch.expert.demonstrator import Demonstrator
+    from learch.repro.scale import load_scale_world
+
+    scenario = load_scale_world(50, 0, 25)
+    for seed, start in enumerate(scenario.starts[:2]):
+        made = [Demonstrator("smooth", noise, search=search).demonstrate(
+            scenario, start=start, seed=seed, created="x") for search in ("forward", "intervals")]
+        assert made[0] == made[1]
+
+
+def test_an_unknown_search_is_refused_naming_the_field():
+    from learch.expert.demonstrator import Demonstrator, DemonstratorError
+
+    with pytest.raises(DemonstratorError, match="search: unknown search 'sipp'"):
+        Demonstrator(search="sipp")

@@ -11,7 +11,7 @@ import argparse
 import math
 from pathlib import Path
 
-from learch.expert.demonstrator import STYLES, Demonstrator
+from learch.expert.demonstrator import SEARCHES, STYLES, Demonstrator
 from learch.demos.files import save_demonstration
 from learch.core.errors import UserError
 from learch.core.fileio import writable_folder
@@ -45,6 +45,11 @@ def register(subparsers) -> None:
         "--noise", type=float, default=0.0, metavar="P",
         help="chance per tick of a safe but different command, in [0, 1] (default 0)",
     )
+    parser.add_argument(
+        "--search", default="forward", choices=SEARCHES,
+        help="how big worlds are planned: forward (space-time A*, the default) or intervals "
+             "(safe intervals per cell: the same plans, slower on every world measured)",
+    )
     parser.add_argument("--count", type=int, default=1, metavar="K",
                         help="number of demonstrations (default 1)")
     parser.add_argument("--seed", type=int, default=0, metavar="S",
@@ -67,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
         raise DemoError(f"--out: {args.out} is a file, not a folder")
     writable_folder(args.out, "--out")
     scenario = load_scenario(args.scenario)
-    demonstrator = Demonstrator(style=args.style, noise=args.noise)
+    demonstrator = Demonstrator(style=args.style, noise=args.noise, search=args.search)
     for i in range(args.count):
         seed = args.seed + i
         demo = demonstrator.demonstrate(scenario, seed=seed)

@@ -47,6 +47,7 @@ from learch.core.world import _advance_waypoints as advance_waypoints
 from learch.demos.files import Demonstration, now_iso
 from learch.expert.astar import search_worlds
 from learch.expert.forward import TooManyStates, search_tracks
+from learch.expert.sipp import search_intervals
 from learch.expert.costs import (
     NO_DIRECTION,
     STYLE_COSTS,
@@ -68,6 +69,13 @@ class DemonstratorError(UserError):
     """A bad style or noise level, or a scenario the demonstrator cannot solve."""
 
 
+SEARCHES = ("forward", "intervals")
+"""How big worlds with robot-independent agents are planned: ``forward``, the space-time A*
+(:mod:`learch.expert.forward`, the default: faster on every world measured), or
+``intervals``, the search over safe intervals (:mod:`learch.expert.sipp`; the same plans, the
+forward search where it gives none: ``lining``, plans that must collide)."""
+
+
 class Demonstrator:
     """A scripted expert with a driving style and a noise level (see the module docstring).
 
@@ -75,9 +83,13 @@ class Demonstrator:
     and, for ``act``, the last plan, so a policy following its plan costs one look-up per tick.
     """
 
-    def __init__(self, style: str = "smooth", noise: float = 0.0):
+    def __init__(self, style: str = "smooth", noise: float = 0.0, search: str = "forward"):
         if style not in STYLES:
             raise DemonstratorError(f"style: unknown style {style!r} (use {', '.join(STYLES)})")
+        if search not in SEARCHES:
+            raise DemonstratorError(f"search: unknown search {search!r} "
+                                    f"(use {', '.join(SEARCHES)})")
+        self.search = search
         if isinstance(noise, bool) or not isinstance(noise, (int, float)) or not 0 <= noise <= 1:
             raise DemonstratorError(f"noise: must be a number in [0, 1], got {noise!r}")
         self.style = style
@@ -92,7 +104,7 @@ class Demonstrator:
 
     def with_noise(self, noise: float) -> "Demonstrator":
         """The same style at another noise level, sharing this one's per-scenario tables."""
-        other = Demonstrator(self.style, noise)
+        other = Demonstrator(self.style, noise, self.search)
         other._tables = self._tables
         return other
 
@@ -202,7 +214,11 @@ class Demonstrator:
         after a deviation stops once it rejoins a plan found before."""
         known = tables.known_plans
         try:
-            plan = search_tracks(tables, world, last, limit=SEARCH_LIMIT, known=known)
+            plan = None
+            if self.search == "intervals":  # None where it does not answer: forward search
+                plan = search_intervals(tables, world, last, limit=SEARCH_LIMIT, known=known)
+            if plan is None:
+                plan = search_tracks(tables, world, last, limit=SEARCH_LIMIT, known=known)
         except TooManyStates:
             plan = read_plan(tables, world, last)
         if plan is not None:

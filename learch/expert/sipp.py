@@ -31,7 +31,8 @@ the S=100 world with 50 agents seven times slower).
 when no waiting label of the same state is as good and first in command order, so its
 collision-free plan is the forward search's, ties included (``None`` when there is no
 collision-free plan: then the forward search, which knows the collisions, answers). The
-demonstrator does not use it: on the demonstrator's own questions (benchmarks/sipp_compare.py)
+demonstrator uses it with ``Demonstrator(search="intervals")`` (``learch-nav demo --search
+intervals``), not by default: on the demonstrator's own questions (benchmarks/sipp_compare.py)
 it expands as many states as the forward search (on open worlds a state is seldom reached
 again at a later tick with a value worth keeping) at more work per state, and is slower.
 """
@@ -203,23 +204,22 @@ def _search(tables, world: World, last: int, tick_costs, wait: int, h0: int,
     return None
 
 
+# The forward search's loop, with a state keyed ``(waypoint index, cell, last direction, safe
+# interval)`` instead of ``(tick, ...)``: a label ``(t1, g1, p1)`` (tick, cost, commands) makes
+# ``(t2, g2, p2)`` redundant when ``t1 <= t2`` and, waiting ``t2 - t1`` ticks,
+# ``(g1 + wait * (t2 - t1), p1 + stops) <= (g2, p2)``: that wait is a plan of the search (the
+# cell stays free within its interval), as good and first in command order, and every way on
+# from ``p2`` is one from it (:func:`_admit`). Children that collide are dropped; the heap is
+# keyed ``(cost + heuristic, commands)`` as the forward search's (its argument holds: every
+# prefix of the plan first in command order among the optimal ones pops before any other goal).
+# ``known`` (:class:`learch.expert.forward.KnownPlans`) is used as the forward search uses it,
+# for rests without collisions.
 def search_intervals(tables, world: World, last: int, limit: int | None = None,
                      known=None) -> Plan | None:
     """The demonstrator's collision-free plan from ``world`` (that of
     :func:`learch.expert.forward.search_tracks`, ties included), or ``None`` when there is no
     collision-free plan, when the style has agent terms, or past ``limit`` expansions (then the
-    forward search answers).
-
-    The forward search's loop, with a state keyed ``(waypoint index, cell, last direction,
-    safe interval)`` instead of ``(tick, ...)``: a label ``(t1, g1, p1)`` (tick, cost, commands)
-    makes ``(t2, g2, p2)`` redundant when ``t1 <= t2`` and, waiting ``t2 - t1`` ticks,
-    ``(g1 + wait * (t2 - t1), p1 + stops) <= (g2, p2)``: that wait is a plan of the search
-    (the cell stays free within its interval), as good and first in command order, and every
-    way on from ``p2`` is one from it. Children that collide are dropped; the heap is keyed
-    ``(cost + heuristic, commands)`` as the forward search's (its argument holds: every prefix
-    of the plan first in command order among the optimal ones pops before any other goal).
-    ``known`` (:class:`learch.expert.forward.KnownPlans`) is used as the forward search uses it,
-    for rests without collisions."""
+    forward search answers). How it works: the comment above."""
     scenario, costs, agents = tables.scenario, tables.costs, tables.agents
     if costs.agent_terms:
         return None
@@ -243,7 +243,6 @@ def search_intervals(tables, world: World, last: int, limit: int | None = None,
     positions, after_count, swaps = agents.positions, agents.after_count, agents.swaps
     neighbours = tables.neighbours
     rest_of = ({} if known is None else known.states).get
-    stop_byte = _STOP_BYTE
     heap: list = [(h0, b"", 0, t0, k0, x0, y0, last)]
     push, pop = heapq.heappush, heapq.heappop
     start_key = (k0, x0, y0, last, bisect_right(occupied.get((x0, y0), empty), t0))
@@ -283,34 +282,41 @@ def search_intervals(tables, world: World, last: int, limit: int | None = None,
             if cell in count or (ci != STOP and (cell, here) in swap):
                 continue  # a collision
             nd = d if ci == STOP else (ci if track else NO_DIRECTION)
-            h = 0 if nk >= n else rest + turns[nk][nd][(ax > nx) - (ax < nx) + 1][(ay > ny) - (ay < ny) + 1]
+            h = 0 if nk >= n else \
+                rest + turns[nk][nd][(ax > nx) - (ax < nx) + 1][(ay > ny) - (ay < ny) + 1]
             if h >= INF:
                 continue
             ng = g + row[ci]
             npath = path + _BYTES[ci]
             nt = t + 1
             key = (nk, nx, ny, nd, bisect_right(occupied.get(cell, empty), nt))
-            stored = labels.get(key)
-            if stored is None:
-                labels[key] = [(nt, ng, npath)]
-            else:
-                redundant = False
-                for ot, og, op in stored:
-                    if ot == nt or (can_wait and ot < nt):
-                        gap = nt - ot
-                        wg = og + wait * gap
-                        # (not when the label is the stored one's own wait: it must stay)
-                        if wg < ng or (wg == ng and (op <= npath if not gap
-                                                     else op + stop_byte * gap < npath)):
-                            redundant = True
-                            break
-                if redundant:
-                    continue
-                stored[:] = [(ot, og, op) for ot, og, op in stored
-                             if not ((nt == ot or (can_wait and nt < ot)) and _covers(ng, npath, ot - nt, wait, og, op))]
-                stored.append((nt, ng, npath))
-            push(heap, (ng + h, npath, ng, nt, nk, nx, ny, nd))
+            if _admit(labels, key, nt, ng, npath, can_wait, wait):
+                push(heap, (ng + h, npath, ng, nt, nk, nx, ny, nd))
     return None
+
+
+def _admit(labels: dict, key: tuple, nt: int, ng: int, npath: bytes, can_wait: bool,
+           wait: int) -> bool:
+    """Keep the label ``(nt, ng, npath)`` of state ``key`` unless a stored one, waiting, is as
+    good and first in command order (the comment above :func:`search_intervals`); drop the
+    stored labels it makes redundant. ``True`` if it was kept."""
+    stored = labels.get(key)
+    if stored is None:
+        labels[key] = [(nt, ng, npath)]
+        return True
+    for ot, og, op in stored:
+        if ot == nt or (can_wait and ot < nt):
+            gap = nt - ot
+            wg = og + wait * gap
+            # (not when the label is the stored one's own wait: it must stay)
+            if wg < ng or (wg == ng and (op <= npath if not gap
+                                         else op + _STOP_BYTE * gap < npath)):
+                return False
+    stored[:] = [(ot, og, op) for ot, og, op in stored
+                 if not ((nt == ot or (can_wait and nt < ot))
+                         and _covers(ng, npath, ot - nt, wait, og, op))]
+    stored.append((nt, ng, npath))
+    return True
 
 
 def _covers(g1: int, p1: bytes, gap: int, wait: int, g2: int, p2: bytes) -> bool:
