@@ -121,7 +121,7 @@ def test_five_tabs_give_200_commands_each(app, browser, server_log, capfd):
     contexts = [browser.new_context(viewport={"width": 1400, "height": 1000})
                 for _ in range(TABS)]
     try:
-        tabs = [open_page(context, app) for context in contexts]
+        tabs = [open_page(context, app, timeout=90) for context in contexts]  # five at once: slow
         rngs = [random.Random(seed) for seed in range(TABS)]
         sent: list[tuple[tuple[int, int], tuple[str, ...]]] = []
         given = [0] * TABS
