@@ -160,7 +160,7 @@ def _search(tables, world: World, last: int, tick_costs, wait: int, h0: int,
         if around is None:
             around = neighbours[here] = _moves_from(tables, x, y)
         row = tick_costs[d]
-        for ci, nx, ny, cell in around:
+        for ci, nx, ny, cell in around:  # as forward.py's: a hot loop, inlined in both
             if ci == STOP:
                 continue
             if nx == tx and ny == ty:
@@ -271,7 +271,7 @@ def search_intervals(tables, world: World, last: int, limit: int | None = None,
         if around is None:
             around = neighbours[here] = _moves_from(tables, x, y)
         row = tick_costs[d]
-        for ci, nx, ny, cell in around:
+        for ci, nx, ny, cell in around:  # as forward.py's: a hot loop, inlined in both
             if nx == tx and ny == ty:
                 nk = k + 1
                 (ax, ay), rest = (waypoints[nk], ticks[nk][ny][nx]) if nk < n else ((0, 0), 0)
