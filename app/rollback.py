@@ -7,8 +7,8 @@ and drives it from the scenario's training starts
 retrained model drives from them too. If it does worse (fewer starts reach the goal, or more
 avoidable collisions) while a ``fix`` goal still has iterations left, the model trains on
 towards the goal and is checked again the next time the fix holds
-(:meth:`learch.teach.corrections.GoalState.retry`); otherwise the correction is rolled back: the model is the fork again (saved, and
-published), the correction leaves its ``seen`` for ``rolled_back`` (kept in the state file,
+(:meth:`learch.teach.corrections.GoalState.retry`); otherwise the correction is rolled back:
+the model is the fork again (saved, and published), the correction leaves its ``seen`` for ``rolled_back`` (kept in the state file,
 so a restart does not bring it back), and :meth:`Trainer.verdict` tells the page how many
 starts it broke. :meth:`Trainer.keep` trains on it anyway. The correction's ticket is not
 :meth:`Trainer.done` until the check has run.

@@ -150,7 +150,7 @@ class Trainer(Rollback):
             if goal is not None:
                 slot = self._slot(scenario, goal.n)
                 slot.goal = GoalState(goal, ticket, self.settings.correction_iter,
-                                          self.settings.correction_goal)
+                                      self.settings.correction_goal)
                 self._guard(slot, *demos[-1], ticket)
             self._baseline_stale.add(scenario)
             self._changed()

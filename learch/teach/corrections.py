@@ -18,10 +18,11 @@ handed back (the model may have extended it to N commands). What happens to it:
   check the page shows after the hand-back), and falls back to ``first`` when no trouble was
   ahead before the hand-back.
 * **Roll-back.** With a ``validate`` function (:func:`retrain`), the retrained model is kept
-  only if it does no worse there than the model before the correction. With the ``fix`` goal
-  the check runs each time the fix holds, and a worse model trains on while the goal's
-  iterations last (:meth:`GoalState.retry`): the fix must hold without undoing the rest (fewer successes or more
+  only if it does no worse there than the model before the correction (fewer successes or more
   avoidable collisions on training starts is worse); otherwise the correction is rolled back.
+  With the ``fix`` goal the check runs each time the fix holds, and a worse model trains on
+  while the goal's iterations last (:meth:`GoalState.retry`): the fix must hold without
+  undoing the rest.
   :func:`validate_on` is that check on the training starts, start by start
   (:class:`Validation`); :meth:`Validation.broken` counts the starts a correction broke (the
   goal no longer reached, or more avoidable collisions there), what the page says
