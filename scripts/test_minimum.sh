@@ -12,5 +12,6 @@ echo "== installing learch-nav with its test extra at the declared minimum versi
 venv_in "$VENV" -c constraints/minimum.txt -e ".[test]"
 
 echo "== running the tests that need no browser at the minimum versions"
+echo "   (and not those of marker numerics: their learning outcome depends on the newest numerics)"
 . scripts/pytest_in.sh
-pytest_in "$VENV" -m "not browser" "$@"
+pytest_in "$VENV" -m "not browser and not numerics" "$@"
