@@ -91,6 +91,7 @@ def record_through_reloads(page, app, view, made: list):
     wait_for(lambda: demo.view().scenario.name == "trap", 30, "the scenario change")
     keys(page, demo, "kk")
     finish(page, app, demo, made)  # 4
+    wait_for(lambda: demo.view().draft is not None, 30, "the draft of complex offered")
     button(page, "Resume draft").click()
     wait_for(lambda: demo.view().scenario.name == SCENARIO and len(demo.commands) == 2,
              30, "the draft of complex")
