@@ -4,6 +4,7 @@ temporary data folder, small training settings), a browser context per test, a p
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import pytest
@@ -39,6 +40,43 @@ def context(browser):
     context = browser.new_context(viewport={"width": 1400, "height": 1000})
     yield context
     context.close()
+
+
+class SentCommands:
+    """How many keyboard commands each page of a browser context has sent the server: viser
+    sends one ``CommandTriggerMessage`` frame per hotkey taken, counted here from the page's
+    websocket (create before the context's first page).
+
+    So a test can tell a key the page never took (the focus elsewhere: press it again) from one
+    the server has not handled yet (loaded machine: wait, never press it twice)."""
+
+    FRAME = b"CommandTriggerMessage"
+
+    def __init__(self, context):
+        self._sent: dict[object, int] = {}
+        context.on("page", self._watch)
+
+    def _watch(self, page) -> None:
+        self._sent[page] = 0
+
+        def frame(payload) -> None:
+            if isinstance(payload, bytes) and self.FRAME in payload:
+                self._sent[page] += 1
+
+        page.on("websocket", lambda socket: socket.on("framesent", frame))
+
+    def count(self, page) -> int:
+        return self._sent[page]
+
+    def wait_sent(self, page, before: int, timeout: float) -> bool:
+        """Whether ``page`` sends a command after ``before`` within ``timeout`` seconds (the
+        page's own waits, so that playwright delivers the frame events meanwhile)."""
+        deadline = time.monotonic() + timeout
+        while self._sent[page] <= before:
+            if time.monotonic() > deadline:
+                return False
+            page.wait_for_timeout(20)
+        return True
 
 
 def reload(page, app, timeout: float = 30.0):

@@ -23,7 +23,7 @@ from learch.core.errors import UserError
 from learch.demos import files as demos_io
 from learch.expert.demonstrator import Demonstrator
 
-from app_browser_setup import reload
+from app_browser_setup import SentCommands, reload
 
 pytestmark = pytest.mark.browser
 
@@ -39,44 +39,48 @@ def app(browser, tmp_path_factory):
     app.stop()
 
 
-def keys(page, episode, pressed: str) -> None:
-    """Press ``pressed`` on the world, one key at a time, each waited for. A key the page did
-    not take within 5 s (the focus lost to a redraw after a save or a reload) is pressed again
-    after a click on the world, once: the count of commands still has to match exactly."""
-    before = len(episode.commands)
+def keys(sent: SentCommands, page, episode, pressed: str) -> None:
+    """Press ``pressed`` on the world, one key at a time, each handled by the server before the
+    next. A key the page did not send within 5 s (the focus lost to a redraw after a save or a
+    reload) is pressed again after a click on the world, once; a key sent is never pressed again
+    (it may be slow to arrive on a loaded machine), and the count of commands must match
+    exactly."""
+    before = len(episode.view().commands)
     for k, key in enumerate(pressed, start=1):
         for attempt in range(2):
+            frames = sent.count(page)
             page.mouse.click(PANEL_WIDTH + 300, 400)
             page.keyboard.press(key)
-            try:
-                wait_for(lambda: len(episode.commands) >= before + k, 5, f"key {key}")
+            if sent.wait_sent(page, frames, 5):
                 break
-            except AssertionError:
-                if attempt:
-                    raise
-    wait_for(lambda: len(episode.commands) == before + len(pressed), 30, f"keys {pressed}")
+            if attempt:
+                raise AssertionError(f"key {key}: the page sent no command, twice")
+        wait_for(lambda: len(episode.view().commands) == before + k, 30, f"key {key}")
+    assert len(episode.view().commands) == before + len(pressed), f"keys {pressed}"
 
 
 def finish(page, app, episode, made: list) -> None:
     commands, start = tuple(episode.commands), episode.start
     count = len(app.state.entries())
     button(page, "Finish").click()
-    wait_for(lambda: len(app.state.entries()) == count + 1, 30, "the save")
+    # saved, and the next recording begun (the episode saves, then restarts, in one step)
+    wait_for(lambda: len(app.state.entries()) == count + 1 and not episode.view().commands, 30,
+             "the save")
     made.append((episode.scenario.name, start, commands))
 
 
-def record_through_reloads(page, app, view, made: list):
+def record_through_reloads(sent, page, app, view, made: list):
     """Demonstrations 1-5: a reload during a recording and a key before resuming, a
     Scenario change during a recording (kept as a draft); the page's view at the end."""
     demo = view.session.demonstrate
-    keys(page, demo, "ili")
+    keys(sent, page, demo, "ili")
     finish(page, app, demo, made)  # 1
 
-    keys(page, demo, "ili")  # reload during a recording, then a key before resuming
+    keys(sent, page, demo, "ili")  # reload during a recording, then a key before resuming
     view = reload(page, app)
     demo = view.session.demonstrate
     button(page, "Resume draft").wait_for()
-    keys(page, demo, "l")
+    keys(sent, page, demo, "l")
     button(page, "Resume draft").click()  # the 1-key recording stays a draft
     wait_for(lambda: len(demo.commands) == 3, 30, "the resume")
     finish(page, app, demo, made)  # 2
@@ -85,11 +89,11 @@ def record_through_reloads(page, app, view, made: list):
     wait_for(lambda: len(demo.commands) == 1, 30, "the second resume")
     finish(page, app, demo, made)  # 3
 
-    keys(page, demo, "il")  # a Scenario change during a recording
+    keys(sent, page, demo, "il")  # a Scenario change during a recording
     select(page, "Scenario", "trap")
     button(page, "Change Scenario, keep the draft").click()
     wait_for(lambda: demo.view().scenario.name == "trap", 30, "the scenario change")
-    keys(page, demo, "kk")
+    keys(sent, page, demo, "kk")
     finish(page, app, demo, made)  # 4
     wait_for(lambda: demo.view().draft is not None, 30, "the draft of complex offered")
     button(page, "Resume draft").click()
@@ -99,13 +103,13 @@ def record_through_reloads(page, app, view, made: list):
     return view
 
 
-def two_tabs(context, page, app, view, made: list) -> None:
+def two_tabs(sent, context, page, app, view, made: list) -> None:
     """Demonstrations 6-7: tab A records while tab B finishes its own."""
     demo = view.session.demonstrate
     other_page, other = open_page(context, app)
     assert other.session.demonstrate.view().draft is None
-    keys(page, demo, "i")
-    keys(other_page, other.session.demonstrate, "li")
+    keys(sent, page, demo, "i")
+    keys(sent, other_page, other.session.demonstrate, "li")
     finish(other_page, app, other.session.demonstrate, made)  # 6
     finish(page, app, demo, made)  # 7
     other_page.close()
@@ -194,10 +198,11 @@ def trims(page, app, view, expert, uploaded: str, made: list) -> None:
 def test_a_session_that_tries_to_lose_demonstrations_loses_none(app, browser, tmp_path):
     made: list = []
     context = browser.new_context(viewport={"width": 1280, "height": 800})
+    sent = SentCommands(context)  # before the context's first page
     try:
         page, view = open_page(context, app)
-        view = record_through_reloads(page, app, view, made)
-        two_tabs(context, page, app, view, made)
+        view = record_through_reloads(sent, page, app, view, made)
+        two_tabs(sent, context, page, app, view, made)
         expert = upload_twice(page, app, tmp_path, made)
         delete_and_undo(page, app)
         uploaded = label_and_sort(page, app, view, expert)
