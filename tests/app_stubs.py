@@ -4,6 +4,20 @@ from __future__ import annotations
 
 import types
 
+PROBE_SCENARIO = "simple-dynamic"
+
+
+def probe_model(data_dir):
+    """A quick N=1 model of ``simple-dynamic`` (2 scripted demonstrations, 10 iterations, seed
+    0) and the scenario, read through an app state on ``data_dir``: ``(scenario, model)``."""
+    from learch.expert.demonstrator import Demonstrator
+    from learch.learn.learner import Learch
+    from learch_app.store import AppState
+
+    scenario = AppState(data_dir).scenario(PROBE_SCENARIO)
+    demos = [Demonstrator().demonstrate(scenario, seed=s) for s in range(2)]
+    return scenario, Learch(n_steps=1, n_iter=10, random_state=0).fit(demos)
+
 
 class StubTrainer:
     """Hands out fixed models; every demonstration is 'trained on' at once. Records the last

@@ -18,19 +18,16 @@ from learch_app.frames import correct_picture, render_marks
 from learch_app.policies import SHIELD, learch_key
 from learch_app.store import AppState
 from learch_app.text import compare_summary, correct_message
-from app_stubs import StubTrainer
+from app_stubs import PROBE_SCENARIO, StubTrainer, probe_model
 from learch.demos import files as demos_io
-from learch.expert.demonstrator import Demonstrator
 from learch.learn.learner import Learch
 
-SCENARIO = "simple-dynamic"
+SCENARIO = PROBE_SCENARIO
 
 
 @pytest.fixture(scope="module")
 def models(tmp_path_factory):
-    scenario = AppState(tmp_path_factory.mktemp("probe")).scenario(SCENARIO)
-    demos = [Demonstrator().demonstrate(scenario, seed=s) for s in range(2)]
-    plain = Learch(n_steps=1, n_iter=10, random_state=0).fit(demos)
+    _, plain = probe_model(tmp_path_factory.mktemp("probe"))
     careful = Learch.from_costmap(plain.model_, plain.feature_set_, safety=SHIELD)
     return plain, careful
 
