@@ -35,15 +35,14 @@ from learch_app.policies import learch_key
 from learch_app.store import AppState
 from learch_app.trainer import Trainer, TrainSettings
 from waiting import wait_for
+from app_stubs import PROBE_SCENARIO, probe_model
 
-SCENARIO = "simple-dynamic"
+SCENARIO = PROBE_SCENARIO
 
 
 @pytest.fixture(scope="module")
 def case(tmp_path_factory):
-    scenario = AppState(tmp_path_factory.mktemp("probe")).scenario(SCENARIO)
-    demos = [Demonstrator().demonstrate(scenario, seed=s) for s in range(2)]
-    model = Learch(n_steps=1, n_iter=10, random_state=0).fit(demos)
+    scenario, model = probe_model(tmp_path_factory.mktemp("probe"))
     start = scenario.starts[0]
     worlds = [initial_world(scenario, start)]
     trouble = trouble_ahead(model, worlds)
@@ -58,7 +57,7 @@ def case(tmp_path_factory):
 
 def test_the_fix_target_tells_a_model_that_runs_into_the_trouble_from_one_that_does_not(case):
     scenario, model, demo, trouble = case
-    goal = correction_goal(demo, 1, trouble=trouble, scenario=scenario)
+    goal = correction_goal(demo, 1, trouble=trouble)
     assert goal.fix == FixTarget(scenario, demo.start, demo.instances_from, trouble)
     assert not goal_holds(model, goal, "fix")  # the model before the correction
     careful = Learch.from_costmap(model.model_, model.feature_set_, safety="shield")
@@ -68,7 +67,7 @@ def test_the_fix_target_tells_a_model_that_runs_into_the_trouble_from_one_that_d
 
 def test_without_trouble_ahead_the_fix_goal_is_the_first_command(case):
     scenario, model, demo, _ = case
-    goal = correction_goal(demo, 1, scenario=scenario)
+    goal = correction_goal(demo, 1)
     assert goal.fix is None
     first = Goal(1, goal.world, goal.command)
     for candidate in (model, Learch.from_costmap(model.model_, model.feature_set_,
@@ -78,7 +77,7 @@ def test_without_trouble_ahead_the_fix_goal_is_the_first_command(case):
 
 def test_retraining_for_the_fix_goal_stops_once_the_fix_holds(case):
     scenario, model, demo, trouble = case
-    goal = correction_goal(demo, 1, trouble=trouble, scenario=scenario)
+    goal = correction_goal(demo, 1, trouble=trouble)
     assert not goal_holds(model, goal, "fix")
     done = retrain(fork(model), [demo], CorrectionSettings(goal="fix", rollback=False),
                    goal=goal)
@@ -137,7 +136,7 @@ def test_a_fix_that_breaks_training_starts_trains_on_until_it_holds_without_undo
     teacher = Teacher(TeacherSpec.parse("demonstrator:smooth:0"), 0)
     demo = correction_record(scenario, scenario.starts[0], worlds, len(worlds) - 1, "chosen",
                              teacher, 12, model, 1)
-    goal = correction_goal(demo, 1, trouble=trouble, scenario=scenario)
+    goal = correction_goal(demo, 1, trouble=trouble)
     checks = []
 
     def validate(candidate):
@@ -189,5 +188,5 @@ def test_trouble_after_the_hand_back_is_not_the_fix_goal(case):
     scenario, _, demo, trouble = case
     assert trouble.tick < demo.handback  # the teacher drove through the trouble
     late = dataclasses.replace(trouble, tick=demo.handback)
-    assert correction_goal(demo, 1, trouble=late, scenario=scenario).fix is None
-    assert correction_goal(demo, 1, trouble=trouble, scenario=scenario).fix is not None
+    assert correction_goal(demo, 1, trouble=late).fix is None
+    assert correction_goal(demo, 1, trouble=trouble).fix is not None

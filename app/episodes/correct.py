@@ -435,7 +435,7 @@ class CorrectEpisode(Timeline, Paced):
             takeover_reason=self.takeover_reason,
         )
         human = self.commands[self.takeover]
-        self.goal = correction_goal(demo, n, self.worlds, self.trouble, self.scenario)
+        self.goal = correction_goal(demo, n, self.worlds, self.trouble)
         entry = self.state.save(demo, goal=self.goal)
         self.ticket = entry.ticket
         self.verdict = None

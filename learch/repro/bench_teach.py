@@ -89,7 +89,7 @@ def run_teach_bench(quick: bool = False, seed: int = 0,
         trouble = trouble_ahead(model, worlds[:tick + 1])
         checks: list[float] = []
         done = retrain(model, [demo], settings, validate=timed_check(scenario, checks),
-                       goal=correction_goal(demo, 5, None, trouble, scenario))
+                       goal=correction_goal(demo, 5, None, trouble))
         model = done.model
         began = time.perf_counter()
         with tempfile.TemporaryDirectory() as folder:

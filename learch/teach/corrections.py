@@ -100,14 +100,12 @@ class Goal:
         return [(self.world, self.command)]
 
 
-def correction_goal(demo, n: int, worlds: Sequence | None = None, trouble=None,
-                    scenario=None) -> Goal:
+def correction_goal(demo, n: int, worlds: Sequence | None = None, trouble=None) -> Goal:
     """The goal of a correction record: the teacher's commands from the take-over tick to the
     hand-back (``worlds``: the episode's worlds, replayed if not given), and with ``trouble``
-    (a :class:`learch.teach.fix.Trouble` the model was heading for; ``scenario``: the
-    demonstration's :class:`~learch.core.scenario.Scenario`) before the hand-back, so that
-    the teacher drove through it, the ``fix`` target (trouble after the hand-back is not what
-    the correction taught: the goal is then the teacher's first command)."""
+    (a :class:`learch.teach.fix.Trouble` the model was heading for) before the hand-back, so
+    that the teacher drove through it, the ``fix`` target (trouble after the hand-back is not
+    what the correction taught: the goal is then the teacher's first command)."""
     from learch.teach.fix import FixTarget
 
     worlds = demo.worlds() if worlds is None else worlds
@@ -115,8 +113,7 @@ def correction_goal(demo, n: int, worlds: Sequence | None = None, trouble=None,
     end = len(demo.commands) if demo.handback is None else demo.handback
     fix = None
     if trouble is not None and trouble.tick < end:  # the teacher drove through it
-        fix = FixTarget(worlds[0].scenario if scenario is None else scenario, demo.start,
-                        start, trouble)
+        fix = FixTarget(demo.scenario, demo.start, start, trouble)
     return Goal(n, worlds[start], demo.commands[start], tuple(worlds[start:end]),
                 tuple(demo.commands[start:end]), fix)
 
@@ -136,7 +133,8 @@ def goal_holds(model, goal: Goal, mode: str = "first") -> bool:
         try:
             return goal.fix.holds(model)
         except Exception:  # a model that cannot drive there cannot meet the goal
-            logger.debug("model cannot replay a correction's episode", exc_info=True)
+            logger.warning("the model could not replay the correction's episode: its fix "
+                           "goal counts as not held", exc_info=True)
             return False
     return all(_acts(model, world) == command for world, command in goal.pairs(mode))
 

@@ -323,8 +323,7 @@ class _Session:
                                  policy, self.s.steps)
         before = self.rows[-1]
         trouble = trouble_ahead(policy, worlds[:tick + 1])  # what the page's fix check looks for
-        done = self._retrain([demo], correction_goal(demo, self.s.steps, None, trouble,
-                                                     scenario))
+        done = self._retrain([demo], correction_goal(demo, self.s.steps, None, trouble))
         self.ticks += demo.teacher_ticks
         row = self._row()
         self.corrections.append({
